@@ -1,0 +1,1 @@
+"""Frequency-domain analysis: attenuation ratio, constraint checks, closed loops, spectra."""

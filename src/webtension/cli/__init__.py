@@ -1,0 +1,1 @@
+"""The ``webtension`` command line (typer)."""

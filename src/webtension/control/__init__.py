@@ -1,0 +1,1 @@
+"""Controllers: the paper's PI, IMC and STC, industrial dancer control, and beyond."""

@@ -1,0 +1,1 @@
+"""Design tools: dancer loading, passive and active dancer sizing, sweeps."""

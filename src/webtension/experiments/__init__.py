@@ -1,0 +1,1 @@
+"""The paper's experiments re-run in simulation (``webtension reproduce``)."""

@@ -1,0 +1,1 @@
+"""Line parameters and the paper's linear models (active, passive, simplified passive)."""

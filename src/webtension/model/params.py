@@ -1,0 +1,279 @@
+"""Typed, immutable parameters of a web line and its dancers.
+
+All values are SI. Every constructor accepts plain numbers (SI) or strings with units
+(``"56 fpm"``, ``"8.2 lbf"``, ``"2 mil"``); they are converted once, at construction, and
+validated: a non-positive length, speed, stiffness, mass or modulus is a
+:class:`~webtension.errors.ParameterError` that names the field and the value.
+
+The symbols follow Dwivedula, Zhu & Pagilla (2006); see ``docs/paper-models.md``.
+
+Examples
+--------
+>>> web = Web(modulus="4 GPa", width="6 in", thickness="2 mil")
+>>> round(web.ea)
+30968
+>>> section = DancerSection(web=Web(ea=2.8e5), roller=Roller(radius=0.05, inertia=0.01),
+...                         L1=1.0, L2=1.5, speed="200 fpm", tension="8.2 lbf")
+>>> round(section.tau1, 4), round(section.K2)
+(0.9843, 186667)
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+from typing import Any
+
+from webtension.errors import ParameterError
+from webtension.units import to_si
+
+__all__ = [
+    "Web",
+    "Roller",
+    "OperatingPoint",
+    "PassiveDancer",
+    "Actuator",
+    "DancerSection",
+    "positive",
+    "non_negative",
+]
+
+
+def positive(name: str, value: Any, dimension: str, source: str | None = None) -> float:
+    """Convert ``value`` to SI and check that it is strictly positive."""
+    number = to_si(value, dimension, name, source)
+    if not number > 0:
+        raise ParameterError(name, value, f"> 0 (a {dimension} in SI or with a unit)", source)
+    return number
+
+
+def non_negative(name: str, value: Any, dimension: str, source: str | None = None) -> float:
+    """Convert ``value`` to SI and check that it is zero or positive."""
+    number = to_si(value, dimension, name, source)
+    if number < 0:
+        raise ParameterError(name, value, f">= 0 (a {dimension} in SI or with a unit)", source)
+    return number
+
+
+def _set(obj: Any, name: str, value: float) -> None:
+    object.__setattr__(obj, name, value)
+
+
+@dataclass(frozen=True)
+class Web:
+    """The web material.
+
+    Give either ``ea`` (N) directly, or ``modulus`` (Pa) with ``width`` and ``thickness`` (m).
+
+    Parameters
+    ----------
+    ea : float, optional
+        Axial stiffness E·A, N.
+    modulus, width, thickness : float, optional
+        Young's modulus (Pa), web width (m) and thickness (m); EA = E·width·thickness.
+    viscous_damping : float
+        Visco-elastic damping coefficient of the material (Pa·s, Kelvin–Voigt: stress
+        σ = E ε + η_v dε/dt), default 0 (elastic web).
+    """
+
+    ea: float | None = None
+    modulus: float | None = None
+    width: float | None = None
+    thickness: float | None = None
+    viscous_damping: float = 0.0
+
+    def __post_init__(self) -> None:
+        material = (self.modulus, self.width, self.thickness)
+        if self.ea is None:
+            if any(v is None for v in material):
+                raise ParameterError("web", None, "either ea, or all of modulus, width, thickness")
+            _set(self, "modulus", positive("modulus", self.modulus, "modulus"))
+            _set(self, "width", positive("width", self.width, "length"))
+            _set(self, "thickness", positive("thickness", self.thickness, "length"))
+            _set(self, "ea", self.modulus * self.width * self.thickness)  # type: ignore[operator]
+        else:
+            _set(self, "ea", positive("ea", self.ea, "force"))
+            for name, dim in (("modulus", "modulus"), ("width", "length"),
+                              ("thickness", "length")):
+                if getattr(self, name) is not None:
+                    _set(self, name, positive(name, getattr(self, name), dim))
+            if all(v is not None for v in (self.modulus, self.width, self.thickness)):
+                implied = self.modulus * self.width * self.thickness  # type: ignore[operator]
+                if not math.isclose(implied, self.ea, rel_tol=1e-6):
+                    raise ParameterError("ea", self.ea, f"equal to modulus*width*thickness "
+                                         f"= {implied:.6g} N when all are given")
+        _set(self, "viscous_damping",
+             non_negative("viscous_damping", self.viscous_damping, "dimensionless"))
+
+    @property
+    def EA(self) -> float:  # noqa: N802 - the paper's symbol
+        """Axial stiffness E·A, N."""
+        assert self.ea is not None
+        return self.ea
+
+    @property
+    def area(self) -> float | None:
+        """Cross-section width·thickness, m², when known."""
+        if self.width is None or self.thickness is None:
+            return None
+        return self.width * self.thickness
+
+
+@dataclass(frozen=True)
+class Roller:
+    """A roller: radius R (m), polar inertia J (kg·m²), viscous bearing friction B_f (N·m·s)."""
+
+    radius: float
+    inertia: float
+    bearing_friction: float = 0.0
+
+    def __post_init__(self) -> None:
+        _set(self, "radius", positive("radius", self.radius, "length"))
+        _set(self, "inertia", positive("inertia", self.inertia, "inertia"))
+        _set(self, "bearing_friction",
+             non_negative("bearing_friction", self.bearing_friction, "rotary_damping"))
+
+    @property
+    def beta(self) -> float:
+        """β = J/R², the roller inertia seen at the web, kg."""
+        return self.inertia / self.radius**2
+
+    @property
+    def gamma(self) -> float:
+        """γ = B_f/R², the bearing friction seen at the web, N·s/m."""
+        return self.bearing_friction / self.radius**2
+
+
+@dataclass(frozen=True)
+class OperatingPoint:
+    """Reference web speed v_r (m/s) and reference tension t_r (N)."""
+
+    speed: float
+    tension: float
+
+    def __post_init__(self) -> None:
+        _set(self, "speed", positive("speed", self.speed, "speed"))
+        _set(self, "tension", positive("tension", self.tension, "tension"))
+
+
+@dataclass(frozen=True)
+class PassiveDancer:
+    """A passive dancer: moving mass M (kg), spring k (N/m), viscous damping b (N·s/m).
+
+    ``spring`` and ``damping`` may be zero (the inertia-compensated dancer of eq. 23).
+    """
+
+    mass: float
+    spring: float
+    damping: float
+
+    def __post_init__(self) -> None:
+        _set(self, "mass", positive("mass", self.mass, "mass"))
+        _set(self, "spring", non_negative("spring", self.spring, "stiffness"))
+        _set(self, "damping", non_negative("damping", self.damping, "damping"))
+
+
+@dataclass(frozen=True)
+class Actuator:
+    """An active dancer's actuator, seen from the dancer roller.
+
+    Parameters
+    ----------
+    bandwidth_hz : float
+        Closed inner-loop (position) bandwidth, Hz.
+    stroke : float
+        Total travel, m (the dancer moves within ±stroke/2 of its centre).
+    max_velocity : float
+        Velocity limit, m/s.
+    max_force : float
+        Force limit, N.
+    """
+
+    bandwidth_hz: float
+    stroke: float
+    max_velocity: float = math.inf
+    max_force: float = math.inf
+
+    def __post_init__(self) -> None:
+        _set(self, "bandwidth_hz", positive("bandwidth_hz", self.bandwidth_hz, "frequency"))
+        _set(self, "stroke", positive("stroke", self.stroke, "length"))
+        _set(self, "max_velocity", positive("max_velocity", self.max_velocity, "speed"))
+        _set(self, "max_force", positive("max_force", self.max_force, "force"))
+
+
+@dataclass(frozen=True)
+class DancerSection:
+    """The paper's three-roller subsystem: roller 0, dancer roller 1, roller 2; spans 1 and 2.
+
+    Span 0 (tension T0) upstream and span 3 (tension T3) downstream are inputs. All three rollers
+    are equal (``roller``). ``dancer`` is the passive dancer's M, k, b when there is one.
+
+    Derived quantities use the paper's symbols: β, γ, a = EA/v_r, τ_i = L_i/v_r, η = β/a,
+    K_i = EA/L_i, λ1 = 1/τ1, δ = 1/τ2 − 1/τ1.
+    """
+
+    web: Web
+    roller: Roller
+    L1: float
+    L2: float
+    speed: float
+    tension: float = 1.0
+    dancer: PassiveDancer | None = None
+    actuator: Actuator | None = None
+
+    def __post_init__(self) -> None:
+        _set(self, "L1", positive("L1", self.L1, "length"))
+        _set(self, "L2", positive("L2", self.L2, "length"))
+        _set(self, "speed", positive("speed", self.speed, "speed"))
+        _set(self, "tension", positive("tension", self.tension, "tension"))
+
+    def replace(self, **changes: Any) -> DancerSection:
+        """A copy with some fields changed (validated again)."""
+        return dataclasses.replace(self, **changes)
+
+    @property
+    def EA(self) -> float:  # noqa: N802
+        return self.web.EA
+
+    @property
+    def beta(self) -> float:
+        return self.roller.beta
+
+    @property
+    def gamma(self) -> float:
+        return self.roller.gamma
+
+    @property
+    def a(self) -> float:
+        """a = EA / v_r, N·s/m."""
+        return self.web.EA / self.speed
+
+    @property
+    def tau1(self) -> float:
+        return self.L1 / self.speed
+
+    @property
+    def tau2(self) -> float:
+        return self.L2 / self.speed
+
+    @property
+    def eta(self) -> float:
+        """η = β / a, s."""
+        return self.beta / self.a
+
+    @property
+    def K1(self) -> float:  # noqa: N802
+        return self.web.EA / self.L1
+
+    @property
+    def K2(self) -> float:  # noqa: N802
+        return self.web.EA / self.L2
+
+    @property
+    def lambda1(self) -> float:
+        return 1.0 / self.tau1
+
+    @property
+    def delta(self) -> float:
+        return 1.0 / self.tau2 - 1.0 / self.tau1

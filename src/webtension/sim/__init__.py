@@ -1,0 +1,1 @@
+"""The nonlinear line simulator and its sampled-data engine."""
