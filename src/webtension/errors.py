@@ -50,7 +50,14 @@ class UnstableDesignError(WebtensionError):
 class SimulationDivergedError(WebtensionError):
     """A simulation left its physical range (NaN, runaway tension, slack web, end stop).
 
-    Attributes ``time`` (s) and ``element`` (name in the line) say where it happened.
+    Parameters
+    ----------
+    message : str
+        What happened.
+    time : float
+        Simulated time at which it happened, s.
+    element : str
+        Name of the line element where it happened.
     """
 
     def __init__(self, message: str, *, time: float, element: str) -> None:

@@ -159,7 +159,13 @@ class KernelController:
 
 
 def check_sample_period(value: float) -> float:
-    """Validate a sample period (s): finite and > 0."""
+    """Validate a sample period.
+
+    Parameters
+    ----------
+    value : float
+        Sample period, s; must be finite and > 0.
+    """
     from webtension.errors import ParameterError
 
     if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):

@@ -41,7 +41,24 @@ __all__ = [
 
 
 def positive(name: str, value: Any, dimension: str, source: str | None = None) -> float:
-    """Convert ``value`` to SI and check that it is strictly positive."""
+    """Convert ``value`` to SI and check that it is strictly positive.
+
+    Parameters
+    ----------
+    name : str
+        Field name for the error message.
+    value : float or str
+        Plain number (SI) or a string with a unit.
+    dimension : str
+        A key of :data:`webtension.units.SI_UNITS`.
+    source : str, optional
+        Where the value came from (file and line).
+
+    Examples
+    --------
+    >>> positive("L1", "36 in", "length")
+    0.9144
+    """
     number = to_si(value, dimension, name, source)
     if not number > 0:
         raise ParameterError(name, value, f"> 0 (a {dimension} in SI or with a unit)", source)
@@ -49,7 +66,19 @@ def positive(name: str, value: Any, dimension: str, source: str | None = None) -
 
 
 def non_negative(name: str, value: Any, dimension: str, source: str | None = None) -> float:
-    """Convert ``value`` to SI and check that it is zero or positive."""
+    """Convert ``value`` to SI and check that it is zero or positive.
+
+    Parameters
+    ----------
+    name : str
+        Field name for the error message.
+    value : float or str
+        Plain number (SI) or a string with a unit.
+    dimension : str
+        A key of :data:`webtension.units.SI_UNITS`.
+    source : str, optional
+        Where the value came from (file and line).
+    """
     number = to_si(value, dimension, name, source)
     if number < 0:
         raise ParameterError(name, value, f">= 0 (a {dimension} in SI or with a unit)", source)
@@ -122,7 +151,17 @@ class Web:
 
 @dataclass(frozen=True)
 class Roller:
-    """A roller: radius R (m), polar inertia J (kg·m²), viscous bearing friction B_f (N·m·s)."""
+    """A roller.
+
+    Parameters
+    ----------
+    radius : float
+        Radius R, m.
+    inertia : float
+        Polar moment of inertia J, kg·m².
+    bearing_friction : float
+        Viscous bearing friction B_f, N·m·s (default 0).
+    """
 
     radius: float
     inertia: float
@@ -147,7 +186,15 @@ class Roller:
 
 @dataclass(frozen=True)
 class OperatingPoint:
-    """Reference web speed v_r (m/s) and reference tension t_r (N)."""
+    """The operating point of a line.
+
+    Parameters
+    ----------
+    speed : float
+        Reference web speed v_r, m/s.
+    tension : float
+        Reference tension t_r, N.
+    """
 
     speed: float
     tension: float
@@ -159,9 +206,16 @@ class OperatingPoint:
 
 @dataclass(frozen=True)
 class PassiveDancer:
-    """A passive dancer: moving mass M (kg), spring k (N/m), viscous damping b (N·s/m).
+    """A passive dancer.
 
-    ``spring`` and ``damping`` may be zero (the inertia-compensated dancer of eq. 23).
+    Parameters
+    ----------
+    mass : float
+        Moving mass M, kg.
+    spring : float
+        Spring constant k, N/m (may be 0: the inertia-compensated dancer of eq. 23).
+    damping : float
+        Viscous damping b, N·s/m (may be 0).
     """
 
     mass: float
@@ -207,7 +261,24 @@ class DancerSection:
     """The paper's three-roller subsystem: roller 0, dancer roller 1, roller 2; spans 1 and 2.
 
     Span 0 (tension T0) upstream and span 3 (tension T3) downstream are inputs. All three rollers
-    are equal (``roller``). ``dancer`` is the passive dancer's M, k, b when there is one.
+    are equal (``roller``).
+
+    Parameters
+    ----------
+    web : Web
+        The web material.
+    roller : Roller
+        Each of the three rollers (the paper takes them equal).
+    L1, L2 : float
+        Span lengths upstream and downstream of the dancer roller, m.
+    speed : float
+        Reference web speed v_r, m/s.
+    tension : float
+        Reference tension t_r, N (default 1; the linear models do not depend on it).
+    dancer : PassiveDancer, optional
+        The passive dancer's M, k, b, when there is one.
+    actuator : Actuator, optional
+        The active dancer's actuator, when there is one.
 
     Derived quantities use the paper's symbols: β, γ, a = EA/v_r, τ_i = L_i/v_r, η = β/a,
     K_i = EA/L_i, λ1 = 1/τ1, δ = 1/τ2 − 1/τ1.
