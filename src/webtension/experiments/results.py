@@ -1,0 +1,263 @@
+"""What an experiment hands back to the report: comparisons, figures, data, honesty records.
+
+Every experiment of :mod:`webtension.experiments` returns one :class:`ExperimentResult`. The
+orchestrator (:mod:`webtension.experiments.reproduce`) collects them, writes the CSV data and
+PNGs, and builds ``summary.json`` from the :class:`Comparison` and :class:`Verdict` objects;
+their ``as_dict`` methods produce exactly the keys of the public contract (``experiment``,
+``quantity``, ``paper``, ``simulated``, ``unit``; ``conclusion``, ``holds``, ``evidence``).
+
+Examples
+--------
+>>> from webtension.experiments.definitions import paper_number
+>>> row = Comparison.against(paper_number("endless-56fpm", "passive reduction"), 26.5,
+...                          model="nonlinear simulator")
+>>> row.as_dict()["paper"], row.as_dict()["simulated"], row.agrees
+(28.0, 26.5, True)
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import pandas as pd
+
+from webtension.experiments.definitions import PaperNumber, agrees
+
+__all__ = [
+    "Assumption",
+    "Calibration",
+    "Comparison",
+    "ExperimentResult",
+    "FigureOutput",
+    "Verdict",
+]
+
+
+def _clean(value: float | None, digits: int = 4) -> float | None:
+    if value is None or not math.isfinite(value):
+        return None
+    return float(round(value, digits))
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """One row of the summary table: the paper's number beside the simulated one.
+
+    Parameters
+    ----------
+    experiment : str
+        Experiment key (``"endless-56fpm"``).
+    quantity : str
+        What is compared (``"passive reduction"``).
+    paper : float or str or None
+        The paper's number, range (``"30-60"``) or words; None when the paper gives none
+        legibly (Fig. 15 bars).
+    simulated : float or None
+        The simulated value; None when the simulation could not be run (``note`` says why).
+    unit : str
+        Unit of both.
+    agrees : bool or None
+        Whether they agree by ``criterion``; None when there is nothing to compare.
+    criterion : str
+        How agreement was decided.
+    model : str
+        Which model produced ``simulated`` ("nonlinear simulator", "paper linear model"...).
+    source : str
+        Where in the paper.
+    note : str
+        Anything the reader must know (a calibration target, a missing piece).
+    """
+
+    experiment: str
+    quantity: str
+    paper: float | str | None
+    simulated: float | None
+    unit: str
+    agrees: bool | None = None
+    criterion: str = ""
+    model: str = ""
+    source: str = ""
+    note: str = ""
+
+    @classmethod
+    def against(cls, number: PaperNumber, simulated: float | None, *, model: str,
+                reference: float | None = None, note: str = "") -> Comparison:
+        """Compare a simulated value with a :class:`PaperNumber`.
+
+        Parameters
+        ----------
+        number : PaperNumber
+            The paper's number.
+        simulated : float or None
+            The simulated value.
+        model : str
+            Which model produced it.
+        reference : float, optional
+            Passed to :func:`~webtension.experiments.definitions.agrees` (relative criteria).
+        note : str
+            Extra note for the report.
+
+        Returns
+        -------
+        Comparison
+        """
+        value = _clean(simulated)
+        return cls(number.experiment, number.quantity, number.paper, value, number.unit,
+                   agrees(number, value, reference=reference), number.criterion, model,
+                   number.source, note)
+
+    def as_dict(self) -> dict[str, Any]:
+        """The row as ``summary.json`` stores it (contract keys first)."""
+        return {
+            "experiment": self.experiment,
+            "quantity": self.quantity,
+            "paper": self.paper,
+            "simulated": _clean(self.simulated),
+            "unit": self.unit,
+            "agrees": self.agrees,
+            "criterion": self.criterion,
+            "model": self.model,
+            "source": self.source,
+            "note": self.note,
+        }
+
+
+@dataclass(frozen=True)
+class Verdict:
+    """Whether the simulation supports one of the paper's conclusions.
+
+    Parameters
+    ----------
+    conclusion : str
+        The conclusion as the paper draws it.
+    holds : bool
+        True only when the computed evidence supports it.
+    evidence : str
+        The numbers behind the verdict, in words.
+    key : str
+        Short identifier of the conclusion.
+    """
+
+    conclusion: str
+    holds: bool
+    evidence: str
+    key: str = ""
+
+    def as_dict(self) -> dict[str, Any]:
+        """The verdict as ``summary.json`` stores it."""
+        return {"conclusion": self.conclusion, "holds": bool(self.holds),
+                "evidence": self.evidence, "key": self.key}
+
+
+@dataclass(frozen=True)
+class Assumption:
+    """A parameter the paper does not give, with the value used and why.
+
+    Parameters
+    ----------
+    parameter : str
+        Name of the parameter.
+    value : str
+        Value with its unit.
+    reasoning : str
+        Why this value.
+    """
+
+    parameter: str
+    value: str
+    reasoning: str
+
+
+@dataclass(frozen=True)
+class Calibration:
+    """A parameter fitted to one of the paper's numbers.
+
+    Parameters
+    ----------
+    parameter : str
+        Name of the fitted parameter.
+    value : float
+        Fitted value.
+    unit : str
+        Its unit.
+    target : str
+        The paper's number it was fitted to.
+    achieved : str
+        What the fitted value gives in the model used for fitting.
+    method : str
+        How it was fitted (model, solver).
+    """
+
+    parameter: str
+    value: float
+    unit: str
+    target: str
+    achieved: str
+    method: str
+
+
+@dataclass
+class FigureOutput:
+    """A rendered figure and the data behind it.
+
+    Parameters
+    ----------
+    name : str
+        File stem: ``<name>.png`` and ``<name>.csv`` are written.
+    title : str
+        Title in the report.
+    caption : str
+        What the figure shows and how it compares with the paper's.
+    png : bytes
+        The PNG image.
+    data : pandas.DataFrame
+        The numbers plotted (written as ``<name>.csv``).
+    """
+
+    name: str
+    title: str
+    caption: str
+    png: bytes
+    data: pd.DataFrame
+
+
+@dataclass
+class ExperimentResult:
+    """Everything one experiment produced.
+
+    Parameters
+    ----------
+    key : str
+        Identifier (``"endless"``).
+    title : str
+        Section title in the report.
+    description : str
+        What was run, on which model, with which disturbance.
+    comparisons : list of Comparison
+        Rows of the summary table.
+    figures : list of FigureOutput
+        Figures with their data.
+    assumptions : list of Assumption
+        Parameters the paper does not give.
+    calibrations : list of Calibration
+        Parameters fitted to the paper's numbers.
+    missing : list of str
+        Pieces that could not be run, and why (shown prominently in the report).
+    metrics : dict
+        Named numbers other parts (the conclusions) read, e.g. ``"passive_56"``.
+    tables : dict of str to DataFrame
+        Extra tables (written as CSV, shown in the report).
+    """
+
+    key: str
+    title: str
+    description: str = ""
+    comparisons: list[Comparison] = field(default_factory=list)
+    figures: list[FigureOutput] = field(default_factory=list)
+    assumptions: list[Assumption] = field(default_factory=list)
+    calibrations: list[Calibration] = field(default_factory=list)
+    missing: list[str] = field(default_factory=list)
+    metrics: dict[str, float] = field(default_factory=dict)
+    tables: dict[str, pd.DataFrame] = field(default_factory=dict)
