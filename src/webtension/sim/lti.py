@@ -1,0 +1,622 @@
+"""Sampled-data loop of a continuous LTI plant and a controller kernel, in one compiled kernel.
+
+The plant ``dx/dt = A x + B u``, ``y = C x + D u`` is continuous; the controller (any
+:class:`~webtension.control.base.ControllerKernel`) runs at its own sample period ``T_s`` and its
+command is held constant between samples (zero-order hold). Each sample period is split into
+``substeps`` plant steps of length ``h = T_s / substeps``; over each plant step all plant inputs
+are constant (the command by the hold, the disturbances by their value at the start of the
+step), and the plant is advanced either
+
+- ``method="zoh"``: exactly, ``x+ = A_d x + B_d u`` with ``[[A_d, B_d], [0, I]] = expm(h [[A, B],
+  [0, 0]])`` (see :func:`zoh_discretize`), or
+- ``method="rk4"``: by one classical fourth-order Runge–Kutta step.
+
+At the sample instant ``t_k = k T_s`` the measurement ``y_m = C[m] x(t_k) + D[m] u + noise`` is
+taken with the input still holding the previous command (the new one is not yet applied), the
+controller computes the new command, the actuator clips it to ``actuator_limits``, and the
+plant runs to ``t_{k+1}``. The loop, controller call included, is one numba kernel
+(:func:`webtension._jit.njit`) that receives the controller's step function as an argument;
+with ``compiled=False`` (or ``WEBTENSION_NO_NUMBA=1``) the same source runs as plain Python and
+gives the same numbers.
+
+Divergence (a non-finite state, or a state beyond ``divergence_limit``) stops the loop; it is
+reported with its time and the state's name, as a
+:class:`~webtension.errors.SimulationDivergedError` or, with ``on_divergence="flag"``, in the
+result (arrays truncated before the bad sample, never a NaN column).
+
+Examples
+--------
+A first-order span (tension T, time constant 0.5 s, gain 2 N per unit command) under an
+integral controller reaches the reference:
+
+>>> from webtension.control.pi import PaperPI
+>>> plant = ([[-2.0]], [[4.0]], [[1.0]], [[0.0]])
+>>> result = simulate_loop(plant, PaperPI(kp=0.0, ki=2.0, sample_period=0.01), duration=10.0,
+...                        options=LoopOptions(reference=1.0))
+>>> round(float(result.measurement[-1]), 4)
+1.0
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+import numpy as np
+import scipy.linalg
+from numpy.typing import ArrayLike, NDArray
+
+from webtension._jit import HAVE_NUMBA, njit, python_function
+from webtension.control.base import (
+    DANCER_POSITION,
+    ENABLED,
+    FEEDFORWARD,
+    LINE_SPEED,
+    MEASUREMENT,
+    N_SIGNALS,
+    REFERENCE,
+    TIME,
+    ControllerKernel,
+)
+from webtension.errors import ParameterError, SimulationDivergedError
+
+__all__ = [
+    "LinearPlant",
+    "LoopOptions",
+    "LoopResult",
+    "as_linear_plant",
+    "as_controller_kernel",
+    "zoh_discretize",
+    "simulate_loop",
+    "METHODS",
+]
+
+FloatArray = NDArray[np.float64]
+SignalSpec = float | ArrayLike | Callable[[FloatArray], ArrayLike]
+
+#: Plant integration methods and their codes inside the kernel.
+METHODS: dict[str, int] = {"zoh": 0, "rk4": 1}
+
+
+@dataclass(frozen=True)
+class LinearPlant:
+    """A continuous LTI plant with named states, inputs and outputs.
+
+    Parameters
+    ----------
+    a, b, c, d : ndarray
+        State-space matrices, shapes (n, n), (n, m), (p, n), (p, m), SI.
+    state_names, input_names, output_names : tuple of str
+        Names of the states, inputs and outputs (``x0``, ``u0``, ``y0``... when not given).
+    """
+
+    a: FloatArray
+    b: FloatArray
+    c: FloatArray
+    d: FloatArray
+    state_names: tuple[str, ...]
+    input_names: tuple[str, ...]
+    output_names: tuple[str, ...]
+
+    @property
+    def n_states(self) -> int:
+        """Number of states n."""
+        return int(self.a.shape[0])
+
+    @property
+    def n_inputs(self) -> int:
+        """Number of inputs m."""
+        return int(self.b.shape[1])
+
+    @property
+    def n_outputs(self) -> int:
+        """Number of outputs p."""
+        return int(self.c.shape[0])
+
+    def input_index(self, key: int | str) -> int:
+        """Index of an input given by position or name."""
+        return _index(key, self.input_names, "control_input")
+
+    def output_index(self, key: int | str) -> int:
+        """Index of an output given by position or name."""
+        return _index(key, self.output_names, "measurement_output")
+
+
+def _index(key: int | str, names: tuple[str, ...], field_name: str) -> int:
+    if isinstance(key, str):
+        if key not in names:
+            raise ParameterError(field_name, key, f"one of {list(names)}")
+        return names.index(key)
+    if isinstance(key, int | np.integer) and 0 <= int(key) < len(names):
+        return int(key)
+    raise ParameterError(field_name, key, f"an index 0..{len(names) - 1} or one of {list(names)}")
+
+
+def as_linear_plant(plant: Any) -> LinearPlant:
+    """Turn a continuous ``control.StateSpace``, a :class:`LinearPlant` or ``(A, B, C, D)`` into a
+    :class:`LinearPlant`.
+
+    Parameters
+    ----------
+    plant : control.StateSpace, LinearPlant or tuple
+        The continuous plant. A discrete-time StateSpace is refused.
+
+    Returns
+    -------
+    LinearPlant
+        Float64 matrices with checked shapes and names.
+
+    Examples
+    --------
+    >>> p = as_linear_plant(([[-1.0]], [[1.0, 2.0]], [[1.0]], [[0.0, 0.0]]))
+    >>> p.n_states, p.n_inputs, p.input_names
+    (1, 2, ('u0', 'u1'))
+    """
+    if isinstance(plant, LinearPlant):
+        return plant
+    names: tuple[tuple[str, ...] | None, ...] = (None, None, None)
+    if hasattr(plant, "A") and hasattr(plant, "B"):
+        dt = getattr(plant, "dt", 0)
+        if dt not in (0, None) and dt is not False:
+            raise ParameterError("plant", f"discrete StateSpace (dt={dt})",
+                                 "a continuous-time plant (dt = 0)")
+        mats = (plant.A, plant.B, plant.C, plant.D)
+        names = (tuple(getattr(plant, "state_labels", ()) or ()) or None,
+                 tuple(getattr(plant, "input_labels", ()) or ()) or None,
+                 tuple(getattr(plant, "output_labels", ()) or ()) or None)
+    elif isinstance(plant, Sequence) and len(plant) == 4:
+        mats = tuple(plant)
+    else:
+        raise ParameterError("plant", type(plant).__name__,
+                             "a control.StateSpace, a LinearPlant or a tuple (A, B, C, D)")
+    a, b, c, d = (np.atleast_2d(np.asarray(m, dtype=np.float64)) for m in mats)
+    n = a.shape[0]
+    if a.shape != (n, n) or b.shape[0] != n or c.shape[1] != n or d.shape != (c.shape[0],
+                                                                             b.shape[1]):
+        raise ParameterError("plant", f"shapes A{a.shape} B{b.shape} C{c.shape} D{d.shape}",
+                             "A (n,n), B (n,m), C (p,n), D (p,m)")
+    for label, mat in zip("ABCD", (a, b, c, d), strict=True):
+        if not np.all(np.isfinite(mat)):
+            raise ParameterError(f"plant.{label}", "non-finite entries", "finite numbers")
+    state_names = names[0] or tuple(f"x{i}" for i in range(n))
+    input_names = names[1] or tuple(f"u{i}" for i in range(b.shape[1]))
+    output_names = names[2] or tuple(f"y{i}" for i in range(c.shape[0]))
+    return LinearPlant(np.ascontiguousarray(a), np.ascontiguousarray(b),
+                       np.ascontiguousarray(c), np.ascontiguousarray(d),
+                       state_names, input_names, output_names)
+
+
+def as_controller_kernel(controller: Any) -> ControllerKernel:
+    """The :class:`~webtension.control.base.ControllerKernel` of a controller object or kernel.
+
+    Parameters
+    ----------
+    controller : ControllerKernel or object with ``kernel()``
+        E.g. :class:`webtension.control.pi.PaperPI`.
+
+    Returns
+    -------
+    ControllerKernel
+    """
+    if isinstance(controller, ControllerKernel):
+        return controller
+    if hasattr(controller, "kernel"):
+        kernel = controller.kernel()
+        if isinstance(kernel, ControllerKernel):
+            return kernel
+    raise ParameterError("controller", type(controller).__name__,
+                         "a ControllerKernel or a controller with kernel()")
+
+
+def zoh_discretize(a: ArrayLike, b: ArrayLike, h: float) -> tuple[FloatArray, FloatArray]:
+    """Exact zero-order-hold discretization over a step ``h``.
+
+    Parameters
+    ----------
+    a, b : array_like
+        Continuous ``A`` (n, n) and ``B`` (n, m).
+    h : float
+        Step, s.
+
+    Returns
+    -------
+    ad, bd : ndarray
+        ``x(t+h) = ad x(t) + bd u`` for ``u`` constant over the step, from the matrix exponential
+        of the augmented matrix ``h [[A, B], [0, 0]]``.
+
+    Examples
+    --------
+    >>> ad, bd = zoh_discretize([[-1.0]], [[1.0]], 0.5)
+    >>> bool(np.isclose(ad[0, 0], np.exp(-0.5))), bool(np.isclose(bd[0, 0], 1 - np.exp(-0.5)))
+    (True, True)
+    """
+    a_arr = np.atleast_2d(np.asarray(a, dtype=np.float64))
+    b_arr = np.atleast_2d(np.asarray(b, dtype=np.float64))
+    n, m = b_arr.shape
+    aug = np.zeros((n + m, n + m))
+    aug[:n, :n] = a_arr * h
+    aug[:n, n:] = b_arr * h
+    phi = scipy.linalg.expm(aug)
+    return np.ascontiguousarray(phi[:n, :n]), np.ascontiguousarray(phi[:n, n:])
+
+
+@dataclass(frozen=True)
+class LoopOptions:
+    """Options of :func:`simulate_loop` (keyword-only; SI units).
+
+    Parameters
+    ----------
+    control_input : int or str
+        Plant input driven by the (held, clipped) controller command.
+    measurement_output : int or str
+        Plant output the controller measures.
+    method : {"zoh", "rk4"}
+        Exact zero-order-hold discretization, or fixed-step RK4.
+    substeps : int
+        Plant steps per controller sample (``h = T_s / substeps``).
+    reference : float, array or callable
+        Reference at each sample: a constant, an array of one value per sample, or a function of
+        the sample times returning such an array.
+    feedforward : float, array or callable
+        Feedforward passed to the controller, same forms as ``reference``.
+    disturbance : array or callable, optional
+        Plant inputs added at each plant step, shape (n_plant_steps, n_inputs), or a function of
+        the plant-step start times returning that array. Its column ``control_input`` is an
+        input disturbance added to the command.
+    line_speed : float
+        Value of the controller's ``LINE_SPEED`` signal, m/s.
+    actuator_limits : (float, float)
+        The applied command is clipped to this range (actuator saturation).
+    enable_time : float
+        The controller's ``ENABLED`` signal becomes 1 at this time (before: feedforward, tracking).
+    x0 : array_like, optional
+        Initial plant state (default zeros).
+    measurement_noise : float
+        Standard deviation of white Gaussian noise added to the measurement (default 0).
+    seed : int
+        Seed of the noise generator (a run is deterministic for a given seed).
+    divergence_limit : float
+        A state whose magnitude exceeds this (or is not finite) stops the run.
+    on_divergence : {"raise", "flag"}
+        Raise :class:`~webtension.errors.SimulationDivergedError`, or return a truncated result
+        with ``diverged_time`` and ``diverged_element`` set.
+    record_states : bool
+        Also record the plant state at each sample.
+    compiled : bool
+        Run the numba kernel (when numba is available); ``False`` runs the same source as Python.
+    """
+
+    control_input: int | str = 0
+    measurement_output: int | str = 0
+    method: Literal["zoh", "rk4"] = "zoh"
+    substeps: int = 1
+    reference: SignalSpec = 0.0
+    feedforward: SignalSpec = 0.0
+    disturbance: ArrayLike | Callable[[FloatArray], ArrayLike] | None = None
+    line_speed: float = 0.0
+    actuator_limits: tuple[float, float] = (-math.inf, math.inf)
+    enable_time: float = 0.0
+    x0: ArrayLike | None = None
+    measurement_noise: float = 0.0
+    seed: int = 0
+    divergence_limit: float = 1e12
+    on_divergence: Literal["raise", "flag"] = "raise"
+    record_states: bool = False
+    compiled: bool = True
+
+    def __post_init__(self) -> None:
+        if self.method not in METHODS:
+            raise ParameterError("method", self.method, f"one of {sorted(METHODS)}")
+        if not (isinstance(self.substeps, int | np.integer) and self.substeps >= 1):
+            raise ParameterError("substeps", self.substeps, "an integer >= 1")
+        lo, hi = self.actuator_limits
+        if not lo < hi:
+            raise ParameterError("actuator_limits", self.actuator_limits,
+                                 "(low, high) with low < high")
+        if not (self.measurement_noise >= 0 and math.isfinite(self.measurement_noise)):
+            raise ParameterError("measurement_noise", self.measurement_noise, "a finite value >= 0")
+        if not self.divergence_limit > 0:
+            raise ParameterError("divergence_limit", self.divergence_limit, "> 0")
+        if self.on_divergence not in ("raise", "flag"):
+            raise ParameterError("on_divergence", self.on_divergence, "'raise' or 'flag'")
+
+
+@dataclass(frozen=True)
+class LoopResult:
+    """Samples of a closed-loop run, one row per controller sample ``t_k = k T_s``.
+
+    Parameters
+    ----------
+    time : ndarray
+        Sample times, s.
+    outputs : ndarray
+        All plant outputs at each sample, shape (n_samples, p).
+    measurement : ndarray
+        What the controller measured (the chosen output, plus noise).
+    command : ndarray
+        The applied (clipped) command, held from ``t_k`` to ``t_{k+1}``.
+    flags : ndarray
+        The controller's status word after each sample (``FLAG_*`` bits).
+    states : ndarray or None
+        Plant state at each sample, shape (n_samples, n), when recorded.
+    output_names, state_names : tuple of str
+        Column names.
+    diverged_time : float or None
+        Time at which the run diverged (``on_divergence="flag"``), else None.
+    diverged_element : str or None
+        Name of the state that diverged.
+    """
+
+    time: FloatArray
+    outputs: FloatArray
+    measurement: FloatArray
+    command: FloatArray
+    flags: NDArray[np.int64]
+    states: FloatArray | None
+    output_names: tuple[str, ...]
+    state_names: tuple[str, ...]
+    diverged_time: float | None = None
+    diverged_element: str | None = None
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    def to_pandas(self) -> Any:
+        """A DataFrame indexed by time (s): outputs, ``measurement``, ``command``, ``flags``."""
+        import pandas as pd
+
+        frame = pd.DataFrame(self.outputs, columns=list(self.output_names),
+                             index=pd.Index(self.time, name="time_s"))
+        frame["measurement"] = self.measurement
+        frame["command"] = self.command
+        frame["flags"] = self.flags
+        if self.states is not None:
+            for i, name in enumerate(self.state_names):
+                frame[f"state.{name}"] = self.states[:, i]
+        return frame
+
+
+@njit
+def _loop_kernel(step: Any, cparams: FloatArray, cstate: FloatArray,
+                 a: FloatArray, b: FloatArray, c: FloatArray, d: FloatArray,
+                 ad: FloatArray, bd: FloatArray, method: int, h: float, substeps: int,
+                 x: FloatArray, ctrl: int, meas: int,
+                 reference: FloatArray, feedforward: FloatArray, noise: FloatArray,
+                 dist: FloatArray, u_lo: float, u_hi: float, enable_index: int,
+                 line_speed: float, ts: float, limit: float,
+                 out_y: FloatArray, out_meas: FloatArray, out_u: FloatArray,
+                 out_flags: FloatArray, out_x: FloatArray, record_states: bool) -> tuple[int, int]:
+    """The whole sampled-data loop; returns (plant step of divergence or -1, state index)."""
+    n = a.shape[0]
+    m = b.shape[1]
+    p = c.shape[0]
+    n_samples = out_y.shape[0]
+    sig = np.zeros(N_SIGNALS)
+    u = np.zeros(m)
+    xn = np.zeros(n)
+    k1 = np.zeros(n)
+    k2 = np.zeros(n)
+    k3 = np.zeros(n)
+    k4 = np.zeros(n)
+    xt = np.zeros(n)
+    bu = np.zeros(n)
+    command = 0.0
+    for k in range(n_samples):
+        j0 = k * substeps
+        # Inputs in effect at t_k, before the new command: previous command + disturbances.
+        for i in range(m):
+            u[i] = dist[j0, i]
+        u[ctrl] += command
+        for r in range(p):
+            acc = 0.0
+            for i in range(n):
+                acc += c[r, i] * x[i]
+            for i in range(m):
+                acc += d[r, i] * u[i]
+            out_y[k, r] = acc
+        if record_states:
+            for i in range(n):
+                out_x[k, i] = x[i]
+        y_m = out_y[k, meas] + noise[k]
+        out_meas[k] = y_m
+        sig[MEASUREMENT] = y_m
+        sig[REFERENCE] = reference[k]
+        sig[FEEDFORWARD] = feedforward[k]
+        sig[LINE_SPEED] = line_speed
+        sig[TIME] = k * ts
+        sig[DANCER_POSITION] = 0.0
+        sig[ENABLED] = 1.0 if k >= enable_index else 0.0
+        raw = step(cstate, cparams, sig)
+        command = min(max(raw, u_lo), u_hi)
+        out_u[k] = command
+        out_flags[k] = cstate[0]
+        for s in range(substeps):
+            j = j0 + s
+            for i in range(m):
+                u[i] = dist[j, i]
+            u[ctrl] += command
+            for i in range(n):
+                acc = 0.0
+                for q in range(m):
+                    acc += (bd[i, q] if method == 0 else b[i, q]) * u[q]
+                bu[i] = acc
+            if method == 0:
+                for i in range(n):
+                    acc = bu[i]
+                    for q in range(n):
+                        acc += ad[i, q] * x[q]
+                    xn[i] = acc
+            else:
+                for i in range(n):
+                    acc = bu[i]
+                    for q in range(n):
+                        acc += a[i, q] * x[q]
+                    k1[i] = acc
+                for i in range(n):
+                    xt[i] = x[i] + 0.5 * h * k1[i]
+                for i in range(n):
+                    acc = bu[i]
+                    for q in range(n):
+                        acc += a[i, q] * xt[q]
+                    k2[i] = acc
+                for i in range(n):
+                    xt[i] = x[i] + 0.5 * h * k2[i]
+                for i in range(n):
+                    acc = bu[i]
+                    for q in range(n):
+                        acc += a[i, q] * xt[q]
+                    k3[i] = acc
+                for i in range(n):
+                    xt[i] = x[i] + h * k3[i]
+                for i in range(n):
+                    acc = bu[i]
+                    for q in range(n):
+                        acc += a[i, q] * xt[q]
+                    k4[i] = acc
+                for i in range(n):
+                    xn[i] = x[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+            for i in range(n):
+                value = xn[i]
+                if not (abs(value) <= limit):
+                    return j, i
+                x[i] = value
+    return -1, -1
+
+
+def _per_sample(spec: Any, times: FloatArray, field_name: str) -> FloatArray:
+    values = spec(times) if callable(spec) else spec
+    arr = np.asarray(values, dtype=np.float64)
+    if arr.ndim == 0:
+        return np.full(times.shape, float(arr))
+    if arr.shape != times.shape:
+        raise ParameterError(field_name, f"array of shape {arr.shape}",
+                             f"a number or an array of shape {times.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ParameterError(field_name, "non-finite values", "finite numbers")
+    return np.ascontiguousarray(arr)
+
+
+def _disturbance(spec: Any, times: FloatArray, n_inputs: int) -> FloatArray:
+    if spec is None:
+        return np.zeros((times.size, n_inputs))
+    values = spec(times) if callable(spec) else spec
+    arr = np.asarray(values, dtype=np.float64)
+    if arr.ndim == 1 and n_inputs == 1:
+        arr = arr[:, None]
+    if arr.shape != (times.size, n_inputs):
+        raise ParameterError("disturbance", f"array of shape {arr.shape}",
+                             f"shape (n_plant_steps, n_inputs) = {(times.size, n_inputs)}")
+    if not np.all(np.isfinite(arr)):
+        raise ParameterError("disturbance", "non-finite values", "finite numbers")
+    return np.ascontiguousarray(arr)
+
+
+def n_samples_of(duration: float, sample_period: float) -> int:
+    """Number of controller samples in ``duration`` (rounded; at least 1).
+
+    Parameters
+    ----------
+    duration : float
+        Simulated time, s (> 0).
+    sample_period : float
+        Controller sample period, s.
+    """
+    if not (isinstance(duration, int | float) and math.isfinite(duration) and duration > 0):
+        raise ParameterError("duration", duration, "a finite number of seconds > 0")
+    return max(1, int(round(duration / sample_period)))
+
+
+def simulate_loop(plant: Any, controller: Any, *, duration: float,
+                  options: LoopOptions = LoopOptions()) -> LoopResult:
+    """Simulate the sampled-data loop of a continuous LTI plant and a controller kernel.
+
+    Parameters
+    ----------
+    plant : control.StateSpace, LinearPlant or (A, B, C, D)
+        The continuous plant (SI).
+    controller : ControllerKernel or controller object
+        Runs at its own ``sample_period`` with zero-order hold on its command. Its state is
+        copied: the object is not advanced.
+    duration : float
+        Simulated time, s; ``round(duration / T_s)`` samples are produced.
+    options : LoopOptions
+        Inputs, method, limits, noise, divergence handling.
+
+    Returns
+    -------
+    LoopResult
+        One row per sample.
+
+    Raises
+    ------
+    SimulationDivergedError
+        When a state becomes non-finite or exceeds ``options.divergence_limit`` (unless
+        ``on_divergence="flag"``).
+    """
+    lin = as_linear_plant(plant)
+    kernel = as_controller_kernel(controller)
+    ts = float(kernel.sample_period)
+    n_samples = n_samples_of(duration, ts)
+    substeps = int(options.substeps)
+    h = ts / substeps
+    ctrl = lin.input_index(options.control_input)
+    meas = lin.output_index(options.measurement_output)
+    times: FloatArray = np.arange(n_samples, dtype=np.float64) * ts
+    plant_times: FloatArray = np.arange(n_samples * substeps, dtype=np.float64) * h
+    reference = _per_sample(options.reference, times, "reference")
+    feedforward = _per_sample(options.feedforward, times, "feedforward")
+    dist = _disturbance(options.disturbance, plant_times, lin.n_inputs)
+    if options.measurement_noise > 0:
+        noise = np.random.default_rng(options.seed).normal(0.0, options.measurement_noise,
+                                                           n_samples)
+    else:
+        noise = np.zeros(n_samples)
+    x = np.zeros(lin.n_states)
+    if options.x0 is not None:
+        x0 = np.asarray(options.x0, dtype=np.float64).ravel()
+        if x0.shape != (lin.n_states,) or not np.all(np.isfinite(x0)):
+            raise ParameterError("x0", options.x0, f"{lin.n_states} finite numbers")
+        x[:] = x0
+    method = METHODS[options.method]
+    if method == 0:
+        ad, bd = zoh_discretize(lin.a, lin.b, h)
+    else:
+        ad, bd = np.zeros((0, 0)), np.zeros((0, 0))
+    enable_index = int(math.ceil(options.enable_time / ts - 1e-9)) if options.enable_time > 0 else 0
+    out_y = np.zeros((n_samples, lin.n_outputs))
+    out_meas = np.zeros(n_samples)
+    out_u = np.zeros(n_samples)
+    out_flags = np.zeros(n_samples)
+    out_x = np.zeros((n_samples if options.record_states else 1, lin.n_states))
+    cstate = np.array(kernel.initial_state, dtype=np.float64, copy=True)
+    cparams = np.ascontiguousarray(kernel.params, dtype=np.float64)
+    run: Any = _loop_kernel
+    step: Any = kernel.step
+    if not (options.compiled and HAVE_NUMBA):
+        run = python_function(_loop_kernel)
+        step = python_function(kernel.step)
+    bad_step, bad_state = run(
+        step, cparams, cstate, lin.a, lin.b, lin.c, lin.d, ad, bd, method, h, substeps, x, ctrl,
+        meas, reference, feedforward, noise, dist, float(options.actuator_limits[0]),
+        float(options.actuator_limits[1]), enable_index, float(options.line_speed), ts,
+        float(options.divergence_limit), out_y, out_meas, out_u, out_flags, out_x,
+        bool(options.record_states))
+    diverged_time: float | None = None
+    element: str | None = None
+    end = n_samples
+    if bad_step >= 0:
+        diverged_time = float((bad_step + 1) * h)  # end of the plant step that diverged
+        element = f"plant state {lin.state_names[bad_state]}"
+        if options.on_divergence == "raise":
+            raise SimulationDivergedError(
+                f"state left |x| <= {options.divergence_limit:g} (or became NaN)",
+                time=diverged_time, element=element)
+        end = bad_step // substeps + 1
+    return LoopResult(
+        time=times[:end], outputs=out_y[:end], measurement=out_meas[:end], command=out_u[:end],
+        flags=out_flags[:end].astype(np.int64),
+        states=out_x[:end] if options.record_states else None,
+        output_names=lin.output_names, state_names=lin.state_names,
+        diverged_time=diverged_time, diverged_element=element,
+        extra={"sample_period": ts, "plant_step": h, "method": options.method},
+    )
