@@ -18,6 +18,7 @@ from webtension.errors import WebtensionError
 #: Command modules, in the order their commands appear in ``webtension --help``.
 COMMAND_MODULES = [
     "webtension.cli.analyze",
+    "webtension.cli.fft",
 ]
 
 app = typer.Typer(

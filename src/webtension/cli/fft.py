@@ -1,0 +1,137 @@
+"""``webtension fft``: spectrum, fundamental, harmonics and reduction of measured tension logs."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Annotated, Any
+
+import numpy as np
+import typer
+
+from webtension.errors import ParameterError
+
+
+def _signal(path: Path, column: str, fs: float | None, time_column: str | None) -> Any:
+    from webtension.io.logs import read_log, uniform_signal
+
+    return uniform_signal(read_log(path), column, fs=fs, time_column=time_column)
+
+
+def fft_command(
+    log: Annotated[Path, typer.Argument(help="CSV log (comma/semicolon/tab, decimal commas).")],
+    column: Annotated[str, typer.Option("--column", help="Column to analyse, by name.")],
+    fs: Annotated[float | None, typer.Option("--fs", help="Sample rate, Hz.")] = None,
+    time_column: Annotated[str | None, typer.Option(
+        "--time-column", help="Column of time stamps, s (non-uniform ones are resampled).")] = None,
+    compare: Annotated[Path | None, typer.Option(
+        "--compare", help="Second log (with the dancer): reduction relative to LOG.")] = None,
+    switch_on: Annotated[float | None, typer.Option(
+        "--switch-on", help="Time the dancer is switched on, s: after vs before.")] = None,
+    settle: Annotated[float, typer.Option(
+        "--settle", help="Seconds after --switch-on left out (transient).")] = 0.0,
+    harmonics: Annotated[int, typer.Option("--harmonics", help="Harmonics reported.")] = 5,
+    fundamental: Annotated[float | None, typer.Option(
+        "--fundamental", help="Known fundamental, Hz (refined within one bin).")] = None,
+    fmin: Annotated[float | None, typer.Option("--fmin", help="Search band low end, Hz.")] = None,
+    fmax: Annotated[float | None, typer.Option("--fmax", help="Search band high end, Hz.")] = None,
+    plot: Annotated[Path | None, typer.Option("--plot", help="Save a spectrum plot.")] = None,
+    as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
+) -> None:
+    """Fundamental and harmonics (peak amplitudes in the column's unit) of a tension log."""
+    from webtension.analysis import spectrum as sp
+
+    if (fs is None) == (time_column is None):
+        raise ParameterError("--fs/--time-column", None, "exactly one of --fs or --time-column")
+    if compare is not None and switch_on is not None:
+        raise ParameterError("--compare/--switch-on", None, "at most one of them")
+    if harmonics < 1:
+        raise ParameterError("--harmonics", harmonics, ">= 1")
+    signal = _signal(log, column, fs, time_column)
+    values = signal.values
+    before = values
+    notes = list(signal.notes)
+    if switch_on is not None:
+        t = signal.t0 + np.arange(values.size) / signal.fs
+        before = values[t < switch_on]
+        if before.size < sp.MIN_SAMPLES:
+            raise ParameterError("--switch-on", switch_on,
+                                 f"a time after at least {sp.MIN_SAMPLES} samples "
+                                 f"(log spans {t[0]:g} to {t[-1]:g} s)")
+    result = sp.analyze(before, signal.fs, n_harmonics=harmonics, fundamental_hz=fundamental,
+                        fmin=fmin, fmax=fmax)
+    out: dict[str, Any] = {
+        "fundamental_hz": result.fundamental_hz,
+        "harmonics": [h.as_dict() for h in result.harmonics],
+        "unit": signal.unit,
+        "fs_hz": signal.fs,
+        "samples": int(before.size),
+        "mean": result.mean,
+        "resolution_hz": result.spectrum.resolution_hz,
+    }
+    after = None
+    fs_after = signal.fs
+    if compare is not None:
+        second = _signal(compare, column, fs, time_column)
+        notes.extend(f"{compare.name}: {n}" for n in second.notes)
+        after, fs_after = second.values, second.fs
+    elif switch_on is not None:
+        t = signal.t0 + np.arange(values.size) / signal.fs
+        after = values[t >= switch_on + settle]
+        if after.size < sp.MIN_SAMPLES:
+            raise ParameterError("--switch-on", switch_on,
+                                 f"a time leaving at least {sp.MIN_SAMPLES} samples after it "
+                                 f"and --settle (log ends at {t[-1]:g} s)")
+    if after is not None:
+        a_after = sp.amplitude_at(after, fs_after, result.fundamental_hz)
+        out["amplitude_before"] = result.fundamental_amplitude
+        out["amplitude_after"] = a_after
+        out["reduction_percent"] = 100.0 * (1.0 - a_after / result.fundamental_amplitude)
+    out["notes"] = notes
+    if plot is not None:
+        _plot(result, signal.unit, plot, None if after is None else
+              sp.amplitude_spectrum(after, fs_after))
+        out["plot"] = str(plot)
+    if as_json:
+        typer.echo(json.dumps(out, indent=2))
+        return
+    unit = f" {signal.unit}" if signal.unit else ""
+    typer.echo(f"fundamental {result.fundamental_hz:.5g} Hz "
+               f"({before.size} samples at {signal.fs:g} Hz)")
+    for h in result.harmonics:
+        typer.echo(f"  {h.order}x  {h.freq_hz:9.5g} Hz  amplitude {h.amplitude:.5g}{unit}")
+    if "reduction_percent" in out:
+        typer.echo(f"reduction at the fundamental: {out['reduction_percent']:.1f} % "
+                   f"({out['amplitude_before']:.4g} -> {out['amplitude_after']:.4g}{unit})")
+    for note in notes:
+        typer.echo(f"note: {note}")
+
+
+def _plot(result: Any, unit: str, path: Path, after: Any) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from webtension.io.atomic import save_figure_atomic
+
+    fig, ax = plt.subplots(figsize=(7, 3.5))
+    spec = result.spectrum
+    ax.plot(spec.freq_hz[1:], spec.amplitude[1:], lw=1, label="log" if after is None else "before")
+    if after is not None:
+        ax.plot(after.freq_hz[1:], after.amplitude[1:], lw=1, label="after")
+    for h in result.harmonics:
+        ax.plot([h.freq_hz], [h.amplitude], "v", color="k", ms=5)
+    ax.set_xlabel("frequency [Hz]")
+    ax.set_ylabel(f"amplitude [{unit or '1'}]")
+    ax.set_xlim(0, min(spec.fs / 2, 6 * result.harmonics[-1].freq_hz))
+    ax.legend()
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    save_figure_atomic(fig, path, dpi=120)
+    plt.close(fig)
+
+
+def register(app: typer.Typer) -> None:
+    """Add ``fft`` to the ``webtension`` app."""
+    app.command("fft")(fft_command)
