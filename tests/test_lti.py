@@ -253,3 +253,68 @@ def test_to_pandas_has_named_columns() -> None:
     frame = result.to_pandas()
     assert list(frame.columns[:2]) == ["T1", "T2"]
     assert frame.index.name == "time_s" and len(frame) == 10
+
+
+# --- batch of parameter sets (webtension.sim.batch) ---------------------------------------
+
+def _batch_case(n_sets: int) -> tuple[list, list]:
+    rng = np.random.default_rng(3)
+    plants, pis = [], []
+    for _ in range(n_sets):
+        g = rng.uniform(0.5, 2.0)
+        plants.append((A2 * rng.uniform(0.8, 1.2), B2 * np.array([[1.0, g], [1.0, g]]), C2, D2))
+        pis.append(PaperPI(kp=0.01, ki=0.05 * rng.uniform(0.5, 2.0), sample_period=0.01,
+                           output_limits=(-0.01, 0.01)))
+    return plants, pis
+
+
+@pytest.mark.parametrize("compiled", [True, False])
+def test_batch_equals_one_loop_per_set(compiled: bool) -> None:
+    from webtension.sim.batch import BatchOptions, simulate_batch
+
+    plants, pis = _batch_case(6)
+    dist = _sine(5.0, 0.74, 0, 2)
+    batch = simulate_batch(plants, pis, duration=6.0, options=BatchOptions(
+        control_input=1, measurement_output=1, reference=1.0, disturbance=dist, substeps=2,
+        settle_time=2.0, record_every=10, actuator_limits=(-0.008, 0.008), compiled=compiled))
+    assert batch.n_sets == 6 and batch.n_steps == 1200
+    for p in range(6):
+        one = simulate_loop(plants[p], pis[p], duration=6.0, options=LoopOptions(
+            control_input=1, measurement_output=1, reference=1.0, disturbance=dist, substeps=2,
+            actuator_limits=(-0.008, 0.008), record_states=True))
+        error = 1.0 - one.measurement[200:]
+        assert batch.rms_error[p] == pytest.approx(np.sqrt(np.mean(error**2)), rel=1e-12)
+        assert batch.peak_error[p] == pytest.approx(np.max(np.abs(error)), rel=1e-12)
+        np.testing.assert_allclose(batch.measurement[p], one.measurement[::10], rtol=0,
+                                   atol=1e-12)
+    assert np.all(np.isnan(batch.diverged_time))
+    np.testing.assert_allclose(batch.time, np.arange(60) * 0.1)
+
+
+def test_batch_reports_divergence_per_set() -> None:
+    from webtension.sim.batch import BatchOptions, simulate_batch
+
+    stable = ([[-1.0]], [[1.0]], [[1.0]], [[0.0]])
+    unstable = ([[2.0]], [[1.0]], [[1.0]], [[0.0]])
+    pi = PaperPI(kp=0.0, ki=0.0, sample_period=0.01)
+    out = simulate_batch([stable, unstable, stable], pi, duration=30.0,
+                         options=BatchOptions(feedforward=1.0, divergence_limit=1e4))
+    assert np.isnan(out.diverged_time[0]) and np.isnan(out.diverged_time[2])
+    # x(t) = (e^{2t} - 1)/2 crosses 1e4 at t = ln(2e4 + 1)/2
+    assert out.diverged_time[1] == pytest.approx(math.log(2e4 + 1) / 2, abs=0.011)
+    assert out.final_state[0, 0] == pytest.approx(1.0, abs=1e-9)
+
+
+def test_batch_rejects_mixed_laws_and_shapes() -> None:
+    from webtension.sim.batch import BatchOptions, simulate_batch
+
+    kernel = ControllerKernel(step=_nan_after_half_second_step, params=np.zeros(5),
+                              initial_state=np.zeros(3), sample_period=0.01)
+    pi = PaperPI(kp=0.0, ki=0.0, sample_period=0.01)
+    plant = ([[-1.0]], [[1.0]], [[1.0]], [[0.0]])
+    with pytest.raises(ParameterError, match="controllers"):
+        simulate_batch([plant, plant], [pi, kernel], duration=1.0)
+    with pytest.raises(ParameterError, match="plants"):
+        simulate_batch([plant, PLANT2], pi, duration=1.0)
+    with pytest.raises(ParameterError, match="record_every"):
+        BatchOptions(record_every=-1)

@@ -1,0 +1,348 @@
+"""Many parameter sets of the same sampled-data LTI loop, advanced together in one kernel.
+
+Each set ``p`` has its own continuous plant ``(A_p, B_p, C_p, D_p)`` (same dimensions for all) and
+its own controller parameters (the same controller law, i.e. the same step function); all sets
+share the sample period, the reference and the disturbance inputs. The loop is the one of
+:func:`webtension.sim.lti.simulate_loop` with exact zero-order-hold plant steps; the sets are
+independent and run in parallel (``numba.prange``) when numba is available. Instead of full
+traces the kernel keeps, per set, the RMS and peak of the tension error after ``settle_time``, the
+final state, the time of divergence, and optionally the measurement every ``record_every`` samples.
+
+Examples
+--------
+Five first-order spans with different gains, each under the same integral controller:
+
+>>> from webtension.control.pi import PaperPI
+>>> plants = [([[-2.0]], [[g]], [[1.0]], [[0.0]]) for g in (1.0, 2.0, 3.0, 4.0, 5.0)]
+>>> out = simulate_batch(plants, PaperPI(kp=0.0, ki=1.0, sample_period=0.01), duration=20.0,
+...                      options=BatchOptions(reference=1.0, settle_time=15.0))
+>>> bool(np.all(out.peak_error < 1e-3)), out.n_sets
+(True, 5)
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from webtension._jit import HAVE_NUMBA, python_function
+from webtension.control.base import (
+    ENABLED,
+    FEEDFORWARD,
+    LINE_SPEED,
+    MEASUREMENT,
+    N_SIGNALS,
+    REFERENCE,
+    TIME,
+    ControllerKernel,
+)
+from webtension.errors import ParameterError
+from webtension.sim.lti import (
+    _disturbance,
+    _index,
+    as_controller_kernel,
+    as_linear_plant,
+    n_samples_of,
+    zoh_discretize,
+)
+
+__all__ = ["BatchOptions", "BatchResult", "simulate_batch", "stack_plants"]
+
+FloatArray = NDArray[np.float64]
+
+if HAVE_NUMBA:  # pragma: no cover - depends on the environment
+    import numba
+
+    _prange: Any = numba.prange
+
+    def _parallel_njit(func: Callable[..., Any]) -> Any:
+        return numba.njit(parallel=True, cache=True, fastmath=False)(func)
+else:  # pragma: no cover
+    _prange = range
+
+    def _parallel_njit(func: Callable[..., Any]) -> Any:
+        return func
+
+
+@dataclass(frozen=True)
+class BatchOptions:
+    """Options of :func:`simulate_batch` (keyword-only; SI units).
+
+    Parameters
+    ----------
+    control_input : int or str
+        Plant input driven by the held, clipped controller command.
+    measurement_output : int or str
+        Plant output the controller measures.
+    substeps : int
+        Exact-ZOH plant steps per controller sample.
+    reference : float
+        Reference (same for every set).
+    feedforward : float
+        Feedforward passed to every controller.
+    disturbance : array or callable, optional
+        Plant inputs shared by all sets, shape (n_plant_steps, n_inputs), or a function of the
+        plant-step start times returning that array.
+    actuator_limits : (float, float)
+        The applied command is clipped to this range.
+    settle_time : float
+        Error statistics use the samples at or after this time, s.
+    record_every : int
+        Keep the measurement every this many samples (0: keep no trace).
+    divergence_limit : float
+        A set whose state leaves ``|x| <= divergence_limit`` (or becomes NaN) is stopped.
+    compiled : bool
+        Run the numba kernel; ``False`` runs the same source as Python.
+    """
+
+    control_input: int | str = 0
+    measurement_output: int | str = 0
+    substeps: int = 1
+    reference: float = 0.0
+    feedforward: float = 0.0
+    disturbance: ArrayLike | Callable[[FloatArray], ArrayLike] | None = None
+    actuator_limits: tuple[float, float] = (-math.inf, math.inf)
+    settle_time: float = 0.0
+    record_every: int = 0
+    divergence_limit: float = 1e12
+    compiled: bool = True
+
+    def __post_init__(self) -> None:
+        if not (isinstance(self.substeps, int | np.integer) and self.substeps >= 1):
+            raise ParameterError("substeps", self.substeps, "an integer >= 1")
+        if not (isinstance(self.record_every, int | np.integer) and self.record_every >= 0):
+            raise ParameterError("record_every", self.record_every, "an integer >= 0")
+        if not self.actuator_limits[0] < self.actuator_limits[1]:
+            raise ParameterError("actuator_limits", self.actuator_limits,
+                                 "(low, high) with low < high")
+        if not (math.isfinite(self.reference) and math.isfinite(self.feedforward)):
+            raise ParameterError("reference", (self.reference, self.feedforward),
+                                 "finite reference and feedforward")
+        if not self.divergence_limit > 0:
+            raise ParameterError("divergence_limit", self.divergence_limit, "> 0")
+
+
+@dataclass(frozen=True)
+class BatchResult:
+    """Per-set summary of a batch run.
+
+    Parameters
+    ----------
+    rms_error : ndarray
+        RMS of ``reference - measurement`` over the samples after ``settle_time``, per set.
+    peak_error : ndarray
+        Largest ``|reference - measurement|`` over the same samples.
+    final_state : ndarray
+        Plant state at the end, shape (n_sets, n).
+    diverged_time : ndarray
+        Time the set diverged, s (NaN when it did not); its statistics stop there.
+    time : ndarray
+        Times of the recorded samples (empty when ``record_every = 0``).
+    measurement : ndarray
+        Recorded measurement, shape (n_sets, time.size).
+    n_steps : int
+        Plant steps per set (``n_sets * n_steps`` set-steps in all).
+    """
+
+    rms_error: FloatArray
+    peak_error: FloatArray
+    final_state: FloatArray
+    diverged_time: FloatArray
+    time: FloatArray
+    measurement: FloatArray
+    n_steps: int
+
+    @property
+    def n_sets(self) -> int:
+        """Number of parameter sets."""
+        return int(self.rms_error.size)
+
+
+def stack_plants(plants: Sequence[Any]) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    """Stack plants of equal dimensions into arrays (P, n, n), (P, n, m), (P, p, n), (P, p, m).
+
+    Parameters
+    ----------
+    plants : sequence
+        Continuous plants in any form :func:`webtension.sim.lti.as_linear_plant` accepts.
+
+    Returns
+    -------
+    a, b, c, d : ndarray
+        The stacked matrices.
+    """
+    if len(plants) == 0:
+        raise ParameterError("plants", "[]", "at least one plant")
+    lins = [as_linear_plant(p) for p in plants]
+    shapes = {(p.a.shape, p.b.shape, p.c.shape) for p in lins}
+    if len(shapes) != 1:
+        raise ParameterError("plants", f"{len(shapes)} different shapes", "equal dimensions")
+    return (np.stack([p.a for p in lins]), np.stack([p.b for p in lins]),
+            np.stack([p.c for p in lins]), np.stack([p.d for p in lins]))
+
+
+@_parallel_njit
+def _batch_kernel(step: Any, cparams: FloatArray, cstates: FloatArray, ad: FloatArray,
+                  bd: FloatArray, c: FloatArray, d: FloatArray, substeps: int, n_samples: int,
+                  ctrl: int, meas: int, reference: float, feedforward: float,
+                  dist: FloatArray, u_lo: float, u_hi: float, ts: float, settle_index: int,
+                  record_every: int, limit: float, x_out: FloatArray, rms: FloatArray,
+                  peak: FloatArray, diverged: NDArray[np.int64], rec: FloatArray) -> None:
+    n_sets = ad.shape[0]
+    n = ad.shape[1]
+    m = bd.shape[2]
+    for p in _prange(n_sets):
+        x = np.zeros(n)
+        xn = np.zeros(n)
+        u = np.zeros(m)
+        sig = np.zeros(N_SIGNALS)
+        state = cstates[p]
+        params = cparams[p]
+        command = 0.0
+        sum_sq = 0.0
+        worst = 0.0
+        count = 0
+        bad = -1
+        for k in range(n_samples):
+            j0 = k * substeps
+            for i in range(m):
+                u[i] = dist[j0, i]
+            u[ctrl] += command
+            y = 0.0
+            for i in range(n):
+                y += c[p, meas, i] * x[i]
+            for i in range(m):
+                y += d[p, meas, i] * u[i]
+            if record_every > 0 and k % record_every == 0:
+                rec[p, k // record_every] = y
+            error = reference - y
+            if k >= settle_index:
+                sum_sq += error * error
+                if abs(error) > worst:
+                    worst = abs(error)
+                count += 1
+            sig[MEASUREMENT] = y
+            sig[REFERENCE] = reference
+            sig[FEEDFORWARD] = feedforward
+            sig[LINE_SPEED] = 0.0
+            sig[TIME] = k * ts
+            sig[ENABLED] = 1.0
+            command = min(max(step(state, params, sig), u_lo), u_hi)
+            for s in range(substeps):
+                j = j0 + s
+                for i in range(m):
+                    u[i] = dist[j, i]
+                u[ctrl] += command
+                for i in range(n):
+                    acc = 0.0
+                    for q in range(n):
+                        acc += ad[p, i, q] * x[q]
+                    for q in range(m):
+                        acc += bd[p, i, q] * u[q]
+                    xn[i] = acc
+                for i in range(n):
+                    if not (abs(xn[i]) <= limit):
+                        bad = j
+                    x[i] = xn[i]
+                if bad >= 0:
+                    break
+            if bad >= 0:
+                break
+        for i in range(n):
+            x_out[p, i] = x[i]
+        rms[p] = math.sqrt(sum_sq / count) if count > 0 else math.nan
+        peak[p] = worst if count > 0 else math.nan
+        diverged[p] = bad
+
+
+def _controller_arrays(controllers: Any, n_sets: int) -> tuple[Any, FloatArray, FloatArray, float]:
+    if isinstance(controllers, Sequence) and not isinstance(controllers, ControllerKernel):
+        kernels = [as_controller_kernel(c) for c in controllers]
+        if len(kernels) != n_sets:
+            raise ParameterError("controllers", f"{len(kernels)} controllers",
+                                 f"one controller, or one per set ({n_sets})")
+    else:
+        kernels = [as_controller_kernel(controllers)] * n_sets
+    first = kernels[0]
+    if any(python_function(k.step) is not python_function(first.step) for k in kernels):
+        raise ParameterError("controllers", "different control laws",
+                             "the same step function for every set")
+    if any(k.sample_period != first.sample_period or k.params.shape != first.params.shape
+           for k in kernels):
+        raise ParameterError("controllers", "different sample periods or parameter shapes",
+                             "equal sample periods and parameter shapes")
+    params = np.ascontiguousarray(np.stack([k.params for k in kernels]), dtype=np.float64)
+    states = np.ascontiguousarray(np.stack([k.initial_state for k in kernels]),
+                                  dtype=np.float64)
+    return first.step, params, states, float(first.sample_period)
+
+
+def simulate_batch(plants: Any, controllers: Any, *, duration: float,
+                   options: BatchOptions = BatchOptions()) -> BatchResult:
+    """Run the same sampled-data loop for many parameter sets at once.
+
+    Parameters
+    ----------
+    plants : sequence of plants, or tuple (A, B, C, D) of stacked arrays
+        One continuous plant per set (any form ``as_linear_plant`` accepts), or stacked
+        matrices of shapes (P, n, n), (P, n, m), (P, p, n), (P, p, m).
+    controllers : controller, or sequence of controllers
+        One controller for all sets, or one per set (same law, e.g. PaperPI with different
+        gains).
+    duration : float
+        Simulated time, s.
+    options : BatchOptions
+        Inputs, limits, statistics and recording.
+
+    Returns
+    -------
+    BatchResult
+        Per-set error statistics, final states and divergence times.
+    """
+    if isinstance(plants, tuple) and len(plants) == 4 and np.ndim(plants[0]) == 3:
+        a, b, c, d = (np.ascontiguousarray(np.asarray(m, dtype=np.float64)) for m in plants)
+    else:
+        a, b, c, d = stack_plants(list(plants))
+    n_sets, n, _ = a.shape
+    m = b.shape[2]
+    names_in = tuple(f"u{i}" for i in range(m))
+    names_out = tuple(f"y{i}" for i in range(c.shape[1]))
+    ctrl = _index(options.control_input, names_in, "control_input")
+    meas = _index(options.measurement_output, names_out, "measurement_output")
+    step, cparams, cstates, ts = _controller_arrays(controllers, n_sets)
+    n_samples = n_samples_of(duration, ts)
+    substeps = int(options.substeps)
+    h = ts / substeps
+    plant_times: FloatArray = np.arange(n_samples * substeps, dtype=np.float64) * h
+    dist = _disturbance(options.disturbance, plant_times, m)
+    ad = np.empty_like(a)
+    bd = np.empty_like(b)
+    for p in range(n_sets):
+        ad[p], bd[p] = zoh_discretize(a[p], b[p], h)
+    settle_index = int(math.ceil(options.settle_time / ts - 1e-9)) if options.settle_time > 0 else 0
+    every = int(options.record_every)
+    n_rec = (n_samples + every - 1) // every if every > 0 else 0
+    rec = np.zeros((n_sets, n_rec))
+    x_out = np.zeros((n_sets, n))
+    rms = np.zeros(n_sets)
+    peak = np.zeros(n_sets)
+    diverged = np.full(n_sets, -1, dtype=np.int64)
+    run: Any = _batch_kernel
+    if not (options.compiled and HAVE_NUMBA):
+        run = python_function(_batch_kernel)
+        step = python_function(step)
+    run(step, cparams, cstates, ad, bd, c, d, substeps, n_samples, ctrl, meas,
+        float(options.reference), float(options.feedforward), dist,
+        float(options.actuator_limits[0]), float(options.actuator_limits[1]), ts, settle_index,
+        every, float(options.divergence_limit), x_out, rms, peak, diverged, rec)
+    diverged_time = np.where(diverged >= 0, (diverged + 1) * h, np.nan)
+    times: FloatArray = (np.arange(n_rec, dtype=np.float64) * every * ts if every > 0
+                         else np.zeros(0))
+    return BatchResult(rms_error=rms, peak_error=peak, final_state=x_out,
+                       diverged_time=diverged_time, time=times, measurement=rec,
+                       n_steps=n_samples * substeps)
