@@ -84,10 +84,17 @@ def pi_transfer_function(kp: float, ki: float, sample_period: float) -> control.
     Eq. (24) sums the error up to and including the current sample, so the integral term is
     ``Ki T_s E(z)/(1 − z⁻¹)``.
 
+    Parameters
+    ----------
+    kp, ki : float
+        Proportional and integral gains of eq. (24).
+    sample_period : float
+        T_s, s.
+
     Examples
     --------
     >>> c = pi_transfer_function(2.0, 10.0, 0.01)
-    >>> [round(x, 6) for x in c.num[0][0]], [round(x, 6) for x in c.den[0][0]]
+    >>> [round(float(x), 6) for x in c.num[0][0]], [round(float(x), 6) for x in c.den[0][0]]
     ([2.1, -2.0], [1.0, -1.0])
     """
     ts = _sample_period(sample_period)
@@ -101,6 +108,15 @@ def imc_transfer_function(kp: float, kimc: float, frequency_hz: float,
 
     ``ϖ = 2π·frequency_hz``; the denominator vanishes at ``z = exp(±jϖT_s)``, so the loop has
     infinite gain (and ``S = 0``) at the disturbance frequency.
+
+    Parameters
+    ----------
+    kp, kimc : float
+        Proportional gain and internal-model gain K_imc of eq. (26).
+    frequency_hz : float
+        ϖ/2π, Hz (below the Nyquist frequency).
+    sample_period : float
+        T_s, s.
 
     Examples
     --------
@@ -136,6 +152,16 @@ def controller_tf(controller: Any) -> control.TransferFunction:
 
     Output limits and anti-windup are not part of the linear part (they act only when the
     output saturates).
+
+    Parameters
+    ----------
+    controller : object
+        The controller or its transfer function.
+
+    Returns
+    -------
+    control.TransferFunction
+        Discrete, with ``dt`` equal to the controller's sample period.
 
     Raises
     ------
@@ -190,7 +216,7 @@ class ActuatorLag:
     Examples
     --------
     >>> lag = ActuatorLag(bandwidth_hz=7.0)
-    >>> round(abs(lag.transfer_function()(2j * np.pi * 7.0)), 4)  # -3 dB at the bandwidth
+    >>> round(float(abs(lag.transfer_function()(2j * np.pi * 7.0))), 4)  # -3 dB at the bandwidth
     0.7071
     """
 
@@ -302,7 +328,18 @@ def loop_frequency_response(system: LTI, freq_hz: ArrayLike) -> ComplexArray:
     """``G(exp(jωT_s))`` (discrete) or ``G(jω)`` (continuous) at ``freq_hz``, vectorised.
 
     Poles exactly on the evaluation point give ``inf`` (e.g. the IMC's internal model).
-    """
+
+    Parameters
+    ----------
+    system : control.TransferFunction or control.StateSpace
+        SISO system, continuous or discrete.
+    freq_hz : array_like
+        Frequencies, Hz.
+
+    Returns
+    -------
+    ndarray of complex
+        """
     f = np.atleast_1d(np.asarray(freq_hz, dtype=float))
     w = 2.0 * math.pi * f
     if isinstance(system, control.TransferFunction):
@@ -341,6 +378,17 @@ def closed_loop_poles(controller: LTI, plant_d: control.StateSpace) -> ComplexAr
 
     Formed from the state-space matrices directly (``u = C_c x_c + D_c e``,
     ``e = −y``), which stays accurate for high-order controllers and stiff plants.
+
+    Parameters
+    ----------
+    controller : control.TransferFunction or control.StateSpace
+        Discrete controller.
+    plant_d : control.StateSpace
+        Discrete plant with the same ``dt``.
+
+    Returns
+    -------
+    ndarray of complex
     """
     ctrl = _as_ss(controller, "controller")
     ap, bp, cp, dp = (np.asarray(m, dtype=float) for m in (plant_d.A, plant_d.B, plant_d.C,
@@ -376,6 +424,11 @@ def closed_loop_poles(controller: LTI, plant_d: control.StateSpace) -> ComplexAr
 
 def reduction_percent(sensitivity: ArrayLike) -> FloatArray:
     """Disturbance reduction ``100 (1 − |S|)`` %, negative where the loop amplifies.
+
+    Parameters
+    ----------
+    sensitivity : array_like
+        ``|S|`` values.
 
     >>> reduction_percent([0.25, 1.0, 1.5]).tolist()
     [75.0, 0.0, -50.0]
@@ -415,6 +468,8 @@ class LoopAnalysis:
         T_s, s.
     plant : str
         Where the plant came from (free text, for reports).
+    grid_hz, grid_sensitivity : ndarray
+        The dense grid (Hz) and ``|S|`` on it (for ``M_s`` and the plot).
     """
 
     freq_hz: FloatArray
@@ -502,7 +557,7 @@ def analyze_loop(controller: Any, plant: LTI, *, freq_hz: Sequence[float] | Arra
 
     Parameters
     ----------
-    controller
+    controller : object
         Anything :func:`controller_tf` accepts (its sample period sets T_s).
     plant : control.TransferFunction or control.StateSpace
         Continuous SISO plant from the controller's command to the measured tension.
