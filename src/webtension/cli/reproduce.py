@@ -1,0 +1,119 @@
+"""``webtension reproduce``: re-run the paper's experiments and write the report.
+
+Writes ``report.html`` (self-contained), the figures' PNGs and CSV data and ``summary.json``
+into ``--out`` (default ``./webtension-report``), shows progress on stderr and prints the
+summary table. With ``--json`` the summary is printed on stdout as one JSON object (the table
+then goes to stderr, so stdout stays valid JSON).
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+import typer
+from rich.console import Console
+from rich.table import Table
+
+from webtension.errors import ParameterError
+
+__all__ = ["register", "reproduce_command", "summary_table"]
+
+
+def _fmt(value: Any) -> str:
+    if value is None:
+        return "—"
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    if isinstance(value, float):
+        return f"{value:.3g}"
+    return str(value)
+
+
+def summary_table(summary: dict[str, Any]) -> list[Table]:
+    """The rich tables printed at the end: comparisons, then conclusions.
+
+    Parameters
+    ----------
+    summary : dict
+        A ``summary.json`` object.
+
+    Returns
+    -------
+    list of rich.table.Table
+    """
+    table = Table(title="The paper's numbers beside the simulated ones", show_lines=False)
+    for column in ("experiment", "quantity", "paper", "simulated", "unit", "agrees", "model"):
+        table.add_column(column, overflow="fold")
+    for row in summary["comparisons"]:
+        if row["paper"] is None:
+            continue  # Fig. 15 bars: not legible in the paper; in summary.json and the report
+        style = {True: "green", False: "red"}.get(row["agrees"], "")
+        table.add_row(*(_fmt(row[k]) for k in ("experiment", "quantity", "paper", "simulated",
+                                               "unit", "agrees", "model")), style=style)
+    verdicts = Table(title="The paper's conclusions", show_lines=True)
+    verdicts.add_column("conclusion", overflow="fold", ratio=2)
+    verdicts.add_column("holds")
+    verdicts.add_column("evidence", overflow="fold", ratio=3)
+    for row in summary["conclusions"]:
+        verdicts.add_row(row["conclusion"], _fmt(row["holds"]), row["evidence"],
+                         style="green" if row["holds"] else "red")
+    return [table, verdicts]
+
+
+def reproduce_command(
+    out: Path = typer.Option(Path("webtension-report"), "--out",
+                             help="Output directory (report.html, PNGs, CSVs, summary.json)."),
+    as_json: bool = typer.Option(False, "--json", help="Also print summary.json on stdout."),
+    seed: int = typer.Option(0, "--seed", help="Master random seed (same seed, same data)."),
+    quick: bool = typer.Option(False, "--quick",
+                               help="Short runs and coarse grids (tests); less accurate."),
+) -> None:
+    """Re-run the paper's experiments in simulation and write a report beside the paper."""
+    from rich.progress import BarColumn, Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
+
+    from webtension.experiments.reproduce import EXPERIMENTS, reproduce
+
+    if seed < 0:
+        raise ParameterError("--seed", seed, "an integer >= 0")
+    if out.exists() and not out.is_dir():
+        raise ParameterError("--out", str(out), "a directory (it is an existing file)")
+    err = Console(stderr=True)
+    with Progress(SpinnerColumn(), TextColumn("{task.description}"), BarColumn(),
+                  TextColumn("{task.completed}/{task.total}"), TimeElapsedColumn(),
+                  console=err, transient=False) as bar:
+        task = bar.add_task("reproduce", total=len(EXPERIMENTS) + 1)
+        stages = [title for _, title in EXPERIMENTS] + ["Conclusions"]
+        current = {"stage": ""}
+
+        def progress(message: str) -> None:
+            if message in stages:
+                current["stage"] = message
+                bar.update(task, completed=stages.index(message), description=message)
+            else:
+                bar.update(task, description=f"{current['stage']} · {message}")
+
+        outcome = reproduce(out, seed=seed, quick=quick, progress=progress)
+        bar.update(task, completed=len(EXPERIMENTS) + 1, description="done")
+    console = err if as_json else Console()
+    for table in summary_table(outcome.summary):
+        console.print(table)
+    for item in outcome.summary["missing"]:
+        console.print(f"[yellow]missing:[/yellow] {item}")
+    console.print(f"report: {out / 'report.html'}  ({len(outcome.files)} files, "
+                  f"{outcome.elapsed_s:.1f} s)")
+    if as_json:
+        sys.stdout.write(json.dumps(outcome.summary, indent=2, allow_nan=False) + "\n")
+
+
+def register(app: typer.Typer) -> None:
+    """Add ``reproduce`` to the ``webtension`` command.
+
+    Parameters
+    ----------
+    app : typer.Typer
+        The main application.
+    """
+    app.command("reproduce")(reproduce_command)

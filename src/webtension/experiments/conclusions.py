@@ -1,0 +1,152 @@
+"""The paper's five conclusions, each decided from the numbers the experiments computed.
+
+Every experiment publishes named numbers in ``ExperimentResult.metrics``; here they are read as
+``"<experiment key>.<name>"``. A conclusion holds only when the numbers it needs were computed
+*and* they support it; when a number is missing (a piece of the project that has not landed, or
+a failed run) the conclusion is reported as not holding, and the evidence says what is missing.
+
+Examples
+--------
+>>> from webtension.experiments.results import ExperimentResult
+>>> endless = ExperimentResult("endless", "Endless", metrics={
+...     "passive_56": 28.0, "passive_200": 2.0, "active_56": 75.0, "active_200": 30.0})
+>>> maps = ExperimentResult("frequency_maps", "Maps", metrics={"r_min_above_resonance": 0.97})
+>>> verdict = evaluate_conclusions([endless, maps])[0]
+>>> verdict.holds, verdict.key
+(True, 'passive-low-frequency')
+>>> evaluate_conclusions([])[0].holds  # nothing computed: not supported
+False
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+
+from webtension.experiments.definitions import CONCLUSIONS, PaperConclusion
+from webtension.experiments.results import ExperimentResult, Verdict
+
+__all__ = ["evaluate_conclusions", "gather_metrics"]
+
+Metrics = dict[str, float]
+
+
+def gather_metrics(results: Sequence[ExperimentResult]) -> Metrics:
+    """All experiments' metrics in one mapping, keyed ``"<experiment>.<name>"``.
+
+    Parameters
+    ----------
+    results : sequence of ExperimentResult
+        The experiments' results.
+
+    Returns
+    -------
+    dict
+        Only finite values are kept.
+    """
+    merged: Metrics = {}
+    for result in results:
+        for name, value in result.metrics.items():
+            if value is not None and math.isfinite(value):
+                merged[f"{result.key}.{name}"] = float(value)
+    return merged
+
+
+class _Missing(Exception):
+    pass
+
+
+def _get(metrics: Metrics, key: str) -> float:
+    if key not in metrics:
+        raise _Missing(key)
+    return metrics[key]
+
+
+def _passive(m: Metrics) -> tuple[bool, str]:
+    p56, p200 = _get(m, "endless.passive_56"), _get(m, "endless.passive_200")
+    r_high = _get(m, "frequency_maps.r_min_above_resonance")
+    holds = p56 - p200 >= 10.0 and p200 < 10.0 and r_high >= 0.9
+    return holds, (f"simulated passive reduction {p56:.1f} % at 0.74 Hz vs {p200:.1f} % at "
+                   f"2.7 Hz; smallest r(ω) of the dancer at and above its resonance "
+                   f"{r_high:.2f} (>= 0.9 means no attenuation there)")
+
+
+def _active(m: Metrics) -> tuple[bool, str]:
+    a200, p200 = _get(m, "endless.active_200"), _get(m, "endless.passive_200")
+    fife_min = _get(m, "fig15.min_reduction")
+    advanced = _get(m, "fife.best_advanced_minus_pi")
+    holds = a200 > p200 + 5.0 and fife_min > 0.0 and advanced > 5.0
+    return holds, (f"at 2.7 Hz the active dancer reduces {a200:.1f} % vs passive {p200:.1f} %; "
+                   f"on the Fife line every controller reduces every Fig. 15 frequency "
+                   f"(smallest {fife_min:.1f} %) when this is > 0; the best advanced "
+                   f"controller (IMC/STC) beats PI by {advanced:.1f} points at best")
+
+
+def _span(m: Metrics) -> tuple[bool, str]:
+    paper_loss = _get(m, "frequency_maps.paper_loss_past_2")
+    physical_loss = _get(m, "frequency_maps.first_principles_loss_past_2")
+    holds = physical_loss > 0.5
+    return holds, (
+        f"attenuation lost past L2/L1 = 2 (1 = all of it, or no stabilising gain): paper's "
+        f"linear model {paper_loss:.2f}, first-principles model {physical_loss:.2f}. The "
+        "verdict follows the first-principles model (conservation of mass in a span of varying "
+        "length), which does not have the paper's X terms"
+        + ("; the two disagree" if (paper_loss > 0.5) != (physical_loss > 0.5) else ""))
+
+
+def _bandwidth(m: Metrics) -> tuple[bool, str]:
+    low = _get(m, "beyond.bandwidth_low_reduction")
+    high = _get(m, "beyond.bandwidth_high_reduction")
+    monotone = _get(m, "beyond.bandwidth_monotone")
+    holds = high - low > 10.0 and monotone > 0.5
+    return holds, (f"active reduction at a fixed disturbance frequency: {low:.1f} % with the "
+                   f"slowest actuator, {high:.1f} % with the fastest"
+                   f" ({'monotone' if monotone > 0.5 else 'not monotone'} in between); "
+                   "cost is outside the simulation")
+
+
+def _load_cell(m: Metrics) -> tuple[bool, str]:
+    bw = _get(m, "beyond.loadcell_bandwidth_effect")
+    placement = m.get("beyond.loadcell_placement_effect")
+    effect = max(bw, placement if placement is not None else -math.inf)
+    where = ("" if placement is None
+             else f", between placements {placement:.1f} points")
+    return effect > 5.0, (f"largest change of the reduction between load-cell bandwidths "
+                          f"{bw:.1f} points{where}")
+
+
+_RULES: dict[str, Callable[[Metrics], tuple[bool, str]]] = {
+    "passive-low-frequency": _passive,
+    "active-wider-band": _active,
+    "span-constraint": _span,
+    "actuator-bandwidth": _bandwidth,
+    "load-cell": _load_cell,
+}
+
+
+def _verdict(conclusion: PaperConclusion, metrics: Metrics) -> Verdict:
+    try:
+        holds, evidence = _RULES[conclusion.key](metrics)
+    except _Missing as exc:
+        return Verdict(conclusion.text, False,
+                       f"not supported: the number '{exc.args[0]}' could not be computed in "
+                       f"this run (see 'missing'). Test: {conclusion.test}.", conclusion.key)
+    return Verdict(conclusion.text, bool(holds), f"{evidence}. Test: {conclusion.test}.",
+                   conclusion.key)
+
+
+def evaluate_conclusions(results: Sequence[ExperimentResult]) -> list[Verdict]:
+    """Decide each of the paper's conclusions from the experiments' metrics.
+
+    Parameters
+    ----------
+    results : sequence of ExperimentResult
+        The experiments' results.
+
+    Returns
+    -------
+    list of Verdict
+        One per conclusion, in the paper's order.
+    """
+    metrics = gather_metrics(results)
+    return [_verdict(conclusion, metrics) for conclusion in CONCLUSIONS]

@@ -1,0 +1,272 @@
+"""Re-run the paper's study and write the report: ``webtension reproduce``.
+
+:func:`reproduce` runs every experiment of :data:`EXPERIMENTS` in order, each with its own
+random stream derived from one seed, decides the paper's conclusions from the computed numbers
+(:mod:`webtension.experiments.conclusions`) and writes into the output directory
+
+- ``report.html``: one self-contained page (figures embedded, works offline);
+- ``<figure>.png`` and ``<figure>.csv``: every figure and the data behind it;
+- ``<table>.csv``: every extra table;
+- ``summary.json``: ``comparisons`` (``experiment``, ``quantity``, ``paper``, ``simulated``,
+  ``unit``, ...) and ``conclusions`` (``conclusion``, ``holds``, ``evidence``), plus the
+  assumptions, calibrations and the pieces that could not be run.
+
+An experiment whose building blocks are missing, or that fails, does not stop the run: the
+report says what is missing and which numbers could not be simulated (``simulated: null``);
+nothing is invented to fill the gap.
+"""
+
+from __future__ import annotations
+
+import importlib
+import platform
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+import webtension
+from webtension.experiments.conclusions import evaluate_conclusions
+from webtension.experiments.context import MissingPiece, RunContext
+from webtension.experiments.definitions import PAPER
+from webtension.experiments.results import Comparison, ExperimentResult, Verdict
+from webtension.report.files import atomic_write_bytes, atomic_write_text, write_csv, write_json
+from webtension.report.html import Figure, ReportPage, Section, Table, build_html
+
+__all__ = [
+    "EXPERIMENTS",
+    "ReproduceOutcome",
+    "build_summary",
+    "comparison_frame",
+    "reproduce",
+    "run_experiments",
+]
+
+#: (module, title) of each experiment, in report order. Each module has ``run(ctx)``.
+EXPERIMENTS: tuple[tuple[str, str], ...] = (
+    ("webtension.experiments.calibration", "Calibration of the parameters the paper does not give"),
+    ("webtension.experiments.frequency_maps", "Passive dancer r(ω) and the L2/L1 constraint"),
+    ("webtension.experiments.endless", "Endless platform (OSU): Figs. 11 and 12"),
+    ("webtension.experiments.fife", "Fife line: Figs. 13 and 14"),
+    ("webtension.experiments.fig15", "Fife line: Fig. 15 sweep"),
+    ("webtension.experiments.beyond", "Beyond the paper"),
+)
+
+
+@dataclass
+class ReproduceOutcome:
+    """What :func:`reproduce` produced.
+
+    Parameters
+    ----------
+    summary : dict
+        The content of ``summary.json``.
+    results : list of ExperimentResult
+        Every experiment's result.
+    verdicts : list of Verdict
+        The paper's conclusions, decided.
+    files : list of pathlib.Path
+        Every file written.
+    elapsed_s : float
+        Wall-clock time of the run, s.
+    """
+
+    summary: dict[str, Any]
+    results: list[ExperimentResult]
+    verdicts: list[Verdict]
+    files: list[Path] = field(default_factory=list)
+    elapsed_s: float = 0.0
+
+
+def _run_one(module_name: str, title: str, ctx: RunContext,
+             results: dict[str, ExperimentResult]) -> ExperimentResult:
+    key = module_name.rsplit(".", 1)[-1]
+    try:
+        module = importlib.import_module(module_name)
+        run: Callable[..., ExperimentResult] = module.run
+        result = run(ctx, results)
+    except MissingPiece as exc:
+        result = ExperimentResult(key=key, title=title, missing=[str(exc)])
+    except Exception as exc:  # noqa: BLE001 - one failing experiment must not hide the others
+        result = ExperimentResult(
+            key=key, title=title,
+            missing=[f"{title}: the experiment failed with {type(exc).__name__}: {exc}; "
+                     "its numbers are not in this report"])
+    return result
+
+
+def run_experiments(ctx: RunContext, *, on_done: Callable[[str], None] | None = None
+                    ) -> list[ExperimentResult]:
+    """Run every experiment of :data:`EXPERIMENTS`.
+
+    Parameters
+    ----------
+    ctx : RunContext
+        Seed and run size.
+    on_done : callable, optional
+        Called with each experiment's title when it finishes.
+
+    Returns
+    -------
+    list of ExperimentResult
+        In report order; later experiments may read earlier ones' metrics (the calibration).
+    """
+    done: dict[str, ExperimentResult] = {}
+    for module_name, title in EXPERIMENTS:
+        ctx.say(title)
+        result = _run_one(module_name, title, ctx, done)
+        done[result.key] = result
+        if on_done is not None:
+            on_done(title)
+    return list(done.values())
+
+
+def build_summary(results: list[ExperimentResult], verdicts: list[Verdict], *,
+                  seed: int, quick: bool) -> dict[str, Any]:
+    """The ``summary.json`` object.
+
+    Parameters
+    ----------
+    results : list of ExperimentResult
+        Every experiment's result.
+    verdicts : list of Verdict
+        The conclusions.
+    seed : int
+        The seed of the run.
+    quick : bool
+        Whether it was a quick run.
+
+    Returns
+    -------
+    dict
+        Keys ``paper``, ``seed``, ``quick``, ``comparisons``, ``conclusions``, ``assumptions``,
+        ``calibrations``, ``missing``, ``figures``.
+    """
+    comparisons: list[Comparison] = [c for r in results for c in r.comparisons]
+    return {
+        "paper": PAPER,
+        "seed": seed,
+        "quick": quick,
+        "comparisons": [c.as_dict() for c in comparisons],
+        "conclusions": [v.as_dict() for v in verdicts],
+        "assumptions": [{"experiment": r.key, "parameter": a.parameter, "value": a.value,
+                         "reasoning": a.reasoning} for r in results for a in r.assumptions],
+        "calibrations": [{"experiment": r.key, "parameter": c.parameter, "value": c.value,
+                          "unit": c.unit, "target": c.target, "achieved": c.achieved,
+                          "method": c.method} for r in results for c in r.calibrations],
+        "missing": [m for r in results for m in r.missing],
+        "figures": [f.name for r in results for f in r.figures],
+    }
+
+
+def comparison_frame(summary: dict[str, Any]) -> pd.DataFrame:
+    """The summary table (every number the paper reports beside the simulated one).
+
+    Parameters
+    ----------
+    summary : dict
+        A ``summary.json`` object.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Columns experiment, quantity, paper, simulated, unit, agrees, model.
+    """
+    rows = [{k: c[k] for k in ("experiment", "quantity", "paper", "simulated", "unit",
+                               "agrees", "model")} for c in summary["comparisons"]]
+    return pd.DataFrame(rows, columns=["experiment", "quantity", "paper", "simulated", "unit",
+                                       "agrees", "model"])
+
+
+def _page(summary: dict[str, Any], results: list[ExperimentResult],
+          meta: dict[str, str]) -> ReportPage:
+    intro = (f"A re-run, in simulation, of the comparative study of {PAPER}. Every number the "
+             "paper reports stands beside the simulated one; each of the paper's conclusions is "
+             "decided from the simulated numbers. Parameters the paper does not give are "
+             "assumptions, listed with their reasoning; parameters fitted to one of the paper's "
+             "numbers are labelled calibrated, with their target. A mismatch is reported as a "
+             "mismatch.")
+    warnings = [f"Missing: {m}" for m in summary["missing"]]
+    comparisons = pd.DataFrame(summary["comparisons"])
+    if comparisons.empty:
+        comparisons = pd.DataFrame(columns=["experiment", "quantity", "paper", "simulated",
+                                            "unit", "agrees"])
+    tables = [
+        Table("Summary: the paper's numbers beside the simulated ones",
+              comparisons[[c for c in comparisons.columns if c != "source"]],
+              flag_column="agrees",
+              caption="'agrees' applies the criterion in its column; '—' means nothing to "
+                      "compare (not simulated, or the paper gives no legible number)."),
+        Table("The paper's conclusions", pd.DataFrame(
+            summary["conclusions"], columns=["conclusion", "holds", "evidence", "key"]
+        )[["conclusion", "holds", "evidence"]], flag_column="holds"),
+    ]
+    sections = []
+    for result in results:
+        sec_tables = [Table(name, frame) for name, frame in result.tables.items()]
+        if result.assumptions:
+            sec_tables.append(Table("Assumptions (not given in the paper)", pd.DataFrame(
+                [(a.parameter, a.value, a.reasoning) for a in result.assumptions],
+                columns=["parameter", "value", "reasoning"])))
+        if result.calibrations:
+            sec_tables.append(Table("Calibrated parameters", pd.DataFrame(
+                [(c.parameter, f"{c.value:.6g} {c.unit}", c.target, c.achieved, c.method)
+                 for c in result.calibrations],
+                columns=["parameter", "value", "target (paper)", "achieved", "method"])))
+        figures = [Figure(f.title, f.caption, f.png, [f"{f.name}.png", f"{f.name}.csv"])
+                   for f in result.figures]
+        sections.append(Section(result.title, result.description,
+                                [f"Missing: {m}" for m in result.missing], sec_tables, figures))
+    return ReportPage(title="webtension reproduce: Dwivedula, Zhu & Pagilla (2006)", intro=intro,
+                      meta=meta, warnings=warnings, tables=tables, sections=sections)
+
+
+def reproduce(out_dir: str | Path = "webtension-report", *, seed: int = 0, quick: bool = False,
+              progress: Callable[[str], None] | None = None) -> ReproduceOutcome:
+    """Run the whole reproduction and write the report directory.
+
+    Parameters
+    ----------
+    out_dir : path-like
+        Output directory (created when missing; files of the same names are replaced).
+    seed : int
+        Master seed (same seed, same CSV data).
+    quick : bool
+        Shorter runs and coarser grids, for tests.
+    progress : callable, optional
+        ``progress(message)`` for a progress display.
+
+    Returns
+    -------
+    ReproduceOutcome
+    """
+    start = time.perf_counter()
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    ctx = RunContext(seed=seed, quick=quick, progress=progress)
+    results = run_experiments(ctx)
+    ctx.say("Conclusions")
+    verdicts = evaluate_conclusions(results)
+    summary = build_summary(results, verdicts, seed=seed, quick=quick)
+    files: list[Path] = []
+    for result in results:
+        for figure in result.figures:
+            files.append(write_csv(out / f"{figure.name}.csv", figure.data))
+            files.append(atomic_write_bytes(out / f"{figure.name}.png", figure.png))
+        for name, frame in result.tables.items():
+            files.append(write_csv(out / f"{_slug(name)}.csv", frame))
+    files.append(write_csv(out / "summary_table.csv", comparison_frame(summary)))
+    elapsed = time.perf_counter() - start
+    meta = {"seed": str(seed), "run": "quick (--quick)" if quick else "full",
+            "webtension": webtension.__version__, "python": platform.python_version(),
+            "run time": f"{elapsed:.1f} s (before writing the report)"}
+    files.append(write_json(out / "summary.json", summary))
+    files.append(atomic_write_text(out / "report.html", build_html(_page(summary, results, meta))))
+    return ReproduceOutcome(summary, results, verdicts, files, time.perf_counter() - start)
+
+
+def _slug(name: str) -> str:
+    return "".join(ch if ch.isalnum() or ch in "-_" else "_" for ch in name).strip("_").lower()
