@@ -19,6 +19,7 @@ from webtension.errors import WebtensionError
 COMMAND_MODULES = [
     "webtension.cli.analyze",
     "webtension.cli.fft",
+    "webtension.cli.design",
     "webtension.cli.reproduce",
 ]
 

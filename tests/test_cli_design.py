@@ -1,0 +1,70 @@
+"""``webtension design``: loading, passive and active subcommands."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import pytest
+
+from webtension.cli.main import main
+
+
+def _run(args: list[str], capsys: pytest.CaptureFixture[str]) -> tuple[int, str, str]:
+    with pytest.raises(SystemExit) as info:
+        main(args)
+        raise SystemExit(0)
+    out = capsys.readouterr()
+    return int(info.value.code or 0), out.out, out.err
+
+
+def test_loading_pressure_for_tension_json(capsys: pytest.CaptureFixture[str]) -> None:
+    code, out, _ = _run(["design", "loading", "--bore", "0.0584", "--cylinders", "1",
+                         "--wrap-angle", "180", "--tension", "36.5", "--json"], capsys)
+    assert code == 0
+    data = json.loads(out)
+    assert data["tension_N"] == pytest.approx(36.5)
+    assert data["pressure_Pa"] == pytest.approx(2 * 36.5 / (math.pi * 0.0584**2 / 4))
+
+
+def test_loading_tension_for_pressure_pivoted_with_units(
+        capsys: pytest.CaptureFixture[str]) -> None:
+    code, out, _ = _run(["design", "loading", "--bore", "40 mm", "--cylinders", "2",
+                         "--cylinder-arm", "0.1", "--roll-arm", "0.3", "--wrap-angle", "120",
+                         "--dancer-weight", "20", "--arm-angle", "30", "--pressure", "2 bar",
+                         "--json"], capsys)
+    assert code == 0
+    data = json.loads(out)
+    expected = (2 * 2e5 * math.pi * 0.04**2 / 4 / 3 + 20 * math.cos(math.radians(30))) / (
+        2 * math.sin(math.radians(60)))
+    assert data["tension_N"] == pytest.approx(expected)
+    assert data["pressure_Pa"] == pytest.approx(2e5)
+    assert data["kind"] == "pivoted"
+
+
+def test_loading_round_trip_through_the_cli(capsys: pytest.CaptureFixture[str]) -> None:
+    base = ["design", "loading", "--bore", "0.05", "--dancer-weight", "12", "--weight-opposes"]
+    _, out, _ = _run([*base, "--tension", "80", "--json"], capsys)
+    pressure = json.loads(out)["pressure_Pa"]
+    code, out, _ = _run([*base, "--pressure", str(pressure), "--json"], capsys)
+    assert code == 0 and json.loads(out)["tension_N"] == pytest.approx(80.0)
+
+
+def test_loading_text_output(capsys: pytest.CaptureFixture[str]) -> None:
+    code, out, _ = _run(["design", "loading", "--bore", "0.0584", "--tension", "8.2 lbf"], capsys)
+    assert code == 0 and "pressure" in out and "linear dancer" in out
+
+
+@pytest.mark.parametrize("args", [
+    ["--bore", "0.05"],
+    ["--bore", "0.05", "--tension", "10", "--pressure", "1e5"],
+    ["--bore", "0.05", "--cylinder-arm", "0.1", "--tension", "10"],
+    ["--bore", "-1", "--tension", "10"],
+    ["--bore", "0.05", "--tension", "5 m"],
+    ["--bore", "0.05", "--dancer-weight", "50", "--tension", "10"],
+])
+def test_loading_bad_input_exits_2_with_one_line(args: list[str],
+                                                 capsys: pytest.CaptureFixture[str]) -> None:
+    code, _, err = _run(["design", "loading", *args], capsys)
+    assert code == 2
+    assert err.strip().count("\n") == 0 and "Traceback" not in err
