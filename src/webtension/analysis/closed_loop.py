@@ -391,35 +391,44 @@ def closed_loop_poles(controller: LTI, plant_d: control.StateSpace) -> ComplexAr
     ndarray of complex
     """
     ctrl = _as_ss(controller, "controller")
-    ap, bp, cp, dp = (np.asarray(m, dtype=float) for m in (plant_d.A, plant_d.B, plant_d.C,
-                                                              plant_d.D))
-    ac, bc, cc, dc = (np.asarray(m, dtype=float) for m in (ctrl.A, ctrl.B, ctrl.C, ctrl.D))
-    # y = Cp xp + Dp u ; u = Cc xc + Dc e ; e = -y
-    # => u = (1 + Dc Dp)^-1 (Cc xc - Dc Cp xp)
-    denom = 1.0 + float(dc.reshape(-1)[0] * dp.reshape(-1)[0]) if dc.size and dp.size else 1.0
+    plant_m = tuple(np.asarray(m, dtype=float) for m in (plant_d.A, plant_d.B, plant_d.C,
+                                                          plant_d.D))
+    ctrl_m = tuple(np.asarray(m, dtype=float) for m in (ctrl.A, ctrl.B, ctrl.C, ctrl.D))
+    acl = _closed_loop_matrix(plant_m, ctrl_m)
+    if acl.size == 0:
+        return np.zeros(0, dtype=complex)
+    return np.asarray(np.linalg.eigvals(acl), dtype=complex)
+
+
+def _closed_loop_matrix(plant: tuple[FloatArray, ...], ctrl: tuple[FloatArray, ...]
+                        ) -> FloatArray:
+    """State matrix of the negative-feedback loop of two SISO state-space systems."""
+    ap, bp, cp, dp = plant
+    ac, bc, cc, dc = ctrl
+    # y = Cp xp + Dp u ; u = Cc xc + Dc e ; e = -y  =>  u = (Cc xc - Dc Cp xp) / (1 + Dc Dp)
+    d_c = float(dc.reshape(-1)[0]) if dc.size else 0.0
+    d_p = float(dp.reshape(-1)[0]) if dp.size else 0.0
+    denom = 1.0 + d_c * d_p
     if abs(denom) < 1e-14:
         raise ParameterError("loop", "1 + Dc Dp = 0", "a well-posed feedback loop")
     np_, nc = ap.shape[0], ac.shape[0]
     kx = np.zeros((1, np_ + nc))  # u = kx @ [xp; xc]
     if np_:
-        kx[:, :np_] = -(dc @ cp) / denom
+        kx[:, :np_] = -d_c * cp.reshape(1, -1) / denom
     if nc:
-        kx[:, np_:] = cc / denom
-    # y = Cp xp + Dp u
-    ky = np.zeros((1, np_ + nc))
+        kx[:, np_:] = cc.reshape(1, -1) / denom
+    ky = np.zeros((1, np_ + nc))  # y = ky @ [xp; xc]
     if np_:
-        ky[:, :np_] = cp
-    ky = ky + dp @ kx if dp.size else ky
+        ky[:, :np_] = cp.reshape(1, -1)
+    ky = ky + d_p * kx
     acl = np.zeros((np_ + nc, np_ + nc))
     if np_:
         acl[:np_, :np_] = ap
-        acl[:np_, :] += bp @ kx
+        acl[:np_, :] += bp.reshape(-1, 1) @ kx
     if nc:
         acl[np_:, np_:] = ac
-        acl[np_:, :] += -bc @ ky
-    if acl.size == 0:
-        return np.zeros(0, dtype=complex)
-    return np.asarray(np.linalg.eigvals(acl), dtype=complex)
+        acl[np_:, :] += -bc.reshape(-1, 1) @ ky
+    return acl
 
 
 def reduction_percent(sensitivity: ArrayLike) -> FloatArray:
