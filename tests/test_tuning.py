@@ -145,3 +145,26 @@ def test_gains_round_trip_to_controllers() -> None:
         analyze_loop(ref, plant, freq_hz=[1.0]).sensitivity[0])
     imc = tune_imc(plant, sample_period=0.01, frequency_hz=3.0)
     assert analyze_loop(PaperIMC(**imc.gains()), plant, freq_hz=[3.0]).sensitivity[0] == 0.0
+
+
+def test_gain_scale_for_a_resonant_family() -> None:
+    from webtension.control.tuning import tune_gain_scale
+
+    plant = control.tf([2.0], [0.1, 1.0])
+    ts = 0.002
+    lag = ActuatorLag(20.0)
+
+    def build(g: float) -> control.TransferFunction:
+        # Two internal models (5 and 10 Hz) scaled by g; the plant lags, Im P < 0, so the
+        # resonators need a negative sign for their poles to move inside the unit circle.
+        tf = control.tf([0.0], [1.0], dt=ts)
+        for f in (5.0, 10.0):
+            w = 2 * math.pi * f * ts
+            tf = tf + control.tf([-g * math.sin(w), 0.0], [1.0, -2 * math.cos(w), 1.0], dt=ts)
+        return tf
+
+    g, loop = tune_gain_scale(build, plant, sample_period=ts, actuator=lag)
+    _, _, ms_ind, stable = _independent_margins(build(g), plant, ts, lag)
+    assert stable and ms_ind <= 1.6 * 1.001 and ms_ind > 1.5
+    with pytest.raises(UnstableDesignError):
+        tune_gain_scale(build, plant, sample_period=ts, actuator=lag, bounds=(1e3, 1e4))

@@ -137,7 +137,8 @@ def imc_transfer_function(kp: float, kimc: float, frequency_hz: float,
     return control.tf(num, [1.0, -2.0 * c, 1.0], dt=ts)
 
 
-def controller_tf(controller: Any) -> control.TransferFunction:
+def controller_tf(controller: Any, *, line_speed: float | None = None
+                  ) -> control.TransferFunction:
     """The linear part of a discrete controller as a ``control.TransferFunction`` with ``dt``.
 
     Accepted, in this order:
@@ -157,6 +158,9 @@ def controller_tf(controller: Any) -> control.TransferFunction:
     ----------
     controller : object
         The controller or its transfer function.
+    line_speed : float, optional
+        Web speed, m/s, for controllers whose linear part depends on it (the speed-following
+        harmonic IMC: ``transfer_function(line_speed)``).
 
     Returns
     -------
@@ -180,6 +184,17 @@ def controller_tf(controller: Any) -> control.TransferFunction:
         return tf
     method = getattr(controller, "transfer_function", None)
     if callable(method):
+        import inspect
+
+        try:
+            needs_speed = "line_speed" in inspect.signature(method).parameters
+        except (TypeError, ValueError):  # pragma: no cover - builtins
+            needs_speed = False
+        if needs_speed:
+            if line_speed is None:
+                raise ParameterError("line_speed", None, f"a web speed (m/s): the linear part "
+                                     f"of {type(controller).__name__} depends on it")
+            return controller_tf(method(line_speed=line_speed))
         return controller_tf(method())
     from webtension.control.pi import PaperPI
 
@@ -561,7 +576,8 @@ class LoopAnalysis:
 
 def analyze_loop(controller: Any, plant: LTI, *, freq_hz: Sequence[float] | ArrayLike | None = None,
                  actuator: ActuatorLag | None = None, delay_samples: int = 0,
-                 n_grid: int = 2000, plant_label: str = "") -> LoopAnalysis:
+                 n_grid: int = 2000, plant_label: str = "",
+                 line_speed: float | None = None) -> LoopAnalysis:
     """Analyse the sampled loop of ``controller`` around ``plant``.
 
     Parameters
@@ -581,12 +597,14 @@ def analyze_loop(controller: Any, plant: LTI, *, freq_hz: Sequence[float] | Arra
         Size of the dense log grid for ``M_s`` and the plot.
     plant_label : str
         Stored in the result (e.g. ``"paper U_to_T2, osu preset"``).
+    line_speed : float, optional
+        Web speed, m/s, for speed-dependent controllers (see :func:`controller_tf`).
 
     Returns
     -------
     LoopAnalysis
     """
-    ctf = controller_tf(controller)
+    ctf = controller_tf(controller, line_speed=line_speed)
     ts = float(ctf.dt)
     nyq = 0.5 / ts
     if freq_hz is None:

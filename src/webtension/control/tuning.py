@@ -40,6 +40,7 @@ from __future__ import annotations
 
 import math
 import warnings
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import control
@@ -53,6 +54,7 @@ from webtension.analysis.closed_loop import (
     LoopAnalysis,
     _closed_loop_matrix,
     analyze_loop,
+    closed_loop_poles,
     discretize_plant,
     frequency_grid,
     imc_transfer_function,
@@ -65,6 +67,7 @@ from webtension.errors import ParameterError, UnstableDesignError
 __all__ = [
     "MarginSpec",
     "TuningResult",
+    "tune_gain_scale",
     "tune_imc",
     "tune_pi",
     "rhp_zeros_hz",
@@ -546,3 +549,107 @@ def tune_imc(plant: LTI, *, sample_period: float, frequency_hz: float,
     return _tune(plant, kind="imc", sample_period=ts, frequency_hz=float(frequency_hz),
                  margins=margins, actuator=actuator, delay_samples=delay_samples, kp=kp,
                  n_grid=n_grid, min_bandwidth_hz=None)
+
+
+def tune_gain_scale(build: Callable[[float], control.TransferFunction], plant: LTI, *,
+                    sample_period: float, margins: MarginSpec = MarginSpec(),
+                    actuator: ActuatorLag | None = None, delay_samples: int = 0,
+                    bounds: tuple[float, float] = (1e-9, 1e3), n_grid: int = 600
+                    ) -> tuple[float, LoopAnalysis]:
+    """The largest scale ``g`` of a controller family ``build(g)`` that meets ``margins``.
+
+    For controllers with one overall gain (a repetitive controller's learning gain, the
+    harmonic IMC's adaptation gains): ``g`` is scanned on a log grid over ``bounds`` and refined
+    by bisection; each candidate must be stable (eigenvalues) and meet the bounds on the grid of
+    :func:`~webtension.analysis.closed_loop.frequency_grid`.
+
+    Parameters
+    ----------
+    build : callable
+        ``build(g) -> control.TransferFunction``: the discrete controller with gain scale ``g``
+        (``dt = sample_period``).
+    plant : control.TransferFunction or control.StateSpace
+        Continuous SISO plant.
+    sample_period : float
+        T_s, s.
+    margins : MarginSpec
+        Stated stability margin.
+    actuator : ActuatorLag, optional
+        Actuator lag.
+    delay_samples : int
+        Delay, samples.
+    bounds : (float, float)
+        Range of ``g`` searched (both > 0).
+    n_grid : int
+        Points of the base frequency grid.
+
+    Returns
+    -------
+    (float, LoopAnalysis)
+        The scale and the analysis of its loop.
+
+    Raises
+    ------
+    UnstableDesignError
+        When no scale in ``bounds`` meets the margins.
+
+    Examples
+    --------
+    >>> import control
+    >>> g, loop = tune_gain_scale(lambda g: control.tf([g], [1.0], dt=0.01),
+    ...                           control.tf([1.0], [1.0, 1.0]), sample_period=0.01)
+    >>> loop.stable and loop.peak_sensitivity <= 1.6 + 1e-9
+    True
+    """
+    ts = check_sample_period(sample_period)
+    lo_b, hi_b = bounds
+    if not (0 < lo_b < hi_b and math.isfinite(hi_b)):
+        raise ParameterError("bounds", bounds, "(low, high) with 0 < low < high")
+    plant_d = discretize_plant(plant, ts, actuator=actuator, delay_samples=delay_samples)
+    grid = frequency_grid(build(1.0), plant_d, n_grid=n_grid)
+    p = loop_frequency_response(plant_d, grid)
+
+    def feasible(g: float) -> bool:
+        ctf = build(g)
+        with np.errstate(all="ignore"):
+            lg = loop_frequency_response(ctf, grid) * p
+        lg = lg[np.isfinite(lg)]
+        if margins.max_sensitivity is not None and (
+                np.max(np.abs(1.0 / (1.0 + lg))) > margins.max_sensitivity):
+            return False
+        if margins.phase_margin_deg is not None or margins.gain_margin_db is not None:
+            gm_db, pm_deg = _grid_margins(lg)
+            if margins.phase_margin_deg is not None and pm_deg < margins.phase_margin_deg:
+                return False
+            if margins.gain_margin_db is not None and gm_db < margins.gain_margin_db:
+                return False
+        poles = closed_loop_poles(ctf, plant_d)
+        return bool(poles.size == 0 or np.max(np.abs(poles)) < 1.0 - 1e-9)
+
+    scan = np.geomspace(lo_b, hi_b, 61)
+    ok = [feasible(float(g)) for g in scan]
+    idx = [i for i, good in enumerate(ok) if good]
+    if not idx:
+        raise UnstableDesignError(
+            f"no gain scale in [{lo_b:g}, {hi_b:g}] gives a stable loop with "
+            f"{margins.describe()}")
+    i = idx[-1]
+    lo = float(scan[i])
+    if i + 1 < len(scan):
+        hi = float(scan[i + 1])
+        for _ in range(30):
+            mid = math.sqrt(lo * hi)
+            if feasible(mid):
+                lo = mid
+            else:
+                hi = mid
+            if hi / lo < 1.0 + 1e-4:
+                break
+    g = lo
+    for _ in range(60):
+        analysis = analyze_loop(build(g), plant, actuator=actuator, delay_samples=delay_samples)
+        if margins.met_by(analysis):
+            return g, analysis
+        g *= 0.97
+    raise UnstableDesignError(  # pragma: no cover - defensive
+        f"the gain scale found on the grid fails the independent check ({margins.describe()})")
