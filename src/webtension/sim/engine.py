@@ -1,0 +1,555 @@
+"""Sampled-data engine: a fixed-step integrator of the nonlinear line with a ZOH controller.
+
+The continuous plant (:func:`webtension.sim.physics.line_rhs_kernel`) is advanced by
+classical Runge-Kutta 4 (or explicit Euler) with step ``dt``. The controller kernel
+(:class:`webtension.control.base.ControllerKernel`) runs every ``T_s / dt`` steps inside the
+same compiled loop: it reads the line's control load cell (filtered tension + seeded Gaussian
+noise + quantization), and its command is held constant until the next sample (zero-order
+hold). The command is the VELOCITY of the controlled active dancer (m/s) or the speed trim of
+a speed-driven roller (m/s).
+
+Divergence policy
+-----------------
+- *Fatal* (the run cannot continue meaningfully): a NaN/inf state, or a span tension above the
+  runaway limit (``[line] max_tension``, default 50 x the largest operating tension). With
+  ``on_divergence="raise"`` (default) :class:`~webtension.errors.SimulationDivergedError` is
+  raised with the time and the element; with ``"warn"`` a :class:`SimulationWarning` is
+  issued and the result, truncated at that time, has ``result.diverged`` set.
+- *Reported* (physical, the run continues): a slack span (tension clamped at 0) and a dancer on
+  an end stop. They become ``result.events`` (first time per element), flag columns
+  (``<span>.slack``, ``<dancer>.end_stop``) and one :class:`SimulationWarning`; with
+  ``strict=True`` they are fatal too.
+
+Examples
+--------
+>>> from webtension.sim import load_line, simulate, SimOptions
+>>> result = simulate(load_line("osu"), duration=0.5, options=SimOptions(seed=1))
+>>> round(float(result["span6.tension_N"][0]), 3)
+36.5
+"""
+
+from __future__ import annotations
+
+import math
+import time as _time
+import warnings
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from webtension._jit import njit
+from webtension.control.base import (
+    DANCER_POSITION,
+    ENABLED,
+    FEEDFORWARD,
+    LINE_SPEED,
+    MEASUREMENT,
+    N_SIGNALS,
+    REFERENCE,
+    TIME,
+    ControllerKernel,
+    FloatArray,
+)
+from webtension.errors import ParameterError, SimulationDivergedError
+from webtension.sim import physics as ph
+from webtension.sim.line import CompiledLine, Line
+from webtension.sim.result import SimEvent, SimResult, SimulationWarning
+
+__all__ = ["SimOptions", "simulate", "check_step", "hold_step"]
+
+METHODS = {"rk4": 0, "euler": 1}
+#: stability limit |lambda| dt of each method on the real/imaginary axis, with a margin
+STABILITY = {"rk4": 2.5, "euler": 1.0}
+
+# cfg_i indices
+CI_SENSOR_STATE = 0
+CI_INPUT = 1
+CI_POS_STATE = 2
+CI_SPEED_AUX = 3
+CI_SWITCH_STEP = 4
+CI_CTRL_EVERY = 5
+CI_REC_EVERY = 6
+CI_METHOD = 7
+N_CI = 8
+# cfg_f indices
+CF_REFERENCE = 0
+CF_FEEDFORWARD = 1
+CF_NOISE = 2
+CF_RESOLUTION = 3
+CF_MAX_TENSION = 4
+CF_DT = 5
+N_CF = 6
+# status codes
+ST_OK = 0
+ST_NAN = 1
+ST_RUNAWAY = 2
+
+
+@dataclass(frozen=True)
+class SimOptions:
+    """Options of :func:`simulate`.
+
+    Parameters
+    ----------
+    dt : float or None
+        Plant step, s (None: the line's ``[line] dt``).
+    method : str
+        ``"rk4"`` (default) or ``"euler"``.
+    seed : int
+        Seed of the load-cell noise (the run is deterministic for a seed).
+    record_every : int or None
+        Record one sample every this many steps (None: every 1 ms, at least every step).
+    switch_on_time : float
+        Time at which the controller's ``ENABLED`` signal becomes 1, s.
+    progress : bool
+        Show a progress bar (rich) when the run is expected to last more than a second.
+    reference : float or None
+        Reference tension, N (None: the line's ``[control] reference``).
+    on_divergence : str
+        ``"raise"`` or ``"warn"`` (see the module's divergence policy).
+    strict : bool
+        Slack spans and end-stop contacts are fatal too.
+    """
+
+    dt: float | None = None
+    method: str = "rk4"
+    seed: int = 0
+    record_every: int | None = None
+    switch_on_time: float = 0.0
+    progress: bool = False
+    reference: float | None = None
+    on_divergence: str = "raise"
+    strict: bool = False
+
+    def __post_init__(self) -> None:
+        if self.dt is not None and not (math.isfinite(self.dt) and self.dt > 0):
+            raise ParameterError("dt", self.dt, "a finite step > 0 s")
+        if self.method not in METHODS:
+            raise ParameterError("method", self.method, f"one of {list(METHODS)}")
+        if self.record_every is not None and (not isinstance(self.record_every, int)
+                                              or self.record_every < 1):
+            raise ParameterError("record_every", self.record_every, "an integer >= 1")
+        if not math.isfinite(self.switch_on_time) or self.switch_on_time < 0:
+            raise ParameterError("switch_on_time", self.switch_on_time, ">= 0 s")
+        if self.on_divergence not in ("raise", "warn"):
+            raise ParameterError("on_divergence", self.on_divergence, "'raise' or 'warn'")
+
+
+@njit
+def hold_step(state: FloatArray, params: FloatArray, signals: FloatArray) -> float:
+    """The default 'controller': outputs the feedforward (zero command without one)."""
+    state[0] = 0.0
+    return signals[FEEDFORWARD]
+
+
+@njit
+def _rk_stage(t: float, x: FloatArray, u: FloatArray, ie: np.ndarray, pe: np.ndarray,
+              isp: np.ndarray, psp: np.ndarray, ilc: np.ndarray, plc: np.ndarray,
+              g: FloatArray, dx: FloatArray, aux: FloatArray, work: FloatArray) -> None:
+    ph.line_rhs_kernel(t, x, u, ie, pe, isp, psp, ilc, plc, g, dx, aux, work)
+
+
+@njit
+def run_kernel(x: FloatArray, u: FloatArray, step0: int, n_steps: int,
+               ie: np.ndarray, pe: np.ndarray, isp: np.ndarray, psp: np.ndarray,
+               ilc: np.ndarray, plc: np.ndarray, g: FloatArray,
+               ctrl_step: Any, c_state: FloatArray, c_params: FloatArray,
+               cfg_i: np.ndarray, cfg_f: FloatArray, noise: FloatArray,
+               rec: FloatArray, k_rec0: int, first_event: FloatArray,
+               status: np.ndarray) -> int:
+    """Advance ``n_steps`` from step ``step0``; returns the number of records written.
+
+    ``rec`` rows are ``[t, x..., aux..., measurement, command, flags, events...]``.
+    """
+    nx = x.shape[0]
+    n_sp = isp.shape[0]
+    n_el = ie.shape[0]
+    n_aux = 2 * n_sp + 3 * n_el
+    dt = cfg_f[CF_DT]
+    ctrl_every = cfg_i[CI_CTRL_EVERY]
+    rec_every = cfg_i[CI_REC_EVERY]
+    method = cfg_i[CI_METHOD]
+    k_in = cfg_i[CI_INPUT]
+    sensor = cfg_i[CI_SENSOR_STATE]
+    max_tension = cfg_f[CF_MAX_TENSION]
+    k1 = np.empty(nx)
+    k2 = np.empty(nx)
+    k3 = np.empty(nx)
+    k4 = np.empty(nx)
+    xt = np.empty(nx)
+    aux = np.empty(n_aux)
+    aux_t = np.empty(n_aux)
+    work = np.empty(3 * n_el)
+    signals = np.zeros(N_SIGNALS)
+    events = np.zeros(n_sp + n_el)
+    k_rec = k_rec0
+    half = 0.5 * dt
+    _rk_stage(step0 * dt, x, u, ie, pe, isp, psp, ilc, plc, g, k1, aux, work)
+    for j in range(n_steps):
+        step = step0 + j
+        t = step * dt
+        # --- controller sample (zero-order hold until the next one)
+        if step % ctrl_every == 0:
+            meas = np.nan
+            if sensor >= 0:
+                meas = x[sensor] + cfg_f[CF_NOISE] * noise[step // ctrl_every]
+                res = cfg_f[CF_RESOLUTION]
+                if res > 0.0:
+                    meas = res * math.floor(meas / res + 0.5)
+            signals[MEASUREMENT] = meas
+            signals[REFERENCE] = cfg_f[CF_REFERENCE]
+            signals[FEEDFORWARD] = cfg_f[CF_FEEDFORWARD]
+            signals[TIME] = t
+            signals[ENABLED] = 1.0 if step >= cfg_i[CI_SWITCH_STEP] else 0.0
+            if cfg_i[CI_POS_STATE] >= 0:
+                signals[DANCER_POSITION] = x[cfg_i[CI_POS_STATE]]
+            if cfg_i[CI_SPEED_AUX] >= 0:
+                # web speed on the master roller at this sample
+                signals[LINE_SPEED] = aux[cfg_i[CI_SPEED_AUX]]
+            command = ctrl_step(c_state, c_params, signals)
+            if k_in >= 0:
+                u[k_in] = command
+        # --- first stage (also the recorded outputs at (t, x))
+        _rk_stage(t, x, u, ie, pe, isp, psp, ilc, plc, g, k1, aux, work)
+        # --- checks
+        for i in range(nx):
+            if not math.isfinite(x[i]):
+                status[0] = ST_NAN
+                status[1] = step
+                status[2] = i
+                return k_rec
+        for i in range(n_sp):
+            events[i] = 0.0
+            if aux[i] > max_tension:
+                status[0] = ST_RUNAWAY
+                status[1] = step
+                status[2] = i
+                return k_rec
+            if x[i] <= 0.0:
+                events[i] = 1.0
+                if math.isnan(first_event[i]):
+                    first_event[i] = t
+        for e in range(n_el):
+            kx = ie[e, ph.IE_X]
+            events[n_sp + e] = 0.0
+            if kx >= 0:
+                if x[kx] > pe[e, ph.PE_XMAX]:
+                    events[n_sp + e] = 1.0
+                elif x[kx] < pe[e, ph.PE_XMIN]:
+                    events[n_sp + e] = -1.0
+                if events[n_sp + e] != 0.0 and math.isnan(first_event[n_sp + e]):
+                    first_event[n_sp + e] = t
+        # --- record
+        if step % rec_every == 0 and k_rec < rec.shape[0]:
+            row = rec[k_rec]
+            row[0] = t
+            for i in range(nx):
+                row[1 + i] = x[i]
+            for i in range(n_aux):
+                row[1 + nx + i] = aux[i]
+            row[1 + nx + n_aux] = signals[MEASUREMENT]
+            row[2 + nx + n_aux] = u[k_in] if k_in >= 0 else 0.0
+            row[3 + nx + n_aux] = c_state[0]
+            for i in range(n_sp + n_el):
+                row[4 + nx + n_aux + i] = events[i]
+            k_rec += 1
+        # --- integrate one step
+        if method == 1:
+            for i in range(nx):
+                x[i] += dt * k1[i]
+        else:
+            for i in range(nx):
+                xt[i] = x[i] + half * k1[i]
+            _rk_stage(t + half, xt, u, ie, pe, isp, psp, ilc, plc, g, k2, aux_t, work)
+            for i in range(nx):
+                xt[i] = x[i] + half * k2[i]
+            _rk_stage(t + half, xt, u, ie, pe, isp, psp, ilc, plc, g, k3, aux_t, work)
+            for i in range(nx):
+                xt[i] = x[i] + dt * k3[i]
+            _rk_stage(t + dt, xt, u, ie, pe, isp, psp, ilc, plc, g, k4, aux_t, work)
+            for i in range(nx):
+                x[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+    return k_rec
+
+
+def jacobian(plant: CompiledLine, x: FloatArray | None = None, u: FloatArray | None = None,
+             *, t: float = 0.0) -> FloatArray:
+    """Finite-difference Jacobian d(dx/dt)/dx of the line (central differences).
+
+    Parameters
+    ----------
+    plant : CompiledLine
+        The compiled line.
+    x, u : ndarray, optional
+        Where (default: the operating point).
+    t : float
+        Time, s.
+    """
+    x = plant.x0 if x is None else np.asarray(x, dtype=float)
+    u = plant.u0 if u is None else np.asarray(u, dtype=float)
+    n = x.shape[0]
+    jac = np.zeros((n, n))
+    for i in range(n):
+        h = 1e-6 * max(1.0, abs(x[i]))
+        xp = x.copy()
+        xm = x.copy()
+        xp[i] += h
+        xm[i] -= h
+        jac[:, i] = (plant.rhs(t, xp, u)[0] - plant.rhs(t, xm, u)[0]) / (2 * h)
+    return jac
+
+
+def check_step(plant: CompiledLine, dt: float, method: str = "rk4") -> float:
+    """Check that ``dt`` is inside the method's stability region at the operating point.
+
+    Parameters
+    ----------
+    plant : CompiledLine
+        The compiled line.
+    dt : float
+        Plant step, s.
+    method : str
+        Integration method.
+
+    Returns
+    -------
+    float
+        The largest stable step estimate, s.
+    """
+    eig = np.linalg.eigvals(jacobian(plant))
+    fastest = float(np.max(np.abs(eig))) if eig.size else 0.0
+    limit = STABILITY[method] / fastest if fastest > 0 else math.inf
+    if dt > limit:
+        i = int(np.argmax(np.abs(eig)))
+        raise ParameterError("dt", dt, f"<= {limit:.3g} s: the line's fastest mode "
+                             f"({abs(eig[i]) / (2 * math.pi):.4g} Hz) is outside the {method} "
+                             f"stability region at this step")
+    return limit
+
+
+def simulate(line: Line, controller: Any = None, *, duration: float,
+             options: SimOptions | None = None) -> SimResult:
+    """Simulate the line, with a controller on its ``[control]`` loop if one is given.
+
+    Parameters
+    ----------
+    line : Line
+        The line (:func:`webtension.sim.load_line`).
+    controller : ControllerKernel or object with ``kernel()``, optional
+        Outer controller (webtension.control); its command is the velocity of the line's
+        controlled active dancer, or the speed trim of the controlled roller (m/s).
+    duration : float
+        Simulated time, s.
+    options : SimOptions, optional
+        Step, seed, recording, switch-on time, progress.
+
+    Returns
+    -------
+    SimResult
+        Recorded trajectories, events and timing.
+    """
+    opts = options or SimOptions()
+    if not (isinstance(duration, int | float) and math.isfinite(duration) and duration > 0):
+        raise ParameterError("duration", duration, "a finite time > 0 s")
+    plant = line.compile()
+    dt = opts.dt if opts.dt is not None else line.settings.dt
+    check_step(plant, dt, opts.method)
+    ie, pe, isp, psp, ilc, plc, g = plant.tables
+    n_steps = int(round(duration / dt))
+    if n_steps < 1:
+        raise ParameterError("duration", duration, f">= one step ({dt:g} s)")
+
+    kernel = _kernel_of(controller)
+    cfg_i = np.full(N_CI, -1, dtype=np.int64)
+    cfg_f = np.zeros(N_CF)
+    spec = line.control
+    if controller is not None and spec is None:
+        raise ParameterError("controller", type(controller).__name__,
+                             "used with a line that has a [control] table")
+    sample_period = kernel.sample_period if controller is not None else (
+        spec.sample_period if spec is not None else dt)
+    ctrl_every = int(round(sample_period / dt))
+    if ctrl_every < 1 or abs(ctrl_every * dt - sample_period) > 1e-9 * sample_period:
+        raise ParameterError("sample_period", sample_period,
+                             f"a whole multiple of the plant step dt = {dt:g} s")
+    cfg_i[CI_CTRL_EVERY] = ctrl_every
+    record_every = opts.record_every or max(1, int(round(1e-3 / dt)))
+    cfg_i[CI_REC_EVERY] = record_every
+    cfg_i[CI_METHOD] = METHODS[opts.method]
+    cfg_i[CI_SWITCH_STEP] = int(math.ceil(opts.switch_on_time / dt - 1e-9))
+    cfg_f[CF_DT] = dt
+    tensions = [line.span_tension(i) for i in range(len(line.spans))]
+    max_t = line.settings.max_tension
+    cfg_f[CF_MAX_TENSION] = max_t if math.isfinite(max_t) else 50.0 * max(tensions)
+    master = next(i for i, e in enumerate(line.elements) if e.drive and e.drive.master)
+    cfg_i[CI_SPEED_AUX] = len(line.spans) + master
+    if spec is not None:
+        lc = plant.load_cell_names.index(spec.sensor)
+        cfg_i[CI_SENSOR_STATE] = int(ilc[lc, ph.ILC_STATE])
+        cfg_f[CF_NOISE] = plc[lc, ph.PLC_NOISE]
+        cfg_f[CF_RESOLUTION] = plc[lc, ph.PLC_RES]
+        cfg_f[CF_REFERENCE] = spec.reference if opts.reference is None else opts.reference
+        a_idx = plant.element_names.index(spec.actuator)
+        elem = line.elements[a_idx]
+        if elem.dancer is not None:
+            cfg_i[CI_INPUT] = plant.input_index(f"{spec.actuator}.velocity_cmd_m_s")
+            cfg_i[CI_POS_STATE] = plant.index(f"{spec.actuator}.position_m")
+        else:
+            cfg_i[CI_INPUT] = plant.input_index(f"{spec.actuator}.speed_trim_m_s")
+    n_samples = n_steps // ctrl_every + 2
+    noise = np.random.default_rng(opts.seed).standard_normal(n_samples)
+
+    n_sp, n_el = len(plant.span_names), len(plant.element_names)
+    nx, n_aux = plant.n_states, plant.n_aux
+    n_rec = (n_steps - 1) // record_every + 1
+    width = 4 + nx + n_aux + n_sp + n_el
+    rec = np.full((n_rec, width), np.nan)
+    first_event = np.full(n_sp + n_el, np.nan)
+    status = np.zeros(3, dtype=np.int64)
+    x = plant.x0.copy()
+    u = plant.u0.copy()
+    c_state = kernel.initial_state.astype(float).copy()
+    c_params = np.asarray(kernel.params, dtype=float)
+
+    chunk = max(record_every, 1) * max(1, 20000 // max(record_every, 1))
+    progress = _Progress(opts.progress, n_steps, duration)
+    k_rec = 0
+    step = 0
+    t_start = _time.perf_counter()
+    loop_time = 0.0
+    while step < n_steps and status[0] == ST_OK:
+        count = min(chunk, n_steps - step)
+        t0 = _time.perf_counter()
+        k_rec = run_kernel(x, u, step, count, ie, pe, isp, psp, ilc, plc, g, kernel.step,
+                           c_state, c_params, cfg_i, cfg_f, noise, rec, k_rec, first_event,
+                           status)
+        loop_time += _time.perf_counter() - t0
+        step += count
+        progress.advance(count, _time.perf_counter() - t_start)
+    progress.close()
+
+    columns, keep = _columns(plant, line)
+    data = rec[:k_rec][:, keep]
+    times = rec[:k_rec, 0]
+    events = _events(plant, first_event)
+    diverged = None
+    if status[0] != ST_OK:
+        t_fail = float(status[1]) * dt
+        if status[0] == ST_NAN:
+            who = plant.state_owner[int(status[2])]
+            msg = f"state {plant.state_names[int(status[2])]} is not finite"
+            diverged = SimEvent(t_fail, who, "nan", msg)
+        else:
+            who = plant.span_names[int(status[2])]
+            msg = (f"tension above the runaway limit {cfg_f[CF_MAX_TENSION]:g} N "
+                   f"(set [line] max_tension to change it)")
+            diverged = SimEvent(t_fail, who, "runaway_tension", msg)
+        if opts.on_divergence == "raise":
+            raise SimulationDivergedError(msg, time=t_fail, element=who)
+        warnings.warn(f"t = {t_fail:.6g} s, {who}: {msg}; result truncated",
+                      SimulationWarning, stacklevel=2)
+    if events:
+        text = "; ".join(e.message for e in events[:4])
+        if opts.strict:
+            first = events[0]
+            raise SimulationDivergedError(first.message, time=first.time,
+                                          element=first.element)
+        warnings.warn(text + (" ..." if len(events) > 4 else ""), SimulationWarning,
+                      stacklevel=2)
+    return SimResult(line_name=line.name, time=times, columns=columns, data=data,
+                     events=tuple(events), diverged=diverged, wall_time=loop_time, dt=dt)
+
+
+def _kernel_of(controller: Any) -> ControllerKernel:
+    if controller is None:
+        return ControllerKernel(step=hold_step, params=np.zeros(1), initial_state=np.zeros(1),
+                                sample_period=0.0)
+    if isinstance(controller, ControllerKernel):
+        return controller
+    if hasattr(controller, "kernel"):
+        kernel = controller.kernel()
+        if isinstance(kernel, ControllerKernel):
+            return kernel
+    raise ParameterError("controller", type(controller).__name__,
+                         "a ControllerKernel or an object with kernel() (webtension.control)")
+
+
+def _columns(plant: CompiledLine, line: Line) -> tuple[tuple[str, ...], list[int]]:
+    nx, n_aux = plant.n_states, plant.n_aux
+    n_sp, n_el = len(plant.span_names), len(plant.element_names)
+    names: list[str] = []
+    keep: list[int] = []
+    for i, name in enumerate(plant.aux_names):
+        if name.endswith(".torque_Nm"):
+            e = line.elements[i - (2 * n_sp + n_el)]
+            if e.drive is None:
+                continue
+        if name.endswith(".actuator_force_N"):
+            e = line.elements[i - (2 * n_sp + 2 * n_el)]
+            if e.dancer is None or e.dancer.actuator is None:
+                continue
+        names.append(name)
+        keep.append(1 + nx + i)
+    for i, name in enumerate(plant.state_names):
+        if name.endswith(".elastic_tension_N"):
+            continue
+        names.append(name)
+        keep.append(1 + i)
+    base = 1 + nx + n_aux
+    names += ["control.measurement_N", "control.command", "control.flags"]
+    keep += [base, base + 1, base + 2]
+    for i, s in enumerate(plant.span_names):
+        names.append(f"{s}.slack")
+        keep.append(base + 3 + i)
+    for e_idx in plant.dancer_elements:
+        names.append(f"{plant.element_names[e_idx]}.end_stop")
+        keep.append(base + 3 + n_sp + e_idx)
+    return tuple(names), keep
+
+
+def _events(plant: CompiledLine, first_event: FloatArray) -> list[SimEvent]:
+    n_sp = len(plant.span_names)
+    events = []
+    for i, s in enumerate(plant.span_names):
+        if not math.isnan(first_event[i]):
+            events.append(SimEvent(float(first_event[i]), s, "slack",
+                                   f"t = {first_event[i]:.6g} s, {s}: web slack (tension 0)"))
+    for e_idx in plant.dancer_elements:
+        tf = first_event[n_sp + e_idx]
+        if not math.isnan(tf):
+            name = plant.element_names[e_idx]
+            events.append(SimEvent(float(tf), name, "end_stop",
+                                   f"t = {tf:.6g} s, {name}: dancer on its end stop"))
+    return sorted(events, key=lambda e: e.time)
+
+
+class _Progress:
+    """A rich progress bar shown only for runs expected to last more than a second."""
+
+    def __init__(self, enabled: bool, total: int, duration: float) -> None:
+        self.enabled = enabled
+        self.total = total
+        self.done = 0
+        self.bar: Any = None
+        self.task: Any = None
+        self.duration = duration
+
+    def advance(self, count: int, elapsed: float) -> None:
+        self.done += count
+        if not self.enabled:
+            return
+        if self.bar is None:
+            expected = elapsed * self.total / max(self.done, 1)
+            if expected <= 1.0 or self.done >= self.total:
+                return
+            from rich.progress import Progress
+
+            self.bar = Progress(transient=True)
+            self.bar.start()
+            self.task = self.bar.add_task(f"simulating {self.duration:g} s", total=self.total)
+        self.bar.update(self.task, completed=self.done)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.stop()

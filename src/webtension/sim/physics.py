@@ -1,0 +1,354 @@
+"""Right-hand side of a nonlinear web line, written once as a numba kernel.
+
+The line is compiled (:meth:`webtension.sim.line.Line.compile`) into flat integer and float
+tables; :func:`line_rhs_kernel` evaluates ``dx/dt`` of the whole line from them, and fills an
+auxiliary vector with the quantities the result reports (span tensions, web speeds, span
+lengths, drive torques, actuator forces). The derivation and every assumption are in
+``docs/physics.md``; in short:
+
+- span i (from element ``up`` to element ``dn``) conserves mass exactly:
+  ``d/dt [L/(1+e)] = v_up/(1+e_up) - v_dn/(1+e)``, with ``e_up`` the strain of the web on the
+  upstream roller (the strain of the span entering it) and ``L(t)`` the span length, which
+  moves with dancers and with the runout of an out-of-round roller. The state is the elastic
+  tension ``s = EA e`` (N); the tension is ``t = max(0, s + c de/dt)`` (Kelvin-Voigt web,
+  ``c = eta_v A``; a slack web carries no tension);
+- every roller: ``J dw/dt = R (t_out - t_in) + tau_drive - B_f w`` (no slip on any roller);
+- a dancer roller also translates: ``M x'' = F_act + F_air + F_g - k x - b x' - F_c tanh(x'/v_eps)
+  - w (t_in + t_out) + F_stop``, ``w`` the wrap factor (each adjacent span lengthens by ``w x``);
+- unwind/rewind rolls: ``dR/dt = -/+ h w / (2 pi)``, ``J = J_core + pi/2 rho W (R^4 - R_core^4)``.
+
+Table layouts are the module constants ``IE_*`` (integer columns per element), ``PE_*`` (float
+columns per element), ``IS_*``/``PS_*`` (spans), ``ILC_*``/``PLC_*`` (load cells) and
+``G_*`` (whole line).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from webtension._jit import njit
+from webtension.control.base import FloatArray
+from webtension.sim.actuators import (
+    electro_hydraulic_kernel,
+    electro_mechanical_kernel,
+)
+
+# ---------------------------------------------------------------- element kinds
+KIND_IDLER = 0
+KIND_DRIVEN = 1
+KIND_UNWIND = 2
+KIND_REWIND = 3
+KIND_DANCER = 4
+
+DRIVE_NONE = 0
+DRIVE_SPEED = 1
+DRIVE_TORQUE = 2
+DRIVE_TENSION = 3
+
+ACT_NONE = 0
+ACT_ELECTRO_MECHANICAL = 1
+ACT_ELECTRO_HYDRAULIC = 2
+
+# ---------------------------------------------------------------- integer element columns
+IE_KIND = 0
+IE_OMEGA = 1  #: state index of the angular speed
+IE_THETA = 2  #: state index of the angle (out-of-round roller) or -1
+IE_RADIUS = 3  #: state index of the roll radius (unwind/rewind) or -1
+IE_DRIVE = 4  #: DRIVE_* mode
+IE_DRIVE_INT = 5  #: state index of the drive's PI integral or -1
+IE_DRIVE_LC = 6  #: load cell the tension loop reads, or -1
+IE_DRIVE_INPUT = 7  #: input index of the speed trim, or -1
+IE_SPAN_IN = 8  #: span entering the element, or -1
+IE_SPAN_OUT = 9  #: span leaving the element, or -1
+IE_X = 10  #: state index of the dancer position, or -1
+IE_V = 11  #: state index of the dancer velocity, or -1
+IE_LOCKED = 12  #: 1 when the dancer is locked
+IE_ACT = 13  #: ACT_* actuator type
+IE_ACT_STATE = 14  #: first actuator state index
+IE_ACT_INPUT = 15  #: input index of the actuator's velocity command, or -1
+IE_NHARM = 16  #: number of runout harmonics (0 = round roller)
+N_IE = 17
+
+# ---------------------------------------------------------------- float element columns
+PE_R = 0  #: radius (m); for rolls the core radius
+PE_J = 1  #: inertia (kg m^2); for rolls the core inertia
+PE_B = 2  #: bearing friction (N m s)
+PE_VREF = 3  #: speed reference of a speed loop (web speed, m/s)
+PE_KP = 4  #: drive PI proportional gain
+PE_KI = 5  #: drive PI integral gain
+PE_TMAX = 6  #: drive torque limit (N m), inf when none
+PE_TORQUE = 7  #: constant torque (N m) of a torque drive
+PE_TENSION = 8  #: tension setpoint (N) of a tension loop or of a clutch (torque = sign t R)
+PE_SIGN = 9  #: +1 pulls the web forward, -1 holds it back (tension loop / clutch)
+PE_BRAKE = 10  #: 1 when the torque may only oppose rotation (a brake)
+PE_THICK = 11  #: web thickness wound on a roll (m)
+PE_RHOW = 12  #: web density times width (kg/m^2) for the roll inertia
+PE_ROLLDIR = 13  #: -1 unwind, +1 rewind
+PE_EPS_IN = 14  #: strain of the web on an unwind roll (wound-in strain)
+PE_RUNOUT = 15  #: fraction of the runout that lengthens each adjacent span
+PE_HARM = 16  #: 4 x (order, amplitude m, phase rad) from here (12 columns)
+PE_M = 28  #: dancer moving mass (kg)
+PE_K = 29  #: dancer spring (N/m)
+PE_BD = 30  #: dancer viscous damping (N s/m)
+PE_WRAP = 31  #: wrap factor w
+PE_FAIR = 32  #: constant (air-cylinder) load (N), pushing +x
+PE_FG = 33  #: gravity component along +x (N)
+PE_XMIN = 34  #: stroke lower end (m)
+PE_XMAX = 35  #: stroke upper end (m)
+PE_KSTOP = 36  #: end-stop contact stiffness (N/m)
+PE_BSTOP = 37  #: end-stop contact damping (N s/m)
+PE_FCOUL = 38  #: Coulomb friction of the dancer guide (N)
+PE_VEPS = 39  #: velocity scale of the smoothed Coulomb friction (m/s)
+PE_ACT = 40  #: actuator parameters from here (12 columns, see actuators.py)
+PE_VSPEED_DRAW = 52  #: unused spare (kept for layout stability)
+N_PE = 53
+N_HARM_MAX = 4
+
+# ---------------------------------------------------------------- spans
+IS_UP = 0
+IS_DN = 1
+N_IS = 2
+PS_L = 0
+N_PS = 1
+
+# ---------------------------------------------------------------- load cells
+ILC_SPAN = 0
+ILC_STATE = 1
+N_ILC = 2
+PLC_OMEGA = 0  #: bandwidth (rad/s)
+PLC_NOISE = 1  #: noise rms (N)
+PLC_RES = 2  #: resolution (N), 0 for none
+N_PLC = 3
+
+# ---------------------------------------------------------------- whole line
+G_EA = 0
+G_VISC = 1  #: c = eta_v * A (N s)
+N_G = 2
+
+# ---------------------------------------------------------------- auxiliary outputs
+# aux = [tension (n_spans), web speed (n_el), span length (n_spans), torque (n_el),
+#        actuator force (n_el)]
+
+
+@njit
+def _effective_radius(ie: np.ndarray, pe: np.ndarray, x: FloatArray, e: int) -> float:
+    """Radius of element ``e`` at the present state (roll radius, runout)."""
+    if ie[e, IE_RADIUS] >= 0:
+        return x[ie[e, IE_RADIUS]]
+    radius = pe[e, PE_R]
+    nh = ie[e, IE_NHARM]
+    if nh > 0:
+        theta = x[ie[e, IE_THETA]]
+        for h in range(nh):
+            c = PE_HARM + 3 * h
+            radius += pe[e, c + 1] * math.sin(pe[e, c] * theta + pe[e, c + 2])
+    return radius
+
+
+@njit
+def line_rhs_kernel(t: float, x: FloatArray, u: FloatArray, ie: np.ndarray, pe: np.ndarray,
+                    isp: np.ndarray, psp: np.ndarray, ilc: np.ndarray, plc: np.ndarray,
+                    g: FloatArray, dx: FloatArray, aux: FloatArray, work: FloatArray) -> None:
+    """Fill ``dx`` with dx/dt of the line at ``(t, x, u)`` and ``aux`` with its outputs.
+
+    ``work`` is scratch space of at least ``3 n_elements`` floats.
+    """
+    n_el = ie.shape[0]
+    n_sp = isp.shape[0]
+    ea = g[G_EA]
+    visc = g[G_VISC]
+    o_speed = n_sp
+    o_len = n_sp + n_el
+    o_torque = 2 * n_sp + n_el
+    o_force = 2 * n_sp + 2 * n_el
+    for i in range(dx.shape[0]):
+        dx[i] = 0.0
+
+    # --- web speed on every element, runout and its rate
+    radius = work[:n_el]
+    runout = work[n_el:2 * n_el]
+    runout_rate = work[2 * n_el:3 * n_el]
+    for e in range(n_el):
+        runout[e] = 0.0
+        runout_rate[e] = 0.0
+        r_eff = _effective_radius(ie, pe, x, e)
+        radius[e] = r_eff
+        omega = x[ie[e, IE_OMEGA]]
+        aux[o_speed + e] = r_eff * omega
+        nh = ie[e, IE_NHARM]
+        if nh > 0:
+            theta = x[ie[e, IE_THETA]]
+            dx[ie[e, IE_THETA]] = omega
+            ro = 0.0
+            rr = 0.0
+            for h in range(nh):
+                c = PE_HARM + 3 * h
+                arg = pe[e, c] * theta + pe[e, c + 2]
+                ro += pe[e, c + 1] * math.sin(arg)
+                rr += pe[e, c + 1] * pe[e, c] * math.cos(arg) * omega
+            runout[e] = pe[e, PE_RUNOUT] * ro
+            runout_rate[e] = pe[e, PE_RUNOUT] * rr
+
+    # --- spans: conservation of mass with a moving length
+    for i in range(n_sp):
+        up = isp[i, IS_UP]
+        dn = isp[i, IS_DN]
+        length = psp[i, PS_L]
+        rate = 0.0
+        if ie[up, IE_X] >= 0:
+            length += pe[up, PE_WRAP] * x[ie[up, IE_X]]
+            rate += pe[up, PE_WRAP] * x[ie[up, IE_V]]
+        if ie[dn, IE_X] >= 0:
+            length += pe[dn, PE_WRAP] * x[ie[dn, IE_X]]
+            rate += pe[dn, PE_WRAP] * x[ie[dn, IE_V]]
+        length += runout[up] + runout[dn]
+        rate += runout_rate[up] + runout_rate[dn]
+        strain = x[i] / ea
+        span_up_in = ie[up, IE_SPAN_IN]
+        if span_up_in >= 0:
+            strain_up = x[span_up_in] / ea
+        else:
+            strain_up = pe[up, PE_EPS_IN]
+        v_up = aux[o_speed + up]
+        v_dn = aux[o_speed + dn]
+        dstrain = ((1.0 + strain) * (rate + v_dn)
+                   - (1.0 + strain) * (1.0 + strain) * v_up / (1.0 + strain_up)) / length
+        dx[i] = ea * dstrain
+        tension = 0.0
+        if x[i] > 0.0:
+            tension = x[i] + visc * dstrain
+            if tension < 0.0:
+                tension = 0.0
+        aux[i] = tension
+        aux[o_len + i] = length
+
+    # --- load cells: first-order filters of their span's tension
+    for c in range(ilc.shape[0]):
+        k = ilc[c, ILC_STATE]
+        dx[k] = plc[c, PLC_OMEGA] * (aux[ilc[c, ILC_SPAN]] - x[k])
+
+    # --- rollers, drives, rolls, dancers
+    for e in range(n_el):
+        kw = ie[e, IE_OMEGA]
+        omega = x[kw]
+        r_eff = radius[e]
+        t_in = 0.0
+        t_out = 0.0
+        if ie[e, IE_SPAN_IN] >= 0:
+            t_in = aux[ie[e, IE_SPAN_IN]]
+        if ie[e, IE_SPAN_OUT] >= 0:
+            t_out = aux[ie[e, IE_SPAN_OUT]]
+        inertia = pe[e, PE_J]
+        kr = ie[e, IE_RADIUS]
+        if kr >= 0:
+            r_core = pe[e, PE_R]
+            inertia += 0.5 * math.pi * pe[e, PE_RHOW] * (r_eff ** 4 - r_core ** 4)
+            d_r = pe[e, PE_ROLLDIR] * pe[e, PE_THICK] * omega / (2.0 * math.pi)
+            if pe[e, PE_ROLLDIR] < 0.0 and r_eff <= r_core and d_r < 0.0:
+                d_r = 0.0
+            dx[kr] = d_r
+
+        # drive torque
+        torque = 0.0
+        mode = ie[e, IE_DRIVE]
+        if mode == DRIVE_SPEED:
+            v_ref = pe[e, PE_VREF]
+            if ie[e, IE_DRIVE_INPUT] >= 0:
+                v_ref += u[ie[e, IE_DRIVE_INPUT]]
+            err = v_ref / r_eff - omega
+            ki_ = ie[e, IE_DRIVE_INT]
+            unclipped = pe[e, PE_KP] * err + x[ki_]
+            torque = unclipped
+            tmax = pe[e, PE_TMAX]
+            if torque > tmax:
+                torque = tmax
+            elif torque < -tmax:
+                torque = -tmax
+            if torque == unclipped or (unclipped > tmax and err < 0.0) or (
+                    unclipped < -tmax and err > 0.0):
+                dx[ki_] = pe[e, PE_KI] * err
+        elif mode == DRIVE_TORQUE:
+            torque = pe[e, PE_TORQUE] + pe[e, PE_SIGN] * pe[e, PE_TENSION] * r_eff
+        elif mode == DRIVE_TENSION:
+            lc = ie[e, IE_DRIVE_LC]
+            err = pe[e, PE_TENSION] - x[ilc[lc, ILC_STATE]]
+            ki_ = ie[e, IE_DRIVE_INT]
+            unclipped = pe[e, PE_SIGN] * (pe[e, PE_TENSION] * r_eff + pe[e, PE_KP] * err
+                                          + x[ki_])
+            torque = unclipped
+            tmax = pe[e, PE_TMAX]
+            if torque > tmax:
+                torque = tmax
+            elif torque < -tmax:
+                torque = -tmax
+            if pe[e, PE_BRAKE] > 0.5 and torque * pe[e, PE_SIGN] < 0.0:
+                torque = 0.0
+            if torque == unclipped:
+                dx[ki_] = pe[e, PE_KI] * err
+        if pe[e, PE_BRAKE] > 0.5 and mode != DRIVE_TENSION:
+            # a brake only opposes the rotation
+            if torque * omega > 0.0:
+                torque = 0.0
+        aux[o_torque + e] = torque
+        dx[kw] = (r_eff * (t_out - t_in) + torque - pe[e, PE_B] * omega) / inertia
+
+        # dancer translation
+        kx = ie[e, IE_X]
+        if kx >= 0:
+            kv = ie[e, IE_V]
+            pos = x[kx]
+            vel = x[kv]
+            force_act = 0.0
+            act = ie[e, IE_ACT]
+            if act == ACT_ELECTRO_MECHANICAL:
+                force_act = electro_mechanical_kernel(x, u, ie[e, IE_ACT_STATE],
+                                                      ie[e, IE_ACT_INPUT], pe[e, PE_ACT:],
+                                                      pos, vel, dx)
+            elif act == ACT_ELECTRO_HYDRAULIC:
+                force_act = electro_hydraulic_kernel(x, u, ie[e, IE_ACT_STATE],
+                                                     ie[e, IE_ACT_INPUT], pe[e, PE_ACT:],
+                                                     pos, vel, dx)
+            aux[o_force + e] = force_act
+            if ie[e, IE_LOCKED] == 1:
+                dx[kx] = 0.0
+                dx[kv] = 0.0
+                continue
+            force = (force_act + pe[e, PE_FAIR] + pe[e, PE_FG] - pe[e, PE_K] * pos
+                     - pe[e, PE_BD] * vel - pe[e, PE_WRAP] * (t_in + t_out))
+            if pe[e, PE_FCOUL] > 0.0:
+                force -= pe[e, PE_FCOUL] * math.tanh(vel / pe[e, PE_VEPS])
+            if pos > pe[e, PE_XMAX]:
+                stop = -pe[e, PE_KSTOP] * (pos - pe[e, PE_XMAX]) - pe[e, PE_BSTOP] * vel
+                if stop < 0.0:
+                    force += stop
+            elif pos < pe[e, PE_XMIN]:
+                stop = -pe[e, PE_KSTOP] * (pos - pe[e, PE_XMIN]) - pe[e, PE_BSTOP] * vel
+                if stop > 0.0:
+                    force += stop
+            dx[kx] = vel
+            dx[kv] = force / pe[e, PE_M]
+
+
+def line_rhs_python(t: float, x: FloatArray, u: FloatArray, tables: tuple[np.ndarray, ...]
+                    ) -> tuple[FloatArray, FloatArray]:
+    """Evaluate the right-hand side once from Python; returns ``(dx, aux)``.
+
+    Parameters
+    ----------
+    t : float
+        Time, s.
+    x : ndarray
+        State vector.
+    u : ndarray
+        Input vector.
+    tables : tuple of ndarray
+        ``(ie, pe, isp, psp, ilc, plc, g)`` from :meth:`CompiledLine.tables`.
+    """
+    ie, pe, isp, psp, ilc, plc, g = tables
+    dx = np.zeros_like(x)
+    aux = np.zeros(2 * isp.shape[0] + 3 * ie.shape[0])
+    work = np.zeros(3 * ie.shape[0])
+    line_rhs_kernel(t, x, u, ie, pe, isp, psp, ilc, plc, g, dx, aux, work)
+    return dx, aux

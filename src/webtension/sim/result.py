@@ -1,0 +1,194 @@
+"""The result of a simulation: arrays with names and units, pandas, plots, files.
+
+Columns of :meth:`SimResult.to_pandas` (index ``time_s``):
+
+- ``<span>.tension_N`` and ``<span>.length_m`` for every span;
+- ``<element>.speed_m_s`` (web speed on it) for every element;
+- ``<element>.torque_Nm`` for driven rollers, unwinds and rewinds;
+- ``<dancer>.actuator_force_N`` for active dancers;
+- every state, by its name (``<dancer>.position_m``, ``<roller>.omega_rad_s``,
+  ``<load cell>.filtered_N``, ...), except span elastic tensions (the tension column says it);
+- ``control.measurement_N`` (the sampled, noisy, quantized load-cell reading the controller
+  saw), ``control.command`` (its output, m/s), ``control.flags`` (its status word);
+- ``<span>.slack`` (1 while the span is slack) and ``<dancer>.end_stop`` (+1/-1 while on
+  the upper/lower stop, else 0).
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from webtension.control.base import FloatArray
+from webtension.errors import ParameterError
+
+__all__ = ["SimEvent", "SimResult", "SimulationWarning"]
+
+
+class SimulationWarning(UserWarning):
+    """A simulation met a reported condition (slack web, dancer on an end stop, divergence)."""
+
+
+@dataclass(frozen=True)
+class SimEvent:
+    """Something that happened during a run.
+
+    Parameters
+    ----------
+    time : float
+        When it first happened, s.
+    element : str
+        Span, element or state it concerns.
+    kind : str
+        ``"slack"``, ``"end_stop"``, ``"nan"`` or ``"runaway_tension"``.
+    message : str
+        One line for a person.
+    """
+
+    time: float
+    element: str
+    kind: str
+    message: str
+
+
+@dataclass(frozen=True)
+class SimResult:
+    """Recorded trajectories of a simulation.
+
+    Parameters
+    ----------
+    line_name : str
+        Name of the simulated line.
+    time : ndarray
+        Record times, s.
+    columns : tuple of str
+        Column names (with units), in the order of ``data``'s columns.
+    data : ndarray
+        ``(len(time), len(columns))`` recorded values.
+    events : tuple of SimEvent
+        Reported conditions, in time order.
+    diverged : SimEvent or None
+        The fatal event that ended the run early, if any.
+    wall_time : float
+        Seconds the compiled loop took (the first run of a new process includes numba's
+        compilation or cache load).
+    dt : float
+        Plant step, s.
+    """
+
+    line_name: str
+    time: FloatArray
+    columns: tuple[str, ...]
+    data: FloatArray
+    events: tuple[SimEvent, ...] = ()
+    diverged: SimEvent | None = None
+    wall_time: float = 0.0
+    dt: float = 0.0
+    _index: dict[str, int] = field(default_factory=dict, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        self._index.update({c: i for i, c in enumerate(self.columns)})
+
+    def __getitem__(self, column: str) -> FloatArray:
+        """The recorded values of ``column``.
+
+        Parameters
+        ----------
+        column : str
+            A name of :attr:`columns`.
+        """
+        try:
+            return self.data[:, self._index[column]]
+        except KeyError:
+            raise ParameterError("column", column, f"one of {list(self.columns)}") from None
+
+    @property
+    def realtime_factor(self) -> float:
+        """Simulated time per wall-clock second of the loop."""
+        span = float(self.time[-1] - self.time[0]) + self.dt if len(self.time) else 0.0
+        return span / self.wall_time if self.wall_time > 0 else float("inf")
+
+    def to_pandas(self) -> Any:
+        """A :class:`pandas.DataFrame` with index ``time_s`` and the named columns."""
+        import pandas as pd
+
+        frame = pd.DataFrame(self.data, columns=list(self.columns))
+        frame.index = pd.Index(self.time, name="time_s")
+        return frame
+
+    def summary(self) -> dict[str, float]:
+        """Mean, standard deviation and peak-to-peak of every span tension (N).
+
+        Returns
+        -------
+        dict
+            ``"<span>.tension_N mean"``, ``"... std"``, ``"... p2p"``.
+        """
+        out: dict[str, float] = {}
+        for c in self.columns:
+            if c.endswith(".tension_N"):
+                v = self[c]
+                out[f"{c} mean"] = float(np.mean(v))
+                out[f"{c} std"] = float(np.std(v))
+                out[f"{c} p2p"] = float(np.ptp(v))
+        return out
+
+    def plot(self, columns: list[str] | None = None, ax: Any = None) -> Any:
+        """Plot columns against time (default: every span tension); returns the axes.
+
+        Parameters
+        ----------
+        columns : list of str, optional
+            Columns to plot (default: all ``*.tension_N``).
+        ax : matplotlib Axes, optional
+            Where to draw (default: a new figure).
+        """
+        import matplotlib.pyplot as plt
+
+        if ax is None:
+            _, ax = plt.subplots(figsize=(8, 4))
+        names = columns or [c for c in self.columns if c.endswith(".tension_N")]
+        for c in names:
+            ax.plot(self.time, self[c], label=c)
+        ax.set_xlabel("time (s)")
+        ax.set_title(self.line_name)
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize="small")
+        return ax
+
+    def save(self, path: str | Path) -> Path:
+        """Write the result as CSV (``.csv``) or Parquet (``.parquet``), atomically.
+
+        Parameters
+        ----------
+        path : str or Path
+            Target file; its suffix chooses the format.
+
+        Returns
+        -------
+        Path
+            The written file.
+        """
+        target = Path(path)
+        suffix = target.suffix.lower()
+        if suffix not in (".csv", ".parquet"):
+            raise ParameterError("path", str(path), "a file name ending in .csv or .parquet")
+        target.parent.mkdir(parents=True, exist_ok=True)
+        frame = self.to_pandas()
+        fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", dir=target.parent)
+        os.close(fd)
+        try:
+            if suffix == ".csv":
+                frame.to_csv(tmp, float_format="%.10g")
+            else:
+                frame.to_parquet(tmp)
+            os.replace(tmp, target)
+        finally:
+            if os.path.exists(tmp):
+                os.unlink(tmp)
+        return target

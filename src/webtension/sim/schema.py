@@ -1,0 +1,778 @@
+"""Parse and validate a line description (TOML) into a :class:`~webtension.sim.line.Line`.
+
+Every error is a :class:`~webtension.errors.ParameterError` whose source reads
+``"<file>:<line> [<table>] <key>"``: the file, the line number (found by locating the key
+inside its table in the raw text; ``tomllib`` itself gives none), the table and the key.
+Quantities accept plain SI numbers or strings with units (``"1.2 m"``, ``"56 fpm"``,
+``"40 psi"``). The schema is documented in ``docs/line-schema.md``.
+
+>>> text = '''
+... [line]
+... name = "demo"
+... topology = "endless"
+... speed = "1 m/s"
+... tension = "-5 N"
+... '''
+>>> try:
+...     parse_line(text, filename="demo.toml")
+... except ParameterError as exc:
+...     print(exc)
+demo.toml:6 [line] tension: tension = '-5 N' is not allowed: must be > 0 (force)
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import tomllib
+from typing import Any
+
+from webtension.errors import ParameterError
+from webtension.sim.elements import (
+    ELEMENT_KINDS,
+    ControlSpec,
+    Dancer,
+    Drive,
+    ElectroHydraulic,
+    ElectroMechanical,
+    Element,
+    LineSettings,
+    LoadCell,
+    Roll,
+    Runout,
+    Span,
+    WebSpec,
+)
+from webtension.units import to_si
+
+__all__ = ["SourceMap", "Table", "parse_line"]
+
+_REQUIRED: Any = object()
+GRAVITY = 9.80665
+
+_HEADER = re.compile(r"^\s*(\[\[?)\s*([^\]]+?)\s*\]\]?")
+_KEY = re.compile(r"""^\s*("[^"]*"|'[^']*'|[A-Za-z0-9_\-\.]+)\s*=""")
+
+
+class SourceMap:
+    """Line numbers of the tables and keys of a TOML text.
+
+    Parameters
+    ----------
+    text : str
+        The TOML text.
+
+    Examples
+    --------
+    >>> m = SourceMap('[a]\\nx = 1\\n[[b]]\\ny = 2\\n[[b]]\\ny = 3\\n[b.c]\\nz = 4\\n')
+    >>> m.line(("a",), "x"), m.line(("b", 1), "y"), m.line(("b", 1, "c"), "z")
+    (2, 6, 8)
+    """
+
+    def __init__(self, text: str) -> None:
+        self._keys: dict[tuple[tuple[Any, ...], str], int] = {}
+        self._tables: dict[tuple[Any, ...], int] = {}
+        counts: dict[tuple[str, ...], int] = {}
+        current: tuple[Any, ...] = ()
+        for number, raw in enumerate(text.splitlines(), start=1):
+            line = raw.split("#", 1)[0] if '"' not in raw and "'" not in raw else raw
+            header = _HEADER.match(line)
+            if header and "=" not in line.split("]", 1)[0]:
+                names = tuple(part.strip().strip('"\'') for part in header.group(2).split("."))
+                if header.group(1) == "[[":
+                    counts[names] = counts.get(names, -1) + 1
+                current = self._resolve(names, counts)
+                self._tables.setdefault(current, number)
+                continue
+            key = _KEY.match(line)
+            if key:
+                self._keys.setdefault((current, key.group(1).strip('"\'')), number)
+
+    @staticmethod
+    def _resolve(names: tuple[str, ...], counts: dict[tuple[str, ...], int]) -> tuple[Any, ...]:
+        path: list[Any] = []
+        for i, name in enumerate(names):
+            path.append(name)
+            prefix = names[: i + 1]
+            if prefix in counts:
+                path.append(counts[prefix])
+        return tuple(path)
+
+    def line(self, table: tuple[Any, ...], key: str | None = None) -> int | None:
+        """Line number of ``key`` in ``table`` (or of the table's header), if found.
+
+        Parameters
+        ----------
+        table : tuple
+            Path of the table: names, with the index after an array of tables.
+        key : str, optional
+            Key inside the table; None for the header.
+        """
+        if key is not None and (table, key) in self._keys:
+            return self._keys[(table, key)]
+        return self._tables.get(table)
+
+
+class Table:
+    """A TOML table being read: typed getters that convert units and name the source.
+
+    Parameters
+    ----------
+    data : dict
+        The table's content from ``tomllib``.
+    path : tuple
+        Its path for :class:`SourceMap`.
+    label : str
+        How errors name it (``"element 'master'.drive"``).
+    filename : str
+        File name used in errors.
+    source_map : SourceMap
+        Line numbers of the file.
+    """
+
+    def __init__(self, data: dict[str, Any], path: tuple[Any, ...], label: str,
+                 filename: str, source_map: SourceMap) -> None:
+        if not isinstance(data, dict):
+            raise ParameterError(label, data, "a table", f"{filename}")
+        self.data = data
+        self.path = path
+        self.label = label
+        self.filename = filename
+        self.map = source_map
+        self.used: set[str] = set()
+
+    def where(self, key: str | None = None) -> str:
+        """Source string ``"file:line [table] key"`` of ``key``.
+
+        Parameters
+        ----------
+        key : str, optional
+            The key; None for the table itself.
+        """
+        number = self.map.line(self.path, key)
+        loc = f"{self.filename}:{number}" if number is not None else self.filename
+        return f"{loc} [{self.label}]" + (f" {key}" if key else "")
+
+    def error(self, key: str, value: Any, allowed: str) -> ParameterError:
+        """A :class:`ParameterError` for ``key`` of this table.
+
+        Parameters
+        ----------
+        key : str
+            The key.
+        value : object
+            Its value.
+        allowed : str
+            What is allowed.
+        """
+        return ParameterError(key, value, allowed, self.where(key))
+
+    def has(self, key: str) -> bool:
+        """Whether the table has ``key``.
+
+        Parameters
+        ----------
+        key : str
+            The key.
+        """
+        return key in self.data
+
+    def raw(self, key: str, default: Any = _REQUIRED) -> Any:
+        """The value of ``key`` as parsed, or ``default``; missing and required is an error.
+
+        Parameters
+        ----------
+        key : str
+            The key.
+        default : object, optional
+            Returned when the key is absent; absent and no default is an error.
+        """
+        self.used.add(key)
+        if key in self.data:
+            return self.data[key]
+        if default is _REQUIRED:
+            raise ParameterError(key, None, "given (this key is required)", self.where())
+        return default
+
+    def quantity(self, key: str, dimension: str, default: Any = _REQUIRED, *,
+                 minimum: float | None = None, strict: bool = False) -> float:
+        """A quantity in SI (``"1.2 m"`` or a plain SI number), checked against ``minimum``.
+
+        Parameters
+        ----------
+        key : str
+            The key.
+        dimension : str
+            A dimension of :data:`webtension.units.SI_UNITS`.
+        default : float, optional
+            Value when absent (SI); absent and no default is an error.
+        minimum : float, optional
+            Lower bound.
+        strict : bool
+            The bound is exclusive (``> minimum``).
+        """
+        value = self.raw(key, default)
+        if value is default and key not in self.data:
+            return float(value)
+        number = to_si(value, dimension, key, self.where(key))
+        if minimum is not None and (number < minimum or (strict and number == minimum)):
+            op = ">" if strict else ">="
+            bound = "0" if minimum == 0 else f"{minimum:g}"
+            raise self.error(key, value, f"{op} {bound} ({dimension})")
+        return number
+
+    def unit_quantity(self, key: str, unit: str, default: Any = _REQUIRED, *,
+                      minimum: float | None = None, strict: bool = False) -> float:
+        """A quantity in ``unit`` (a pint unit string; a plain number is taken as SI).
+
+        Parameters
+        ----------
+        key : str
+            The key.
+        unit : str
+            The SI unit, as pint spells it (``"kg/m**3"``, ``"N*m"``, ``"m**3/s"``).
+        default : float, optional
+            Value when absent (SI).
+        minimum : float, optional
+            Lower bound.
+        strict : bool
+            The bound is exclusive.
+        """
+        from webtension.units import registry
+
+        value = self.raw(key, default)
+        if key not in self.data:
+            return float(value)
+        if isinstance(value, bool) or not isinstance(value, int | float | str):
+            raise self.error(key, value, f"a number (SI, {unit}) or a quantity in {unit}")
+        if isinstance(value, str):
+            try:
+                number = float(registry().Quantity(value).to(unit).magnitude)
+            except Exception:  # noqa: BLE001 - any pint failure is a bad value
+                raise self.error(key, value, f"a quantity in {unit}") from None
+        else:
+            number = float(value)
+        if not math.isfinite(number) and not (number == math.inf and default == math.inf):
+            raise self.error(key, value, "a finite number")
+        if minimum is not None and (number < minimum or (strict and number == minimum)):
+            op = ">" if strict else ">="
+            raise self.error(key, value, f"{op} {minimum:g} ({unit})")
+        return number
+
+    def optional_quantity(self, key: str, dimension: str, *, minimum: float | None = None,
+                          strict: bool = False) -> float | None:
+        """Like :meth:`quantity`, None when the key is absent.
+
+        Parameters
+        ----------
+        key : str
+            The key.
+        dimension : str
+            Dimension name.
+        minimum : float, optional
+            Lower bound.
+        strict : bool
+            The bound is exclusive.
+        """
+        if key not in self.data:
+            self.used.add(key)
+            return None
+        return self.quantity(key, dimension, minimum=minimum, strict=strict)
+
+    def string(self, key: str, default: Any = _REQUIRED,
+               choices: tuple[str, ...] | None = None) -> str:
+        """A string, optionally one of ``choices``.
+
+        Parameters
+        ----------
+        key : str
+            The key.
+        default : str, optional
+            Value when absent.
+        choices : tuple of str, optional
+            Allowed values.
+        """
+        value = self.raw(key, default)
+        if not isinstance(value, str):
+            raise self.error(key, value, "a string")
+        if choices is not None and value not in choices:
+            raise self.error(key, value, f"one of {list(choices)}")
+        return value
+
+    def boolean(self, key: str, default: bool) -> bool:
+        """A boolean (``true``/``false``).
+
+        Parameters
+        ----------
+        key : str
+            The key.
+        default : bool
+            Value when absent.
+        """
+        value = self.raw(key, default)
+        if not isinstance(value, bool):
+            raise self.error(key, value, "true or false")
+        return value
+
+    def sub(self, key: str, label: str | None = None) -> Table | None:
+        """The sub-table ``key``, or None.
+
+        Parameters
+        ----------
+        key : str
+            The key of the sub-table.
+        label : str, optional
+            How errors name it (default ``"<this label>.<key>"``).
+        """
+        value = self.raw(key, None)
+        if value is None:
+            return None
+        if not isinstance(value, dict):
+            raise self.error(key, value, "a table")
+        return Table(value, (*self.path, key), label or f"{self.label}.{key}", self.filename,
+                     self.map)
+
+    def finish(self) -> None:
+        """Reject keys this table does not know (a typo must not pass silently)."""
+        for key in self.data:
+            if key not in self.used:
+                known = sorted(self.used)
+                raise self.error(key, self.data[key], f"a known key of [{self.label}]: {known}")
+
+
+def parse_line(text: str, *, filename: str = "<line>", path: str = "") -> Any:
+    """Parse a TOML line description into a validated :class:`~webtension.sim.line.Line`.
+
+    Parameters
+    ----------
+    text : str
+        The TOML text.
+    filename : str
+        Name used in error messages.
+    path : str
+        The file's path, recorded on the line.
+
+    Returns
+    -------
+    Line
+        The line.
+    """
+    from webtension.sim.line import Line
+
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        match = re.search(r"line (\d+)", str(exc))
+        where = f"{filename}:{match.group(1)}" if match else filename
+        raise ParameterError("toml", filename, f"valid TOML ({exc})", where) from None
+    smap = SourceMap(text)
+    root = Table(data, (), "top level", filename, smap)
+
+    settings_t = root.sub("line", "line")
+    if settings_t is None:
+        raise ParameterError("line", None, "a [line] table", filename)
+    settings = LineSettings(
+        name=settings_t.string("name"),
+        description=settings_t.string("description", ""),
+        topology=settings_t.string("topology", choices=("open", "endless")),
+        speed=settings_t.quantity("speed", "speed", minimum=0.0, strict=True),
+        tension=settings_t.quantity("tension", "force", minimum=0.0, strict=True),
+        dt=settings_t.quantity("dt", "time", 1.0e-3, minimum=0.0, strict=True),
+        max_tension=settings_t.quantity("max_tension", "force", math.inf, minimum=0.0,
+                                        strict=True),
+    )
+    settings_t.finish()
+
+    web = _parse_web(root.sub("web", "web"), filename)
+    elements_raw = root.raw("element", [])
+    if not isinstance(elements_raw, list) or len(elements_raw) < 2:
+        raise ParameterError("element", elements_raw, "at least two [[element]] tables",
+                             filename)
+    elements = []
+    for i, item in enumerate(elements_raw):
+        name = item.get("name", f"#{i + 1}") if isinstance(item, dict) else f"#{i + 1}"
+        t = Table(item, ("element", i), f"element '{name}'", filename, smap)
+        elements.append(_parse_element(t, web))
+    spans_raw = root.raw("span", [])
+    if not isinstance(spans_raw, list):
+        raise ParameterError("span", spans_raw, "[[span]] tables", filename)
+    spans = []
+    element_names = [e.name for e in elements]
+    n_el = len(elements)
+    expected = n_el if settings.topology == "endless" else n_el - 1
+    for i, item in enumerate(spans_raw):
+        name = item.get("name", f"#{i + 1}") if isinstance(item, dict) else f"#{i + 1}"
+        t = Table(item, ("span", i), f"span '{name}'", filename, smap)
+        spans.append(_parse_span(t, i, element_names))
+    if len(spans) != expected:
+        raise ParameterError("span", len(spans),
+                             f"{expected} [[span]] tables for {n_el} elements in an "
+                             f"{settings.topology} line", filename)
+    cells = []
+    cells_raw = root.raw("load_cell", [])
+    for i, item in enumerate(cells_raw):
+        name = item.get("name", f"#{i + 1}") if isinstance(item, dict) else f"#{i + 1}"
+        t = Table(item, ("load_cell", i), f"load_cell '{name}'", filename, smap)
+        cells.append(_parse_load_cell(t, [s.name for s in spans], element_names))
+    control_t = root.sub("control", "control")
+    control = _parse_control(control_t, elements, cells) if control_t else None
+    root.finish()
+    _check_line(root, settings, elements, spans, cells, smap, filename)
+    return Line(settings=settings, web=web, elements=tuple(elements), spans=tuple(spans),
+                load_cells=tuple(cells), control=control, source=text, path=path)
+
+
+def _parse_web(t: Table | None, filename: str) -> WebSpec:
+    if t is None:
+        raise ParameterError("web", None, "a [web] table", filename)
+    width = t.quantity("width", "length", 0.0, minimum=0.0)
+    thickness = t.quantity("thickness", "length", 0.0, minimum=0.0)
+    if t.has("ea"):
+        ea = t.quantity("ea", "force", minimum=0.0, strict=True)
+        t.raw("modulus", None)
+        if t.has("modulus"):
+            raise t.error("modulus", t.data["modulus"], "absent when ea is given (one or the "
+                          "other)")
+    else:
+        modulus = t.quantity("modulus", "modulus", minimum=0.0, strict=True)
+        if width <= 0 or thickness <= 0:
+            raise t.error("width" if width <= 0 else "thickness", t.data.get(
+                "width" if width <= 0 else "thickness"), "> 0 when ea is computed from modulus")
+        ea = modulus * width * thickness
+    density = t.unit_quantity("density", "kg/m**3", 1390.0, minimum=0.0, strict=True)
+    damping = 0.0
+    if t.has("viscous_damping"):
+        if width <= 0 or thickness <= 0:
+            raise t.error("viscous_damping", t.data["viscous_damping"],
+                          "given with width and thickness (c = eta_v * A)")
+        eta = t.unit_quantity("viscous_damping", "Pa*s", minimum=0.0)
+        damping = eta * width * thickness
+    t.finish()
+    return WebSpec(ea=ea, thickness=thickness, width=width, density=density, damping=damping)
+
+
+
+
+
+
+def _parse_element(t: Table, web: WebSpec) -> Element:
+    name = t.string("name")
+    if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_\-]*", name):
+        raise t.error("name", name, "a name of letters, digits, '_' or '-'")
+    kind = t.string("type", choices=ELEMENT_KINDS)
+    roll = None
+    if kind in ("unwind", "rewind"):
+        rt = t.sub("roll")
+        if rt is None:
+            raise ParameterError("roll", None, f"an [element.roll] table for an {kind}",
+                                 t.where())
+        if web.thickness <= 0:
+            raise ParameterError("thickness", web.thickness,
+                                 "> 0 in [web] for a line with a wound roll", t.where())
+        core = rt.quantity("core_radius", "length", minimum=0.0, strict=True)
+        radius0 = rt.quantity("radius", "length", minimum=core)
+        wound = rt.quantity("wound_tension", "force", 0.0, minimum=0.0)
+        roll = Roll(core_radius=core,
+                    core_inertia=rt.quantity("core_inertia", "inertia", minimum=0.0,
+                                             strict=True),
+                    radius=radius0, wound_strain=wound / web.ea)
+        rt.finish()
+        radius = core
+        inertia = roll.core_inertia
+    else:
+        radius = t.quantity("radius", "length", minimum=0.0, strict=True)
+        inertia = t.quantity("inertia", "inertia", minimum=0.0, strict=True)
+    friction = t.quantity("friction", "rotary_damping", 0.0, minimum=0.0)
+    nip = t.boolean("nip", False)
+    nip_inertia = t.quantity("nip_inertia", "inertia", 0.0, minimum=0.0)
+    if nip_inertia > 0 and not nip:
+        raise t.error("nip_inertia", t.data["nip_inertia"], "given only with nip = true")
+    inertia += nip_inertia
+
+    drive = None
+    dt = t.sub("drive")
+    if dt is not None:
+        if kind in ("idler", "dancer"):
+            raise ParameterError("drive", "...", f"absent on an {kind} (use type = "
+                                 "'driven')", dt.where())
+        drive = _parse_drive(dt, inertia)
+    elif kind in ("driven",):
+        raise ParameterError("drive", None, "an [element.drive] table for a driven roller",
+                             t.where())
+    runout = None
+    rt2 = t.sub("runout")
+    if rt2 is not None:
+        runout = _parse_runout(rt2, radius)
+    dancer = None
+    dnt = t.sub("dancer")
+    act_t = t.sub("actuator")
+    if kind == "dancer":
+        if dnt is None:
+            raise ParameterError("dancer", None, "an [element.dancer] table", t.where())
+        dancer = _parse_dancer(dnt, act_t)
+    elif dnt is not None or act_t is not None:
+        raise ParameterError("dancer", "...", "only on an element of type = 'dancer'",
+                             (dnt or act_t).where())  # type: ignore[union-attr]
+    t.finish()
+    return Element(name=name, kind=kind, radius=radius, inertia=inertia, friction=friction,
+                   nip=nip, drive=drive, roll=roll, runout=runout, dancer=dancer)
+
+
+def _parse_drive(t: Table, inertia: float) -> Drive:
+    mode = t.string("mode", choices=("speed", "torque", "tension"))
+    master = t.boolean("master", False)
+    if master and mode != "speed":
+        raise t.error("master", True, "only on a drive with mode = 'speed'")
+    kp = t.quantity("kp", "dimensionless", 0.0, minimum=0.0)
+    ki = t.quantity("ki", "dimensionless", 0.0, minimum=0.0)
+    if mode == "speed":
+        if t.has("bandwidth"):
+            if t.has("kp") or t.has("ki"):
+                raise t.error("bandwidth", t.data["bandwidth"], "absent when kp/ki are given")
+            wn = 2.0 * math.pi * t.quantity("bandwidth", "frequency", minimum=0.0, strict=True)
+            kp, ki = 2.0 * inertia * wn, inertia * wn * wn
+        elif not t.has("kp"):
+            raise ParameterError("bandwidth", None, "given (or kp and ki) for a speed loop",
+                                 t.where())
+    tension = t.optional_quantity("tension", "force", minimum=0.0, strict=True)
+    load_cell = t.raw("load_cell", None)
+    if mode == "tension":
+        if load_cell is None:
+            raise ParameterError("load_cell", None, "the name of a load cell for a tension "
+                                 "loop", t.where())
+        if not t.has("kp") and not t.has("ki"):
+            raise ParameterError("kp", None, "given (kp and/or ki) for a tension loop",
+                                 t.where())
+    elif load_cell is not None:
+        raise t.error("load_cell", load_cell, "only with mode = 'tension'")
+    torque = None
+    if t.has("torque"):
+        torque = t.unit_quantity("torque", "N*m")
+    drive = Drive(mode=mode, speed=t.optional_quantity("speed", "speed", minimum=0.0),
+                  kp=kp, ki=ki,
+                  torque_limit=t.unit_quantity("torque_limit", "N*m", math.inf,
+                                               minimum=0.0, strict=True),
+                  torque=torque, tension=tension,
+                  load_cell=None if load_cell is None else str(load_cell),
+                  brake=t.boolean("brake", False), master=master)
+    t.finish()
+    return drive
+
+
+
+
+def _parse_runout(t: Table, radius: float) -> Runout:
+    harmonics: list[tuple[float, float, float]] = []
+    if t.has("eccentricity"):
+        ecc = t.quantity("eccentricity", "length", minimum=0.0)
+        phase = t.quantity("phase", "angle", 0.0)
+        harmonics.append((1.0, ecc, phase))
+    extra = t.raw("harmonics", [])
+    if not isinstance(extra, list):
+        raise t.error("harmonics", extra, "a list of {order, amplitude, phase} tables")
+    for k, item in enumerate(extra):
+        ht = Table(item, (*t.path, "harmonics"), f"{t.label}.harmonics[{k}]", t.filename,
+                   t.map)
+        order = ht.quantity("order", "dimensionless", minimum=1.0)
+        if order != int(order):
+            raise ht.error("order", ht.data["order"], "a whole number >= 1")
+        harmonics.append((order, ht.quantity("amplitude", "length", minimum=0.0),
+                          ht.quantity("phase", "angle", 0.0)))
+        ht.finish()
+    if not harmonics:
+        raise ParameterError("eccentricity", None, "given (or harmonics)", t.where())
+    from webtension.sim.physics import N_HARM_MAX
+
+    if len(harmonics) > N_HARM_MAX:
+        raise t.error("harmonics", extra, f"at most {N_HARM_MAX} terms in all")
+    total = sum(a for _, a, _ in harmonics)
+    if total >= 0.5 * radius:
+        raise t.error("eccentricity", total, f"a total runout < R/2 = {0.5 * radius:g} m")
+    length_factor = t.quantity("length_factor", "dimensionless", 1.0, minimum=0.0)
+    t.finish()
+    return Runout(harmonics=tuple(harmonics), length_factor=length_factor)
+
+
+def _parse_dancer(t: Table, act_t: Table | None) -> Dancer:
+    mass = t.quantity("mass", "mass", minimum=0.0, strict=True)
+    stiffness = t.quantity("stiffness", "stiffness", 0.0, minimum=0.0)
+    damping = t.quantity("damping", "damping", 0.0, minimum=0.0)
+    if t.has("wrap") and t.has("wrap_angle"):
+        raise t.error("wrap_angle", t.data["wrap_angle"], "absent when wrap is given")
+    if t.has("wrap_angle"):
+        angle = t.quantity("wrap_angle", "angle", minimum=0.0, strict=True)
+        if angle > math.pi:
+            raise t.error("wrap_angle", t.data["wrap_angle"], "<= 180 deg")
+        wrap = math.sin(0.5 * angle)
+    else:
+        wrap = t.quantity("wrap", "dimensionless", 1.0, minimum=0.0, strict=True)
+    if t.has("stroke"):
+        stroke = t.quantity("stroke", "length", minimum=0.0, strict=True)
+        lo, hi = -0.5 * stroke, 0.5 * stroke
+        for k in ("stroke_min", "stroke_max"):
+            if t.has(k):
+                raise t.error(k, t.data[k], "absent when stroke is given")
+    else:
+        lo = t.quantity("stroke_min", "length", -math.inf)
+        hi = t.quantity("stroke_max", "length", math.inf)
+    if not lo < 0.0 < hi:
+        raise t.error("stroke_min", lo, f"< 0 < stroke_max = {hi:g} m (x = 0 lies inside "
+                      "the stroke)")
+    load = t.quantity("load", "force", 0.0)
+    if t.has("pressure"):
+        if t.has("load"):
+            raise t.error("pressure", t.data["pressure"], "absent when load is given")
+        bore = t.quantity("bore", "length", minimum=0.0, strict=True)
+        cylinders = t.quantity("cylinders", "dimensionless", 1.0, minimum=1.0)
+        load = t.quantity("pressure", "pressure") * math.pi * bore * bore / 4.0 * cylinders
+    else:
+        for k in ("bore", "cylinders"):
+            t.raw(k, None)
+    balance = t.boolean("balanced_load", not t.has("pressure") and not t.has("load")
+                        and act_t is None)
+    incline = t.quantity("incline", "angle", 0.0)
+    gravity = mass * GRAVITY * math.sin(incline)
+    locked = t.boolean("locked", False)
+    x0 = t.quantity("initial_position", "length", 0.0)
+    if not lo <= x0 <= hi:
+        raise t.error("initial_position", x0, f"inside the stroke [{lo:g}, {hi:g}] m")
+    actuator: ElectroMechanical | ElectroHydraulic | None = None
+    if act_t is not None:
+        actuator = _parse_actuator(act_t)
+    dancer = Dancer(mass=mass, stiffness=stiffness, damping=damping, wrap=wrap,
+                    stroke_min=lo, stroke_max=hi, load=load, gravity=gravity,
+                    coulomb=t.quantity("coulomb", "force", 0.0, minimum=0.0),
+                    stop_stiffness=t.quantity("stop_stiffness", "stiffness", 1.0e5,
+                                              minimum=0.0, strict=True),
+                    stop_damping=t.quantity("stop_damping", "damping", 500.0, minimum=0.0),
+                    locked=locked, initial_position=x0, actuator=actuator)
+    t.finish()
+    if balance:
+        # the load is set later from the operating tensions (see Line compile): mark it NaN
+        dancer = Dancer(**{**dancer.__dict__, "load": math.nan})
+    return dancer
+
+
+def _parse_actuator(t: Table) -> ElectroMechanical | ElectroHydraulic:
+    kind = t.string("type", choices=("electro-mechanical", "electro-hydraulic"))
+    if kind == "electro-mechanical":
+        act: ElectroMechanical | ElectroHydraulic = ElectroMechanical(
+            bandwidth=t.quantity("bandwidth", "frequency", minimum=0.0, strict=True),
+            max_velocity=t.quantity("max_velocity", "speed", math.inf, minimum=0.0,
+                                    strict=True),
+            stiffness=t.quantity("stiffness", "stiffness", 2.0e5, minimum=0.0, strict=True),
+            damping=t.quantity("damping", "damping", 200.0, minimum=0.0),
+            backlash=t.quantity("backlash", "length", 0.0, minimum=0.0),
+            max_force=t.quantity("max_force", "force", math.inf, minimum=0.0, strict=True),
+        )
+    else:
+        act = ElectroHydraulic(
+            area=t.quantity("area", "area", minimum=0.0, strict=True),
+            bulk_modulus=t.quantity("bulk_modulus", "pressure", minimum=0.0, strict=True),
+            volume=t.unit_quantity("volume", "m**3", minimum=0.0, strict=True),
+            max_flow=t.unit_quantity("max_flow", "m**3/s", minimum=0.0, strict=True),
+            leakage=t.unit_quantity("leakage", "m**3/(s*Pa)", 0.0, minimum=0.0),
+            supply_pressure=t.quantity("supply_pressure", "pressure", minimum=0.0,
+                                       strict=True),
+            kp=t.unit_quantity("kp", "1/m", minimum=0.0, strict=True),
+            ki=t.unit_quantity("ki", "1/(m*s)", 0.0, minimum=0.0),
+            sensor_bandwidth=t.quantity("sensor_bandwidth", "frequency", 0.0, minimum=0.0),
+        )
+    t.finish()
+    return act
+
+
+
+
+
+
+def _parse_span(t: Table, i: int, element_names: list[str]) -> Span:
+    name = t.string("name")
+    n = len(element_names)
+    for key, expected in (("from", element_names[i % n]), ("to", element_names[(i + 1) % n])):
+        if t.has(key):
+            value = t.string(key)
+            if value != expected:
+                raise t.error(key, value, f"'{expected}' (span {i + 1} runs from element "
+                              f"{i + 1} to the next one in path order)")
+    span = Span(name=name, length=t.quantity("length", "length", minimum=0.0, strict=True),
+                tension=t.optional_quantity("tension", "force", minimum=0.0, strict=True))
+    t.finish()
+    return span
+
+
+def _parse_load_cell(t: Table, span_names: list[str], element_names: list[str]) -> LoadCell:
+    name = t.string("name")
+    span = t.string("span")
+    if span not in span_names:
+        raise t.error("span", span, f"one of the spans {span_names}")
+    roller = t.raw("roller", None)
+    if roller is not None and roller not in element_names:
+        raise t.error("roller", roller, f"one of the elements {element_names}")
+    cell = LoadCell(name=name, span=span,
+                    bandwidth=t.quantity("bandwidth", "frequency", minimum=0.0, strict=True),
+                    noise=t.quantity("noise", "force", 0.0, minimum=0.0),
+                    resolution=t.quantity("resolution", "force", 0.0, minimum=0.0),
+                    roller=roller)
+    t.finish()
+    return cell
+
+
+def _parse_control(t: Table, elements: list[Element], cells: list[LoadCell]) -> ControlSpec:
+    sensor = t.string("sensor")
+    if sensor not in [c.name for c in cells]:
+        raise t.error("sensor", sensor, f"one of the load cells {[c.name for c in cells]}")
+    actuator = t.string("actuator")
+    allowed = [e.name for e in elements
+               if (e.dancer is not None and e.dancer.actuator is not None)
+               or (e.drive is not None and e.drive.mode == "speed")]
+    if actuator not in allowed:
+        raise t.error("actuator", actuator, f"an active dancer or a speed-driven roller: "
+                      f"one of {allowed}")
+    spec = ControlSpec(sensor=sensor, actuator=actuator,
+                       reference=t.quantity("reference", "force", minimum=0.0, strict=True),
+                       sample_period=t.quantity("sample_period", "time", 1.0e-3, minimum=0.0,
+                                                strict=True))
+    t.finish()
+    return spec
+
+
+def _check_line(root: Table, settings: LineSettings, elements: list[Element],
+                spans: list[Span], cells: list[LoadCell], smap: SourceMap,
+                filename: str) -> None:
+    def where(table: tuple[Any, ...], label: str, key: str) -> str:
+        number = smap.line(table, key)
+        return f"{filename}:{number} [{label}] {key}" if number else f"{filename} [{label}]"
+
+    seen: dict[str, str] = {}
+    groups: tuple[tuple[str, list[str]], ...] = (
+        ("element", [e.name for e in elements]), ("span", [s.name for s in spans]),
+        ("load_cell", [c.name for c in cells]))
+    for kind, item_names in groups:
+        for i, name in enumerate(item_names):
+            if name in seen:
+                raise ParameterError("name", name, f"unique (already used by a {seen[name]})",
+                                     where((kind, i), f"{kind} '{name}'", "name"))
+            seen[name] = kind
+    kinds = [e.kind for e in elements]
+    if settings.topology == "open":
+        if kinds[0] != "unwind" or kinds[-1] != "rewind":
+            raise ParameterError("topology", "open", "a path that starts with an unwind and "
+                                 "ends with a rewind", where(("line",), "line", "topology"))
+        if kinds.count("unwind") != 1 or kinds.count("rewind") != 1:
+            raise ParameterError("type", "unwind/rewind", "one unwind and one rewind",
+                                 where(("line",), "line", "topology"))
+    elif "unwind" in kinds or "rewind" in kinds:
+        raise ParameterError("topology", "endless", "no unwind or rewind in an endless line",
+                             where(("line",), "line", "topology"))
+    masters = [i for i, e in enumerate(elements) if e.drive is not None and e.drive.master]
+    if len(masters) != 1:
+        raise ParameterError("master", len(masters), "exactly one drive with master = true "
+                             "(the master speed roller)", filename)
+    names = [c.name for c in cells]
+    for i, e in enumerate(elements):
+        if e.drive is not None and e.drive.load_cell is not None \
+                and e.drive.load_cell not in names:
+            raise ParameterError("load_cell", e.drive.load_cell, f"one of the load cells "
+                                 f"{names}", where(("element", i, "drive"),
+                                                   f"element '{e.name}'.drive", "load_cell"))
