@@ -1,0 +1,223 @@
+"""``webtension analyze loop``: sensitivity, margins and stability of a tension loop on a line.
+
+The line's linear model (U of the active dancer → the load-cell tension T2) comes from the
+built-in presets and the paper's eq. (9) (``--model paper``) or the first-principles model
+without the X terms (``--model physical``); the output names its source (``"plant"``).
+Gains left out are auto-tuned (:mod:`webtension.control.tuning`) for ``--max-sensitivity``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Annotated, Any
+
+import typer
+
+from webtension.errors import ParameterError
+
+DEFAULT_FREQS = (0.5, 1.0, 2.0, 3.5, 5.5, 7.5, 13.5, 15.5, 20.0)
+LINEAR_CONTROLLERS = ("pi", "pi-industrial", "imc", "harmonic-imc")
+#: Out-of-round roller circumference of each built-in line, m (OSU: 0.284 m/s at 0.74 Hz;
+#: Fife: 1.52 m/s at 5.5 Hz).
+CIRCUMFERENCE = {"osu": 0.38, "fife": 1.52 / 5.5}
+
+
+def line_plant(line: str, *, model: str = "paper", speed: Any = None) -> tuple[Any, Any, str]:
+    """The continuous U → T2 model of a line, its :class:`DancerSection` and a description.
+
+    Parameters
+    ----------
+    line : str
+        ``"osu"`` or ``"fife"`` (built-in presets).
+    model : str
+        ``"paper"`` (eq. 9 with the X terms) or ``"physical"`` (without them).
+    speed : float or str, optional
+        Web speed override.
+    """
+    from webtension.model import presets
+    from webtension.model.paper_active import active_transfer_functions
+
+    if model not in ("paper", "physical"):
+        raise ParameterError("--model", model, "paper or physical")
+    builders = {"osu": presets.osu_section, "fife": presets.fife_section}
+    key = line.lower()
+    if key not in builders:
+        raise ParameterError("--line", line, "a built-in line: osu or fife (a line file needs "
+                             "a linearised model of the full line, not available here)")
+    section = builders[key]() if speed is None else builders[key](speed=speed)
+    x_terms = model == "paper"
+    plant = active_transfer_functions(section, x_terms=x_terms)["U_to_T2"]
+    label = (f"{'paper eq. (9)-(13)' if x_terms else 'physical (no X terms)'} U_to_T2 of the "
+             f"{key} preset (speed {section.speed:g} m/s, L1 {section.L1:g} m, L2 "
+             f"{section.L2:g} m)")
+    return plant, section, label
+
+
+def _num(value: float) -> float | None:
+    return float(value) if math.isfinite(value) else None
+
+
+def loop_command(
+    line: Annotated[str, typer.Option("--line", help="Built-in line: osu or fife.")] = "osu",
+    controller: Annotated[str, typer.Option(
+        "--controller", help="pi, pi-industrial, imc or harmonic-imc.")] = "pi",
+    kp: Annotated[float | None, typer.Option("--kp", help="Proportional gain.")] = None,
+    ki: Annotated[float | None, typer.Option("--ki", help="Integral gain (PI).")] = None,
+    kimc: Annotated[float | None, typer.Option("--kimc", help="IMC gain K_imc.")] = None,
+    imc_freq: Annotated[float | None, typer.Option(
+        "--imc-freq", help="Internal-model frequency, Hz (default: the line's fundamental).")
+    ] = None,
+    freq: Annotated[list[float] | None, typer.Option(
+        "--freq", help="Frequency to report, Hz (repeatable).")] = None,
+    model: Annotated[str, typer.Option("--model", help="paper or physical.")] = "paper",
+    speed: Annotated[str | None, typer.Option(
+        "--speed", help="Web speed (m/s or with a unit, '200 fpm').")] = None,
+    sample_period: Annotated[float, typer.Option(
+        "--sample-period", help="Controller sample period, s.")] = 0.001,
+    actuator_bandwidth: Annotated[float | None, typer.Option(
+        "--actuator-bandwidth", help="Actuator bandwidth, Hz (default: the line's).")] = None,
+    actuator_order: Annotated[int, typer.Option(
+        "--actuator-order", help="Order of the actuator lag: 1 or 2.")] = 1,
+    max_sensitivity: Annotated[float, typer.Option(
+        "--max-sensitivity", help="Ms bound for auto-tuned gains.")] = 1.6,
+    plot: Annotated[Path | None, typer.Option("--plot", help="Save |S| to a PNG.")] = None,
+    as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
+) -> None:
+    """Sensitivity |S|, margins and stability of a controller on a line's linear model."""
+    from webtension.analysis.closed_loop import ActuatorLag, analyze_loop
+    from webtension.control.tuning import MarginSpec
+
+    if controller not in LINEAR_CONTROLLERS:
+        hint = (" (the STC has no fixed linear part: simulate it instead)"
+                if controller == "stc" else "")
+        raise ParameterError("--controller", controller,
+                             "one of " + ", ".join(LINEAR_CONTROLLERS) + hint)
+    freqs = list(freq) if freq else list(DEFAULT_FREQS)
+    nyq = 0.5 / sample_period if sample_period > 0 else math.inf
+    for f in freqs:
+        if not (math.isfinite(f) and 0 <= f < nyq):
+            raise ParameterError("--freq", f, f"a frequency in [0, {nyq:g}) Hz")
+    plant, section, label = line_plant(line, model=model, speed=speed)
+    bw = actuator_bandwidth if actuator_bandwidth is not None else (
+        section.actuator.bandwidth_hz if section.actuator is not None else None)
+    actuator = ActuatorLag(bw, order=actuator_order) if bw is not None else None
+    margins = MarginSpec(max_sensitivity=max_sensitivity)
+    fundamental = section.speed / CIRCUMFERENCE[line.lower()]
+    f_imc = imc_freq if imc_freq is not None else fundamental
+    ctrl, gains, tuned = _controller(controller, plant, section, sample_period, actuator,
+                                     margins, kp=kp, ki=ki, kimc=kimc, f_imc=f_imc,
+                                     circumference=CIRCUMFERENCE[line.lower()])
+    loop = analyze_loop(ctrl, plant, freq_hz=freqs, actuator=actuator, plant_label=label,
+                        line_speed=section.speed)
+    if plot is not None:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+
+        ax = loop.plot()
+        ax.figure.tight_layout()
+        ax.figure.savefig(plot, dpi=120)
+        plt.close(ax.figure)
+    if as_json:
+        out = {
+            "freq_hz": [float(f) for f in loop.freq_hz],
+            "sensitivity": [float(s) for s in loop.sensitivity],
+            "gain_margin_db": _num(loop.gain_margin_db),
+            "phase_margin_deg": _num(loop.phase_margin_deg),
+            "stable": bool(loop.stable),
+            "reduction_percent": [float(r) for r in loop.reduction_percent],
+            "peak_sensitivity": float(loop.peak_sensitivity),
+            "controller": controller,
+            "gains": gains,
+            "tuned": tuned,
+            "plant": label,
+            "actuator_bandwidth_hz": bw,
+            "sample_period": sample_period,
+        }
+        typer.echo(json.dumps(out))
+        return
+    typer.echo(f"plant: {label}")
+    act = f"{bw:g} Hz (order {actuator_order})" if bw is not None else "none"
+    typer.echo(f"controller: {controller} {json.dumps(gains)}"
+               f"{' (auto-tuned, max|S| <= ' + format(max_sensitivity, 'g') + ')' if tuned else ''}"
+               f"; T_s {sample_period:g} s; actuator {act}")
+    typer.echo(f"{'freq [Hz]':>10} {'|S|':>10} {'reduction %':>12}")
+    for f, s, r in zip(loop.freq_hz, loop.sensitivity, loop.reduction_percent, strict=True):
+        typer.echo(f"{f:10.3g} {s:10.4f} {r:12.1f}")
+    gm = "inf" if math.isinf(loop.gain_margin_db) else f"{loop.gain_margin_db:.2f} dB"
+    pm = "inf" if math.isinf(loop.phase_margin_deg) else f"{loop.phase_margin_deg:.1f} deg"
+    typer.echo(f"gain margin {gm}, phase margin {pm}, max|S| {loop.peak_sensitivity:.3f} at "
+               f"{loop.peak_sensitivity_hz:.3g} Hz, {'stable' if loop.stable else 'UNSTABLE'}")
+
+
+def _controller(name: str, plant: Any, section: Any, ts: float, actuator: Any, margins: Any, *,
+                kp: float | None, ki: float | None, kimc: float | None, f_imc: float,
+                circumference: float) -> tuple[Any, dict[str, float], bool]:
+    from webtension.control.registry import make_controller
+    from webtension.control.tuning import tune_gain_scale, tune_imc, tune_pi
+
+    if name in ("pi", "pi-industrial"):
+        if kimc is not None:
+            raise ParameterError("--kimc", kimc, "given only with --controller imc")
+        tuned = kp is None or ki is None
+        if tuned:
+            if kp is not None or ki is not None:
+                raise ParameterError("--kp/--ki", (kp, ki), "both given, or both left out "
+                                     "(auto-tuned)")
+            res = tune_pi(plant, sample_period=ts, margins=margins, actuator=actuator)
+            kp, ki = res.kp, res.ki
+        assert kp is not None and ki is not None
+        return (make_controller(name, kp=kp, ki=ki, sample_period=ts), {"kp": kp, "ki": ki},
+                tuned)
+    if name == "imc":
+        if ki is not None:
+            raise ParameterError("--ki", ki, "given only with --controller pi")
+        tuned = kimc is None
+        if tuned:
+            res = tune_imc(plant, sample_period=ts, frequency_hz=f_imc, margins=margins,
+                           kp=kp, actuator=actuator)
+            kp, kimc = res.kp, res.kimc
+        kp = 0.0 if kp is None else kp
+        assert kimc is not None
+        return (make_controller("imc", kp=kp, kimc=kimc, frequency=f_imc, sample_period=ts),
+                {"kp": kp, "kimc": kimc, "imc_freq_hz": f_imc}, tuned)
+    if name == "harmonic-imc":
+        if ki is not None or kimc is not None:
+            raise ParameterError("--ki/--kimc", (ki, kimc), "left out for harmonic-imc "
+                                 "(its adaptation gain is auto-tuned)")
+        kp0 = 0.0 if kp is None else kp
+        harmonics = tuple(h for h in (1, 2, 3) if h * f_imc < 0.45 / ts)
+        cls_kwargs = {"kp": kp0, "circumference": circumference, "harmonics": harmonics,
+                      "sample_period": ts, "freq_range": (0.0, 0.45 / ts)}
+        from webtension.control.harmonic_imc import HarmonicIMC
+
+        speed = f_imc * circumference
+
+        def build(g: float) -> Any:
+            ctrl = HarmonicIMC.from_plant(_with_actuator(plant, actuator),
+                                          gains=[g] * len(harmonics), **cls_kwargs)
+            return ctrl.transfer_function(line_speed=speed)
+
+        g, _ = tune_gain_scale(build, plant, sample_period=ts, margins=margins,
+                               actuator=actuator, bounds=(1e-6, 1.0))
+        ctrl = HarmonicIMC.from_plant(_with_actuator(plant, actuator), gains=[g] * len(harmonics),
+                                      **cls_kwargs)
+        return ctrl, {"kp": kp0, "gain": g, "harmonics": len(harmonics),
+                      "fundamental_hz": f_imc}, True
+    raise ParameterError("--controller", name, ", ".join(LINEAR_CONTROLLERS))
+
+
+def _with_actuator(plant: Any, actuator: Any) -> Any:
+    import control
+
+    if actuator is None:
+        return plant
+    return control.series(actuator.transfer_function(), plant)
+
+
+def register(app: typer.Typer) -> None:
+    """Add ``loop`` to the ``webtension analyze`` group."""
+    app.command("loop")(loop_command)
