@@ -117,10 +117,11 @@ def loop_command(
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
 
-        ax = loop.plot()
-        ax.figure.tight_layout()
-        ax.figure.savefig(plot, dpi=120)
-        plt.close(ax.figure)
+        fig, ax = plt.subplots(figsize=(7, 4))
+        loop.plot(ax)
+        fig.tight_layout()
+        fig.savefig(plot, dpi=120)
+        plt.close(fig)
     if as_json:
         out = {
             "freq_hz": [float(f) for f in loop.freq_hz],
@@ -190,8 +191,9 @@ def _controller(name: str, plant: Any, section: Any, ts: float, actuator: Any, m
                                  "(its adaptation gain is auto-tuned)")
         kp0 = 0.0 if kp is None else kp
         harmonics = tuple(h for h in (1, 2, 3) if h * f_imc < 0.45 / ts)
-        cls_kwargs = {"kp": kp0, "circumference": circumference, "harmonics": harmonics,
-                      "sample_period": ts, "freq_range": (0.0, 0.45 / ts)}
+        cls_kwargs: dict[str, Any] = {
+            "kp": kp0, "circumference": circumference, "harmonics": harmonics,
+            "sample_period": ts, "freq_range": (0.0, 0.45 / ts)}
         from webtension.control.harmonic_imc import HarmonicIMC
 
         speed = f_imc * circumference
