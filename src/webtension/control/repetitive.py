@@ -1,0 +1,270 @@
+"""A plug-in repetitive controller for periodic tension disturbances (beyond the paper, 6b).
+
+An out-of-round roller repeats its disturbance every revolution, N = C / (v T_s) samples.
+A repetitive controller learns the command that cancels it, period after period, at the
+fundamental and *all* its harmonics at once (an internal model z⁻ᴺ of any N-periodic signal)::
+
+    V(k)   = V(k−1) + Kp [E(k) − E(k−1)] + Ki T_s E(k)                 base PI, velocity form
+    U_r(k) = Σ_{i=−1,0,1} q_i [U_r(k−N+i) + k_r E(k−N+m+i)]     learning, Q = q₁z + q₀ + q₁z⁻¹
+    U(k)   = V(k) + U_r(k) + feedforward
+
+Q is a zero-phase low-pass (q₀ + 2q₁ = 1; q₁ = 0 gives Q = 1, exact rejection of every
+harmonic) that stops learning where the plant is uncertain; the lead m (samples) compensates the
+plant's delay. With the base loop stable, S₀ = 1/(1 + P C_base), the learning converges when
+
+    max_ω |Q(e^{jω}) (1 − k_r e^{jωm} P S₀(e^{jω}))| < 1                   (contraction)
+
+which :meth:`RepetitiveController.contraction` evaluates for a linear plant model. Under
+saturation the learning is suspended (U_r keeps its Q-filtered memory) and V takes up the
+difference, so neither memory winds up. Before switch-on both memories are zero and the output is
+the feedforward (bumpless).
+
+Examples
+--------
+>>> rc = RepetitiveController.from_roller(kp=0.5, ki=0.0, gain=0.5, sample_period=0.002,
+...                                       circumference=0.38, line_speed=1.016)
+>>> rc.period_samples
+187
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from webtension._jit import njit
+from webtension.control.base import (
+    ENABLED,
+    FEEDFORWARD,
+    MEASUREMENT,
+    REFERENCE,
+    ControllerKernel,
+    FloatArray,
+    KernelController,
+    check_sample_period,
+)
+from webtension.control.robust import (
+    N_COMMON_PARAMS,
+    N_COMMON_STATE,
+    P_TS,
+    Safeguards,
+    accept_measurement,
+    check_finite,
+    common_state,
+    finish_sample,
+    hold_command,
+    limit_command,
+    mark_unstable,
+    track_feedforward,
+    watch_divergence,
+)
+from webtension.errors import ParameterError
+from webtension.units import to_si
+
+# params: common, [Kp, Ki, k_r, N, m, q0, q1, L]
+_KP = N_COMMON_PARAMS
+_KI = N_COMMON_PARAMS + 1
+_KR = N_COMMON_PARAMS + 2
+_N = N_COMMON_PARAMS + 3
+_M = N_COMMON_PARAMS + 4
+_Q0 = N_COMMON_PARAMS + 5
+_Q1 = N_COMMON_PARAMS + 6
+_L = N_COMMON_PARAMS + 7
+# state: common, [V(k-1), E(k-1), k], U_r ring (L), E ring (L)
+_V = N_COMMON_STATE
+_E1 = N_COMMON_STATE + 1
+_K = N_COMMON_STATE + 2
+_RING = N_COMMON_STATE + 3
+
+
+@njit
+def repetitive_step(state: FloatArray, params: FloatArray, signals: FloatArray) -> float:
+    measurement = signals[MEASUREMENT]
+    feedforward = signals[FEEDFORWARD]
+    if not accept_measurement(state, params, measurement):
+        return hold_command(state)
+    size = int(params[_L])
+    n = int(params[_N])
+    m = int(params[_M])
+    k = int(state[_K])
+    ring_u = _RING
+    ring_e = _RING + size
+    now = k % size
+    error = signals[REFERENCE] - measurement
+    if signals[ENABLED] < 0.5:
+        state[_V] = 0.0
+        state[_E1] = error
+        state[ring_u + now] = 0.0
+        state[ring_e + now] = 0.0
+        state[_K] = float(k + 1)
+        return track_feedforward(state, feedforward)
+    watch_divergence(state, params, error)
+    q0 = params[_Q0]
+    q1 = params[_Q1]
+    kr = params[_KR]
+    memory = 0.0
+    learned = 0.0
+    for i in range(-1, 2):
+        qi = q0 if i == 0 else q1
+        if qi == 0.0:
+            continue
+        iu = (k - n + i) % size
+        ie = (k - n + m + i) % size
+        memory += qi * state[ring_u + iu]
+        learned += qi * kr * state[ring_e + ie]
+    learning = memory + learned
+    base = (state[_V] + params[_KP] * (error - state[_E1])
+            + params[_KI] * params[P_TS] * error)
+    raw = base + learning + feedforward
+    if not math.isfinite(raw):
+        mark_unstable(state)
+        return hold_command(state)
+    command = limit_command(state, params, raw)
+    if command == raw:
+        state[ring_u + now] = learning
+        state[_V] = base
+    else:  # suspend learning; the base takes up what is applied
+        state[ring_u + now] = memory
+        state[_V] = command - feedforward - memory
+    state[ring_e + now] = error
+    state[_E1] = error
+    state[_K] = float(k + 1)
+    return finish_sample(state, command, raw)
+
+
+class RepetitiveController(KernelController):
+    """Plug-in repetitive controller on a velocity-form PI base.
+
+    Parameters
+    ----------
+    kp : float
+        Base proportional gain Kp (command unit per N).
+    ki : float
+        Base integral gain Ki (command unit per N·s); 0 for a proportional base.
+    gain : float
+        Learning gain k_r.
+    sample_period : float
+        T_s, s.
+    period_samples : int
+        Disturbance period N in samples (≥ 3).
+    lead : int
+        Phase lead m in samples (0 ≤ m ≤ N − 2), about the plant's delay.
+    q_side : float
+        q₁ of the robustness filter Q = q₁z + (1 − 2q₁) + q₁z⁻¹, in [0, 0.25] (0: Q = 1;
+        0.25: Q = cos²(ωT_s/2), zero at Nyquist).
+    safeguards : Safeguards
+        Output and rate limits, stale-sample and divergence detectors.
+    """
+
+    def __init__(self, kp: float, ki: float, gain: float, sample_period: float, *,
+                 period_samples: int, lead: int = 1, q_side: float = 0.25,
+                 safeguards: Safeguards = Safeguards()) -> None:
+        self.kp = check_finite("kp", kp)
+        self.ki = check_finite("ki", ki)
+        self.gain = check_finite("gain", gain)
+        self.sample_period = check_sample_period(sample_period)
+        if not (isinstance(period_samples, int) and period_samples >= 3):
+            raise ParameterError("period_samples", period_samples, "an integer >= 3")
+        if not (isinstance(lead, int) and 0 <= lead <= period_samples - 2):
+            raise ParameterError("lead", lead, f"an integer in [0, {period_samples - 2}]")
+        if not 0.0 <= q_side <= 0.25:
+            raise ParameterError("q_side", q_side, "in [0, 0.25]")
+        self.period_samples = period_samples
+        self.lead = lead
+        self.q_side = float(q_side)
+        self.safeguards = safeguards
+        super().__init__()
+
+    @classmethod
+    def from_roller(cls, *, kp: float, ki: float, gain: float, sample_period: float,
+                    circumference: float | str, line_speed: float | str, lead: int = 1,
+                    q_side: float = 0.25,
+                    safeguards: Safeguards = Safeguards()) -> RepetitiveController:
+        """Period from an out-of-round roller: N = round(C / (v T_s)).
+
+        Parameters
+        ----------
+        kp : float
+            Base proportional gain.
+        ki : float
+            Base integral gain.
+        gain : float
+            Learning gain k_r.
+        sample_period : float
+            T_s, s.
+        circumference : float or str
+            Roller circumference C, m.
+        line_speed : float or str
+            Design web speed v, m/s (the period is fixed at this speed).
+        lead : int
+            Phase lead m, samples.
+        q_side : float
+            q₁ of the Q filter.
+        safeguards : Safeguards
+            Limits and detectors.
+        """
+        c = to_si(circumference, "length", "circumference")
+        v = to_si(line_speed, "speed", "line_speed")
+        ts = check_sample_period(sample_period)
+        if not (c > 0 and v > 0):
+            raise ParameterError("line_speed", line_speed, "> 0 m/s (with circumference > 0)")
+        return cls(kp, ki, gain, ts, period_samples=round(c / (v * ts)), lead=lead,
+                   q_side=q_side, safeguards=safeguards)
+
+    def kernel(self) -> ControllerKernel:
+        size = self.period_samples + 2
+        q1 = self.q_side
+        own = np.array([self.kp, self.ki, self.gain, self.period_samples, self.lead,
+                        1.0 - 2.0 * q1, q1, size])
+        params = np.concatenate([self.safeguards.common_params(self.sample_period), own])
+        state = np.concatenate([common_state(), np.zeros(3 + 2 * size)])
+        return ControllerKernel(step=repetitive_step, params=params, initial_state=state,
+                                sample_period=self.sample_period)
+
+    def frequency_response(self, freq_hz: ArrayLike) -> np.ndarray:
+        """The unsaturated controller C(e^{jωT_s}) at ``freq_hz`` (complex array).
+
+        Parameters
+        ----------
+        freq_hz : array_like
+            Frequencies, Hz.
+        """
+        w = 2 * np.pi * np.asarray(freq_hz, dtype=float) * self.sample_period
+        z = np.exp(1j * w)
+        q = self.q_side * (z + 1 / z) + (1 - 2 * self.q_side)
+        base = (self.kp * (1 - 1 / z) + self.ki * self.sample_period) / (1 - 1 / z)
+        n, m = self.period_samples, self.lead
+        learn = self.gain * q * z ** (m - n) / (1 - q * z ** (-n))
+        result: np.ndarray = base + learn
+        return result
+
+    def contraction(self, plant: Any, *, points: int = 4000) -> float:
+        """max_ω |Q (1 − k_r e^{jωm} P S₀)|: below 1, the learning converges.
+
+        Parameters
+        ----------
+        plant : control.LTI
+            Command → measurement model (continuous: sampled with a zero-order hold, or
+            discrete with ``dt = sample_period``).
+        points : int
+            Frequency grid size between 0 and the Nyquist frequency.
+        """
+        p = _plant_response(plant, self.sample_period, points)
+        w = np.linspace(0.0, np.pi, points)[1:]
+        z = np.exp(1j * w)
+        q = self.q_side * (z + 1 / z) + (1 - 2 * self.q_side)
+        base = (self.kp * (1 - 1 / z) + self.ki * self.sample_period) / (1 - 1 / z)
+        s0 = 1 / (1 + p * base)
+        return float(np.max(np.abs(q * (1 - self.gain * z ** self.lead * p * s0))))
+
+
+def _plant_response(plant: Any, ts: float, points: int) -> np.ndarray:
+    import control
+
+    discrete = plant if control.isdtime(plant, strict=True) else \
+        control.sample_system(plant, ts, method="zoh")
+    w = np.linspace(0.0, np.pi, points)[1:]
+    return np.array([complex(np.squeeze(discrete(np.exp(1j * wi)))) for wi in w])
