@@ -21,6 +21,7 @@ COMMAND_MODULES = [
     "webtension.cli.fft",
     "webtension.cli.design",
     "webtension.cli.reproduce",
+    "webtension.cli.app",
 ]
 
 app = typer.Typer(

@@ -1,0 +1,38 @@
+"""``webtension app``: the interactive dancer designer on http://127.0.0.1:PORT/."""
+
+from __future__ import annotations
+
+import threading
+import webbrowser
+from typing import Annotated
+
+import typer
+
+
+def app_command(
+    port: Annotated[int, typer.Option("--port", help="TCP port on 127.0.0.1 (0: any free one).")
+                    ] = 8050,
+    no_browser: Annotated[bool, typer.Option(
+        "--no-browser", help="Do not open a browser window; just serve.")] = False,
+    verbose: Annotated[bool, typer.Option("--verbose", help="Log every request.")] = False,
+) -> None:
+    """Serve the dancer designer on 127.0.0.1 only (offline; Ctrl-C stops it)."""
+    from webtension.app.server import DesignerServer
+
+    server = DesignerServer(port=port, quiet=not verbose)
+    typer.echo("preparing the models (compiling the simulation kernels)...")
+    server.warm_up()
+    typer.echo(f"webtension designer on {server.url}  (Ctrl-C to stop)")
+    if not no_browser:
+        threading.Timer(0.5, webbrowser.open, args=(server.url,)).start()
+    try:
+        server.serve_forever()
+    except KeyboardInterrupt:
+        typer.echo("stopped")
+    finally:
+        server.stop()
+
+
+def register(app: typer.Typer) -> None:
+    """Add ``app`` to the ``webtension`` app."""
+    app.command("app")(app_command)

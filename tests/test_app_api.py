@@ -1,0 +1,344 @@
+"""The designer's JSON API (``webtension app``), tested over real HTTP without a browser."""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+import socket
+import subprocess
+import sys
+import urllib.error
+import urllib.request
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import control
+import numpy as np
+import pytest
+
+from webtension.app import compute
+from webtension.app.server import HOST, DesignerServer
+from webtension.errors import ParameterError
+
+STATIC = Path(compute.__file__).parent / "static"
+
+
+@pytest.fixture(scope="module")
+def server() -> Iterator[DesignerServer]:
+    srv = DesignerServer(port=0)
+    srv.start()
+    yield srv
+    srv.stop()
+
+
+def _get(server: DesignerServer, path: str) -> tuple[int, str, bytes]:
+    with urllib.request.urlopen(server.url + path, timeout=30) as answer:
+        return answer.status, answer.headers["Content-Type"], answer.read()
+
+
+def _post(server: DesignerServer, path: str, body: Any) -> tuple[int, Any]:
+    data = body if isinstance(body, bytes) else json.dumps(body).encode()
+    request = urllib.request.Request(server.url + path, data=data, method="POST",
+                                     headers={"Content-Type": "application/json"})
+    try:
+        with urllib.request.urlopen(request, timeout=60) as answer:
+            raw, status, kind = answer.read(), answer.status, answer.headers["Content-Type"]
+    except urllib.error.HTTPError as exc:
+        raw, status, kind = exc.read(), exc.code, exc.headers["Content-Type"]
+    return status, (json.loads(raw) if kind.startswith("application/json") else raw.decode())
+
+
+def _compute(server: DesignerServer, **changes: str) -> tuple[int, Any]:
+    return _post(server, "api/compute", {**compute.DEFAULTS, **changes})
+
+
+# ------------------------------------------------------------------------------ serving
+
+
+def test_binds_to_loopback_only(server: DesignerServer) -> None:
+    assert HOST == "127.0.0.1"
+    assert server.url.startswith("http://127.0.0.1:")
+    assert server._httpd.server_address[0] == "127.0.0.1"
+
+
+def test_page_and_assets_are_served_and_offline(server: DesignerServer) -> None:
+    status, kind, body = _get(server, "")
+    assert status == 200 and kind.startswith("text/html")
+    html = body.decode()
+    assert '<script src="/static/app.js">' in html and "/static/app.css" in html
+    for name, kind_prefix in (("app.js", "text/javascript"), ("app.css", "text/css")):
+        status, kind, _ = _get(server, f"static/{name}")
+        assert status == 200 and kind.startswith(kind_prefix)
+    # No CDN, no web font, no remote anything: the only URL allowed is the SVG namespace.
+    for path in STATIC.iterdir():
+        urls = set(re.findall(r"(?:https?:)?//[A-Za-z0-9.-]+\.[a-z]{2,}[^\s\"')]*",
+                              path.read_text()))
+        assert urls <= {"http://www.w3.org/2000/svg"}, (path.name, urls)
+
+
+def test_unknown_paths_are_404(server: DesignerServer) -> None:
+    for path in ("static/../server.py", "static/nope.js", "api/nothing", "static/.hidden"):
+        with pytest.raises(urllib.error.HTTPError) as info:
+            _get(server, path)
+        assert info.value.code == 404
+
+
+def test_defaults_cover_every_form_field(server: DesignerServer) -> None:
+    _, _, body = _get(server, "api/defaults")
+    defaults = json.loads(body)["defaults"]
+    assert defaults == compute.DEFAULTS
+    html = (STATIC / "index.html").read_text()
+    fields = set(re.findall(r'data-field="([^"]+)"', html))
+    radios = set(re.findall(r'type="radio" name="([^"]+)"', html))
+    assert fields | radios == set(defaults)
+
+
+def test_port_validation() -> None:
+    with pytest.raises(ParameterError, match="port"):
+        DesignerServer(port=70000)
+    with socket.socket() as busy:
+        busy.bind((HOST, 0))
+        busy.listen()
+        with pytest.raises(ParameterError, match="a free port"):
+            DesignerServer(port=busy.getsockname()[1])
+
+
+# ------------------------------------------------------------------------------ physics shown
+
+
+def test_passive_attenuation_is_eq_22(server: DesignerServer) -> None:
+    status, body = _compute(server, dancer="passive", mass="2.0", spring="800", damping="40")
+    assert status == 200 and body["ok"] and body["kind"] == "passive"
+    freq = np.array(body["frequency"]["x"], dtype=float)
+    r_page = np.array(body["frequency"]["series"][0]["values"], dtype=float)
+    # Closed form (20)-(22), computed here from the raw numbers.
+    k1, k2 = 30968 / 1.2, 30968 / 1.0
+    s = 2j * np.pi * freq
+    q = 2.0 * s**2 + 40.0 * s + 800.0
+    np.testing.assert_allclose(r_page, np.abs(q / (q + k1 + k2)), rtol=1e-4)
+    m = body["metrics"]
+    assert m["low_frequency_ratio"] == pytest.approx(800 / (800 + k1 + k2), rel=1e-9)
+    assert m["resonance_hz"] == pytest.approx(math.sqrt((800 + k1 + k2) / 2.0) / (2 * math.pi))
+    assert m["fundamental_hz"] == pytest.approx(0.284 / 0.38)
+    for plot in ("frequency", "time", "spectrum"):
+        for series in body[plot]["series"]:
+            assert len(series["values"]) == len(body[plot]["x"])
+
+
+def test_spectrum_peak_is_at_the_disturbance(server: DesignerServer) -> None:
+    _, body = _compute(server, disturbance="frequency", freq_hz="1.5", duration="20")
+    spec = body["spectrum"]
+    freq = np.array(spec["x"], dtype=float)
+    locked = np.array(spec["series"][1]["values"], dtype=float)
+    assert freq[np.argmax(locked)] == pytest.approx(1.5, abs=0.11)  # 0.1 Hz bins
+    # The trace's amplitude at f0 is the one the metrics report.
+    assert body["metrics"]["amplitude_locked_N"] == pytest.approx(locked.max(), rel=0.1)
+
+
+def test_units_are_accepted_in_fields(server: DesignerServer) -> None:
+    _, with_units = _compute(server, speed="200 fpm", L1="47.24409 in")
+    _, si = _compute(server, speed=str(200 * 0.3048 / 60), L1="1.2")
+    assert with_units["metrics"]["fundamental_hz"] == pytest.approx(
+        si["metrics"]["fundamental_hz"], rel=1e-9)
+    assert with_units["metrics"]["K1_N_per_m"] == pytest.approx(si["metrics"]["K1_N_per_m"],
+                                                                rel=1e-6)
+
+
+def test_imc_time_response_matches_its_sensitivity(server: DesignerServer) -> None:
+    """The simulated reduction at f0 equals |S(e^{jωT})| of the sampled loop, built here."""
+    kp, kimc, ts = 1e-4, 1e-4, 1e-3
+    status, body = _compute(server, dancer="active", controller="imc", kp=str(kp),
+                            kimc=str(kimc), imc_freq_hz="auto", sample_period=str(ts),
+                            duration="30")
+    assert status == 200 and body["metrics"]["stable"] is True
+    m = body["metrics"]
+    f0 = m["fundamental_hz"]
+    ratio_sim = m["amplitude_dancer_N"] / m["amplitude_locked_N"]
+
+    from webtension.model.paper_active import active_transfer_functions
+    from webtension.model.presets import osu_section
+
+    wb = 2 * np.pi * 7.0
+    plant = control.series(control.tf([wb], [1, wb]),
+                           active_transfer_functions(osu_section())["U_to_T2"])
+    plant_d = control.c2d(control.ss(plant), ts, method="zoh")
+    wt = 2 * np.pi * f0 * ts
+    # Eq. (26): Kp + K_imc sin(wT) z^-1 / (1 - 2 cos(wT) z^-1 + z^-2), at a point off its pole.
+    f_check = 0.9 * f0
+    z = np.exp(2j * np.pi * f_check * ts)
+    c = kp + kimc * np.sin(wt) / z / (1 - 2 * np.cos(wt) / z + 1 / z**2)
+    sens_check = 1 / (1 + c * plant_d(z))
+    freq = np.array(body["frequency"]["x"], dtype=float)
+    sens_page = np.array(body["frequency"]["series"][0]["values"], dtype=float)
+    assert np.interp(f_check, freq, sens_page) == pytest.approx(abs(sens_check), rel=0.03)
+    # At f0 the internal model rejects the disturbance (|S| = 0): the simulation, after its
+    # transient, is left with a few percent.
+    assert ratio_sim < 0.1
+    assert m["reduction_percent"] == pytest.approx(100 * (1 - ratio_sim))
+
+
+def test_physical_model_has_no_rhp_zero(server: DesignerServer) -> None:
+    _, paper = _compute(server, dancer="active", L2="3.0", model="paper")
+    _, physical = _compute(server, dancer="active", L2="3.0", model="physical")
+    assert paper["metrics"]["non_minimum_phase"] is True
+    assert paper["metrics"]["rhp_zeros"][0][0] > 0
+    assert physical["metrics"]["non_minimum_phase"] is False
+
+
+# ------------------------------------------------------------------------------ warnings
+
+
+def _codes(body: dict[str, Any]) -> list[str]:
+    return [w["code"] for w in body["warnings"]]
+
+
+@pytest.mark.parametrize("dancer", ["passive", "active"])
+def test_span_ratio_warning_appears_and_disappears(server: DesignerServer, dancer: str) -> None:
+    _, bad = _compute(server, dancer=dancer, L1="1.0", L2="2.5")
+    warning = next(w for w in bad["warnings"] if w["code"] == "span_ratio")
+    assert warning["field"] == "L2" and "2·L1" in warning["message"]
+    _, good = _compute(server, dancer=dancer, L1="1.0", L2="1.9")
+    assert "span_ratio" not in _codes(good)
+
+
+def test_resonance_in_band_warning(server: DesignerServer) -> None:
+    f0 = 0.284 / 0.38
+    k_total = 400 + 30968 / 1.2 + 30968 / 1.0
+    mass = k_total / (2 * np.pi * f0) ** 2  # puts the resonance exactly on f0
+    _, body = _compute(server, mass=f"{mass:.6g}")
+    assert body["metrics"]["resonance_hz"] == pytest.approx(f0, rel=1e-4)
+    assert "resonance_in_band" in _codes(body)
+    _, default = _compute(server)
+    assert "resonance_in_band" not in _codes(default)
+
+
+def test_stroke_and_actuator_warnings(server: DesignerServer) -> None:
+    _, body = _compute(server, stroke="0.1 mm")
+    assert "stroke" in _codes(body)
+    peak = body["metrics"]["peak_displacement_m"]
+    _, roomy = _compute(server, stroke=f"{4 * peak:.6g}")
+    assert "stroke" not in _codes(roomy)
+    _, active = _compute(server, dancer="active", controller="imc", max_velocity="1e-4",
+                         bandwidth_hz="0.5")
+    assert {"velocity", "bandwidth"} <= set(_codes(active))
+    assert active["metrics"]["peak_velocity_m_s"] > 1e-4
+
+
+def test_unstable_gains_are_reported(server: DesignerServer) -> None:
+    status, body = _compute(server, dancer="active", controller="pi", kp="0.05", ki="0.1")
+    assert status == 200
+    assert body["metrics"]["stable"] is False
+    assert "unstable" in _codes(body)
+
+
+# ------------------------------------------------------------------------------ bad input
+
+
+@pytest.mark.parametrize(("field", "value"), [
+    ("L1", "-1"), ("L1", "abc"), ("L2", ""), ("mass", "0"), ("speed", "3 kg"),
+    ("circumference", "0"), ("amplitude", "-2"), ("harmonics", "20"), ("duration", "1e6"),
+    ("sample_period", "1"), ("dancer", "rocket"), ("ea", "-5"), ("inertia", "nan"),
+    ("bandwidth_hz", "0"), ("kp", "x"),
+])
+def test_bad_field_names_the_field(server: DesignerServer, field: str, value: str) -> None:
+    changes = {field: value}
+    if field in ("bandwidth_hz", "kp"):
+        changes["dancer"] = "active"
+    status, body = _compute(server, **changes)
+    assert status == 400 and body["ok"] is False
+    assert body["error"]["field"] == field
+    assert field in body["error"]["message"]
+
+
+def test_material_web_fields_are_validated(server: DesignerServer) -> None:
+    status, body = _compute(server, web_input="material", thickness="-1 mil")
+    assert status == 400 and body["error"]["field"] == "thickness"
+    status, body = _compute(server, web_input="material", modulus="4 GPa", width="6 in",
+                            thickness="2 mil")
+    assert status == 200
+    assert body["metrics"]["EA_N"] == pytest.approx(4e9 * 0.1524 * 2 * 25.4e-6, rel=1e-9)
+
+
+def test_malformed_requests(server: DesignerServer) -> None:
+    status, body = _post(server, "api/compute", b"{not json")
+    assert status == 400 and body["error"]["field"] is None
+    status, body = _post(server, "api/compute", [1, 2])
+    assert status == 400 and "JSON object" in body["error"]["message"]
+
+
+# ------------------------------------------------------------------------------ TOML
+
+
+@pytest.mark.parametrize("dancer", ["passive", "active"])
+def test_saved_toml_loads_as_a_line(server: DesignerServer, dancer: str, tmp_path: Path) -> None:
+    sim = pytest.importorskip("webtension.sim")
+    if not hasattr(sim, "load_line"):
+        pytest.skip("webtension.sim.load_line is not there yet")
+    load_line = sim.load_line
+
+    status, text = _post(server, "api/toml", {**compute.DEFAULTS, "dancer": dancer,
+                                              "L1": "1.3", "L2": "0.9", "mass": "4",
+                                              "speed": "1.016", "harmonics": "2"})
+    assert status == 200 and isinstance(text, str)
+    path = tmp_path / "design.toml"
+    path.write_text(text)
+    line = load_line(str(path))
+    spans = {span.name: span.length for span in line.spans}
+    assert spans["L1"] == pytest.approx(1.3) and spans["L2"] == pytest.approx(0.9)
+    assert line.settings.speed == pytest.approx(1.016)
+    assert line.settings.tension == pytest.approx(36.5)
+    dancer_element = next(e for e in line.elements if e.kind == "dancer")
+    assert dancer_element.dancer is not None
+    assert dancer_element.dancer.mass == pytest.approx(4.0)
+    ecc = next(e for e in line.elements if e.name == "ecc")
+    assert 2 * np.pi * ecc.radius == pytest.approx(0.38)  # the out-of-round circumference
+    if dancer == "active":
+        assert dancer_element.dancer.actuator is not None
+        assert line.control is not None and line.control.actuator == "dancer"
+    else:
+        assert dancer_element.dancer.stiffness == pytest.approx(400.0)
+        assert dancer_element.dancer.actuator is None
+
+
+def test_toml_of_bad_input_is_an_error(server: DesignerServer) -> None:
+    status, body = _post(server, "api/toml", {**compute.DEFAULTS, "L2": "-3"})
+    assert status == 400 and body["error"]["field"] == "L2"
+
+
+# ------------------------------------------------------------------------------ CLI
+
+
+def test_cli_port_in_use_exits_2(capsys: pytest.CaptureFixture[str]) -> None:
+    from webtension.cli.main import main
+
+    with socket.socket() as busy:
+        busy.bind((HOST, 0))
+        busy.listen()
+        with pytest.raises(SystemExit) as info:
+            main(["app", "--port", str(busy.getsockname()[1]), "--no-browser"])
+    assert info.value.code == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "port" in err
+
+
+def test_cli_serves_the_page() -> None:
+    process = subprocess.Popen(
+        [sys.executable, "-m", "webtension", "app", "--port", "0", "--no-browser"],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        assert process.stdout is not None
+        url = None
+        for _ in range(5):
+            line = process.stdout.readline()
+            found = re.search(r"http://127\.0\.0\.1:\d+/", line)
+            if found:
+                url = found.group(0)
+                break
+        assert url is not None, process.stderr.read() if process.stderr else ""
+        with urllib.request.urlopen(url, timeout=30) as answer:
+            assert b"dancer designer" in answer.read()
+    finally:
+        process.terminate()
+        process.wait(timeout=10)
