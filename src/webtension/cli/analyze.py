@@ -14,7 +14,7 @@ analyze_app = typer.Typer(help="Frequency responses, attenuation and constraint 
                           no_args_is_help=True)
 
 #: Modules whose ``register(analyze_app)`` adds analyze subcommands.
-ANALYZE_MODULES: list[str] = ["webtension.cli.analyze_loop"]
+ANALYZE_MODULES: list[str] = ["webtension.cli.analyze_dancer", "webtension.cli.analyze_loop"]
 
 
 def register(app: typer.Typer) -> None:
