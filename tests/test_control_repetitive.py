@@ -136,3 +136,12 @@ def test_from_roller_and_bad_parameters() -> None:
         RepetitiveController(0.5, 0.0, 0.5, TS, period_samples=10, lead=9)
     with pytest.raises(ParameterError):
         RepetitiveController(0.5, 0.0, 0.5, TS, period_samples=10, q_side=0.3)
+
+
+@pytest.mark.parametrize("ki", [0.0, 3.0])
+def test_transfer_function_matches_frequency_response(ki: float) -> None:
+    rc = RepetitiveController(0.4, ki, 0.6, TS, period_samples=20, lead=2, q_side=0.1)
+    freq = np.array([0.3, 7.0, 33.0, 120.0])
+    tf = rc.transfer_function()
+    values = np.array([complex(np.squeeze(tf(np.exp(1j * 2 * np.pi * f * TS)))) for f in freq])
+    np.testing.assert_allclose(values, rc.frequency_response(freq), rtol=1e-10)

@@ -175,3 +175,17 @@ def test_bad_parameters_raise(bad: dict[str, object]) -> None:
                                   "nb": 1} | bad
     with pytest.raises(ParameterError):
         DirectSTR(**options)  # type: ignore[arg-type]
+
+
+def test_converged_feedback_places_the_closed_loop_poles_of_am() -> None:
+    """With θ converged, P = q^-d B/A under −S/R has the poles of A_m (and B's cancelled zero)."""
+    import control
+
+    stc = DirectSTR(am=AM, bm=[AM.sum()], sample_period=TS, na=2, nb=1, delay=1, b0=0.2,
+                    forgetting=1.0)
+    run_arx(stc, reference_signal(1500), d=1)
+    plant = control.tf(np.concatenate([B, [0.0]]), np.concatenate([A, [0.0]]), TS)  # z^-1 B/A
+    loop = control.feedback(plant, stc.transfer_function())
+    poles = np.sort_complex(control.poles(loop))
+    expected = np.sort_complex(np.concatenate([np.roots(AM), np.roots(B), [0.0]]))
+    np.testing.assert_allclose(poles, expected, atol=2e-3)

@@ -138,6 +138,11 @@ class PaperIMC(KernelController):
         super().__init__()
 
     @property
+    def frequency_hz(self) -> float:
+        """ϖ/2π, Hz (the same as ``frequency``)."""
+        return self.frequency
+
+    @property
     def omega(self) -> float:
         """ϖ, rad/s."""
         return 2.0 * math.pi * self.frequency

@@ -241,6 +241,36 @@ class RepetitiveController(KernelController):
         result: np.ndarray = base + learn
         return result
 
+    def transfer_coefficients(self) -> tuple[np.ndarray, np.ndarray]:
+        """Numerator and denominator of the unsaturated C(z) in descending powers of z.
+
+        C(z) = C_base(z) + k_r Q(z) z^(m−N) / (1 − Q(z) z^(−N)), multiplied through by
+        z^(N+1); C_base = Kp (a proportional base, ki = 0) or ((Kp + Ki T_s) z − Kp)/(z − 1).
+        """
+        n, m, q1 = self.period_samples, self.lead, self.q_side
+        q0 = 1.0 - 2.0 * q1
+        den_rc = np.zeros(n + 2)
+        den_rc[0] = 1.0
+        den_rc[-3:] -= [q1, q0, q1]  # z^(N+1) − q1 z² − q0 z − q1
+        num_rc = np.zeros(m + 3)
+        num_rc[:3] = [q1, q0, q1]
+        num_rc *= self.gain  # k_r (q1 z^(m+2) + q0 z^(m+1) + q1 z^m)
+        if self.ki == 0.0:
+            base_num, base_den = np.array([self.kp]), np.array([1.0])
+        else:
+            base_num = np.array([self.kp + self.ki * self.sample_period, -self.kp])
+            base_den = np.array([1.0, -1.0])
+        num = np.polyadd(np.convolve(base_num, den_rc), np.convolve(num_rc, base_den))
+        den = np.convolve(base_den, den_rc)
+        return num, den
+
+    def transfer_function(self) -> Any:
+        """The unsaturated controller as a discrete ``control.TransferFunction`` (dt = T_s)."""
+        import control
+
+        num, den = self.transfer_coefficients()
+        return control.tf(num, den, self.sample_period)
+
     def contraction(self, plant: Any, *, points: int = 4000) -> float:
         """max_ω |Q (1 − k_r e^{jωm} P S₀)|: below 1, the learning converges.
 

@@ -38,6 +38,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
@@ -419,3 +420,17 @@ class DirectSTR(KernelController):
         theta = self.theta
         return theta[:self.n_r].copy(), theta[self.n_r:self.n_r + self.n_s].copy(), \
             self.t_poly.copy()
+
+    def transfer_function(self) -> Any:
+        """Feedback part S/R of the current estimate, ``control.TransferFunction`` (dt = T_s).
+
+        The control law R u = T u_c − S y acts on the measurement through −S/R; for disturbance
+        rejection and margins this is the loop's controller (frozen at the current θ).
+        """
+        import control
+
+        r, s, _ = self.controller_polynomials()
+        size = max(r.size, s.size)
+        num = np.concatenate([s, np.zeros(size - s.size)])  # powers of q^-1 -> z, same length
+        den = np.concatenate([r, np.zeros(size - r.size)])
+        return control.tf(num, den, self.sample_period)
