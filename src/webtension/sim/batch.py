@@ -28,6 +28,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+import scipy.linalg
 from numpy.typing import ArrayLike, NDArray
 
 from webtension._jit import HAVE_NUMBA, python_function
@@ -48,10 +49,9 @@ from webtension.sim.lti import (
     as_controller_kernel,
     as_linear_plant,
     n_samples_of,
-    zoh_discretize,
 )
 
-__all__ = ["BatchOptions", "BatchResult", "simulate_batch", "stack_plants"]
+__all__ = ["BatchOptions", "BatchResult", "simulate_batch", "stack_plants", "zoh_discretize_stack"]
 
 FloatArray = NDArray[np.float64]
 
@@ -184,6 +184,36 @@ def stack_plants(plants: Sequence[Any]) -> tuple[FloatArray, FloatArray, FloatAr
         raise ParameterError("plants", f"{len(shapes)} different shapes", "equal dimensions")
     return (np.stack([p.a for p in lins]), np.stack([p.b for p in lins]),
             np.stack([p.c for p in lins]), np.stack([p.d for p in lins]))
+
+
+def zoh_discretize_stack(a: FloatArray, b: FloatArray, h: float
+                         ) -> tuple[FloatArray, FloatArray]:
+    """Exact ZOH discretization of stacked plants in one batched matrix exponential.
+
+    Parameters
+    ----------
+    a, b : ndarray
+        Stacked continuous matrices, shapes (P, n, n) and (P, n, m).
+    h : float
+        Step, s.
+
+    Returns
+    -------
+    ad, bd : ndarray
+        Shapes (P, n, n) and (P, n, m); equal to :func:`webtension.sim.lti.zoh_discretize`
+        applied to each set.
+    """
+    n_sets, n, _ = a.shape
+    m = b.shape[2]
+    aug = np.zeros((n_sets, n + m, n + m))
+    aug[:, :n, :n] = a * h
+    aug[:, :n, n:] = b * h
+    scales = np.ones((n_sets, n + m))
+    for p in range(n_sets):  # exact power-of-two similarity, as in balanced_expm
+        aug[p], (scales[p], _) = scipy.linalg.matrix_balance(aug[p], permute=False,
+                                                             separate=True)
+    phi = scipy.linalg.expm(aug) * scales[:, :, None] / scales[:, None, :]
+    return np.ascontiguousarray(phi[:, :n, :n]), np.ascontiguousarray(phi[:, :n, n:])
 
 
 @_parallel_njit
@@ -320,10 +350,7 @@ def simulate_batch(plants: Any, controllers: Any, *, duration: float,
     h = ts / substeps
     plant_times: FloatArray = np.arange(n_samples * substeps, dtype=np.float64) * h
     dist = _disturbance(options.disturbance, plant_times, m)
-    ad = np.empty_like(a)
-    bd = np.empty_like(b)
-    for p in range(n_sets):
-        ad[p], bd[p] = zoh_discretize(a[p], b[p], h)
+    ad, bd = zoh_discretize_stack(a, b, h)
     settle_index = int(math.ceil(options.settle_time / ts - 1e-9)) if options.settle_time > 0 else 0
     every = int(options.record_every)
     n_rec = (n_samples + every - 1) // every if every > 0 else 0

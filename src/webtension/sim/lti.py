@@ -69,6 +69,7 @@ __all__ = [
     "as_linear_plant",
     "as_controller_kernel",
     "zoh_discretize",
+    "balanced_expm",
     "simulate_loop",
     "METHODS",
 ]
@@ -238,8 +239,37 @@ def zoh_discretize(a: ArrayLike, b: ArrayLike, h: float) -> tuple[FloatArray, Fl
     aug = np.zeros((n + m, n + m))
     aug[:n, :n] = a_arr * h
     aug[:n, n:] = b_arr * h
-    phi = scipy.linalg.expm(aug)
+    phi = balanced_expm(aug)
     return np.ascontiguousarray(phi[:n, :n]), np.ascontiguousarray(phi[:n, n:])
+
+
+def balanced_expm(matrix: FloatArray) -> FloatArray:
+    """``expm(matrix)`` computed on a balanced similar matrix.
+
+    A diagonal similarity ``D`` of powers of two (LAPACK ``gebal``, so applying it is exact in
+    floating point) makes rows and columns of comparable norm: ``expm(M) = D expm(D⁻¹ M D)
+    D⁻¹``. Plants with inputs in very different units (N and m/s) otherwise give an augmented
+    ZOH matrix of huge norm and a slow, less accurate scaling-and-squaring.
+
+    Parameters
+    ----------
+    matrix : ndarray
+        Square matrix.
+
+    Returns
+    -------
+    ndarray
+        Its matrix exponential.
+
+    Examples
+    --------
+    >>> m = np.array([[0.0, 1e9], [0.0, -1.0]])
+    >>> bool(np.allclose(balanced_expm(m), scipy.linalg.expm(m), rtol=1e-12))
+    True
+    """
+    balanced, (scale, _) = scipy.linalg.matrix_balance(matrix, permute=False, separate=True)
+    phi = scipy.linalg.expm(balanced)
+    return np.asarray(phi * scale[:, None] / scale[None, :], dtype=np.float64)
 
 
 @dataclass(frozen=True)
@@ -401,6 +431,7 @@ def _loop_kernel(step: Any, cparams: FloatArray, cstate: FloatArray,
     xt = np.zeros(n)
     bu = np.zeros(n)
     command = 0.0
+    bmat = bd if method == 0 else b
     for k in range(n_samples):
         j0 = k * substeps
         # Inputs in effect at t_k, before the new command: previous command + disturbances.
@@ -438,7 +469,7 @@ def _loop_kernel(step: Any, cparams: FloatArray, cstate: FloatArray,
             for i in range(n):
                 acc = 0.0
                 for q in range(m):
-                    acc += (bd[i, q] if method == 0 else b[i, q]) * u[q]
+                    acc += bmat[i, q] * u[q]
                 bu[i] = acc
             if method == 0:
                 for i in range(n):
