@@ -195,3 +195,6 @@ def test_friction_adds_integrator_to_velocity_input() -> None:
     num, den = active_transfer_polynomials(s)["U_to_T2"]
     assert den[-1] == 0.0  # pole at s = 0: X = U/s no longer cancels
     assert len(den) == 6 and len(num) == 5
+    # without the X terms the factor s still cancels: no pole at the origin
+    num_p, den_p = active_transfer_polynomials(s, x_terms=False)["U_to_T2"]
+    assert len(den_p) == 5 and den_p[-1] != 0.0 and num_p[-1] > 0.0

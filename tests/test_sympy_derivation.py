@@ -165,6 +165,9 @@ def test_span_equation_from_conservation_of_mass() -> None:
     dT1_exact = sp.solve(sp.Eq(linear, 0), dT1)[0]
     # the displacement X never appears: a held dancer position changes no tension at steady state
     assert sp.diff(dT1_exact, X) == 0
+    # exactly, to first order: L de1/dt = v_r (e0 − e1) + (1 + ε_r)(V1 − V0 + U)
+    exact = (vr * (T0 - T1) / EA + (1 + tr / EA) * (V1 - V0 + U)) * EA / L
+    assert sp.simplify(dT1_exact - exact) == 0
     # for small strain (t_r << EA) it is τ1 dT1/dt = −T1 + T0 + a (V1 − V0) + a U
     small = sp.limit(dT1_exact, tr, 0)
     a_, tau = EA / vr, L / vr

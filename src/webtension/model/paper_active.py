@@ -305,7 +305,8 @@ def active_transfer_polynomials(section: DancerSection, *, x_terms: bool = True
     From (7), (8) and (A.1) with X = U/s:
     T2 · [d1 d2 − a(βs+γ+a)] = (βs+γ+a)² T0 + a d1 T3 + (βs+γ)[(βs+γ+a)(s+λ1) + d1(s+δ)] a X,
     with d_i = (βs+γ)(τ_i s+1) + 2a. Everything is divided by a² so that for γ = 0 the result is
-    exactly (9)–(13) (and U→T2 loses its factor s).
+    exactly (9)–(13) (and U→T2 loses its factor s; so does the model without X terms, for
+    any γ). With γ > 0 and the X terms, U→T2 keeps a pole at s = 0.
 
     Examples
     --------
@@ -323,8 +324,9 @@ def active_transfer_polynomials(section: DancerSection, *, x_terms: bool = True
     t3 = _scale(p.d1, 1.0 / a)
     # a X (βs+γ)[...] / a² with X = U / s
     u_num = _scale(_add(_mul(p.c, p.n3), _mul(p.d1, p.n6)), 1.0 / a**2)
-    if section.gamma == 0.0:
-        # n3 and n6 carry the factor βs: cancel it against X = U/s exactly.
+    if section.gamma == 0.0 or not x_terms:
+        # With γ = 0, n3 and n6 carry the factor βs; without the X terms they carry (s + 0).
+        # Either way the numerator's constant term is exactly zero: cancel s against X = U/s.
         u_num = np.asarray(u_num[:-1], dtype=float)
         u_den = den
     else:
