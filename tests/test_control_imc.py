@@ -158,3 +158,35 @@ def test_bad_parameters_raise_parameter_error(bad: dict[str, Any]) -> None:
 def test_frequency_accepts_unit_string() -> None:
     assert PaperIMC(kp=1.0, kimc=1.0, frequency="2700 mHz", sample_period=TS).frequency == \
         pytest.approx(2.7)
+
+
+def test_paper_plant_eq9_rejection_and_mis_estimate() -> None:
+    """On the paper's own U -> T2 model (eq. 9, OSU preset at 1.016 m/s), sampled with a ZOH."""
+    from webtension.model.paper_active import active_transfer_functions
+    from webtension.model.presets import osu_section
+
+    ts = 0.001
+    plant = control.sample_system(active_transfer_functions(osu_section(speed=1.016))["U_to_T2"],
+                                  ts, method="zoh")
+    ss = control.ss(plant)
+    a, b, c = (np.asarray(m) for m in (ss.A, ss.B, ss.C))
+    t = np.arange(int(6.0 / ts)) * ts
+    disturbance = np.sin(2 * np.pi * THETA_HZ * t)
+    last = t > 5.0
+    residuals = []
+    for delta in (0.0, 0.01, 0.05, 0.10):
+        imc = PaperIMC(kp=0.005, kimc=0.002, frequency=THETA_HZ * (1 + delta), sample_period=ts)
+        sens = control.feedback(1, plant * imc.transfer_function())
+        assert np.abs(control.poles(sens)).max() < 0.995  # stable for every mis-estimate
+        x = np.zeros(a.shape[0])
+        y = np.empty(t.size)
+        for i in range(t.size):
+            y[i] = (c @ x)[0] + disturbance[i]
+            x = a @ x + b[:, 0] * imc.step(y[i], 0.0)
+        analytic = control.forced_response(sens, T=t, U=disturbance).outputs
+        np.testing.assert_allclose(y, analytic, atol=1e-8)  # order-6 TF numerics ~1e-9
+        residuals.append(amplitude_at(y[last], THETA_HZ, t[last]))
+        s_theta = abs(sens(np.exp(1j * 2 * np.pi * THETA_HZ * ts)))
+        assert residuals[-1] == pytest.approx(s_theta, rel=1e-3, abs=1e-7)
+    assert residuals[0] < 1e-6
+    assert all(x < y for x, y in zip(residuals, residuals[1:], strict=False))

@@ -13,7 +13,7 @@ model)::
     a_h(k+1) = (1 − ℓ) a_h(k) + (g_h / |T(f_h)|) E(k) cos(θ_h(k) + ∠T(f_h))
     b_h(k+1) = (1 − ℓ) b_h(k) + (g_h / |T(f_h)|) E(k) sin(θ_h(k) + ∠T(f_h))
     θ_r(k+1) = θ_r(k) + 2π v(k) T_s / C
-    U(k) = Kp E(k) + Σ_h u_h(k) + feedforward
+    U(k) = V_p(k) + Σ_h u_h(k) + feedforward,      V_p(k) = V_p(k−1) + Kp [E(k) − E(k−1)]
 
 T is the response from the command to the measured tension with the proportional loop closed,
 T = P / (1 + Kp P), given as a table over frequency (:meth:`HarmonicIMC.from_plant` builds it
@@ -29,7 +29,9 @@ whose poles sit at e^{±jΩ} as in eq. (26); :meth:`HarmonicIMC.transfer_functio
 
 Adaptation is frozen while the output is clipped (anti-windup), outside the frequency table
 and above the Nyquist frequency; before switch-on the models are zero and the roller angle is
-tracked, so switching on is bumpless. On a dropout the command is held and only the angle moves.
+tracked, so switching on is bumpless (the proportional path, in velocity form, keeps the
+bias −Kp E at switch-on: it acts on changes of the error from then on). On a dropout the
+command is held and only the angle moves.
 
 Examples
 --------
@@ -89,7 +91,9 @@ _NG = N_COMMON_PARAMS + 4
 _ARR = N_COMMON_PARAMS + 5
 # state: common, [roller angle], then a_h, b_h for each harmonic
 _ANGLE = N_COMMON_STATE
-_AB = N_COMMON_STATE + 1
+_VP = N_COMMON_STATE + 1  # proportional path, velocity form: V_p(k) = V_p(k−1) + Kp ΔE
+_E1 = N_COMMON_STATE + 2
+_AB = N_COMMON_STATE + 3
 
 _TWO_PI = 2.0 * math.pi
 
@@ -134,6 +138,8 @@ def harmonic_imc_step(state: FloatArray, params: FloatArray, signals: FloatArray
     if signals[ENABLED] < 0.5:
         for i in range(2 * nh):
             state[_AB + i] = 0.0
+        state[_VP] = 0.0
+        state[_E1] = signals[REFERENCE] - measurement
         _advance_angle(state, params, speed)
         return track_feedforward(state, feedforward)
     error = signals[REFERENCE] - measurement
@@ -145,7 +151,10 @@ def harmonic_imc_step(state: FloatArray, params: FloatArray, signals: FloatArray
     off_p = off_f + ng
     off_m = off_p + ng
     angle = state[_ANGLE]
-    v = params[_KP] * error
+    proportional = state[_VP] + params[_KP] * (error - state[_E1])
+    state[_VP] = proportional
+    state[_E1] = error
+    v = proportional
     for i in range(nh):
         theta = params[off_h + i] * angle
         v += state[_AB + 2 * i] * math.cos(theta) + state[_AB + 2 * i + 1] * math.sin(theta)
@@ -303,7 +312,7 @@ class HarmonicIMC(KernelController):
         params = np.concatenate([self.safeguards.common_params(self.sample_period), own,
                                  np.array(self.harmonics, dtype=float), self.gains,
                                  self.table_freq, self.table_phase, self.table_gain])
-        state = np.concatenate([common_state(), np.zeros(1 + 2 * len(self.harmonics))])
+        state = np.concatenate([common_state(), np.zeros(3 + 2 * len(self.harmonics))])
         return ControllerKernel(step=harmonic_imc_step, params=params, initial_state=state,
                                 sample_period=self.sample_period)
 
