@@ -23,6 +23,7 @@ from webtension.app.server import HOST, DesignerServer
 from webtension.errors import ParameterError
 
 STATIC = Path(compute.__file__).parent / "static"
+EA = float(compute.DEFAULTS["ea"])
 
 
 @pytest.fixture(scope="module")
@@ -114,7 +115,7 @@ def test_passive_attenuation_is_eq_22(server: DesignerServer) -> None:
     freq = np.array(body["frequency"]["x"], dtype=float)
     r_page = np.array(body["frequency"]["series"][0]["values"], dtype=float)
     # Closed form (20)-(22), computed here from the raw numbers.
-    k1, k2 = 30968 / 1.2, 30968 / 1.0
+    k1, k2 = EA / 1.2, EA / 1.0
     s = 2j * np.pi * freq
     q = 2.0 * s**2 + 40.0 * s + 800.0
     np.testing.assert_allclose(r_page, np.abs(q / (q + k1 + k2)), rtol=1e-4)
@@ -205,7 +206,7 @@ def test_span_ratio_warning_appears_and_disappears(server: DesignerServer, dance
 
 def test_resonance_in_band_warning(server: DesignerServer) -> None:
     f0 = 0.284 / 0.38
-    k_total = 400 + 30968 / 1.2 + 30968 / 1.0
+    k_total = 400 + EA / 1.2 + EA / 1.0
     mass = k_total / (2 * np.pi * f0) ** 2  # puts the resonance exactly on f0
     _, body = _compute(server, mass=f"{mass:.6g}")
     assert body["metrics"]["resonance_hz"] == pytest.approx(f0, rel=1e-4)

@@ -36,10 +36,10 @@ def _require_browser() -> Any:
     missing = []
     if not CHROMIUM.exists():
         missing.append(f"{CHROMIUM} (apt-get install chromium)")
+    sync_api: Any = None
     try:
         from playwright import sync_api
     except ImportError:
-        sync_api = None
         missing.append("the playwright Python package")
     if missing:
         message = "browser test needs " + " and ".join(missing)
@@ -186,12 +186,9 @@ def test_designer_in_chromium(browser_page: tuple[Any, list[str]], tmp_path: Pat
     info.value.save_as(str(saved))
     text = saved.read_text()
     assert "[control]" in text and 'name = "L2"' in text
-    try:
-        from webtension.sim import load_line
-    except ImportError:
-        load_line = None
-    if load_line is not None:
-        assert load_line(str(saved)).control is not None
+    from webtension.sim import load_line
+
+    assert load_line(str(saved)).control is not None
 
     # 6. Redraw time: from the change event to the drawn frame, debounce included.
     server_ms = float(page.evaluate("window.webtensionApp.lastServerMs"))

@@ -37,6 +37,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from webtension.analysis.closed_loop import ActuatorLag, analyze_loop
+from webtension.analysis.constraint import check_active_constraint
 from webtension.analysis.spectrum import amplitude_at, amplitude_spectrum
 from webtension.control.registry import make_controller
 from webtension.errors import ParameterError
@@ -46,6 +47,7 @@ from webtension.model.paper_active import (
 )
 from webtension.model.paper_passive import passive_state_space, passive_transfer_functions
 from webtension.model.params import Actuator, DancerSection, PassiveDancer, Roller, Web, positive
+from webtension.model.presets import OSU_DISTURBANCE_CIRCUMFERENCE, osu_section
 from webtension.model.simplified_passive import (
     attenuation_ratio,
     low_frequency_ratio,
@@ -66,40 +68,42 @@ __all__ = [
 
 FloatArray = NDArray[np.float64]
 
-#: Default value of every form field (the OSU endless platform at 56 fpm, architecture.md).
-DEFAULTS: dict[str, str] = {
-    "web_input": "ea",
-    "ea": "30968",
-    "modulus": "4e9",
-    "width": "0.1524",
-    "thickness": "5.08e-5",
-    "L1": "1.2",
-    "L2": "1.0",
-    "speed": "0.284",
-    "tension": "36.5",
-    "radius": "0.0508",
-    "inertia": "2.5e-3",
-    "dancer": "passive",
-    "model": "paper",
-    "mass": "3.0",
-    "spring": "400",
-    "damping": "60",
-    "bandwidth_hz": "7",
-    "stroke": "0.0457",
-    "max_velocity": "0.5",
-    "disturbance": "roller",
-    "freq_hz": "0.74",
-    "circumference": "0.38",
-    "amplitude": "2.0",
-    "harmonics": "1",
-    "controller": "pi",
-    "kp": "5e-4",
-    "ki": "2e-3",
-    "kimc": "1e-4",
-    "imc_freq_hz": "auto",
-    "sample_period": "1e-3",
-    "duration": "20",
-}
+#: The Bellofram cylinder's stroke on the paper's OSU platform, m (paper, Section 5).
+BELLOFRAM_STROKE = 0.0457
+
+
+def _g(value: float) -> str:
+    return f"{value:.6g}"
+
+
+def _preset_defaults() -> dict[str, str]:
+    """The form's initial values: the OSU platform preset (``presets.osu_section``) at 56 fpm."""
+    s = osu_section()
+    assert s.dancer is not None and s.actuator is not None
+    assert s.web.modulus is not None and s.web.width is not None
+    assert s.web.thickness is not None
+    return {
+        "web_input": "ea", "ea": _g(s.EA), "modulus": _g(s.web.modulus),
+        "width": _g(s.web.width), "thickness": _g(s.web.thickness),
+        "L1": _g(s.L1), "L2": _g(s.L2), "speed": _g(s.speed), "tension": _g(s.tension),
+        "radius": _g(s.roller.radius), "inertia": _g(s.roller.inertia),
+        "dancer": "passive", "model": "paper",
+        "mass": _g(s.dancer.mass), "spring": _g(s.dancer.spring),
+        "damping": _g(s.dancer.damping),
+        "bandwidth_hz": _g(s.actuator.bandwidth_hz), "stroke": _g(BELLOFRAM_STROKE),
+        "max_velocity": _g(s.actuator.max_velocity),
+        "disturbance": "roller", "freq_hz": "0.74",
+        "circumference": _g(OSU_DISTURBANCE_CIRCUMFERENCE), "amplitude": "2.0",
+        "harmonics": "1",
+        "controller": "pi", "kp": "5e-4", "ki": "2e-3", "kimc": "1e-4", "imc_freq_hz": "auto",
+        "sample_period": "1e-3", "duration": "20",
+    }
+
+
+#: Default value of every form field (the OSU endless platform at 56 fpm; assumptions in
+#: ``webtension.model.presets``). Gains: a PI that is stable with margin on this plant and an
+#: IMC that removes the 0.74 Hz disturbance in a few seconds.
+DEFAULTS: dict[str, str] = _preset_defaults()
 
 #: Frequency grid of the frequency-response plot, Hz.
 PLOT_FREQ_HZ: FloatArray = np.logspace(-2, 2, 400)
@@ -336,12 +340,6 @@ def _active_plant(section: DancerSection, x_terms: bool) -> control.StateSpace:
                                     outputs=["T2", "X", "U"])
 
 
-def _rhp_zeros(section: DancerSection, x_terms: bool) -> list[complex]:
-    """Zeros of U→T2 (eq. 9) in the open right half-plane."""
-    tf = active_transfer_functions(section, x_terms=x_terms)["U_to_T2"]
-    return [complex(z) for z in control.zeros(tf) if z.real > 1e-9 * max(1.0, abs(z))]
-
-
 def _controller(loop: LoopSettings, *, locked: bool = False) -> Any:
     """The outer-loop controller of the page (``locked``: the zero controller, U = 0)."""
     if locked:
@@ -418,15 +416,15 @@ def evaluate(design: Design) -> dict[str, Any]:
     f0 = dist.fundamental_hz
     freq = PLOT_FREQ_HZ[PLOT_FREQ_HZ < 0.45 * fs]
     warnings_out: list[dict[str, str]] = []
-    rhp = _rhp_zeros(s, design.x_terms)
+    constraint = check_active_constraint(s, model="paper" if design.x_terms else "physical")
     metrics: dict[str, Any] = {
         "fundamental_hz": f0,
         "band_hz": list(dist.band_hz),
         "K1_N_per_m": s.K1,
         "K2_N_per_m": s.K2,
         "EA_N": s.EA,
-        "non_minimum_phase": bool(rhp),
-        "rhp_zeros": [[z.real, z.imag] for z in rhp],
+        "non_minimum_phase": constraint.non_minimum_phase,
+        "rhp_zeros": [[float(z.real), float(z.imag)] for z in constraint.rhp_zeros],
     }
     active = _active_plant(s, design.x_terms)
     locked_mag = np.abs(np.ravel(
@@ -527,15 +525,11 @@ def evaluate(design: Design) -> dict[str, Any]:
             "code": "stroke", "field": "stroke",
             "message": f"The dancer moves ±{peak_x * 1e3:.3g} mm, beyond its stroke "
                        f"±{half_stroke * 1e3:.3g} mm: it hits its end stops."})
-    if s.L2 > 2 * s.L1:
-        zeros = (f" U→T2 has a right-half-plane zero at {rhp[0].real:.3g} rad/s (eq. 13)"
-                 if rhp else " the paper's constraint (eq. 13) is violated; this model shows "
-                 "no right-half-plane zero")
-        what = "for the active dancer" if design.kind == "active" else "for an active dancer"
-        warnings_out.insert(0, {
-            "code": "span_ratio", "field": "L2",
-            "message": f"L2 = {s.L2:.3g} m > 2·L1 = {2 * s.L1:.3g} m {what}:{zeros}. "
-                       "Keep L2 < 2·L1."})
+    if not constraint.satisfied:
+        warnings_out.insert(0, {"code": "span_ratio", "field": "L2",
+                                "message": ("L2 > 2·L1: " if design.kind == "active" else
+                                            "L2 > 2·L1 (matters for an active dancer): ")
+                                + constraint.explanation})
 
     steady = t >= 0.5 * t[-1]
     if diverged is None:
