@@ -98,6 +98,8 @@ def reproduce_command(
         outcome = reproduce(out, seed=seed, quick=quick, progress=progress)
         bar.update(task, completed=len(EXPERIMENTS) + 1, description="done")
     console = err if as_json else Console()
+    if not console.is_terminal:
+        console.width = max(console.width, 120)
     for table in summary_table(outcome.summary):
         console.print(table)
     for item in outcome.summary["missing"]:

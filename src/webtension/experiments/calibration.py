@@ -11,25 +11,35 @@ attenuation") is *not* fitted: it is a prediction the report checks.
 
 Examples
 --------
->>> from webtension.experiments.context import RunContext
->>> result = run(RunContext(), {})
->>> cal = result.calibrations[0]
->>> cal.parameter, round(cal.value, -1)
-('passive dancer damping b', 12740.0)
+>>> from webtension.model.presets import osu_section
+>>> round(fit_passive_damping(osu_section(), 0.74, 28.0), -1)
+12740.0
 """
 
 from __future__ import annotations
 
+import math
+from collections.abc import Callable
 from typing import Any
 
 from scipy.optimize import brentq
 
-from webtension.experiments.context import RunContext, require
+from webtension.experiments.context import MissingPiece, RunContext, require
 from webtension.experiments.definitions import ENDLESS_RUNS, paper_number
 from webtension.experiments.results import Assumption, Calibration, ExperimentResult
 from webtension.model.params import DancerSection, PassiveDancer
 
-__all__ = ["calibrated_osu_section", "fit_passive_damping", "run"]
+__all__ = [
+    "ACTIVE_KI_OVER_KP",
+    "calibrated_osu_section",
+    "fit_monotone",
+    "fit_passive_damping",
+    "osu_endless_runs",
+    "run",
+]
+
+#: Assumed ratio Ki/Kp of the OSU active dancer's PI, 1/s (an integral time of 0.1 s).
+ACTIVE_KI_OVER_KP = 10.0
 
 _OWNER = "H1 (issue 2): webtension.model"
 
@@ -89,6 +99,115 @@ def calibrated_osu_section(damping: float, *, speed: float = 0.284) -> DancerSec
                                                 damping=damping))
 
 
+def fit_monotone(evaluate: Callable[[float], float], target: float, bracket: tuple[float, float],
+                 *, xtol: float = 2e-3) -> tuple[float, float, int]:
+    """Solve ``evaluate(x) = target`` on a log scale inside ``bracket`` (Brent's method).
+
+    Parameters
+    ----------
+    evaluate : callable
+        A function of one positive parameter, monotone inside the bracket.
+    target : float
+        Wanted value.
+    bracket : (float, float)
+        Positive bounds of the parameter.
+    xtol : float
+        Tolerance on log10 of the parameter.
+
+    Returns
+    -------
+    (float, float, int)
+        The parameter, the value it gives, and the number of evaluations. When the target is
+        outside the values at the bracket ends, the closer end is returned.
+    """
+    calls = [0]
+    cache: dict[float, float] = {}
+
+    def gap(log_x: float) -> float:
+        if log_x not in cache:
+            calls[0] += 1
+            cache[log_x] = evaluate(10.0**log_x) - target
+        return cache[log_x]
+
+    lo, hi = math.log10(bracket[0]), math.log10(bracket[1])
+    g_lo, g_hi = gap(lo), gap(hi)
+    if not (math.isfinite(g_lo) and math.isfinite(g_hi)) or g_lo * g_hi > 0:
+        best = lo if abs(g_lo) <= abs(g_hi) else hi
+        return 10.0**best, cache[best] + target, calls[0]
+    root = float(brentq(gap, lo, hi, xtol=xtol))
+    return 10.0**root, gap(root) + target, calls[0]
+
+
+def osu_endless_runs(ctx: RunContext) -> tuple[float, float]:
+    """Simulated duration and start of the analysis window of every OSU run, s.
+
+    Parameters
+    ----------
+    ctx : RunContext
+        Run settings (``quick`` shortens both).
+
+    Returns
+    -------
+    (float, float)
+    """
+    return ctx.scale(20.0, 10.0), ctx.scale(5.0, 3.0)
+
+
+def _simulator_calibrations(ctx: RunContext, result: ExperimentResult) -> None:
+    from webtension.experiments import simtools
+
+    control_pi = require("webtension.control.pi", "PaperPI", owner="H4 (issue 4)")
+    run56 = ENDLESS_RUNS[0]
+    duration, start = osu_endless_runs(ctx)
+    base = simtools.load("osu").with_settings(speed=run56.speed)
+    seed = ctx.stream_seed("calibration-osu")
+    locked = simtools.run_line(base.with_locked(), duration=duration, seed=seed)
+    _, x0, fs = locked.signal("lcA.filtered_N", start=start)
+    a0 = simtools.amplitude(x0, fs, run56.fundamental_hz)
+    passive_line = base.with_locked("active")
+
+    def passive_reduction(b: float) -> float:
+        run = simtools.run_line(simtools.with_dancer(passive_line, "passive", damping=b),
+                                duration=duration, seed=seed)
+        _, x, _ = run.signal("lcA.filtered_N", start=start)
+        return 100.0 * (1.0 - simtools.amplitude(x, fs, run56.fundamental_hz) / a0)
+
+    ctx.say("fitting the simulated passive dancer's damping")
+    target_p = paper_number(run56.key, "passive reduction")
+    assert target_p.value is not None
+    b, got_b, n_b = fit_monotone(passive_reduction, target_p.value, (1000.0, 6000.0))
+    result.calibrations.append(Calibration(
+        "simulator: osu 'passive' dancer damping b", b, "N·s/m",
+        f"{target_p.value:g} % reduction at load cell A, 56 fpm ({target_p.source})",
+        f"{got_b:.2f} % in the simulator",
+        f"Brent's method on log10 b, {n_b} simulations of {duration:g} s (webtension.sim)"))
+    result.metrics["sim_passive_damping"] = b
+    active_line = base.with_locked("passive")
+
+    def active_reduction(kp: float) -> float:
+        controller = control_pi(kp=kp, ki=ACTIVE_KI_OVER_KP * kp, sample_period=1e-3)
+        run = simtools.run_line(active_line, controller, duration=duration, seed=seed)
+        if not run.ok:
+            return -math.inf
+        _, x, _ = run.signal("lcA.filtered_N", start=start)
+        return 100.0 * (1.0 - simtools.amplitude(x, fs, run56.fundamental_hz) / a0)
+
+    ctx.say("fitting the simulated active dancer's PI gain")
+    target_a = paper_number(run56.key, "active reduction")
+    assert target_a.value is not None
+    kp, got_kp, n_kp = fit_monotone(active_reduction, target_a.value, (5e-4, 3e-3))
+    result.calibrations.append(Calibration(
+        "simulator: osu active dancer PI gain Kp (Ki = 10 1/s · Kp)", kp, "m/s per N",
+        f"{target_a.value:g} % reduction at load cell A, 56 fpm ({target_a.source})",
+        f"{got_kp:.2f} % in the simulator",
+        f"Brent's method on log10 Kp, {n_kp} simulations of {duration:g} s (webtension.sim)"))
+    result.metrics["sim_active_kp"] = kp
+    result.assumptions.append(Assumption(
+        "OSU active dancer PI integral gain", "Ki = 10 1/s · Kp (integral time 0.1 s)",
+        "the paper gives no gains; a 0.1 s integral time is slow next to the 0.74 Hz and "
+        "2.7 Hz disturbances, so Kp sets the attenuation and is the one fitted gain"))
+
+
 def run(ctx: RunContext, done: dict[str, ExperimentResult]) -> ExperimentResult:
     """Fit the passive dancer's damping to the paper's 28 % at 0.74 Hz.
 
@@ -102,7 +221,8 @@ def run(ctx: RunContext, done: dict[str, ExperimentResult]) -> ExperimentResult:
     Returns
     -------
     ExperimentResult
-        Metrics ``passive_damping`` (N·s/m), ``preset_damping``.
+        Metrics ``passive_damping`` (simplified model, N·s/m), ``preset_damping``,
+        ``sim_passive_damping`` and ``sim_active_kp`` (simulator).
     """
     ctx.say("fitting the passive dancer damping")
     ratio = require("webtension.model.simplified_passive", "attenuation_ratio", owner=_OWNER)
@@ -140,4 +260,8 @@ def run(ctx: RunContext, done: dict[str, ExperimentResult]) -> ExperimentResult:
         metrics={"passive_damping": b, "preset_damping": preset.dancer.damping,
                  "preset_simplified_reduction_56": preset_reduction},
     )
+    try:
+        _simulator_calibrations(ctx, result)
+    except MissingPiece as exc:
+        result.missing.append(f"simulator calibrations: {exc}")
     return result

@@ -232,7 +232,7 @@ def run(ctx: RunContext, done: dict[str, ExperimentResult]) -> ExperimentResult:
         r = float(simplified.attenuation_ratio([run56.fundamental_hz], speed_section)[0])
         number = paper_number(run56.key, "passive reduction")
         result.comparisons.append(Comparison.against(
-            number, 100.0 * (1.0 - r), model=f"paper simplified model, eq. (22), {key} b",
+            number, 100.0 * (1.0 - r), model=f"eq. (22), {key} b",
             note=("fitted to this number (calibration)" if run56 is ENDLESS_RUNS[0]
                   and damping is not None else "prediction")))
     ctx.say("L2/L1 map")

@@ -1,0 +1,252 @@
+"""Small helpers the experiments share around the nonlinear simulator (webtension.sim, H2).
+
+Nothing here models physics: lines come from :func:`webtension.sim.load_line`, runs from
+:func:`webtension.sim.simulate`, spectra from :mod:`webtension.analysis.spectrum` (H6). These
+helpers change a built-in line's parameters, run it without raising on a diverging closed loop
+(a divergence is a result to report, not a crash), and read the paper's figure of merit.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import warnings
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from webtension.experiments.context import require
+
+__all__ = [
+    "Run",
+    "amplitude",
+    "disturbance_circumference",
+    "load",
+    "run_line",
+    "with_actuator",
+    "with_dancer",
+    "with_load_cell",
+    "with_span_length",
+]
+
+_H2 = "H2 (issue 3): webtension.sim"
+_H6 = "H6 (issue 6): webtension.analysis.spectrum"
+
+
+def load(name: str) -> Any:
+    """A built-in line of the simulator.
+
+    Parameters
+    ----------
+    name : str
+        ``"osu"`` or ``"fife"``.
+
+    Returns
+    -------
+    webtension.sim.Line
+    """
+    return require("webtension.sim", "load_line", owner=_H2)(name)
+
+
+def _replace_element(line: Any, name: str, **changes: Any) -> Any:
+    elements = tuple(dataclasses.replace(e, **changes) if e.name == name else e
+                     for e in line.elements)
+    return dataclasses.replace(line, elements=elements)
+
+
+def with_dancer(line: Any, name: str, **changes: Any) -> Any:
+    """A copy of ``line`` with fields of dancer ``name`` changed (``damping=...``).
+
+    Parameters
+    ----------
+    line : webtension.sim.Line
+        The line.
+    name : str
+        Element name of the dancer.
+    **changes
+        Fields of :class:`webtension.sim.Dancer`.
+
+    Returns
+    -------
+    webtension.sim.Line
+    """
+    dancer = line.element(name).dancer
+    return _replace_element(line, name, dancer=dataclasses.replace(dancer, **changes))
+
+
+def with_actuator(line: Any, name: str, **changes: Any) -> Any:
+    """A copy of ``line`` with fields of the actuator of dancer ``name`` changed.
+
+    Parameters
+    ----------
+    line : webtension.sim.Line
+        The line.
+    name : str
+        Element name of the active dancer.
+    **changes
+        Fields of its actuator (``bandwidth=...``).
+
+    Returns
+    -------
+    webtension.sim.Line
+    """
+    dancer = line.element(name).dancer
+    actuator = dataclasses.replace(dancer.actuator, **changes)
+    return with_dancer(line, name, actuator=actuator)
+
+
+def with_load_cell(line: Any, name: str, **changes: Any) -> Any:
+    """A copy of ``line`` with fields of load cell ``name`` changed (``bandwidth``, ``span``).
+
+    Parameters
+    ----------
+    line : webtension.sim.Line
+        The line.
+    name : str
+        Load-cell name.
+    **changes
+        Fields of :class:`webtension.sim.LoadCell`.
+
+    Returns
+    -------
+    webtension.sim.Line
+    """
+    cells = tuple(dataclasses.replace(c, **changes) if c.name == name else c
+                  for c in line.load_cells)
+    return dataclasses.replace(line, load_cells=cells)
+
+
+def with_span_length(line: Any, span: str, length: float) -> Any:
+    """A copy of ``line`` with span ``span`` of length ``length`` (m).
+
+    Parameters
+    ----------
+    line : webtension.sim.Line
+        The line.
+    span : str
+        Span name.
+    length : float
+        New length, m.
+
+    Returns
+    -------
+    webtension.sim.Line
+    """
+    spans = tuple(dataclasses.replace(s, length=float(length)) if s.name == span else s
+                  for s in line.spans)
+    return dataclasses.replace(line, spans=spans)
+
+
+def disturbance_circumference(line: Any) -> float:
+    """Circumference of the line's out-of-round roller, m (fundamental = speed / this).
+
+    Parameters
+    ----------
+    line : webtension.sim.Line
+        The line (its element with a ``runout``).
+
+    Returns
+    -------
+    float
+    """
+    for element in line.elements:
+        if element.runout is not None:
+            return float(2.0 * math.pi * element.radius)
+    return math.nan
+
+
+@dataclass
+class Run:
+    """A finished simulation and what went wrong in it.
+
+    Parameters
+    ----------
+    result : webtension.sim.SimResult
+        The recorded run.
+    ok : bool
+        No divergence, no slack web, no end stop.
+    events : str
+        The reported events, in words ("" when ``ok``).
+    """
+
+    result: Any
+    ok: bool
+    events: str
+
+    def signal(self, column: str, *, start: float = 0.0) -> tuple[np.ndarray, np.ndarray, float]:
+        """Time, values and sample rate of ``column`` from ``start`` on.
+
+        Parameters
+        ----------
+        column : str
+            Result column.
+        start : float
+            First time kept, s.
+
+        Returns
+        -------
+        (ndarray, ndarray, float)
+        """
+        time = np.asarray(self.result.time, dtype=float)
+        values = np.asarray(self.result[column], dtype=float)
+        keep = time >= start
+        fs = 1.0 / float(np.median(np.diff(time)))
+        return time[keep], values[keep], fs
+
+
+def run_line(line: Any, controller: Any = None, *, duration: float, seed: int = 0,
+             switch_on: float = 0.0, dt: float | None = None) -> Run:
+    """Simulate ``line``; divergence, slack and end stops are recorded instead of raised.
+
+    Parameters
+    ----------
+    line : webtension.sim.Line
+        The line.
+    controller : object, optional
+        Outer controller (webtension.control).
+    duration : float
+        Simulated time, s.
+    seed : int
+        Noise seed.
+    switch_on : float
+        Time the controller is switched on, s.
+    dt : float, optional
+        Plant step (default the line's).
+
+    Returns
+    -------
+    Run
+    """
+    simulate = require("webtension.sim", "simulate", owner=_H2)
+    options_cls = require("webtension.sim", "SimOptions", owner=_H2)
+    options = options_cls(seed=seed, switch_on_time=switch_on, on_divergence="warn", dt=dt)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        result = simulate(line, controller, duration=duration, options=options)
+    events = [f"t = {e.time:.2f} s {e.element}: {e.kind}" for e in result.events]
+    if result.diverged is not None:
+        events.append(f"diverged: {result.diverged.message}")
+    ok = result.diverged is None and not result.events
+    return Run(result, ok, "; ".join(events[:4]) + (" ..." if len(events) > 4 else ""))
+
+
+def amplitude(values: np.ndarray, fs: float, freq_hz: float) -> float:
+    """Peak amplitude of the sinusoid at ``freq_hz`` in ``values`` (H6's interpolated FFT).
+
+    Parameters
+    ----------
+    values : ndarray
+        Samples.
+    fs : float
+        Sample rate, Hz.
+    freq_hz : float
+        Frequency, Hz.
+
+    Returns
+    -------
+    float
+        Amplitude in the unit of ``values``.
+    """
+    amplitude_at = require("webtension.analysis.spectrum", "amplitude_at", owner=_H6)
+    return float(amplitude_at(values, fs, freq_hz))
