@@ -1,0 +1,119 @@
+"""Benchmark: the built-in Fife line, nonlinear with all its elements, against real time.
+
+The line (``webtension.sim.load_line("fife")``: unwind roll with a tension-controlled brake and a
+shrinking radius, 17 rollers with bearing friction, an out-of-round roller, the electro-hydraulic
+active dancer with its inner PI loop and ram sensor, load cells with their filters, pull nip,
+rewind through a clutch) is simulated by ``webtension.sim.simulate`` with its plant step (1 ms,
+RK4), once with the dancer held by its inner loop (no outer controller) and once with a
+saturating PaperPI on the dancer switched on at 10 s, as in the paper. One core (the engine's
+kernel is serial). Numba compile time is excluded (warm-up run). The real-time factor is
+simulated time / wall time of the compiled loop (``SimResult.realtime_factor``) and, for the
+total, / wall time of the whole ``simulate`` call.
+
+Run ``python benchmarks/bench_line.py`` (``--help`` for options).
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+import warnings
+from collections.abc import Sequence
+from typing import Any
+
+from webtension.control.pi import PaperPI
+from webtension.sim import SimOptions, load_line, simulate
+
+KP = 1e-4  # m/s per N
+KI = 1e-2  # m/s per N s
+U_LIMIT = 0.2  # m/s
+
+
+def _one(line: Any, controller: Any, duration: float, repeat: int) -> dict[str, Any]:
+    options = SimOptions(switch_on_time=10.0)
+    best_loop = best_total = float("inf")
+    events: list[str] = []
+    for _ in range(max(1, repeat)):
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            start = time.perf_counter()
+            result = simulate(line, controller, duration=duration, options=options)
+            total = time.perf_counter() - start
+        events = [str(w.message) for w in caught]
+        best_total = min(best_total, total)
+        best_loop = min(best_loop, result.wall_time)
+    return {"loop_seconds": best_loop, "total_seconds": best_total,
+            "realtime": duration / best_loop, "realtime_total": duration / best_total,
+            "events": events}
+
+
+def run(duration: float = 30.0, *, repeat: int = 3) -> dict[str, Any]:
+    """Time the Fife line; returns real-time factors.
+
+    Parameters
+    ----------
+    duration : float
+        Simulated time, s.
+    repeat : int
+        Timed runs (best is kept).
+    """
+    line = load_line("fife")
+    plant = line.compile()
+    pi = PaperPI(kp=KP, ki=KI, sample_period=1e-3, output_limits=(-U_LIMIT, U_LIMIT))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        simulate(line, None, duration=0.01)  # warm-up: compile
+        simulate(line, pi, duration=0.01)
+    return {
+        "duration": duration,
+        "n_states": plant.n_states,
+        "n_elements": len(line.elements),
+        "n_spans": len(line.spans),
+        "dt": line.settings.dt,
+        "held": _one(line, None, duration, repeat),
+        "pi": _one(line, pi, duration, repeat),
+    }
+
+
+def format_report(report: dict[str, Any]) -> str:
+    """Plain-text summary of :func:`run`.
+
+    Parameters
+    ----------
+    report : dict
+        What :func:`run` returned.
+    """
+    lines = [
+        f"Fife line (built-in 'fife'): {report['n_elements']} elements, {report['n_spans']} "
+        f"spans, {report['n_states']} states, RK4 at {report['dt'] * 1e3:g} ms, "
+        f"{report['duration']:g} s simulated, one core, numba compile excluded",
+    ]
+    for key, label in (("held", "dancer held by its inner loop"),
+                       ("pi", "PaperPI on the dancer from 10 s")):
+        row = report[key]
+        note = f"; events: {row['events'][0][:90]}" if row["events"] else ""
+        lines.append(f"  {label:32s} loop {row['loop_seconds']:.4g} s -> "
+                     f"{row['realtime']:.0f}x real time (whole call {row['realtime_total']:.0f}x)"
+                     f"{note}")
+    return "\n".join(lines)
+
+
+def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
+    """Command line: print the summary.
+
+    Parameters
+    ----------
+    argv : sequence of str, optional
+        Arguments (default: ``sys.argv``).
+    """
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--duration", type=float, default=30.0)
+    parser.add_argument("--repeat", type=int, default=3)
+    args = parser.parse_args(argv)
+    report = run(args.duration, repeat=args.repeat)
+    print(format_report(report))
+    return report
+
+
+if __name__ == "__main__":
+    main()

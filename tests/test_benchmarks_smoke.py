@@ -1,0 +1,55 @@
+"""The benchmark scripts still run (tiny durations: seconds, not a measurement)."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+BENCH = Path(__file__).resolve().parents[1] / "benchmarks"
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _on_path():
+    sys.path.insert(0, str(BENCH))
+    yield
+    sys.path.remove(str(BENCH))
+
+
+def test_closed_loop_benchmark_agrees_across_implementations() -> None:
+    import bench_closed_loop
+
+    report = bench_closed_loop.run(0.3, pc_duration=0.1, repeat=1)
+    text = bench_closed_loop.format_report(report)
+    assert "python-control" in text and "dlsim" in text
+    for _name, seconds, ratio, diff, _note in report["rows"]:
+        assert seconds > 0 and ratio > 0
+        assert diff <= 1e-9
+    assert report["max_command_diff"] <= 1e-9
+
+
+def test_plant_of_benchmark_is_eq9() -> None:
+    import bench_closed_loop
+
+    from webtension.model.paper_active import active_transfer_functions
+    from webtension.model.presets import osu_section
+
+    plant = bench_closed_loop.paper_active_plant()
+    tfs = active_transfer_functions(osu_section())
+    for f_hz in (0.1, 0.74, 5.0, 40.0):
+        s = 2j * np.pi * f_hz
+        g = plant.c @ np.linalg.solve(s * np.eye(4) - plant.a, plant.b) + plant.d
+        assert g[0, 0] == pytest.approx(complex(tfs["T0_to_T2"](s)), rel=1e-9)
+        assert g[0, 1] == pytest.approx(complex(tfs["U_to_T2"](s)), rel=1e-9)
+
+
+def test_batch_and_line_benchmarks_and_run_all() -> None:
+    import run_all
+
+    report = run_all.run(quick=True)
+    text = run_all.format_report(report)
+    assert "Targets:" in text and "M set-steps/s" in text
+    assert report["batch"]["diverged"] == 0
+    assert report["line"]["pi"]["realtime"] > 0
