@@ -20,6 +20,7 @@ COMMAND_MODULES = [
     "webtension.cli.analyze",
     "webtension.cli.fft",
     "webtension.cli.design",
+    "webtension.cli.sweep",
     "webtension.cli.reproduce",
     "webtension.cli.app",
 ]

@@ -1,0 +1,104 @@
+"""Spread a sweep's chunks over a Dask cluster (``distributed``).
+
+Each chunk of grid points becomes one task running
+:func:`webtension.sweep.runner.evaluate_chunk` on a worker; the spec is scattered once. Results
+are collected as they complete (so the progress bar moves), and written into the full arrays by
+the chunk's indices, so the result does not depend on the order tasks finish in. Workers need
+webtension installed (same version); nothing else is shipped.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from webtension.errors import ParameterError
+from webtension.sweep.spec import SweepSpec
+
+__all__ = ["run_on_dask"]
+
+
+def _evaluate(spec: SweepSpec, indices: list[int]) -> tuple[list[int], dict[str, Any]]:
+    from webtension.sweep.runner import evaluate_chunk
+
+    return indices, evaluate_chunk(spec, indices)
+
+
+def _check_reachable(address: str) -> None:
+    """Fail fast (one line, no 10 s wait) when a tcp:// scheduler refuses connections."""
+    import socket
+    from urllib.parse import urlsplit
+
+    if not address.startswith("tcp://"):
+        return
+    parts = urlsplit(address)
+    try:
+        with socket.create_connection((parts.hostname or "localhost", parts.port or 8786),
+                                      timeout=5.0):
+            pass
+    except (OSError, ValueError) as exc:
+        raise ParameterError("--scheduler", address,
+                             f"the address of a running Dask scheduler ({exc})") from None
+
+
+def run_on_dask(spec: SweepSpec, scheduler: Any, out: dict[str, NDArray[np.float64]],
+                chunk_size: int | None, progress: Callable[[int, int], None] | None
+                ) -> tuple[list[list[int]], str]:
+    """Evaluate ``spec`` on the cluster at ``scheduler``, filling ``out`` in place.
+
+    Parameters
+    ----------
+    spec : SweepSpec
+        The sweep.
+    scheduler : str or distributed.Client
+        Scheduler address, or a connected client (used as is, not closed).
+    out : dict
+        Metric name -> flat array of length ``spec.n_points``, filled here.
+    chunk_size : int, optional
+        Points per task (default: about four tasks per worker thread).
+    progress : callable, optional
+        ``progress(done_points, total_points)`` after each finished task.
+
+    Returns
+    -------
+    chunks : list of list of int
+        The chunks that were run.
+    address : str
+        The scheduler's address.
+    """
+    from distributed import Client, as_completed
+
+    from webtension.sweep.runner import chunk_indices
+
+    own = not isinstance(scheduler, Client)
+    if own:
+        _check_reachable(str(scheduler))
+    try:
+        client = Client(scheduler, timeout="10s") if own else scheduler
+    except (OSError, TimeoutError, ValueError) as exc:
+        raise ParameterError("--scheduler", str(scheduler),
+                             f"the address of a running Dask scheduler ({exc})") from None
+    try:
+        n = spec.n_points
+        threads = max(1, sum(client.nthreads().values()))
+        size = chunk_size or max(1, math.ceil(n / (4 * threads)))
+        chunks = chunk_indices(n, size)
+        [spec_future] = client.scatter([spec], broadcast=True)
+        futures = client.map(_evaluate, [spec_future] * len(chunks), chunks, pure=False)
+        done = 0
+        for future in as_completed(futures):
+            indices, values = future.result()
+            for name, array in values.items():
+                out[name][indices] = array
+            done += len(indices)
+            if progress is not None:
+                progress(done, n)
+        address = str(getattr(client.scheduler, "address", scheduler))
+    finally:
+        if own:
+            client.close()
+    return chunks, address

@@ -1,0 +1,287 @@
+"""Sweep specifications: which model, which base parameters, which axes (a TOML file).
+
+A spec names a *model* (what is evaluated at each point), its base parameters and one or more
+*axes*; the sweep evaluates the model at every point of the grid spanned by the axes.
+
+.. code-block:: toml
+
+    [sweep]
+    model = "active"          # "active" (sampled-data simulation) or "passive" (eq. 22)
+    preset = "osu"            # base section: "osu" or "fife"
+    duration = 12.0           # s, simulated time (active)
+    settle_time = 8.0         # s, statistics after this time (active)
+    sample_period = 0.001     # s, controller sample period (active)
+    metric = "reduction_percent"   # what --plot draws
+
+    [base]                    # any parameter, by its dotted name (see PARAMETERS)
+    "section.speed" = 0.284
+    "disturbance.amplitude" = 1.0
+    "disturbance.circumference" = 0.38   # frequency = speed / circumference
+
+    [controller]              # active model: a registered controller and its gains
+    name = "pi"
+    kp = 0.001
+    ki = 0.02
+
+    [axes]                    # a list of values, or {start, stop, num[, log]}
+    "controller.ki" = {start = 0.005, stop = 0.05, num = 6}
+    "section.L2" = [0.6, 1.2, 1.8, 2.4]
+
+Examples
+--------
+>>> spec = parse_spec({"sweep": {"model": "passive"},
+...                    "axes": {"dancer.mass": [1.0, 2.0], "dancer.spring": [0, 100, 400]}})
+>>> spec.shape, spec.n_points, spec.axis_names
+((2, 3), 6, ('dancer.mass', 'dancer.spring'))
+>>> spec.point(5)["dancer.spring"]
+400.0
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from webtension.errors import ParameterError
+from webtension.units import to_si
+
+__all__ = ["MODELS", "PARAMETERS", "SweepSpec", "parse_spec", "load_spec"]
+
+#: Models a sweep can evaluate.
+MODELS = ("active", "passive")
+
+#: Parameters any sweep may set (dotted name -> dimension for unit strings). Controller
+#: parameters (``controller.<keyword>``) are passed to the controller's constructor.
+PARAMETERS: dict[str, str] = {
+    "section.speed": "speed",
+    "section.tension": "tension",
+    "section.L1": "length",
+    "section.L2": "length",
+    "web.ea": "force",
+    "roller.radius": "length",
+    "roller.inertia": "inertia",
+    "roller.bearing_friction": "rotary_damping",
+    "dancer.mass": "mass",
+    "dancer.spring": "stiffness",
+    "dancer.damping": "damping",
+    "actuator.bandwidth_hz": "frequency",
+    "disturbance.frequency_hz": "frequency",
+    "disturbance.amplitude": "force",
+    "disturbance.circumference": "length",
+}
+
+_SWEEP_KEYS = {"model", "preset", "duration", "settle_time", "sample_period", "metric", "name",
+               "x_terms", "chunk_size", "compiled", "linear"}
+
+
+@dataclass(frozen=True)
+class SweepSpec:
+    """A parsed sweep specification (see the module doc for the TOML form).
+
+    Attributes
+    ----------
+    model : str
+        One of :data:`MODELS`.
+    preset : str
+        Base section, ``"osu"`` or ``"fife"``.
+    base : dict
+        Parameters fixed for every point, SI.
+    axes : dict
+        Axis name -> tuple of values (SI; numbers, or strings for non-numeric controller
+        options), in grid order.
+    controller : dict
+        ``name`` and fixed keyword options of the controller (active model).
+    duration, settle_time, sample_period : float
+        Simulation settings of the active model, s.
+    metric : str
+        The metric a plot draws by default.
+    name : str
+        A label for the sweep.
+    x_terms : bool
+        Use the paper's published model (True) or the one without the X terms.
+    chunk_size : int
+        Points per task on a Dask cluster (0: automatic).
+    compiled : bool
+        Run the simulator's numba kernel (True) or the same source as Python.
+    linear : bool
+        Active model: also analyse each point's sampled loop in the frequency domain
+        (``loop_stable``, ``predicted_reduction_percent``; slower, about 0.1–0.3 s a point).
+    source : str
+        Where the spec came from.
+    """
+
+    model: str
+    preset: str = "osu"
+    base: dict[str, float] = field(default_factory=dict)
+    axes: dict[str, tuple[Any, ...]] = field(default_factory=dict)
+    controller: dict[str, Any] = field(default_factory=dict)
+    duration: float = 12.0
+    settle_time: float = 8.0
+    sample_period: float = 1e-3
+    metric: str = "reduction_percent"
+    name: str = "sweep"
+    x_terms: bool = True
+    chunk_size: int = 0
+    compiled: bool = True
+    linear: bool = False
+    source: str = "<spec>"
+
+    @property
+    def axis_names(self) -> tuple[str, ...]:
+        """Axis names in grid order."""
+        return tuple(self.axes)
+
+    @property
+    def shape(self) -> tuple[int, ...]:
+        """Grid shape, one entry per axis."""
+        return tuple(len(v) for v in self.axes.values())
+
+    @property
+    def n_points(self) -> int:
+        """Number of grid points."""
+        return int(math.prod(self.shape))
+
+    def point(self, index: int) -> dict[str, Any]:
+        """Parameters of the grid point with flat (C-order) ``index``: base plus axis values."""
+        coords = np.unravel_index(index, self.shape) if self.shape else ()
+        values = dict(self.base)
+        for (name, axis), i in zip(self.axes.items(), coords, strict=True):
+            values[name] = axis[int(i)]
+        return values
+
+    def points(self) -> list[dict[str, Any]]:
+        """All grid points in C order (the last axis varies fastest)."""
+        grids = [range(n) for n in self.shape]
+        out = []
+        for combo in itertools.product(*grids):
+            values = dict(self.base)
+            for (name, axis), i in zip(self.axes.items(), combo, strict=True):
+                values[name] = axis[i]
+            out.append(values)
+        return out
+
+
+def _check_name(name: str, source: str) -> str:
+    if name in PARAMETERS or (name.startswith("controller.") and len(name) > 11):
+        return name
+    raise ParameterError("parameter", name, "one of " + ", ".join(PARAMETERS)
+                         + " or controller.<option>", source)
+
+
+def _value(name: str, value: Any, source: str) -> Any:
+    if name.startswith("controller."):
+        if isinstance(value, str):
+            return value
+        return float(value)
+    return to_si(value, PARAMETERS[name], name, source)
+
+
+def _axis(name: str, raw: Any, source: str) -> tuple[Any, ...]:
+    if isinstance(raw, dict):
+        unknown = set(raw) - {"start", "stop", "num", "log"}
+        if unknown or not {"start", "stop", "num"} <= set(raw):
+            raise ParameterError(f"axes.{name}", raw, "{start, stop, num[, log]} or a list",
+                                 source)
+        num = raw["num"]
+        if not isinstance(num, int) or isinstance(num, bool) or num < 1:
+            raise ParameterError(f"axes.{name}.num", num, "an integer >= 1", source)
+        start, stop = _value(name, raw["start"], source), _value(name, raw["stop"], source)
+        if raw.get("log", False):
+            if not (start > 0 and stop > 0):
+                raise ParameterError(f"axes.{name}", raw, "start, stop > 0 for a log axis",
+                                     source)
+            values = np.geomspace(start, stop, num)
+        else:
+            values = np.linspace(start, stop, num)
+        return tuple(float(v) for v in values)
+    if isinstance(raw, list | tuple):
+        if not raw:
+            raise ParameterError(f"axes.{name}", raw, "a non-empty list", source)
+        return tuple(_value(name, v, source) for v in raw)
+    raise ParameterError(f"axes.{name}", raw, "a list of values or {start, stop, num}", source)
+
+
+def parse_spec(data: dict[str, Any], *, source: str = "<spec>") -> SweepSpec:
+    """Validate a spec given as nested dicts (the parsed TOML).
+
+    Parameters
+    ----------
+    data : dict
+        Tables ``sweep``, ``base``, ``controller`` and ``axes``.
+    source : str
+        Where it came from, for error messages.
+
+    Returns
+    -------
+    SweepSpec
+    """
+    unknown_tables = set(data) - {"sweep", "base", "controller", "axes"}
+    if unknown_tables:
+        raise ParameterError("table", sorted(unknown_tables)[0],
+                             "one of [sweep], [base], [controller], [axes]", source)
+    sweep = dict(data.get("sweep", {}))
+    bad = set(sweep) - _SWEEP_KEYS
+    if bad:
+        raise ParameterError("sweep." + sorted(bad)[0], sweep[sorted(bad)[0]],
+                             "a key among " + ", ".join(sorted(_SWEEP_KEYS)), source)
+    model = sweep.get("model")
+    if model not in MODELS:
+        raise ParameterError("sweep.model", model, "one of " + ", ".join(MODELS), source)
+    preset = sweep.get("preset", "osu")
+    if preset not in ("osu", "fife"):
+        raise ParameterError("sweep.preset", preset, "'osu' or 'fife'", source)
+    base = {_check_name(k, source): _value(k, v, source)
+            for k, v in dict(data.get("base", {})).items()}
+    axes_raw = dict(data.get("axes", {}))
+    if not axes_raw:
+        raise ParameterError("axes", None, "at least one axis in [axes]", source)
+    axes = {_check_name(k, source): _axis(k, v, source) for k, v in axes_raw.items()}
+    controller = dict(data.get("controller", {}))
+    if model == "active" and "name" not in controller:
+        raise ParameterError("controller.name", None,
+                             "a registered controller name (e.g. 'pi', 'imc')", source)
+    timing = {}
+    for key, default in (("duration", 12.0), ("settle_time", 8.0), ("sample_period", 1e-3)):
+        timing[key] = to_si(sweep.get(key, default), "time", f"sweep.{key}", source)
+        if timing[key] < 0 or (key != "settle_time" and timing[key] == 0):
+            raise ParameterError(f"sweep.{key}", sweep.get(key), "> 0 s", source)
+    if timing["settle_time"] >= timing["duration"]:
+        raise ParameterError("sweep.settle_time", timing["settle_time"],
+                             f"< duration ({timing['duration']:g} s)", source)
+    chunk = sweep.get("chunk_size", 0)
+    if not isinstance(chunk, int) or chunk < 0:
+        raise ParameterError("sweep.chunk_size", chunk, "an integer >= 0", source)
+    return SweepSpec(model=str(model), preset=str(preset), base=base, axes=axes,
+                     controller=controller, metric=str(sweep.get("metric", "reduction_percent")),
+                     name=str(sweep.get("name", "sweep")), x_terms=bool(sweep.get("x_terms", True)),
+                     chunk_size=chunk, compiled=bool(sweep.get("compiled", True)),
+                     linear=bool(sweep.get("linear", False)),
+                     source=source, **timing)
+
+
+def load_spec(path: str | Path) -> SweepSpec:
+    """Read and validate a sweep spec from a TOML file.
+
+    Parameters
+    ----------
+    path : str or Path
+        The TOML file.
+
+    Returns
+    -------
+    SweepSpec
+    """
+    try:
+        with open(path, "rb") as handle:
+            data = tomllib.load(handle)
+    except OSError as exc:
+        raise ParameterError("spec", str(path), f"a readable TOML file ({exc.strerror})") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ParameterError("spec", str(path), f"valid TOML ({exc})") from None
+    return parse_spec(data, source=str(path))
