@@ -91,9 +91,20 @@ class Spectrum:
 
 @dataclass(frozen=True)
 class Harmonic:
-    """One harmonic of the fundamental: order n, frequency (Hz), peak amplitude, phase (rad).
+    """One harmonic of the fundamental.
 
     The sinusoid is ``amplitude * cos(2 pi freq_hz t + phase_rad)`` with t from the first sample.
+
+    Attributes
+    ----------
+    order : int
+        n: the harmonic is at n times the fundamental (1 is the fundamental).
+    freq_hz : float
+        Its frequency, Hz.
+    amplitude : float
+        Peak amplitude, in the signal's unit.
+    phase_rad : float
+        Phase, rad.
     """
 
     order: int
@@ -109,7 +120,21 @@ class Harmonic:
 
 @dataclass(frozen=True)
 class SpectrumAnalysis:
-    """Result of :func:`analyze`: the spectrum, the fundamental and its harmonics."""
+    """Result of :func:`analyze`: the spectrum, the fundamental and its harmonics.
+
+    Attributes
+    ----------
+    spectrum : Spectrum
+        Hann-windowed amplitude spectrum of the record.
+    fundamental_hz : float
+        Refined fundamental frequency, Hz.
+    harmonics : tuple of Harmonic
+        Harmonics 1..n below Nyquist.
+    mean : float
+        Fitted mean of the signal.
+    residual_rms : float
+        RMS of what the harmonic model leaves unexplained.
+    """
 
     spectrum: Spectrum
     fundamental_hz: float
@@ -145,6 +170,13 @@ def amplitude_spectrum(x: ArrayLike, fs: float) -> Spectrum:
     The mean is removed before windowing (and restored in the DC bin), so a large static tension
     does not leak into the lowest bins.
 
+    Parameters
+    ----------
+    x : array_like
+        Uniformly sampled, finite signal.
+    fs : float
+        Sample rate, Hz.
+
     Examples
     --------
     >>> import numpy as np
@@ -168,6 +200,17 @@ def interpolate_peak(spectrum: Spectrum, k: int) -> tuple[float, float]:
 
     Uses the exact two-bin amplitude ratio of the Hann kernel and undoes its scalloping loss;
     for an isolated tone both are exact up to leakage from other components.
+
+    Parameters
+    ----------
+    spectrum : Spectrum
+        From :func:`amplitude_spectrum`.
+    k : int
+        Index of the local maximum bin.
+
+    Returns
+    -------
+    freq_hz, amplitude : float
     """
     amp = spectrum.amplitude
     if not 0 < k < amp.size - 1:
@@ -267,6 +310,15 @@ def find_fundamental(spectrum: Spectrum, *, fmin: float | None = None,
     is interpolated; when a peak at one of its sub-multiples f/2 … f/5 reaches
     ``subharmonic_ratio`` of its amplitude, the lowest such is the fundamental (a strong second
     harmonic is common for an out-of-round roller).
+
+    Parameters
+    ----------
+    spectrum : Spectrum
+        From :func:`amplitude_spectrum`.
+    fmin, fmax : float, optional
+        Band searched, Hz.
+    subharmonic_ratio : float
+        Relative amplitude a sub-multiple peak needs to be taken as the fundamental.
     """
     freq, amp = spectrum.freq_hz, spectrum.amplitude
     lo = 2.0 * spectrum.resolution_hz if fmin is None else float(fmin)
@@ -321,7 +373,19 @@ def analyze(x: ArrayLike, fs: float, *, n_harmonics: int = 5, fundamental_hz: fl
 
 
 def amplitude_at(x: ArrayLike, fs: float, freq_hz: float, *, n_harmonics: int = 1) -> float:
-    """Peak amplitude of the sinusoid at exactly ``freq_hz`` in ``x`` (least squares, no search)."""
+    """Peak amplitude of the sinusoid at exactly ``freq_hz`` in ``x`` (least squares, no search).
+
+    Parameters
+    ----------
+    x : array_like
+        Uniformly sampled signal.
+    fs : float
+        Sample rate, Hz.
+    freq_hz : float
+        Frequency read, Hz.
+    n_harmonics : int
+        Harmonics of ``freq_hz`` fitted together with it (default 1).
+    """
     _, harmonics, _, _ = fit_harmonics(x, fs, freq_hz, n_harmonics=n_harmonics, refine=False)
     return harmonics[0].amplitude
 
@@ -334,6 +398,19 @@ def reduction_percent(before: ArrayLike, after: ArrayLike, fs: float,
     The fundamental is found (and refined) in ``before`` — the log without the dancer, or before
     it is switched on — and both amplitudes are read at that same frequency. Positive is a
     reduction, negative an amplification.
+
+    Parameters
+    ----------
+    before : array_like
+        Log without the dancer (or before switch-on).
+    after : array_like
+        Log with the dancer.
+    fs : float
+        Sample rate of ``before``, Hz.
+    fs_after : float, optional
+        Sample rate of ``after`` (default ``fs``).
+    fundamental_hz : float, optional
+        Known fundamental (refined within one bin); default: found in ``before``.
     """
     first = analyze(before, fs, n_harmonics=1, fundamental_hz=fundamental_hz)
     a_after = amplitude_at(after, fs if fs_after is None else fs_after, first.fundamental_hz)
@@ -348,6 +425,21 @@ def switch_on_reduction(x: ArrayLike, fs: float, switch_on_s: float, *, settle_s
 
     ``t0`` is the time of the first sample; samples in ``[switch_on_s, switch_on_s + settle_s)``
     (the switch-on transient) are left out.
+
+    Parameters
+    ----------
+    x : array_like
+        One log spanning the switch-on.
+    fs : float
+        Sample rate, Hz.
+    switch_on_s : float
+        Time the dancer is switched on, s.
+    settle_s : float
+        Transient left out after the switch-on, s.
+    t0 : float
+        Time of the first sample, s.
+    fundamental_hz : float, optional
+        Known fundamental, Hz.
     """
     values, fs_value = _as_signal(x, fs)
     t = t0 + np.arange(values.size) / fs_value

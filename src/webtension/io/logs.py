@@ -303,6 +303,17 @@ def uniform_signal(log: Log, column: str, *, fs: float | None = None,
     interpolation onto ``t0 + k / fs`` with ``fs = 1 / median(dt)``; intervals longer than
     :data:`GAP_FACTOR` median intervals are reported in ``notes``. NaN samples of the column
     are filled by linear interpolation (in time) first.
+
+    Parameters
+    ----------
+    log : Log
+        From :func:`read_log`.
+    column : str
+        The column analysed.
+    fs : float, optional
+        Sample rate, Hz, when the rows are uniformly sampled.
+    time_column : str, optional
+        Column of time stamps, s.
     """
     if (fs is None) == (time_column is None):
         raise ParameterError("--fs/--time-column", None, "exactly one of them", log.path)
