@@ -139,6 +139,13 @@ def required_spring(section: DancerSection, *, tension: float | None = None) -> 
     A dancer lighter than 2 t_r / g cannot hold the tension with any spring (eq 21 says the
     mass "cannot be arbitrarily small"); that is a :class:`ParameterError` on ``mass``.
 
+    Parameters
+    ----------
+    section : DancerSection
+        The dancer section (web, rollers, spans, speed, with its passive dancer).
+    tension : float, optional
+        Reference tension t_r, N (default: the section's).
+
     Examples
     --------
     >>> from webtension.model.presets import osu_section

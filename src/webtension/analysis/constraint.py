@@ -94,6 +94,13 @@ def dancer_velocity_zeros(section: DancerSection, *, model: str = "paper"
     """Zeros of U→T2 in rad/s: roots of D_ad (13), or of its γ-kept numerator when the bearing
     friction is not zero (which adds a zero near −γ/β).
 
+    Parameters
+    ----------
+    section : DancerSection
+        The dancer section (web, rollers, spans, speed).
+    model : {"paper", "physical"}
+        The paper's equations as published, or without the X terms.
+
     Examples
     --------
     >>> from webtension.model.presets import osu_section

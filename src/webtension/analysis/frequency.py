@@ -105,6 +105,13 @@ def default_frequency_grid(n: int = 31, *, f_min: float = 0.05, f_max: float = 5
                            ) -> NDArray[np.float64]:
     """Logarithmic grid in Hz covering the paper's disturbances (0.74–15.5 Hz) with margin.
 
+    Parameters
+    ----------
+    n : int
+        Number of points.
+    f_min, f_max : float
+        First and last frequency, Hz.
+
     Examples
     --------
     >>> f = default_frequency_grid()
@@ -117,6 +124,13 @@ def default_frequency_grid(n: int = 31, *, f_min: float = 0.05, f_max: float = 5
 def check_frequencies(freq_hz: ArrayLike | Sequence[float] | None, field: str = "freq_hz"
                       ) -> NDArray[np.float64]:
     """Frequencies as a 1-D float array (the default grid for ``None``); each must be > 0.
+
+    Parameters
+    ----------
+    freq_hz : array_like or None
+        Frequencies, Hz; ``None`` gives the default grid.
+    field : str
+        Name used in error messages.
 
     Examples
     --------
@@ -137,6 +151,11 @@ def check_frequencies(freq_hz: ArrayLike | Sequence[float] | None, field: str = 
 def x_terms_of(model: str) -> bool:
     """``True`` for ``"paper"`` (X terms kept), ``False`` for ``"physical"``.
 
+    Parameters
+    ----------
+    model : {"paper", "physical"}
+        The paper's equations as published, or without the X terms.
+
     Examples
     --------
     >>> x_terms_of("paper"), x_terms_of("physical")
@@ -151,6 +170,17 @@ def x_terms_of(model: str) -> bool:
 def transfer_function_response(tf: control.TransferFunction, freq_hz: ArrayLike, *,
                                name: str | None = None, unit: str = "") -> FrequencyResponse:
     """Evaluate a SISO ``control.TransferFunction`` at j2πf.
+
+    Parameters
+    ----------
+    tf : control.TransferFunction
+        A single-input single-output transfer function.
+    freq_hz : array_like
+        Frequencies, Hz.
+    name : str, optional
+        Name of the response (default: the transfer function's).
+    unit : str
+        Unit of the gain.
 
     Examples
     --------
@@ -170,6 +200,19 @@ def state_space_response(sys: control.StateSpace, freq_hz: ArrayLike, *, input: 
                          output: str, name: str | None = None, unit: str = ""
                          ) -> FrequencyResponse:
     """C (j2πf I − A)⁻¹ B + D of one named input/output pair, by direct linear solves.
+
+    Parameters
+    ----------
+    sys : control.StateSpace
+        A model with named inputs and outputs.
+    freq_hz : array_like
+        Frequencies, Hz.
+    input, output : str
+        Names of the input and the output.
+    name : str, optional
+        Name of the response (default ``<input>_to_<output>``).
+    unit : str
+        Unit of the gain.
 
     Examples
     --------
@@ -201,6 +244,15 @@ def bode_data(system: control.TransferFunction | control.StateSpace, freq_hz: Ar
     """Bode data (magnitude, dB, phase) in Hz of a transfer function or of one named pair of a
     state-space model.
 
+    Parameters
+    ----------
+    system : control.TransferFunction or control.StateSpace
+        The model.
+    freq_hz : array_like
+        Frequencies, Hz.
+    input, output : str, optional
+        Names of the pair, required for a state-space model.
+
     Examples
     --------
     >>> from webtension.model.presets import osu_section
@@ -225,6 +277,15 @@ def active_responses(section: DancerSection, freq_hz: ArrayLike | None = None, *
 
     Closed forms (10)–(13) when the bearing friction is zero, the state space (1)–(6) with γ
     otherwise. ``model="physical"`` drops the X terms.
+
+    Parameters
+    ----------
+    section : DancerSection
+        The dancer section (web, rollers, spans, speed).
+    freq_hz : array_like, optional
+        Frequencies, Hz (default :func:`default_frequency_grid`).
+    model : {"paper", "physical"}
+        The paper's equations as published, or without the X terms.
 
     Examples
     --------
@@ -252,6 +313,15 @@ def passive_responses(section: DancerSection, freq_hz: ArrayLike | None = None, 
     T0→T2 and T3→T2 come from the closed forms when the bearing friction is zero, from the state
     space (1)–(6), (14) with γ otherwise; F→T2 always from the state space.
 
+    Parameters
+    ----------
+    section : DancerSection
+        The dancer section (web, rollers, spans, speed, with its passive dancer).
+    freq_hz : array_like, optional
+        Frequencies, Hz (default :func:`default_frequency_grid`).
+    model : {"paper", "physical"}
+        The paper's equations as published, or without the X terms.
+
     Examples
     --------
     >>> from webtension.model.presets import osu_section
@@ -277,6 +347,11 @@ def passive_responses(section: DancerSection, freq_hz: ArrayLike | None = None, 
 
 def responses_to_pandas(responses: Mapping[str, FrequencyResponse]) -> pd.DataFrame:
     """One table: ``freq_hz`` and ``<name>_magnitude``, ``<name>_phase_deg`` per response.
+
+    Parameters
+    ----------
+    responses : mapping of str to FrequencyResponse
+        Responses on the same frequency grid.
 
     Examples
     --------

@@ -96,6 +96,13 @@ def polynomial_response(num: Poly | Sequence[float], den: Poly | Sequence[float]
                         ) -> NDArray[np.complex128]:
     """Evaluate num(jω)/den(jω) at frequencies given in Hz (ω = 2π f).
 
+    Parameters
+    ----------
+    num, den : array_like
+        Polynomial coefficients, highest power of s first.
+    freq_hz : array_like
+        Frequencies, Hz.
+
     Examples
     --------
     >>> complex(polynomial_response([1.0], [1.0, 1.0], 1 / (2 * np.pi)))
@@ -218,6 +225,13 @@ def active_g_functions(section: DancerSection, *, x_terms: bool = True
 
     With ``x_terms=False``, λ1 and δ are zero in G3 and G6 (only the a·U = a·sX terms remain).
 
+    Parameters
+    ----------
+    section : DancerSection
+        The dancer section (web, rollers, spans, speed).
+    x_terms : bool
+        Keep the paper's X terms of (2) and (4) (default) or drop them (first-principles model).
+
     Examples
     --------
     >>> from webtension.model.presets import osu_section
@@ -247,6 +261,13 @@ class ActivePolynomials:
 
     Coefficients highest power of s first. A_ad, B_ad, C_ad are dimensionless (normalized as in
     the paper, C_ad(0) = 3); D_ad is in N·s/m (kg/s), so D_ad/C_ad is N per m/s.
+
+    Parameters
+    ----------
+    A_ad, B_ad, C_ad : ndarray
+        Eqs (10), (11), (12).
+    D_ad : ndarray
+        Eq (13), or its first-principles counterpart.
     """
 
     A_ad: Poly
@@ -308,6 +329,13 @@ def active_transfer_polynomials(section: DancerSection, *, x_terms: bool = True
     exactly (9)–(13) (and U→T2 loses its factor s; so does the model without X terms, for
     any γ). With γ > 0 and the X terms, U→T2 keeps a pole at s = 0.
 
+    Parameters
+    ----------
+    section : DancerSection
+        The dancer section (web, rollers, spans, speed).
+    x_terms : bool
+        Keep the paper's X terms of (2) and (4) (default) or drop them (first-principles model).
+
     Examples
     --------
     >>> from webtension.model.presets import osu_section
@@ -341,6 +369,13 @@ def active_transfer_functions(section: DancerSection, *, x_terms: bool = True
     Keys ``"U_to_T2"`` (N per m/s), ``"T0_to_T2"`` and ``"T3_to_T2"`` (N/N). For γ = 0 these are
     D_ad/C_ad, A_ad/C_ad and B_ad/C_ad exactly; for γ > 0 they keep the bearing friction (see
     :func:`active_transfer_polynomials`).
+
+    Parameters
+    ----------
+    section : DancerSection
+        The dancer section (web, rollers, spans, speed).
+    x_terms : bool
+        Keep the paper's X terms of (2) and (4) (default) or drop them (first-principles model).
 
     Examples
     --------

@@ -77,6 +77,11 @@ Poly = NDArray[np.float64]
 def require_dancer(section: DancerSection) -> PassiveDancer:
     """The section's passive dancer, or a :class:`ParameterError` when it has none.
 
+    Parameters
+    ----------
+    section : DancerSection
+        The dancer section (web, rollers, spans, speed).
+
     Examples
     --------
     >>> from webtension.model.presets import fife_section
@@ -96,6 +101,13 @@ def passive_matrices(section: DancerSection, *, x_terms: bool = True
                      ) -> tuple[NDArray[np.float64], NDArray[np.float64],
                                 NDArray[np.float64], NDArray[np.float64]]:
     """A, B, C, D of eqs (1)–(6) with (14): U becomes the state dX/dt, F a force input.
+
+    Parameters
+    ----------
+    section : DancerSection
+        The dancer section (web, rollers, spans, speed, with its passive dancer).
+    x_terms : bool
+        Keep the paper's X terms of (2) and (4) (default) or drop them (first-principles model).
 
     Examples
     --------
@@ -184,6 +196,13 @@ def passive_h_functions(section: DancerSection, *, x_terms: bool = True
     H3 = ((βs+γ+a)P − n6)/(d2P + n6), H4 = aP/(d2P + n6); divided by aM, so that for γ = 0
     they are the paper's (ηs+1)Q/D1, (Q − β̄s(s+λ1))/D1, ((ηs+1)Q − β̄s(s+δ))/D2, Q/D2.
 
+    Parameters
+    ----------
+    section : DancerSection
+        The dancer section (web, rollers, spans, speed, with its passive dancer).
+    x_terms : bool
+        Keep the paper's X terms of (2) and (4) (default) or drop them (first-principles model).
+
     Examples
     --------
     >>> from webtension.model.presets import osu_section
@@ -208,7 +227,12 @@ def passive_h_functions(section: DancerSection, *, x_terms: bool = True
 class PassivePolynomials:
     """The polynomials of eq (18): T2 = A_pd/C_pd · T0 + B_pd/C_pd · T3 (highest power first).
 
-    ``reduced`` tells whether the common factor Q(s) = s² + (b/M)s + k/M was divided out.
+    Parameters
+    ----------
+    A_pd, B_pd, C_pd : ndarray
+        Numerators of T0→T2 and T3→T2, and their common denominator.
+    reduced : bool
+        Whether the common factor Q(s) = s² + (b/M)s + k/M was divided out.
     """
 
     A_pd: Poly
@@ -271,6 +295,13 @@ def passive_transfer_polynomials(section: DancerSection, *, x_terms: bool = True
                                  ) -> dict[str, tuple[Poly, Poly]]:
     """Reduced (numerator, denominator) of T0→T2 and T3→T2, bearing friction γ kept.
 
+    Parameters
+    ----------
+    section : DancerSection
+        The dancer section (web, rollers, spans, speed, with its passive dancer).
+    x_terms : bool
+        Keep the paper's X terms of (2) and (4) (default) or drop them (first-principles model).
+
     Examples
     --------
     >>> from webtension.model.presets import osu_section
@@ -286,6 +317,13 @@ def passive_transfer_functions(section: DancerSection, *, x_terms: bool = True
     """Eq (18) as named transfer functions ``"T0_to_T2"`` and ``"T3_to_T2"`` (N/N), reduced form.
 
     Bearing friction γ of the section is kept (γ = 0 gives the paper's (18) exactly).
+
+    Parameters
+    ----------
+    section : DancerSection
+        The dancer section (web, rollers, spans, speed, with its passive dancer).
+    x_terms : bool
+        Keep the paper's X terms of (2) and (4) (default) or drop them (first-principles model).
 
     Examples
     --------

@@ -57,6 +57,11 @@ GRAVITY: float = 9.80665
 def span_stiffness(section: DancerSection) -> float:
     """K1 + K2 = EA/L1 + EA/L2, N/m: the spans seen as springs on the dancer.
 
+    Parameters
+    ----------
+    section : DancerSection
+        The dancer section (web, rollers, spans, speed).
+
     Examples
     --------
     >>> from webtension.model.presets import osu_section
@@ -71,6 +76,11 @@ def web_damping(section: DancerSection) -> float:
 
     Zero for an elastic web (``Web.viscous_damping = 0``). A visco-elastic web needs its
     cross-section (width and thickness) to turn the material coefficient into a span damper.
+
+    Parameters
+    ----------
+    section : DancerSection
+        The dancer section (web, rollers, spans, speed).
 
     Examples
     --------
@@ -96,6 +106,11 @@ def _coefficients(section: DancerSection) -> tuple[float, float, float, float, f
 def g_passive(section: DancerSection) -> control.TransferFunction:
     """G_passive of eq (20): disturbance W (N) to dancer tension variation E = T1 + T2 (N).
 
+    Parameters
+    ----------
+    section : DancerSection
+        The dancer section (web, rollers, spans, speed, with its passive dancer).
+
     Examples
     --------
     >>> from webtension.model.presets import osu_section
@@ -112,6 +127,11 @@ def g_passive(section: DancerSection) -> control.TransferFunction:
 
 def g_mass(section: DancerSection) -> control.TransferFunction:
     """G_mass of eq (20): the dancer weight M g (N) to E (N).
+
+    Parameters
+    ----------
+    section : DancerSection
+        The dancer section (web, rollers, spans, speed, with its passive dancer).
 
     Examples
     --------
@@ -133,6 +153,11 @@ def inertia_compensated(section: DancerSection) -> control.TransferFunction:
 
     Undamped: it rings at √((K1 + K2)/M) after any disturbance. The section's k and b are
     ignored (that is the point of the limit); its web damping is ignored too, as in the paper.
+
+    Parameters
+    ----------
+    section : DancerSection
+        The dancer section (web, rollers, spans, speed, with its passive dancer).
 
     Examples
     --------
@@ -183,6 +208,13 @@ def attenuation_ratio(freq_hz: ArrayLike | Sequence[float] | float,
                       section: DancerSection) -> NDArray[np.float64]:
     """r(ω) = |G_passive(jω)| of eq (22) at frequencies in Hz.
 
+    Parameters
+    ----------
+    freq_hz : array_like
+        Frequencies, Hz.
+    section : DancerSection
+        The dancer section (web, rollers, spans, speed, with its passive dancer).
+
     Examples
     --------
     >>> from webtension.model.presets import osu_section
@@ -197,6 +229,11 @@ def attenuation_ratio(freq_hz: ArrayLike | Sequence[float] | float,
 def low_frequency_ratio(section: DancerSection) -> float:
     """lim r(ω) as ω → 0: k/(k + K1 + K2) (0 for the inertia-compensated dancer).
 
+    Parameters
+    ----------
+    section : DancerSection
+        The dancer section (web, rollers, spans, speed, with its passive dancer).
+
     Examples
     --------
     >>> from webtension.model.presets import osu_section
@@ -210,6 +247,11 @@ def low_frequency_ratio(section: DancerSection) -> float:
 def resonance_hz(section: DancerSection) -> float:
     """The dancer's natural frequency √((k + K1 + K2)/M) / 2π, Hz.
 
+    Parameters
+    ----------
+    section : DancerSection
+        The dancer section (web, rollers, spans, speed, with its passive dancer).
+
     Examples
     --------
     >>> from webtension.model.presets import osu_section
@@ -222,6 +264,11 @@ def resonance_hz(section: DancerSection) -> float:
 
 def equilibrium_tension_sum(section: DancerSection) -> float:
     """Eq (21): t1 + t2 at equilibrium, (K1 + K2) M g / (k + K1 + K2), N (should be 2 t_r).
+
+    Parameters
+    ----------
+    section : DancerSection
+        The dancer section (web, rollers, spans, speed, with its passive dancer).
 
     Examples
     --------
