@@ -17,6 +17,8 @@ from typing import Any
 import control
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from webtension.app import compute
 from webtension.app.server import HOST, DesignerServer
@@ -232,6 +234,20 @@ def test_unstable_gains_are_reported(server: DesignerServer) -> None:
     assert status == 200
     assert body["metrics"]["stable"] is False
     assert "unstable" in _codes(body)
+
+
+@settings(max_examples=8, deadline=None)
+@given(l1=st.floats(0.3, 3.0), l2=st.floats(0.3, 6.0), speed=st.floats(0.1, 5.0),
+       kind=st.sampled_from(["passive", "active"]), model=st.sampled_from(["paper", "physical"]))
+def test_span_warning_iff_l2_exceeds_twice_l1(l1: float, l2: float, speed: float, kind: str,
+                                              model: str) -> None:
+    body = compute.evaluate(compute.parse_design({
+        **compute.DEFAULTS, "L1": repr(l1), "L2": repr(l2), "speed": repr(speed),
+        "dancer": kind, "model": model}))
+    assert ("span_ratio" in _codes(body)) == (l2 > 2 * l1)
+    # The paper's model has its right-half-plane zero exactly then; the physical one never.
+    assert body["metrics"]["non_minimum_phase"] == (model == "paper" and l2 > 2 * l1)
+    json.dumps(body, allow_nan=False)  # what the server sends must be strict JSON
 
 
 # ------------------------------------------------------------------------------ bad input
