@@ -189,3 +189,50 @@ def test_converged_feedback_places_the_closed_loop_poles_of_am() -> None:
     poles = np.sort_complex(control.poles(loop))
     expected = np.sort_complex(np.concatenate([np.roots(AM), np.roots(B), [0.0]]))
     np.testing.assert_allclose(poles, expected, atol=2e-3)
+
+
+def run_arx_disturbed(stc: DirectSTR, uc: np.ndarray, disturbance: np.ndarray
+                      ) -> tuple[np.ndarray, np.ndarray]:
+    """ARX process with an output disturbance: y = q^-1 B/A u + d."""
+    n = uc.size
+    x = np.zeros(n)  # undisturbed process output
+    y = np.zeros(n)
+    u = np.zeros(n)
+    for k in range(n):
+        acc = 0.0
+        for i in range(1, A.size):
+            if k - i >= 0:
+                acc -= A[i] * x[k - i]
+        for j in range(B.size):
+            if k - 1 - j >= 0:
+                acc += B[j] * u[k - 1 - j]
+        x[k] = acc
+        y[k] = x[k] + disturbance[k]
+        u[k] = stc.step(measurement=y[k], reference=uc[k])
+    return y, u
+
+
+def test_fixed_factor_rejects_a_sinusoid_and_an_offset_while_self_tuning() -> None:
+    from webtension.control.stc import disturbance_factor
+
+    freq = 5.0
+    x = disturbance_factor(frequencies_hz=[freq], sample_period=TS, integral=True)
+    np.testing.assert_allclose(np.abs(np.roots(x)), 1.0)
+    k = np.arange(3000)
+    disturbance = 0.3 + 0.5 * np.sin(2 * np.pi * freq * k * TS + 0.2)
+    uc = reference_signal(k.size)
+    ym = signal.lfilter([0.0, AM.sum()], AM, uc)
+    with_model = DirectSTR(am=AM, bm=[AM.sum()], sample_period=TS, na=2, nb=1, b0=0.2,
+                           forgetting=1.0, fixed_factor=x)
+    assert with_model.n_s == 2 + 3
+    y, _ = run_arx_disturbed(with_model, uc, disturbance)
+    late = slice(2500, None)
+    assert np.abs(y[late] - ym[late]).max() < 1e-3  # model following, disturbance gone
+    expected = true_parameters(np.convolve(A, x), B, 1, AM)  # A X R1 + q^-1 S = A_m
+    np.testing.assert_allclose(with_model.theta, expected, atol=1e-3)
+    r_poly = with_model.controller_polynomials()[0]
+    np.testing.assert_allclose(r_poly, np.convolve(expected[:2], x), atol=1e-3)
+    without = DirectSTR(am=AM, bm=[AM.sum()], sample_period=TS, na=2, nb=1, b0=0.2,
+                        forgetting=1.0)
+    y_plain, _ = run_arx_disturbed(without, uc, disturbance)
+    assert np.abs(y_plain[late] - ym[late]).max() > 0.05  # no internal model: it stays

@@ -20,6 +20,13 @@ with θ = [r₀ … r_{d+m−1}, s₀ … s_{n−1}] and φ the regressors filte
 2. computes u(k) from R u(k) = T u_c(k) − S y(k), with r₀ kept away from zero (at least
    ``r0_min`` with the sign of ``b0``).
 
+Disturbance models (A&W: a fixed factor of R). With ``fixed_factor`` X the controller is
+R = R'' X: the identity becomes A_o A_m y(k) = R'' (X u)(k−d) + S y(k−d) with
+A X R₁ + q⁻ᵈ S = A_o A_m, so the same RLS estimates R'' and S from the X-filtered input, and
+u = w / X with R'' w = T u_c − S y. X = 1 − q⁻¹ gives integral action; a resonator
+1 − 2cos(ϖT_s)q⁻¹ + q⁻² rejects a sinusoid at ϖ exactly (the IMC's internal model, eq. 26,
+inside the self-tuner): :func:`disturbance_factor` builds X.
+
 Safe start-up: θ starts at ``theta0`` (default r₀ = ``b0``, the rest 0), estimation begins
 when the regressor history is full, and for ``warmup`` samples after switch-on the control
 action is limited to ± ``startup_limit`` around the feedforward. With ``estimate_offset`` a
@@ -103,7 +110,11 @@ _OFF_UC = _H + 28
 _L_UC = _H + 29
 _OFF_PHI = _H + 30
 _OFF_PPHI = _H + 31
-_HEADER = 32
+_NX = _H + 32  # degree of the fixed factor X of R (R = R'' X)
+_OFF_X = _H + 33  # X's coefficients without its leading 1 (params)
+_OFF_UR = _H + 34  # raw input history for u = w / X (state)
+_L_UR = _H + 35
+_HEADER = 36
 
 _COUNT = N_COMMON_STATE  # samples since switch-on (state)
 _HISTORY = N_COMMON_STATE + 1  # samples of history collected (state)
@@ -231,7 +242,13 @@ def stc_step(state: FloatArray, params: FloatArray, signals: FloatArray) -> floa
             for i in range(nf):
                 gain_pf += params[opf + i]
             acc -= state[ot + ntheta - 1] * gain_pf
-        v = acc / r0
+        nx = int(params[_NX])
+        oxp = int(params[_OFF_X])
+        our = int(params[_OFF_UR])
+        memory_x = 0.0  # Σ x_i u(k−i): u = w / X
+        for i in range(nx):
+            memory_x += params[oxp + i] * state[our + i]
+        v = acc / r0 - memory_x
         if not math.isfinite(v):
             mark_unstable(state)
             v = 0.0
@@ -241,24 +258,63 @@ def stc_step(state: FloatArray, params: FloatArray, signals: FloatArray) -> floa
                 v = limit
             elif v < -limit:
                 v = -limit
-        raw = acc / r0 + feedforward if math.isfinite(acc / r0) else feedforward
+        raw = acc / r0 - memory_x + feedforward
+        if not math.isfinite(raw):
+            raw = feedforward
         command = limit_command(state, params, v + feedforward)
         applied = command - feedforward
         result = finish_sample(state, command, raw)
     else:
         applied = 0.0
         result = track_feedforward(state, feedforward)
-    # histories (index 0 = newest)
-    uf = applied
+    # histories (index 0 = newest); w = X u is what R'' acts on
+    nx = int(params[_NX])
+    oxp = int(params[_OFF_X])
+    our = int(params[_OFF_UR])
+    w = applied
+    for i in range(nx):
+        w += params[oxp + i] * state[our + i]
+    uf = w
     for i in range(nf):
         uf -= params[opf + i] * state[ouf + i]
-    _push(state, ou, int(params[_L_U]), applied)
+    if nx > 0:
+        _push(state, our, int(params[_L_UR]), applied)
+    _push(state, ou, int(params[_L_U]), w)
     _push(state, oy, int(params[_L_Y]), y)
     _push(state, ouf, int(params[_L_UF]), uf)
     _push(state, oyf, int(params[_L_YF]), yf)
     _push(state, ouc, int(params[_L_UC]), uc)
     state[_HISTORY] += 1.0
     return result
+
+
+def disturbance_factor(*, frequencies_hz: Sequence[float] = (), sample_period: float,
+                       integral: bool = False) -> FloatArray:
+    """X(q⁻¹) = (1 − q⁻¹)^[integral] Π (1 − 2cos(2πfT_s) q⁻¹ + q⁻²): internal models for R.
+
+    Parameters
+    ----------
+    frequencies_hz : sequence of float
+        Disturbance frequencies to reject exactly, Hz (below the Nyquist frequency).
+    sample_period : float
+        T_s, s.
+    integral : bool
+        Include integral action (rejects constant disturbances, removes offsets).
+
+    Examples
+    --------
+    >>> disturbance_factor(frequencies_hz=[25.0], sample_period=0.01, integral=True).tolist()
+    [1.0, -1.0, 1.0, -1.0]
+    """
+    ts = check_sample_period(sample_period)
+    factor = np.array([1.0])
+    if integral:
+        factor = np.convolve(factor, [1.0, -1.0])
+    for f in frequencies_hz:
+        if not 0 < f < 0.5 / ts:
+            raise ParameterError("frequencies_hz", f, f"between 0 and {0.5 / ts:g} Hz")
+        factor = np.convolve(factor, [1.0, -2.0 * math.cos(2 * math.pi * f * ts), 1.0])
+    return np.where(np.abs(factor) < 1e-15, 0.0, factor)
 
 
 def _poly(name: str, value: Sequence[float], *, monic: bool = False) -> np.ndarray:
@@ -308,6 +364,11 @@ class DirectSTR(KernelController):
         Also estimate a constant in the model (operating point not at zero).
     theta0 : sequence of float or None
         Initial θ (``n_theta`` values); default [b0, 0, …, 0].
+    fixed_factor : sequence of float
+        A fixed, monic factor X(q⁻¹) of R (R = R'' X): an internal model of the disturbance,
+        e.g. ``disturbance_factor(frequencies_hz=[2.7], sample_period=T_s, integral=True)``
+        for integral action and a resonator at 2.7 Hz. Default 1 (none). S then has
+        na + deg X coefficients.
     safeguards : Safeguards
         Output and rate limits, stale-sample and divergence detectors.
     """
@@ -318,6 +379,7 @@ class DirectSTR(KernelController):
                  covariance_limit: float = 1e4, b0: float = 1.0, r0_min: float | None = None,
                  warmup: int = 0, startup_limit: float = math.inf,
                  estimate_offset: bool = False, theta0: Sequence[float] | None = None,
+                 fixed_factor: Sequence[float] = (1.0,),
                  safeguards: Safeguards = Safeguards()) -> None:
         self.am = _poly("am", am, monic=True)
         self.bm = _poly("bm", bm)
@@ -329,9 +391,11 @@ class DirectSTR(KernelController):
                 raise ParameterError(name, value, f"an integer >= {low}")
         self.na, self.nb, self.delay, self.warmup = na, nb, delay, warmup
         filt = np.convolve(self.ao, self.am)
-        if filt.size - 1 > na + delay - 1:
-            raise ParameterError("am", am, f"deg A_o + deg A_m <= na + delay - 1 = "
-                                 f"{na + delay - 1}")
+        self.fixed_factor = _poly("fixed_factor", fixed_factor, monic=True)
+        nx = self.fixed_factor.size - 1
+        if filt.size - 1 > na + nx + delay - 1:
+            raise ParameterError("am", am, f"deg A_o + deg A_m <= na + deg X + delay - 1 = "
+                                 f"{na + nx + delay - 1}")
         if np.any(np.abs(np.roots(filt)) >= 1.0) if filt.size > 1 else False:
             raise ParameterError("am", am, "A_o A_m with all roots inside the unit circle")
         if not 0.0 < forgetting <= 1.0:
@@ -355,7 +419,7 @@ class DirectSTR(KernelController):
         self.startup_limit = float(startup_limit)
         self.estimate_offset = bool(estimate_offset)
         self.n_r = delay + nb
-        self.n_s = na
+        self.n_s = na + nx
         self.n_theta = self.n_r + self.n_s + (1 if self.estimate_offset else 0)
         if theta0 is None:
             start = np.zeros(self.n_theta)
@@ -374,12 +438,13 @@ class DirectSTR(KernelController):
         nr, ns, d, n = self.n_r, self.n_s, self.delay, self.n_theta
         nf = self.filter.size - 1
         nt = self.t_poly.size
-        lengths = {"u": max(nr - 1, 1), "y": max(ns - 1, 1), "uf": max(d + nr - 1, nf, 1),
-                   "yf": max(d + ns - 1, nf, 1), "uc": max(nt - 1, 1)}
+        nx = self.fixed_factor.size - 1
+        lengths = {"ur": max(nx, 1), "u": max(nr - 1, 1), "y": max(ns - 1, 1),
+                   "uf": max(d + nr - 1, nf, 1), "yf": max(d + ns - 1, nf, 1), "uc": max(nt - 1, 1)}
         base = N_COMMON_STATE + 2
         offsets: dict[str, int] = {"theta": base, "cov": base + n}
         cursor = base + n + n * n
-        for key in ("u", "y", "uf", "yf", "uc"):
+        for key in ("ur", "u", "y", "uf", "yf", "uc"):
             offsets[key] = cursor
             cursor += lengths[key]
         offsets["phi"], offsets["pphi"] = cursor, cursor + n
@@ -392,9 +457,10 @@ class DirectSTR(KernelController):
                   d + max(nr, ns) + nf, off_pf, off_pf + nf, off_pf + nf + nt,
                   offsets["theta"], offsets["cov"], offsets["u"], lengths["u"],
                   offsets["y"], lengths["y"], offsets["uf"], lengths["uf"], offsets["yf"],
-                  lengths["yf"], offsets["uc"], lengths["uc"], offsets["phi"], offsets["pphi"]]
+                  lengths["yf"], offsets["uc"], lengths["uc"], offsets["phi"], offsets["pphi"],
+                  nx, off_pf + nf + nt + n, offsets["ur"], lengths["ur"]]
         params = np.concatenate([common, np.array(header, dtype=float), self.filter[1:],
-                                 self.t_poly, self.theta0])
+                                 self.t_poly, self.theta0, self.fixed_factor[1:]])
         state = np.zeros(state_size)
         state[:N_COMMON_STATE] = common_state()
         state[offsets["theta"]:offsets["theta"] + n] = self.theta0
@@ -416,10 +482,13 @@ class DirectSTR(KernelController):
         return self._state[self._cov_slice].reshape(self.n_theta, self.n_theta).copy()
 
     def controller_polynomials(self) -> tuple[FloatArray, FloatArray, FloatArray]:
-        """(R, S, T) of the current estimate, in powers of q⁻¹ (R u = T u_c − S y)."""
+        """(R, S, T) of the current estimate, in powers of q⁻¹ (R u = T u_c − S y).
+
+        R includes the fixed factor: R = R'' X with R'' the estimated coefficients.
+        """
         theta = self.theta
-        return theta[:self.n_r].copy(), theta[self.n_r:self.n_r + self.n_s].copy(), \
-            self.t_poly.copy()
+        r = np.convolve(theta[:self.n_r], self.fixed_factor)
+        return r, theta[self.n_r:self.n_r + self.n_s].copy(), self.t_poly.copy()
 
     def transfer_function(self) -> Any:
         """Feedback part S/R of the current estimate, ``control.TransferFunction`` (dt = T_s).
