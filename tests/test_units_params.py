@@ -91,3 +91,13 @@ def test_units_in_section() -> None:
     assert s.L1 == pytest.approx(0.9144)
     assert s.speed == pytest.approx(0.284480)
     assert s.tension == pytest.approx(36.4754, rel=1e-5)
+
+
+def test_actuator_limits_default_unlimited() -> None:
+    from webtension import Actuator
+
+    act = Actuator(bandwidth_hz=7.0, stroke="1.8 in")
+    assert math.isinf(act.max_velocity) and math.isinf(act.max_force)
+    assert act.stroke == pytest.approx(0.04572)
+    with pytest.raises(ParameterError, match="max_force"):
+        Actuator(bandwidth_hz=7.0, stroke=0.05, max_force=-1.0)

@@ -252,8 +252,11 @@ class Actuator:
     def __post_init__(self) -> None:
         _set(self, "bandwidth_hz", positive("bandwidth_hz", self.bandwidth_hz, "frequency"))
         _set(self, "stroke", positive("stroke", self.stroke, "length"))
-        _set(self, "max_velocity", positive("max_velocity", self.max_velocity, "speed"))
-        _set(self, "max_force", positive("max_force", self.max_force, "force"))
+        # An unlimited actuator (the default) is allowed: inf means "no limit".
+        for name, dim in (("max_velocity", "speed"), ("max_force", "force")):
+            value = getattr(self, name)
+            if not (isinstance(value, float) and value == math.inf):
+                _set(self, name, positive(name, value, dim))
 
 
 @dataclass(frozen=True)
