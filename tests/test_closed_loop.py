@@ -207,3 +207,21 @@ def test_controller_with_transfer_function_method() -> None:
 
     res = analyze_loop(Custom(), control.tf([1.0], [1.0, 1.0]), freq_hz=[0.0])
     assert res.sensitivity[0] == pytest.approx(1 / 3)
+
+
+def test_hidden_modes_do_not_count_but_are_reported() -> None:
+    """A plant with an extra integrator the sensor does not see (like the dancer position
+    integrating U on a line): the loop is stable, the hidden pole at z = 1 is a drift."""
+    from webtension.analysis.closed_loop import hidden_plant_modes
+
+    a = [[-1.0, 0.0], [1.0, 0.0]]  # x2 integrates x1; y = x1 only
+    plant = control.ss(a, [[1.0], [0.0]], [[1.0, 0.0]], [[0.0]])
+    res = analyze_loop(control.tf([2.0], [1.0], dt=0.1), plant, freq_hz=[0.0])
+    assert res.stable and res.sensitivity[0] == pytest.approx(1 / 3)
+    assert res.hidden_modes.size == 1 and abs(res.hidden_modes[0] - 1.0) < 1e-9
+    assert res.hidden_drift()
+    assert hidden_plant_modes(discretize_plant(control.tf([1.0], [1.0, 1.0]), 0.1)).size == 0
+    # An unstable but controllable and observable plant pole is never hidden.
+    unstable = analyze_loop(control.tf([1e-6], [1.0], dt=0.05), control.tf([1.0], [1.0, -5.0]),
+                            freq_hz=[0.0])
+    assert not unstable.stable

@@ -66,6 +66,8 @@ __all__ = [
     "loop_frequency_response",
     "pi_transfer_function",
     "reduction_percent",
+    "split_hidden_modes",
+    "hidden_plant_modes",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -415,6 +417,94 @@ def closed_loop_poles(controller: LTI, plant_d: control.StateSpace) -> ComplexAr
     return np.asarray(np.linalg.eigvals(acl), dtype=complex)
 
 
+def hidden_plant_modes(plant_d: control.StateSpace, *, tol: float = 1e-8) -> ComplexArray:
+    """Poles of a SISO plant that the input does not reach or the output does not see.
+
+    Popov–Belevitch–Hautus test per eigenvalue λ: the mode is uncontrollable when
+    ``σ_min([λI − A, B])`` and unobservable when ``σ_min([λI − A; C])`` is below
+    ``tol · ‖[A B; C 0]‖``. Feedback cannot move these poles.
+
+    Parameters
+    ----------
+    plant_d : control.StateSpace
+        The (discrete) plant.
+    tol : float
+        Relative tolerance of the rank test.
+
+    Returns
+    -------
+    ndarray of complex
+        The hidden poles (with multiplicity).
+
+    Examples
+    --------
+    >>> import control
+    >>> sys = control.ss([[0.5, 0.0], [0.0, 0.9]], [[1.0], [0.0]], [[1.0, 1.0]], [[0.0]], dt=1)
+    >>> hidden_plant_modes(sys).tolist()
+    [(0.9+0j)]
+    """
+    a = np.asarray(plant_d.A, dtype=float)
+    n = a.shape[0]
+    if n == 0:
+        return np.zeros(0, dtype=complex)
+    b = np.asarray(plant_d.B, dtype=float)[:, :1]
+    c = np.asarray(plant_d.C, dtype=float)[:1, :]
+    scale = max(1.0, float(np.linalg.norm(np.block([[a, b], [c, np.zeros((1, 1))]]), 2)))
+    eye = np.eye(n)
+    hidden = []
+    for lam in np.linalg.eigvals(a):
+        m = lam * eye - a
+        ctrb = np.linalg.svd(np.hstack([m, b]), compute_uv=False)[-1]
+        obsv = np.linalg.svd(np.vstack([m, c]), compute_uv=False)[-1]
+        if min(ctrb, obsv) <= tol * scale:
+            hidden.append(complex(lam))
+    return np.asarray(hidden, dtype=complex)
+
+
+def split_hidden_modes(closed: ArrayLike, open_loop: ArrayLike, *, rtol: float = 1e-7
+                       ) -> tuple[ComplexArray, ComplexArray]:
+    """Split closed-loop poles into those the loop moves and the hidden ones.
+
+    Feedback cannot move a mode that the command does not reach or the sensor does not see
+    (:func:`hidden_plant_modes`), so such a closed-loop pole equals that open-loop pole. Each
+    hidden pole is matched at most once (repeated poles need repeated matches).
+
+    Parameters
+    ----------
+    closed : array_like of complex
+        Closed-loop poles.
+    open_loop : array_like of complex
+        Hidden open-loop poles of the (discrete) plant.
+    rtol : float
+        Match tolerance relative to ``max(1, |p|)``.
+
+    Returns
+    -------
+    (ndarray, ndarray)
+        Moved poles and hidden poles.
+
+    Examples
+    --------
+    >>> moved, hidden = split_hidden_modes([0.5, 1.0, 0.2 + 0.1j], [1.0, 0.9])
+    >>> moved.tolist(), hidden.tolist()
+    ([(0.5+0j), (0.2+0.1j)], [(1+0j)])
+    """
+    cl = np.asarray(closed, dtype=complex).ravel()
+    ol = list(np.asarray(open_loop, dtype=complex).ravel())
+    moved: list[complex] = []
+    hidden: list[complex] = []
+    for p in cl:
+        if ol:
+            dist = np.abs(np.asarray(ol) - p)
+            j = int(np.argmin(dist))
+            if dist[j] <= rtol * max(1.0, abs(p)):
+                hidden.append(complex(p))
+                ol.pop(j)
+                continue
+        moved.append(complex(p))
+    return np.asarray(moved, dtype=complex), np.asarray(hidden, dtype=complex)
+
+
 def _closed_loop_matrix(plant: tuple[FloatArray, ...], ctrl: tuple[FloatArray, ...]
                         ) -> FloatArray:
     """State matrix of the negative-feedback loop of two SISO state-space systems."""
@@ -487,13 +577,19 @@ class LoopAnalysis:
     stable : bool
         All closed-loop poles strictly inside the unit circle.
     spectral_radius : float
-        Largest closed-loop pole magnitude.
+        Largest magnitude of the closed-loop poles the loop moves (hidden modes excluded).
     sample_period : float
         T_s, s.
     plant : str
         Where the plant came from (free text, for reports).
     grid_hz, grid_sensitivity : ndarray
         The dense grid (Hz) and ``|S|`` on it (for ``M_s`` and the plot).
+    hidden_modes : ndarray of complex
+        Closed-loop poles equal to open-loop plant poles: modes the loop cannot move (not
+        controllable from the command or not seen by the sensor, e.g. a linearised line's roll
+        angles, or the dancer position integrating the velocity command). They do not enter
+        ``stable``; one on or outside the unit circle means a drift the tension loop does not
+        correct (see :meth:`hidden_drift`).
     """
 
     freq_hz: FloatArray
@@ -513,6 +609,12 @@ class LoopAnalysis:
     plant: str = ""
     grid_hz: FloatArray = field(default_factory=lambda: np.zeros(0), repr=False)
     grid_sensitivity: FloatArray = field(default_factory=lambda: np.zeros(0), repr=False)
+    hidden_modes: ComplexArray = field(default_factory=lambda: np.zeros(0, dtype=complex),
+                                       repr=False)
+
+    def hidden_drift(self) -> bool:
+        """True when a hidden mode lies on or outside the unit circle (an uncorrected drift)."""
+        return bool(self.hidden_modes.size and np.max(np.abs(self.hidden_modes)) >= 1 - 1e-9)
 
     def to_pandas(self) -> pd.DataFrame:
         """One row per frequency: ``freq_hz, sensitivity, complementary, reduction_percent,
@@ -621,7 +723,8 @@ def analyze_loop(controller: Any, plant: LTI, *, freq_hz: Sequence[float] | Arra
         raise ParameterError("n_grid", n_grid, "an integer >= 10")
     plant_d = discretize_plant(plant, ts, actuator=actuator, delay_samples=delay_samples)
     poles = closed_loop_poles(ctf, plant_d)
-    radius = float(np.max(np.abs(poles))) if poles.size else 0.0
+    moved, hidden = split_hidden_modes(poles, hidden_plant_modes(plant_d))
+    radius = float(np.max(np.abs(moved))) if moved.size else 0.0
     stable = bool(radius < 1.0 - 1e-9)
 
     lg = _loop_response(ctf, plant_d, freqs)
@@ -637,6 +740,7 @@ def analyze_loop(controller: Any, plant: LTI, *, freq_hz: Sequence[float] | Arra
         phase_margin_deg=pm_deg, gain_crossover_hz=wgc_hz, phase_crossover_hz=wpc_hz,
         peak_sensitivity=float(s_grid[i_peak]), peak_sensitivity_hz=float(grid[i_peak]),
         stable=stable, spectral_radius=radius, sample_period=ts, plant=plant_label,
+        hidden_modes=hidden,
         grid_hz=grid, grid_sensitivity=s_grid)
 
 

@@ -57,9 +57,11 @@ from webtension.analysis.closed_loop import (
     closed_loop_poles,
     discretize_plant,
     frequency_grid,
+    hidden_plant_modes,
     imc_transfer_function,
     loop_frequency_response,
     pi_transfer_function,
+    split_hidden_modes,
 )
 from webtension.control.base import check_sample_period
 from webtension.errors import ParameterError, UnstableDesignError
@@ -241,6 +243,7 @@ class _Problem:
         self.plant_d = discretize_plant(plant, ts, actuator=actuator, delay_samples=delay)
         self.pm = tuple(np.asarray(m, dtype=float) for m in (
             self.plant_d.A, self.plant_d.B, self.plant_d.C, self.plant_d.D))
+        self.open_poles = hidden_plant_modes(self.plant_d)
         if kind == "pi":
             probe = pi_transfer_function(1.0, 1.0, ts)
         else:
@@ -274,7 +277,8 @@ class _Problem:
         acl = _closed_loop_matrix(self.pm, self.ctrl_matrices(kp, k2))
         if not np.all(np.isfinite(acl)):
             return False
-        return bool(np.max(np.abs(np.linalg.eigvals(acl))) < 1.0 - 1e-9)
+        moved, _ = split_hidden_modes(np.linalg.eigvals(acl), self.open_poles)
+        return bool(moved.size == 0 or np.max(np.abs(moved)) < 1.0 - 1e-9)
 
     def loop(self, kp: float, k2: float) -> ComplexArray:
         return np.asarray((kp + k2 * self.q) * self.p, dtype=complex)
@@ -608,6 +612,7 @@ def tune_gain_scale(build: Callable[[float], control.TransferFunction], plant: L
     plant_d = discretize_plant(plant, ts, actuator=actuator, delay_samples=delay_samples)
     grid = frequency_grid(build(1.0), plant_d, n_grid=n_grid)
     p = loop_frequency_response(plant_d, grid)
+    open_poles = hidden_plant_modes(plant_d)
 
     def feasible(g: float) -> bool:
         ctf = build(g)
@@ -623,8 +628,8 @@ def tune_gain_scale(build: Callable[[float], control.TransferFunction], plant: L
                 return False
             if margins.gain_margin_db is not None and gm_db < margins.gain_margin_db:
                 return False
-        poles = closed_loop_poles(ctf, plant_d)
-        return bool(poles.size == 0 or np.max(np.abs(poles)) < 1.0 - 1e-9)
+        moved, _ = split_hidden_modes(closed_loop_poles(ctf, plant_d), open_poles)
+        return bool(moved.size == 0 or np.max(np.abs(moved)) < 1.0 - 1e-9)
 
     scan = np.geomspace(lo_b, hi_b, 61)
     ok = [feasible(float(g)) for g in scan]
