@@ -68,3 +68,47 @@ def test_loading_bad_input_exits_2_with_one_line(args: list[str],
     code, _, err = _run(["design", "loading", *args], capsys)
     assert code == 2
     assert err.strip().count("\n") == 0 and "Traceback" not in err
+
+
+def test_design_passive_band_with_cylinder(tmp_path: pytest.TempPathFactory,
+                                           capsys: pytest.CaptureFixture[str]) -> None:
+    from pathlib import Path
+
+    plot = Path(str(tmp_path)) / "tradeoff.png"
+    code, out, _ = _run(["design", "passive", "--band", "0.5", "3", "--bore", "0.0584",
+                         "--plot", str(plot), "--json"], capsys)
+    assert code == 0
+    data = json.loads(out)
+    assert data["feasible"] and data["pressure_Pa"] > 0
+    assert data["resonance_hz"] >= 6.0 and 0 < data["objective"] < 1
+    assert plot.stat().st_size > 1000
+
+
+def test_design_passive_from_an_fft_json(tmp_path: pytest.TempPathFactory,
+                                         capsys: pytest.CaptureFixture[str]) -> None:
+    from pathlib import Path
+
+    spectrum = Path(str(tmp_path)) / "fft.json"
+    spectrum.write_text(json.dumps({"fundamental_hz": 0.74, "harmonics": [
+        {"order": 1, "freq_hz": 0.74, "amplitude": 2.0},
+        {"order": 2, "freq_hz": 1.48, "amplitude": 0.5}]}))
+    code, out, _ = _run(["design", "passive", "--spectrum", str(spectrum), "--json"], capsys)
+    assert code == 0
+    from_file = json.loads(out)
+    code, out, _ = _run(["design", "passive", "--line", "0.74:2", "--line", "1.48:0.5",
+                         "--json"], capsys)
+    assert json.loads(out)["mass_kg"] == pytest.approx(from_file["mass_kg"])
+    assert from_file["pressure_Pa"] is None
+
+
+@pytest.mark.parametrize("args", [
+    [],
+    ["--band", "3", "1"],
+    ["--line", "abc"],
+    ["--band", "50", "200", "--bore", "0.05", "--mass-min", "20"],
+    ["--band", "1", "2", "--preset", "nope"],
+])
+def test_design_passive_bad_input_exits_2(args: list[str],
+                                          capsys: pytest.CaptureFixture[str]) -> None:
+    code, _, err = _run(["design", "passive", *args], capsys)
+    assert code == 2 and err.strip().count("\n") == 0

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 from typing import Annotated, Any
 
 import typer
@@ -81,6 +82,137 @@ def loading_command(
         f"{data['pressure_psi']:.4g} psi)",
         f"{data['kind']} dancer, cylinder force {data['cylinder_force_N']:.4g} N, "
         f"web resultant {data['web_resultant_N']:.4g} N",
+    ])
+
+
+def _section(preset: str, ea: str | None, l1: str | None, l2: str | None,
+             tension: str | None, speed: str | None) -> Any:
+    from webtension.model import presets
+    from webtension.model.params import Web
+
+    if preset not in ("osu", "fife"):
+        raise ParameterError("--preset", preset, "'osu' or 'fife'")
+    base = presets.osu_section() if preset == "osu" else presets.fife_section()
+    changes: dict[str, Any] = {}
+    if ea is not None:
+        changes["web"] = Web(ea=_num(ea))
+    for key, value in (("L1", l1), ("L2", l2), ("tension", tension), ("speed", speed)):
+        if value is not None:
+            changes[key] = _num(value)
+    return base.replace(**changes) if changes else base
+
+
+def _spectrum(path: Path | None, lines: list[str] | None) -> list[tuple[float, float]] | None:
+    """Disturbance lines from ``webtension fft --json`` output, a CSV of freq,amp, or F:A."""
+    pairs: list[tuple[float, float]] = []
+    if path is not None:
+        try:
+            text = path.read_text(encoding="utf-8")
+        except OSError as exc:
+            raise ParameterError("--spectrum", str(path), f"a readable file ({exc.strerror})"
+                                 ) from None
+        if path.suffix.lower() == ".json":
+            try:
+                data = json.loads(text)
+                pairs += [(float(h["freq_hz"]), float(h["amplitude"]))
+                          for h in data["harmonics"]]
+            except (ValueError, KeyError, TypeError) as exc:
+                raise ParameterError("--spectrum", str(path), "JSON with 'harmonics' of "
+                                     f"freq_hz/amplitude (webtension fft --json) ({exc})"
+                                     ) from None
+        else:
+            for number, line in enumerate(text.splitlines(), start=1):
+                fields = line.replace(";", ",").split(",")
+                if not line.strip() or line.lstrip().startswith("#"):
+                    continue
+                try:
+                    pairs.append((float(fields[0]), float(fields[1])))
+                except (ValueError, IndexError):
+                    if number == 1:
+                        continue  # a header
+                    raise ParameterError("--spectrum", line.strip(), "freq_hz,amplitude",
+                                         f"{path}:{number}") from None
+    for item in lines or []:
+        try:
+            f, a = item.split(":")
+            pairs.append((float(f), float(a)))
+        except ValueError:
+            raise ParameterError("--line", item, "FREQ_HZ:AMPLITUDE, e.g. 0.74:2.0") from None
+    return pairs or None
+
+
+PresetOpt = Annotated[str, typer.Option("--preset", help="Base section: osu or fife.")]
+EaOpt = Annotated[str | None, typer.Option("--ea", help="Web axial stiffness EA, N.")]
+L1Opt = Annotated[str | None, typer.Option("--L1", help="Span upstream of the dancer, m.")]
+L2Opt = Annotated[str | None, typer.Option("--L2", help="Span downstream of the dancer, m.")]
+TensionOpt = Annotated[str | None, typer.Option("--tension", help="Reference tension, N.")]
+SpeedOpt = Annotated[str | None, typer.Option("--speed", help="Web speed, m/s.")]
+SpectrumOpt = Annotated[Path | None, typer.Option(
+    "--spectrum", help="Disturbance lines: fft --json output or CSV freq_hz,amplitude.")]
+LineOpt = Annotated[list[str] | None, typer.Option(
+    "--line", help="A disturbance line FREQ_HZ:AMPLITUDE_N (repeatable).")]
+
+
+@design_app.command("passive")
+def passive_command(
+    preset: PresetOpt = "osu", ea: EaOpt = None, l1: L1Opt = None, l2: L2Opt = None,
+    tension: TensionOpt = None, speed: SpeedOpt = None,
+    band: Annotated[tuple[float, float] | None, typer.Option(
+        "--band", help="Disturbance band LOW HIGH, Hz.")] = None,
+    spectrum: SpectrumOpt = None, line: LineOpt = None,
+    amplitude: Annotated[float, typer.Option(
+        "--amplitude", help="Disturbance amplitude on the band, N.")] = 1.0,
+    resonance_margin: Annotated[float, typer.Option(
+        "--resonance-margin", help="Resonance / highest disturbance frequency.")] = 2.0,
+    min_damping_ratio: Annotated[float, typer.Option(
+        "--min-damping-ratio", help="Smallest damping ratio.")] = 0.05,
+    mass_min: Annotated[float, typer.Option("--mass-min", help="Smallest mass, kg.")] = 0.5,
+    mass_max: Annotated[float, typer.Option("--mass-max", help="Largest mass, kg.")] = 50.0,
+    spring_max: Annotated[float, typer.Option("--spring-max", help="Largest k, N/m.")] = 2e4,
+    stroke: Annotated[str, typer.Option("--stroke", help="Dancer travel, m.")] = "0.0457",
+    bore: Annotated[str | None, typer.Option(
+        "--bore", help="Cylinder bore, m (omit: weight-loaded dancer).")] = None,
+    cylinders: Annotated[int, typer.Option("--cylinders", help="Number of cylinders.")] = 1,
+    cylinder_arm: Annotated[str | None, typer.Option("--cylinder-arm", help="m.")] = None,
+    roll_arm: Annotated[str | None, typer.Option("--roll-arm", help="m.")] = None,
+    wrap_angle: Annotated[float, typer.Option("--wrap-angle", help="Degrees.")] = 180.0,
+    max_pressure: Annotated[str, typer.Option(
+        "--max-pressure", help="Supply pressure limit, Pa or with unit.")] = "6 bar",
+    plot: Annotated[Path | None, typer.Option("--plot", help="Save the trade-off plot.")] = None,
+    as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
+) -> None:
+    """M, k, b and air pressure of a passive dancer for a disturbance band or spectrum."""
+    from webtension.design.loading import DancerLoading
+    from webtension.design.passive import PassiveDesignOptions, design_passive, plot_tradeoff
+    from webtension.units import to_si
+
+    section = _section(preset, ea, l1, l2, tension, speed)
+    lines = _spectrum(spectrum, line)
+    loading = None
+    if bore is not None:
+        loading = DancerLoading(bore=_num(bore), cylinders=cylinders,
+                                cylinder_arm=None if cylinder_arm is None else _num(cylinder_arm),
+                                roll_arm=None if roll_arm is None else _num(roll_arm),
+                                wrap_angle_deg=wrap_angle)
+    options = PassiveDesignOptions(
+        resonance_margin=resonance_margin, min_damping_ratio=min_damping_ratio,
+        mass_range=(mass_min, mass_max), spring_range=(0.0, spring_max),
+        stroke=to_si(_num(stroke), "length", "--stroke"), loading=loading,
+        max_pressure=to_si(_num(max_pressure), "pressure", "--max-pressure"))
+    design = design_passive(section, band_hz=band, spectrum=lines, amplitude=amplitude,
+                            options=options)
+    data = design.as_dict()
+    if plot is not None:
+        plot_tradeoff(design, plot)
+        data["plot"] = str(plot)
+    pressure = ("weight-loaded (no cylinder)" if data["pressure_Pa"] is None
+                else f"pressure {data['pressure_Pa']:.5g} Pa gauge")
+    _emit(data, as_json, [
+        f"M = {design.mass:.4g} kg, k = {design.spring:.4g} N/m, b = {design.damping:.4g} N s/m;"
+        f" {pressure}",
+        f"r = {design.objective:.4g} ({100 * (1 - design.objective):.1f} % reduction), "
+        f"resonance {design.resonance_hz:.4g} Hz, zeta {design.damping_ratio:.3g}, "
+        f"travel {design.travel_pp * 1e3:.3g} mm pp",
     ])
 
 
