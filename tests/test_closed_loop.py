@@ -216,8 +216,10 @@ def test_hidden_modes_do_not_count_but_are_reported() -> None:
 
     a = [[-1.0, 0.0], [1.0, 0.0]]  # x2 integrates x1; y = x1 only
     plant = control.ss(a, [[1.0], [0.0]], [[1.0, 0.0]], [[0.0]])
-    res = analyze_loop(control.tf([2.0], [1.0], dt=0.1), plant, freq_hz=[0.0])
-    assert res.stable and res.sensitivity[0] == pytest.approx(1 / 3)
+    res = analyze_loop(control.tf([2.0], [1.0], dt=0.1), plant, freq_hz=[0.5])
+    z = np.exp(2j * np.pi * 0.5 * 0.1)
+    assert res.stable
+    assert res.sensitivity[0] == pytest.approx(abs(_first_order_s(2.0, 0.1, z)), rel=1e-9)
     assert res.hidden_modes.size == 1 and abs(res.hidden_modes[0] - 1.0) < 1e-9
     assert res.hidden_drift()
     assert hidden_plant_modes(discretize_plant(control.tf([1.0], [1.0, 1.0]), 0.1)).size == 0
