@@ -98,6 +98,20 @@ def test_defaults_cover_every_form_field(server: DesignerServer) -> None:
     assert fields | radios == set(defaults)
 
 
+def test_presets_compute_and_reject_nothing(server: DesignerServer) -> None:
+    _, _, body = _get(server, "api/defaults")
+    presets = json.loads(body)["presets"]
+    assert len(presets) >= 4 and compute.DEFAULTS in presets.values()
+    for name, values in presets.items():
+        assert set(values) == set(compute.DEFAULTS), name
+        status, result = _post(server, "api/compute", values)
+        assert status == 200, (name, result)
+        if result["kind"] == "active":
+            assert result["metrics"]["stable"] is True, name
+    fife = next(v for k, v in presets.items() if k.startswith("Fife"))
+    assert float(fife["L2"]) < 2 * float(fife["L1"])
+
+
 def test_port_validation() -> None:
     with pytest.raises(ParameterError, match="port"):
         DesignerServer(port=70000)

@@ -124,6 +124,18 @@ def test_designer_in_chromium(browser_page: tuple[Any, list[str]], tmp_path: Pat
     assert page.locator("#plot-frequency path.series").count() == 3
     assert "r(ω)" in page.text_content("#plot-frequency")
 
+    # 0. The preset menu loads a whole design (here the paper's 200 fpm run) and back.
+    start = _path(page, "time")
+    n = _renders(page)
+    page.select_option("#preset", label="OSU platform, passive dancer, 200 fpm")
+    timings.append(_wait_render(page, n))
+    assert page.input_value("#f-speed") == "1.016"
+    assert _path(page, "time") != start
+    n = _renders(page)
+    page.select_option("#preset", label="OSU platform, passive dancer, 56 fpm")
+    timings.append(_wait_render(page, n))
+    assert _path(page, "time") == start
+
     # 1. A span change redraws the plots and raises the L2 > 2·L1 warning ...
     freq0, time0 = _path(page, "frequency"), _path(page, "time")
     assert "span_ratio" not in _warning_codes(page)

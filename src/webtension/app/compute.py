@@ -47,7 +47,12 @@ from webtension.model.paper_active import (
 )
 from webtension.model.paper_passive import passive_state_space, passive_transfer_functions
 from webtension.model.params import Actuator, DancerSection, PassiveDancer, Roller, Web, positive
-from webtension.model.presets import OSU_DISTURBANCE_CIRCUMFERENCE, osu_section
+from webtension.model.presets import (
+    OSU_DISTURBANCE_CIRCUMFERENCE,
+    OSU_SPEEDS,
+    fife_section,
+    osu_section,
+)
 from webtension.model.simplified_passive import (
     attenuation_ratio,
     low_frequency_ratio,
@@ -58,6 +63,7 @@ from webtension.units import to_si
 
 __all__ = [
     "DEFAULTS",
+    "PRESETS",
     "Disturbance",
     "LoopSettings",
     "Design",
@@ -104,6 +110,28 @@ def _preset_defaults() -> dict[str, str]:
 #: ``webtension.model.presets``). Gains: a PI that is stable with margin on this plant and an
 #: IMC that removes the 0.74 Hz disturbance in a few seconds.
 DEFAULTS: dict[str, str] = _preset_defaults()
+
+
+def _fife_active() -> dict[str, str]:
+    s = fife_section()
+    assert s.actuator is not None
+    return {**DEFAULTS, "L1": _g(s.L1), "L2": _g(s.L2), "speed": _g(s.speed),
+            "tension": _g(s.tension), "dancer": "active",
+            "bandwidth_hz": _g(s.actuator.bandwidth_hz), "stroke": _g(s.actuator.stroke),
+            "max_velocity": _g(s.actuator.max_velocity), "disturbance": "frequency",
+            "freq_hz": "5.5", "controller": "imc", "kp": "1e-4", "kimc": "1e-4",
+            "duration": "10"}
+
+
+#: Starting points offered by the page: the paper's experiments (Section 5) on the presets.
+PRESETS: dict[str, dict[str, str]] = {
+    "OSU platform, passive dancer, 56 fpm": DEFAULTS,
+    "OSU platform, passive dancer, 200 fpm": {**DEFAULTS, "speed": _g(OSU_SPEEDS[1])},
+    "OSU platform, active dancer (PI), 56 fpm": {**DEFAULTS, "dancer": "active"},
+    "OSU platform, active dancer (IMC), 56 fpm": {**DEFAULTS, "dancer": "active",
+                                                  "controller": "imc"},
+    "Fife line, active dancer (IMC), 300 fpm, 5.5 Hz": _fife_active(),
+}
 
 #: Frequency grid of the frequency-response plot, Hz.
 PLOT_FREQ_HZ: FloatArray = np.logspace(-2, 2, 400)

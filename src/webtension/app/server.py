@@ -7,7 +7,8 @@ Routes
 ``GET /static/<file>``
     The page's script and style sheet, shipped inside the package (nothing from the internet).
 ``GET /api/defaults``
-    ``{"defaults": {field: value}}``: the form's initial values.
+    ``{"defaults": {field: value}, "presets": {name: {field: value}}}``: the form's initial
+    values and the starting points of the preset menu.
 ``POST /api/compute``
     Body: a JSON object of field values. Answer: ``{"ok": true, "frequency", "time",
     "spectrum", "metrics", "warnings", "elapsed_ms"}``, or, for bad input, HTTP 400 with
@@ -128,7 +129,8 @@ class _Handler(BaseHTTPRequestHandler):
             self._send(HTTPStatus.NO_CONTENT, b"", "image/x-icon")
             return
         if path == "/api/defaults":
-            self._send_json(HTTPStatus.OK, {"defaults": compute.DEFAULTS})
+            self._send_json(HTTPStatus.OK, {"defaults": compute.DEFAULTS,
+                                            "presets": compute.PRESETS})
             return
         name = "index.html" if path in ("/", "/index.html") else None
         if path.startswith("/static/"):

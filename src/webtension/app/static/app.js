@@ -429,8 +429,19 @@
   async function start() {
     buildFields();
     const response = await fetch("/api/defaults");
-    state.defaults = (await response.json()).defaults;
+    const initial = await response.json();
+    state.defaults = initial.defaults;
     setValues(state.defaults);
+    const menu = document.getElementById("preset");
+    for (const name of Object.keys(initial.presets || {})) {
+      const option = document.createElement("option");
+      option.value = option.textContent = name;
+      menu.appendChild(option);
+    }
+    menu.addEventListener("change", () => {
+      setValues(initial.presets[menu.value]);
+      schedule();
+    });
     document.getElementById("save-toml").addEventListener("click", saveToml);
     document.getElementById("reset").addEventListener("click", () => {
       setValues(state.defaults);
