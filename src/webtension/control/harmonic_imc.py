@@ -248,7 +248,7 @@ class HarmonicIMC(KernelController):
     @classmethod
     def from_plant(cls, plant: Any, *, kp: float, circumference: float | str,
                    harmonics: Sequence[int], gains: Sequence[float], sample_period: float,
-                   freq_range: tuple[float, float], points: int = 400, leakage: float = 0.0,
+                   freq_range: tuple[float, float], points: int = 2000, leakage: float = 0.0,
                    safeguards: Safeguards = Safeguards()) -> HarmonicIMC:
         """Build the response table from a linear model of command → measured tension.
 
@@ -270,7 +270,8 @@ class HarmonicIMC(KernelController):
         freq_range : (float, float)
             Lowest and highest frequency of the table, Hz (the speed range times the harmonics).
         points : int
-            Table size.
+            Table size (evenly spaced; the phase is interpolated linearly, so keep the spacing
+            well below the width of any lightly damped resonance near the harmonics).
         leakage : float
             Leakage ℓ.
         safeguards : Safeguards
@@ -287,7 +288,7 @@ class HarmonicIMC(KernelController):
             control.sample_system(plant, ts, method="zoh")
         freq = np.linspace(low, high, points)
         z = np.exp(1j * 2 * np.pi * freq * ts)
-        p = np.array([complex(np.squeeze(discrete(zi))) for zi in z])
+        p = np.asarray(np.squeeze(discrete(z)), dtype=complex).reshape(freq.shape)
         t = p / (1 + kp * p)
         if np.any(np.abs(t) == 0) or not np.all(np.isfinite(t)):
             raise ParameterError("plant", plant, "a model with a finite, non-zero response "
