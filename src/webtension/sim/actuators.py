@@ -27,10 +27,30 @@ Electro-hydraulic (servo valve and cylinder, Fig. 6; parameters at ``p[AEH_*]``)
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from typing import Any, TypeVar, cast
+
 import numpy as np
 
-from webtension._jit import njit
+from webtension._jit import HAVE_NUMBA
 from webtension.control.base import FloatArray
+
+_F = TypeVar("_F", bound=Callable[..., Any])
+
+
+def _inline(func: _F) -> _F:
+    """Compile like :func:`webtension._jit.njit`, inlined into the caller at numba-IR level.
+
+    The physics kernel calls the actuators once per evaluation; an ordinary call passes every
+    array as an exploded struct and costs more than the actuator's arithmetic. Without numba
+    (or with ``WEBTENSION_NO_NUMBA``) the Python function is returned unchanged.
+    """
+    if not HAVE_NUMBA:
+        return func
+    import numba
+
+    compiled: Any = numba.njit(inline="always", cache=True, fastmath=False)(func)
+    return cast(_F, compiled)
 
 # electro-mechanical parameter columns (relative to PE_ACT)
 AEM_OMEGA = 0  #: servo bandwidth (rad/s)
@@ -55,34 +75,38 @@ N_AEH_STATES = 4
 N_ACT_PARAMS = 12
 
 
-@njit
+@_inline
 def electro_mechanical_kernel(x: FloatArray, u: FloatArray, k0: int, k_input: int,
-                              p: FloatArray, pos: float, vel: float, dx: FloatArray) -> float:
-    """Derivatives of the electro-mechanical actuator's states; returns its force (N)."""
+                              pe: np.ndarray, e: int, o: int, pos: float, vel: float,
+                              dx: FloatArray) -> float:
+    """Derivatives of the electro-mechanical actuator's states; returns its force (N).
+
+    Its parameters are ``pe[e, o + AEM_*]``; its states start at ``x[k0]``.
+    """
     command = 0.0
     if k_input >= 0:
         command = u[k_input]
     x_ref = x[k0]
     x_c = x[k0 + 1]
     dx[k0] = command
-    v_c = p[AEM_OMEGA] * (x_ref - x_c)
-    if v_c > p[AEM_VMAX]:
-        v_c = p[AEM_VMAX]
-    elif v_c < -p[AEM_VMAX]:
-        v_c = -p[AEM_VMAX]
+    v_c = pe[e, o + AEM_OMEGA] * (x_ref - x_c)
+    if v_c > pe[e, o + AEM_VMAX]:
+        v_c = pe[e, o + AEM_VMAX]
+    elif v_c < -pe[e, o + AEM_VMAX]:
+        v_c = -pe[e, o + AEM_VMAX]
     dx[k0 + 1] = v_c
     gap = x_c - pos
-    h = p[AEM_BACKLASH]
+    h = pe[e, o + AEM_BACKLASH]
     force = 0.0
     if gap > h:
-        force = p[AEM_KC] * (gap - h) + p[AEM_BC] * (v_c - vel)
+        force = pe[e, o + AEM_KC] * (gap - h) + pe[e, o + AEM_BC] * (v_c - vel)
         if force < 0.0:
             force = 0.0
     elif gap < -h:
-        force = p[AEM_KC] * (gap + h) + p[AEM_BC] * (v_c - vel)
+        force = pe[e, o + AEM_KC] * (gap + h) + pe[e, o + AEM_BC] * (v_c - vel)
         if force > 0.0:
             force = 0.0
-    f_max = p[AEM_FMAX]
+    f_max = pe[e, o + AEM_FMAX]
     if force > f_max:
         force = f_max
     elif force < -f_max:
@@ -90,10 +114,14 @@ def electro_mechanical_kernel(x: FloatArray, u: FloatArray, k0: int, k_input: in
     return force
 
 
-@njit
+@_inline
 def electro_hydraulic_kernel(x: FloatArray, u: FloatArray, k0: int, k_input: int,
-                             p: FloatArray, pos: float, vel: float, dx: FloatArray) -> float:
-    """Derivatives of the electro-hydraulic actuator's states; returns its force (N)."""
+                             pe: np.ndarray, e: int, o: int, pos: float, vel: float,
+                             dx: FloatArray) -> float:
+    """Derivatives of the electro-hydraulic actuator's states; returns its force (N).
+
+    Its parameters are ``pe[e, o + AEH_*]``; its states start at ``x[k0]``.
+    """
     command = 0.0
     if k_input >= 0:
         command = u[k_input]
@@ -101,25 +129,27 @@ def electro_hydraulic_kernel(x: FloatArray, u: FloatArray, k0: int, k_input: int
     pressure = x[k0 + 1]
     integral = x[k0 + 2]
     dx[k0] = command
-    if p[AEH_OMEGA_S] > 0.0:
+    if pe[e, o + AEH_OMEGA_S] > 0.0:
         sensed = x[k0 + 3]
-        dx[k0 + 3] = p[AEH_OMEGA_S] * (pos - sensed)
+        dx[k0 + 3] = pe[e, o + AEH_OMEGA_S] * (pos - sensed)
     else:
         sensed = pos
         dx[k0 + 3] = 0.0
     err = x_ref - sensed
-    opening = p[AEH_KP] * err + integral
+    opening = pe[e, o + AEH_KP] * err + integral
     if opening > 1.0:
         opening = 1.0
-        dx[k0 + 2] = p[AEH_KI] * err if err < 0.0 else 0.0
+        dx[k0 + 2] = pe[e, o + AEH_KI] * err if err < 0.0 else 0.0
     elif opening < -1.0:
         opening = -1.0
-        dx[k0 + 2] = p[AEH_KI] * err if err > 0.0 else 0.0
+        dx[k0 + 2] = pe[e, o + AEH_KI] * err if err > 0.0 else 0.0
     else:
-        dx[k0 + 2] = p[AEH_KI] * err
-    area = p[AEH_AREA]
-    dp = p[AEH_CH] * (p[AEH_QMAX] * opening - area * vel - p[AEH_LEAK] * pressure)
-    if (pressure >= p[AEH_PS] and dp > 0.0) or (pressure <= -p[AEH_PS] and dp < 0.0):
+        dx[k0 + 2] = pe[e, o + AEH_KI] * err
+    area = pe[e, o + AEH_AREA]
+    supply = pe[e, o + AEH_PS]
+    dp = pe[e, o + AEH_CH] * (pe[e, o + AEH_QMAX] * opening - area * vel
+                              - pe[e, o + AEH_LEAK] * pressure)
+    if (pressure >= supply and dp > 0.0) or (pressure <= -supply and dp < 0.0):
         dp = 0.0
     dx[k0 + 1] = dp
     return area * pressure

@@ -38,7 +38,7 @@ from typing import Any
 
 import numpy as np
 
-from webtension._jit import njit
+from webtension._jit import HAVE_NUMBA, njit
 from webtension.control.base import (
     DANCER_POSITION,
     ENABLED,
@@ -143,24 +143,41 @@ def hold_step(state: FloatArray, params: FloatArray, signals: FloatArray) -> flo
     return signals[FEEDFORWARD]
 
 
-@njit
-def _rk_stage(t: float, x: FloatArray, u: FloatArray, ie: np.ndarray, pe: np.ndarray,
-              isp: np.ndarray, psp: np.ndarray, ilc: np.ndarray, plc: np.ndarray,
-              g: FloatArray, dx: FloatArray, aux: FloatArray, work: FloatArray) -> None:
-    ph.line_rhs_kernel(t, x, u, ie, pe, isp, psp, ilc, plc, g, dx, aux, work)
+def _compiled_loop(func: Any) -> Any:
+    """Compile the loop once for every controller (cached across processes).
+
+    The controller's step is passed as a first-class function of the fixed signature
+    ``float64(float64[::1], float64[::1], float64[::1])``: the compiled loop does not depend on
+    which controller runs, so numba's on-disk cache serves them all (a dispatcher-typed
+    argument would recompile the loop in every new process).
+    """
+    if not HAVE_NUMBA:
+        return func
+    import numba
+    from numba import types as nt
+
+    f1 = nt.float64[::1]
+    i1 = nt.int64[::1]
+    f2 = nt.float64[:, ::1]
+    i2 = nt.int64[:, ::1]
+    step_type = nt.FunctionType(nt.float64(f1, f1, f1))
+    signature = nt.int64(f1, f1, nt.int64, nt.int64, i2, f2, i2, f2, i2, f2, f1, step_type,
+                         f1, f1, i1, f1, f1, f2, i1, nt.int64, f1, i1)
+    return numba.njit(signature, cache=True, fastmath=False)(func)
 
 
-@njit
+@_compiled_loop
 def run_kernel(x: FloatArray, u: FloatArray, step0: int, n_steps: int,
                ie: np.ndarray, pe: np.ndarray, isp: np.ndarray, psp: np.ndarray,
                ilc: np.ndarray, plc: np.ndarray, g: FloatArray,
                ctrl_step: Any, c_state: FloatArray, c_params: FloatArray,
                cfg_i: np.ndarray, cfg_f: FloatArray, noise: FloatArray,
-               rec: FloatArray, k_rec0: int, first_event: FloatArray,
+               rec: FloatArray, keep: np.ndarray, k_rec0: int, first_event: FloatArray,
                status: np.ndarray) -> int:
     """Advance ``n_steps`` from step ``step0``; returns the number of records written.
 
-    ``rec`` rows are ``[t, x..., aux..., measurement, command, flags, events...]``.
+    A record is ``full[keep]`` with ``full = [t, x..., aux..., measurement, command, flags,
+    events...]``.
     """
     nx = x.shape[0]
     n_sp = isp.shape[0]
@@ -173,19 +190,18 @@ def run_kernel(x: FloatArray, u: FloatArray, step0: int, n_steps: int,
     k_in = cfg_i[CI_INPUT]
     sensor = cfg_i[CI_SENSOR_STATE]
     max_tension = cfg_f[CF_MAX_TENSION]
-    k1 = np.empty(nx)
-    k2 = np.empty(nx)
-    k3 = np.empty(nx)
-    k4 = np.empty(nx)
+    kk = np.empty(nx)  # derivative of the current stage
+    acc_k = np.empty(nx)  # weighted sum of the stage derivatives
     xt = np.empty(nx)
     aux = np.empty(n_aux)
     aux_t = np.empty(n_aux)
-    work = np.empty(3 * n_el)
+    work = np.empty(4 * n_el)
     signals = np.zeros(N_SIGNALS)
     events = np.zeros(n_sp + n_el)
+    full = np.empty(4 + nx + n_aux + n_sp + n_el)
     k_rec = k_rec0
-    half = 0.5 * dt
-    _rk_stage(step0 * dt, x, u, ie, pe, isp, psp, ilc, plc, g, k1, aux, work)
+    n_stages = 1 if method == 1 else 4
+    master = cfg_i[CI_SPEED_AUX] - n_sp
     for j in range(n_steps):
         step = step0 + j
         t = step * dt
@@ -204,21 +220,48 @@ def run_kernel(x: FloatArray, u: FloatArray, step0: int, n_steps: int,
             signals[ENABLED] = 1.0 if step >= cfg_i[CI_SWITCH_STEP] else 0.0
             if cfg_i[CI_POS_STATE] >= 0:
                 signals[DANCER_POSITION] = x[cfg_i[CI_POS_STATE]]
-            if cfg_i[CI_SPEED_AUX] >= 0:
+            if master >= 0:
                 # web speed on the master roller at this sample
-                signals[LINE_SPEED] = aux[cfg_i[CI_SPEED_AUX]]
+                signals[LINE_SPEED] = x[ie[master, ph.IE_OMEGA]] * pe[master, ph.PE_R]
             command = ctrl_step(c_state, c_params, signals)
             if k_in >= 0:
                 u[k_in] = command
-        # --- first stage (also the recorded outputs at (t, x))
-        _rk_stage(t, x, u, ie, pe, isp, psp, ilc, plc, g, k1, aux, work)
-        # --- checks
+        # --- Runge-Kutta stages, one call site (the kernel is inlined once)
+        for stage in range(n_stages):
+            if stage == 0:
+                tt = t
+                for i in range(nx):
+                    xt[i] = x[i]
+            elif stage < 3:
+                tt = t + 0.5 * dt
+                for i in range(nx):
+                    xt[i] = x[i] + 0.5 * dt * kk[i]
+            else:
+                tt = t + dt
+                for i in range(nx):
+                    xt[i] = x[i] + dt * kk[i]
+            ph.line_rhs_kernel(tt, xt, u, ie, pe, isp, psp, ilc, plc, g, kk,
+                               aux if stage == 0 else aux_t, work)
+            if stage == 0:
+                for i in range(nx):
+                    acc_k[i] = kk[i]
+            elif stage < 3:
+                for i in range(nx):
+                    acc_k[i] += 2.0 * kk[i]
+            else:
+                for i in range(nx):
+                    acc_k[i] += kk[i]
+        # --- checks at (t, x), with the outputs of the first stage
+        acc = 0.0
         for i in range(nx):
-            if not math.isfinite(x[i]):
-                status[0] = ST_NAN
-                status[1] = step
-                status[2] = i
-                return k_rec
+            acc += x[i] * 0.0  # NaN as soon as one state is NaN or inf
+        if acc != 0.0 or math.isnan(acc):
+            for i in range(nx):
+                if not math.isfinite(x[i]):
+                    status[0] = ST_NAN
+                    status[1] = step
+                    status[2] = i
+                    return k_rec
         for i in range(n_sp):
             events[i] = 0.0
             if aux[i] > max_tension:
@@ -242,34 +285,26 @@ def run_kernel(x: FloatArray, u: FloatArray, step0: int, n_steps: int,
                     first_event[n_sp + e] = t
         # --- record
         if step % rec_every == 0 and k_rec < rec.shape[0]:
-            row = rec[k_rec]
-            row[0] = t
+            full[0] = t
             for i in range(nx):
-                row[1 + i] = x[i]
+                full[1 + i] = x[i]
             for i in range(n_aux):
-                row[1 + nx + i] = aux[i]
-            row[1 + nx + n_aux] = signals[MEASUREMENT]
-            row[2 + nx + n_aux] = u[k_in] if k_in >= 0 else 0.0
-            row[3 + nx + n_aux] = c_state[0]
+                full[1 + nx + i] = aux[i]
+            full[1 + nx + n_aux] = signals[MEASUREMENT]
+            full[2 + nx + n_aux] = u[k_in] if k_in >= 0 else 0.0
+            full[3 + nx + n_aux] = c_state[0]
             for i in range(n_sp + n_el):
-                row[4 + nx + n_aux + i] = events[i]
+                full[4 + nx + n_aux + i] = events[i]
+            for i in range(keep.shape[0]):
+                rec[k_rec, i] = full[keep[i]]
             k_rec += 1
-        # --- integrate one step
-        if method == 1:
+        # --- advance
+        if n_stages == 1:
             for i in range(nx):
-                x[i] += dt * k1[i]
+                x[i] += dt * acc_k[i]
         else:
             for i in range(nx):
-                xt[i] = x[i] + half * k1[i]
-            _rk_stage(t + half, xt, u, ie, pe, isp, psp, ilc, plc, g, k2, aux_t, work)
-            for i in range(nx):
-                xt[i] = x[i] + half * k2[i]
-            _rk_stage(t + half, xt, u, ie, pe, isp, psp, ilc, plc, g, k3, aux_t, work)
-            for i in range(nx):
-                xt[i] = x[i] + dt * k3[i]
-            _rk_stage(t + dt, xt, u, ie, pe, isp, psp, ilc, plc, g, k4, aux_t, work)
-            for i in range(nx):
-                x[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+                x[i] += dt / 6.0 * acc_k[i]
     return k_rec
 
 
@@ -401,16 +436,19 @@ def simulate(line: Line, controller: Any = None, *, duration: float,
     noise = np.random.default_rng(opts.seed).standard_normal(n_samples)
 
     n_sp, n_el = len(plant.span_names), len(plant.element_names)
-    nx, n_aux = plant.n_states, plant.n_aux
     n_rec = (n_steps - 1) // record_every + 1
-    width = 4 + nx + n_aux + n_sp + n_el
-    rec = np.full((n_rec, width), np.nan)
+    columns, keep_list = _columns(plant, line)
+    keep = np.array([0, *keep_list], dtype=np.int64)
+    rec = np.full((n_rec, keep.shape[0]), np.nan)
     first_event = np.full(n_sp + n_el, np.nan)
     status = np.zeros(3, dtype=np.int64)
     x = plant.x0.copy()
     u = plant.u0.copy()
-    c_state = kernel.initial_state.astype(float).copy()
-    c_params = np.asarray(kernel.params, dtype=float)
+    c_state = np.array(kernel.initial_state, dtype=float)
+    c_params = np.ascontiguousarray(kernel.params, dtype=float)
+    if HAVE_NUMBA and not hasattr(kernel.step, "py_func"):
+        raise ParameterError("controller", getattr(kernel.step, "__name__", kernel.step),
+                             "a step function compiled with webtension._jit.njit")
 
     chunk = max(record_every, 1) * max(1, 20000 // max(record_every, 1))
     progress = _Progress(opts.progress, n_steps, duration)
@@ -422,15 +460,14 @@ def simulate(line: Line, controller: Any = None, *, duration: float,
         count = min(chunk, n_steps - step)
         t0 = _time.perf_counter()
         k_rec = run_kernel(x, u, step, count, ie, pe, isp, psp, ilc, plc, g, kernel.step,
-                           c_state, c_params, cfg_i, cfg_f, noise, rec, k_rec, first_event,
-                           status)
+                           c_state, c_params, cfg_i, cfg_f, noise, rec, keep, k_rec,
+                           first_event, status)
         loop_time += _time.perf_counter() - t0
         step += count
         progress.advance(count, _time.perf_counter() - t_start)
     progress.close()
 
-    columns, keep = _columns(plant, line)
-    data = rec[:k_rec][:, keep]
+    data = rec[:k_rec, 1:]
     times = rec[:k_rec, 0]
     events = _events(plant, first_event)
     diverged = None
@@ -480,7 +517,10 @@ def _columns(plant: CompiledLine, line: Line) -> tuple[tuple[str, ...], list[int
     n_sp, n_el = len(plant.span_names), len(plant.element_names)
     names: list[str] = []
     keep: list[int] = []
+    moving = plant.tables[2][:, ph.IS_MOVING]
     for i, name in enumerate(plant.aux_names):
+        if name.endswith(".length_m") and not moving[i - (n_sp + n_el)]:
+            continue  # a span whose length never changes
         if name.endswith(".torque_Nm"):
             e = line.elements[i - (2 * n_sp + n_el)]
             if e.drive is None:

@@ -309,7 +309,7 @@ def _compile(line: Line) -> CompiledLine:
     psp = np.zeros((n_sp, ph.N_PS))
     ilc = np.zeros((len(line.load_cells), ph.N_ILC), dtype=np.int64)
     plc = np.zeros((len(line.load_cells), ph.N_PLC))
-    g = np.array([ea, line.web.damping])
+    g = np.array([ea, line.web.damping, 1.0 / ea])
 
     state_names: list[str] = []
     owner: list[str] = []
@@ -329,6 +329,7 @@ def _compile(line: Line) -> CompiledLine:
         isp[i, ph.IS_UP] = i
         isp[i, ph.IS_DN] = (i + 1) % n_el
         psp[i, ph.PS_L] = s.length
+        psp[i, ph.PS_INVL] = 1.0 / s.length
 
     for e_idx in range(n_el):
         span_in = e_idx - 1 if e_idx > 0 else (n_sp - 1 if endless else -1)
@@ -497,6 +498,15 @@ def _compile(line: Line) -> CompiledLine:
         plc[c_idx, ph.PLC_OMEGA] = 2.0 * math.pi * cell.bandwidth
         plc[c_idx, ph.PLC_NOISE] = cell.noise
         plc[c_idx, ph.PLC_RES] = cell.resolution
+
+    for e_idx, e in enumerate(els):
+        pe[e_idx, ph.PE_INVJ] = 1.0 / pe[e_idx, ph.PE_J]
+        ie[e_idx, ph.IE_SIMPLE] = int(e.kind == "idler" and e.runout is None
+                                      and e.drive is None and e.dancer is None)
+    for i in range(n_sp):
+        ends = (int(isp[i, ph.IS_UP]), int(isp[i, ph.IS_DN]))
+        isp[i, ph.IS_MOVING] = int(any(els[k].dancer is not None or els[k].runout is not None
+                                       for k in ends))
 
     aux_names = ([f"{s}.tension_N" for s in span_names]
                  + [f"{n}.speed_m_s" for n in names]

@@ -28,9 +28,9 @@ import math
 
 import numpy as np
 
-from webtension._jit import njit
 from webtension.control.base import FloatArray
 from webtension.sim.actuators import (
+    _inline,
     electro_hydraulic_kernel,
     electro_mechanical_kernel,
 )
@@ -69,7 +69,8 @@ IE_ACT = 13  #: ACT_* actuator type
 IE_ACT_STATE = 14  #: first actuator state index
 IE_ACT_INPUT = 15  #: input index of the actuator's velocity command, or -1
 IE_NHARM = 16  #: number of runout harmonics (0 = round roller)
-N_IE = 17
+IE_SIMPLE = 17  #: 1 for a plain idler (round, undriven, fixed axis): the fast path
+N_IE = 18
 
 # ---------------------------------------------------------------- float element columns
 PE_R = 0  #: radius (m); for rolls the core radius
@@ -102,16 +103,18 @@ PE_BSTOP = 37  #: end-stop contact damping (N s/m)
 PE_FCOUL = 38  #: Coulomb friction of the dancer guide (N)
 PE_VEPS = 39  #: velocity scale of the smoothed Coulomb friction (m/s)
 PE_ACT = 40  #: actuator parameters from here (12 columns, see actuators.py)
-PE_VSPEED_DRAW = 52  #: unused spare (kept for layout stability)
+PE_INVJ = 52  #: 1 / J for a roller of constant inertia
 N_PE = 53
 N_HARM_MAX = 4
 
 # ---------------------------------------------------------------- spans
 IS_UP = 0
 IS_DN = 1
-N_IS = 2
+IS_MOVING = 2  #: 1 when the span's length changes (dancer or runout at an end)
+N_IS = 3
 PS_L = 0
-N_PS = 1
+PS_INVL = 1  #: 1 / L
+N_PS = 2
 
 # ---------------------------------------------------------------- load cells
 ILC_SPAN = 0
@@ -125,96 +128,90 @@ N_PLC = 3
 # ---------------------------------------------------------------- whole line
 G_EA = 0
 G_VISC = 1  #: c = eta_v * A (N s)
-N_G = 2
+G_INV_EA = 2  #: 1 / EA
+N_G = 3
 
 # ---------------------------------------------------------------- auxiliary outputs
 # aux = [tension (n_spans), web speed (n_el), span length (n_spans), torque (n_el),
 #        actuator force (n_el)]
 
 
-@njit
-def _effective_radius(ie: np.ndarray, pe: np.ndarray, x: FloatArray, e: int) -> float:
-    """Radius of element ``e`` at the present state (roll radius, runout)."""
-    if ie[e, IE_RADIUS] >= 0:
-        return x[ie[e, IE_RADIUS]]
-    radius = pe[e, PE_R]
-    nh = ie[e, IE_NHARM]
-    if nh > 0:
-        theta = x[ie[e, IE_THETA]]
-        for h in range(nh):
-            c = PE_HARM + 3 * h
-            radius += pe[e, c + 1] * math.sin(pe[e, c] * theta + pe[e, c + 2])
-    return radius
-
-
-@njit
+@_inline
 def line_rhs_kernel(t: float, x: FloatArray, u: FloatArray, ie: np.ndarray, pe: np.ndarray,
                     isp: np.ndarray, psp: np.ndarray, ilc: np.ndarray, plc: np.ndarray,
                     g: FloatArray, dx: FloatArray, aux: FloatArray, work: FloatArray) -> None:
     """Fill ``dx`` with dx/dt of the line at ``(t, x, u)`` and ``aux`` with its outputs.
 
-    ``work`` is scratch space of at least ``3 n_elements`` floats.
+    ``work`` is scratch space of at least ``4 n_elements`` floats.
     """
     n_el = ie.shape[0]
     n_sp = isp.shape[0]
     ea = g[G_EA]
+    inv_ea = g[G_INV_EA]
     visc = g[G_VISC]
     o_speed = n_sp
     o_len = n_sp + n_el
     o_torque = 2 * n_sp + n_el
     o_force = 2 * n_sp + 2 * n_el
-    for i in range(dx.shape[0]):
-        dx[i] = 0.0
+    # scratch: work[e] radius, work[n_el + e] runout, work[2 n_el + e] its rate,
+    # work[3 n_el + e] mass flow leaving element e (no slices: they cost reference counting)
+    o_ro = n_el
+    o_rr = 2 * n_el
+    o_fl = 3 * n_el
 
-    # --- web speed on every element, runout and its rate
-    radius = work[:n_el]
-    runout = work[n_el:2 * n_el]
-    runout_rate = work[2 * n_el:3 * n_el]
+    # --- web speed and mass flow (v / (1 + strain on the roller)) of every element
     for e in range(n_el):
-        runout[e] = 0.0
-        runout_rate[e] = 0.0
-        r_eff = _effective_radius(ie, pe, x, e)
-        radius[e] = r_eff
         omega = x[ie[e, IE_OMEGA]]
-        aux[o_speed + e] = r_eff * omega
-        nh = ie[e, IE_NHARM]
-        if nh > 0:
-            theta = x[ie[e, IE_THETA]]
-            dx[ie[e, IE_THETA]] = omega
+        s_in = ie[e, IE_SPAN_IN]
+        strain_on = x[s_in] * inv_ea if s_in >= 0 else pe[e, PE_EPS_IN]
+        if ie[e, IE_SIMPLE] == 1:
+            r_eff = pe[e, PE_R]
+            work[e] = r_eff
+            work[o_ro + e] = 0.0
+            work[o_rr + e] = 0.0
+        else:
+            # (written inline: a call here costs more than the whole element)
+            kr = ie[e, IE_RADIUS]
+            r_eff = x[kr] if kr >= 0 else pe[e, PE_R]
             ro = 0.0
             rr = 0.0
-            for h in range(nh):
-                c = PE_HARM + 3 * h
-                arg = pe[e, c] * theta + pe[e, c + 2]
-                ro += pe[e, c + 1] * math.sin(arg)
-                rr += pe[e, c + 1] * pe[e, c] * math.cos(arg) * omega
-            runout[e] = pe[e, PE_RUNOUT] * ro
-            runout_rate[e] = pe[e, PE_RUNOUT] * rr
+            nh = ie[e, IE_NHARM]
+            if nh > 0:
+                theta = x[ie[e, IE_THETA]]
+                dx[ie[e, IE_THETA]] = omega
+                for h in range(nh):
+                    c = PE_HARM + 3 * h
+                    arg = pe[e, c] * theta + pe[e, c + 2]
+                    ro += pe[e, c + 1] * math.sin(arg)
+                    rr += pe[e, c + 1] * pe[e, c] * math.cos(arg) * omega
+                r_eff += ro
+            work[e] = r_eff
+            work[o_ro + e] = pe[e, PE_RUNOUT] * ro
+            work[o_rr + e] = pe[e, PE_RUNOUT] * rr
+        v = r_eff * omega
+        aux[o_speed + e] = v
+        work[o_fl + e] = v / (1.0 + strain_on)
 
     # --- spans: conservation of mass with a moving length
     for i in range(n_sp):
         up = isp[i, IS_UP]
         dn = isp[i, IS_DN]
-        length = psp[i, PS_L]
-        rate = 0.0
-        if ie[up, IE_X] >= 0:
-            length += pe[up, PE_WRAP] * x[ie[up, IE_X]]
-            rate += pe[up, PE_WRAP] * x[ie[up, IE_V]]
-        if ie[dn, IE_X] >= 0:
-            length += pe[dn, PE_WRAP] * x[ie[dn, IE_X]]
-            rate += pe[dn, PE_WRAP] * x[ie[dn, IE_V]]
-        length += runout[up] + runout[dn]
-        rate += runout_rate[up] + runout_rate[dn]
-        strain = x[i] / ea
-        span_up_in = ie[up, IE_SPAN_IN]
-        if span_up_in >= 0:
-            strain_up = x[span_up_in] / ea
+        one_e = 1.0 + x[i] * inv_ea
+        if isp[i, IS_MOVING] == 1:
+            length = psp[i, PS_L]
+            rate = 0.0
+            if ie[up, IE_X] >= 0:
+                length += pe[up, PE_WRAP] * x[ie[up, IE_X]]
+                rate += pe[up, PE_WRAP] * x[ie[up, IE_V]]
+            if ie[dn, IE_X] >= 0:
+                length += pe[dn, PE_WRAP] * x[ie[dn, IE_X]]
+                rate += pe[dn, PE_WRAP] * x[ie[dn, IE_V]]
+            length += work[o_ro + up] + work[o_ro + dn]
+            rate += work[o_rr + up] + work[o_rr + dn]
+            dstrain = one_e * ((rate + aux[o_speed + dn]) - one_e * work[o_fl + up]) / length
         else:
-            strain_up = pe[up, PE_EPS_IN]
-        v_up = aux[o_speed + up]
-        v_dn = aux[o_speed + dn]
-        dstrain = ((1.0 + strain) * (rate + v_dn)
-                   - (1.0 + strain) * (1.0 + strain) * v_up / (1.0 + strain_up)) / length
+            length = psp[i, PS_L]
+            dstrain = one_e * (aux[o_speed + dn] - one_e * work[o_fl + up]) * psp[i, PS_INVL]
         dx[i] = ea * dstrain
         tension = 0.0
         if x[i] > 0.0:
@@ -233,22 +230,28 @@ def line_rhs_kernel(t: float, x: FloatArray, u: FloatArray, ie: np.ndarray, pe: 
     for e in range(n_el):
         kw = ie[e, IE_OMEGA]
         omega = x[kw]
-        r_eff = radius[e]
-        t_in = 0.0
-        t_out = 0.0
-        if ie[e, IE_SPAN_IN] >= 0:
-            t_in = aux[ie[e, IE_SPAN_IN]]
-        if ie[e, IE_SPAN_OUT] >= 0:
-            t_out = aux[ie[e, IE_SPAN_OUT]]
-        inertia = pe[e, PE_J]
+        s_in = ie[e, IE_SPAN_IN]
+        s_out = ie[e, IE_SPAN_OUT]
+        t_in = aux[s_in] if s_in >= 0 else 0.0
+        t_out = aux[s_out] if s_out >= 0 else 0.0
+        if ie[e, IE_SIMPLE] == 1:
+            aux[o_torque + e] = 0.0
+            aux[o_force + e] = 0.0
+            dx[kw] = (pe[e, PE_R] * (t_out - t_in) - pe[e, PE_B] * omega) * pe[e, PE_INVJ]
+            continue
+        r_eff = work[e]
         kr = ie[e, IE_RADIUS]
         if kr >= 0:
             r_core = pe[e, PE_R]
-            inertia += 0.5 * math.pi * pe[e, PE_RHOW] * (r_eff ** 4 - r_core ** 4)
+            r2 = r_eff * r_eff
+            c2 = r_core * r_core
+            inv_j = 1.0 / (pe[e, PE_J] + 0.5 * math.pi * pe[e, PE_RHOW] * (r2 * r2 - c2 * c2))
             d_r = pe[e, PE_ROLLDIR] * pe[e, PE_THICK] * omega / (2.0 * math.pi)
             if pe[e, PE_ROLLDIR] < 0.0 and r_eff <= r_core and d_r < 0.0:
                 d_r = 0.0
             dx[kr] = d_r
+        else:
+            inv_j = pe[e, PE_INVJ]
 
         # drive torque
         torque = 0.0
@@ -269,6 +272,8 @@ def line_rhs_kernel(t: float, x: FloatArray, u: FloatArray, ie: np.ndarray, pe: 
             if torque == unclipped or (unclipped > tmax and err < 0.0) or (
                     unclipped < -tmax and err > 0.0):
                 dx[ki_] = pe[e, PE_KI] * err
+            else:
+                dx[ki_] = 0.0
         elif mode == DRIVE_TORQUE:
             torque = pe[e, PE_TORQUE] + pe[e, PE_SIGN] * pe[e, PE_TENSION] * r_eff
         elif mode == DRIVE_TENSION:
@@ -285,16 +290,16 @@ def line_rhs_kernel(t: float, x: FloatArray, u: FloatArray, ie: np.ndarray, pe: 
                 torque = -tmax
             if pe[e, PE_BRAKE] > 0.5 and torque * pe[e, PE_SIGN] < 0.0:
                 torque = 0.0
-            if torque == unclipped:
-                dx[ki_] = pe[e, PE_KI] * err
+            dx[ki_] = pe[e, PE_KI] * err if torque == unclipped else 0.0
         if pe[e, PE_BRAKE] > 0.5 and mode != DRIVE_TENSION:
             # a brake only opposes the rotation
             if torque * omega > 0.0:
                 torque = 0.0
         aux[o_torque + e] = torque
-        dx[kw] = (r_eff * (t_out - t_in) + torque - pe[e, PE_B] * omega) / inertia
+        dx[kw] = (r_eff * (t_out - t_in) + torque - pe[e, PE_B] * omega) * inv_j
 
         # dancer translation
+        aux[o_force + e] = 0.0
         kx = ie[e, IE_X]
         if kx >= 0:
             kv = ie[e, IE_V]
@@ -304,12 +309,12 @@ def line_rhs_kernel(t: float, x: FloatArray, u: FloatArray, ie: np.ndarray, pe: 
             act = ie[e, IE_ACT]
             if act == ACT_ELECTRO_MECHANICAL:
                 force_act = electro_mechanical_kernel(x, u, ie[e, IE_ACT_STATE],
-                                                      ie[e, IE_ACT_INPUT], pe[e, PE_ACT:],
-                                                      pos, vel, dx)
+                                                      ie[e, IE_ACT_INPUT], pe, e,
+                                                      PE_ACT, pos, vel, dx)
             elif act == ACT_ELECTRO_HYDRAULIC:
                 force_act = electro_hydraulic_kernel(x, u, ie[e, IE_ACT_STATE],
-                                                     ie[e, IE_ACT_INPUT], pe[e, PE_ACT:],
-                                                     pos, vel, dx)
+                                                     ie[e, IE_ACT_INPUT], pe, e,
+                                                     PE_ACT, pos, vel, dx)
             aux[o_force + e] = force_act
             if ie[e, IE_LOCKED] == 1:
                 dx[kx] = 0.0
@@ -349,6 +354,6 @@ def line_rhs_python(t: float, x: FloatArray, u: FloatArray, tables: tuple[np.nda
     ie, pe, isp, psp, ilc, plc, g = tables
     dx = np.zeros_like(x)
     aux = np.zeros(2 * isp.shape[0] + 3 * ie.shape[0])
-    work = np.zeros(3 * ie.shape[0])
+    work = np.zeros(4 * ie.shape[0])
     line_rhs_kernel(t, x, u, ie, pe, isp, psp, ilc, plc, g, dx, aux, work)
     return dx, aux
