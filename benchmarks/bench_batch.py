@@ -5,8 +5,9 @@ Each set is the loop of ``bench_closed_loop`` (eq. 9 on the OSU preset, saturati
 (1.0–1.6 m) and PI gains (Kp 20–100 %, Ki 50–150 % of the single loop's); all sets are stable.
 ``webtension.sim.batch.simulate_batch`` advances all sets in one parallel numba kernel
 (``prange`` over the sets). Throughput is in set-steps per second (sets × plant steps / wall
-time). Numba compile time is excluded (warm-up run); the batched ZOH discretization of all
-plants is included in the total and reported separately.
+time; and per CPU-second summed over the threads, the one-core equivalent, which a shared
+machine does not distort). Numba compile time is excluded (warm-up run); the batched ZOH
+discretization of all plants is included in the total and reported separately.
 
 Run ``python benchmarks/bench_batch.py`` (``--help`` for options).
 """
@@ -19,6 +20,7 @@ import time
 from collections.abc import Sequence
 from typing import Any
 
+import _single_thread  # noqa: F401  (before numpy: single-threaded BLAS)
 import bench_closed_loop as closed  # a sibling script (benchmarks/ is on sys.path)
 import numpy as np
 
@@ -74,21 +76,25 @@ def run(n_sets: int = 1000, duration: float = 10.0, *, repeat: int = 3) -> dict[
                            disturbance=closed.disturbance_signal, settle_time=duration / 2)
     simulate_batch(tuple(m[:2] for m in plants), controllers[:2], duration=0.01,
                    options=options)  # warm-up: compile
-    best = math.inf
+    best = best_cpu = math.inf
     result = None
     for _ in range(max(1, repeat)):
-        start = time.perf_counter()
+        start, start_cpu = time.perf_counter(), time.process_time()
         result = simulate_batch(plants, controllers, duration=duration, options=options)
         best = min(best, time.perf_counter() - start)
+        best_cpu = min(best_cpu, time.process_time() - start_cpu)
     assert result is not None
     t_zoh = closed.best_time(
-        lambda: zoh_discretize_stack(plants[0], plants[1], closed.SAMPLE_PERIOD), repeat)[0]
+        lambda: zoh_discretize_stack(plants[0], plants[1], closed.SAMPLE_PERIOD), repeat,
+        "wall")[0]
     set_steps = result.n_sets * result.n_steps
     return {
         "n_sets": result.n_sets,
         "duration": duration,
         "set_steps": set_steps,
         "seconds": best,
+        "cpu_seconds": best_cpu,
+        "cpu_rate": set_steps / best_cpu,
         "zoh_seconds": t_zoh,
         "rate": set_steps / best,
         "kernel_rate": set_steps / (best - t_zoh) if best > t_zoh else math.nan,
@@ -111,7 +117,8 @@ def format_report(report: dict[str, Any]) -> str:
         f"  wall time {report['seconds']:.4g} s (of which batched ZOH discretization "
         f"{report['zoh_seconds']:.3g} s)",
         f"  throughput {report['rate'] / 1e6:.1f} M set-steps/s "
-        f"(loop alone {report['kernel_rate'] / 1e6:.1f} M/s); diverged sets: "
+        f"of wall time (loop alone {report['kernel_rate'] / 1e6:.1f} M/s); "
+        f"{report['cpu_rate'] / 1e6:.1f} M set-steps per CPU-second (all threads); diverged sets: "
         f"{report['diverged']}; RMS T2 error {report['rms_range'][0]:.3g}.."
         f"{report['rms_range'][1]:.3g} N",
     ])

@@ -30,6 +30,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
+import _single_thread  # noqa: F401  (before numpy: single-threaded BLAS)
 import control
 import numpy as np
 import scipy.linalg
@@ -255,8 +256,11 @@ def run_dlsim(case: Case) -> tuple[np.ndarray, np.ndarray]:
     return y[:, 0], y[:, 1]
 
 
-def best_time(func: Callable[[], Any], repeat: int) -> tuple[float, Any]:
-    """Best wall time of ``repeat`` calls of ``func`` and its last result.
+CLOCKS: dict[str, Callable[[], float]] = {"cpu": time.process_time, "wall": time.perf_counter}
+
+
+def best_time(func: Callable[[], Any], repeat: int, clock: str = "cpu") -> tuple[float, Any]:
+    """Best time of ``repeat`` calls of ``func`` and its last result.
 
     Parameters
     ----------
@@ -264,18 +268,23 @@ def best_time(func: Callable[[], Any], repeat: int) -> tuple[float, Any]:
         Called without arguments.
     repeat : int
         Number of timed calls.
+    clock : {"cpu", "wall"}
+        ``"cpu"``: CPU time of this process (``time.process_time``; fair on a shared machine,
+        for single-threaded code); ``"wall"``: elapsed time (``time.perf_counter``).
     """
+    now = CLOCKS[clock]
     best = math.inf
     result: Any = None
     for _ in range(max(1, repeat)):
-        start = time.perf_counter()
+        start = now()
         result = func()
-        best = min(best, time.perf_counter() - start)
+        best = min(best, now() - start)
     return best, result
 
 
 def run(duration: float = 60.0, *, pc_duration: float | None = 5.0,
-        numpy_duration: float | None = None, repeat: int = 3) -> dict[str, Any]:
+        numpy_duration: float | None = None, repeat: int = 3,
+        clock: str = "cpu") -> dict[str, Any]:
     """Time every implementation; returns a dict of rows and differences.
 
     Parameters
@@ -289,6 +298,8 @@ def run(duration: float = 60.0, *, pc_duration: float | None = 5.0,
         The same for the numpy loop (None: the full duration).
     repeat : int
         Timed runs per implementation (best is kept); the slow Python runners are timed once.
+    clock : {"cpu", "wall"}
+        What is timed (see :func:`best_time`); every runner here is single-threaded.
     """
     case = make_case(duration)
     linear = make_case(duration, saturating=False)
@@ -298,11 +309,12 @@ def run(duration: float = 60.0, *, pc_duration: float | None = 5.0,
     np_case = make_case(np_dur)
 
     run_webtension(make_case(0.01))  # warm-up: numba compilation excluded from the timings
-    t_wt, (y_wt, u_wt) = best_time(lambda: run_webtension(case), repeat)
-    t_wt_lin, (y_wt_lin, u_wt_lin) = best_time(lambda: run_webtension(linear), repeat)
-    t_np, (y_np, u_np) = best_time(lambda: run_numpy_loop(np_case), 1)
-    t_pc, (y_pc, u_pc) = best_time(lambda: run_python_control(pc_case), 1)
-    t_dl, (y_dl, u_dl) = best_time(lambda: run_dlsim(linear), repeat)
+    t_wt, (y_wt, u_wt) = best_time(lambda: run_webtension(case), 4 * repeat, clock)
+    t_wt_lin, (y_wt_lin, u_wt_lin) = best_time(lambda: run_webtension(linear), 4 * repeat,
+                                               clock)
+    t_np, (y_np, u_np) = best_time(lambda: run_numpy_loop(np_case), 1, clock)
+    t_pc, (y_pc, u_pc) = best_time(lambda: run_python_control(pc_case), 1, clock)
+    t_dl, (y_dl, u_dl) = best_time(lambda: run_dlsim(linear), repeat, clock)
 
     n_pc, n_np = y_pc.size, y_np.size
     saturated = float(np.mean(np.abs(u_wt) >= U_LIMIT * (1 - 1e-12)))
@@ -322,6 +334,7 @@ def run(duration: float = 60.0, *, pc_duration: float | None = 5.0,
     ]
     return {
         "duration": duration,
+        "clock": clock,
         "rows": rows,
         "saturated_fraction": saturated,
         "max_abs_t2": float(np.max(np.abs(y_wt))),
@@ -341,7 +354,8 @@ def format_report(report: dict[str, Any]) -> str:
     """
     lines = [
         f"Closed loop: paper eq. (9) active dancer (OSU preset), PaperPI at 1 kHz, "
-        f"{report['duration']:g} s simulated ({int(report['duration'] * 1000)} samples)",
+        f"{report['duration']:g} s simulated ({int(report['duration'] * 1000)} samples), "
+        f"{report['clock']} time, best of several runs",
         f"  PI output saturated in {100 * report['saturated_fraction']:.1f} % of the samples; "
         f"max |T2| = {report['max_abs_t2']:.3g} N; numba compile time excluded (warm-up run)",
         f"  {'implementation':42s} {'time [s]':>10s} {'ratio':>10s} {'max |dT2| [N]':>14s}  note",
@@ -365,8 +379,10 @@ def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
     parser.add_argument("--pc-duration", type=float, default=5.0,
                         help="python-control run length, scaled to --duration (0: full)")
     parser.add_argument("--repeat", type=int, default=3)
+    parser.add_argument("--clock", choices=sorted(CLOCKS), default="cpu")
     args = parser.parse_args(argv)
-    report = run(args.duration, pc_duration=args.pc_duration or None, repeat=args.repeat)
+    report = run(args.duration, pc_duration=args.pc_duration or None, repeat=args.repeat,
+                 clock=args.clock)
     print(format_report(report))
     return report
 

@@ -8,7 +8,9 @@ RK4), once with the dancer held by its inner loop (no outer controller) and once
 saturating PaperPI on the dancer switched on at 10 s, as in the paper. One core (the engine's
 kernel is serial). Numba compile time is excluded (warm-up run). The real-time factor is
 simulated time / wall time of the compiled loop (``SimResult.realtime_factor``) and, for the
-total, / wall time of the whole ``simulate`` call.
+whole ``simulate`` call (compile of the line's tables, step check, recording), / its wall time
+and / its CPU time (``time.process_time``: what a shared machine does not distort). The loop's
+CPU time is the whole call's minus that of a ten-step call (the per-call setup).
 
 Run ``python benchmarks/bench_line.py`` (``--help`` for options).
 """
@@ -21,6 +23,8 @@ import warnings
 from collections.abc import Sequence
 from typing import Any
 
+import _single_thread  # noqa: F401  (before numpy: single-threaded BLAS)
+
 from webtension.control.pi import PaperPI
 from webtension.sim import SimOptions, load_line, simulate
 
@@ -29,21 +33,38 @@ KI = 1e-2  # m/s per N s
 U_LIMIT = 0.2  # m/s
 
 
+def _setup_cpu(line: Any, controller: Any, repeat: int) -> float:
+    """CPU time of a ``simulate`` call of ten steps: the per-call setup (tables, step check)."""
+    best = float("inf")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        for _ in range(max(3, repeat)):
+            start = time.process_time()
+            simulate(line, controller, duration=10 * line.settings.dt)
+            best = min(best, time.process_time() - start)
+    return best
+
+
 def _one(line: Any, controller: Any, duration: float, repeat: int) -> dict[str, Any]:
     options = SimOptions(switch_on_time=10.0)
-    best_loop = best_total = float("inf")
+    setup = _setup_cpu(line, controller, repeat)
+    best_loop = best_total = best_cpu = float("inf")
     events: list[str] = []
     for _ in range(max(1, repeat)):
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
-            start = time.perf_counter()
+            start, start_cpu = time.perf_counter(), time.process_time()
             result = simulate(line, controller, duration=duration, options=options)
             total = time.perf_counter() - start
+            best_cpu = min(best_cpu, time.process_time() - start_cpu)
         events = [str(w.message) for w in caught]
         best_total = min(best_total, total)
         best_loop = min(best_loop, result.wall_time)
     return {"loop_seconds": best_loop, "total_seconds": best_total,
             "realtime": duration / best_loop, "realtime_total": duration / best_total,
+            "cpu_seconds": best_cpu, "realtime_cpu": duration / best_cpu,
+            "setup_cpu_seconds": setup,
+            "realtime_loop_cpu": duration / max(best_cpu - setup, 1e-12),
             "events": events}
 
 
@@ -92,8 +113,9 @@ def format_report(report: dict[str, Any]) -> str:
                        ("pi", "PaperPI on the dancer from 10 s")):
         row = report[key]
         note = f"; events: {row['events'][0][:90]}" if row["events"] else ""
-        lines.append(f"  {label:32s} loop {row['loop_seconds']:.4g} s -> "
-                     f"{row['realtime']:.0f}x real time (whole call {row['realtime_total']:.0f}x)"
+        lines.append(f"  {label:32s} loop {row['realtime_loop_cpu']:.0f}x real time (CPU time, "
+                     f"setup of {row['setup_cpu_seconds'] * 1e3:.0f} ms excluded), "
+                     f"{row['realtime']:.0f}x (wall); whole call {row['realtime_cpu']:.0f}x (CPU)"
                      f"{note}")
     return "\n".join(lines)
 

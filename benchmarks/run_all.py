@@ -1,7 +1,9 @@
 """Run every benchmark and print one report with the issue's targets.
 
 ``python benchmarks/run_all.py`` (about a minute; ``--quick`` for a seconds-long smoke run).
-Numba compile time is excluded everywhere (each benchmark warms up first).
+Numba compile time is excluded everywhere (each benchmark warms up first). Single-threaded
+comparisons use CPU time (``time.process_time``), so that other work on a shared machine does
+not distort the ratios; the batch reports wall time (it runs on all cores) and CPU time.
 """
 
 from __future__ import annotations
@@ -13,6 +15,7 @@ import sys
 from collections.abc import Sequence
 from typing import Any
 
+import _single_thread  # noqa: F401  (before numpy: single-threaded BLAS)
 import bench_batch
 import bench_closed_loop
 import bench_line
@@ -56,7 +59,7 @@ def run(quick: bool = False) -> dict[str, Any]:
         "python_control": ratio_pc >= TARGETS["python_control"],
         "numpy_loop": ratio_np >= TARGETS["numpy_loop"],
         "max_diff": max_diff <= TARGETS["max_diff"],
-        "fife_realtime": line["pi"]["realtime"] >= TARGETS["fife_realtime"],
+        "fife_realtime": line["pi"]["realtime_loop_cpu"] >= TARGETS["fife_realtime"],
         "batch_rate": batch["rate"] >= TARGETS["batch_rate"],
     }
     return {"closed": closed, "line": line, "batch": batch, "verdicts": verdicts,
@@ -90,10 +93,11 @@ def format_report(report: dict[str, Any]) -> str:
         f"({_verdict(v['numpy_loop'])})",
         f"  same output to 1e-9:                 max |dT2| = {report['max_diff']:.1e} N "
         f"({_verdict(v['max_diff'])})",
-        f"  Fife line >= 500x real time:         {report['line']['pi']['realtime']:.0f}x "
-        f"({_verdict(v['fife_realtime'])})",
-        f"  batch >= 10 M set-steps/s:           {report['batch']['rate'] / 1e6:.1f} M/s "
-        f"({_verdict(v['batch_rate'])})",
+        f"  Fife line >= 500x real time:         {report['line']['pi']['realtime_loop_cpu']:.0f}x "
+        f"(CPU time of the loop; {_verdict(v['fife_realtime'])})",
+        f"  batch >= 10 M set-steps/s:           {report['batch']['rate'] / 1e6:.1f} M/s wall, "
+        f"{report['batch']['cpu_rate'] / 1e6:.1f} M per CPU-second "
+        f"({_verdict(v['batch_rate'])} on wall time)",
     ])
 
 
