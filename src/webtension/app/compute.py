@@ -137,8 +137,6 @@ PRESETS: dict[str, dict[str, str]] = {
 PLOT_FREQ_HZ: FloatArray = np.logspace(-2, 2, 400)
 #: At most this many points of a time trace are sent to the page.
 MAX_TRACE_POINTS = 1500
-#: The page has no force limit; Actuator's default (inf) does not pass its own finite check.
-_UNLIMITED_FORCE = 1e12
 #: The disturbance band is [BAND_LOW * f0, BAND_HIGH * n * f0] for n harmonics of f0.
 BAND_LOW = 0.8
 BAND_HIGH = 1.25
@@ -302,8 +300,7 @@ def parse_design(values: Mapping[str, Any]) -> Design:
                            damping=_field(values, "damping"))
     actuator = Actuator(bandwidth_hz=_field(values, "bandwidth_hz"),
                         stroke=_field(values, "stroke"),
-                        max_velocity=_field(values, "max_velocity"),
-                        max_force=_UNLIMITED_FORCE)
+                        max_velocity=_field(values, "max_velocity"))
     section = DancerSection(web=web, roller=roller, L1=_field(values, "L1"),
                             L2=_field(values, "L2"), speed=_field(values, "speed"),
                             tension=_field(values, "tension"), dancer=dancer, actuator=actuator)
@@ -516,7 +513,9 @@ def evaluate(design: Design) -> dict[str, Any]:
             marginal = analysis.spectral_radius <= 1.0 + 1e-9
             warnings_out.append({
                 "code": "unstable", "field": "kp",
-                "message": ("The closed loop is marginally stable (a pole on the unit circle)."
+                "message": ("The closed loop is only marginally stable: a closed-loop pole on "
+                            "the unit circle (e.g. the PI's integrator cancelling the zero of "
+                            "U→T2 at s = 0 of the model without X terms: the dancer drifts)."
                             if marginal else
                             "The closed loop is unstable: lower the gains.")})
         if dist.harmonics * f0 > s.actuator.bandwidth_hz:
