@@ -5,6 +5,7 @@
 ['fife', 'osu']
 """
 
+from webtension.sim.batch import BatchOptions, BatchResult, simulate_batch
 from webtension.sim.elements import (
     ControlSpec,
     Dancer,
@@ -21,6 +22,8 @@ from webtension.sim.elements import (
 )
 from webtension.sim.engine import SimOptions, check_step, jacobian, simulate
 from webtension.sim.line import CompiledLine, Line, builtin_line_path, list_lines, load_line
+from webtension.sim.linearize import dancer_subsystem, linearize, linearize_line
+from webtension.sim.lti import LoopOptions, LoopResult, simulate_loop
 from webtension.sim.result import SimEvent, SimResult, SimulationWarning
 from webtension.sim.schema import parse_line
 
@@ -50,4 +53,14 @@ __all__ = [
     "load_line",
     "parse_line",
     "simulate",
+    # sampled-data LTI engine, batch, linearization (H3)
+    "BatchOptions",
+    "BatchResult",
+    "LoopOptions",
+    "LoopResult",
+    "dancer_subsystem",
+    "linearize",
+    "linearize_line",
+    "simulate_batch",
+    "simulate_loop",
 ]

@@ -377,6 +377,8 @@ class LoopResult:
         Time at which the run diverged (``on_divergence="flag"``), else None.
     diverged_element : str or None
         Name of the state that diverged.
+    extra : dict
+        Run settings: ``sample_period``, ``plant_step`` (s) and ``method``.
     """
 
     time: FloatArray
