@@ -112,3 +112,19 @@ def test_design_passive_bad_input_exits_2(args: list[str],
                                           capsys: pytest.CaptureFixture[str]) -> None:
     code, _, err = _run(["design", "passive", *args], capsys)
     assert code == 2 and err.strip().count("\n") == 0
+
+
+def test_design_active_json(capsys: pytest.CaptureFixture[str]) -> None:
+    code, out, _ = _run(["design", "active", "--tolerance", "0.5", "--line", "0.74:2.0",
+                         "--json"], capsys)
+    assert code == 0
+    data = json.loads(out)
+    assert data["constraint_ok"] is True and data["controller"] == "imc"
+    assert data["meets_tolerance"] is True
+    assert data["bandwidth_hz"] >= 3 * 0.74 and data["stroke_m"] > 0 and data["force_N"] > 0
+    assert max(data["achieved_ratio"]) <= data["required_ratio"] + 1e-9
+
+
+def test_design_active_needs_a_spectrum(capsys: pytest.CaptureFixture[str]) -> None:
+    code, _, err = _run(["design", "active", "--tolerance", "0.5"], capsys)
+    assert code == 2 and "--spectrum/--line" in err

@@ -216,6 +216,54 @@ def passive_command(
     ])
 
 
+@design_app.command("active")
+def active_command(
+    tolerance: Annotated[str, typer.Option(
+        "--tolerance", help="Allowed peak tension deviation, N (or '0.1 lbf').")],
+    preset: PresetOpt = "osu", ea: EaOpt = None, l1: L1Opt = None, l2: L2Opt = None,
+    tension: TensionOpt = None, speed: SpeedOpt = None,
+    spectrum: SpectrumOpt = None, line: LineOpt = None,
+    sample_period: Annotated[float, typer.Option(
+        "--sample-period", help="Controller sample period, s.")] = 1e-3,
+    max_sensitivity: Annotated[float, typer.Option(
+        "--max-sensitivity", help="Robustness bound max|S|.")] = 1.6,
+    frequency_tolerance: Annotated[float, typer.Option(
+        "--frequency-tolerance", help="Relative frequency uncertainty of each line.")] = 0.05,
+    moving_mass: Annotated[float | None, typer.Option(
+        "--moving-mass", help="Moving mass of dancer and actuator, kg.")] = None,
+    safety_factor: Annotated[float, typer.Option(
+        "--safety-factor", help="On stroke, velocity, force.")] = 1.5,
+    bandwidth_factor: Annotated[float, typer.Option(
+        "--bandwidth-factor", help="Bandwidth >= this x highest line.")] = 3.0,
+    as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
+) -> None:
+    """Actuator bandwidth, stroke, velocity, force and a tuned controller for an active dancer."""
+    from webtension.design.active import ActiveDesignOptions, design_active
+    from webtension.units import to_si
+
+    section = _section(preset, ea, l1, l2, tension, speed)
+    lines = _spectrum(spectrum, line)
+    if lines is None:
+        raise ParameterError("--spectrum/--line", None, "the disturbance lines (one is enough)")
+    options = ActiveDesignOptions(sample_period=sample_period, max_sensitivity=max_sensitivity,
+                                  frequency_tolerance=frequency_tolerance,
+                                  moving_mass=moving_mass, safety_factor=safety_factor,
+                                  bandwidth_factor=bandwidth_factor)
+    design = design_active(section, tolerance=to_si(_num(tolerance), "force", "--tolerance"),
+                           spectrum=lines, options=options)
+    data = design.as_dict()
+    bw = "none found" if data["bandwidth_hz"] is None else f"{design.bandwidth_hz:.3g} Hz"
+    _emit(data, as_json, [
+        f"L2 < 2 L1: {'yes' if design.constraint_ok else 'NO'}; required ratio "
+        f"{design.required_ratio:.3g}; meets tolerance: {design.meets_tolerance}",
+        f"actuator: bandwidth {bw}, stroke {design.stroke * 1e3:.3g} mm pp, velocity "
+        f"{design.velocity:.3g} m/s, force {design.force:.4g} N",
+        f"controller: {design.controller or 'none'} "
+        + ", ".join(f"{k}={v:.4g}" for k, v in design.gains.items()),
+        *[f"note: {n}" for n in design.notes],
+    ])
+
+
 def _num(text: str) -> Any:
     try:
         return float(text)
