@@ -107,3 +107,11 @@ def test_mismatched_sample_periods_rejected() -> None:
     with pytest.raises(ParameterError):
         Cascade(PaperPI(kp=1.0, ki=1.0, sample_period=0.001),
                 PaperPI(kp=1.0, ki=1.0, sample_period=0.002))
+
+
+def test_composite_step_is_built_once_per_kernel_pair() -> None:
+    """The simulator compiles its loop per step function: rebuilding must not make a new one."""
+    loop = Cascade(*make_pair())
+    assert loop.kernel().step is loop.kernel().step
+    other = Cascade(*make_pair(), integrate=False, velocity_feedforward=0.5)
+    assert other.kernel().step is loop.kernel().step  # the options live in params

@@ -50,36 +50,22 @@ from webtension.errors import ParameterError
 _HEAD_PARAMS = 3
 _HEAD_STATE = 2
 
+_STEPS: dict[tuple[object, ...], KernelStep] = {}
 
-def compose_cascade(outer: ControllerKernel, inner: ControllerKernel, *, integrate: bool = True,
-                    velocity_feedforward: float = 1.0) -> ControllerKernel:
-    """One kernel running ``outer`` then ``inner`` as in Fig. 6.
 
-    Parameters
-    ----------
-    outer : ControllerKernel
-        Tension controller (measurement: load cell; output: velocity command U).
-    inner : ControllerKernel
-        Position controller (measurement: dancer position; reference: x_ref).
-    integrate : bool
-        True: x_ref is the integral of U; False: U is used as the position reference itself.
-    velocity_feedforward : float
-        k_v: U times this is the inner loop's feedforward.
-    """
-    if outer.sample_period != inner.sample_period:
-        raise ParameterError("inner.sample_period", inner.sample_period,
-                             f"equal to the outer loop's {outer.sample_period} s")
-    n_os = outer.initial_state.size
-    n_is = inner.initial_state.size
-    n_op = outer.params.size
-    n_ip = inner.params.size
+def _cascade_step(step_outer: KernelStep, step_inner: KernelStep, n_os: int, n_is: int,
+                  n_op: int, n_ip: int) -> KernelStep:
+    """The compiled composite step for these two kernels and sizes (built once per process:
+    the simulator compiles its loop once per distinct step function)."""
+    key = (step_outer, step_inner, n_os, n_is, n_op, n_ip)
+    cached = _STEPS.get(key)
+    if cached is not None:
+        return cached
     o_os = _HEAD_STATE
     o_is = o_os + n_os
     o_sig = o_is + n_is
     o_op = _HEAD_PARAMS
     o_ip = o_op + n_op
-    step_outer = outer.step
-    step_inner = inner.step
 
     @njit
     def cascade_step(state: FloatArray, params: FloatArray, signals: FloatArray) -> float:
@@ -101,11 +87,36 @@ def compose_cascade(outer: ControllerKernel, inner: ControllerKernel, *, integra
         state[0] = float(int(state[o_os]) | int(state[o_is]))
         return command
 
+    step: KernelStep = cascade_step
+    _STEPS[key] = step
+    return step
+
+
+def compose_cascade(outer: ControllerKernel, inner: ControllerKernel, *, integrate: bool = True,
+                    velocity_feedforward: float = 1.0) -> ControllerKernel:
+    """One kernel running ``outer`` then ``inner`` as in Fig. 6.
+
+    Parameters
+    ----------
+    outer : ControllerKernel
+        Tension controller (measurement: load cell; output: velocity command U).
+    inner : ControllerKernel
+        Position controller (measurement: dancer position; reference: x_ref).
+    integrate : bool
+        True: x_ref is the integral of U; False: U is used as the position reference itself.
+    velocity_feedforward : float
+        k_v: U times this is the inner loop's feedforward.
+    """
+    if outer.sample_period != inner.sample_period:
+        raise ParameterError("inner.sample_period", inner.sample_period,
+                             f"equal to the outer loop's {outer.sample_period} s")
+    sizes = (outer.initial_state.size, inner.initial_state.size, outer.params.size,
+             inner.params.size)
+    step = _cascade_step(outer.step, inner.step, *sizes)
     params = np.concatenate([np.array([outer.sample_period, velocity_feedforward,
                                        1.0 if integrate else 0.0]), outer.params, inner.params])
     state = np.concatenate([np.zeros(_HEAD_STATE), outer.initial_state, inner.initial_state,
                             np.zeros(N_SIGNALS)])
-    step: KernelStep = cascade_step
     return ControllerKernel(step=step, params=params, initial_state=state,
                             sample_period=outer.sample_period)
 
