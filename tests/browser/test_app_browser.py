@@ -154,11 +154,15 @@ def test_designer_in_chromium(browser_page: tuple[Any, list[str]], tmp_path: Pat
     assert _path(page, "frequency") == freq0
 
     # 2. Moving a slider (keyboard on the mass slider) changes r(ω) and the time response.
+    # Sliders are throttled, not debounced: the plots follow while the slider moves (about a
+    # second of key presses gives at least one intermediate redraw besides the final one).
     n = _renders(page)
     page.focus("#r-mass")
     for _ in range(40):
         page.keyboard.press("ArrowRight")
+        page.wait_for_timeout(25)
     timings.append(_wait_render(page, n))
+    assert _renders(page) >= n + 2
     assert float(page.input_value("#f-mass")) > 3.0
     assert _path(page, "frequency") != freq0
     assert _path(page, "time") != time0

@@ -4,6 +4,7 @@
 
 (function () {
   const DEBOUNCE_MS = 120;
+  const THROTTLE_MS = 40;
   const SLIDER_STEPS = 1000;
   const COLORS = ["#1f5fbf", "#d1495b", "#7a869a", "#2a9d8f", "#8e44ad"];
   const SVG_NS = "http://www.w3.org/2000/svg";
@@ -16,7 +17,8 @@
     shown: 0,          // id of the request whose result is on the page
     changedAt: 0,      // performance.now() of the latest user change
     timer: null,
-    controller: null,
+    inflight: false,   // a request is on its way
+    dirty: false,      // a change not yet sent
     defaults: {},
   };
   // Exposed for the browser test and for curious users (read-only use).
@@ -71,7 +73,7 @@
       if (range) {
         range.addEventListener("input", () => {
           text.value = formatValue(sliderToValue(div, Number(range.value)));
-          schedule();
+          schedule(true);
         });
       }
     });
@@ -138,41 +140,58 @@
   }
 
   // ---------------------------------------------------------------- requests
-  function schedule() {
+  // Text fields: debounced (compute once typing pauses). Sliders: throttled (compute while
+  // the slider moves, one request at a time, always with the latest values).
+  function schedule(throttled) {
     state.changedAt = performance.now();
+    state.dirty = true;
     app.busy = true;
+    if (throttled) {
+      if (!state.timer) state.timer = setTimeout(kick, THROTTLE_MS);
+      return;
+    }
     clearTimeout(state.timer);
-    state.timer = setTimeout(compute, DEBOUNCE_MS);
+    state.timer = setTimeout(kick, DEBOUNCE_MS);
   }
 
-  async function post(url, values, signal) {
+  function kick() {
+    state.timer = null;
+    if (!state.inflight) compute();  // else: compute() runs again when the answer arrives
+  }
+
+  async function post(url, values) {
     const response = await fetch(url, {
       method: "POST", headers: { "Content-Type": "application/json" },
-      body: JSON.stringify(values), signal,
+      body: JSON.stringify(values),
     });
     return response;
+  }
+
+  function settle() {
+    // Another change came in while this request was on its way: send the newest values.
+    if (state.dirty && !state.timer) { compute(); return; }
+    if (!state.dirty && !state.timer) app.busy = false;
   }
 
   async function compute() {
     const id = ++state.seq;
     const changedAt = state.changedAt;
-    if (state.controller) state.controller.abort();
-    state.controller = new AbortController();
+    state.inflight = true;
+    state.dirty = false;
     statusEl.textContent = "computing…";
     statusEl.classList.remove("error");
     let body;
     try {
-      const response = await post("/api/compute", collect(), state.controller.signal);
+      const response = await post("/api/compute", collect());
       body = await response.json();
     } catch (err) {
-      if (err.name === "AbortError") return;
       body = { ok: false, error: { field: null, message: `server unreachable: ${err}` } };
     }
-    if (id !== state.seq) return;  // a newer request is on its way
+    state.inflight = false;
     if (!body.ok) {
       app.errors += 1;
       showError(body.error);
-      app.busy = false;
+      settle();
       return;
     }
     clearErrors();
@@ -183,9 +202,9 @@
       app.lastServerMs = body.elapsed_ms;
       app.renders += 1;
       state.shown = id;
-      app.busy = false;
       statusEl.textContent =
         `updated ${Math.round(ms)} ms after the change (server ${body.elapsed_ms} ms)`;
+      settle();
     });
   }
 
