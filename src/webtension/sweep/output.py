@@ -16,6 +16,8 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from webtension.errors import ParameterError
 from webtension.io.atomic import save_figure_atomic, write_text_atomic, write_with
 
@@ -101,9 +103,15 @@ def heat_map(dataset: Any, path: str | Path, *, metric: str | None = None,
     fig, ax = plt.subplots(figsize=(6.4, 4.8))
     if y_dim:
         grid = data.transpose(y_dim, x_dim)
-        mesh = ax.pcolormesh(grid[x_dim].values, grid[y_dim].values, grid.values,
-                             shading="nearest", cmap="viridis")
-        fig.colorbar(mesh, ax=ax, label=name)
+        values = grid.values
+        vmin, vmax = float(np.nanmin(values)), float(np.nanmax(values))
+        extend = "neither"
+        if name.endswith("percent") and vmin < -100.0:
+            # Amplifications of thousands of percent would wash out the reductions.
+            vmin, extend = -100.0, "min"
+        mesh = ax.pcolormesh(grid[x_dim].values, grid[y_dim].values, values,
+                             shading="nearest", cmap="viridis", vmin=vmin, vmax=vmax)
+        fig.colorbar(mesh, ax=ax, label=name, extend=extend)
         ax.set_ylabel(y_dim)
     else:
         ax.plot(data[x_dim].values, data.values, "o-")
