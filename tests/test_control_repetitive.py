@@ -12,7 +12,7 @@ from scipy import signal
 from webtension._jit import python_function
 from webtension.control.base import ENABLED, FLAG_UNSTABLE, MEASUREMENT, N_SIGNALS
 from webtension.control.repetitive import RepetitiveController, repetitive_step
-from webtension.control.robust import Safeguards
+from webtension.control.robust import N_COMMON_STATE, Safeguards
 from webtension.errors import ParameterError
 
 TS = 0.002
@@ -122,8 +122,8 @@ def test_saturation_suspends_learning() -> None:
                               safeguards=Safeguards(output_limits=(-0.1, 0.1)))
     for i in range(50 * N):  # open loop: an error that never goes away
         rc.step(measurement=math.sin(2 * math.pi * i / N), reference=0.0)
-    memory = rc.state[-2 * (N + 2):]
-    assert np.abs(memory[:N + 2]).max() < 0.5  # U_r ring stays bounded (no wind-up)
+    ring_u = rc.state[N_COMMON_STATE + 3:N_COMMON_STATE + 3 + N + 2]
+    assert np.abs(ring_u).max() < 0.5  # U_r ring stays bounded (no wind-up)
 
 
 def test_from_roller_and_bad_parameters() -> None:
@@ -145,3 +145,22 @@ def test_transfer_function_matches_frequency_response(ki: float) -> None:
     tf = rc.transfer_function()
     values = np.array([complex(np.squeeze(tf(np.exp(1j * 2 * np.pi * f * TS)))) for f in freq])
     np.testing.assert_allclose(values, rc.frequency_response(freq), rtol=1e-10)
+
+
+def test_kernel_with_learning_filter_equals_its_transfer_function() -> None:
+    ts = 0.001
+    rc = RepetitiveController(0.3, 2.0, 0.4, ts, period_samples=15, lead=2, q_side=0.2,
+                              learning_filter=((ts, 0.5 * ts), (1.0, -0.95)))
+    errors = np.random.default_rng(5).normal(size=400)
+    outputs = [rc.step(measurement=-e, reference=0.0) for e in errors]
+    num, den = rc.transfer_coefficients()
+    b = np.concatenate([np.zeros(den.size - num.size), num])  # descending z -> powers of z^-1
+    expected = signal.lfilter(b, den, errors)
+    np.testing.assert_allclose(outputs, expected, atol=1e-9)
+    freq = np.array([0.7, 13.0, 210.0])
+    tf = rc.transfer_function()
+    values = np.array([complex(np.squeeze(tf(np.exp(1j * 2 * np.pi * f * ts)))) for f in freq])
+    np.testing.assert_allclose(values, rc.frequency_response(freq), rtol=1e-9)
+    with pytest.raises(ParameterError):
+        RepetitiveController(0.3, 0.0, 0.4, ts, period_samples=15,
+                             learning_filter=((1.0,), (1.0, -1.5)))  # unstable L

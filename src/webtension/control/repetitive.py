@@ -5,14 +5,15 @@ A repetitive controller learns the command that cancels it, period after period,
 fundamental and *all* its harmonics at once (an internal model z⁻ᴺ of any N-periodic signal)::
 
     V(k)   = V(k−1) + Kp [E(k) − E(k−1)] + Ki T_s E(k)                 base PI, velocity form
-    U_r(k) = Σ_{i=−1,0,1} q_i [U_r(k−N+i) + k_r E(k−N+m+i)]     learning, Q = q₁z + q₀ + q₁z⁻¹
+    U_r(k) = Σ_{i=−1,0,1} q_i [U_r(k−N+i) + k_r E_L(k−N+m+i)]   learning, Q = q₁z + q₀ + q₁z⁻¹
     U(k)   = V(k) + U_r(k) + feedforward
 
+E_L = L(z) E is the error through an optional learning filter (default L = 1).
 Q is a zero-phase low-pass (q₀ + 2q₁ = 1; q₁ = 0 gives Q = 1, exact rejection of every
 harmonic) that stops learning where the plant is uncertain; the lead m (samples) compensates the
 plant's delay. With the base loop stable, S₀ = 1/(1 + P C_base), the learning converges when
 
-    max_ω |Q(e^{jω}) (1 − k_r e^{jωm} P S₀(e^{jω}))| < 1                   (contraction)
+    max_ω |Q(e^{jω}) (1 − k_r L(e^{jω}) e^{jωm} P S₀(e^{jω}))| < 1          (contraction)
 
 which :meth:`RepetitiveController.contraction` evaluates for a linear plant model. Under
 saturation the learning is suspended (U_r keeps its Q-filtered memory) and V takes up the
@@ -30,6 +31,7 @@ Examples
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -73,11 +75,38 @@ _M = N_COMMON_PARAMS + 4
 _Q0 = N_COMMON_PARAMS + 5
 _Q1 = N_COMMON_PARAMS + 6
 _L = N_COMMON_PARAMS + 7
-# state: common, [V(k-1), E(k-1), k], U_r ring (L), E ring (L)
+_NBL = N_COMMON_PARAMS + 8  # learning filter L = b/a: number of b and a coefficients
+_NAL = N_COMMON_PARAMS + 9
+_LF = N_COMMON_PARAMS + 10  # b (nbl values) then a (nal values, a[0] = 1)
+# state: common, [V(k-1), E(k-1), k], U_r ring (L), E_L ring (L), then the learning filter's
+# input history (nbl) and output history (nal)
 _V = N_COMMON_STATE
 _E1 = N_COMMON_STATE + 1
 _K = N_COMMON_STATE + 2
 _RING = N_COMMON_STATE + 3
+
+
+@njit
+def _learning_filter(state: FloatArray, params: FloatArray, offset: int, error: float) -> float:
+    """E_L(k) = Σ b_i E(k−i) − Σ_{i≥1} a_i E_L(k−i), histories at ``state[offset:]``."""
+    nb = int(params[_NBL])
+    na = int(params[_NAL])
+    ob = _LF
+    oa = _LF + nb
+    hin = offset  # E(k), E(k−1), … (index 0 newest after the shift)
+    hout = offset + nb  # E_L(k), E_L(k−1), …
+    for i in range(nb - 1, 0, -1):
+        state[hin + i] = state[hin + i - 1]
+    state[hin] = error
+    acc = 0.0
+    for i in range(nb):
+        acc += params[ob + i] * state[hin + i]
+    for i in range(na - 1, 0, -1):
+        state[hout + i] = state[hout + i - 1]
+    for i in range(1, na):
+        acc -= params[oa + i] * state[hout + i]
+    state[hout] = acc
+    return acc
 
 
 @njit
@@ -99,6 +128,8 @@ def repetitive_step(state: FloatArray, params: FloatArray, signals: FloatArray) 
         state[_E1] = error
         state[ring_u + now] = 0.0
         state[ring_e + now] = 0.0
+        for i in range(int(params[_NBL]) + int(params[_NAL])):
+            state[_RING + 2 * size + i] = 0.0
         state[_K] = float(k + 1)
         return track_feedforward(state, feedforward)
     watch_divergence(state, params, error)
@@ -129,7 +160,7 @@ def repetitive_step(state: FloatArray, params: FloatArray, signals: FloatArray) 
     else:  # suspend learning; the base takes up what is applied
         state[ring_u + now] = memory
         state[_V] = command - feedforward - memory
-    state[ring_e + now] = error
+    state[ring_e + now] = _learning_filter(state, params, _RING + 2 * size, error)
     state[_E1] = error
     state[_K] = float(k + 1)
     return finish_sample(state, command, raw)
@@ -155,12 +186,17 @@ class RepetitiveController(KernelController):
     q_side : float
         q₁ of the robustness filter Q = q₁z + (1 − 2q₁) + q₁z⁻¹, in [0, 0.25] (0: Q = 1;
         0.25: Q = cos²(ωT_s/2), zero at Nyquist).
+    learning_filter : (sequence of float, sequence of float)
+        L(z) = b(z⁻¹)/a(z⁻¹) applied to the error before it is learned (stable, a[0] = 1):
+        phase compensation where the lead alone cannot make Re(L z^m P S₀) > 0, e.g. a leaky
+        integrator for a plant that acts as a differentiator. Default 1.
     safeguards : Safeguards
         Output and rate limits, stale-sample and divergence detectors.
     """
 
     def __init__(self, kp: float, ki: float, gain: float, sample_period: float, *,
                  period_samples: int, lead: int = 1, q_side: float = 0.25,
+                 learning_filter: tuple[Sequence[float], Sequence[float]] = ((1.0,), (1.0,)),
                  safeguards: Safeguards = Safeguards()) -> None:
         self.kp = check_finite("kp", kp)
         self.ki = check_finite("ki", ki)
@@ -173,6 +209,14 @@ class RepetitiveController(KernelController):
         if not 0.0 <= q_side <= 0.25:
             raise ParameterError("q_side", q_side, "in [0, 0.25]")
         self.period_samples = period_samples
+        b_l = np.asarray(learning_filter[0], dtype=float).ravel()
+        a_l = np.asarray(learning_filter[1], dtype=float).ravel()
+        if (b_l.size == 0 or a_l.size == 0 or a_l[0] != 1.0 or not np.all(np.isfinite(b_l))
+                or not np.all(np.isfinite(a_l))
+                or (a_l.size > 1 and np.any(np.abs(np.roots(a_l)) >= 1.0))):
+            raise ParameterError("learning_filter", learning_filter,
+                                 "(b, a) in powers of z^-1 with a[0] = 1 and a stable")
+        self.learning_b, self.learning_a = b_l, a_l
         self.lead = lead
         self.q_side = float(q_side)
         self.safeguards = safeguards
@@ -182,6 +226,7 @@ class RepetitiveController(KernelController):
     def from_roller(cls, *, kp: float, ki: float, gain: float, sample_period: float,
                     circumference: float | str, line_speed: float | str, lead: int = 1,
                     q_side: float = 0.25,
+                    learning_filter: tuple[Sequence[float], Sequence[float]] = ((1.0,), (1.0,)),
                     safeguards: Safeguards = Safeguards()) -> RepetitiveController:
         """Period from an out-of-round roller: N = round(C / (v T_s)).
 
@@ -203,6 +248,8 @@ class RepetitiveController(KernelController):
             Phase lead m, samples.
         q_side : float
             q₁ of the Q filter.
+        learning_filter : (sequence of float, sequence of float)
+            L(z) = b/a applied to the error before learning.
         safeguards : Safeguards
             Limits and detectors.
         """
@@ -212,15 +259,17 @@ class RepetitiveController(KernelController):
         if not (c > 0 and v > 0):
             raise ParameterError("line_speed", line_speed, "> 0 m/s (with circumference > 0)")
         return cls(kp, ki, gain, ts, period_samples=round(c / (v * ts)), lead=lead,
-                   q_side=q_side, safeguards=safeguards)
+                   q_side=q_side, learning_filter=learning_filter, safeguards=safeguards)
 
     def kernel(self) -> ControllerKernel:
         size = self.period_samples + 2
         q1 = self.q_side
-        own = np.array([self.kp, self.ki, self.gain, self.period_samples, self.lead,
-                        1.0 - 2.0 * q1, q1, size])
+        own = np.concatenate([[self.kp, self.ki, self.gain, self.period_samples, self.lead,
+                               1.0 - 2.0 * q1, q1, size, self.learning_b.size,
+                               self.learning_a.size], self.learning_b, self.learning_a])
         params = np.concatenate([self.safeguards.common_params(self.sample_period), own])
-        state = np.concatenate([common_state(), np.zeros(3 + 2 * size)])
+        filter_size = self.learning_b.size + self.learning_a.size
+        state = np.concatenate([common_state(), np.zeros(3 + 2 * size + filter_size)])
         return ControllerKernel(step=repetitive_step, params=params, initial_state=state,
                                 sample_period=self.sample_period)
 
@@ -237,15 +286,16 @@ class RepetitiveController(KernelController):
         q = self.q_side * (z + 1 / z) + (1 - 2 * self.q_side)
         base = (self.kp * (1 - 1 / z) + self.ki * self.sample_period) / (1 - 1 / z)
         n, m = self.period_samples, self.lead
-        learn = self.gain * q * z ** (m - n) / (1 - q * z ** (-n))
+        learn = self.gain * self._learning_response(z) * q * z ** (m - n) / (1 - q * z ** (-n))
         result: np.ndarray = base + learn
         return result
 
     def transfer_coefficients(self) -> tuple[np.ndarray, np.ndarray]:
         """Numerator and denominator of the unsaturated C(z) in descending powers of z.
 
-        C(z) = C_base(z) + k_r Q(z) z^(m−N) / (1 − Q(z) z^(−N)), multiplied through by
-        z^(N+1); C_base = Kp (a proportional base, ki = 0) or ((Kp + Ki T_s) z − Kp)/(z − 1).
+        C(z) = C_base(z) + k_r L(z) Q(z) z^(m−N) / (1 − Q(z) z^(−N)), multiplied through by
+        z^(N+1) and by L's denominator; C_base = Kp (a proportional base, ki = 0) or
+        ((Kp + Ki T_s) z − Kp)/(z − 1).
         """
         n, m, q1 = self.period_samples, self.lead, self.q_side
         q0 = 1.0 - 2.0 * q1
@@ -260,8 +310,12 @@ class RepetitiveController(KernelController):
         else:
             base_num = np.array([self.kp + self.ki * self.sample_period, -self.kp])
             base_den = np.array([1.0, -1.0])
-        num = np.polyadd(np.convolve(base_num, den_rc), np.convolve(num_rc, base_den))
-        den = np.convolve(base_den, den_rc)
+        size = max(self.learning_b.size, self.learning_a.size)
+        b_l = np.concatenate([self.learning_b, np.zeros(size - self.learning_b.size)])
+        a_l = np.concatenate([self.learning_a, np.zeros(size - self.learning_a.size)])
+        num = np.polyadd(np.convolve(np.convolve(base_num, den_rc), a_l),
+                         np.convolve(np.convolve(num_rc, base_den), b_l))
+        den = np.convolve(np.convolve(base_den, den_rc), a_l)
         return num, den
 
     def transfer_function(self) -> Any:
@@ -288,7 +342,15 @@ class RepetitiveController(KernelController):
         q = self.q_side * (z + 1 / z) + (1 - 2 * self.q_side)
         base = (self.kp * (1 - 1 / z) + self.ki * self.sample_period) / (1 - 1 / z)
         s0 = 1 / (1 + p * base)
-        return float(np.max(np.abs(q * (1 - self.gain * z ** self.lead * p * s0))))
+        lz = self._learning_response(z)
+        return float(np.max(np.abs(q * (1 - self.gain * lz * z ** self.lead * p * s0))))
+
+    def _learning_response(self, z: np.ndarray) -> np.ndarray:
+        zi = 1 / z
+        num = np.polyval(self.learning_b[::-1], zi)
+        den = np.polyval(self.learning_a[::-1], zi)
+        result: np.ndarray = num / den
+        return result
 
 
 def _plant_response(plant: Any, ts: float, points: int) -> np.ndarray:
