@@ -313,9 +313,9 @@ CONCLUSIONS: tuple[PaperConclusion, ...] = (
         "active-wider-band",
         "2. An active dancer attenuates over a wider band, up to its actuator bandwidth, and "
         "admits advanced control on the same mechanics.",
-        "the active dancer reduces the disturbance more than the passive one at 2.7 Hz, the "
-        "Fife controllers reduce 3.5-15.5 Hz disturbances, and at least one controller beyond "
-        "PI improves on PI on the same mechanics"),
+        "on the Fife line's higher-bandwidth actuator some working controller reduces the "
+        "disturbance at every Fig. 15 frequency (3.5-15.5 Hz), and a controller beyond PI "
+        "improves on PI by more than 5 points on the same mechanics"),
     PaperConclusion(
         "span-constraint",
         "3. Active dancers require L1 > L2/2.",

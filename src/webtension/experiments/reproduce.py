@@ -117,7 +117,9 @@ def run_experiments(ctx: RunContext, *, on_done: Callable[[str], None] | None = 
     done: dict[str, ExperimentResult] = {}
     for module_name, title in EXPERIMENTS:
         ctx.say(title)
+        start = time.perf_counter()
         result = _run_one(module_name, title, ctx, done)
+        result.elapsed_s = time.perf_counter() - start
         done[result.key] = result
         if on_done is not None:
             on_done(title)
@@ -143,7 +145,7 @@ def build_summary(results: list[ExperimentResult], verdicts: list[Verdict], *,
     -------
     dict
         Keys ``paper``, ``seed``, ``quick``, ``comparisons``, ``conclusions``, ``assumptions``,
-        ``calibrations``, ``missing``, ``figures``.
+        ``calibrations``, ``missing``, ``figures``, ``timings_s`` (wall time per experiment).
     """
     comparisons: list[Comparison] = [c for r in results for c in r.comparisons]
     return {
@@ -159,6 +161,7 @@ def build_summary(results: list[ExperimentResult], verdicts: list[Verdict], *,
                           "method": c.method} for r in results for c in r.calibrations],
         "missing": [m for r in results for m in r.missing],
         "figures": [f.name for r in results for f in r.figures],
+        "timings_s": {r.key: round(r.elapsed_s, 2) for r in results},
     }
 
 

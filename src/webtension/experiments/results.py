@@ -249,6 +249,8 @@ class ExperimentResult:
         Named numbers other parts (the conclusions) read, e.g. ``"passive_56"``.
     tables : dict of str to DataFrame
         Extra tables (written as CSV, shown in the report).
+    elapsed_s : float
+        Wall-clock time the experiment took, s (set by the orchestrator).
     """
 
     key: str
@@ -261,3 +263,4 @@ class ExperimentResult:
     missing: list[str] = field(default_factory=list)
     metrics: dict[str, float] = field(default_factory=dict)
     tables: dict[str, pd.DataFrame] = field(default_factory=dict)
+    elapsed_s: float = 0.0

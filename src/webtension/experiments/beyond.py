@@ -1,0 +1,293 @@
+"""Beyond the paper: better controllers, actuator bandwidth, load-cell bandwidth and placement.
+
+1. **Controllers beyond PI/IMC/STC** (webtension.control, H4) on the Fife line at the paper's
+   two speeds: the speed-following multi-harmonic IMC (fundamental and two harmonics, its
+   response table from the simulator's own linearization, webtension.sim.linearize, H3) and the
+   plug-in repetitive controller (period from the out-of-round roller). One free gain each,
+   tuned in the simulator at 300 fpm like the paper's controllers.
+2. **Actuator bandwidth** (the paper's conclusion 4): the OSU active dancer at 200 fpm
+   (2.7 Hz) with the calibrated PI, its electro-mechanical actuator's bandwidth varied.
+3. **Load cell** (the paper's future work, conclusion 5): the same loop at 56 fpm with the
+   controller's load cell slowed down (bandwidth varied), and with the controller reading load
+   cell A (before the dancer) instead of B (after it). The reduction is read at load cell A in
+   every case, so a slower or misplaced sensor shows as what the web actually sees.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from webtension.experiments import simtools
+from webtension.experiments.calibration import ACTIVE_KI_OVER_KP, osu_endless_runs
+from webtension.experiments.context import RunContext, require
+from webtension.experiments.definitions import ENDLESS_RUNS, FIFE_RUNS
+from webtension.experiments.fife import (
+    SAMPLE_PERIOD,
+    SWITCH_ON_S,
+    fife_line,
+    measure_switch_on,
+)
+from webtension.experiments.results import Assumption, Comparison, ExperimentResult, FigureOutput
+from webtension.report.figures import figure_png, new_figure
+
+__all__ = ["actuator_bandwidth_sweep", "beyond_controllers", "load_cell_study", "run"]
+
+_H4 = "H4 (issue 4): webtension.control"
+_H3 = "H3 (issue 3): webtension.sim.linearize"
+
+
+def _osu_reduction(ctx: RunContext, line: Any, kp: float, spec: Any, stream: str) -> float:
+    pi_cls = require("webtension.control.pi", "PaperPI", owner=_H4)
+    duration, start = osu_endless_runs(ctx)
+    seed = ctx.stream_seed(stream)
+    locked = simtools.run_line(line.with_locked(), duration=duration, seed=seed)
+    _, x0, fs = locked.signal("lcA.filtered_N", start=start)
+    controller = pi_cls(kp=kp, ki=ACTIVE_KI_OVER_KP * kp, sample_period=1e-3)
+    run = simtools.run_line(line.with_locked("passive"), controller, duration=duration,
+                            seed=seed)
+    if not run.ok:
+        return math.nan  # slack web, end stop or divergence: not a working loop
+    _, x, _ = run.signal("lcA.filtered_N", start=start)
+    f0 = spec.speed / simtools.disturbance_circumference(line)
+    return 100.0 * (1.0 - simtools.amplitude(x, fs, f0) / simtools.amplitude(x0, fs, f0))
+
+
+def actuator_bandwidth_sweep(ctx: RunContext, kp: float, bandwidths: tuple[float, ...]
+                             ) -> pd.DataFrame:
+    """Reduction at load cell A, OSU 200 fpm, against the actuator bandwidth.
+
+    Parameters
+    ----------
+    ctx : RunContext
+        Run settings.
+    kp : float
+        PI gain (Ki = 10 1/s · Kp), kept for every bandwidth.
+    bandwidths : tuple of float
+        Actuator bandwidths, Hz.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Columns ``actuator_bandwidth_hz``, ``reduction_percent``.
+    """
+    spec = ENDLESS_RUNS[1]
+    base = simtools.load("osu").with_settings(speed=spec.speed)
+    rows = []
+    for bandwidth in bandwidths:
+        ctx.say(f"actuator bandwidth {bandwidth:g} Hz")
+        line = simtools.with_actuator(base, "active", bandwidth=float(bandwidth))
+        rows.append({"actuator_bandwidth_hz": float(bandwidth),
+                     "reduction_percent": _osu_reduction(ctx, line, kp, spec, "bandwidth")})
+    return pd.DataFrame(rows)
+
+
+def load_cell_study(ctx: RunContext, kp: float, bandwidths: tuple[float, ...]
+                    ) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """Reduction at load cell A, OSU 56 fpm, against the controller's load cell.
+
+    Parameters
+    ----------
+    ctx : RunContext
+        Run settings.
+    kp : float
+        PI gain.
+    bandwidths : tuple of float
+        Bandwidths of the controller's load cell (B), Hz.
+
+    Returns
+    -------
+    (pandas.DataFrame, pandas.DataFrame)
+        Bandwidth study (``load_cell_bandwidth_hz``, ``reduction_percent``) and placement
+        study (``sensor``, ``reduction_percent``).
+    """
+    spec = ENDLESS_RUNS[0]
+    base = simtools.load("osu").with_settings(speed=spec.speed)
+    rows = []
+    for bandwidth in bandwidths:
+        ctx.say(f"load cell bandwidth {bandwidth:g} Hz")
+        line = simtools.with_load_cell(base, "lcB", bandwidth=float(bandwidth))
+        rows.append({"load_cell_bandwidth_hz": float(bandwidth),
+                     "reduction_percent": _osu_reduction(ctx, line, kp, spec, "loadcell")})
+    placement = []
+    for sensor, where in (("lcB", "B, after the active dancer (paper)"),
+                          ("lcA", "A, before the active dancer")):
+        ctx.say(f"controller reads load cell {sensor}")
+        line = dataclasses.replace(base, control=dataclasses.replace(base.control,
+                                                                     sensor=sensor))
+        placement.append({"sensor": where,
+                          "reduction_percent": _osu_reduction(ctx, line, kp, spec, "place")})
+    return pd.DataFrame(rows), pd.DataFrame(placement)
+
+
+def _build(name: str, gain: float, *, speed: float, plant: Any, circumference: float) -> Any:
+    if name == "harmonic-imc":
+        cls = require("webtension.control.harmonic_imc", "HarmonicIMC", owner=_H4)
+        return cls.from_plant(plant, kp=1e-3, circumference=circumference,
+                              harmonics=(1, 2, 3), gains=[gain] * 3,
+                              sample_period=SAMPLE_PERIOD, freq_range=(0.5, 60.0),
+                              points=1200)
+    cls = require("webtension.control.repetitive", "RepetitiveController", owner=_H4)
+    return cls.from_roller(kp=1e-3, ki=0.0, gain=gain, sample_period=SAMPLE_PERIOD,
+                           circumference=circumference, line_speed=speed)
+
+
+#: Grids of the beyond-paper controllers' free gains.
+BEYOND_GRIDS: dict[str, tuple[float, ...]] = {
+    "harmonic-imc": (0.003, 0.01, 0.03),
+    "repetitive": (0.1, 0.3, 0.6),
+}
+
+
+def beyond_controllers(ctx: RunContext) -> pd.DataFrame:
+    """Harmonic IMC and repetitive control on the Fife line at 300 and 700 fpm, 15 lbf.
+
+    Parameters
+    ----------
+    ctx : RunContext
+        Run settings.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Columns ``experiment``, ``controller``, ``gain``, ``reduction_percent``, ``events``.
+    """
+    linearize_line = require("webtension.sim.linearize", "linearize_line", owner=_H3)
+    rows = []
+    tuned: dict[str, float] = {}
+    for spec in FIFE_RUNS:
+        line = fife_line(speed=spec.speed, tension=spec.tension)
+        sensor_span = next(c.span for c in line.load_cells if c.name == line.control.sensor)
+        circumference = simtools.disturbance_circumference(line)
+        plant = None
+        for name, grid in BEYOND_GRIDS.items():
+            if name == "harmonic-imc" and plant is None:
+                lin = linearize_line(line, outputs=[f"{sensor_span}.tension_N"])
+                plant = lin[0, lin.input_labels.index(
+                    f"{line.control.actuator}_velocity_cmd_m_s")]
+            candidates = grid if name not in tuned else (tuned[name],)
+            best: tuple[bool, float, float, str] | None = None
+            for gain in candidates:
+                ctx.say(f"{spec.speed_fpm:g} fpm, {name} gain {gain:g}")
+                controller = _build(name, gain, speed=spec.speed, plant=plant,
+                                    circumference=circumference)
+                run = simtools.run_line(line, controller, duration=ctx.scale(20.0, 16.0),
+                                        seed=ctx.stream_seed(f"beyond-{name}"),
+                                        switch_on=SWITCH_ON_S)
+                red = measure_switch_on(run, f"{line.control.sensor}.filtered_N",
+                                        frequency_hz=spec.speed / circumference)
+                trial = (run.ok and math.isfinite(red), red if math.isfinite(red) else -1e9,
+                         gain, run.events)
+                if best is None or trial[:2] > best[:2]:
+                    best = trial
+            assert best is not None
+            tuned.setdefault(name, best[2])
+            rows.append({"experiment": spec.key, "controller": name, "gain": best[2],
+                         "reduction_percent": best[1] if best[1] > -1e9 else math.nan,
+                         "events": best[3]})
+    return pd.DataFrame(rows)
+
+
+def _figure(bandwidth: pd.DataFrame, cells: pd.DataFrame, placement: pd.DataFrame
+            ) -> FigureOutput:
+    fig, (ax1, ax2) = new_figure(1, 2, width=9.0, height=3.4)
+    ax1.semilogx(bandwidth["actuator_bandwidth_hz"], bandwidth["reduction_percent"], "o-")
+    ax1.axvline(7.0, color="0.5", ls=":", lw=0.8)
+    ax1.set_xlabel("actuator bandwidth (Hz)")
+    ax1.set_ylabel("reduction at 2.7 Hz (%)")
+    ax1.set_title("OSU, 200 fpm: actuator bandwidth", fontsize=9)
+    ax2.semilogx(cells["load_cell_bandwidth_hz"], cells["reduction_percent"], "s-",
+                 label="controller reads B")
+    for row, marker in zip(placement.itertuples(), ("o", "^"), strict=False):
+        ax2.axhline(float(row.reduction_percent), ls="--", lw=0.8, color="C1" if
+                    marker == "^" else "C2", label=f"reads {row.sensor}")
+    ax2.set_xlabel("controller's load-cell bandwidth (Hz)")
+    ax2.set_ylabel("reduction at 0.74 Hz, cell A (%)")
+    ax2.set_title("OSU, 56 fpm: load cell bandwidth and placement", fontsize=9)
+    ax2.legend(fontsize=7)
+    for ax in (ax1, ax2):
+        ax.grid(True, which="both", alpha=0.3)
+    data = pd.concat([bandwidth.assign(study="actuator bandwidth"),
+                      cells.assign(study="load-cell bandwidth"),
+                      placement.assign(study="load-cell placement")], ignore_index=True)
+    return FigureOutput(
+        "beyond_bandwidth_loadcell", "Actuator bandwidth and load cell (the paper's future "
+        "work)", "Left: the active dancer's reduction at 200 fpm (2.7 Hz) against its "
+        "actuator's bandwidth, PI gains unchanged. Right: the reduction at 56 fpm against the "
+        "bandwidth of the load cell the controller reads, and with the controller reading the "
+        "load cell before the dancer instead of after it. A missing point is a run that was "
+        "not a working loop (slack web, end stop or divergence).", figure_png(fig), data)
+
+
+def run(ctx: RunContext, done: dict[str, ExperimentResult]) -> ExperimentResult:
+    """The beyond-the-paper studies.
+
+    Parameters
+    ----------
+    ctx : RunContext
+        Run settings.
+    done : dict
+        Earlier results (the calibrated PI gain, the Fife controllers' reductions).
+
+    Returns
+    -------
+    ExperimentResult
+        Metrics ``bandwidth_low_reduction``, ``bandwidth_high_reduction``,
+        ``bandwidth_monotone``, ``loadcell_bandwidth_effect`` (points, over the stable runs),
+        ``loadcell_unstable_count``, ``loadcell_placement_effect``.
+    """
+    result = ExperimentResult(
+        key="beyond", title="Beyond the paper",
+        description=(
+            "Controllers that go beyond the paper's three, and the two effects the paper names "
+            "but does not study: actuator bandwidth (measured at a fixed controller) and the "
+            "load cell's bandwidth and placement."))
+    calibration = done.get("calibration")
+    kp = calibration.metrics.get("sim_active_kp") if calibration is not None else None
+    if kp is None:
+        kp = 1e-3
+        result.missing.append("no calibrated OSU PI gain: Kp = 1e-3 m/s/N is used")
+    bandwidths = (3.5, 14.0, 56.0) if ctx.quick else (3.5, 7.0, 14.0, 28.0, 56.0)
+    bw = actuator_bandwidth_sweep(ctx, kp, bandwidths)
+    values = bw["reduction_percent"].to_numpy()
+    result.metrics["bandwidth_low_reduction"] = float(values[0])
+    result.metrics["bandwidth_high_reduction"] = float(values[-1])
+    result.metrics["bandwidth_monotone"] = float(bool(np.all(np.isfinite(values)) and
+                                                      np.all(np.diff(values) >= -2.0)))
+    cell_bw = (2.0, 10.0, 200.0) if ctx.quick else (2.0, 5.0, 10.0, 50.0, 200.0)
+    cells, placement = load_cell_study(ctx, kp, cell_bw)
+    finite_cells = cells["reduction_percent"].dropna()
+    result.metrics["loadcell_unstable_count"] = float(len(cells) - len(finite_cells))
+    result.metrics["loadcell_bandwidth_effect"] = (
+        float(finite_cells.max() - finite_cells.min()) if len(finite_cells) else 0.0)
+    result.metrics["loadcell_placement_effect"] = float(
+        abs(placement["reduction_percent"].iloc[0] - placement["reduction_percent"].iloc[1]))
+    result.figures.append(_figure(bw, cells, placement))
+    result.assumptions.append(Assumption(
+        "actuator and load-cell studies", "OSU line, PI gains calibrated at 56 fpm, unchanged",
+        "a fixed controller isolates the hardware's effect; a re-tuned controller would do "
+        "better with the faster hardware"))
+    try:
+        frame = beyond_controllers(ctx)
+    except Exception as exc:  # noqa: BLE001 - other helpers' controllers may be incomplete
+        result.missing.append(f"beyond-paper controllers: {type(exc).__name__}: {exc}")
+        return result
+    fife = done.get("fife")
+    for row in frame.itertuples():
+        for base in ("pi", "imc"):
+            ref = fife.metrics.get(f"{row.experiment}.{base}") if fife is not None else None
+            if ref is None:
+                continue
+            value = float(row.reduction_percent)
+            result.comparisons.append(Comparison(
+                row.experiment, f"{row.controller} reduction minus {base.upper()}", None,
+                value - ref if math.isfinite(value) else None, "points", None,
+                "none: beyond the paper", "simulator", "beyond the paper",
+                f"{row.controller} {value:.1f} % vs {base.upper()} {ref:.1f} %"
+                + (f"; {row.events}" if row.events else "")))
+    result.tables["beyond_controllers"] = frame
+    return result
