@@ -202,3 +202,19 @@ def test_outputs_tidy_csv_netcdf_and_heat_map(tmp_path: Path) -> None:
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]
     with pytest.raises(ParameterError, match="metric"):
         heat_map(ds, tmp_path / "x.png", metric="nope")
+
+
+def test_the_documented_spec_parses_and_runs() -> None:
+    import re
+    import tomllib
+
+    text = (Path(__file__).resolve().parents[1] / "docs" / "sweeps.md").read_text()
+    block = re.search(r"```toml\n(.*?)```", text, flags=re.DOTALL)
+    assert block is not None
+    data = tomllib.loads(block.group(1))
+    spec = parse_spec(data)
+    assert spec.shape == (20, 20) and spec.controller["name"] == "imc"
+    data["sweep"].update(duration=0.5, settle_time=0.1, compiled=False)
+    data["axes"] = {"controller.kp": [0.0005], "controller.kimc": [0.001]}
+    ds = run_sweep(parse_spec(data)).dataset
+    assert ds["stable"].values.tolist() == [[1.0]]
