@@ -432,24 +432,44 @@ def _loop_kernel(step: Any, cparams: FloatArray, cstate: FloatArray,
     k4 = np.zeros(n)
     xt = np.zeros(n)
     bu = np.zeros(n)
+    pre = np.zeros(n)
     command = 0.0
-    bmat = bd if method == 0 else b
+    feedthrough = False
+    for r in range(p):
+        for i in range(m):
+            if d[r, i] != 0.0:
+                feedthrough = True
     for k in range(n_samples):
         j0 = k * substeps
-        # Inputs in effect at t_k, before the new command: previous command + disturbances.
-        for i in range(m):
-            u[i] = dist[j0, i]
-        u[ctrl] += command
         for r in range(p):
             acc = 0.0
             for i in range(n):
                 acc += c[r, i] * x[i]
-            for i in range(m):
-                acc += d[r, i] * u[i]
             out_y[k, r] = acc
+        if feedthrough:
+            # Inputs in effect at t_k, before the new command: previous command + disturbances.
+            for i in range(m):
+                u[i] = dist[j0, i]
+            u[ctrl] += command
+            for r in range(p):
+                acc = out_y[k, r]
+                for i in range(m):
+                    acc += d[r, i] * u[i]
+                out_y[k, r] = acc
         if record_states:
             for i in range(n):
                 out_x[k, i] = x[i]
+        if method == 0:
+            # The part of the first plant step that does not depend on the new command, computed
+            # before the controller runs (it shortens the loop's dependency chain).
+            for i in range(n):
+                acc = 0.0
+                for q in range(n):
+                    acc += ad[i, q] * x[q]
+                for q in range(m):
+                    if q != ctrl:
+                        acc += bd[i, q] * dist[j0, q]
+                pre[i] = acc
         y_m = out_y[k, meas] + noise[k]
         out_meas[k] = y_m
         sig[MEASUREMENT] = y_m
@@ -465,21 +485,28 @@ def _loop_kernel(step: Any, cparams: FloatArray, cstate: FloatArray,
         out_flags[k] = cstate[0]
         for s in range(substeps):
             j = j0 + s
-            for i in range(m):
-                u[i] = dist[j, i]
-            u[ctrl] += command
-            for i in range(n):
-                acc = 0.0
-                for q in range(m):
-                    acc += bmat[i, q] * u[q]
-                bu[i] = acc
             if method == 0:
+                if s > 0:
+                    for i in range(n):
+                        acc = 0.0
+                        for q in range(n):
+                            acc += ad[i, q] * x[q]
+                        for q in range(m):
+                            if q != ctrl:
+                                acc += bd[i, q] * dist[j, q]
+                        pre[i] = acc
+                u_c = command + dist[j, ctrl]
                 for i in range(n):
-                    acc = bu[i]
-                    for q in range(n):
-                        acc += ad[i, q] * x[q]
-                    xn[i] = acc
+                    xn[i] = pre[i] + bd[i, ctrl] * u_c
             else:
+                for i in range(m):
+                    u[i] = dist[j, i]
+                u[ctrl] += command
+                for i in range(n):
+                    acc = 0.0
+                    for q in range(m):
+                        acc += b[i, q] * u[q]
+                    bu[i] = acc
                 for i in range(n):
                     acc = bu[i]
                     for q in range(n):
