@@ -128,3 +128,30 @@ def test_design_active_json(capsys: pytest.CaptureFixture[str]) -> None:
 def test_design_active_needs_a_spectrum(capsys: pytest.CaptureFixture[str]) -> None:
     code, _, err = _run(["design", "active", "--tolerance", "0.5"], capsys)
     assert code == 2 and "--spectrum/--line" in err
+
+
+def test_design_identify_from_a_csv_log(tmp_path: pytest.TempPathFactory,
+                                        capsys: pytest.CaptureFixture[str]) -> None:
+    from pathlib import Path
+
+    import numpy as np
+    from scipy import signal
+
+    fs, n = 400.0, 4000
+    t = np.arange(n) / fs
+    w = np.sin(2 * np.pi * 1.3 * t) + np.sin(2 * np.pi * 7.1 * t + 1) + np.sin(2 * np.pi * 13 * t)
+    K = 2000.0 * 2
+    _, x, _ = signal.lsim(signal.lti([-1.0], [2.0, 15.0, 800.0 + K]), w, t)
+    e = K * x + w
+    path = Path(str(tmp_path)) / "shaker.csv"
+    rows = "\n".join(f"{a:.6f};{b:.9g};{c:.9g};{d:.9g}" for a, b, c, d in zip(t, w, x, e,
+                                                                             strict=True))
+    path.write_text("time [s];force [N];x [m];tension [N]\n" + rows + "\n")
+    code, out, _ = _run(["design", "identify", str(path), "--time-column", "time",
+                         "--excitation", "force", "--position", "x", "--tension", "tension",
+                         "--L1", "1", "--L2", "1", "--json"], capsys)
+    assert code == 0
+    values = json.loads(out)["values"]
+    assert values["EA"] == pytest.approx(2000.0, rel=0.01)
+    assert values["mass"] == pytest.approx(2.0, rel=0.01)
+    assert values["spring"] == pytest.approx(800.0, rel=0.02)

@@ -6,6 +6,7 @@ import json
 from pathlib import Path
 from typing import Annotated, Any
 
+import numpy as np
 import typer
 
 from webtension.errors import ParameterError
@@ -262,6 +263,42 @@ def active_command(
         + ", ".join(f"{k}={v:.4g}" for k, v in design.gains.items()),
         *[f"note: {n}" for n in design.notes],
     ])
+
+
+@design_app.command("identify")
+def identify_command(
+    log: Annotated[Path, typer.Argument(help="CSV log with excitation, position (and tension).")],
+    time_column: Annotated[str, typer.Option("--time-column", help="Time stamps, s.")],
+    excitation: Annotated[str, typer.Option("--excitation", help="Known force column, N.")],
+    position: Annotated[str, typer.Option("--position", help="Dancer position column, m.")],
+    l1: Annotated[str, typer.Option("--L1", help="Span upstream of the dancer, m.")],
+    l2: Annotated[str, typer.Option("--L2", help="Span downstream of the dancer, m.")],
+    tension: Annotated[str | None, typer.Option(
+        "--tension", help="Tension-sum deviation column, N (separates EA from k).")] = None,
+    as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
+) -> None:
+    """Fit EA, M, b, k (with 95 % confidence intervals) from a log with known excitation."""
+    from webtension.design.identify import identify_passive
+    from webtension.io.logs import read_log, uniform_signal
+    from webtension.units import to_si
+
+    data_log = read_log(log)
+    columns = [excitation, position] + ([tension] if tension is not None else [])
+    signals = [uniform_signal(data_log, c, time_column=time_column) for c in columns]
+    n = min(sig.values.size for sig in signals)
+    t = signals[0].t0 + np.arange(n) / signals[0].fs
+    fit = identify_passive(t, signals[0].values[:n], signals[1].values[:n],
+                           None if tension is None else signals[2].values[:n],
+                           L1=to_si(_num(l1), "length", "--L1"),
+                           L2=to_si(_num(l2), "length", "--L2"))
+    data = fit.as_dict()
+    units = {"EA": "N", "mass": "kg", "damping": "N s/m", "spring": "N/m"}
+    lines = []
+    for key, value in fit.values.items():
+        lo, hi = fit.ci95[key]
+        label = "k + K" if key == "spring" and tension is None else key
+        lines.append(f"{label:8s} {value:.5g} {units[key]}  (95 % CI {lo:.5g} .. {hi:.5g})")
+    _emit(data, as_json, lines)
 
 
 def _num(text: str) -> Any:
