@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import dataclasses
+import math
+import warnings
 
 import control
 import numpy as np
@@ -11,16 +13,20 @@ import sympy as sp
 from hypothesis import given
 from hypothesis import strategies as st
 
+from webtension._jit import njit
+from webtension.control.base import TIME, ControllerKernel
 from webtension.errors import ParameterError
 from webtension.model.paper_active import active_matrices, active_state_space
 from webtension.model.params import DancerSection, Roller, Web
-from webtension.sim import load_line
+from webtension.sim import SimOptions, load_line, simulate
 from webtension.sim.linearize import (
     compare_with_paper,
     dancer_subsystem,
     linearize,
     linearize_line,
+    signal_label,
 )
+from webtension.sim.lti import LoopOptions, simulate_loop
 
 # Columns of the paper's (A | B) that multiply a web speed or the dancer velocity: the terms the
 # exact mass balance scales by (1 + e_r). Rows: dT1/dt (1) and dT2/dt (3).
@@ -189,3 +195,30 @@ def test_first_principles_zeros_stay_left_with_friction(l1: float, ratio: float,
 def test_bad_dancer_name(osu) -> None:
     with pytest.raises(ParameterError, match="dancer"):
         dancer_subsystem(osu, "idlerA")
+
+
+@njit
+def _sine_velocity_step(state: np.ndarray, params: np.ndarray, signals: np.ndarray) -> float:
+    state[0] = 0.0
+    return params[0] * math.sin(params[1] * signals[TIME])
+
+
+def test_linearized_line_reproduces_the_nonlinear_simulator(osu) -> None:
+    """A small dancer motion: H2's nonlinear engine vs the LTI loop on the linearization."""
+    elements = tuple(dataclasses.replace(e, runout=None) for e in osu.elements)
+    line = dataclasses.replace(osu, elements=elements)  # no runout: x0 is an equilibrium
+    plant = line.compile()
+    kernel = ControllerKernel(step=_sine_velocity_step, params=np.array([2e-3, 2 * np.pi * 3.0]),
+                              initial_state=np.zeros(1), sample_period=1e-3)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        nonlinear = simulate(line, kernel, duration=2.0, options=SimOptions(seed=1))
+    t2 = nonlinear.to_pandas()["span6.tension_N"].to_numpy()
+    lin = linearize_line(line, outputs=["span6.tension_N"])
+    result = simulate_loop(lin, kernel, duration=2.0, options=LoopOptions(
+        control_input=signal_label("active.velocity_cmd_m_s")))
+    t2_lin = plant.rhs(0.0, plant.x0, plant.u0)[1][plant.aux_index("span6.tension_N")] \
+        + result.measurement
+    assert t2.shape == t2_lin.shape
+    assert np.ptp(t2) > 0.1
+    assert np.max(np.abs(t2 - t2_lin)) < 1e-3 * np.ptp(t2)
