@@ -118,15 +118,68 @@ def l2l1_map(ratios: np.ndarray, *, freq_hz: float = 0.74) -> tuple[pd.DataFrame
     return pd.DataFrame(rows), how
 
 
+def simulator_l2l1(ctx: RunContext, ratios: np.ndarray, kp: float) -> pd.DataFrame:
+    """The same map in the nonlinear simulator: the osu line's active dancer, L2 varied.
+
+    The active dancer's downstream span (``span6``, L2) is set to ratio × its upstream span
+    (``span5``, L1 = 1.2 m); the PI calibrated at 56 fpm runs unchanged; the reduction is read
+    at load cell B (span 2 of the paper's subsystem) against the locked run.
+
+    Parameters
+    ----------
+    ctx : RunContext
+        Run settings.
+    ratios : ndarray
+        Values of L2/L1.
+    kp : float
+        PI gain (Ki = 10 1/s · Kp).
+
+    Returns
+    -------
+    pandas.DataFrame
+        Rows with ``model = "simulator"``.
+    """
+    from webtension.experiments import simtools
+    from webtension.experiments.calibration import ACTIVE_KI_OVER_KP, osu_endless_runs
+
+    pi_cls = require("webtension.control.pi", "PaperPI", owner="H4 (issue 4)")
+    duration, start = osu_endless_runs(ctx)
+    base = simtools.load("osu").with_settings(speed=ENDLESS_RUNS[0].speed)
+    l1 = next(sp.length for sp in base.spans if sp.name == "span5")
+    f0 = ENDLESS_RUNS[0].speed / simtools.disturbance_circumference(base)
+    rows = []
+    for ratio in ratios:
+        ctx.say(f"simulator, L2/L1 = {ratio:g}")
+        line = simtools.with_span_length(base, "span6", float(ratio) * l1)
+        seed = ctx.stream_seed("l2l1")
+        locked = simtools.run_line(line.with_locked(), duration=duration, seed=seed)
+        controller = pi_cls(kp=kp, ki=ACTIVE_KI_OVER_KP * kp, sample_period=1e-3)
+        run = simtools.run_line(line.with_locked("passive"), controller, duration=duration,
+                                seed=seed)
+        _, x0, fs = locked.signal("lcB.filtered_N", start=start)
+        _, x, _ = run.signal("lcB.filtered_N", start=start)
+        reduction = 100.0 * (1.0 - simtools.amplitude(x, fs, f0) / simtools.amplitude(x0, fs, f0))
+        rows.append({"L2_over_L1": float(ratio), "model": "simulator", "rhp_zero_hz": math.nan,
+                     "stable": bool(run.ok), "reduction_percent": float(reduction),
+                     "peak_sensitivity": math.nan})
+    return pd.DataFrame(rows)
+
+
 def _loss_past_2(frame: pd.DataFrame, model: str) -> float:
     sub = frame[frame["model"] == model]
     below = sub[sub["L2_over_L1"] < 2.0]
     above = sub[sub["L2_over_L1"] > 2.0]
     if below.empty or above.empty:
         return math.nan
-    works_below = below["stable"].mean()
-    works_above = above["stable"].mean()
-    return float(max(0.0, works_below - works_above))
+    def attenuation(part: pd.DataFrame) -> float:
+        return float(np.mean(np.where(part["stable"], np.maximum(part["reduction_percent"], 0.0),
+                                      0.0)))
+
+    ref = attenuation(below)
+    if ref <= 0.0:
+        # Nothing works below 2 either: whatever is lost is not lost at 2.
+        return 0.0
+    return float(np.clip(1.0 - attenuation(above) / ref, 0.0, 1.0))
 
 
 def _passive_figure(curves: pd.DataFrame, resonance: float) -> FigureOutput:
@@ -161,19 +214,27 @@ def _passive_figure(curves: pd.DataFrame, resonance: float) -> FigureOutput:
 
 def _l2l1_figure(frame: pd.DataFrame, how: str) -> FigureOutput:
     fig, (ax1, ax2) = new_figure(2, 1, height=5.2, sharex=True)
-    for model, color in (("paper", "C0"), ("first-principles", "C2")):
+    labels = {"paper": "paper's linear model (9)", "first-principles":
+              "first-principles linear model", "simulator": "nonlinear simulator (cell B)"}
+    for model, color in (("paper", "C0"), ("first-principles", "C2"), ("simulator", "C1")):
         sub = frame[frame["model"] == model]
-        shown = np.where(sub["stable"], sub["reduction_percent"], 0.0)
-        ax1.plot(sub["L2_over_L1"], shown, "o-", color=color, label=f"{model} model")
+        if sub.empty:
+            continue
+        shown = np.where(sub["stable"], np.maximum(sub["reduction_percent"], 0.0), 0.0)
+        scale = float(np.max(shown)) if np.max(shown) > 0 else 1.0
+        note = f"max {scale:.3g} %" if np.max(shown) > 0 else "no working loop"
+        ax1.plot(sub["L2_over_L1"], shown / scale, "o-", color=color,
+                 label=f"{labels[model]} ({note})")
         bad = sub[~sub["stable"]]
         ax1.plot(bad["L2_over_L1"], np.zeros(len(bad)), "x", color=color, ms=9)
-        zeros = sub["rhp_zero_hz"].to_numpy()
-        ax2.plot(sub["L2_over_L1"], np.where(np.isfinite(zeros), zeros, np.nan), "s-",
-                 color=color, label=f"{model} model")
+        if model != "simulator":
+            zeros = sub["rhp_zero_hz"].to_numpy()
+            ax2.plot(sub["L2_over_L1"], np.where(np.isfinite(zeros), zeros, np.nan), "s-",
+                     color=color, label=labels[model])
     for ax in (ax1, ax2):
         ax.axvline(2.0, color="C3", lw=1.0, ls="--")
         ax.grid(True, alpha=0.3)
-    ax1.set_ylabel("reduction at 0.74 Hz (%)\n(x: closed loop unstable)")
+    ax1.set_ylabel("reduction at 0.74 Hz,\nrelative to its max (x: unstable)")
     ax1.set_title("Active dancer vs L2/L1 (fixed PI tuned at the platform's geometry)")
     ax1.legend(fontsize=8)
     ax2.set_ylabel("RHP zero of U→T2 (Hz)")
@@ -182,8 +243,14 @@ def _l2l1_figure(frame: pd.DataFrame, how: str) -> FigureOutput:
     return FigureOutput(
         "l2l1_map", "The L2/L1 map: attenuation and right-half-plane zero against L2/L1",
         f"Both models of U → T2, the paper's (with the X terms) and the first-principles one "
-        f"(without them). {how}. A cross marks an unstable closed loop (no attenuation). The "
-        "dashed line is the paper's limit L2 = 2 L1.", figure_png(fig), frame)
+        f"(without them), and the nonlinear simulator's active dancer on the osu line (L2 = "
+        f"span6 varied, the calibrated PI unchanged, reduction at load cell B). {how}. Each "
+        "curve is scaled by its own maximum (in the legend; the linear models' T0/T3 "
+        "boundaries make their absolute reductions tiny); a cross marks a closed loop that "
+        "does not work (unstable, or slack web/end stop in the simulator). The dashed line is "
+        "the paper's limit L2 = 2 L1. For the first-principles linear model the PI's "
+        "integrator is cancelled by the zero of U → T2 at s = 0, so its loop is only "
+        "marginally stable at every L2/L1.", figure_png(fig), frame)
 
 
 def run(ctx: RunContext, done: dict[str, ExperimentResult]) -> ExperimentResult:
@@ -243,8 +310,19 @@ def run(ctx: RunContext, done: dict[str, ExperimentResult]) -> ExperimentResult:
     except WebtensionError as exc:
         result.missing.append(f"L2/L1 map: {exc}")
         return result
+    calibration = done.get("calibration")
+    kp = calibration.metrics.get("sim_active_kp") if calibration is not None else None
+    if kp is not None:
+        try:
+            frame = pd.concat([frame, simulator_l2l1(ctx, ratios, kp)], ignore_index=True)
+        except WebtensionError as exc:
+            result.missing.append(f"L2/L1 map in the simulator: {exc}")
+    else:
+        result.missing.append("L2/L1 map in the simulator: no calibrated PI gain")
     result.metrics["paper_loss_past_2"] = _loss_past_2(frame, "paper")
     result.metrics["first_principles_loss_past_2"] = _loss_past_2(frame, "first-principles")
+    if (frame["model"] == "simulator").any():
+        result.metrics["simulator_loss_past_2"] = _loss_past_2(frame, "simulator")
     result.figures.append(_l2l1_figure(frame, how))
     stable = frame.pivot(index="L2_over_L1", columns="model", values="stable")
     result.tables["L2/L1 map: closed loop stable with the fixed PI"] = stable.reset_index()

@@ -195,8 +195,14 @@ class Run:
         return time[keep], values[keep], fs
 
 
+#: Recording stride of every run, plant steps (1 ms steps: 250 Hz records, Nyquist 125 Hz,
+#: far above the 15.5 Hz highest disturbance and the 50 Hz load cells).
+RECORD_EVERY = 4
+
+
 def run_line(line: Any, controller: Any = None, *, duration: float, seed: int = 0,
-             switch_on: float = 0.0, dt: float | None = None) -> Run:
+             switch_on: float = 0.0, dt: float | None = None,
+             record_every: int = RECORD_EVERY) -> Run:
     """Simulate ``line``; divergence, slack and end stops are recorded instead of raised.
 
     Parameters
@@ -213,6 +219,8 @@ def run_line(line: Any, controller: Any = None, *, duration: float, seed: int = 
         Time the controller is switched on, s.
     dt : float, optional
         Plant step (default the line's).
+    record_every : int
+        Record one sample every this many plant steps.
 
     Returns
     -------
@@ -220,7 +228,8 @@ def run_line(line: Any, controller: Any = None, *, duration: float, seed: int = 
     """
     simulate = require("webtension.sim", "simulate", owner=_H2)
     options_cls = require("webtension.sim", "SimOptions", owner=_H2)
-    options = options_cls(seed=seed, switch_on_time=switch_on, on_divergence="warn", dt=dt)
+    options = options_cls(seed=seed, switch_on_time=switch_on, on_divergence="warn", dt=dt,
+                          record_every=record_every)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         result = simulate(line, controller, duration=duration, options=options)
