@@ -318,3 +318,24 @@ def test_batch_rejects_mixed_laws_and_shapes() -> None:
         simulate_batch([plant, PLANT2], pi, duration=1.0)
     with pytest.raises(ParameterError, match="record_every"):
         BatchOptions(record_every=-1)
+
+
+@given(seed=st.integers(0, 2**31 - 1), n=st.integers(1, 5), substeps=st.integers(1, 3))
+def test_exact_zoh_random_stable_plants_match_dlsim(seed: int, n: int, substeps: int) -> None:
+    rng = np.random.default_rng(seed)
+    q, _ = np.linalg.qr(rng.normal(size=(n, n)))
+    a = q @ np.diag(-rng.uniform(0.1, 50.0, n)) @ q.T + 0.3 * rng.normal(size=(n, n))
+    a -= max(0.0, float(np.max(np.linalg.eigvals(a).real)) + 0.1) * np.eye(n)
+    b = rng.normal(size=(n, 2))
+    c = rng.normal(size=(1, n))
+    d = np.array([[rng.normal(), 0.0]])
+    ts = 0.02
+    h = ts / substeps
+    idle = PaperPI(kp=0.0, ki=0.0, sample_period=ts)
+    dist = _sine(1.0, 0.9, 0, 2)
+    result = simulate_loop((a, b, c, d), idle, duration=2.0, options=LoopOptions(
+        control_input=1, substeps=substeps, disturbance=dist))
+    u = dist(np.arange(result.time.size * substeps) * h)
+    _, y, _ = scipy.signal.dlsim(scipy.signal.cont2discrete((a, b, c, d), h, method="zoh"), u)
+    scale = max(1.0, float(np.max(np.abs(y))))
+    np.testing.assert_allclose(result.outputs[:, 0], y[::substeps, 0], rtol=0, atol=1e-9 * scale)
