@@ -333,6 +333,26 @@ def test_saved_toml_loads_as_a_line(server: DesignerServer, dancer: str, tmp_pat
         assert dancer_element.dancer.actuator is None
 
 
+def test_saved_toml_runs_with_webtension_simulate(server: DesignerServer, tmp_path: Path,
+                                                  capsys: pytest.CaptureFixture[str]) -> None:
+    """The command written at the top of the file runs the line (exit code 0)."""
+    from webtension.cli import main as cli_main
+
+    if "webtension.cli.simulate" not in cli_main.COMMAND_MODULES:
+        pytest.skip("webtension simulate is not there yet")
+    status, text = _post(server, "api/toml", {**compute.DEFAULTS, "disturbance": "frequency",
+                                              "freq_hz": "2", "duration": "2"})
+    assert status == 200
+    command = next(line for line in text.splitlines() if line.startswith("# Run it: "))
+    args = command.removeprefix("# Run it: ").split()
+    assert args[:3] == ["webtension", "simulate", "design.toml"]
+    (tmp_path / "design.toml").write_text(text)
+    cli_main.main(["simulate", str(tmp_path / "design.toml"), *args[3:], "--no-progress",
+                   "--out", str(tmp_path / "run")])
+    out = capsys.readouterr().out
+    assert "L2" in out and (tmp_path / "run").is_dir()
+
+
 def test_toml_of_bad_input_is_an_error(server: DesignerServer) -> None:
     status, body = _post(server, "api/toml", {**compute.DEFAULTS, "L2": "-3"})
     assert status == 400 and body["error"]["field"] == "L2"

@@ -650,11 +650,13 @@ def design_to_toml(design: Design) -> str:
         f"# (A = {dist.amplitude:.6g} N, L = {feed_span:g} m, EA = {s.EA:.6g} N); "
         "check the simulated amplitude.",
     ]
+    command = f"webtension simulate design.toml --duration {loop.duration:g}"
     if design.kind == "active":
-        gains = (f"kp = {loop.kp:.6g}, ki = {loop.ki:.6g}" if loop.controller == "pi" else
-                 f"kp = {loop.kp:.6g}, kimc = {loop.kimc:.6g}, "
-                 f"frequency = {loop.imc_freq_hz:.6g} Hz")
-        lines.append(f"# Designer's controller: {loop.controller} ({gains}).")
+        gains = ({"kp": loop.kp, "ki": loop.ki} if loop.controller == "pi" else
+                 {"kp": loop.kp, "kimc": loop.kimc, "frequency": loop.imc_freq_hz})
+        command += f" --controller {loop.controller}" + "".join(
+            f" --param {key}={value:.6g}" for key, value in gains.items())
+    lines.append(f"# Run it: {command}")
     lines += [
         "",
         "[line]",
