@@ -1,0 +1,63 @@
+"""The controllers on the built-in lines' nonlinear simulator (webtension.sim.simulate)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from webtension.control.base import FLAG_UNSTABLE
+from webtension.control.harmonic_imc import HarmonicIMC
+from webtension.control.registry import make_controller
+from webtension.model.paper_active import active_transfer_functions
+from webtension.model.presets import osu_section
+from webtension.sim import load_line, simulate
+from webtension.sim.engine import SimOptions
+
+TS = 0.001
+SPEED = 0.284  # the osu line's speed, m/s
+CIRCUMFERENCE = 0.38
+F1 = SPEED / CIRCUMFERENCE  # 0.75 Hz
+
+
+def fundamental(result) -> float:  # type: ignore[no-untyped-def]
+    """Amplitude of the load-cell tension at the out-of-round roller's frequency, t > 12 s."""
+    t = result.time
+    y = result["control.measurement_N"]
+    late = t > 12.0
+    basis = np.column_stack([np.sin(2 * np.pi * F1 * t[late]), np.cos(2 * np.pi * F1 * t[late]),
+                             np.ones(late.sum())])
+    coef, *_ = np.linalg.lstsq(basis, y[late], rcond=None)
+    return float(np.hypot(coef[0], coef[1]))
+
+
+def controller(name: str):  # type: ignore[no-untyped-def]
+    if name == "harmonic-imc":
+        plant = active_transfer_functions(osu_section(speed=SPEED))["U_to_T2"]
+        return HarmonicIMC.from_plant(plant, kp=0.002, circumference=CIRCUMFERENCE,
+                                      harmonics=(1, 2), gains=(0.002, 0.002), sample_period=TS,
+                                      freq_range=(0.2, 3.0))
+    options = {
+        "pi": {"kp": 0.002, "ki": 0.02},
+        "pi-industrial": {"kp": 0.002, "ki": 0.02},
+        "imc": {"kp": 0.002, "kimc": 0.002, "frequency": F1},
+    }[name]
+    return make_controller(name, sample_period=TS, **options)
+
+
+@pytest.fixture(scope="module")
+def osu_open_loop() -> float:
+    return fundamental(simulate(load_line("osu"), None, duration=16.0))
+
+
+@pytest.mark.parametrize(("name", "at_most"), [("pi", 1.1), ("pi-industrial", 1.1),
+                                              ("imc", 0.01), ("harmonic-imc", 0.1)])
+def test_controllers_run_on_the_osu_line(name: str, at_most: float,
+                                         osu_open_loop: float) -> None:
+    """Switched on at 4 s: the internal-model controllers remove the 0.75 Hz tension
+    disturbance at load cell B; the PI (no internal model) leaves it (as in the paper)."""
+    result = simulate(load_line("osu"), controller(name), duration=16.0,
+                      options=SimOptions(switch_on_time=4.0))
+    assert result.diverged is None
+    assert not np.any(result["control.flags"].astype(int) & FLAG_UNSTABLE)
+    assert osu_open_loop > 0.01  # the runout really disturbs the tension
+    assert fundamental(result) < at_most * osu_open_loop
