@@ -18,6 +18,8 @@ from webtension.errors import WebtensionError
 #: Command modules, in the order their commands appear in ``webtension --help``.
 COMMAND_MODULES = [
     "webtension.cli.analyze",
+    "webtension.cli.simulate",
+    "webtension.cli.lines",
     "webtension.cli.fft",
     "webtension.cli.design",
     "webtension.cli.sweep",

@@ -10,7 +10,8 @@ a speed-driven roller (m/s).
 
 Divergence policy
 -----------------
-- *Fatal* (the run cannot continue meaningfully): a NaN/inf state, or a span tension above the
+- *Fatal* (the run cannot continue meaningfully): a NaN/inf state or controller command
+  (reported with the controlled actuator), or a span tension above the
   runaway limit (``[line] max_tension``, default 50 x the largest operating tension). With
   ``on_divergence="raise"`` (default) :class:`~webtension.errors.SimulationDivergedError` is
   raised with the time and the element; with ``"warn"`` a :class:`SimulationWarning` is
@@ -56,11 +57,9 @@ from webtension.sim import physics as ph
 from webtension.sim.line import CompiledLine, Line
 from webtension.sim.result import SimEvent, SimResult, SimulationWarning
 
-__all__ = ["SimOptions", "simulate", "check_step", "hold_step"]
+__all__ = ["SimOptions", "amplification", "check_step", "hold_step", "jacobian", "simulate"]
 
 METHODS = {"rk4": 0, "euler": 1}
-#: stability limit |lambda| dt of each method on the real/imaginary axis, with a margin
-STABILITY = {"rk4": 2.5, "euler": 1.0}
 
 # cfg_i indices
 CI_SENSOR_STATE = 0
@@ -84,6 +83,7 @@ N_CF = 6
 ST_OK = 0
 ST_NAN = 1
 ST_RUNAWAY = 2
+ST_BAD_COMMAND = 3
 
 
 @dataclass(frozen=True)
@@ -224,6 +224,11 @@ def run_kernel(x: FloatArray, u: FloatArray, step0: int, n_steps: int,
                 # web speed on the master roller at this sample
                 signals[LINE_SPEED] = x[ie[master, ph.IE_OMEGA]] * pe[master, ph.PE_R]
             command = ctrl_step(c_state, c_params, signals)
+            if not math.isfinite(command):
+                status[0] = ST_BAD_COMMAND
+                status[1] = step
+                status[2] = k_in
+                return k_rec
             if k_in >= 0:
                 u[k_in] = command
         # --- Runge-Kutta stages, one call site (the kernel is inlined once)
@@ -335,8 +340,34 @@ def jacobian(plant: CompiledLine, x: FloatArray | None = None, u: FloatArray | N
     return jac
 
 
+def amplification(z: complex | np.ndarray, method: str = "rk4") -> np.ndarray:
+    """Stability function |R(z)| of the method for ``z = lambda dt``.
+
+    Parameters
+    ----------
+    z : complex or ndarray
+        Eigenvalue times step.
+    method : str
+        ``"rk4"`` or ``"euler"``.
+
+    Examples
+    --------
+    >>> float(amplification(-1.0, "euler"))
+    0.0
+    >>> bool(amplification(2.0j, "rk4") < 1.0)
+    True
+    """
+    z = np.asarray(z, dtype=complex)
+    if method == "euler":
+        return np.abs(1.0 + z)
+    return np.abs(1.0 + z + z ** 2 / 2.0 + z ** 3 / 6.0 + z ** 4 / 24.0)
+
+
 def check_step(plant: CompiledLine, dt: float, method: str = "rk4") -> float:
-    """Check that ``dt`` is inside the method's stability region at the operating point.
+    """Check that every mode of the line at its operating point is stable with step ``dt``.
+
+    A mode ``lambda`` is accepted when the method's amplification ``|R(lambda dt)|`` does not
+    exceed the exact one ``|exp(lambda dt)|`` (or 1) by more than 1e-6.
 
     Parameters
     ----------
@@ -350,17 +381,32 @@ def check_step(plant: CompiledLine, dt: float, method: str = "rk4") -> float:
     Returns
     -------
     float
-        The largest stable step estimate, s.
+        The largest step that passes (bisection), s.
     """
     eig = np.linalg.eigvals(jacobian(plant))
-    fastest = float(np.max(np.abs(eig))) if eig.size else 0.0
-    limit = STABILITY[method] / fastest if fastest > 0 else math.inf
-    if dt > limit:
-        i = int(np.argmax(np.abs(eig)))
-        raise ParameterError("dt", dt, f"<= {limit:.3g} s: the line's fastest mode "
-                             f"({abs(eig[i]) / (2 * math.pi):.4g} Hz) is outside the {method} "
-                             f"stability region at this step")
-    return limit
+
+    def ok(step: float) -> bool:
+        z = eig * step
+        bound = np.maximum(1.0, np.abs(np.exp(z))) + 1e-6
+        return bool(np.all(amplification(z, method) <= bound))
+
+    lo, hi = 0.0, 1.0
+    if ok(hi):
+        lo = hi
+    else:
+        for _ in range(60):
+            mid = 0.5 * (lo + hi)
+            if ok(mid):
+                lo = mid
+            else:
+                hi = mid
+    if not ok(dt):
+        z = eig * dt
+        worst = int(np.argmax(amplification(z, method) - np.maximum(1.0, np.abs(np.exp(z)))))
+        raise ParameterError("dt", dt, f"<= {lo:.3g} s: the line's mode at "
+                             f"{abs(eig[worst]) / (2 * math.pi):.4g} Hz is unstable with "
+                             f"{method} at this step")
+    return lo
 
 
 def simulate(line: Line, controller: Any = None, *, duration: float,
@@ -404,8 +450,8 @@ def simulate(line: Line, controller: Any = None, *, duration: float,
                              "used with a line that has a [control] table")
     sample_period = kernel.sample_period if controller is not None else (
         spec.sample_period if spec is not None else dt)
-    ctrl_every = int(round(sample_period / dt))
-    if ctrl_every < 1 or abs(ctrl_every * dt - sample_period) > 1e-9 * sample_period:
+    ctrl_every = max(1, int(round(sample_period / dt)))
+    if controller is not None and abs(ctrl_every * dt - sample_period) > 1e-9 * sample_period:
         raise ParameterError("sample_period", sample_period,
                              f"a whole multiple of the plant step dt = {dt:g} s")
     cfg_i[CI_CTRL_EVERY] = ctrl_every
@@ -476,6 +522,10 @@ def simulate(line: Line, controller: Any = None, *, duration: float,
         if status[0] == ST_NAN:
             who = plant.state_owner[int(status[2])]
             msg = f"state {plant.state_names[int(status[2])]} is not finite"
+            diverged = SimEvent(t_fail, who, "nan", msg)
+        elif status[0] == ST_BAD_COMMAND:
+            who = spec.actuator if spec is not None else "controller"
+            msg = "the controller's command is not finite (NaN or inf)"
             diverged = SimEvent(t_fail, who, "nan", msg)
         else:
             who = plant.span_names[int(status[2])]

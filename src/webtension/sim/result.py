@@ -187,6 +187,9 @@ class SimResult:
                 frame.to_csv(tmp, float_format="%.10g")
             else:
                 frame.to_parquet(tmp)
+            umask = os.umask(0)
+            os.umask(umask)
+            os.chmod(tmp, 0o666 & ~umask)
             os.replace(tmp, target)
         finally:
             if os.path.exists(tmp):

@@ -22,6 +22,7 @@ demo.toml:6 [line] tension: tension = '-5 N' is not allowed: must be > 0 (force)
 
 from __future__ import annotations
 
+import difflib
 import math
 import re
 import tomllib
@@ -191,6 +192,11 @@ class Table:
         if key in self.data:
             return self.data[key]
         if default is _REQUIRED:
+            unused = [k for k in self.data if k not in self.used]
+            close = difflib.get_close_matches(key, unused, n=1)
+            if close:  # a typo of a required key: name the line of the typo
+                raise self.error(close[0], self.data[close[0]],
+                                 f"a known key of [{self.label}] (did you mean '{key}'?)")
             raise ParameterError(key, None, "given (this key is required)", self.where())
         return default
 
@@ -393,6 +399,7 @@ def parse_line(text: str, *, filename: str = "<line>", path: str = "") -> Any:
         name = item.get("name", f"#{i + 1}") if isinstance(item, dict) else f"#{i + 1}"
         t = Table(item, ("element", i), f"element '{name}'", filename, smap)
         elements.append(_parse_element(t, web))
+    _check_topology(settings, elements, smap, filename)
     spans_raw = root.raw("span", [])
     if not isinstance(spans_raw, list):
         raise ParameterError("span", spans_raw, "[[span]] tables", filename)
@@ -532,8 +539,7 @@ def _parse_drive(t: Table, inertia: float) -> Drive:
             wn = 2.0 * math.pi * t.quantity("bandwidth", "frequency", minimum=0.0, strict=True)
             kp, ki = 2.0 * inertia * wn, inertia * wn * wn
         elif not t.has("kp"):
-            raise ParameterError("bandwidth", None, "given (or kp and ki) for a speed loop",
-                                 t.where())
+            t.raw("bandwidth")  # required when kp/ki are not given (names a typo's line)
     tension = t.optional_quantity("tension", "force", minimum=0.0, strict=True)
     load_cell = t.raw("load_cell", None)
     if mode == "tension":
@@ -624,7 +630,8 @@ def _parse_dancer(t: Table, act_t: Table | None) -> Dancer:
             raise t.error("pressure", t.data["pressure"], "absent when load is given")
         bore = t.quantity("bore", "length", minimum=0.0, strict=True)
         cylinders = t.quantity("cylinders", "dimensionless", 1.0, minimum=1.0)
-        load = t.quantity("pressure", "pressure") * math.pi * bore * bore / 4.0 * cylinders
+        load = (t.quantity("pressure", "pressure", minimum=0.0, strict=True)
+                * math.pi * bore * bore / 4.0 * cylinders)
     else:
         for k in ("bore", "cylinders"):
             t.raw(k, None)
@@ -737,6 +744,22 @@ def _parse_control(t: Table, elements: list[Element], cells: list[LoadCell]) -> 
     return spec
 
 
+def _check_topology(settings: LineSettings, elements: list[Element], smap: SourceMap,
+                    filename: str) -> None:
+    number = smap.line(("line",), "topology")
+    where = f"{filename}:{number} [line] topology" if number else f"{filename} [line]"
+    kinds = [e.kind for e in elements]
+    if settings.topology == "open":
+        if kinds[0] != "unwind" or kinds[-1] != "rewind":
+            raise ParameterError("topology", "open", "a path that starts with an unwind and "
+                                 "ends with a rewind", where)
+        if kinds.count("unwind") != 1 or kinds.count("rewind") != 1:
+            raise ParameterError("topology", "open", "one unwind and one rewind", where)
+    elif "unwind" in kinds or "rewind" in kinds:
+        raise ParameterError("topology", "endless", "no unwind or rewind in an endless line",
+                             where)
+
+
 def _check_line(root: Table, settings: LineSettings, elements: list[Element],
                 spans: list[Span], cells: list[LoadCell], smap: SourceMap,
                 filename: str) -> None:
@@ -754,17 +777,6 @@ def _check_line(root: Table, settings: LineSettings, elements: list[Element],
                 raise ParameterError("name", name, f"unique (already used by a {seen[name]})",
                                      where((kind, i), f"{kind} '{name}'", "name"))
             seen[name] = kind
-    kinds = [e.kind for e in elements]
-    if settings.topology == "open":
-        if kinds[0] != "unwind" or kinds[-1] != "rewind":
-            raise ParameterError("topology", "open", "a path that starts with an unwind and "
-                                 "ends with a rewind", where(("line",), "line", "topology"))
-        if kinds.count("unwind") != 1 or kinds.count("rewind") != 1:
-            raise ParameterError("type", "unwind/rewind", "one unwind and one rewind",
-                                 where(("line",), "line", "topology"))
-    elif "unwind" in kinds or "rewind" in kinds:
-        raise ParameterError("topology", "endless", "no unwind or rewind in an endless line",
-                             where(("line",), "line", "topology"))
     masters = [i for i, e in enumerate(elements) if e.drive is not None and e.drive.master]
     if len(masters) != 1:
         raise ParameterError("master", len(masters), "exactly one drive with master = true "
