@@ -207,7 +207,15 @@ def _page(summary: dict[str, Any], results: list[ExperimentResult],
             summary["conclusions"], columns=["conclusion", "holds", "evidence", "key"]
         )[["conclusion", "holds", "evidence"]], flag_column="holds"),
     ]
-    sections = []
+    if summary["calibrations"]:
+        tables.append(Table("Calibrated parameters (fitted to one of the paper's numbers)",
+                            pd.DataFrame(summary["calibrations"]), caption=(
+                                "Each row is fitted to exactly one number of the paper; every "
+                                "other comparison is a prediction.")))
+    if summary["assumptions"]:
+        tables.append(Table("Assumptions of the experiments (not given in the paper)",
+                            pd.DataFrame(summary["assumptions"])))
+    sections = [_lines_section()]
     for result in results:
         sec_tables = [Table(name, frame) for name, frame in result.tables.items()]
         if result.assumptions:
@@ -225,6 +233,28 @@ def _page(summary: dict[str, Any], results: list[ExperimentResult],
                                 [f"Missing: {m}" for m in result.missing], sec_tables, figures))
     return ReportPage(title="webtension reproduce: Dwivedula, Zhu & Pagilla (2006)", intro=intro,
                       meta=meta, warnings=warnings, tables=tables, sections=sections)
+
+
+def _lines_section() -> Section:
+    """The built-in lines' own statement of what the paper gives and what is assumed."""
+    blocks = []
+    try:
+        from webtension.sim import load_line
+
+        for name in ("osu", "fife"):
+            source = load_line(name).source
+            header = [line for line in source.splitlines() if line.startswith("#")]
+            cut = next((i for i, line in enumerate(source.splitlines())
+                        if line.strip() and not line.startswith("#")), len(header))
+            blocks.append("\n".join(source.splitlines()[:cut]) or "\n".join(header))
+    except Exception as exc:  # noqa: BLE001 - the simulator may be missing in this checkout
+        return Section("The built-in lines and their assumptions",
+                       warnings=[f"Missing: the simulator's built-in lines ({exc})"])
+    return Section(
+        "The built-in lines and their assumptions",
+        "Every simulated experiment runs on a built-in line of the simulator "
+        "(webtension lines show osu / fife prints the full files). What the paper gives and "
+        "every assumption, as the line files state them:", preformatted=blocks)
 
 
 def reproduce(out_dir: str | Path = "webtension-report", *, seed: int = 0, quick: bool = False,

@@ -43,6 +43,7 @@ figcaption { font-size: .9em; color: #333; margin-top: .3em; }
 .warn { background: #fff4d6; border-left: 4px solid #e0a800; padding: .5em .8em; margin: .6em 0; }
 .meta td:first-child { font-weight: 600; }
 code { background: #f4f4f4; padding: 0 .2em; }
+pre { background: #f6f6f6; padding: .6em; font-size: .8em; overflow-x: auto; }
 """
 
 
@@ -106,6 +107,8 @@ class Section:
         Tables, before the figures.
     figures : list of Figure
         Figures.
+    preformatted : list of str
+        Blocks shown verbatim (file excerpts), after the text.
     """
 
     title: str
@@ -113,6 +116,7 @@ class Section:
     warnings: list[str] = field(default_factory=list)
     tables: list[Table] = field(default_factory=list)
     figures: list[Figure] = field(default_factory=list)
+    preformatted: list[str] = field(default_factory=list)
 
 
 @dataclass
@@ -234,6 +238,7 @@ def build_html(page: ReportPage) -> str:
     for i, section in enumerate(page.sections):
         out.append(f"<h2 id='s{i}'>{_e(section.title)}</h2>\n")
         out.append(_paragraphs(section.text))
+        out.extend(f"<pre>{_e(block)}</pre>\n" for block in section.preformatted)
         out.append(_warnings(section.warnings))
         out.extend(_table(t) for t in section.tables)
         out.extend(_figure(f) for f in section.figures)

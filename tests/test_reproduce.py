@@ -1,0 +1,245 @@
+"""``webtension reproduce``: the summary contract, the files, determinism, the conclusions logic."""
+
+from __future__ import annotations
+
+import html as html_lib
+import json
+import math
+import re
+import sys
+import time
+import types
+from pathlib import Path
+
+import pytest
+
+from webtension.cli.main import main
+from webtension.errors import ParameterError
+from webtension.experiments import conclusions, reproduce
+from webtension.experiments.calibration import fit_monotone
+from webtension.experiments.context import MissingPiece, RunContext
+from webtension.experiments.definitions import (
+    CONCLUSIONS,
+    PAPER_NUMBERS,
+    agrees,
+    paper_number,
+)
+from webtension.experiments.results import ExperimentResult
+
+CONTRACT_COMPARISON = {"experiment", "quantity", "paper", "simulated", "unit"}
+CONTRACT_CONCLUSION = {"conclusion", "holds", "evidence"}
+
+
+@pytest.fixture(scope="module")
+def quick_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict, str]:
+    out = tmp_path_factory.mktemp("report")
+    from typer.testing import CliRunner
+
+    from webtension.cli.main import app
+
+    result = CliRunner().invoke(app, ["reproduce", "--quick", "--seed", "3", "--json", "--out",
+                                      str(out)])
+    assert result.exit_code == 0, result.output
+    return out, json.loads(result.stdout), result.output
+
+
+# ----------------------------------------------------------------------------- paper numbers
+
+def test_every_number_the_paper_reports_is_in_the_definitions() -> None:
+    values = {(n.experiment, n.quantity): n for n in PAPER_NUMBERS}
+    assert values[("endless-56fpm", "passive reduction")].value == 28.0
+    assert values[("endless-56fpm", "active reduction")].value == 75.0
+    assert values[("endless-56fpm", "fundamental frequency")].value == 0.74
+    assert values[("endless-200fpm", "fundamental frequency")].value == 2.7
+    for run in ("fife-300fpm-15lbf", "fife-700fpm-15lbf"):
+        for controller in ("PI", "IMC", "STC"):
+            number = values[(run, f"{controller} reduction")]
+            assert (number.low, number.high) == (30.0, 60.0)
+            assert number.paper == "30-60"
+    assert all(n.source.startswith("Section 5") for n in PAPER_NUMBERS)
+    assert len(CONCLUSIONS) == 5
+
+
+def test_agreement_criteria() -> None:
+    passive = paper_number("endless-56fpm", "passive reduction")
+    assert agrees(passive, 37.9) and not agrees(passive, 38.1) and agrees(passive, 18.0)
+    assert agrees(passive, None) is None and agrees(passive, math.nan) is None
+    not_much = paper_number("endless-200fpm", "passive reduction")
+    assert agrees(not_much, 9.0) and not agrees(not_much, 11.0)
+    much_less = paper_number("endless-200fpm", "active reduction")
+    assert agrees(much_less, 40.0, reference=75.0) and not agrees(much_less, 60.0, reference=75.0)
+    assert agrees(much_less, 40.0) is None  # needs the 56 fpm result
+    fife = paper_number("fife-300fpm-15lbf", "PI reduction")
+    assert agrees(fife, 20.0) and agrees(fife, 70.0) and not agrees(fife, 75.0)
+    with pytest.raises(ParameterError):
+        paper_number("endless-56fpm", "no such quantity")
+
+
+# ----------------------------------------------------------------------------- conclusions
+
+def _results(**metrics: dict[str, float]) -> list[ExperimentResult]:
+    return [ExperimentResult(key, key, metrics=values) for key, values in metrics.items()]
+
+
+def test_conclusions_hold_only_on_supporting_numbers() -> None:
+    good = _results(
+        endless={"passive_56": 28.0, "passive_200": 2.0, "active_56": 75.0, "active_200": 30.0},
+        frequency_maps={"r_min_above_resonance": 0.98, "paper_loss_past_2": 1.0,
+                        "first_principles_loss_past_2": 0.0, "simulator_loss_past_2": 0.9},
+        fig15={"min_best_reduction": 20.0}, fife={"best_advanced_minus_pi": 12.0},
+        beyond={"bandwidth_low_reduction": 10.0, "bandwidth_high_reduction": 50.0,
+                "bandwidth_monotone": 1.0, "loadcell_bandwidth_effect": 9.0})
+    verdicts = conclusions.evaluate_conclusions(good)
+    assert [v.key for v in verdicts] == [c.key for c in CONCLUSIONS]
+    assert all(v.holds for v in verdicts), [v.evidence for v in verdicts]
+    bad = _results(
+        endless={"passive_56": 28.0, "passive_200": 25.0, "active_56": 75.0, "active_200": 30.0},
+        frequency_maps={"r_min_above_resonance": 0.98, "paper_loss_past_2": 1.0,
+                        "first_principles_loss_past_2": 0.0, "simulator_loss_past_2": 0.1},
+        fig15={"min_best_reduction": -5.0}, fife={"best_advanced_minus_pi": 12.0},
+        beyond={"bandwidth_low_reduction": 10.0, "bandwidth_high_reduction": 12.0,
+                "bandwidth_monotone": 1.0, "loadcell_bandwidth_effect": 1.0})
+    assert not any(v.holds for v in conclusions.evaluate_conclusions(bad))
+    # The span verdict follows the simulator and says where the models disagree.
+    span = conclusions.evaluate_conclusions(bad)[2]
+    assert "disagrees with the paper's model" in span.evidence
+
+
+def test_missing_numbers_mean_not_holding() -> None:
+    verdicts = conclusions.evaluate_conclusions([])
+    assert len(verdicts) == 5 and not any(v.holds for v in verdicts)
+    assert all("could not be computed" in v.evidence for v in verdicts)
+    # Non-finite metrics are dropped, never compared.
+    nan = _results(endless={"passive_56": math.nan})
+    assert "endless.passive_56" not in conclusions.gather_metrics(nan)
+
+
+# ----------------------------------------------------------------------------- orchestration
+
+def test_a_missing_or_failing_experiment_is_reported_not_raised(monkeypatch: pytest.MonkeyPatch
+                                                                ) -> None:
+    missing = types.ModuleType("webtension_fake_missing")
+
+    def run_missing(ctx: RunContext, done: dict) -> ExperimentResult:
+        raise MissingPiece("webtension.sim.simulate", "H2", "not landed")
+
+    missing.run = run_missing  # type: ignore[attr-defined]
+    failing = types.ModuleType("webtension_fake_failing")
+
+    def run_failing(ctx: RunContext, done: dict) -> ExperimentResult:
+        raise RuntimeError("boom")
+
+    failing.run = run_failing  # type: ignore[attr-defined]
+    monkeypatch.setitem(sys.modules, "webtension_fake_missing", missing)
+    monkeypatch.setitem(sys.modules, "webtension_fake_failing", failing)
+    monkeypatch.setattr(reproduce, "EXPERIMENTS", (("webtension_fake_missing", "A"),
+                                                   ("webtension_fake_failing", "B")))
+    results = reproduce.run_experiments(RunContext())
+    assert "webtension.sim.simulate (H2) is not available" in results[0].missing[0]
+    assert "RuntimeError: boom" in results[1].missing[0]
+    summary = reproduce.build_summary(results, conclusions.evaluate_conclusions(results),
+                                      seed=0, quick=True)
+    assert len(summary["missing"]) == 2 and summary["comparisons"] == []
+
+
+def test_fit_monotone_solves_and_reports_an_unreachable_target() -> None:
+    value, got, calls = fit_monotone(lambda x: 10.0 * math.log10(x), 5.0, (1.0, 100.0))
+    assert value == pytest.approx(10**0.5, rel=1e-2) and got == pytest.approx(5.0, abs=0.05)
+    assert calls < 15
+    value, got, _ = fit_monotone(lambda x: 10.0 * math.log10(x), 50.0, (1.0, 100.0))
+    assert value == pytest.approx(100.0) and got == pytest.approx(20.0)
+
+
+def test_rng_streams_are_reproducible_and_independent() -> None:
+    a, b = RunContext(seed=1), RunContext(seed=1)
+    assert a.stream_seed("x") == b.stream_seed("x")
+    assert a.stream_seed("x") != a.stream_seed("y")
+    assert RunContext(seed=2).stream_seed("x") != a.stream_seed("x")
+
+
+# ----------------------------------------------------------------------------- CLI contract
+
+def test_bad_options_exit_2_with_one_line(tmp_path: Path, capsys: pytest.CaptureFixture[str]
+                                          ) -> None:
+    with pytest.raises(SystemExit) as exc:
+        main(["reproduce", "--seed", "-1", "--out", str(tmp_path)])
+    assert exc.value.code == 2
+    assert "--seed" in capsys.readouterr().err
+    a_file = tmp_path / "file"
+    a_file.write_text("x")
+    with pytest.raises(SystemExit) as exc:
+        main(["reproduce", "--out", str(a_file)])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--out" in err[0]
+
+
+def test_summary_contract_and_files(quick_run: tuple[Path, dict, str]) -> None:
+    out, summary, _ = quick_run
+    on_disk = json.loads((out / "summary.json").read_text())
+    assert on_disk == summary
+    assert summary["seed"] == 3 and summary["quick"] is True
+    assert summary["comparisons"], "no comparisons"
+    for row in summary["comparisons"]:
+        assert CONTRACT_COMPARISON <= set(row)
+        assert isinstance(row["experiment"], str) and isinstance(row["unit"], str)
+        assert row["simulated"] is None or isinstance(row["simulated"], float)
+    assert len(summary["conclusions"]) == 5
+    for row in summary["conclusions"]:
+        assert CONTRACT_CONCLUSION <= set(row)
+        assert isinstance(row["holds"], bool) and row["evidence"]
+    # Every number the paper reports has a row.
+    rows = {(r["experiment"], r["quantity"]) for r in summary["comparisons"]}
+    assert {(n.experiment, n.quantity) for n in PAPER_NUMBERS} <= rows
+    # Every figure: PNG and CSV; the HTML embeds every figure and names what is missing.
+    html = (out / "report.html").read_text()
+    for name in summary["figures"]:
+        assert (out / f"{name}.png").stat().st_size > 1000
+        assert (out / f"{name}.csv").stat().st_size > 0
+    assert html.count("data:image/png;base64,") == len(summary["figures"])
+    assert not re.search(r"(src|href)\s*=\s*['\"](?!data:|#)", html)
+    for item in summary["missing"]:
+        assert html_lib.escape(item.split(":")[0]) in html
+    for calibration in summary["calibrations"]:
+        assert calibration["target"] and html_lib.escape(calibration["parameter"]) in html
+
+
+def test_paper_figures_are_all_there_when_the_simulator_is(quick_run: tuple[Path, dict, str]
+                                                          ) -> None:
+    _, summary, _ = quick_run
+    if any("webtension.sim" in m for m in summary["missing"]):
+        pytest.skip("the simulator is not available in this checkout")
+    names = set(summary["figures"])
+    assert {"passive_r_omega", "l2l1_map", "fig11_endless_56fpm", "fig12_endless_200fpm",
+            "fig13_fife_300fpm", "fig14_fife_700fpm", "fig15_reduction"} <= names
+    by_key = {(r["experiment"], r["quantity"], r["model"]): r for r in summary["comparisons"]}
+    fitted = by_key[("endless-56fpm", "passive reduction", "simulator, cell A")]
+    assert fitted["simulated"] == pytest.approx(28.0, abs=3.0)  # calibrated to it
+    assert any(c["parameter"].startswith("simulator:") for c in summary["calibrations"])
+
+
+def test_printed_table_has_the_paper_beside_the_simulation(quick_run: tuple[Path, dict, str]
+                                                           ) -> None:
+    _, _, output = quick_run
+    assert "The paper's numbers beside the simulated ones" in output
+    assert "passive reduction" in output and "The paper's conclusions" in output
+
+
+def test_same_seed_same_csv(quick_run: tuple[Path, dict, str], tmp_path: Path) -> None:
+    first, summary, _ = quick_run
+    outcome = reproduce.reproduce(tmp_path, seed=3, quick=True)
+    csvs = sorted(p.name for p in first.glob("*.csv"))
+    assert csvs == sorted(p.name for p in tmp_path.glob("*.csv"))
+    for name in csvs:
+        assert (first / name).read_bytes() == (tmp_path / name).read_bytes(), name
+    assert outcome.summary["comparisons"] == summary["comparisons"]
+
+
+@pytest.mark.slow
+def test_full_default_run_within_budget(tmp_path: Path) -> None:
+    start = time.perf_counter()
+    outcome = reproduce.reproduce(tmp_path, seed=0)
+    elapsed = time.perf_counter() - start
+    assert (tmp_path / "report.html").exists() and (tmp_path / "summary.json").exists()
+    assert outcome.summary["quick"] is False
+    assert elapsed < 120.0, f"full run took {elapsed:.0f} s"
