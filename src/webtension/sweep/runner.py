@@ -7,6 +7,8 @@ chunk with the project's own engines and returns one array per metric:
   points with :func:`webtension.model.simplified_passive.attenuation_ratio_of`. Metrics:
   ``attenuation_ratio`` r at the disturbance frequency, ``reduction_percent`` = 100 (1 − r),
   ``resonance_hz``, ``equilibrium_tension_sum`` (eq. 21: t1 + t2 at rest, N).
+- ``model = "line"``: H2's nonlinear line simulator, one run per point (and a baseline run
+  with the dancers locked): see :mod:`webtension.sweep.line_model`.
 - ``model = "active"``: the paper's active dancer (eqs 1–6,
   :func:`webtension.model.paper_active.active_matrices`) behind a first-order actuator lag at
   the section's bandwidth (velocity command → dancer velocity), closed by a registered
@@ -296,6 +298,10 @@ def evaluate_chunk(spec: SweepSpec, indices: list[int] | FloatArray) -> dict[str
     points = [spec.point(int(i)) for i in indices]
     if spec.model == "passive":
         return _passive(spec, points)
+    if spec.model == "line":
+        from webtension.sweep.line_model import evaluate_line_points
+
+        return evaluate_line_points(spec, points)
     return _active(spec, points)
 
 
@@ -316,6 +322,10 @@ def chunk_indices(n_points: int, chunk_size: int) -> list[list[int]]:
 def _metrics(spec: SweepSpec) -> tuple[str, ...]:
     if spec.model == "passive":
         return PASSIVE_METRICS
+    if spec.model == "line":
+        from webtension.sweep.line_model import LINE_METRICS
+
+        return LINE_METRICS
     return ACTIVE_METRICS + (LINEAR_METRICS if spec.linear else ())
 
 

@@ -54,7 +54,7 @@ from webtension.units import to_si
 __all__ = ["MODELS", "PARAMETERS", "SweepSpec", "parse_spec", "load_spec"]
 
 #: Models a sweep can evaluate.
-MODELS = ("active", "passive")
+MODELS = ("active", "passive", "line")
 
 #: Parameters any sweep may set (dotted name -> dimension for unit strings). Controller
 #: parameters (``controller.<keyword>``) are passed to the controller's constructor.
@@ -77,7 +77,7 @@ PARAMETERS: dict[str, str] = {
 }
 
 _SWEEP_KEYS = {"model", "preset", "duration", "settle_time", "sample_period", "metric", "name",
-               "x_terms", "chunk_size", "compiled", "linear"}
+               "x_terms", "chunk_size", "compiled", "linear", "line", "measure", "baseline"}
 
 
 @dataclass(frozen=True)
@@ -112,6 +112,12 @@ class SweepSpec:
     linear : bool
         Active model: also analyse each point's sampled loop in the frequency domain
         (``loop_stable``, ``predicted_reduction_percent``; slower, about 0.1–0.3 s a point).
+    line : str
+        Line model: a built-in line name or a TOML path (default ``"osu"``).
+    measure : str
+        Line model: the result column analysed (default: the control sensor's load cell).
+    baseline : str
+        Line model: ``"locked"`` (reference run with the dancers locked) or ``"none"``.
     source : str
         Where the spec came from.
     """
@@ -130,6 +136,9 @@ class SweepSpec:
     chunk_size: int = 0
     compiled: bool = True
     linear: bool = False
+    line: str = "osu"
+    measure: str = ""
+    baseline: str = "locked"
     source: str = "<spec>"
 
     @property
@@ -170,11 +179,17 @@ class SweepSpec:
 def _check_name(name: str, source: str) -> str:
     if name in PARAMETERS or (name.startswith("controller.") and len(name) > 11):
         return name
+    if name.startswith("line.") and name.count(".") >= 2:
+        return name  # checked against the line itself (webtension.sweep.line_model)
     raise ParameterError("parameter", name, "one of " + ", ".join(PARAMETERS)
                          + " or controller.<option>", source)
 
 
 def _value(name: str, value: Any, source: str) -> Any:
+    if name.startswith("line."):
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise ParameterError(name, value, "a number in SI units", source)
+        return float(value)
     if name.startswith("controller."):
         if isinstance(value, str):
             return value
@@ -243,6 +258,11 @@ def parse_spec(data: dict[str, Any], *, source: str = "<spec>") -> SweepSpec:
         raise ParameterError("axes", None, "at least one axis in [axes]", source)
     axes = {_check_name(k, source): _axis(k, v, source) for k, v in axes_raw.items()}
     controller = dict(data.get("controller", {}))
+    baseline = sweep.get("baseline", "locked")
+    if baseline not in ("locked", "none"):
+        raise ParameterError("sweep.baseline", baseline, "'locked' or 'none'", source)
+    if model != "line" and any(k.startswith("line.") for k in [*base, *axes]):
+        raise ParameterError("sweep.model", model, "'line' for line.* parameters", source)
     if model == "active" and "name" not in controller:
         raise ParameterError("controller.name", None,
                              "a registered controller name (e.g. 'pi', 'imc')", source)
@@ -262,6 +282,8 @@ def parse_spec(data: dict[str, Any], *, source: str = "<spec>") -> SweepSpec:
                      name=str(sweep.get("name", "sweep")), x_terms=bool(sweep.get("x_terms", True)),
                      chunk_size=chunk, compiled=bool(sweep.get("compiled", True)),
                      linear=bool(sweep.get("linear", False)),
+                     line=str(sweep.get("line", "osu")), measure=str(sweep.get("measure", "")),
+                     baseline=str(baseline),
                      source=source, **timing)
 
 
