@@ -64,7 +64,7 @@ def with_dancer(line: Any, name: str, **changes: Any) -> Any:
         The line.
     name : str
         Element name of the dancer.
-    **changes
+    **changes : Any
         Fields of :class:`webtension.sim.Dancer`.
 
     Returns
@@ -84,7 +84,7 @@ def with_actuator(line: Any, name: str, **changes: Any) -> Any:
         The line.
     name : str
         Element name of the active dancer.
-    **changes
+    **changes : Any
         Fields of its actuator (``bandwidth=...``).
 
     Returns
@@ -105,7 +105,7 @@ def with_load_cell(line: Any, name: str, **changes: Any) -> Any:
         The line.
     name : str
         Load-cell name.
-    **changes
+    **changes : Any
         Fields of :class:`webtension.sim.LoadCell`.
 
     Returns

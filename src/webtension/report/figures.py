@@ -36,7 +36,7 @@ def new_figure(nrows: int = 1, ncols: int = 1, *, width: float = 7.5, height: fl
         Subplot grid.
     width, height : float
         Figure size in inches.
-    **subplot_kw
+    **subplot_kw : Any
         Passed to :meth:`matplotlib.figure.Figure.subplots` (``sharex=True``...).
 
     Returns
