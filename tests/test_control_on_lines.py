@@ -61,3 +61,28 @@ def test_controllers_run_on_the_osu_line(name: str, at_most: float,
     assert not np.any(result["control.flags"].astype(int) & FLAG_UNSTABLE)
     assert osu_open_loop > 0.01  # the runout really disturbs the tension
     assert fundamental(result) < at_most * osu_open_loop
+
+
+def test_self_tuner_with_internal_model_on_the_osu_line(osu_open_loop: float) -> None:
+    """Direct STR at 20 ms (the 1 ms sampling puts the 7 Hz actuator's sampling zero next to
+    −1, which the direct STR would cancel), model order 5 (plant + actuator), X = integral
+    action and a resonator at the roller frequency; b0 from the linear model."""
+    import control
+
+    from webtension.control.stc import disturbance_factor
+
+    ts = 0.02
+    plant = control.series(control.tf([2 * np.pi * 7], [1, 2 * np.pi * 7]),
+                           active_transfer_functions(osu_section(speed=SPEED))["U_to_T2"])
+    b0 = float(np.ravel(control.tfdata(control.sample_system(plant, ts, "zoh"))[0])[0])
+    am = np.poly([0.95])
+    stc = make_controller("stc", am=am, bm=[am.sum()], sample_period=ts, na=5, nb=4, b0=b0,
+                          forgetting=0.999, warmup=50, startup_limit=0.005,
+                          fixed_factor=disturbance_factor(frequencies_hz=[F1], sample_period=ts,
+                                                          integral=True))
+    result = simulate(load_line("osu"), stc, duration=16.0, options=SimOptions(switch_on_time=4.0))
+    assert result.diverged is None
+    late = result.time > 12.0
+    assert not np.any(result["control.flags"][late].astype(int) & FLAG_UNSTABLE)
+    assert fundamental(result) < 0.05 * osu_open_loop
+    assert abs(result["control.measurement_N"][late].mean() - 36.5) < 0.05
