@@ -245,3 +245,17 @@ def test_rate_limit_bounds_the_change_per_sample() -> None:
     steps = np.diff([0.0, *outputs])
     assert np.all(np.abs(steps) <= 2.0 * TS + 1e-15)
     assert ctrl.flags & FLAG_SATURATED
+
+
+@pytest.mark.parametrize("name", CONTROLLER_NAMES)
+def test_reset_replays_the_same_outputs_and_clears_the_latch(name: str) -> None:
+    ctrl = build(name, Safeguards(error_limit=50.0))
+    values = np.random.default_rng(3).normal(size=200)
+    first = [ctrl.step(v, 0.5, line_speed=1.016) for v in values]
+    if name != "pi":
+        ctrl.step(-100.0, 0.5, line_speed=1.016)
+        assert ctrl.flags & FLAG_UNSTABLE
+    ctrl.reset()
+    assert ctrl.flags == 0
+    again = [ctrl.step(v, 0.5, line_speed=1.016) for v in values]
+    assert again == first
