@@ -6,6 +6,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 
 from webtension.errors import ParameterError
 from webtension.io.logs import read_log, uniform_signal
@@ -145,3 +147,22 @@ def test_fs_and_time_column_are_exclusive(tmp_path: Path) -> None:
         uniform_signal(log, "x")
     with pytest.raises(ParameterError, match="exactly one"):
         uniform_signal(log, "x", fs=1.0, time_column="t")
+
+
+@given(values=st.lists(st.floats(-1e6, 1e6, allow_nan=False), min_size=2, max_size=40),
+       style=st.sampled_from([(",", "."), (";", "."), (";", ","), ("\t", ","), ("\t", ".")]),
+       header=st.sampled_from(["tension [N]", "tension (N)", "tension/N", "tension in N"]))
+def test_round_trip_of_random_files(values: list[float], style: tuple[str, str],
+                                    header: str) -> None:
+    import tempfile
+
+    sep, dec = style
+    rows = [f"{i * 0.5!r}{sep}{v!r}".replace(".", dec) if dec == "," else f"{i * 0.5!r}{sep}{v!r}"
+            for i, v in enumerate(values)]
+    with tempfile.TemporaryDirectory() as d:
+        path = Path(d) / "log.csv"
+        path.write_text(f"time [s]{sep}{header}\n" + "\n".join(rows) + "\n")
+        log = read_log(path)
+    assert log.names == ("time", "tension") and log.units["tension"] == "N"
+    assert log.column("tension").tolist() == values
+    assert log.delimiter == sep
