@@ -345,6 +345,17 @@ def run(ctx: RunContext, done: dict[str, ExperimentResult]) -> ExperimentResult:
                     row, agrees=False,
                     note=f"not a working loop: {run_.events} (the reduction is measured anyway)")
             result.comparisons.append(row)
+        for error in (0.95, 1.05):
+            ctx.say(f"{spec.speed_fpm:g} fpm, IMC with its model {100 * (error - 1):+.0f} %")
+            run_, reduction = run_controller(ctx, line, "imc", tuned["imc"].gain,
+                                             frequency_hz=error * frequency, stream=spec.key)
+            result.metrics[f"{spec.key}.imc_{error:g}"] = reduction
+            result.comparisons.append(Comparison(
+                spec.key, f"IMC reduction, internal model {100 * (error - 1):+.0f} % off", None,
+                reduction if math.isfinite(reduction) else None, "%", None,
+                "none: a robustness check", _MODEL, f"Section 5.2, Fig. {number}",
+                "the paper's IMC knows θ only approximately; with an exact θ the simulated IMC "
+                "removes the tone" + (f"; {run_.events}" if run_.events else "")))
         n = min(len(v) for v in traces.values())
         frame = pd.DataFrame({k: np.asarray(v)[:n] for k, v in traces.items()})
         result.figures.append(_figure(spec, frame, reductions, number, frequency))
