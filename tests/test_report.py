@@ -59,3 +59,10 @@ def test_atomic_write_leaves_old_file_when_writing_fails(tmp_path: Path) -> None
         write_json(target, {"x": float("nan")})  # NaN is refused before anything is replaced
     assert target.read_text() == "old"
     assert sorted(os.listdir(tmp_path)) == ["s.json"]
+
+
+def test_written_files_get_the_usual_permissions(tmp_path: Path) -> None:
+    umask = os.umask(0o022)
+    os.umask(umask)
+    path = atomic_write_text(tmp_path / "r.html", "x")
+    assert path.stat().st_mode & 0o777 == 0o666 & ~umask

@@ -26,6 +26,9 @@ import pandas as pd
 
 __all__ = ["atomic_write_bytes", "atomic_write_text", "write_csv", "write_json"]
 
+_UMASK = os.umask(0o022)
+os.umask(_UMASK)
+
 #: Float format of every CSV the report writes (round-trips float64 to 12 significant digits).
 CSV_FLOAT_FORMAT = "%.12g"
 
@@ -53,6 +56,7 @@ def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> Path:
             handle.write(data)
             handle.flush()
             os.fsync(handle.fileno())
+        os.chmod(tmp_name, 0o666 & ~_UMASK)  # mkstemp creates 0600; a report is for readers
         os.replace(tmp_name, target)
     except BaseException:
         if os.path.exists(tmp_name):
