@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import re
 import subprocess
 import sys
 
@@ -258,3 +259,25 @@ def test_numpy_fallback_gives_the_same_simulation() -> None:
     assert columns == list(r.columns)
     assert np.allclose(np.array(last, dtype=float), r.data[-1], rtol=1e-11, atol=1e-12,
                        equal_nan=True)
+
+
+def test_steady_state_with_bearing_friction_is_an_equilibrium() -> None:
+    from webtension.sim import builtin_line_path
+
+    text = builtin_line_path("fife").read_text()
+    round_text = re.sub(r"\[element\.runout\][^\[]*", "", text)
+    assert round_text != text
+    plant = parse_line(round_text).compile()
+    moving = [i for i, n in enumerate(plant.state_names)
+              if not n.endswith(("angle_rad", "radius_m"))]
+    dx0, _ = plant.rhs(0.0, plant.x0, plant.u0)
+    assert np.max(np.abs(dx0[moving])) > 0.1  # friction: x0 is not at rest
+    x = plant.steady_state()
+    dx, aux = plant.rhs(0.0, x, plant.u0)
+    assert np.max(np.abs(dx[moving])) < 1e-6
+    # each idler's bearing friction needs a tension rise of B w / R across it
+    i = plant.element_names.index("r5")
+    w = x[plant.index("r5.omega_rad_s")]
+    rise = aux[plant.aux_index("span6.tension_N")] - aux[plant.aux_index("span5.tension_N")]
+    assert rise == pytest.approx(2e-5 * w / 0.0381, rel=1e-3)
+    assert plant.element_names[i] == "r5"

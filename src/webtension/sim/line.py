@@ -131,6 +131,65 @@ class CompiledLine:
 
         return f
 
+    def steady_state(self, x0: FloatArray | None = None, u: FloatArray | None = None, *,
+                     tol: float = 1e-10) -> FloatArray:
+        """An equilibrium near ``x0`` (default :attr:`x0`): ``dx/dt = 0`` for every state but
+        the angles of out-of-round rollers and the radii of rolls (which move by design), with
+        every roller round (the runout is a disturbance, not part of the equilibrium).
+
+        Useful for linearizing a line with bearing friction, whose operating point ``x0``
+        (uniform tension) is not exactly at rest. Solved by least squares (the web mass of an
+        endless loop is conserved: the solution nearest ``x0`` is returned).
+
+        Parameters
+        ----------
+        x0 : ndarray, optional
+            Starting point.
+        u : ndarray, optional
+            Inputs (default zero).
+        tol : float
+            Tolerance on the scaled residual.
+
+        Returns
+        -------
+        ndarray
+            The equilibrium state.
+
+        Examples
+        --------
+        >>> plant = load_line("fife").compile()
+        >>> x = plant.steady_state()
+        >>> dx = plant.rhs(0.0, x, plant.u0)[0]
+        >>> moving = [i for i, n in enumerate(plant.state_names)
+        ...           if not n.endswith(("angle_rad", "radius_m"))]
+        >>> bool(np.max(np.abs(dx[moving])) < 1e-6)
+        True
+        """
+        from scipy.optimize import least_squares
+
+        start = self.x0 if x0 is None else np.asarray(x0, dtype=float)
+        uu = self.u0 if u is None else np.asarray(u, dtype=float)
+        free = np.array([i for i, n in enumerate(self.state_names)
+                         if not n.endswith(("angle_rad", "radius_m"))])
+        scale = np.maximum(np.abs(start[free]), 1e-3)
+
+        ie, pe, *rest = self.tables
+        pe_round = pe.copy()  # the equilibrium of the line with round rollers
+        for h in range(ph.N_HARM_MAX):
+            pe_round[:, ph.PE_HARM + 3 * h + 1] = 0.0
+        tables = (ie, pe_round, *rest)
+
+        def residual(z: FloatArray) -> FloatArray:
+            x = start.copy()
+            x[free] = z * scale
+            return ph.line_rhs_python(0.0, x, uu, tables)[0][free] / scale
+
+        sol = least_squares(residual, start[free] / scale, xtol=tol, ftol=tol, gtol=tol,
+                            method="trf")
+        out = start.copy()
+        out[free] = sol.x * scale
+        return out
+
     def index(self, name: str) -> int:
         """Index of a state by name.
 
