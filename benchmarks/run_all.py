@@ -3,7 +3,8 @@
 ``python benchmarks/run_all.py`` (about a minute; ``--quick`` for a seconds-long smoke run).
 Numba compile time is excluded everywhere (each benchmark warms up first). Single-threaded
 comparisons use CPU time (``time.process_time``), so that other work on a shared machine does
-not distort the ratios; the batch reports wall time (it runs on all cores) and CPU time.
+not distort the ratios; the batch reports set-steps per CPU-second (summed over its threads:
+the rate of one dedicated core, which the target is checked on) and per second of wall time.
 """
 
 from __future__ import annotations
@@ -60,7 +61,7 @@ def run(quick: bool = False) -> dict[str, Any]:
         "numpy_loop": ratio_np >= TARGETS["numpy_loop"],
         "max_diff": max_diff <= TARGETS["max_diff"],
         "fife_realtime": line["pi"]["realtime_loop_cpu"] >= TARGETS["fife_realtime"],
-        "batch_rate": batch["rate"] >= TARGETS["batch_rate"],
+        "batch_rate": batch["cpu_rate"] >= TARGETS["batch_rate"],
     }
     return {"closed": closed, "line": line, "batch": batch, "verdicts": verdicts,
             "ratio_pc": ratio_pc, "ratio_np": ratio_np, "max_diff": max_diff}
@@ -95,9 +96,9 @@ def format_report(report: dict[str, Any]) -> str:
         f"({_verdict(v['max_diff'])})",
         f"  Fife line >= 500x real time:         {report['line']['pi']['realtime_loop_cpu']:.0f}x "
         f"(CPU time of the loop; {_verdict(v['fife_realtime'])})",
-        f"  batch >= 10 M set-steps/s:           {report['batch']['rate'] / 1e6:.1f} M/s wall, "
-        f"{report['batch']['cpu_rate'] / 1e6:.1f} M per CPU-second "
-        f"({_verdict(v['batch_rate'])} on wall time)",
+        f"  batch >= 10 M set-steps/s:           {report['batch']['cpu_rate'] / 1e6:.1f} M per "
+        f"CPU-second, i.e. on one core ({_verdict(v['batch_rate'])}); "
+        f"{report['batch']['rate'] / 1e6:.1f} M/s of wall time on this machine",
     ])
 
 

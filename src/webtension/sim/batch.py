@@ -221,73 +221,100 @@ def _batch_kernel(step: Any, cparams: FloatArray, cstates: FloatArray, ad: Float
                   bd: FloatArray, c: FloatArray, d: FloatArray, substeps: int, n_samples: int,
                   ctrl: int, meas: int, reference: float, feedforward: float,
                   dist: FloatArray, u_lo: float, u_hi: float, ts: float, settle_index: int,
-                  record_every: int, limit: float, x_out: FloatArray, rms: FloatArray,
-                  peak: FloatArray, diverged: NDArray[np.int64], rec: FloatArray) -> None:
+                  record_every: int, limit: float, n_chunks: int, x_out: FloatArray,
+                  rms: FloatArray, peak: FloatArray, diverged: NDArray[np.int64],
+                  rec: FloatArray) -> None:
     n_sets = ad.shape[0]
     n = ad.shape[1]
     m = bd.shape[2]
-    for p in _prange(n_sets):
-        x = np.zeros(n)
-        xn = np.zeros(n)
-        u = np.zeros(m)
+    # The sets are split into n_chunks contiguous chunks (one per thread). Inside a chunk all
+    # sets advance together, one sample at a time: consecutive sets are independent, so the
+    # processor overlaps them instead of waiting on one set's chain of dependent operations.
+    for chunk in _prange(n_chunks):
+        lo = chunk * n_sets // n_chunks
+        hi = (chunk + 1) * n_sets // n_chunks
+        x = np.zeros((hi - lo, n))
+        pre = np.zeros(n)
+        command = np.zeros(hi - lo)
+        sum_sq = np.zeros(hi - lo)
+        worst = np.zeros(hi - lo)
+        bad = np.full(hi - lo, -1, dtype=np.int64)
         sig = np.zeros(N_SIGNALS)
-        state = cstates[p]
-        params = cparams[p]
-        command = 0.0
-        sum_sq = 0.0
-        worst = 0.0
         count = 0
-        bad = -1
         for k in range(n_samples):
             j0 = k * substeps
-            for i in range(m):
-                u[i] = dist[j0, i]
-            u[ctrl] += command
-            y = 0.0
-            for i in range(n):
-                y += c[p, meas, i] * x[i]
-            for i in range(m):
-                y += d[p, meas, i] * u[i]
-            if record_every > 0 and k % record_every == 0:
-                rec[p, k // record_every] = y
-            error = reference - y
             if k >= settle_index:
-                sum_sq += error * error
-                if abs(error) > worst:
-                    worst = abs(error)
                 count += 1
-            sig[MEASUREMENT] = y
             sig[REFERENCE] = reference
             sig[FEEDFORWARD] = feedforward
             sig[LINE_SPEED] = 0.0
             sig[TIME] = k * ts
             sig[ENABLED] = 1.0
-            command = min(max(step(state, params, sig), u_lo), u_hi)
-            for s in range(substeps):
-                j = j0 + s
+            for r in range(hi - lo):
+                if bad[r] >= 0:
+                    continue
+                p = lo + r
+                y = 0.0
+                for i in range(n):
+                    y += c[p, meas, i] * x[r, i]
                 for i in range(m):
-                    u[i] = dist[j, i]
-                u[ctrl] += command
+                    if d[p, meas, i] != 0.0:
+                        y += d[p, meas, i] * (dist[j0, i] + (command[r] if i == ctrl else 0.0))
+                if record_every > 0 and k % record_every == 0:
+                    rec[p, k // record_every] = y
+                error = reference - y
+                if k >= settle_index:
+                    sum_sq[r] += error * error
+                    if abs(error) > worst[r]:
+                        worst[r] = abs(error)
                 for i in range(n):
                     acc = 0.0
                     for q in range(n):
-                        acc += ad[p, i, q] * x[q]
+                        acc += ad[p, i, q] * x[r, q]
                     for q in range(m):
-                        acc += bd[p, i, q] * u[q]
-                    xn[i] = acc
-                for i in range(n):
-                    if not (abs(xn[i]) <= limit):
-                        bad = j
-                    x[i] = xn[i]
-                if bad >= 0:
-                    break
-            if bad >= 0:
-                break
-        for i in range(n):
-            x_out[p, i] = x[i]
-        rms[p] = math.sqrt(sum_sq / count) if count > 0 else math.nan
-        peak[p] = worst if count > 0 else math.nan
-        diverged[p] = bad
+                        if q != ctrl:
+                            acc += bd[p, i, q] * dist[j0, q]
+                    pre[i] = acc
+                sig[MEASUREMENT] = y
+                u_cmd = min(max(step(cstates[p], cparams[p], sig), u_lo), u_hi)
+                command[r] = u_cmd
+                for s in range(substeps):
+                    j = j0 + s
+                    if s > 0:
+                        for i in range(n):
+                            acc = 0.0
+                            for q in range(n):
+                                acc += ad[p, i, q] * x[r, q]
+                            for q in range(m):
+                                if q != ctrl:
+                                    acc += bd[p, i, q] * dist[j, q]
+                            pre[i] = acc
+                    u_c = u_cmd + dist[j, ctrl]
+                    for i in range(n):
+                        value = pre[i] + bd[p, i, ctrl] * u_c
+                        if not (abs(value) <= limit):
+                            bad[r] = j
+                        x[r, i] = value
+                    if bad[r] >= 0:
+                        break
+        for r in range(hi - lo):
+            p = lo + r
+            for i in range(n):
+                x_out[p, i] = x[r, i]
+            # a diverged set's statistics stop at its divergence
+            n_stat = count
+            if bad[r] >= 0:
+                n_stat = max(0, bad[r] // substeps + 1 - settle_index)
+            rms[p] = math.sqrt(sum_sq[r] / n_stat) if n_stat > 0 else math.nan
+            peak[p] = worst[r] if n_stat > 0 else math.nan
+            diverged[p] = bad[r]
+
+
+def _n_chunks(n_sets: int, parallel: bool) -> int:
+    """Chunks of sets: one per thread (numba's thread count) when parallel, else one."""
+    if not parallel or not HAVE_NUMBA:
+        return 1
+    return max(1, min(n_sets, int(numba.get_num_threads())))
 
 
 def _controller_arrays(controllers: Any, n_sets: int) -> tuple[Any, FloatArray, FloatArray, float]:
@@ -366,7 +393,8 @@ def simulate_batch(plants: Any, controllers: Any, *, duration: float,
     run(step, cparams, cstates, ad, bd, c, d, substeps, n_samples, ctrl, meas,
         float(options.reference), float(options.feedforward), dist,
         float(options.actuator_limits[0]), float(options.actuator_limits[1]), ts, settle_index,
-        every, float(options.divergence_limit), x_out, rms, peak, diverged, rec)
+        every, float(options.divergence_limit), _n_chunks(n_sets, run is _batch_kernel), x_out,
+        rms, peak, diverged, rec)
     diverged_time = np.where(diverged >= 0, (diverged + 1) * h, np.nan)
     times: FloatArray = (np.arange(n_rec, dtype=np.float64) * every * ts if every > 0
                          else np.zeros(0))
