@@ -394,22 +394,13 @@ def _run(plant: control.StateSpace, controller: Any, control_input: str, loop: L
     return times, outputs, result.diverged_time
 
 
-def _steady_amplitude(t2: FloatArray, fs: float, freq_hz: float) -> float:
-    return float(amplitude_at(t2, fs, freq_hz))
-
-
 # --------------------------------------------------------------------------------------------
 # Assembling the page's data.
 # --------------------------------------------------------------------------------------------
 
-def _finite_list(values: FloatArray, digits: int = 6) -> list[float | None]:
-    """A JSON-safe list: NaN and infinities become ``None`` (a gap in the plot)."""
-    rounded = np.round(np.asarray(values, dtype=float), digits)
-    return [float(v) if math.isfinite(v) else None for v in rounded.tolist()]
-
-
 def _sig(values: FloatArray, digits: int = 6) -> list[float | None]:
-    """Like :func:`_finite_list` with ``digits`` significant digits."""
+    """A JSON-safe list with ``digits`` significant digits; NaN and infinities become ``None``
+    (a gap in the plot)."""
     out: list[float | None] = []
     for v in np.asarray(values, dtype=float).tolist():
         out.append(float(f"{v:.{digits}g}") if math.isfinite(v) else None)
@@ -560,8 +551,8 @@ def evaluate(design: Design) -> dict[str, Any]:
 
     steady = t >= 0.5 * t[-1]
     if diverged is None:
-        a_locked = _steady_amplitude(t2_locked[steady], fs, f0)
-        a_dancer = _steady_amplitude(t2[steady], fs, f0)
+        a_locked = float(amplitude_at(t2_locked[steady], fs, f0))
+        a_dancer = float(amplitude_at(t2[steady], fs, f0))
         metrics["amplitude_locked_N"] = a_locked
         metrics["amplitude_dancer_N"] = a_dancer
         metrics["reduction_percent"] = 100.0 * (1.0 - a_dancer / a_locked)

@@ -135,7 +135,8 @@
     } else {
       formError.textContent = (error && error.message) || "unknown error";
     }
-    statusEl.textContent = "input error: the plots show the last valid design";
+    statusEl.textContent = visible ? "input error: the plots show the last valid design"
+                                   : `input error: ${(error && error.message) || "unknown"}`;
     statusEl.classList.add("error");
   }
 
