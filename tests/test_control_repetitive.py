@@ -164,3 +164,50 @@ def test_kernel_with_learning_filter_equals_its_transfer_function() -> None:
     with pytest.raises(ParameterError):
         RepetitiveController(0.3, 0.0, 0.4, ts, period_samples=15,
                              learning_filter=((1.0,), (1.0, -1.5)))  # unstable L
+
+
+def test_kernel_with_long_q_equals_its_transfer_function() -> None:
+    from webtension.control.repetitive import lowpass_q
+
+    ts = 0.001
+    taps = lowpass_q(60.0, ts, half_width=4)
+    np.testing.assert_allclose(taps, taps[::-1])
+    rc = RepetitiveController(0.3, 0.0, 0.7, ts, period_samples=25, lead=3, q_taps=taps,
+                              learning_filter=((ts,), (1.0, -0.9)))
+    errors = np.random.default_rng(8).normal(size=400)
+    outputs = [rc.step(measurement=-e, reference=0.0) for e in errors]
+    num, den = rc.transfer_coefficients()
+    b = np.concatenate([np.zeros(den.size - num.size), num])
+    np.testing.assert_allclose(outputs, signal.lfilter(b, den, errors), atol=1e-9)
+    with pytest.raises(ParameterError):
+        RepetitiveController(0.3, 0.0, 0.7, ts, period_samples=25, q_taps=[0.2, 0.5, 0.3])
+    with pytest.raises(ParameterError):  # lead + half-width must stay inside one period
+        RepetitiveController(0.3, 0.0, 0.7, ts, period_samples=25, lead=21, q_taps=taps)
+
+
+def test_paper_plant_needs_a_sharp_q_and_then_learns_in_seconds() -> None:
+    """Eq. (9) U -> T2 (OSU, 1.016 m/s) is a differentiator with nearly undamped span
+    resonances: a 3-tap Q cannot stop learning there, a 101-tap low-pass at 15 Hz can."""
+    from webtension.control.repetitive import lowpass_q
+    from webtension.model.paper_active import active_state_space, active_transfer_functions
+    from webtension.model.presets import osu_section
+    from webtension.sim.lti import LoopOptions, simulate_loop
+
+    ts = 0.001
+    section = osu_section(speed=1.016)
+    g = active_transfer_functions(section)["U_to_T2"]
+    common = {"kp": 0.005, "ki": 0.0, "gain": 1.0, "sample_period": ts, "circumference": 0.38,
+              "line_speed": 1.016, "lead": 1, "learning_filter": ((ts,), (1.0, -0.999))}
+    short = RepetitiveController.from_roller(**common)  # type: ignore[arg-type]
+    sharp = RepetitiveController.from_roller(q_taps=lowpass_q(15.0, ts, half_width=50),
+                                             **common)  # type: ignore[arg-type]
+    assert short.contraction(g) > 1.0 > sharp.contraction(g)
+    f1 = 1.016 / 0.38
+    options = LoopOptions(control_input=2, measurement_output=1, line_speed=1.016,
+                          disturbance=lambda t: np.column_stack(
+                              [np.sin(2 * np.pi * f1 * t) + 0.5 * np.sin(4 * np.pi * f1 * t),
+                               0 * t, 0 * t]))
+    tension = simulate_loop(active_state_space(section), sharp, duration=8.0,
+                            options=options).measurement
+    first, last = np.abs(tension[:1000]).max(), np.abs(tension[-1000:]).max()
+    assert last < 0.05 * first  # > 95 % of both harmonics removed after 7 s

@@ -66,14 +66,14 @@ from webtension.control.robust import (
 from webtension.errors import ParameterError
 from webtension.units import to_si
 
-# params: common, [Kp, Ki, k_r, N, m, q0, q1, L]
+# params: common, [Kp, Ki, k_r, N, m, M (Q half-width), offset of Q's taps, L]
 _KP = N_COMMON_PARAMS
 _KI = N_COMMON_PARAMS + 1
 _KR = N_COMMON_PARAMS + 2
 _N = N_COMMON_PARAMS + 3
 _M = N_COMMON_PARAMS + 4
-_Q0 = N_COMMON_PARAMS + 5
-_Q1 = N_COMMON_PARAMS + 6
+_NQ = N_COMMON_PARAMS + 5
+_OFF_Q = N_COMMON_PARAMS + 6
 _L = N_COMMON_PARAMS + 7
 _NBL = N_COMMON_PARAMS + 8  # learning filter L = b/a: number of b and a coefficients
 _NAL = N_COMMON_PARAMS + 9
@@ -133,13 +133,13 @@ def repetitive_step(state: FloatArray, params: FloatArray, signals: FloatArray) 
         state[_K] = float(k + 1)
         return track_feedforward(state, feedforward)
     watch_divergence(state, params, error)
-    q0 = params[_Q0]
-    q1 = params[_Q1]
+    half = int(params[_NQ])
+    oq = int(params[_OFF_Q])
     kr = params[_KR]
     memory = 0.0
     learned = 0.0
-    for i in range(-1, 2):
-        qi = q0 if i == 0 else q1
+    for i in range(-half, half + 1):
+        qi = params[oq + half + i]
         if qi == 0.0:
             continue
         iu = (k - n + i) % size
@@ -186,6 +186,10 @@ class RepetitiveController(KernelController):
     q_side : float
         q₁ of the robustness filter Q = q₁z + (1 − 2q₁) + q₁z⁻¹, in [0, 0.25] (0: Q = 1;
         0.25: Q = cos²(ωT_s/2), zero at Nyquist).
+    q_taps : sequence of float or None
+        A longer zero-phase Q: 2M + 1 symmetric taps q_−M … q_M summing to 1 (overrides
+        ``q_side``); :func:`lowpass_q` designs one. A sharp Q lets the learning gain be large
+        below its cut-off while ignoring lightly damped resonances above it.
     learning_filter : (sequence of float, sequence of float)
         L(z) = b(z⁻¹)/a(z⁻¹) applied to the error before it is learned (stable, a[0] = 1):
         phase compensation where the lead alone cannot make Re(L z^m P S₀) > 0, e.g. a leaky
@@ -196,6 +200,7 @@ class RepetitiveController(KernelController):
 
     def __init__(self, kp: float, ki: float, gain: float, sample_period: float, *,
                  period_samples: int, lead: int = 1, q_side: float = 0.25,
+                 q_taps: Sequence[float] | None = None,
                  learning_filter: tuple[Sequence[float], Sequence[float]] = ((1.0,), (1.0,)),
                  safeguards: Safeguards = Safeguards()) -> None:
         self.kp = check_finite("kp", kp)
@@ -204,10 +209,22 @@ class RepetitiveController(KernelController):
         self.sample_period = check_sample_period(sample_period)
         if not (isinstance(period_samples, int) and period_samples >= 3):
             raise ParameterError("period_samples", period_samples, "an integer >= 3")
-        if not (isinstance(lead, int) and 0 <= lead <= period_samples - 2):
-            raise ParameterError("lead", lead, f"an integer in [0, {period_samples - 2}]")
         if not 0.0 <= q_side <= 0.25:
             raise ParameterError("q_side", q_side, "in [0, 0.25]")
+        if q_taps is None:
+            taps = np.array([q_side, 1.0 - 2.0 * q_side, q_side])
+        else:
+            taps = np.asarray(q_taps, dtype=float).ravel()
+            if (taps.size % 2 == 0 or not np.all(np.isfinite(taps))
+                    or not np.allclose(taps, taps[::-1], rtol=0, atol=1e-12)
+                    or abs(taps.sum() - 1.0) > 1e-9):
+                raise ParameterError("q_taps", q_taps, "an odd number of symmetric taps "
+                                     "summing to 1 (a zero-phase FIR, e.g. lowpass_q(...))")
+        half = taps.size // 2
+        if not (isinstance(lead, int) and 0 <= lead <= period_samples - 1 - max(half, 1)):
+            raise ParameterError("lead", lead, f"an integer in [0, "
+                                 f"{period_samples - 1 - max(half, 1)}] (N − 1 − Q half-width)")
+        self.q_taps = taps
         self.period_samples = period_samples
         b_l = np.asarray(learning_filter[0], dtype=float).ravel()
         a_l = np.asarray(learning_filter[1], dtype=float).ravel()
@@ -225,7 +242,7 @@ class RepetitiveController(KernelController):
     @classmethod
     def from_roller(cls, *, kp: float, ki: float, gain: float, sample_period: float,
                     circumference: float | str, line_speed: float | str, lead: int = 1,
-                    q_side: float = 0.25,
+                    q_side: float = 0.25, q_taps: Sequence[float] | None = None,
                     learning_filter: tuple[Sequence[float], Sequence[float]] = ((1.0,), (1.0,)),
                     safeguards: Safeguards = Safeguards()) -> RepetitiveController:
         """Period from an out-of-round roller: N = round(C / (v T_s)).
@@ -248,6 +265,8 @@ class RepetitiveController(KernelController):
             Phase lead m, samples.
         q_side : float
             q₁ of the Q filter.
+        q_taps : sequence of float or None
+            Symmetric taps of a longer Q (overrides ``q_side``).
         learning_filter : (sequence of float, sequence of float)
             L(z) = b/a applied to the error before learning.
         safeguards : Safeguards
@@ -259,14 +278,17 @@ class RepetitiveController(KernelController):
         if not (c > 0 and v > 0):
             raise ParameterError("line_speed", line_speed, "> 0 m/s (with circumference > 0)")
         return cls(kp, ki, gain, ts, period_samples=round(c / (v * ts)), lead=lead,
-                   q_side=q_side, learning_filter=learning_filter, safeguards=safeguards)
+                   q_side=q_side, q_taps=q_taps, learning_filter=learning_filter,
+                   safeguards=safeguards)
 
     def kernel(self) -> ControllerKernel:
-        size = self.period_samples + 2
-        q1 = self.q_side
+        half = self.q_taps.size // 2
+        size = self.period_samples + half + 1
+        off_q = (N_COMMON_PARAMS + 10 + self.learning_b.size + self.learning_a.size)
         own = np.concatenate([[self.kp, self.ki, self.gain, self.period_samples, self.lead,
-                               1.0 - 2.0 * q1, q1, size, self.learning_b.size,
-                               self.learning_a.size], self.learning_b, self.learning_a])
+                               half, off_q, size, self.learning_b.size,
+                               self.learning_a.size], self.learning_b, self.learning_a,
+                              self.q_taps])
         params = np.concatenate([self.safeguards.common_params(self.sample_period), own])
         filter_size = self.learning_b.size + self.learning_a.size
         state = np.concatenate([common_state(), np.zeros(3 + 2 * size + filter_size)])
@@ -283,7 +305,7 @@ class RepetitiveController(KernelController):
         """
         w = 2 * np.pi * np.asarray(freq_hz, dtype=float) * self.sample_period
         z = np.exp(1j * w)
-        q = self.q_side * (z + 1 / z) + (1 - 2 * self.q_side)
+        q = self._q_response(z)
         base = (self.kp * (1 - 1 / z) + self.ki * self.sample_period) / (1 - 1 / z)
         n, m = self.period_samples, self.lead
         learn = self.gain * self._learning_response(z) * q * z ** (m - n) / (1 - q * z ** (-n))
@@ -294,17 +316,15 @@ class RepetitiveController(KernelController):
         """Numerator and denominator of the unsaturated C(z) in descending powers of z.
 
         C(z) = C_base(z) + k_r L(z) Q(z) z^(m−N) / (1 − Q(z) z^(−N)), multiplied through by
-        z^(N+1) and by L's denominator; C_base = Kp (a proportional base, ki = 0) or
-        ((Kp + Ki T_s) z − Kp)/(z − 1).
+        z^(N+M) (M the half-width of Q) and by L's denominator; C_base = Kp (a proportional
+        base, ki = 0) or ((Kp + Ki T_s) z − Kp)/(z − 1).
         """
-        n, m, q1 = self.period_samples, self.lead, self.q_side
-        q0 = 1.0 - 2.0 * q1
-        den_rc = np.zeros(n + 2)
+        n, m, taps = self.period_samples, self.lead, self.q_taps
+        half = taps.size // 2
+        den_rc = np.zeros(n + half + 1)
         den_rc[0] = 1.0
-        den_rc[-3:] -= [q1, q0, q1]  # z^(N+1) − q1 z² − q0 z − q1
-        num_rc = np.zeros(m + 3)
-        num_rc[:3] = [q1, q0, q1]
-        num_rc *= self.gain  # k_r (q1 z^(m+2) + q0 z^(m+1) + q1 z^m)
+        den_rc[-taps.size:] -= taps  # z^(N+M) − Σ q_i z^(M+i)
+        num_rc = self.gain * np.concatenate([taps, np.zeros(m)])  # k_r Σ q_i z^(m+M+i)
         if self.ki == 0.0:
             base_num, base_den = np.array([self.kp]), np.array([1.0])
         else:
@@ -339,11 +359,17 @@ class RepetitiveController(KernelController):
         p = _plant_response(plant, self.sample_period, points)
         w = np.linspace(0.0, np.pi, points)[1:]
         z = np.exp(1j * w)
-        q = self.q_side * (z + 1 / z) + (1 - 2 * self.q_side)
+        q = self._q_response(z)
         base = (self.kp * (1 - 1 / z) + self.ki * self.sample_period) / (1 - 1 / z)
         s0 = 1 / (1 + p * base)
         lz = self._learning_response(z)
         return float(np.max(np.abs(q * (1 - self.gain * lz * z ** self.lead * p * s0))))
+
+    def _q_response(self, z: np.ndarray) -> np.ndarray:
+        half = self.q_taps.size // 2
+        powers = np.arange(-half, half + 1)
+        result: np.ndarray = (z[..., None] ** powers * self.q_taps).sum(axis=-1)
+        return result
 
     def _learning_response(self, z: np.ndarray) -> np.ndarray:
         zi = 1 / z
@@ -351,6 +377,35 @@ class RepetitiveController(KernelController):
         den = np.polyval(self.learning_a[::-1], zi)
         result: np.ndarray = num / den
         return result
+
+
+def lowpass_q(cutoff_hz: float, sample_period: float, *, half_width: int) -> FloatArray:
+    """Taps of a zero-phase low-pass Q (windowed sinc, unit DC gain) for ``q_taps``.
+
+    Parameters
+    ----------
+    cutoff_hz : float
+        −6 dB frequency, Hz (below the Nyquist frequency).
+    sample_period : float
+        T_s, s.
+    half_width : int
+        M: the filter has 2M + 1 taps and looks M samples ahead and back.
+
+    Examples
+    --------
+    >>> taps = lowpass_q(15.0, 0.001, half_width=50)
+    >>> taps.size, round(float(taps.sum()), 12)
+    (101, 1.0)
+    """
+    from scipy import signal
+
+    ts = check_sample_period(sample_period)
+    if not (isinstance(half_width, int) and half_width >= 1):
+        raise ParameterError("half_width", half_width, "an integer >= 1")
+    if not 0 < cutoff_hz < 0.5 / ts:
+        raise ParameterError("cutoff_hz", cutoff_hz, f"between 0 and {0.5 / ts:g} Hz")
+    taps: FloatArray = signal.firwin(2 * half_width + 1, cutoff_hz, fs=1.0 / ts)
+    return taps / taps.sum()
 
 
 def _plant_response(plant: Any, ts: float, points: int) -> np.ndarray:
