@@ -339,3 +339,20 @@ def test_exact_zoh_random_stable_plants_match_dlsim(seed: int, n: int, substeps:
     _, y, _ = scipy.signal.dlsim(scipy.signal.cont2discrete((a, b, c, d), h, method="zoh"), u)
     scale = max(1.0, float(np.max(np.abs(y))))
     np.testing.assert_allclose(result.outputs[:, 0], y[::substeps, 0], rtol=0, atol=1e-9 * scale)
+
+
+@pytest.mark.parametrize("compiled", [True, False])
+def test_actuator_rate_limit(compiled: bool) -> None:
+    ts, rate = 0.01, 0.05  # command unit per second
+    pi = PaperPI(kp=0.01, ki=0.5, sample_period=ts)
+    opts = LoopOptions(control_input=1, measurement_output=1, reference=50.0,
+                       actuator_rate_limit=rate, compiled=compiled)
+    limited = simulate_loop(PLANT2, pi, duration=1.0, options=opts)
+    steps = np.diff(np.concatenate([[0.0], limited.command]))
+    assert np.max(np.abs(steps)) <= rate * ts * (1 + 1e-12)
+    assert np.max(np.abs(steps)) == pytest.approx(rate * ts)  # the limit is active
+    free = simulate_loop(PLANT2, pi, duration=1.0, options=LoopOptions(
+        control_input=1, measurement_output=1, reference=50.0, compiled=compiled))
+    assert np.max(np.abs(np.diff(free.command))) > 10 * rate * ts or free.command[0] > rate * ts
+    with pytest.raises(ParameterError, match="actuator_rate_limit"):
+        LoopOptions(actuator_rate_limit=0.0)

@@ -13,11 +13,11 @@ step), and the plant is advanced either
 
 At the sample instant ``t_k = k T_s`` the measurement ``y_m = C[m] x(t_k) + D[m] u + noise`` is
 taken with the input still holding the previous command (the new one is not yet applied), the
-controller computes the new command, the actuator clips it to ``actuator_limits``, and the
-plant runs to ``t_{k+1}``. The loop, controller call included, is one numba kernel
-(:func:`webtension._jit.njit`) that receives the controller's step function as an argument;
-with ``compiled=False`` (or ``WEBTENSION_NO_NUMBA=1``) the same source runs as plain Python and
-gives the same numbers.
+controller computes the new command, the actuator limits its rate (``actuator_rate_limit``) and
+clips it to ``actuator_limits``, and the plant runs to ``t_{k+1}``. The loop, controller call
+included, is one numba kernel (:func:`webtension._jit.njit`) that receives the controller's
+step function as an argument; with ``compiled=False`` (or ``WEBTENSION_NO_NUMBA=1``) the same
+source runs as plain Python and gives the same numbers.
 
 Divergence (a non-finite state, or a state beyond ``divergence_limit``) stops the loop; it is
 reported with its time and the state's name, as a
@@ -299,6 +299,9 @@ class LoopOptions:
         Value of the controller's ``LINE_SPEED`` signal, m/s.
     actuator_limits : (float, float)
         The applied command is clipped to this range (actuator saturation).
+    actuator_rate_limit : float
+        Largest rate of change of the applied command (command unit per second): from one
+        sample to the next it moves by at most ``actuator_rate_limit * T_s`` (default: none).
     enable_time : float
         The controller's ``ENABLED`` signal becomes 1 at this time (before: feedforward, tracking).
     x0 : array_like, optional
@@ -327,6 +330,7 @@ class LoopOptions:
     disturbance: ArrayLike | Callable[[FloatArray], ArrayLike] | None = None
     line_speed: float = 0.0
     actuator_limits: tuple[float, float] = (-math.inf, math.inf)
+    actuator_rate_limit: float = math.inf
     enable_time: float = 0.0
     x0: ArrayLike | None = None
     measurement_noise: float = 0.0
@@ -345,6 +349,9 @@ class LoopOptions:
         if not lo < hi:
             raise ParameterError("actuator_limits", self.actuator_limits,
                                  "(low, high) with low < high")
+        if not self.actuator_rate_limit > 0:
+            raise ParameterError("actuator_rate_limit", self.actuator_rate_limit,
+                                 "> 0 (command unit per second)")
         if not (self.measurement_noise >= 0 and math.isfinite(self.measurement_noise)):
             raise ParameterError("measurement_noise", self.measurement_noise, "a finite value >= 0")
         if not self.divergence_limit > 0:
@@ -414,8 +421,8 @@ def _loop_kernel(step: Any, cparams: FloatArray, cstate: FloatArray,
                  ad: FloatArray, bd: FloatArray, method: int, h: float, substeps: int,
                  x: FloatArray, ctrl: int, meas: int,
                  reference: FloatArray, feedforward: FloatArray, noise: FloatArray,
-                 dist: FloatArray, u_lo: float, u_hi: float, enable_index: int,
-                 line_speed: float, ts: float, limit: float,
+                 dist: FloatArray, u_lo: float, u_hi: float, du_max: float,
+                 enable_index: int, line_speed: float, ts: float, limit: float,
                  out_y: FloatArray, out_meas: FloatArray, out_u: FloatArray,
                  out_flags: FloatArray, out_x: FloatArray, record_states: bool) -> tuple[int, int]:
     """The whole sampled-data loop; returns (plant step of divergence or -1, state index)."""
@@ -480,6 +487,8 @@ def _loop_kernel(step: Any, cparams: FloatArray, cstate: FloatArray,
         sig[DANCER_POSITION] = 0.0
         sig[ENABLED] = 1.0 if k >= enable_index else 0.0
         raw = step(cstate, cparams, sig)
+        # actuator: slew-rate limit (|Δu| <= rate T_s), then amplitude limits
+        raw = min(max(raw, command - du_max), command + du_max)
         command = min(max(raw, u_lo), u_hi)
         out_u[k] = command
         out_flags[k] = cstate[0]
@@ -658,7 +667,8 @@ def simulate_loop(plant: Any, controller: Any, *, duration: float,
     bad_step, bad_state = run(
         step, cparams, cstate, lin.a, lin.b, lin.c, lin.d, ad, bd, method, h, substeps, x, ctrl,
         meas, reference, feedforward, noise, dist, float(options.actuator_limits[0]),
-        float(options.actuator_limits[1]), enable_index, float(options.line_speed), ts,
+        float(options.actuator_limits[1]), float(options.actuator_rate_limit) * ts, enable_index,
+        float(options.line_speed), ts,
         float(options.divergence_limit), out_y, out_meas, out_u, out_flags, out_x,
         bool(options.record_states))
     diverged_time: float | None = None
