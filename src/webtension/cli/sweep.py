@@ -78,7 +78,7 @@ def sweep_command(
         rate += f", {result.steps_per_s:.4g} controller samples/s"
     typer.echo(f"{spec.n_points} points of model {spec.model!r} in {result.elapsed_s:.3g} s "
                f"({rate}) on {result.scheduler}"
-               + (f"; kernel compiled first in {result.warmup_s:.3g} s" if result.warmup_s
+               + (f"; warm-up (imports, kernel compile) {result.warmup_s:.3g} s" if result.warmup_s
                   else ""))
     if "best" in summary:
         typer.echo(f"{name}: {summary['min']:.4g} .. {summary['max']:.4g}; best at "

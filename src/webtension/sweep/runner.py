@@ -98,8 +98,8 @@ class SweepResult:
     scheduler : str
         ``"local"`` or the Dask scheduler's address.
     warmup_s : float
-        Time of the untimed warm-up run that compiles the simulator's kernel (local active
-        sweeps; 0 otherwise), s.
+        Time of the untimed warm-up run that imports the models and compiles the simulator's
+        kernel (local passive and active sweeps; 0 otherwise), s.
     """
 
     dataset: Any
@@ -164,17 +164,52 @@ def disturbance_frequency(values: dict[str, Any], speed: float) -> float:
     return speed / circumference
 
 
-def _passive(spec: SweepSpec, points: list[dict[str, Any]]) -> dict[str, FloatArray]:
+_PASSIVE_CHECKS = {"dancer.mass": "> 0", "section.L1": "> 0", "section.L2": "> 0",
+                   "web.ea": "> 0", "section.speed": "> 0", "dancer.spring": ">= 0",
+                   "dancer.damping": ">= 0", "disturbance.frequency_hz": "> 0",
+                   "disturbance.circumference": "> 0"}
+
+
+def _columns(spec: SweepSpec, indices: Any) -> dict[str, FloatArray]:
+    """Each parameter's values at the given flat indices, as arrays (no per-point objects)."""
+    idx = np.asarray(indices, dtype=np.int64)
+    coords = np.unravel_index(idx, spec.shape)
+    cols: dict[str, FloatArray] = {k: np.full(idx.size, float(v)) for k, v in spec.base.items()
+                                   if not isinstance(v, str)}
+    for (name, axis), where in zip(spec.axes.items(), coords, strict=True):
+        cols[name] = np.asarray(axis, dtype=np.float64)[where]
+    for name, rule in _PASSIVE_CHECKS.items():
+        if name in cols:
+            bad = cols[name] <= 0 if rule == "> 0" else cols[name] < 0
+            if np.any(bad):
+                raise ParameterError(name, float(cols[name][np.argmax(bad)]), rule, spec.source)
+    return cols
+
+
+def _passive(spec: SweepSpec, indices: Any) -> dict[str, FloatArray]:
+    """The simplified passive dancer, vectorised over all points (no per-point objects)."""
+    from webtension.model import presets
     from webtension.model.simplified_passive import GRAVITY, attenuation_ratio_of
 
-    sections = [build_section(spec, p) for p in points]
-    freq = np.array([disturbance_frequency(p, s.speed) for p, s in zip(points, sections,
-                                                                        strict=True)])
-    dancers = [s.dancer for s in sections]
-    mass = np.array([d.mass for d in dancers if d is not None])
-    spring = np.array([d.spring for d in dancers if d is not None])
-    damping = np.array([d.damping for d in dancers if d is not None])
-    stiffness = np.array([s.K1 + s.K2 for s in sections])
+    cols = _columns(spec, indices)
+    base = presets.osu_section() if spec.preset == "osu" else presets.fife_section()
+    dancer = base.dancer or presets.osu_section().dancer
+    assert dancer is not None
+    n = np.asarray(indices).size
+
+    def col(name: str, default: float) -> FloatArray:
+        return cols.get(name, np.full(n, float(default)))
+
+    ea = col("web.ea", base.EA)
+    stiffness = ea / col("section.L1", base.L1) + ea / col("section.L2", base.L2)
+    mass = col("dancer.mass", dancer.mass)
+    spring = col("dancer.spring", dancer.spring)
+    damping = col("dancer.damping", dancer.damping)
+    if "disturbance.frequency_hz" in cols:
+        freq = cols["disturbance.frequency_hz"]
+    else:
+        freq = col("section.speed", base.speed) / col("disturbance.circumference",
+                                                      presets.OSU_DISTURBANCE_CIRCUMFERENCE)
     r = attenuation_ratio_of(freq, mass=mass, spring=spring, damping=damping, stiffness=stiffness)
     return {
         "attenuation_ratio": r,
@@ -295,9 +330,9 @@ def evaluate_chunk(spec: SweepSpec, indices: list[int] | FloatArray) -> dict[str
     indices : sequence of int
         Flat (C-order) indices of the points.
     """
-    points = [spec.point(int(i)) for i in indices]
     if spec.model == "passive":
-        return _passive(spec, points)
+        return _passive(spec, indices)
+    points = [spec.point(int(i)) for i in indices]
     if spec.model == "line":
         from webtension.sweep.line_model import evaluate_line_points
 
@@ -356,8 +391,9 @@ def run_sweep(spec: SweepSpec, *, scheduler: Any = None, chunk_size: int | None 
     out = {name: np.full(n, np.nan) for name in _metrics(spec)}
     size = chunk_size or spec.chunk_size
     warmup = 0.0
-    if scheduler is None and spec.model == "active" and spec.compiled:
-        # Compile the kernel on a 10-sample run first, so throughput measures the sweep itself.
+    if scheduler is None and spec.model in ("active", "passive"):
+        # Import the models and compile the kernel on a one-point, 10-sample run first, so the
+        # throughput measures the sweep itself; the warm-up time is reported separately.
         t_warm = time.perf_counter()
         evaluate_chunk(dataclasses.replace(spec, duration=10 * spec.sample_period,
                                            settle_time=0.0), [0])
