@@ -51,8 +51,13 @@ def summary_table(summary: dict[str, Any]) -> list[Table]:
         if row["paper"] is None:
             continue  # Fig. 15 bars: not legible in the paper; in summary.json and the report
         style = {True: "green", False: "red"}.get(row["agrees"], "")
-        table.add_row(*(_fmt(row[k]) for k in ("experiment", "quantity", "paper", "simulated",
-                                               "unit", "agrees", "model")), style=style)
+        cells = [_fmt(row[k]) for k in ("experiment", "quantity", "paper", "simulated", "unit",
+                                        "agrees", "model")]
+        if str(row.get("note", "")).startswith("fitted"):
+            cells[5] = "fitted"  # a calibration target: agreement by construction
+        table.add_row(*cells, style=style)
+    table.caption = ("'fitted': the number a parameter was calibrated to (agreement by "
+                     "construction); every other row is a prediction.")
     verdicts = Table(title="The paper's conclusions", show_lines=True)
     verdicts.add_column("conclusion", overflow="fold", ratio=2)
     verdicts.add_column("holds")
