@@ -218,3 +218,10 @@ def test_the_documented_spec_parses_and_runs() -> None:
     data["axes"] = {"controller.kp": [0.0005], "controller.kimc": [0.001]}
     ds = run_sweep(parse_spec(data)).dataset
     assert ds["stable"].values.tolist() == [[1.0]]
+
+
+def test_passive_parameters_are_validated_on_the_grid() -> None:
+    spec = parse_spec({"sweep": {"model": "passive"},
+                       "axes": {"dancer.mass": [1.0, -2.0]}})
+    with pytest.raises(ParameterError, match="dancer.mass"):
+        run_sweep(spec)
