@@ -17,8 +17,9 @@ PID Control*, 2006, ch. 7, applied to the discrete loop):
 
 For each ``Kp`` on a log grid (and ``Kp = 0``) the largest feasible second gain is found by a
 scan followed by bisection; ``scipy.optimize.minimize_scalar`` then refines ``log Kp`` around
-the best grid point. Both signs of the gains are tried (a plant whose DC gain is negative, as
-the paper's U → T2 with L2 > 2 L1, needs negative gains). The grid is refined around every
+the best grid point. All four sign combinations of the two gains are tried (a plant whose DC
+gain is negative, as the paper's U → T2 with L2 > 2 L1, needs negative gains; an IMC's
+resonator may need the opposite sign of its Kp). The grid is refined around every
 lightly damped pole, so the narrow peaks of undamped span resonances are not missed. The result
 is checked once more with ``control.stability_margins``; gains are shrunk until that check
 passes too.
@@ -302,16 +303,29 @@ class _Problem:
         return self.meets_grid(kp, k2, shrink) and self.stable(kp, k2)
 
     def best_k2(self, kp: float, sign: float, k2_grid: FloatArray) -> float:
-        """Largest ``|k2|`` (with ``sign``) feasible for this ``kp``; 0 when none is."""
-        feas = [self.feasible(kp, sign * k) for k in k2_grid]
-        idx = [i for i, ok in enumerate(feas) if ok]
-        if not idx:
+        """Largest ``|k2|`` (with ``sign``) feasible for this ``kp``; 0 when none is.
+
+        The ``M_s`` bound is checked for the whole grid at once; candidates passing it are
+        tried from the largest down until one is also stable, then the boundary is bisected.
+        """
+        ks = sign * np.asarray(k2_grid, dtype=float)
+        if self.margins.max_sensitivity is not None:
+            lg = (kp + ks[:, None] * self.q[None, :]) * self.p[None, :]
+            ms = np.max(np.abs(1.0 / (1.0 + lg)), axis=1)
+            passing = np.nonzero(ms <= self.margins.max_sensitivity)[0]
+        else:
+            passing = np.arange(ks.size)
+        i = -1
+        for j in passing[::-1]:
+            if self.feasible(kp, float(ks[j])):
+                i = int(j)
+                break
+        if i < 0:
             return 0.0
-        i = idx[-1]
-        lo = k2_grid[i]
+        lo = float(k2_grid[i])
         if i + 1 >= len(k2_grid):
-            return sign * float(lo)
-        hi = k2_grid[i + 1]
+            return sign * lo
+        hi = float(k2_grid[i + 1])
         for _ in range(30):
             mid = math.sqrt(lo * hi)
             if self.feasible(kp, sign * mid):
@@ -320,7 +334,7 @@ class _Problem:
                 hi = mid
             if hi / lo < 1.0 + 1e-4:
                 break
-        return sign * float(lo)
+        return sign * lo
 
 
 def _grid_margins(lg: ComplexArray) -> tuple[float, float]:
@@ -358,10 +372,12 @@ def _tune(plant: LTI, *, kind: str, sample_period: float, frequency_hz: float,
         k2_grid = g0 * np.geomspace(1e-9, 1e2, 81)
     kp_grid = g0 * np.geomspace(1e-4, 1e2, 25)
     best: tuple[float, float] | None = None
-    for sign in (1.0, -1.0):
+    for sign_kp, sign in ((1.0, 1.0), (-1.0, -1.0), (1.0, -1.0), (-1.0, 1.0)):
         candidates = [0.0] if kp is None else [kp]
         if kp is None:
-            candidates += list(sign * kp_grid)
+            candidates += list(sign_kp * kp_grid)
+        elif kp != 0.0 and math.copysign(1.0, kp) != sign_kp:
+            continue
         sign_best: tuple[float, float] | None = None
         for kp_c in candidates:
             k2 = prob.best_k2(kp_c, sign, k2_grid)
@@ -374,12 +390,12 @@ def _tune(plant: LTI, *, kind: str, sample_period: float, frequency_hz: float,
             centre = math.log(abs(sign_best[0]))
             step = math.log(kp_grid[1] / kp_grid[0])
 
-            def objective(log_kp: float, sign: float = sign) -> float:
-                return -abs(prob.best_k2(sign * math.exp(log_kp), sign, k2_grid))
+            def objective(log_kp: float, sign: float = sign, sign_kp: float = sign_kp) -> float:
+                return -abs(prob.best_k2(sign_kp * math.exp(log_kp), sign, k2_grid))
 
             opt = minimize_scalar(objective, bounds=(centre - step, centre + step),
                                   method="bounded", options={"xatol": 1e-3, "maxiter": 25})
-            kp_opt = sign * math.exp(float(opt.x))
+            kp_opt = sign_kp * math.exp(float(opt.x))
             k2_opt = prob.best_k2(kp_opt, sign, k2_grid)
             if abs(k2_opt) > abs(sign_best[1]):
                 sign_best = (kp_opt, k2_opt)
