@@ -322,7 +322,19 @@ def run(ctx: RunContext, done: dict[str, ExperimentResult]) -> ExperimentResult:
     result.metrics["paper_loss_past_2"] = _loss_past_2(frame, "paper")
     result.metrics["first_principles_loss_past_2"] = _loss_past_2(frame, "first-principles")
     if (frame["model"] == "simulator").any():
-        result.metrics["simulator_loss_past_2"] = _loss_past_2(frame, "simulator")
+        sim_loss = _loss_past_2(frame, "simulator")
+        result.metrics["simulator_loss_past_2"] = sim_loss
+        paper_loss = result.metrics["paper_loss_past_2"]
+        agree = (paper_loss > 0.5) == (sim_loss > 0.5)
+        result.description += (
+            f"\n\nWhat the evidence supports: with the same PI, the paper's linear model loses "
+            f"{100 * paper_loss:.0f} % of its attenuation past L2/L1 = 2, the nonlinear "
+            f"simulator {100 * sim_loss:.0f} %. "
+            + ("The two agree." if agree else
+               "They disagree; the simulator (conservation of mass in spans of varying length, "
+               "the physics the paper's own derivation starts from) is the better evidence, so "
+               "the report follows it: the L2 < 2 L1 constraint comes from the X terms of the "
+               "paper's eqs. (2) and (4), not from the line."))
     result.figures.append(_l2l1_figure(frame, how))
     stable = frame.pivot(index="L2_over_L1", columns="model", values="stable")
     result.tables["L2/L1 map: closed loop stable with the fixed PI"] = stable.reset_index()
