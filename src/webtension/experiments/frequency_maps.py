@@ -337,5 +337,5 @@ def run(ctx: RunContext, done: dict[str, ExperimentResult]) -> ExperimentResult:
                "paper's eqs. (2) and (4), not from the line."))
     result.figures.append(_l2l1_figure(frame, how))
     stable = frame.pivot(index="L2_over_L1", columns="model", values="stable")
-    result.tables["L2/L1 map: closed loop stable with the fixed PI"] = stable.reset_index()
+    result.tables["l2l1_stability"] = stable.reset_index()
     return result
