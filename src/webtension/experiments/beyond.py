@@ -209,8 +209,20 @@ def _figure(bandwidth: pd.DataFrame, cells: pd.DataFrame, placement: pd.DataFram
     ax2.set_ylabel("reduction at 0.74 Hz, cell A (%)")
     ax2.set_title("OSU, 56 fpm: load cell bandwidth and placement", fontsize=9)
     ax2.legend(fontsize=7)
-    for ax in (ax1, ax2):
+    from matplotlib.ticker import NullFormatter, ScalarFormatter
+
+    for ax, xs in ((ax1, bandwidth["actuator_bandwidth_hz"]),
+                   (ax2, cells["load_cell_bandwidth_hz"])):
         ax.grid(True, which="both", alpha=0.3)
+        ax.set_xticks(list(xs))
+        ax.xaxis.set_major_formatter(ScalarFormatter())
+        ax.xaxis.set_minor_formatter(NullFormatter())
+    for ax, xs, ys in ((ax1, bandwidth["actuator_bandwidth_hz"], bandwidth["reduction_percent"]),
+                       (ax2, cells["load_cell_bandwidth_hz"], cells["reduction_percent"])):
+        for x, y in zip(xs, ys, strict=True):
+            if not math.isfinite(y):
+                ax.annotate("not a working loop", (x, 0.02), xycoords=("data", "axes fraction"),
+                            fontsize=7, color="C3", rotation=90, ha="center", va="bottom")
     data = pd.concat([bandwidth.assign(study="actuator bandwidth"),
                       cells.assign(study="load-cell bandwidth"),
                       placement.assign(study="load-cell placement")], ignore_index=True)
