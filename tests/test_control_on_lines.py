@@ -19,11 +19,11 @@ CIRCUMFERENCE = 0.38
 F1 = SPEED / CIRCUMFERENCE  # 0.75 Hz
 
 
-def fundamental(result) -> float:  # type: ignore[no-untyped-def]
-    """Amplitude of the load-cell tension at the out-of-round roller's frequency, t > 12 s."""
+def fundamental(result, after: float = 12.0) -> float:  # type: ignore[no-untyped-def]
+    """Amplitude of the load-cell tension at the out-of-round roller's frequency, t > after."""
     t = result.time
     y = result["control.measurement_N"]
-    late = t > 12.0
+    late = t > after
     basis = np.column_stack([np.sin(2 * np.pi * F1 * t[late]), np.cos(2 * np.pi * F1 * t[late]),
                              np.ones(late.sum())])
     coef, *_ = np.linalg.lstsq(basis, y[late], rcond=None)
@@ -86,3 +86,27 @@ def test_self_tuner_with_internal_model_on_the_osu_line(osu_open_loop: float) ->
     assert not np.any(result["control.flags"][late].astype(int) & FLAG_UNSTABLE)
     assert fundamental(result) < 0.05 * osu_open_loop
     assert abs(result["control.measurement_N"][late].mean() - 36.5) < 0.05
+
+
+def test_repetitive_designed_on_the_linearized_line(osu_open_loop: float) -> None:
+    """The osu line's U -> load cell B is not eq. (9) (its master speed loop and endless web
+    make it integrator-like below 1 Hz: about 34 N/(m/s) at -38 deg at 0.75 Hz, against
+    4.5 at +82 deg for eq. 9). Designed on the line's own linearization, with a DC-blocking
+    learning filter and a 5 Hz zero-phase Q, the repetitive controller converges on the
+    nonlinear line."""
+    from webtension.control.repetitive import RepetitiveController, lowpass_q
+    from webtension.sim.linearize import linearize_line
+
+    line = load_line("osu")
+    span = next(c.span for c in line.load_cells if c.name == line.control.sensor)
+    lin = linearize_line(line, outputs=[f"{span}.tension_N"])
+    plant = lin[0, lin.input_labels.index(f"{line.control.actuator}_velocity_cmd_m_s")]
+    rc = RepetitiveController.from_roller(kp=0.002, ki=0.0, gain=0.01, sample_period=TS,
+                                          circumference=CIRCUMFERENCE, line_speed=SPEED, lead=1,
+                                          q_taps=lowpass_q(5.0, TS, half_width=150),
+                                          learning_filter=((1.0, -1.0), (1.0, -0.995)))
+    assert rc.contraction(plant) < 0.9
+    result = simulate(line, rc, duration=28.0, options=SimOptions(switch_on_time=4.0))
+    assert result.diverged is None and not result.events
+    assert fundamental(result, after=12.0) < 0.3 * osu_open_loop  # still learning
+    assert fundamental(result, after=24.0) < 0.1 * osu_open_loop
