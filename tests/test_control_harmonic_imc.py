@@ -136,3 +136,21 @@ def test_bad_parameters() -> None:
     with pytest.raises(ParameterError):
         HarmonicIMC.from_plant(PLANT, kp=0.5, circumference=CIRC, harmonics=(1,), gains=(0.1,),
                                sample_period=TS, freq_range=(0.0, 400.0))
+
+
+def test_phase_compensation_sign_is_pinned() -> None:
+    """A plant with +80 deg at the harmonic (a differentiator with a 10 ms lag): the table's
+    phase makes the internal model converge; the opposite phase makes it diverge."""
+    lag = math.exp(-TS / 0.01)
+    plant = control.tf([1, -1], [TS], TS) * control.tf([1 - lag], [1, -lag], TS)
+    ctrl = HarmonicIMC.from_plant(plant, kp=0.0, circumference=CIRC, harmonics=(1,),
+                                  gains=(0.01,), sample_period=TS, freq_range=(0.2, 20.0))
+    phase = float(np.interp(ctrl.frequencies(1.016)[0], ctrl.table_freq, ctrl.table_phase))
+    assert 70 < math.degrees(phase) < 90
+    radii = []
+    for sign in (1.0, -1.0):
+        trial = HarmonicIMC(0.0, CIRC, (1,), (0.01,), TS, table_freq=ctrl.table_freq,
+                            table_phase=sign * ctrl.table_phase, table_gain=ctrl.table_gain)
+        loop = control.feedback(control.ss(plant), control.ss(trial.transfer_function(1.016)))
+        radii.append(float(np.abs(np.linalg.eigvals(loop.A)).max()))
+    assert radii[0] < 1.0 < radii[1]
