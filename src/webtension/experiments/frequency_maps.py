@@ -182,7 +182,8 @@ def _loss_past_2(frame: pd.DataFrame, model: str) -> float:
     return float(np.clip(1.0 - attenuation(above) / ref, 0.0, 1.0))
 
 
-def _passive_figure(curves: pd.DataFrame, resonance: float) -> FigureOutput:
+def _passive_figure(curves: pd.DataFrame, resonance: float,
+                    simulated: dict[float, float] | None = None) -> FigureOutput:
     fig, ax = new_figure(height=3.8)
     f = curves["freq_hz"]
     styles = {"r_simplified_preset": ("eq. (22), preset b", "C0", "--"),
@@ -194,10 +195,15 @@ def _passive_figure(curves: pd.DataFrame, resonance: float) -> FigureOutput:
             ax.loglog(f, curves[column], style, color=color, label=label)
     for run in ENDLESS_RUNS:
         ax.axvline(run.fundamental_hz, color="0.3", lw=0.8, ls=":")
-        ax.text(run.fundamental_hz, ax.get_ylim()[0] * 1.3, f" {run.fundamental_hz:g} Hz",
-                fontsize=8)
+        ax.annotate(f" {run.fundamental_hz:g} Hz", (run.fundamental_hz, 0.03),
+                    xycoords=("data", "axes fraction"), fontsize=8)
     ax.axvline(resonance, color="C3", lw=0.8, ls="-.")
-    ax.text(resonance, 1.05, f" resonance {resonance:.1f} Hz", fontsize=8, color="C3")
+    ax.annotate(f" resonance {resonance:.1f} Hz", (resonance, 0.97),
+                xycoords=("data", "axes fraction"), fontsize=8, color="C3", va="top")
+    if simulated:
+        freqs = sorted(simulated)
+        ax.plot(freqs, [max(1.0 - simulated[f] / 100.0, 1e-3) for f in freqs], "D", color="C3",
+                ms=6, label="simulator, osu line (1 − reduction at cell A)")
     ax.axhline(1.0, color="0.5", lw=0.8)
     ax.set_xlabel("disturbance frequency (Hz)")
     ax.set_ylabel("attenuation ratio r(ω)")
@@ -208,8 +214,9 @@ def _passive_figure(curves: pd.DataFrame, resonance: float) -> FigureOutput:
         "passive_r_omega", "r(ω) of the passive dancer with the disturbance frequencies",
         "Eq. (22) of the paper for the preset dancer guess and the dancer whose damping is "
         "calibrated to the 28 % of Fig. 11; beside it the full linear model (18), as the "
-        "ratio of |T2/T0| with the passive dancer to |T2/T0| with the dancer locked. Dotted: "
-        "the 0.74 Hz and 2.7 Hz fundamentals of Figs. 11 and 12.", figure_png(fig), curves)
+        "ratio of |T2/T0| with the passive dancer to |T2/T0| with the dancer locked, and the "
+        "nonlinear simulator's result (diamonds, its own calibrated damping). Dotted: the "
+        "0.74 Hz and 2.7 Hz fundamentals of Figs. 11 and 12.", figure_png(fig), curves)
 
 
 def _l2l1_figure(frame: pd.DataFrame, how: str) -> FigureOutput:
@@ -261,7 +268,8 @@ def run(ctx: RunContext, done: dict[str, ExperimentResult]) -> ExperimentResult:
     ctx : RunContext
         Run settings.
     done : dict
-        Earlier results (the calibrated damping is read from ``done["calibration"]``).
+        Earlier results (the calibrated damping from ``done["calibration"]``, the simulated
+        passive reductions from ``done["endless"]``).
 
     Returns
     -------
@@ -291,7 +299,13 @@ def run(ctx: RunContext, done: dict[str, ExperimentResult]) -> ExperimentResult:
     above = curves[(curves["freq_hz"] >= f_res) & (curves["freq_hz"] <= 10 * f_res)]
     result.metrics["r_min_above_resonance"] = float(above[column].min())
     result.metrics["resonance_hz"] = f_res
-    result.figures.append(_passive_figure(curves, f_res))
+    endless = done.get("endless")
+    simulated = {}
+    if endless is not None:
+        for run_spec, key in zip(ENDLESS_RUNS, ("passive_56", "passive_200"), strict=True):
+            if key in endless.metrics:
+                simulated[run_spec.fundamental_hz] = endless.metrics[key]
+    result.figures.append(_passive_figure(curves, f_res, simulated))
     for run56 in ENDLESS_RUNS:
         key = "calibrated" if damping is not None else "preset"
         speed_section = (calibrated_osu_section(damping, speed=run56.speed)

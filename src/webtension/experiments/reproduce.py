@@ -48,8 +48,8 @@ __all__ = [
 #: (module, title) of each experiment, in report order. Each module has ``run(ctx)``.
 EXPERIMENTS: tuple[tuple[str, str], ...] = (
     ("webtension.experiments.calibration", "Calibration of the parameters the paper does not give"),
-    ("webtension.experiments.frequency_maps", "Passive dancer r(ω) and the L2/L1 constraint"),
     ("webtension.experiments.endless", "Endless platform (OSU): Figs. 11 and 12"),
+    ("webtension.experiments.frequency_maps", "Passive dancer r(ω) and the L2/L1 constraint"),
     ("webtension.experiments.fife", "Fife line: Figs. 13 and 14"),
     ("webtension.experiments.fig15", "Fife line: Fig. 15 sweep"),
     ("webtension.experiments.beyond", "Beyond the paper"),
