@@ -225,4 +225,4 @@ def test_fife_runs_much_faster_than_real_time() -> None:
     # the target is 500x on an idle core; a loose bound here keeps the test robust on a
     # loaded CI machine (the benchmark measures the real figure)
     assert result.realtime_factor > 100
-    assert result["span10.tension_N"].mean() == pytest.approx(66.7, abs=1.0)
+    assert result["span11.tension_N"].mean() == pytest.approx(66.7, abs=1.0)

@@ -266,7 +266,8 @@ def test_steady_state_with_bearing_friction_is_an_equilibrium() -> None:
 
     text = builtin_line_path("fife").read_text()
     round_text = re.sub(r"\[element\.runout\][^\[]*", "", text)
-    assert round_text != text
+    round_text = round_text.replace('type = "idler"\n', 'type = "idler"\nfriction = "2e-5 N*m*s"\n')
+    assert round_text.count("friction") > 15
     plant = parse_line(round_text).compile()
     moving = [i for i, n in enumerate(plant.state_names)
               if not n.endswith(("angle_rad", "radius_m"))]
