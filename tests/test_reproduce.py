@@ -198,7 +198,7 @@ def test_summary_contract_and_files(quick_run: tuple[Path, dict, str]) -> None:
         assert (out / f"{name}.csv").stat().st_size > 0
     assert html.count("data:image/png;base64,") == len(summary["figures"])
     assert not re.search(r"(src|href)\s*=\s*['\"](?!data:|#)", html)
-    for item in summary["missing"]:
+    for item in summary["missing"] + summary["notes"]:
         assert html_lib.escape(item.split(":")[0]) in html
     for calibration in summary["calibrations"]:
         assert calibration["target"] and html_lib.escape(calibration["parameter"]) in html

@@ -109,6 +109,8 @@ def reproduce_command(
         console.print(table)
     for item in outcome.summary["missing"]:
         console.print(f"[yellow]missing:[/yellow] {item}")
+    for item in outcome.summary["notes"]:
+        console.print(f"note: {item}")
     console.print(f"report: {out / 'report.html'}  ({len(outcome.files)} files, "
                   f"{outcome.elapsed_s:.1f} s)")
     if as_json:

@@ -185,7 +185,8 @@ class PaperNumber:
 
 
 def _criterion_number(value: float, tolerance: float, unit: str) -> str:
-    return f"within ±{tolerance:g} {unit} of {value:g} {unit} (the paper says 'around')"
+    spread = f"{tolerance:g} points" if unit == "%" else f"{tolerance:g} {unit}"
+    return f"within ±{spread} of {value:g} {unit} (the paper says 'around')"
 
 
 def _n(experiment: str, quantity: str, value: float, unit: str, source: str,

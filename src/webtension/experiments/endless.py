@@ -190,7 +190,7 @@ def run(ctx: RunContext, done: dict[str, ExperimentResult]) -> ExperimentResult:
             result.metrics[f"{config}_{key}_lcB"] = data["reduction"][config]["B"]
         bad = {c: e for c, e in data["events"].items() if e}
         if bad:
-            result.missing.append(f"{spec.speed_fpm:g} fpm: events in the runs: "
+            result.notes.append(f"{spec.speed_fpm:g} fpm: events in the runs: "
                                   + "; ".join(f"{c}: {e}" for c, e in bad.items()))
         result.comparisons.append(Comparison.against(
             paper_number(spec.key, "fundamental frequency"), data["fundamental_hz"],

@@ -336,7 +336,7 @@ def run(ctx: RunContext, done: dict[str, ExperimentResult]) -> ExperimentResult:
             reductions[name] = reduction
             result.metrics[f"{spec.key}.{name}"] = reduction
             if run_.events:
-                result.missing.append(f"{spec.key} {name.upper()}: {run_.events}")
+                result.notes.append(f"{spec.key} {name.upper()}: {run_.events}")
             row = Comparison.against(
                 paper_number(spec.key, f"{name.upper()} reduction"), reduction, model=_MODEL,
                 note="" if math.isfinite(reduction) else "the run ended early (divergence)")

@@ -161,7 +161,7 @@ def run(ctx: RunContext, done: dict[str, ExperimentResult]) -> ExperimentResult:
     finite = frame[np.isfinite(frame["reduction_percent"])]
     diverged = frame[~np.isfinite(frame["reduction_percent"])]
     if not diverged.empty:
-        result.missing.append("Fig. 15: runs ended early (diverged): " + ", ".join(
+        result.notes.append("Fig. 15: runs ended early (diverged): " + ", ".join(
             f"{r.controller.upper()} {r.freq_hz:g} Hz {r.tension_lbf:.0f} lbf"
             for r in diverged.itertuples()))
     result.metrics["min_reduction"] = (float(finite["reduction_percent"].min())

@@ -287,7 +287,7 @@ def run(ctx: RunContext, done: dict[str, ExperimentResult]) -> ExperimentResult:
             "low-frequency disturbances only; the right-half-plane zero of U → T2 (eq. 13) says "
             "an active dancer needs L2 < 2 L1. The paper's linear model keeps the X terms of "
             "eqs. (2) and (4); a derivation from conservation of mass in a span of varying "
-            "length has no such terms (docs/paper-notes), and without them U → T2 has no "
+            "length has no such terms (docs/linearization.md), and without them U → T2 has no "
             "right-half-plane zero for any L2/L1. Both are shown."))
     ctx.say("r(ω)")
     freq = np.geomspace(0.1, 200.0, 120 if ctx.quick else 400)

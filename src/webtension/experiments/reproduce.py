@@ -145,7 +145,8 @@ def build_summary(results: list[ExperimentResult], verdicts: list[Verdict], *,
     -------
     dict
         Keys ``paper``, ``seed``, ``quick``, ``comparisons``, ``conclusions``, ``assumptions``,
-        ``calibrations``, ``missing``, ``figures``, ``timings_s`` (wall time per experiment).
+        ``calibrations``, ``missing`` (pieces that could not be run), ``notes`` (events in the
+        runs), ``figures``, ``timings_s`` (wall time per experiment).
     """
     comparisons: list[Comparison] = [c for r in results for c in r.comparisons]
     return {
@@ -160,6 +161,7 @@ def build_summary(results: list[ExperimentResult], verdicts: list[Verdict], *,
                           "unit": c.unit, "target": c.target, "achieved": c.achieved,
                           "method": c.method} for r in results for c in r.calibrations],
         "missing": [m for r in results for m in r.missing],
+        "notes": [n for r in results for n in r.notes],
         "figures": [f.name for r in results for f in r.figures],
         "timings_s": {r.key: round(r.elapsed_s, 2) for r in results},
     }
@@ -192,7 +194,8 @@ def _page(summary: dict[str, Any], results: list[ExperimentResult],
              "assumptions, listed with their reasoning; parameters fitted to one of the paper's "
              "numbers are labelled calibrated, with their target. A mismatch is reported as a "
              "mismatch.")
-    warnings = [f"Missing: {m}" for m in summary["missing"]]
+    warnings = ([f"Missing: {m}" for m in summary["missing"]]
+                + [f"Note: {n}" for n in summary["notes"]])
     comparisons = pd.DataFrame(summary["comparisons"])
     if comparisons.empty:
         comparisons = pd.DataFrame(columns=["experiment", "quantity", "paper", "simulated",
@@ -230,7 +233,8 @@ def _page(summary: dict[str, Any], results: list[ExperimentResult],
         figures = [Figure(f.title, f.caption, f.png, [f"{f.name}.png", f"{f.name}.csv"])
                    for f in result.figures]
         sections.append(Section(result.title, result.description,
-                                [f"Missing: {m}" for m in result.missing], sec_tables, figures))
+                                [f"Missing: {m}" for m in result.missing]
+                                + [f"Note: {n}" for n in result.notes], sec_tables, figures))
     return ReportPage(title="webtension reproduce: Dwivedula, Zhu & Pagilla (2006)", intro=intro,
                       meta=meta, warnings=warnings, tables=tables, sections=sections)
 

@@ -245,6 +245,8 @@ class ExperimentResult:
         Parameters fitted to the paper's numbers.
     missing : list of str
         Pieces that could not be run, and why (shown prominently in the report).
+    notes : list of str
+        What happened in the runs that the reader should know (slack web, end stops).
     metrics : dict
         Named numbers other parts (the conclusions) read, e.g. ``"passive_56"``.
     tables : dict of str to DataFrame
@@ -261,6 +263,7 @@ class ExperimentResult:
     assumptions: list[Assumption] = field(default_factory=list)
     calibrations: list[Calibration] = field(default_factory=list)
     missing: list[str] = field(default_factory=list)
+    notes: list[str] = field(default_factory=list)
     metrics: dict[str, float] = field(default_factory=dict)
     tables: dict[str, pd.DataFrame] = field(default_factory=dict)
     elapsed_s: float = 0.0
