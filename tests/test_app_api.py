@@ -204,6 +204,27 @@ def test_physical_model_has_no_rhp_zero(server: DesignerServer) -> None:
     assert physical["metrics"]["non_minimum_phase"] is False
 
 
+@pytest.mark.parametrize("controller", ["pi", "imc"])
+def test_tuned_gains_meet_the_bound(server: DesignerServer, controller: str) -> None:
+    values = {**compute.DEFAULTS, "dancer": "active", "controller": controller}
+    status, tuned = _post(server, "api/tune", values)
+    assert status == 200 and tuned["ok"], tuned
+    assert set(tuned["values"]) == ({"kp", "ki"} if controller == "pi" else {"kp", "kimc"})
+    status, body = _post(server, "api/compute", {**values, **tuned["values"]})
+    assert status == 200
+    assert body["metrics"]["stable"] is True
+    assert body["metrics"]["peak_sensitivity"] <= 1.6 * (1 + 1e-3)
+    # The page's |S| on its own grid respects the bound too.
+    assert max(v for v in body["frequency"]["series"][0]["values"] if v is not None) <= 1.61
+
+
+def test_impossible_tuning_says_why(server: DesignerServer) -> None:
+    status, body = _post(server, "api/tune", {**compute.DEFAULTS, "dancer": "active",
+                                              "controller": "pi", "model": "physical"})
+    assert status == 400 and body["error"]["field"] == "kp"
+    assert "s = 0" in body["error"]["message"]
+
+
 # ------------------------------------------------------------------------------ warnings
 
 

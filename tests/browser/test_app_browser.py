@@ -194,6 +194,21 @@ def test_designer_in_chromium(browser_page: tuple[Any, list[str]], tmp_path: Pat
     assert _path(page, "frequency") != pi_path
     reduction = float(page.evaluate("window.webtensionApp.lastResult.metrics.reduction_percent"))
     assert reduction > 80.0
+    # The screenshot of the README: the paper's IMC on the active dancer at 56 fpm.
+    shot = tmp_path / "app-screenshot.png"
+    page.screenshot(path=str(shot), full_page=True)
+    assert shot.stat().st_size > 20_000
+    target = os.environ.get("WEBTENSION_SCREENSHOT")
+    if target:
+        shutil.copyfile(shot, target)
+
+    # "Tune gains" fills in gains for max |S| <= 1.6 and redraws.
+    kimc_before = page.input_value("#f-kimc")
+    n = _renders(page)
+    page.click("#tune")
+    _wait_render(page, n)
+    assert page.input_value("#f-kimc") != kimc_before
+    assert float(page.evaluate("window.webtensionApp.lastResult.metrics.peak_sensitivity")) <= 1.61
 
     # 5. Save as a line TOML (a real download); webtension.sim reads it.
     with page.expect_download() as info:
@@ -216,9 +231,3 @@ def test_designer_in_chromium(browser_page: tuple[Any, list[str]], tmp_path: Pat
     assert statistics.median(timings) < 1000.0 and max(timings) < 1500.0, summary
 
     assert not foreign, foreign
-    shot = tmp_path / "app-screenshot.png"
-    page.screenshot(path=str(shot), full_page=True)
-    assert shot.stat().st_size > 20_000
-    target = os.environ.get("WEBTENSION_SCREENSHOT")
-    if target:
-        shutil.copyfile(shot, target)

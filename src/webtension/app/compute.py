@@ -40,6 +40,7 @@ from webtension.analysis.closed_loop import ActuatorLag, analyze_loop
 from webtension.analysis.constraint import check_active_constraint
 from webtension.analysis.spectrum import amplitude_at, amplitude_spectrum
 from webtension.control.registry import make_controller
+from webtension.control.tuning import MarginSpec, tune_imc, tune_pi
 from webtension.errors import ParameterError
 from webtension.model.paper_active import (
     active_state_space,
@@ -70,6 +71,7 @@ __all__ = [
     "parse_design",
     "evaluate",
     "design_to_toml",
+    "tune_gains",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -592,6 +594,43 @@ def evaluate(design: Design) -> dict[str, Any]:
                     for k, v in metrics.items()},
         "warnings": warnings_out,
     }
+
+
+def tune_gains(design: Design, *, max_sensitivity: float = 1.6) -> dict[str, str]:
+    """Gains of the design's controller tuned for ``max |S| <= max_sensitivity``.
+
+    PI: the largest integral gain (``control.tuning.tune_pi``); IMC: the largest K_imc at the
+    IMC frequency (``control.tuning.tune_imc``); both on the paper's U→T2 (or the model without
+    X terms) behind the actuator lag, sampled at T_s.
+
+    Parameters
+    ----------
+    design : Design
+        From :func:`parse_design`; its ``loop.controller`` says which gains.
+    max_sensitivity : float
+        The robustness bound M_s.
+
+    Returns
+    -------
+    dict
+        Form fields to set: ``kp`` and ``ki`` (PI) or ``kp`` and ``kimc`` (IMC), as strings.
+
+    Raises
+    ------
+    UnstableDesignError
+        When no gains meet the bound; the message says why.
+    """
+    s, loop = design.section, design.loop
+    assert s.actuator is not None
+    plant = active_transfer_functions(s, x_terms=design.x_terms)["U_to_T2"]
+    margins = MarginSpec(max_sensitivity=max_sensitivity)
+    lag = ActuatorLag(s.actuator.bandwidth_hz)
+    if loop.controller == "pi":
+        pi = tune_pi(plant, sample_period=loop.sample_period, margins=margins, actuator=lag)
+        return {"kp": _g(pi.kp), "ki": _g(pi.ki)}
+    imc = tune_imc(plant, sample_period=loop.sample_period, frequency_hz=loop.imc_freq_hz,
+                   margins=margins, actuator=lag)
+    return {"kp": _g(imc.kp), "kimc": _g(imc.kimc)}
 
 
 def _q(value: float, unit: str) -> str:

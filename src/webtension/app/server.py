@@ -14,6 +14,10 @@ Routes
     "spectrum", "metrics", "warnings", "elapsed_ms"}``, or, for bad input, HTTP 400 with
     ``{"ok": false, "error": {"field": NAME, "message": TEXT}}`` — the
     :class:`~webtension.errors.ParameterError` naming the form field.
+``POST /api/tune``
+    Body as for ``/api/compute``. Answer: ``{"ok": true, "values": {"kp": ..., "ki" or
+    "kimc": ...}}``, the controller's gains tuned for ``max |S| <= 1.6``, or HTTP 400 with the
+    reason no gains exist (``field`` ``"kp"``).
 ``POST /api/toml``
     Body as for ``/api/compute``. Answer: the design as a line TOML file that
     ``webtension simulate`` reads (``text/plain``), or the same 400 error.
@@ -42,7 +46,7 @@ from typing import Any
 from webtension.app import compute
 from webtension.errors import ParameterError, WebtensionError
 
-__all__ = ["HOST", "DesignerServer", "handle_compute", "handle_toml"]
+__all__ = ["HOST", "DesignerServer", "handle_compute", "handle_toml", "handle_tune"]
 
 #: The only address the designer listens on: it is a local tool, never exposed to a network.
 HOST = "127.0.0.1"
@@ -87,7 +91,11 @@ def handle_compute(values: dict[str, Any]) -> tuple[int, dict[str, Any]]:
 
 
 def handle_toml(values: dict[str, Any]) -> tuple[int, dict[str, Any] | str]:
-    """Answer of ``POST /api/toml``: HTTP status and the TOML text (or a JSON error).
+    """Answer of ``POST /api/tune``
+    Body as for ``/api/compute``. Answer: ``{"ok": true, "values": {"kp": ..., "ki" or
+    "kimc": ...}}``, the controller's gains tuned for ``max |S| <= 1.6``, or HTTP 400 with the
+    reason no gains exist (``field`` ``"kp"``).
+``POST /api/toml``: HTTP status and the TOML text (or a JSON error).
 
     Parameters
     ----------
@@ -98,6 +106,25 @@ def handle_toml(values: dict[str, Any]) -> tuple[int, dict[str, Any] | str]:
         return int(HTTPStatus.OK), compute.design_to_toml(compute.parse_design(values))
     except WebtensionError as exc:
         return int(HTTPStatus.BAD_REQUEST), _error(exc)
+
+
+def handle_tune(values: dict[str, Any]) -> tuple[int, dict[str, Any]]:
+    """Answer of ``POST /api/tune``: the controller's gains for ``max |S| <= 1.6``.
+
+    Parameters
+    ----------
+    values : dict
+        The form's field values.
+    """
+    try:
+        design = compute.parse_design(values)
+    except WebtensionError as exc:
+        return int(HTTPStatus.BAD_REQUEST), _error(exc)
+    try:
+        return int(HTTPStatus.OK), {"ok": True, "values": compute.tune_gains(design)}
+    except WebtensionError as exc:
+        return int(HTTPStatus.BAD_REQUEST), {"ok": False, "error": {
+            "field": "kp", "message": f"tuning: {exc}"}}
 
 
 class _Handler(BaseHTTPRequestHandler):
@@ -148,7 +175,7 @@ class _Handler(BaseHTTPRequestHandler):
 
     def do_POST(self) -> None:  # noqa: N802 - stdlib naming
         path = self.path.split("?", 1)[0]
-        if path not in ("/api/compute", "/api/toml"):
+        if path not in ("/api/compute", "/api/toml", "/api/tune"):
             self._send(HTTPStatus.NOT_FOUND, b"not found", "text/plain; charset=utf-8")
             return
         try:
@@ -163,8 +190,8 @@ class _Handler(BaseHTTPRequestHandler):
                 "field": None, "message": f"bad request: {exc}"}})
             return
         try:
-            if path == "/api/compute":
-                status, body = handle_compute(values)
+            if path in ("/api/compute", "/api/tune"):
+                status, body = (handle_compute if path == "/api/compute" else handle_tune)(values)
                 self._send_json(status, body)
                 return
             status, text = handle_toml(values)

@@ -209,6 +209,20 @@
     });
   }
 
+  async function tune() {
+    statusEl.textContent = "tuning…";
+    const response = await post("/api/tune", collect());
+    const body = await response.json();
+    if (!body.ok) {
+      app.errors += 1;
+      showError(body.error);
+      return;
+    }
+    clearErrors();
+    setValues(body.values);
+    schedule();
+  }
+
   async function saveToml() {
     const response = await post("/api/toml", collect());
     if (!response.ok) {
@@ -463,6 +477,7 @@
       schedule();
     });
     document.getElementById("save-toml").addEventListener("click", saveToml);
+    document.getElementById("tune").addEventListener("click", tune);
     document.getElementById("reset").addEventListener("click", () => {
       setValues(state.defaults);
       schedule();
