@@ -217,12 +217,16 @@ def test_result_frame_files_and_plot(tmp_path: object) -> None:
 
 def test_fife_runs_much_faster_than_real_time() -> None:
     line = load_line("fife")
-    simulate(line, duration=0.05)  # compile or load the cache
+    opts = SimOptions(record_every=10, switch_on_time=2.0)
+    free = simulate(line, duration=10.0, options=opts)  # (also compiles or loads the cache)
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        result = simulate(line, PaperPI(kp=1e-4, ki=1e-3, sample_period=1e-3), duration=10.0,
-                          options=SimOptions(record_every=10, switch_on_time=2.0))
+        result = simulate(line, PaperPI(kp=3e-3, ki=3e-2, sample_period=1e-3), duration=10.0,
+                          options=opts)
     # the target is 500x on an idle core; a loose bound here keeps the test robust on a
     # loaded CI machine (the benchmark measures the real figure)
     assert result.realtime_factor > 100
-    assert result["span11.tension_N"].mean() == pytest.approx(66.7, abs=1.0)
+    late = result.time > 5.0
+    assert result["span11.tension_N"][late].mean() == pytest.approx(66.7, abs=0.05)
+    # the dancer, switched on at 2 s, takes out more than a third of the 5.5 Hz variation
+    assert np.std(result["span11.tension_N"][late]) < 0.65 * np.std(free["span11.tension_N"][late])
