@@ -152,9 +152,9 @@ def build_controller(name: str, gain: float, *, frequency_hz: float) -> Any:
 
 #: The grid of each controller's free gain.
 GAIN_GRIDS: dict[str, tuple[float, ...]] = {
-    "pi": (5e-4, 1e-3, 1.5e-3, 2e-3, 2.5e-3, 3e-3),
+    "pi": (5e-4, 1e-3, 1.5e-3, 2e-3, 3e-3, 4e-3, 6e-3),
     "imc": (-1e-4, -3e-5, -1e-5, -3e-6, 3e-6, 7e-6, 3e-5),
-    "stc": (2.0, 4.0, 6.0, 8.0, 10.0, 14.0),
+    "stc": (2.0, 4.0, 7.0, 10.0, 14.0, 20.0, 28.0),
 }
 
 _DESCRIBE: dict[str, Callable[[float], str]] = {
