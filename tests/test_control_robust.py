@@ -259,3 +259,15 @@ def test_reset_replays_the_same_outputs_and_clears_the_latch(name: str) -> None:
     assert ctrl.flags == 0
     again = [ctrl.step(v, 0.5, line_speed=1.016) for v in values]
     assert again == first
+
+
+@pytest.mark.parametrize("name", CONTROLLER_NAMES)
+def test_every_controller_meets_the_contract(name: str) -> None:
+    from webtension.control.base import Controller, ControllerKernel
+
+    ctrl = build(name)
+    assert isinstance(ctrl, Controller)
+    kernel = ctrl.kernel()
+    assert isinstance(kernel, ControllerKernel)
+    assert kernel.sample_period == ctrl.sample_period == TS
+    assert kernel.initial_state[0] == 0.0  # the status word starts clear
