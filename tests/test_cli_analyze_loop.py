@@ -24,8 +24,8 @@ def _run(capsys: pytest.CaptureFixture[str], *args: str) -> tuple[int, str, str]
 
 
 def test_json_keys_and_values_match_library(capsys: pytest.CaptureFixture[str]) -> None:
-    code, out, _ = _run(capsys, "--line", "fife", "--controller", "pi", "--kp", "1e-4",
-                        "--ki", "2e-3", "--freq", "5.5", "--freq", "7.5", "--json")
+    code, out, _ = _run(capsys, "--line", "fife", "--model", "paper", "--controller", "pi",
+                        "--kp", "1e-4", "--ki", "2e-3", "--freq", "5.5", "--freq", "7.5", "--json")
     assert code == 0
     data = json.loads(out)
     for key in ("freq_hz", "sensitivity", "gain_margin_db", "phase_margin_deg", "stable"):
@@ -44,8 +44,8 @@ def test_json_keys_and_values_match_library(capsys: pytest.CaptureFixture[str]) 
 
 
 def test_imc_auto_tuned_notches_its_frequency(capsys: pytest.CaptureFixture[str]) -> None:
-    code, out, _ = _run(capsys, "--line", "osu", "--controller", "imc", "--imc-freq", "0.74",
-                        "--freq", "0.74", "--freq", "0.5", "--json")
+    code, out, _ = _run(capsys, "--line", "osu", "--model", "paper", "--controller", "imc",
+                        "--imc-freq", "0.74", "--freq", "0.74", "--freq", "0.5", "--json")
     assert code == 0
     data = json.loads(out)
     assert data["tuned"] is True and data["stable"] is True
@@ -55,8 +55,8 @@ def test_imc_auto_tuned_notches_its_frequency(capsys: pytest.CaptureFixture[str]
 
 def test_text_output_and_plot(capsys: pytest.CaptureFixture[str], tmp_path) -> None:  # type: ignore[no-untyped-def]
     png = tmp_path / "loop.png"
-    code, out, _ = _run(capsys, "--line", "osu", "--controller", "imc", "--kimc", "1e-3",
-                        "--kp", "0", "--plot", str(png))
+    code, out, _ = _run(capsys, "--line", "osu", "--model", "paper", "--controller", "imc",
+                        "--kimc", "1e-3", "--kp", "0", "--plot", str(png))
     assert code == 0
     assert "gain margin" in out and "plant: paper" in out
     assert png.stat().st_size > 1000
@@ -68,7 +68,33 @@ def test_physical_model_pi_auto_tune_is_refused(capsys: pytest.CaptureFixture[st
     assert "zero at s = 0" in err and len(err.strip().splitlines()) == 1
 
 
+def test_default_model_is_the_linearised_line_and_files_work(
+        capsys: pytest.CaptureFixture[str]) -> None:
+    from webtension.analysis.closed_loop import line_plant
+    from webtension.sim.line import builtin_line_path
+
+    path = str(builtin_line_path("osu"))
+    code, out, _ = _run(capsys, "--line", path, "--controller", "pi", "--kp", "2e-3",
+                        "--ki", "2e-2", "--freq", "0.74", "--json")
+    assert code == 0
+    data = json.loads(out)
+    assert data["plant"].startswith("linearised osu line")
+    lp = line_plant("osu")
+    ref = analyze_loop(pi_transfer_function(2e-3, 2e-2, lp.sample_period), lp.system,
+                       freq_hz=[0.74])
+    assert data["sensitivity"] == pytest.approx(ref.sensitivity.tolist())
+    assert data["stable"] is ref.stable is True
+    # Auto-tuned on the line model: the stated margin holds.
+    code, out, _ = _run(capsys, "--line", "osu", "--controller", "pi", "--json")
+    data = json.loads(out)
+    assert code == 0 and data["tuned"] and data["peak_sensitivity"] <= 1.6 * 1.001
+    assert data["phase_margin_deg"] >= 36.0 and data["gain_margin_db"] >= 8.4
+
+
 @pytest.mark.parametrize("args", [
+    ["--line", "osu", "--speed", "1.0"],
+    ["--line", "missing.toml"],
+    ["--line", "nowhere", "--model", "paper"],
     ["--line", "nowhere"],
     ["--controller", "pid"],
     ["--controller", "stc"],

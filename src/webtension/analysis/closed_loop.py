@@ -651,7 +651,10 @@ class LoopAnalysis:
     reduction_percent : ndarray
         ``100 (1 − |S|)``: disturbance reduction at each frequency (negative: amplified).
     gain_margin_db, phase_margin_deg : float
-        Margins of ``L`` (``inf`` when the Nyquist curve never crosses that axis).
+        Margins of ``L`` (``inf`` when the Nyquist curve never crosses that axis). The gain
+        margin is the *upper* one (the gain increase that destabilises); a conditionally stable
+        loop's lower margin is not reported. Both come from ``control.stability_margins``,
+        confirmed against the exact frequency response, else from the dense grid.
     gain_crossover_hz, phase_crossover_hz : float
         Frequencies of the margins (NaN when there is none).
     peak_sensitivity : float
@@ -892,8 +895,14 @@ def _sensitivities(lg: ComplexArray) -> tuple[FloatArray, FloatArray]:
 
 def _margins(ctf: control.TransferFunction, plant_d: control.StateSpace, grid: FloatArray,
              lg_grid: ComplexArray) -> tuple[float, float, float, float]:
-    """Gain/phase margins via ``control.stability_margins`` of ``L``; when that fails (poles on
-    the unit circle confuse its root finding), from the dense grid."""
+    """Gain/phase margins via ``control.stability_margins`` of ``L``, checked.
+
+    python-control's root finding (and its 'frd' fallback) can report crossovers that are not
+    there for stiff, high-order loops (a linearised line has two dozen states spanning seven
+    decades); each reported crossover is therefore re-evaluated with the exact frequency
+    response, and if ``|L| != 1`` at the gain crossover or ``L`` is not on the negative real
+    axis at the phase crossover, the margins are taken from the dense grid instead.
+    """
     ts = float(ctf.dt)
     try:
         loop = control.series(_as_ss(ctf, "controller"), plant_d)
@@ -905,35 +914,59 @@ def _margins(ctf: control.TransferFunction, plant_d: control.StateSpace, grid: F
         ok = False
     if ok:
         gm_db = 20.0 * math.log10(gm) if gm > 0 and math.isfinite(gm) else math.inf
-        if not (gm > 0):
-            gm_db = math.inf
         pm_deg = float(pm) if math.isfinite(pm) else math.inf
         wpc_hz = float(wpc) / (2 * math.pi) if math.isfinite(wpc) else math.nan
         wgc_hz = float(wgc) / (2 * math.pi) if math.isfinite(wgc) else math.nan
         if math.isfinite(wpc_hz) and wpc_hz > 0.5 / ts:
             wpc_hz = math.nan
-        return gm_db, pm_deg, wpc_hz, wgc_hz
-    return _grid_margins(grid, lg_grid)  # pragma: no cover - fallback
+        ok = _confirmed(ctf, plant_d, wgc_hz, wpc_hz)
+        if ok:
+            if gm_db < 0:
+                # A lower gain margin (conditionally stable loop): report the upper one.
+                gm_db, _, wpc_hz, _ = _grid_margins(grid, lg_grid)
+            return gm_db, pm_deg, wpc_hz, wgc_hz
+    return _grid_margins(grid, lg_grid)
+
+
+def _confirmed(ctf: control.TransferFunction, plant_d: control.StateSpace, wgc_hz: float,
+               wpc_hz: float) -> bool:
+    for f, kind in ((wgc_hz, "gain"), (wpc_hz, "phase")):
+        if not (math.isfinite(f) and f > 0):
+            continue
+        resp = loop_frequency_response(ctf, [f]) * loop_frequency_response(plant_d, [f])
+        val = complex(resp[0])
+        if not np.isfinite(val):
+            return False
+        if kind == "gain" and abs(abs(val) - 1.0) > 0.02:
+            return False
+        if kind == "phase" and not (val.real < 0 and abs(val.imag) <= 0.02 * abs(val)):
+            return False
+    return True
 
 
 def _grid_margins(grid: FloatArray, lg: ComplexArray) -> tuple[float, float, float, float]:
+    """Margins from a dense grid, crossings located by linear interpolation."""
     fin = np.isfinite(lg)
     f, g = grid[fin], lg[fin]
-    mag, ph = np.abs(g), np.angle(g)
+    mag = np.abs(g)
     gm_db, wpc = math.inf, math.nan
-    im = g.imag
-    cross = np.nonzero((im[:-1] * im[1:] <= 0) & (g.real[:-1] < 0))[0]
+    im, re = g.imag, g.real
+    cross = np.nonzero((im[:-1] * im[1:] <= 0) & (re[:-1] + re[1:] < 0))[0]
     for i in cross:
-        m = 0.5 * (mag[i] + mag[i + 1])
-        val = -20.0 * math.log10(m) if m > 0 else math.inf
-        if val < gm_db:
-            gm_db, wpc = val, float(f[i])
+        t = im[i] / (im[i] - im[i + 1]) if im[i] != im[i + 1] else 0.5
+        x = re[i] + t * (re[i + 1] - re[i])
+        if -1.0 < x < 0:  # upper gain margin only (|L| < 1 at the crossing)
+            val = -20.0 * math.log10(-x)
+            if val < gm_db:
+                gm_db, wpc = val, float(f[i] + t * (f[i + 1] - f[i]))
     pm, wgc = math.inf, math.nan
     up = np.nonzero((mag[:-1] - 1.0) * (mag[1:] - 1.0) <= 0)[0]
     for i in up:
-        val = math.degrees(math.pi - abs(ph[i]))
+        t = (1.0 - mag[i]) / (mag[i + 1] - mag[i]) if mag[i + 1] != mag[i] else 0.5
+        point = g[i] + t * (g[i + 1] - g[i])
+        val = math.degrees(math.pi - abs(float(np.angle(point))))
         if val < pm:
-            pm, wgc = val, float(f[i])
+            pm, wgc = val, float(f[i] + t * (f[i + 1] - f[i]))
     return gm_db, pm, wpc, wgc
 
 

@@ -1,9 +1,16 @@
 """``webtension analyze loop``: sensitivity, margins and stability of a tension loop on a line.
 
-The line's linear model (U of the active dancer → the load-cell tension T2) comes from the
-built-in presets and the paper's eq. (9) (``--model paper``) or the first-principles model
-without the X terms (``--model physical``); the output names its source (``"plant"``).
-Gains left out are auto-tuned (:mod:`webtension.control.tuning`) for ``--max-sensitivity``.
+The line's linear model, from the controlled actuator's command to its load cell:
+
+- ``--model line`` (default): the simulator line (built-in name or TOML file) linearised about
+  its operating point (:func:`webtension.analysis.closed_loop.line_plant`; the line's actuator
+  and load-cell dynamics are part of it, other dancers locked);
+- ``--model paper``: the paper's eq. (9) U → T2 on the built-in preset (``osu``/``fife``) with a
+  first-order actuator lag of the preset's bandwidth;
+- ``--model physical``: the same without the paper's X terms.
+
+The output names its source (``"plant"`` in the JSON). Gains left out are auto-tuned
+(:mod:`webtension.control.tuning`) for ``--max-sensitivity``.
 """
 
 from __future__ import annotations
@@ -24,8 +31,8 @@ LINEAR_CONTROLLERS = ("pi", "pi-industrial", "imc", "harmonic-imc")
 CIRCUMFERENCE = {"osu": 0.38, "fife": 1.52 / 5.5}
 
 
-def line_plant(line: str, *, model: str = "paper", speed: Any = None) -> tuple[Any, Any, str]:
-    """The continuous U → T2 model of a line, its :class:`DancerSection` and a description.
+def preset_plant(line: str, *, model: str = "paper", speed: Any = None) -> tuple[Any, Any, str]:
+    """The paper's continuous U → T2 model of a preset, its :class:`DancerSection`, a label.
 
     Parameters
     ----------
@@ -44,8 +51,8 @@ def line_plant(line: str, *, model: str = "paper", speed: Any = None) -> tuple[A
     builders = {"osu": presets.osu_section, "fife": presets.fife_section}
     key = line.lower()
     if key not in builders:
-        raise ParameterError("--line", line, "a built-in line: osu or fife (a line file needs "
-                             "a linearised model of the full line, not available here)")
+        raise ParameterError("--line", line, "a built-in preset, osu or fife, with --model "
+                             "paper|physical (use --model line for a line file)")
     section = builders[key]() if speed is None else builders[key](speed=speed)
     x_terms = model == "paper"
     plant = active_transfer_functions(section, x_terms=x_terms)["U_to_T2"]
@@ -60,7 +67,8 @@ def _num(value: float) -> float | None:
 
 
 def loop_command(
-    line: Annotated[str, typer.Option("--line", help="Built-in line: osu or fife.")] = "osu",
+    line: Annotated[str, typer.Option(
+        "--line", help="Built-in line (osu, fife) or a line TOML file.")] = "osu",
     controller: Annotated[str, typer.Option(
         "--controller", help="pi, pi-industrial, imc or harmonic-imc.")] = "pi",
     kp: Annotated[float | None, typer.Option("--kp", help="Proportional gain.")] = None,
@@ -71,11 +79,13 @@ def loop_command(
     ] = None,
     freq: Annotated[list[float] | None, typer.Option(
         "--freq", help="Frequency to report, Hz (repeatable).")] = None,
-    model: Annotated[str, typer.Option("--model", help="paper or physical.")] = "paper",
+    model: Annotated[str, typer.Option(
+        "--model", help="line (linearised simulator line), paper or physical.")] = "line",
     speed: Annotated[str | None, typer.Option(
         "--speed", help="Web speed (m/s or with a unit, '200 fpm').")] = None,
-    sample_period: Annotated[float, typer.Option(
-        "--sample-period", help="Controller sample period, s.")] = 0.001,
+    sample_period: Annotated[float | None, typer.Option(
+        "--sample-period", help="Controller sample period, s (default: the line's, or 1 ms).")
+    ] = None,
     actuator_bandwidth: Annotated[float | None, typer.Option(
         "--actuator-bandwidth", help="Actuator bandwidth, Hz (default: the line's).")] = None,
     actuator_order: Annotated[int, typer.Option(
@@ -94,23 +104,53 @@ def loop_command(
                 if controller == "stc" else "")
         raise ParameterError("--controller", controller,
                              "one of " + ", ".join(LINEAR_CONTROLLERS) + hint)
+    if model not in ("line", "paper", "physical"):
+        raise ParameterError("--model", model, "line, paper or physical")
+    circumference: float | None
+    if model == "line":
+        from webtension.analysis.closed_loop import line_plant
+
+        for opt, value in (("--speed", speed), ("--actuator-bandwidth", actuator_bandwidth)):
+            if value is not None:
+                raise ParameterError(opt, value, "left out with --model line (the line file sets "
+                                     "it; use --model paper to change it)")
+        lp = line_plant(line)
+        plant, label, line_speed = lp.system, lp.label, lp.speed
+        ts = sample_period if sample_period is not None else lp.sample_period
+        actuator = None
+        bw = None
+        circumference = CIRCUMFERENCE.get(lp.line.lower())
+    else:
+        plant, section, label = preset_plant(line, model=model, speed=speed)
+        ts = sample_period if sample_period is not None else 0.001
+        bw = actuator_bandwidth if actuator_bandwidth is not None else (
+            section.actuator.bandwidth_hz if section.actuator is not None else None)
+        actuator = ActuatorLag(bw, order=actuator_order) if bw is not None else None
+        line_speed = section.speed
+        circumference = CIRCUMFERENCE[line.lower()]
+    if not ts > 0:
+        raise ParameterError("--sample-period", ts, "> 0 s")
     freqs = list(freq) if freq else list(DEFAULT_FREQS)
-    nyq = 0.5 / sample_period if sample_period > 0 else math.inf
+    nyq = 0.5 / ts
     for f in freqs:
         if not (math.isfinite(f) and 0 <= f < nyq):
             raise ParameterError("--freq", f, f"a frequency in [0, {nyq:g}) Hz")
-    plant, section, label = line_plant(line, model=model, speed=speed)
-    bw = actuator_bandwidth if actuator_bandwidth is not None else (
-        section.actuator.bandwidth_hz if section.actuator is not None else None)
-    actuator = ActuatorLag(bw, order=actuator_order) if bw is not None else None
     margins = MarginSpec(max_sensitivity=max_sensitivity)
-    fundamental = section.speed / CIRCUMFERENCE[line.lower()]
-    f_imc = imc_freq if imc_freq is not None else fundamental
-    ctrl, gains, tuned = _controller(controller, plant, section, sample_period, actuator,
-                                     margins, kp=kp, ki=ki, kimc=kimc, f_imc=f_imc,
-                                     circumference=CIRCUMFERENCE[line.lower()])
+    if imc_freq is not None:
+        f_imc = imc_freq
+    elif circumference is not None:
+        f_imc = line_speed / circumference
+    elif controller in ("imc", "harmonic-imc"):
+        raise ParameterError("--imc-freq", None, "the disturbance frequency, Hz (the line's "
+                             "out-of-round roller is not known)")
+    else:
+        f_imc = math.nan
+    sample_period = ts
+    ctrl, gains, tuned = _controller(controller, plant, sample_period, actuator, margins,
+                                     kp=kp, ki=ki, kimc=kimc, f_imc=f_imc,
+                                     line_speed=line_speed)
     loop = analyze_loop(ctrl, plant, freq_hz=freqs, actuator=actuator, plant_label=label,
-                        line_speed=section.speed)
+                        line_speed=line_speed)
     if plot is not None:
         import matplotlib
 
@@ -141,7 +181,8 @@ def loop_command(
         typer.echo(json.dumps(out))
         return
     typer.echo(f"plant: {label}")
-    act = f"{bw:g} Hz (order {actuator_order})" if bw is not None else "none"
+    act = (f"{bw:g} Hz (order {actuator_order})" if bw is not None else
+           "part of the line model" if model == "line" else "none")
     typer.echo(f"controller: {controller} {json.dumps(gains)}"
                f"{' (auto-tuned, max|S| <= ' + format(max_sensitivity, 'g') + ')' if tuned else ''}"
                f"; T_s {sample_period:g} s; actuator {act}")
@@ -154,9 +195,9 @@ def loop_command(
                f"{loop.peak_sensitivity_hz:.3g} Hz, {'stable' if loop.stable else 'UNSTABLE'}")
 
 
-def _controller(name: str, plant: Any, section: Any, ts: float, actuator: Any, margins: Any, *,
+def _controller(name: str, plant: Any, ts: float, actuator: Any, margins: Any, *,
                 kp: float | None, ki: float | None, kimc: float | None, f_imc: float,
-                circumference: float) -> tuple[Any, dict[str, float], bool]:
+                line_speed: float) -> tuple[Any, dict[str, float], bool]:
     from webtension.control.registry import make_controller
     from webtension.control.tuning import tune_gain_scale, tune_imc, tune_pi
 
@@ -192,11 +233,12 @@ def _controller(name: str, plant: Any, section: Any, ts: float, actuator: Any, m
         kp0 = 0.0 if kp is None else kp
         harmonics = tuple(h for h in (1, 2, 3) if h * f_imc < 0.45 / ts)
         cls_kwargs: dict[str, Any] = {
-            "kp": kp0, "circumference": circumference, "harmonics": harmonics,
-            "sample_period": ts, "freq_range": (0.0, 0.45 / ts)}
+            "kp": kp0, "circumference": line_speed / f_imc, "harmonics": harmonics,
+            "sample_period": ts,
+            "freq_range": (0.5 * f_imc, min(0.45 / ts, (harmonics[-1] + 0.5) * f_imc))}
         from webtension.control.harmonic_imc import HarmonicIMC
 
-        speed = f_imc * circumference
+        speed = line_speed
 
         def build(g: float) -> Any:
             ctrl = HarmonicIMC.from_plant(_with_actuator(plant, actuator),
