@@ -230,3 +230,22 @@ def test_fife_runs_much_faster_than_real_time() -> None:
     assert result["span11.tension_N"][late].mean() == pytest.approx(66.7, abs=0.05)
     # the dancer, switched on at 2 s, takes out more than a third of the 5.5 Hz variation
     assert np.std(result["span11.tension_N"][late]) < 0.65 * np.std(free["span11.tension_N"][late])
+
+
+def test_speed_profile_ramps_the_line_and_the_disturbance_frequency_follows() -> None:
+    line = load_line("osu").with_locked()
+    result = simulate(line, duration=24.0, options=SimOptions(
+        record_every=10, speed_profile=((1.0, 0.284), (3.0, 1.016))))
+    speed = result["master.speed_m_s"]
+    assert speed[result.time < 1.0] == pytest.approx(0.284, abs=2e-3)
+    assert np.mean(speed[result.time > 8.0]) == pytest.approx(1.016, abs=2e-3)
+    mid = (result.time > 1.9) & (result.time < 2.1)
+    assert np.mean(speed[mid]) == pytest.approx(0.65, abs=0.02)  # halfway up the ramp
+    t = result.time[result.time > 8.0]
+    y = result["span6.tension_N"][result.time > 8.0]
+    y = y - y.mean()
+    spectrum = np.abs(np.fft.rfft(y * np.hanning(y.size), n=8 * y.size))
+    freq = np.fft.rfftfreq(8 * y.size, t[1] - t[0])
+    assert freq[np.argmax(spectrum)] == pytest.approx(1.016 / 0.38, rel=0.02)
+    with pytest.raises(ParameterError, match="speed_profile"):
+        SimOptions(speed_profile=((2.0, 1.0), (1.0, 1.0)))

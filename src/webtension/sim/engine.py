@@ -70,7 +70,8 @@ CI_SWITCH_STEP = 4
 CI_CTRL_EVERY = 5
 CI_REC_EVERY = 6
 CI_METHOD = 7
-N_CI = 8
+CI_PROFILE_INPUT = 8  #: input driven by the speed profile (the master's speed trim) or -1
+N_CI = 9
 # cfg_f indices
 CF_REFERENCE = 0
 CF_FEEDFORWARD = 1
@@ -78,7 +79,8 @@ CF_NOISE = 2
 CF_RESOLUTION = 3
 CF_MAX_TENSION = 4
 CF_DT = 5
-N_CF = 6
+CF_LINE_SPEED = 6  #: the line's nominal speed (the profile drives the trim from it)
+N_CF = 7
 # status codes
 ST_OK = 0
 ST_NAN = 1
@@ -110,6 +112,10 @@ class SimOptions:
         ``"raise"`` or ``"warn"`` (see the module's divergence policy).
     strict : bool
         Slack spans and end-stop contacts are fatal too.
+    speed_profile : tuple of (float, float), optional
+        ``((t0, v0), (t1, v1), ...)``: the line speed (m/s) as a piecewise-linear function of
+        time (s), held before the first and after the last point; it drives the master
+        roller's speed trim. The operating point is still the line's ``speed``.
     """
 
     dt: float | None = None
@@ -121,8 +127,17 @@ class SimOptions:
     reference: float | None = None
     on_divergence: str = "raise"
     strict: bool = False
+    speed_profile: tuple[tuple[float, float], ...] | None = None
 
     def __post_init__(self) -> None:
+        if self.speed_profile is not None:
+            points = np.asarray(self.speed_profile, dtype=float)
+            if (points.ndim != 2 or points.shape[1] != 2 or points.shape[0] < 1
+                    or not np.all(np.isfinite(points)) or np.any(np.diff(points[:, 0]) <= 0)
+                    or np.any(points[:, 1] <= 0)):
+                raise ParameterError("speed_profile", self.speed_profile,
+                                     "(time s, speed m/s) pairs with increasing times and "
+                                     "speeds > 0")
         if self.dt is not None and not (math.isfinite(self.dt) and self.dt > 0):
             raise ParameterError("dt", self.dt, "a finite step > 0 s")
         if self.method not in METHODS:
@@ -162,7 +177,7 @@ def _compiled_loop(func: Any) -> Any:
     i2 = nt.int64[:, ::1]
     step_type = nt.FunctionType(nt.float64(f1, f1, f1))
     signature = nt.int64(f1, f1, nt.int64, nt.int64, i2, f2, i2, f2, i2, f2, f1, step_type,
-                         f1, f1, i1, f1, f1, f2, i1, nt.int64, f1, i1)
+                         f1, f1, i1, f1, f1, f2, f2, i1, nt.int64, f1, i1)
     return numba.njit(signature, cache=True, fastmath=False)(func)
 
 
@@ -171,10 +186,14 @@ def run_kernel(x: FloatArray, u: FloatArray, step0: int, n_steps: int,
                ie: np.ndarray, pe: np.ndarray, isp: np.ndarray, psp: np.ndarray,
                ilc: np.ndarray, plc: np.ndarray, g: FloatArray,
                ctrl_step: Any, c_state: FloatArray, c_params: FloatArray,
-               cfg_i: np.ndarray, cfg_f: FloatArray, noise: FloatArray,
+               cfg_i: np.ndarray, cfg_f: FloatArray, noise: FloatArray, profile: FloatArray,
                rec: FloatArray, keep: np.ndarray, k_rec0: int, first_event: FloatArray,
                status: np.ndarray) -> int:
     """Advance ``n_steps`` from step ``step0``; returns the number of records written.
+
+    ``profile`` rows are ``(time, line speed)`` of a piecewise-linear master speed (no rows:
+    constant speed); it sets the master's speed trim at the start of every step, added to the
+    controller's command when the controller drives that same trim.
 
     A record is ``full[keep]`` with ``full = [t, x..., aux..., measurement, command, flags,
     events...]``.
@@ -202,6 +221,8 @@ def run_kernel(x: FloatArray, u: FloatArray, step0: int, n_steps: int,
     k_rec = k_rec0
     n_stages = 1 if method == 1 else 4
     master = cfg_i[CI_SPEED_AUX] - n_sp
+    k_prof = cfg_i[CI_PROFILE_INPUT]
+    held = u[k_in] if k_in >= 0 else 0.0
     for j in range(n_steps):
         step = step0 + j
         t = step * dt
@@ -231,6 +252,22 @@ def run_kernel(x: FloatArray, u: FloatArray, step0: int, n_steps: int,
                 return k_rec
             if k_in >= 0:
                 u[k_in] = command
+                held = command
+        # --- speed profile of the master roller (held over the step)
+        if k_prof >= 0:
+            n_p = profile.shape[0]
+            if t <= profile[0, 0]:
+                v_prof = profile[0, 1]
+            elif t >= profile[n_p - 1, 0]:
+                v_prof = profile[n_p - 1, 1]
+            else:
+                v_prof = profile[0, 1]
+                for r in range(n_p - 1):
+                    if profile[r, 0] <= t < profile[r + 1, 0]:
+                        frac = (t - profile[r, 0]) / (profile[r + 1, 0] - profile[r, 0])
+                        v_prof = profile[r, 1] + frac * (profile[r + 1, 1] - profile[r, 1])
+                        break
+            u[k_prof] = v_prof - cfg_f[CF_LINE_SPEED] + (held if k_in == k_prof else 0.0)
         # --- Runge-Kutta stages, one call site (the kernel is inlined once)
         for stage in range(n_stages):
             if stage == 0:
@@ -478,6 +515,12 @@ def simulate(line: Line, controller: Any = None, *, duration: float,
             cfg_i[CI_POS_STATE] = plant.index(f"{spec.actuator}.position_m")
         else:
             cfg_i[CI_INPUT] = plant.input_index(f"{spec.actuator}.speed_trim_m_s")
+    profile = np.zeros((0, 2))
+    cfg_f[CF_LINE_SPEED] = line.settings.speed
+    if opts.speed_profile is not None:
+        profile = np.ascontiguousarray(opts.speed_profile, dtype=float).reshape(-1, 2)
+        cfg_i[CI_PROFILE_INPUT] = plant.input_index(
+            f"{line.elements[master].name}.speed_trim_m_s")
     n_samples = n_steps // ctrl_every + 2
     noise = np.random.default_rng(opts.seed).standard_normal(n_samples)
 
@@ -506,7 +549,7 @@ def simulate(line: Line, controller: Any = None, *, duration: float,
         count = min(chunk, n_steps - step)
         t0 = _time.perf_counter()
         k_rec = run_kernel(x, u, step, count, ie, pe, isp, psp, ilc, plc, g, kernel.step,
-                           c_state, c_params, cfg_i, cfg_f, noise, rec, keep, k_rec,
+                           c_state, c_params, cfg_i, cfg_f, noise, profile, rec, keep, k_rec,
                            first_event, status)
         loop_time += _time.perf_counter() - t0
         step += count
