@@ -25,7 +25,7 @@ import pandas as pd
 from webtension.experiments import simtools
 from webtension.experiments.calibration import ACTIVE_KI_OVER_KP, osu_endless_runs
 from webtension.experiments.context import RunContext, require
-from webtension.experiments.definitions import ENDLESS_RUNS, FIFE_RUNS
+from webtension.experiments.definitions import ENDLESS_RUNS, FIFE_RUNS, FIG15_FREQUENCIES_HZ
 from webtension.experiments.fife import (
     SAMPLE_PERIOD,
     SWITCH_ON_S,
@@ -133,18 +133,27 @@ def _build(name: str, gain: float, *, speed: float, plant: Any, circumference: f
                               points=1200)
     cls = require("webtension.control.repetitive", "RepetitiveController", owner=_H4)
     return cls.from_roller(kp=1e-3, ki=0.0, gain=gain, sample_period=SAMPLE_PERIOD,
-                           circumference=circumference, line_speed=speed)
+                           circumference=circumference, line_speed=speed, lead=REPETITIVE_LEAD)
 
 
-#: Grids of the beyond-paper controllers' free gains.
+#: Grids of the beyond-paper controllers' free gains (harmonic IMC: adaptation gain per
+#: sample; repetitive: learning gain k_r, m/s per N).
 BEYOND_GRIDS: dict[str, tuple[float, ...]] = {
     "harmonic-imc": (0.003, 0.01, 0.03),
-    "repetitive": (0.1, 0.3, 0.6),
+    "repetitive": (3e-5, 1e-4, 3e-4, 1e-3),
 }
+
+#: Phase lead of the repetitive controller, samples (25 ms: about the lag of the dancer's
+#: electro-hydraulic position loop and load cell at the Fife frequencies; an assumption).
+REPETITIVE_LEAD = 25
 
 
 def beyond_controllers(ctx: RunContext) -> pd.DataFrame:
-    """Harmonic IMC and repetitive control on the Fife line at 300 and 700 fpm, 15 lbf.
+    """Harmonic IMC and repetitive control on the Fife line, 15 lbf: at the speeds of Figs. 13
+    and 14, and at the Fig. 15 frequencies (speed = frequency × circumference).
+
+    The free gain is tuned at 300 fpm (the first point) and kept; the harmonic IMC's response
+    table comes from the simulator's linearization at each speed (webtension.sim.linearize).
 
     Parameters
     ----------
@@ -154,42 +163,87 @@ def beyond_controllers(ctx: RunContext) -> pd.DataFrame:
     Returns
     -------
     pandas.DataFrame
-        Columns ``experiment``, ``controller``, ``gain``, ``reduction_percent``, ``events``.
+        Columns ``experiment``, ``freq_hz``, ``controller``, ``gain``, ``reduction_percent``,
+        ``events``.
     """
     linearize_line = require("webtension.sim.linearize", "linearize_line", owner=_H3)
+    circumference = simtools.disturbance_circumference(simtools.load("fife"))
+    tension = FIFE_RUNS[0].tension
+    points = [(spec.key, spec.speed) for spec in FIFE_RUNS]
+    frequencies = (3.5, 7.5, 15.5) if ctx.quick else FIG15_FREQUENCIES_HZ
+    points += [(f"fig15-15lbf-{f:g}Hz", f * circumference) for f in frequencies]
     rows = []
     tuned: dict[str, float] = {}
-    for spec in FIFE_RUNS:
-        line = fife_line(speed=spec.speed, tension=spec.tension)
+    for key, speed in points:
+        line = fife_line(speed=speed, tension=tension)
         sensor_span = next(c.span for c in line.load_cells if c.name == line.control.sensor)
-        circumference = simtools.disturbance_circumference(line)
-        plant = None
+        frequency = speed / circumference
+        lin = linearize_line(line, outputs=[f"{sensor_span}.tension_N"])
+        plant = lin[0, lin.input_labels.index(f"{line.control.actuator}_velocity_cmd_m_s")]
         for name, grid in BEYOND_GRIDS.items():
-            if name == "harmonic-imc" and plant is None:
-                lin = linearize_line(line, outputs=[f"{sensor_span}.tension_N"])
-                plant = lin[0, lin.input_labels.index(
-                    f"{line.control.actuator}_velocity_cmd_m_s")]
             candidates = grid if name not in tuned else (tuned[name],)
             best: tuple[bool, float, float, str] | None = None
             for gain in candidates:
-                ctx.say(f"{spec.speed_fpm:g} fpm, {name} gain {gain:g}")
-                controller = _build(name, gain, speed=spec.speed, plant=plant,
+                ctx.say(f"{key}, {name} gain {gain:g}")
+                controller = _build(name, gain, speed=speed, plant=plant,
                                     circumference=circumference)
                 run = simtools.run_line(line, controller, duration=ctx.scale(20.0, 16.0),
                                         seed=ctx.stream_seed(f"beyond-{name}"),
                                         switch_on=SWITCH_ON_S)
                 red = measure_switch_on(run, f"{line.control.sensor}.filtered_N",
-                                        frequency_hz=spec.speed / circumference)
+                                        frequency_hz=frequency)
                 trial = (run.ok and math.isfinite(red), red if math.isfinite(red) else -1e9,
                          gain, run.events)
                 if best is None or trial[:2] > best[:2]:
                     best = trial
             assert best is not None
             tuned.setdefault(name, best[2])
-            rows.append({"experiment": spec.key, "controller": name, "gain": best[2],
+            rows.append({"experiment": key, "freq_hz": frequency, "controller": name,
+                         "gain": best[2],
                          "reduction_percent": best[1] if best[1] > -1e9 else math.nan,
                          "events": best[3]})
     return pd.DataFrame(rows)
+
+
+def _controllers_figure(frame: pd.DataFrame, paper: pd.DataFrame | None) -> FigureOutput:
+    fig, ax = new_figure(width=8.0, height=3.4)
+    sweep = frame[frame["experiment"].str.startswith("fig15")]
+    series: dict[str, dict[float, float]] = {}
+    if paper is not None:
+        first = paper[paper["tension_N"] == paper["tension_N"].min()]
+        for row in first.itertuples():
+            series.setdefault(str(row.controller).upper(), {})[float(row.freq_hz)] = float(
+                row.reduction_percent)
+    for row in sweep.itertuples():
+        series.setdefault(str(row.controller), {})[round(float(row.freq_hz), 6)] = float(
+            row.reduction_percent)
+    freqs = sorted({round(float(f), 6) for f in sweep["freq_hz"]})
+    width = 0.8 / max(len(series), 1)
+    x = np.arange(len(freqs))
+    rows = []
+    for i, (name, values) in enumerate(series.items()):
+        heights = []
+        for f in freqs:
+            match = [v for k, v in values.items() if abs(k - f) < 1e-6]
+            heights.append(match[0] if match else math.nan)
+            rows.append({"controller": name, "freq_hz": f,
+                         "reduction_percent": heights[-1]})
+        shown = [h if math.isfinite(h) else 0.0 for h in heights]
+        ax.bar(x + (i - (len(series) - 1) / 2) * width, np.clip(shown, -100, 100), width,
+               label=name)
+    ax.axhline(0.0, color="0.3", lw=0.8)
+    ax.set_xticks(x, [f"{f:g} Hz" for f in freqs])
+    ax.set_ylim(-100.0, 105.0)
+    ax.set_ylabel("reduction (%)")
+    ax.set_title("Fife line, 15 lbf: the paper's controllers and two beyond it", fontsize=9)
+    ax.legend(fontsize=7, ncol=5)
+    ax.grid(True, axis="y", alpha=0.3)
+    return FigureOutput(
+        "beyond_controllers_fig15", "Beyond the paper: Fig. 15 with two more controllers",
+        "Reduction at the Fig. 15 frequencies (15 lbf): the paper's PI, IMC and STC (from the "
+        "Fig. 15 runs) beside the speed-following harmonic IMC (fundamental and two harmonics) "
+        "and the repetitive controller, each with one gain tuned at 300 fpm and kept. Clipped "
+        "to ±100 %; 0 where a run diverged (see the CSV).", figure_png(fig), pd.DataFrame(rows))
 
 
 def _figure(bandwidth: pd.DataFrame, cells: pd.DataFrame, placement: pd.DataFrame
@@ -289,7 +343,10 @@ def run(ctx: RunContext, done: dict[str, ExperimentResult]) -> ExperimentResult:
         result.missing.append(f"beyond-paper controllers: {type(exc).__name__}: {exc}")
         return result
     fife = done.get("fife")
-    for row in frame.itertuples():
+    fig15 = done.get("fig15")
+    paper_frame = fig15.figures[0].data if fig15 is not None and fig15.figures else None
+    result.figures.append(_controllers_figure(frame, paper_frame))
+    for row in frame[~frame["experiment"].str.startswith("fig15")].itertuples():
         for base in ("pi", "imc"):
             ref = fife.metrics.get(f"{row.experiment}.{base}") if fife is not None else None
             if ref is None:
