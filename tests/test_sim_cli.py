@@ -89,3 +89,14 @@ def test_simulate_reports_the_file_line_of_a_bad_value(tmp_path: Path,
     code, _, err = run(["simulate", str(path), "--duration", "0.1"], capsys)
     assert code == 2
     assert f"bad.toml:{number} [span 'span3'] length" in err
+
+
+def test_simulate_speed_profile(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    code, _, err = run(["simulate", "osu", "--duration", "3", "--out", str(tmp_path),
+                        "--lock-all", "--speed-profile", "0.5:56 fpm,1.5:200 fpm"], capsys)
+    assert code == 0, err
+    frame = pd.read_csv(tmp_path / "result.csv", index_col="time_s")
+    assert frame["master.speed_m_s"].iloc[0] == pytest.approx(0.2845, abs=1e-3)
+    assert frame["master.speed_m_s"].iloc[-500:].mean() == pytest.approx(1.016, abs=5e-3)
+    code, _, err = run(["simulate", "osu", "--duration", "1", "--speed-profile", "2"], capsys)
+    assert code == 2 and "--speed-profile" in err

@@ -25,6 +25,20 @@ def _parse_params(items: list[str]) -> dict[str, Any]:
     return out
 
 
+def _parse_profile(text: str) -> tuple[tuple[float, float], ...]:
+    from webtension.units import to_si
+
+    points = []
+    for item in text.split(","):
+        when, sep, speed = item.partition(":")
+        if not sep:
+            raise ParameterError("--speed-profile", text, "TIME:SPEED pairs separated by "
+                                 "commas, e.g. '2:56 fpm,5:200 fpm'")
+        points.append((to_si(when.strip(), "time", "--speed-profile"),
+                       to_si(speed.strip(), "speed", "--speed-profile")))
+    return tuple(points)
+
+
 def simulate_command(
     line: Annotated[str, typer.Argument(help="A line TOML file, or a built-in name (osu, fife).")],
     duration: Annotated[float, typer.Option("--duration", help="Simulated time, s.")] = 30.0,
@@ -46,6 +60,9 @@ def simulate_command(
     lock_all: Annotated[bool, typer.Option("--lock-all", help="Lock every dancer.")] = False,
     speed: Annotated[str | None, typer.Option(
         "--speed", help="Line speed ('200 fpm', '1.016 m/s').")] = None,
+    speed_profile: Annotated[str | None, typer.Option(
+        "--speed-profile", help="Line speed ramp TIME:SPEED,... (e.g. '2:56 fpm,5:200 fpm').")
+    ] = None,
     progress: Annotated[bool, typer.Option(
         "--progress/--no-progress", help="Progress bar for runs longer than a second.")] = True,
 ) -> None:
@@ -79,8 +96,9 @@ def simulate_command(
             raise ParameterError("--param", param, f"parameters of {controller} ({exc})") from None
     elif param:
         raise ParameterError("--param", param, "given with --controller")
+    profile = _parse_profile(speed_profile) if speed_profile else None
     opts = SimOptions(dt=dt, seed=seed, record_every=record_every, switch_on_time=switch_on,
-                      progress=progress, on_divergence="warn")
+                      progress=progress, on_divergence="warn", speed_profile=profile)
     result = simulate(the_line, ctrl, duration=duration, options=opts)
     typer.echo(f"{the_line.name}: {result.time[-1] + result.dt:g} s simulated in "
                f"{result.wall_time:.3g} s ({result.realtime_factor:.0f}x real time), "
