@@ -60,13 +60,18 @@ def sweep(ctx: RunContext, gains: dict[str, float], *, frequencies: tuple[float,
         for freq in frequencies:
             speed = freq * circumference
             line = fife_line(speed=speed, tension=tension)
+            tuning_run = None
             if freq not in imc_gains:
-                imc_gains[freq] = _tune_imc(ctx, line, freq)
+                imc_gains[freq], tuning_run = _tune_imc(ctx, line, freq)
             for name in FIFE_CONTROLLERS:
                 ctx.say(f"{tension / 4.4482216152605:.0f} lbf, {freq:g} Hz, {name.upper()}")
                 gain = imc_gains[freq] if name == "imc" else gains[name]
-                run, reduction = run_controller(ctx, line, name, gain, frequency_hz=freq,
-                                                stream=f"fig15-{tension:.1f}-{freq:g}-{name}")
+                if name == "imc" and tuning_run is not None:
+                    run, reduction = tuning_run  # the tuning run is this point's run
+                else:
+                    run, reduction = run_controller(
+                        ctx, line, name, gain, frequency_hz=freq,
+                        stream=f"fig15-{tension:.1f}-{freq:g}-{name}")
                 rows.append({"tension_N": tension, "tension_lbf": tension / 4.4482216152605,
                              "freq_hz": freq, "speed_m_s": speed, "controller": name,
                              "gain": gain, "reduction_percent": reduction,
@@ -74,20 +79,22 @@ def sweep(ctx: RunContext, gains: dict[str, float], *, frequencies: tuple[float,
     return pd.DataFrame(rows)
 
 
-def _tune_imc(ctx: RunContext, line: Any, freq: float) -> float:
-    """K_imc for one frequency: the best event-free reduction on the IMC grid."""
+def _tune_imc(ctx: RunContext, line: Any, freq: float) -> tuple[float, tuple[Any, float]]:
+    """K_imc for one frequency: the best event-free reduction on the IMC grid, and its run."""
     best: tuple[bool, float, float] | None = None
+    runs: dict[float, tuple[Any, float]] = {}
     grid = GAIN_GRIDS["imc"][1::2] if ctx.quick else GAIN_GRIDS["imc"]
     for gain in grid:
         ctx.say(f"tuning IMC at {freq:g} Hz")
         run, reduction = run_controller(ctx, line, "imc", gain, frequency_hz=freq,
                                         stream=f"fig15-tune-{freq:g}")
+        runs[gain] = (run, reduction)
         trial = (run.ok and math.isfinite(reduction),
                  reduction if math.isfinite(reduction) else -1e9, gain)
         if best is None or trial[:2] > best[:2]:
             best = trial
     assert best is not None
-    return best[2]
+    return best[2], runs[best[2]]
 
 
 def _figure(frame: pd.DataFrame) -> FigureOutput:
