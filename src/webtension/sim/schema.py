@@ -644,11 +644,14 @@ def _parse_dancer(t: Table, act_t: Table | None) -> Dancer:
     if not lo <= x0 <= hi:
         raise t.error("initial_position", x0, f"inside the stroke [{lo:g}, {hi:g}] m")
     actuator: ElectroMechanical | ElectroHydraulic | None = None
+    coulomb = t.quantity("coulomb", "force", 0.0, minimum=0.0)
     if act_t is not None:
+        # Coulomb friction of the actuator's gearing acts on the same motion as the guide's
+        coulomb += act_t.quantity("coulomb", "force", 0.0, minimum=0.0)
         actuator = _parse_actuator(act_t)
     dancer = Dancer(mass=mass, stiffness=stiffness, damping=damping, wrap=wrap,
                     stroke_min=lo, stroke_max=hi, load=load, gravity=gravity,
-                    coulomb=t.quantity("coulomb", "force", 0.0, minimum=0.0),
+                    coulomb=coulomb,
                     stop_stiffness=t.quantity("stop_stiffness", "stiffness", 1.0e5,
                                               minimum=0.0, strict=True),
                     stop_damping=t.quantity("stop_damping", "damping", 500.0, minimum=0.0),
