@@ -8,8 +8,8 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from webtension._jit import python_function
-from webtension.sim import builtin_line_path, load_line, parse_line
 from webtension.sim import actuators as ac
+from webtension.sim import builtin_line_path, load_line, parse_line
 
 EM = python_function(ac.electro_mechanical_kernel)
 EH = python_function(ac.electro_hydraulic_kernel)
