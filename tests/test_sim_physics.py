@@ -282,3 +282,17 @@ def test_steady_state_with_bearing_friction_is_an_equilibrium() -> None:
     rise = aux[plant.aux_index("span6.tension_N")] - aux[plant.aux_index("span5.tension_N")]
     assert rise == pytest.approx(2e-5 * w / 0.0381, rel=1e-3)
     assert plant.element_names[i] == "r5"
+
+
+@settings(max_examples=30)
+@given(st.floats(0.1, 5.0), st.floats(5.0, 500.0), st.floats(5e3, 5e5), st.floats(0.2, 5.0))
+def test_operating_point_is_steady_for_random_open_spans(v: float, t: float, ea: float,
+                                                         length: float) -> None:
+    plant = parse_line(OPEN_SPAN.format(v=v, t=t, ea=ea, L=length)).compile()
+    dx, aux = plant.rhs(0.0, plant.x0, plant.u0)
+    moving = [i for i, n in enumerate(plant.state_names) if not n.endswith("radius_m")]
+    assert np.max(np.abs(dx[moving])) < 1e-9 * max(1.0, t)
+    assert aux[plant.aux_index("s.tension_N")] == pytest.approx(t)
+    assert aux[plant.aux_index("rewind.speed_m_s")] == pytest.approx(v)
+    # mass flow: the unwind pays out v / (1 + e) of unstretched web
+    assert aux[plant.aux_index("unwind.speed_m_s")] == pytest.approx(v / (1 + t / ea))
