@@ -15,6 +15,17 @@ import typer
 
 from webtension.errors import WebtensionError
 
+# Newer typer ships its own copy of click, with its own exception classes: catch both.
+_EXIT: tuple[type[BaseException], ...] = (click.exceptions.Exit, typer.Exit)
+_ABORT: tuple[type[BaseException], ...] = (click.exceptions.Abort, typer.Abort)
+_CLICK_ERROR: tuple[type[BaseException], ...] = (click.ClickException,)
+try:
+    from typer._click.exceptions import ClickException as _TyperClickException
+
+    _CLICK_ERROR = (click.ClickException, _TyperClickException)
+except ImportError:  # pragma: no cover - typer that uses click itself
+    pass
+
 #: Command modules, in the order their commands appear in ``webtension --help``.
 COMMAND_MODULES = [
     "webtension.cli.analyze",
@@ -44,14 +55,15 @@ def main(argv: list[str] | None = None) -> None:
     """Run the CLI; bad input exits with code 2 and one line naming what is wrong."""
     try:
         app(args=argv, standalone_mode=False)
-    except click.exceptions.Exit as exc:
-        sys.exit(exc.exit_code)
-    except click.exceptions.Abort:
+    except _EXIT as exc:
+        sys.exit(getattr(exc, "exit_code", 0))
+    except _ABORT:
         print("aborted", file=sys.stderr)
         sys.exit(130)
-    except click.ClickException as exc:
-        exc.show()
-        sys.exit(2 if exc.exit_code in (1, 2) else exc.exit_code)
+    except _CLICK_ERROR as exc:
+        exc.show()  # type: ignore[attr-defined]
+        code = getattr(exc, "exit_code", 2)
+        sys.exit(2 if code in (1, 2) else code)
     except WebtensionError as exc:
         print(f"error: {exc}", file=sys.stderr)
         sys.exit(2)
