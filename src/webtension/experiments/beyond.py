@@ -41,18 +41,20 @@ _H4 = "H4 (issue 4): webtension.control"
 _H3 = "H3 (issue 3): webtension.sim.linearize"
 
 
-def _osu_reduction(ctx: RunContext, line: Any, kp: float, spec: Any, stream: str) -> float:
+def _osu_reduction(ctx: RunContext, line: Any, kp: float, spec: Any, stream: str,
+                   names: simtools.EndlessNames) -> float:
     pi_cls = require("webtension.control.pi", "PaperPI", owner=_H4)
     duration, start = osu_endless_runs(ctx)
     seed = ctx.stream_seed(stream)
+    column = names.column("a")  # always what the web sees at load cell A
     locked = simtools.run_line(line.with_locked(), duration=duration, seed=seed)
-    _, x0, fs = locked.signal("lcA.filtered_N", start=start)
+    _, x0, fs = locked.signal(column, start=start)
     controller = pi_cls(kp=kp, ki=ACTIVE_KI_OVER_KP * kp, sample_period=1e-3)
-    run = simtools.run_line(line.with_locked("passive"), controller, duration=duration,
+    run = simtools.run_line(line.with_locked(names.passive), controller, duration=duration,
                             seed=seed)
     if not run.ok:
         return math.nan  # slack web, end stop or divergence: not a working loop
-    _, x, _ = run.signal("lcA.filtered_N", start=start)
+    _, x, _ = run.signal(column, start=start)
     f0 = spec.speed / simtools.disturbance_circumference(line)
     return 100.0 * (1.0 - simtools.amplitude(x, fs, f0) / simtools.amplitude(x0, fs, f0))
 
@@ -77,12 +79,14 @@ def actuator_bandwidth_sweep(ctx: RunContext, kp: float, bandwidths: tuple[float
     """
     spec = ENDLESS_RUNS[1]
     base = simtools.load("osu").with_settings(speed=spec.speed)
+    names = simtools.endless_names(base)
     rows = []
     for bandwidth in bandwidths:
         ctx.say(f"actuator bandwidth {bandwidth:g} Hz")
-        line = simtools.with_actuator(base, "active", bandwidth=float(bandwidth))
+        line = simtools.with_actuator(base, names.active, bandwidth=float(bandwidth))
         rows.append({"actuator_bandwidth_hz": float(bandwidth),
-                     "reduction_percent": _osu_reduction(ctx, line, kp, spec, "bandwidth")})
+                     "reduction_percent": _osu_reduction(ctx, line, kp, spec, "bandwidth",
+                                                         names)})
     return pd.DataFrame(rows)
 
 
@@ -107,20 +111,23 @@ def load_cell_study(ctx: RunContext, kp: float, bandwidths: tuple[float, ...]
     """
     spec = ENDLESS_RUNS[0]
     base = simtools.load("osu").with_settings(speed=spec.speed)
+    names = simtools.endless_names(base)
     rows = []
     for bandwidth in bandwidths:
         ctx.say(f"load cell bandwidth {bandwidth:g} Hz")
-        line = simtools.with_load_cell(base, "lcB", bandwidth=float(bandwidth))
+        line = simtools.with_load_cell(base, names.cell_b, bandwidth=float(bandwidth))
         rows.append({"load_cell_bandwidth_hz": float(bandwidth),
-                     "reduction_percent": _osu_reduction(ctx, line, kp, spec, "loadcell")})
+                     "reduction_percent": _osu_reduction(ctx, line, kp, spec, "loadcell",
+                                                         names)})
     placement = []
-    for sensor, where in (("lcB", "B, after the active dancer (paper)"),
-                          ("lcA", "A, before the active dancer")):
+    for sensor, where in ((names.cell_b, "B, after the active dancer (paper)"),
+                          (names.cell_a, "A, before the active dancer")):
         ctx.say(f"controller reads load cell {sensor}")
         line = dataclasses.replace(base, control=dataclasses.replace(base.control,
                                                                      sensor=sensor))
         placement.append({"sensor": where,
-                          "reduction_percent": _osu_reduction(ctx, line, kp, spec, "place")})
+                          "reduction_percent": _osu_reduction(ctx, line, kp, spec, "place",
+                                                              names)})
     return pd.DataFrame(rows), pd.DataFrame(placement)
 
 

@@ -160,16 +160,17 @@ def _simulator_calibrations(ctx: RunContext, result: ExperimentResult) -> None:
     run56 = ENDLESS_RUNS[0]
     duration, start = osu_endless_runs(ctx)
     base = simtools.load("osu").with_settings(speed=run56.speed)
+    names = simtools.endless_names(base)
     seed = ctx.stream_seed("calibration-osu")
     locked = simtools.run_line(base.with_locked(), duration=duration, seed=seed)
-    _, x0, fs = locked.signal("lcA.filtered_N", start=start)
+    _, x0, fs = locked.signal(names.column("a"), start=start)
     a0 = simtools.amplitude(x0, fs, run56.fundamental_hz)
-    passive_line = base.with_locked("active")
+    passive_line = base.with_locked(names.active)
 
     def passive_reduction(b: float) -> float:
-        run = simtools.run_line(simtools.with_dancer(passive_line, "passive", damping=b),
+        run = simtools.run_line(simtools.with_dancer(passive_line, names.passive, damping=b),
                                 duration=duration, seed=seed)
-        _, x, _ = run.signal("lcA.filtered_N", start=start)
+        _, x, _ = run.signal(names.column("a"), start=start)
         return 100.0 * (1.0 - simtools.amplitude(x, fs, run56.fundamental_hz) / a0)
 
     ctx.say("fitting the simulated passive dancer's damping")
@@ -177,19 +178,19 @@ def _simulator_calibrations(ctx: RunContext, result: ExperimentResult) -> None:
     assert target_p.value is not None
     b, got_b, n_b = fit_monotone(passive_reduction, target_p.value, (1000.0, 6000.0))
     result.calibrations.append(Calibration(
-        "simulator: osu 'passive' dancer damping b", b, "N·s/m",
+        f"simulator: osu '{names.passive}' dancer damping b", b, "N·s/m",
         f"{target_p.value:g} % reduction at load cell A, 56 fpm ({target_p.source})",
         f"{got_b:.2f} % in the simulator",
         f"Brent's method on log10 b, {n_b} simulations of {duration:g} s (webtension.sim)"))
     result.metrics["sim_passive_damping"] = b
-    active_line = base.with_locked("passive")
+    active_line = base.with_locked(names.passive)
 
     def active_reduction(kp: float) -> float:
         controller = control_pi(kp=kp, ki=ACTIVE_KI_OVER_KP * kp, sample_period=1e-3)
         run = simtools.run_line(active_line, controller, duration=duration, seed=seed)
         if not run.ok:
             return -math.inf
-        _, x, _ = run.signal("lcA.filtered_N", start=start)
+        _, x, _ = run.signal(names.column("a"), start=start)
         return 100.0 * (1.0 - simtools.amplitude(x, fs, run56.fundamental_hz) / a0)
 
     ctx.say("fitting the simulated active dancer's PI gain")

@@ -63,11 +63,12 @@ def run_speed(ctx: RunContext, spec: EndlessRun, *, damping: float, kp: float
     spectrum = require("webtension.analysis.spectrum", owner="H6 (issue 6)")
     duration, start = osu_endless_runs(ctx)
     base = simtools.load("osu").with_settings(speed=spec.speed)
+    names = simtools.endless_names(base)
     seed = ctx.stream_seed(spec.key)
     lines = {"locked": (base.with_locked(), None),
-             "passive": (simtools.with_dancer(base, "passive", damping=damping)
-                         .with_locked("active"), None),
-             "active": (base.with_locked("passive"),
+             "passive": (simtools.with_dancer(base, names.passive, damping=damping)
+                         .with_locked(names.active), None),
+             "active": (base.with_locked(names.passive),
                         pi_cls(kp=kp, ki=ACTIVE_KI_OVER_KP * kp, sample_period=1e-3))}
     traces: dict[str, Any] = {}
     spectra: dict[str, Any] = {}
@@ -79,8 +80,8 @@ def run_speed(ctx: RunContext, spec: EndlessRun, *, damping: float, kp: float
         line, controller = lines[config]
         run = simtools.run_line(line, controller, duration=duration, seed=seed)
         events[config] = run.events
-        time, a_values, fs = run.signal("lcA.filtered_N", start=start)
-        _, b_values, _ = run.signal("lcB.filtered_N", start=start)
+        time, a_values, fs = run.signal(names.column("a"), start=start)
+        _, b_values, _ = run.signal(names.column("b"), start=start)
         signals[config] = {"A": a_values, "B": b_values}
         traces["time_s"] = time
         traces[f"{config}_lcA_N"] = a_values
@@ -170,7 +171,8 @@ def run(ctx: RunContext, done: dict[str, ExperimentResult]) -> ExperimentResult:
     kp = metrics.get("sim_active_kp")
     if damping is None or kp is None:
         line = simtools.load("osu")
-        damping = float(line.element("passive").dancer.damping) if damping is None else damping
+        passive = simtools.endless_names(line).passive
+        damping = float(line.element(passive).dancer.damping) if damping is None else damping
         kp = 1e-3 if kp is None else kp
         result.missing.append("the simulator calibrations did not run: preset damping "
                               f"{damping:g} N·s/m and an uncalibrated Kp = {kp:g} are used")

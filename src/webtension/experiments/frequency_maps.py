@@ -121,8 +121,8 @@ def l2l1_map(ratios: np.ndarray, *, freq_hz: float = 0.74) -> tuple[pd.DataFrame
 def simulator_l2l1(ctx: RunContext, ratios: np.ndarray, kp: float) -> pd.DataFrame:
     """The same map in the nonlinear simulator: the osu line's active dancer, L2 varied.
 
-    The active dancer's downstream span (``span6``, L2) is set to ratio × its upstream span
-    (``span5``, L1 = 1.2 m); the PI calibrated at 56 fpm runs unchanged; the reduction is read
+    The active dancer's downstream span (L2) is set to ratio × its upstream span (L1, 1.2 m on
+    the built-in line); the PI calibrated at 56 fpm runs unchanged; the reduction is read
     at load cell B (span 2 of the paper's subsystem) against the locked run.
 
     Parameters
@@ -145,19 +145,20 @@ def simulator_l2l1(ctx: RunContext, ratios: np.ndarray, kp: float) -> pd.DataFra
     pi_cls = require("webtension.control.pi", "PaperPI", owner="H4 (issue 4)")
     duration, start = osu_endless_runs(ctx)
     base = simtools.load("osu").with_settings(speed=ENDLESS_RUNS[0].speed)
-    l1 = next(sp.length for sp in base.spans if sp.name == "span5")
+    names = simtools.endless_names(base)
+    l1 = next(sp.length for sp in base.spans if sp.name == names.l1_span)
     f0 = ENDLESS_RUNS[0].speed / simtools.disturbance_circumference(base)
     rows = []
     for ratio in ratios:
         ctx.say(f"simulator, L2/L1 = {ratio:g}")
-        line = simtools.with_span_length(base, "span6", float(ratio) * l1)
+        line = simtools.with_span_length(base, names.l2_span, float(ratio) * l1)
         seed = ctx.stream_seed("l2l1")
         locked = simtools.run_line(line.with_locked(), duration=duration, seed=seed)
         controller = pi_cls(kp=kp, ki=ACTIVE_KI_OVER_KP * kp, sample_period=1e-3)
-        run = simtools.run_line(line.with_locked("passive"), controller, duration=duration,
+        run = simtools.run_line(line.with_locked(names.passive), controller, duration=duration,
                                 seed=seed)
-        _, x0, fs = locked.signal("lcB.filtered_N", start=start)
-        _, x, _ = run.signal("lcB.filtered_N", start=start)
+        _, x0, fs = locked.signal(names.column("b"), start=start)
+        _, x, _ = run.signal(names.column("b"), start=start)
         reduction = 100.0 * (1.0 - simtools.amplitude(x, fs, f0) / simtools.amplitude(x0, fs, f0))
         rows.append({"L2_over_L1": float(ratio), "model": "simulator", "rhp_zero_hz": math.nan,
                      "stable": bool(run.ok), "reduction_percent": float(reduction),
@@ -251,7 +252,8 @@ def _l2l1_figure(frame: pd.DataFrame, how: str) -> FigureOutput:
         "l2l1_map", "The L2/L1 map: attenuation and right-half-plane zero against L2/L1",
         f"Both models of U → T2, the paper's (with the X terms) and the first-principles one "
         f"(without them), and the nonlinear simulator's active dancer on the osu line (L2 = "
-        f"span6 varied, the calibrated PI unchanged, reduction at load cell B). {how}. Each "
+        f"the active dancer's downstream span varied, the calibrated PI unchanged, "
+        f"reduction at load cell B). {how}. Each "
         "curve is scaled by its own maximum (in the legend; the linear models' T0/T3 "
         "boundaries make their absolute reductions tiny); a cross marks a closed loop that "
         "does not work (unstable, or slack web/end stop in the simulator). The dashed line is "

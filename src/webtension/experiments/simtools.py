@@ -19,7 +19,9 @@ import numpy as np
 from webtension.experiments.context import require
 
 __all__ = [
+    "EndlessNames",
     "Run",
+    "endless_names",
     "amplitude",
     "disturbance_circumference",
     "load",
@@ -136,6 +138,74 @@ def with_span_length(line: Any, span: str, length: float) -> Any:
     spans = tuple(dataclasses.replace(s, length=float(length)) if s.name == span else s
                   for s in line.spans)
     return dataclasses.replace(line, spans=spans)
+
+
+@dataclass(frozen=True)
+class EndlessNames:
+    """The element names the endless-platform experiments need, read from the line.
+
+    Parameters
+    ----------
+    passive : str
+        The passive dancer (a dancer element without an actuator).
+    active : str
+        The active dancer (the ``[control]`` actuator).
+    cell_a : str
+        Load cell A (the one the controller does not read).
+    cell_b : str
+        Load cell B (the ``[control]`` sensor, after the active dancer).
+    l1_span, l2_span : str
+        The spans upstream and downstream of the active dancer.
+    """
+
+    passive: str
+    active: str
+    cell_a: str
+    cell_b: str
+    l1_span: str
+    l2_span: str
+
+    def column(self, cell: str) -> str:
+        """The filtered-tension column of load cell ``cell`` ("a" or "b").
+
+        Parameters
+        ----------
+        cell : str
+            ``"a"`` or ``"b"``.
+
+        Returns
+        -------
+        str
+        """
+        return f"{self.cell_a if cell == 'a' else self.cell_b}.filtered_N"
+
+
+def endless_names(line: Any) -> EndlessNames:
+    """Find the passive and active dancer, load cells A and B and the active dancer's spans.
+
+    Parameters
+    ----------
+    line : webtension.sim.Line
+        A line with one passive dancer, one controlled active dancer and two load cells (the
+        built-in ``osu`` line).
+
+    Returns
+    -------
+    EndlessNames
+    """
+    from webtension.errors import ParameterError
+
+    control = line.control
+    if control is None:
+        raise ParameterError("line", line.name, "a line with a [control] table")
+    passive = [e.name for e in line.elements
+               if e.dancer is not None and e.dancer.actuator is None]
+    others = [c.name for c in line.load_cells if c.name != control.sensor]
+    if not passive or not others:
+        raise ParameterError("line", line.name, "a passive dancer and a second load cell")
+    index = [e.name for e in line.elements].index(control.actuator)
+    return EndlessNames(passive[0], control.actuator, others[0], control.sensor,
+                        line.spans[index - 1].name, line.spans[index].name)
 
 
 def disturbance_circumference(line: Any) -> float:
