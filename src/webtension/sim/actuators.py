@@ -27,7 +27,7 @@ Electro-hydraulic (servo valve and cylinder, Fig. 6; parameters at ``p[AEH_*]``)
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Any, TypeVar, cast
 
 import numpy as np
@@ -36,6 +36,54 @@ from webtension._jit import HAVE_NUMBA
 from webtension.control.base import FloatArray
 
 _F = TypeVar("_F", bound=Callable[..., Any])
+
+
+def drop_stale_cache(func: Callable[..., Any], prefix: str, sources: Sequence[str | None]
+                     ) -> None:
+    """Forget numba's cached ``func`` when files it inlines (``sources``) have changed.
+
+    numba keys its on-disk cache on the timestamp of the function's own file only. A marker
+    named after the hash of ``sources`` sits next to the cache; when it is missing, the cache
+    entries ``<prefix>*`` are removed (the function compiles once more).
+
+    Parameters
+    ----------
+    func : callable
+        The Python function about to be compiled.
+    prefix : str
+        File-name prefix of its cache entries (``"<module>.<function>"``).
+    sources : sequence of str
+        Paths of the source files it inlines.
+    """
+    import hashlib
+    import inspect
+    from pathlib import Path
+
+    try:
+        from numba.core import caching
+
+        source = inspect.getfile(func)
+        locator: Any = None
+        classes: list[Any] = list(caching.FunctionCache._impl_class._locator_classes)
+        for cls in classes:
+            locator = cls.from_function(func, source)
+            if locator is not None:
+                break
+        if locator is None:
+            return
+        folder = Path(locator.get_cache_path())
+        digest = hashlib.sha256()
+        for path in sources:
+            digest.update(Path(str(path)).read_bytes())
+        marker = folder / f"{prefix}.deps-{digest.hexdigest()[:16]}"
+        if marker.exists():
+            return
+        for old in folder.glob(f"{prefix}[-.]*"):
+            old.unlink(missing_ok=True)
+        folder.mkdir(parents=True, exist_ok=True)
+        marker.touch()
+    except Exception:  # noqa: BLE001 - the cache is an optimisation; never fail on it
+        return
 
 
 def _inline(func: _F) -> _F:

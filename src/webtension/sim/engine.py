@@ -54,6 +54,7 @@ from webtension.control.base import (
 )
 from webtension.errors import ParameterError, SimulationDivergedError
 from webtension.sim import physics as ph
+from webtension.sim.actuators import drop_stale_cache
 from webtension.sim.line import CompiledLine, Line
 from webtension.sim.result import SimEvent, SimResult, SimulationWarning
 
@@ -158,46 +159,6 @@ def hold_step(state: FloatArray, params: FloatArray, signals: FloatArray) -> flo
     return signals[FEEDFORWARD]
 
 
-def _drop_stale_loop_cache(func: Any) -> None:
-    """Forget the cached loop when the physics or the actuators it inlines have changed.
-
-    numba keys its on-disk cache on the timestamp of this file only; the inlined right-hand
-    side lives in ``physics.py`` and ``actuators.py``. A marker named after their hash sits next
-    to the cache; when it is missing the loop's cache entries are removed (recompiled once).
-    """
-    import hashlib
-    import inspect
-    from pathlib import Path
-
-    from webtension.sim import actuators
-
-    try:
-        from numba.core import caching
-
-        source = inspect.getfile(func)
-        locator: Any = None
-        classes: list[Any] = list(caching.FunctionCache._impl_class._locator_classes)
-        for cls in classes:
-            locator = cls.from_function(func, source)
-            if locator is not None:
-                break
-        if locator is None:
-            return
-        folder = Path(locator.get_cache_path())
-        digest = hashlib.sha256()
-        for module in (ph, actuators):
-            digest.update(Path(str(module.__file__)).read_bytes())
-        marker = folder / f"engine.run_kernel.deps-{digest.hexdigest()[:16]}"
-        if marker.exists():
-            return
-        for old in folder.glob("engine.run_kernel*"):
-            old.unlink(missing_ok=True)
-        folder.mkdir(parents=True, exist_ok=True)
-        marker.touch()
-    except Exception:  # noqa: BLE001 - the cache is an optimisation; never fail on it
-        return
-
-
 def _compiled_loop(func: Any) -> Any:
     """Compile the loop once for every controller (cached across processes).
 
@@ -211,7 +172,9 @@ def _compiled_loop(func: Any) -> Any:
     import numba
     from numba import types as nt
 
-    _drop_stale_loop_cache(func)
+    from webtension.sim import actuators
+
+    drop_stale_cache(func, "engine.run_kernel", (ph.__file__, actuators.__file__))
 
     f1 = nt.float64[::1]
     i1 = nt.int64[::1]

@@ -157,13 +157,14 @@ class CompiledLine:
 
         Examples
         --------
+        The Fife rewind's bearing friction (1e-4 N m s at 25 rad/s, R = 0.06 m) needs the last
+        span B ω / R = 0.042 N below the clutch's 66.7 N:
+
         >>> plant = load_line("fife").compile()
         >>> x = plant.steady_state()
-        >>> dx = plant.rhs(0.0, x, plant.u0)[0]
-        >>> moving = [i for i, n in enumerate(plant.state_names)
-        ...           if not n.endswith(("angle_rad", "radius_m"))]
-        >>> bool(np.max(np.abs(dx[moving])) < 1e-6)
-        True
+        >>> k = plant.index("span18.elastic_tension_N")
+        >>> round(float(x[k] - plant.x0[k]), 3)
+        -0.042
         """
         from scipy.optimize import least_squares
 

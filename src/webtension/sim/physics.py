@@ -28,9 +28,12 @@ import math
 
 import numpy as np
 
+from webtension._jit import python_function
 from webtension.control.base import FloatArray
+from webtension.sim import actuators
 from webtension.sim.actuators import (
     _inline,
+    drop_stale_cache,
     electro_hydraulic_kernel,
     electro_mechanical_kernel,
 )
@@ -334,6 +337,11 @@ def line_rhs_kernel(t: float, x: FloatArray, u: FloatArray, ie: np.ndarray, pe: 
                     force += stop
             dx[kx] = vel
             dx[kv] = force / pe[e, PE_M]
+
+
+# numba caches this kernel keyed on this file only; it inlines the actuators' kernels
+drop_stale_cache(python_function(line_rhs_kernel), "physics.line_rhs_kernel",
+                 (actuators.__file__,))
 
 
 def line_rhs_python(t: float, x: FloatArray, u: FloatArray, tables: tuple[np.ndarray, ...]
