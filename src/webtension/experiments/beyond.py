@@ -41,22 +41,28 @@ _H4 = "H4 (issue 4): webtension.control"
 _H3 = "H3 (issue 3): webtension.sim.linearize"
 
 
-def _osu_reduction(ctx: RunContext, line: Any, kp: float, spec: Any, stream: str,
-                   names: simtools.EndlessNames) -> float:
+def _osu_reduction(ctx: RunContext, line: Any, kp: float | tuple[float, ...], spec: Any,
+                   stream: str, names: simtools.EndlessNames) -> float:
+    """Reduction at load cell A with the PI; with several gains, the best working one."""
     pi_cls = require("webtension.control.pi", "PaperPI", owner=_H4)
     duration, start = osu_endless_runs(ctx)
     seed = ctx.stream_seed(stream)
     column = names.column("a")  # always what the web sees at load cell A
     locked = simtools.run_line(line.with_locked(), duration=duration, seed=seed)
     _, x0, fs = locked.signal(column, start=start)
-    controller = pi_cls(kp=kp, ki=ACTIVE_KI_OVER_KP * kp, sample_period=1e-3)
-    run = simtools.run_line(line.with_locked(names.passive), controller, duration=duration,
-                            seed=seed)
-    if not run.ok:
-        return math.nan  # slack web, end stop or divergence: not a working loop
-    _, x, _ = run.signal(column, start=start)
     f0 = spec.speed / simtools.disturbance_circumference(line)
-    return 100.0 * (1.0 - simtools.amplitude(x, fs, f0) / simtools.amplitude(x0, fs, f0))
+    a0 = simtools.amplitude(x0, fs, f0)
+    best = math.nan
+    for gain in (kp,) if isinstance(kp, float) else kp:
+        controller = pi_cls(kp=gain, ki=ACTIVE_KI_OVER_KP * gain, sample_period=1e-3)
+        run = simtools.run_line(line.with_locked(names.passive), controller,
+                                duration=duration, seed=seed)
+        if not run.ok:
+            continue  # slack web, end stop or divergence: not a working loop
+        _, x, _ = run.signal(column, start=start)
+        value = 100.0 * (1.0 - simtools.amplitude(x, fs, f0) / a0)
+        best = value if not math.isfinite(best) else max(best, value)
+    return best
 
 
 def actuator_bandwidth_sweep(ctx: RunContext, kp: float, bandwidths: tuple[float, ...]
@@ -75,18 +81,22 @@ def actuator_bandwidth_sweep(ctx: RunContext, kp: float, bandwidths: tuple[float
     Returns
     -------
     pandas.DataFrame
-        Columns ``actuator_bandwidth_hz``, ``reduction_percent``.
+        Columns ``actuator_bandwidth_hz``, ``reduction_percent`` (the calibrated PI) and
+        ``retuned_reduction_percent`` (the best working PI gain among 1, 2, 4, 8 × Kp).
     """
     spec = ENDLESS_RUNS[1]
     base = simtools.load("osu").with_settings(speed=spec.speed)
     names = simtools.endless_names(base)
     rows = []
+    grid = tuple(kp * m for m in ((1.0, 8.0) if ctx.quick else (1.0, 2.0, 4.0, 8.0)))
     for bandwidth in bandwidths:
         ctx.say(f"actuator bandwidth {bandwidth:g} Hz")
         line = simtools.with_actuator(base, names.active, bandwidth=float(bandwidth))
         rows.append({"actuator_bandwidth_hz": float(bandwidth),
                      "reduction_percent": _osu_reduction(ctx, line, kp, spec, "bandwidth",
-                                                         names)})
+                                                         names),
+                     "retuned_reduction_percent": _osu_reduction(ctx, line, grid, spec,
+                                                                 "bandwidth", names)})
     return pd.DataFrame(rows)
 
 
@@ -256,7 +266,11 @@ def _controllers_figure(frame: pd.DataFrame, paper: pd.DataFrame | None) -> Figu
 def _figure(bandwidth: pd.DataFrame, cells: pd.DataFrame, placement: pd.DataFrame
             ) -> FigureOutput:
     fig, (ax1, ax2) = new_figure(1, 2, width=9.0, height=3.4)
-    ax1.semilogx(bandwidth["actuator_bandwidth_hz"], bandwidth["reduction_percent"], "o-")
+    ax1.semilogx(bandwidth["actuator_bandwidth_hz"], bandwidth["reduction_percent"], "o-",
+                 label="PI calibrated at 56 fpm")
+    ax1.semilogx(bandwidth["actuator_bandwidth_hz"], bandwidth["retuned_reduction_percent"],
+                 "s--", label="best working of 1-8 × Kp")
+    ax1.legend(fontsize=7)
     ax1.axvline(7.0, color="0.5", ls=":", lw=0.8)
     ax1.set_xlabel("actuator bandwidth (Hz)")
     ax1.set_ylabel("reduction at 2.7 Hz (%)")
@@ -290,7 +304,9 @@ def _figure(bandwidth: pd.DataFrame, cells: pd.DataFrame, placement: pd.DataFram
     return FigureOutput(
         "beyond_bandwidth_loadcell", "Actuator bandwidth and load cell (the paper's future "
         "work)", "Left: the active dancer's reduction at 200 fpm (2.7 Hz) against its "
-        "actuator's bandwidth, PI gains unchanged. Right: the reduction at 56 fpm against the "
+        "actuator's bandwidth, with the PI calibrated at 56 fpm and with the best working gain "
+        "of 1-8 times it (the conclusions use the latter). Right: the reduction at 56 fpm "
+        "against the "
         "bandwidth of the load cell the controller reads, and with the controller reading the "
         "load cell before the dancer instead of after it. A missing point is a run that was "
         "not a working loop (slack web, end stop or divergence).", figure_png(fig), data)
@@ -326,7 +342,7 @@ def run(ctx: RunContext, done: dict[str, ExperimentResult]) -> ExperimentResult:
         result.missing.append("no calibrated OSU PI gain: Kp = 1e-3 m/s/N is used")
     bandwidths = (3.5, 14.0, 56.0) if ctx.quick else (3.5, 7.0, 14.0, 28.0, 56.0)
     bw = actuator_bandwidth_sweep(ctx, kp, bandwidths)
-    values = bw["reduction_percent"].to_numpy()
+    values = bw["retuned_reduction_percent"].to_numpy()
     result.metrics["bandwidth_low_reduction"] = float(values[0])
     result.metrics["bandwidth_high_reduction"] = float(values[-1])
     result.metrics["bandwidth_monotone"] = float(bool(np.all(np.isfinite(values)) and

@@ -105,9 +105,10 @@ def _bandwidth(m: Metrics) -> tuple[bool, str]:
     high = _get(m, "beyond.bandwidth_high_reduction")
     monotone = _get(m, "beyond.bandwidth_monotone")
     holds = high - low > 10.0 and monotone > 0.5
-    sign = (" (negative: the PI, tuned at 0.74 Hz, amplifies at 2.7 Hz; a faster actuator "
-            "amplifies less)" if high < 0 else "")
-    return holds, (f"OSU active dancer at 2.7 Hz, PI unchanged: reduction {low:.1f} % with the "
+    sign = (" (negative: even the best PI amplifies at 2.7 Hz; a faster actuator amplifies "
+            "less)" if high < 0 else "")
+    return holds, (f"OSU active dancer at 2.7 Hz, best working PI gain per actuator: reduction "
+                   f"{low:.1f} % with the "
                    f"slowest actuator, {high:.1f} % with the fastest"
                    f" ({'monotone' if monotone > 0.5 else 'not monotone'} in between){sign}; "
                    "cost is outside the simulation")
