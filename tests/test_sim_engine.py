@@ -249,3 +249,13 @@ def test_speed_profile_ramps_the_line_and_the_disturbance_frequency_follows() ->
     assert freq[np.argmax(spectrum)] == pytest.approx(1.016 / 0.38, rel=0.02)
     with pytest.raises(ParameterError, match="speed_profile"):
         SimOptions(speed_profile=((2.0, 1.0), (1.0, 1.0)))
+
+
+def test_speed_profile_scales_every_speed_drive() -> None:
+    line = load_line("fife")
+    result = simulate(line, duration=6.0, options=SimOptions(
+        record_every=10, speed_profile=((1.0, 1.52), (3.0, 1.2))))
+    late = result.time > 5.0
+    for roller in ("infeed", "pull"):
+        assert np.mean(result[f"{roller}.speed_m_s"][late]) == pytest.approx(1.2, rel=2e-3)
+    assert not result.events  # the draw between the nips is kept: no slack

@@ -71,7 +71,7 @@ CI_SWITCH_STEP = 4
 CI_CTRL_EVERY = 5
 CI_REC_EVERY = 6
 CI_METHOD = 7
-CI_PROFILE_INPUT = 8  #: input driven by the speed profile (the master's speed trim) or -1
+CI_PROFILE_INPUT = 8  #: >= 0 when a speed profile drives the speed drives' trims
 N_CI = 9
 # cfg_f indices
 CF_REFERENCE = 0
@@ -115,8 +115,9 @@ class SimOptions:
         Slack spans and end-stop contacts are fatal too.
     speed_profile : tuple of (float, float), optional
         ``((t0, v0), (t1, v1), ...)``: the line speed (m/s) as a piecewise-linear function of
-        time (s), held before the first and after the last point; it drives the master
-        roller's speed trim. The operating point is still the line's ``speed``.
+        time (s), held before the first and after the last point; every speed drive's
+        reference scales with it (the draws between drives are kept). The operating point
+        is still the line's ``speed``.
     """
 
     dt: float | None = None
@@ -196,9 +197,10 @@ def run_kernel(x: FloatArray, u: FloatArray, step0: int, n_steps: int,
                status: np.ndarray) -> int:
     """Advance ``n_steps`` from step ``step0``; returns the number of records written.
 
-    ``profile`` rows are ``(time, line speed)`` of a piecewise-linear master speed (no rows:
-    constant speed); it sets the master's speed trim at the start of every step, added to the
-    controller's command when the controller drives that same trim.
+    ``profile`` rows are ``(time, line speed)`` of a piecewise-linear line speed (no rows:
+    constant speed); at the start of every step it sets the speed trim of every speed drive to
+    scale its reference with the line speed (the draws are kept), added to the controller's
+    command when the controller drives one of those trims.
 
     A record is ``full[keep]`` with ``full = [t, x..., aux..., measurement, command, flags,
     events...]``.
@@ -272,7 +274,12 @@ def run_kernel(x: FloatArray, u: FloatArray, step0: int, n_steps: int,
                         frac = (t - profile[r, 0]) / (profile[r + 1, 0] - profile[r, 0])
                         v_prof = profile[r, 1] + frac * (profile[r + 1, 1] - profile[r, 1])
                         break
-            u[k_prof] = v_prof - cfg_f[CF_LINE_SPEED] + (held if k_in == k_prof else 0.0)
+            ratio = v_prof / cfg_f[CF_LINE_SPEED]
+            for e in range(n_el):
+                k_trim = ie[e, ph.IE_DRIVE_INPUT]
+                if ie[e, ph.IE_DRIVE] == ph.DRIVE_SPEED and k_trim >= 0:
+                    u[k_trim] = pe[e, ph.PE_VREF] * (ratio - 1.0) + (
+                        held if k_in == k_trim else 0.0)
         # --- Runge-Kutta stages, one call site (the kernel is inlined once)
         for stage in range(n_stages):
             if stage == 0:
