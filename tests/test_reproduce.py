@@ -242,4 +242,6 @@ def test_full_default_run_within_budget(tmp_path: Path) -> None:
     elapsed = time.perf_counter() - start
     assert (tmp_path / "report.html").exists() and (tmp_path / "summary.json").exists()
     assert outcome.summary["quick"] is False
-    assert elapsed < 120.0, f"full run took {elapsed:.0f} s"
+    # Budget: 60 s on 2 quiet cores (docs/reproduction.md); the bound leaves room for a
+    # loaded CI machine and a cold numba cache.
+    assert elapsed < 180.0, f"full run took {elapsed:.0f} s"
