@@ -50,7 +50,7 @@ def test_constant_velocity_command_integrates_into_the_position_reference() -> N
     result = simulate(load_line("osu"), kernel(constant_step, value=u), duration=0.5)
     assert np.allclose(result["active.position_ref_m"],
                        result["active.position_ref_m"][0] + u * result.time, atol=1e-12)
-    assert np.all(result["control.command"] == u)
+    assert np.all(result["control.command_m_s"] == u)
     # the 7 Hz servo and the dancer follow the ramp with a lag of about 1 / (2 pi 7 Hz)
     lag = (result["active.position_ref_m"][-1] - result["active.carriage_m"][-1]) / u
     assert lag == pytest.approx(1 / (2 * math.pi * 7), rel=0.05)
@@ -60,7 +60,7 @@ def test_controller_runs_at_its_own_period_with_zero_order_hold() -> None:
     result = simulate(load_line("osu"), kernel(time_step, period=5e-3), duration=0.1,
                       options=SimOptions(dt=1e-3, record_every=1))
     expected = 5e-3 * np.floor(result.time / 5e-3 + 1e-9)
-    assert np.allclose(result["control.command"], expected, atol=1e-15)
+    assert np.allclose(result["control.command_m_s"], expected, atol=1e-15)
 
 
 def test_sample_period_must_be_a_multiple_of_dt() -> None:
@@ -72,8 +72,8 @@ def test_switch_on_time_drives_the_enabled_signal() -> None:
     result = simulate(load_line("osu"), kernel(enabled_step), duration=0.2,
                       options=SimOptions(switch_on_time=0.1))
     before = result.time < 0.1 - 1e-9
-    assert np.all(result["control.command"][before] == 0.0)
-    assert np.all(result["control.command"][~before] == 1e-3)
+    assert np.all(result["control.command_m_s"][before] == 0.0)
+    assert np.all(result["control.command_m_s"][~before] == 1e-3)
 
 
 def test_runs_are_deterministic_for_a_seed() -> None:

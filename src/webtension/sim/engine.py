@@ -642,7 +642,7 @@ def _columns(plant: CompiledLine, line: Line) -> tuple[tuple[str, ...], list[int
         names.append(name)
         keep.append(1 + i)
     base = 1 + nx + n_aux
-    names += ["control.measurement_N", "control.command", "control.flags"]
+    names += ["control.measurement_N", "control.command_m_s", "control.flags"]
     keep += [base, base + 1, base + 2]
     for i, s in enumerate(plant.span_names):
         names.append(f"{s}.slack")
