@@ -61,6 +61,8 @@ from webtension.sim.result import SimEvent, SimResult, SimulationWarning
 __all__ = ["SimOptions", "amplification", "check_step", "hold_step", "jacobian", "simulate"]
 
 METHODS = {"rk4": 0, "euler": 1}
+#: The default recording keeps at most this many samples (every 1 ms, coarser for long runs).
+MAX_DEFAULT_RECORDS = 200_000
 
 # cfg_i indices
 CI_SENSOR_STATE = 0
@@ -102,7 +104,8 @@ class SimOptions:
     seed : int
         Seed of the load-cell noise (the run is deterministic for a seed).
     record_every : int or None
-        Record one sample every this many steps (None: every 1 ms, at least every step).
+        Record one sample every this many steps (None: every 1 ms, at least every step, and
+        coarser for long runs so that at most 200 000 samples are kept).
     switch_on_time : float
         Time at which the controller's ``ENABLED`` signal becomes 1, s.
     progress : bool
@@ -504,7 +507,8 @@ def simulate(line: Line, controller: Any = None, *, duration: float,
         raise ParameterError("sample_period", sample_period,
                              f"a whole multiple of the plant step dt = {dt:g} s")
     cfg_i[CI_CTRL_EVERY] = ctrl_every
-    record_every = opts.record_every or max(1, int(round(1e-3 / dt)))
+    record_every = opts.record_every or max(1, int(round(1e-3 / dt)),
+                                            -(-n_steps // MAX_DEFAULT_RECORDS))
     cfg_i[CI_REC_EVERY] = record_every
     cfg_i[CI_METHOD] = METHODS[opts.method]
     cfg_i[CI_SWITCH_STEP] = int(math.ceil(opts.switch_on_time / dt - 1e-9))
