@@ -226,8 +226,10 @@ def test_printed_table_has_the_paper_beside_the_simulation(quick_run: tuple[Path
 
 
 def test_same_seed_same_csv(quick_run: tuple[Path, dict, str], tmp_path: Path) -> None:
+    """A second run with the same seed writes identical CSV data — here serial, while the CLI
+    run ran the Fife chain in a second process: the split changes nothing."""
     first, summary, _ = quick_run
-    outcome = reproduce.reproduce(tmp_path, seed=3, quick=True)
+    outcome = reproduce.reproduce(tmp_path, seed=3, quick=True, parallel=False)
     csvs = sorted(p.name for p in first.glob("*.csv"))
     assert csvs == sorted(p.name for p in tmp_path.glob("*.csv"))
     for name in csvs:

@@ -91,14 +91,16 @@ def reproduce_command(
                   console=err, transient=False) as bar:
         task = bar.add_task("reproduce", total=len(EXPERIMENTS) + 1)
         stages = [title for _, title in EXPERIMENTS] + ["Conclusions"]
-        current = {"stage": ""}
+        seen: list[str] = []
 
         def progress(message: str) -> None:
             if message in stages:
-                current["stage"] = message
-                bar.update(task, completed=stages.index(message), description=message)
+                if message not in seen:
+                    seen.append(message)
+                bar.update(task, completed=len(seen) - 1, description=message)
             else:
-                bar.update(task, description=f"{current['stage']} · {message}")
+                current = seen[-1] if seen else "reproduce"
+                bar.update(task, description=f"{current} · {message}")
 
         outcome = reproduce(out, seed=seed, quick=quick, progress=progress)
         bar.update(task, completed=len(EXPERIMENTS) + 1, description="done")

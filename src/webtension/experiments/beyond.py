@@ -35,7 +35,13 @@ from webtension.experiments.fife import (
 from webtension.experiments.results import Assumption, Comparison, ExperimentResult, FigureOutput
 from webtension.report.figures import figure_png, new_figure
 
-__all__ = ["actuator_bandwidth_sweep", "beyond_controllers", "load_cell_study", "run"]
+__all__ = [
+    "actuator_bandwidth_sweep",
+    "beyond_controllers",
+    "load_cell_study",
+    "run",
+    "run_controllers",
+]
 
 _H4 = "H4 (issue 4): webtension.control"
 _H3 = "H3 (issue 3): webtension.sim.linearize"
@@ -313,28 +319,27 @@ def _figure(bandwidth: pd.DataFrame, cells: pd.DataFrame, placement: pd.DataFram
 
 
 def run(ctx: RunContext, done: dict[str, ExperimentResult]) -> ExperimentResult:
-    """The beyond-the-paper studies.
+    """Actuator bandwidth and load cell: the hardware studies beyond the paper (OSU line).
 
     Parameters
     ----------
     ctx : RunContext
         Run settings.
     done : dict
-        Earlier results (the calibrated PI gain, the Fife controllers' reductions).
+        Earlier results (the calibrated PI gain from ``done["calibration"]``).
 
     Returns
     -------
     ExperimentResult
-        Metrics ``bandwidth_low_reduction``, ``bandwidth_high_reduction``,
+        Key ``beyond``; metrics ``bandwidth_low_reduction``, ``bandwidth_high_reduction``,
         ``bandwidth_monotone``, ``loadcell_bandwidth_effect`` (points, over the stable runs),
         ``loadcell_unstable_count``, ``loadcell_placement_effect``.
     """
     result = ExperimentResult(
-        key="beyond", title="Beyond the paper",
+        key="beyond", title="Beyond the paper: actuator bandwidth and load cell",
         description=(
-            "Controllers that go beyond the paper's three, and the two effects the paper names "
-            "but does not study: actuator bandwidth (measured at a fixed controller) and the "
-            "load cell's bandwidth and placement."))
+            "The two effects the paper names but does not study: the actuator's bandwidth and "
+            "the load cell's bandwidth and placement, on the OSU line's active dancer."))
     calibration = done.get("calibration")
     kp = calibration.metrics.get("sim_active_kp") if calibration is not None else None
     if kp is None:
@@ -357,14 +362,34 @@ def run(ctx: RunContext, done: dict[str, ExperimentResult]) -> ExperimentResult:
         abs(placement["reduction_percent"].iloc[0] - placement["reduction_percent"].iloc[1]))
     result.figures.append(_figure(bw, cells, placement))
     result.assumptions.append(Assumption(
-        "actuator and load-cell studies", "OSU line, PI gains calibrated at 56 fpm, unchanged",
-        "a fixed controller isolates the hardware's effect; a re-tuned controller would do "
-        "better with the faster hardware"))
-    try:
-        frame = beyond_controllers(ctx)
-    except Exception as exc:  # noqa: BLE001 - other helpers' controllers may be incomplete
-        result.missing.append(f"beyond-paper controllers: {type(exc).__name__}: {exc}")
-        return result
+        "actuator and load-cell studies", "OSU line, 200 fpm (actuator) and 56 fpm (load cell)",
+        "the load-cell study keeps the PI calibrated at 56 fpm; the actuator study shows it "
+        "and the best working gain of 1-8 times it for each actuator"))
+    return result
+
+
+def run_controllers(ctx: RunContext, done: dict[str, ExperimentResult]) -> ExperimentResult:
+    """Controllers beyond the paper's three, on the Fife line.
+
+    Parameters
+    ----------
+    ctx : RunContext
+        Run settings.
+    done : dict
+        Earlier results (the Fife controllers' reductions from ``done["fife"]``, the Fig. 15
+        data from ``done["fig15"]``).
+
+    Returns
+    -------
+    ExperimentResult
+        Key ``beyond_controllers``.
+    """
+    result = ExperimentResult(
+        key="beyond_controllers", title="Beyond the paper: better controllers",
+        description=(
+            "The speed-following harmonic IMC and the plug-in repetitive controller "
+            "(webtension.control) on the Fife line, beside the paper's PI, IMC and STC."))
+    frame = beyond_controllers(ctx)
     fife = done.get("fife")
     fig15 = done.get("fig15")
     paper_frame = fig15.figures[0].data if fig15 is not None and fig15.figures else None

@@ -45,15 +45,25 @@ __all__ = [
     "run_experiments",
 ]
 
-#: (module, title) of each experiment, in report order. Each module has ``run(ctx)``.
+#: (experiment, title) in report order. An experiment is ``"module"`` (its ``run(ctx, done)``)
+#: or ``"module:function"``.
 EXPERIMENTS: tuple[tuple[str, str], ...] = (
     ("webtension.experiments.calibration", "Calibration of the parameters the paper does not give"),
     ("webtension.experiments.endless", "Endless platform (OSU): Figs. 11 and 12"),
     ("webtension.experiments.frequency_maps", "Passive dancer r(ω) and the L2/L1 constraint"),
     ("webtension.experiments.fife", "Fife line: Figs. 13 and 14"),
     ("webtension.experiments.fig15", "Fife line: Fig. 15 sweep"),
-    ("webtension.experiments.beyond", "Beyond the paper"),
+    ("webtension.experiments.beyond", "Beyond the paper: actuator bandwidth and load cell"),
+    ("webtension.experiments.beyond:run_controllers", "Beyond the paper: better controllers"),
 )
+
+#: The experiments that need only each other (the Fife line): with ``parallel=True`` they run
+#: in a second process while the OSU experiments run in this one (2 cores, half the time).
+SECOND_PROCESS: frozenset[str] = frozenset({
+    "webtension.experiments.fife",
+    "webtension.experiments.fig15",
+    "webtension.experiments.beyond:run_controllers",
+})
 
 
 @dataclass
@@ -81,12 +91,13 @@ class ReproduceOutcome:
     elapsed_s: float = 0.0
 
 
-def _run_one(module_name: str, title: str, ctx: RunContext,
+def _run_one(spec: str, title: str, ctx: RunContext,
              results: dict[str, ExperimentResult]) -> ExperimentResult:
-    key = module_name.rsplit(".", 1)[-1]
+    module_name, _, function = spec.partition(":")
+    key = _key_of(spec)
     try:
         module = importlib.import_module(module_name)
-        run: Callable[..., ExperimentResult] = module.run
+        run: Callable[..., ExperimentResult] = getattr(module, function or "run")
         result = run(ctx, results)
     except MissingPiece as exc:
         result = ExperimentResult(key=key, title=title, missing=[str(exc)])
@@ -114,16 +125,62 @@ def run_experiments(ctx: RunContext, *, on_done: Callable[[str], None] | None = 
     list of ExperimentResult
         In report order; later experiments may read earlier ones' metrics (the calibration).
     """
+    return _run_chain(EXPERIMENTS, ctx, on_done=on_done)
+
+
+def _run_chain(experiments: tuple[tuple[str, str], ...] | list[tuple[str, str]],
+               ctx: RunContext, *, on_done: Callable[[str], None] | None = None
+               ) -> list[ExperimentResult]:
     done: dict[str, ExperimentResult] = {}
-    for module_name, title in EXPERIMENTS:
+    for spec, title in experiments:
         ctx.say(title)
         start = time.perf_counter()
-        result = _run_one(module_name, title, ctx, done)
+        result = _run_one(spec, title, ctx, done)
         result.elapsed_s = time.perf_counter() - start
         done[result.key] = result
         if on_done is not None:
             on_done(title)
     return list(done.values())
+
+
+def _worker_chain(experiments: list[tuple[str, str]], seed: int, quick: bool
+                  ) -> list[ExperimentResult]:
+    """Run a chain of experiments in a worker process (no progress display there)."""
+    return _run_chain(experiments, RunContext(seed=seed, quick=quick))
+
+
+def _run_parallel(ctx: RunContext) -> list[ExperimentResult]:
+    """The OSU chain here, the Fife chain in a second process; serial if that fails."""
+    import concurrent.futures
+    import multiprocessing
+
+    second = [e for e in EXPERIMENTS if e[0] in SECOND_PROCESS]
+    first = [e for e in EXPERIMENTS if e[0] not in SECOND_PROCESS]
+    try:
+        pool = concurrent.futures.ProcessPoolExecutor(
+            max_workers=1, mp_context=multiprocessing.get_context("spawn"))
+    except (OSError, ValueError):  # no processes allowed here: run everything in this one
+        return run_experiments(ctx)
+    with pool:
+        future = pool.submit(_worker_chain, second, ctx.seed, ctx.quick)
+        results = _run_chain(first, ctx)
+        ctx.say("Fife line (second process)")
+        try:
+            results += future.result()
+        except (concurrent.futures.process.BrokenProcessPool, OSError, EOFError):
+            results += _run_chain(second, ctx)  # the worker died: run its part here
+    for _, title in second:
+        ctx.say(title)
+    order = {key: i for i, key in enumerate(
+        _key_of(spec) for spec, _ in EXPERIMENTS)}
+    return sorted(results, key=lambda r: order.get(r.key, len(order)))
+
+
+def _key_of(spec: str) -> str:
+    module_name, _, function = spec.partition(":")
+    function = function or "run"
+    return module_name.rsplit(".", 1)[-1] + (
+        "" if function == "run" else "_" + function.removeprefix("run_"))
 
 
 def build_summary(results: list[ExperimentResult], verdicts: list[Verdict], *,
@@ -262,7 +319,8 @@ def _lines_section() -> Section:
 
 
 def reproduce(out_dir: str | Path = "webtension-report", *, seed: int = 0, quick: bool = False,
-              progress: Callable[[str], None] | None = None) -> ReproduceOutcome:
+              progress: Callable[[str], None] | None = None,
+              parallel: bool = True) -> ReproduceOutcome:
     """Run the whole reproduction and write the report directory.
 
     Parameters
@@ -275,6 +333,9 @@ def reproduce(out_dir: str | Path = "webtension-report", *, seed: int = 0, quick
         Shorter runs and coarser grids, for tests.
     progress : callable, optional
         ``progress(message)`` for a progress display.
+    parallel : bool
+        Run the Fife-line experiments in a second process (:data:`SECOND_PROCESS`); the
+        results are the same as a serial run's.
 
     Returns
     -------
@@ -284,7 +345,7 @@ def reproduce(out_dir: str | Path = "webtension-report", *, seed: int = 0, quick
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     ctx = RunContext(seed=seed, quick=quick, progress=progress)
-    results = run_experiments(ctx)
+    results = _run_parallel(ctx) if parallel else run_experiments(ctx)
     ctx.say("Conclusions")
     verdicts = evaluate_conclusions(results)
     summary = build_summary(results, verdicts, seed=seed, quick=quick)
