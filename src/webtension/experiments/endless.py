@@ -112,9 +112,13 @@ def _figure(spec: EndlessRun, data: dict[str, Any], number: int) -> FigureOutput
     traces, spectra = data["traces"], data["spectra"]
     t = traces["time_s"]
     top = max(float(spectra[f"{c}_lcA_amplitude_N"].max()) for c in CONFIGURATIONS) * 1.15
+    low = min(float(traces[f"{c}_lcA_N"].min()) for c in CONFIGURATIONS)
+    high = max(float(traces[f"{c}_lcA_N"].max()) for c in CONFIGURATIONS)
+    pad = 0.05 * (high - low) if high > low else 0.5
     for row, config in enumerate(CONFIGURATIONS):
         ax_t, ax_f = axes[row, 0], axes[row, 1]
         ax_t.plot(t, traces[f"{config}_lcA_N"], lw=0.7)
+        ax_t.set_ylim(low - pad, high + pad)  # one scale for the three, as in the paper
         ax_t.set_ylabel("tension (N)")
         ax_t.set_title(_LABELS[config], fontsize=9)
         ax_f.plot(spectra["freq_hz"], spectra[f"{config}_lcA_amplitude_N"], lw=0.9)
