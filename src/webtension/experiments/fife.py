@@ -265,7 +265,7 @@ def tune_all(ctx: RunContext, spec: FifeRun) -> dict[str, Tuned]:
 
 def _figure(spec: FifeRun, traces: pd.DataFrame, reductions: dict[str, float], number: int,
             frequency: float) -> FigureOutput:
-    fig, axes = new_figure(3, 1, width=8.0, height=6.6, sharex=True, sharey=True)
+    fig, axes = new_figure(3, 1, width=8.0, height=6.6, sharex=True)
     for ax, name in zip(axes, FIFE_CONTROLLERS, strict=True):
         ax.plot(traces["time_s"], traces[f"{name}_tension_N"], lw=0.6)
         ax.axvline(SWITCH_ON_S, color="C3", lw=0.8, ls="--")
