@@ -42,12 +42,15 @@ Run::
     python benchmarks/controller_table.py            # both lines, all frequencies (minutes)
     python benchmarks/controller_table.py --quick    # one line, three frequencies
     python benchmarks/controller_table.py --markdown # also print the Markdown table
+    python benchmarks/controller_table.py --line fife --save fife.json   # one line, saved
+    python benchmarks/controller_table.py --load osu.json --load fife.json --markdown
 
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import sys
 import time
@@ -175,9 +178,15 @@ def line_table(name: str, freqs: Sequence[float], *, log: Callable[[str], None]
         return float(loop.reduction_percent[0])
 
     f_now = [0.0]
-    kp_h, ki_h = hand_tuned_pi(plant)
     log(f"{name}: {lp.label}")
-    log(f"{name}: hand-tuned PI Kp={kp_h:.4g} Ki={ki_h:.4g}")
+    try:
+        kp_h, ki_h = hand_tuned_pi(plant)
+        hand_note = ""
+        log(f"{name}: hand-tuned PI Kp={kp_h:.4g} Ki={ki_h:.4g}")
+    except WebtensionError as exc:
+        # The 0.1 s integral-time rule has no gain meeting max|S| <= 2 on this line.
+        kp_h, ki_h, hand_note = 0.0, 0.0, f"no hand-tuned PI: {exc}"
+        log(f"{name}: {hand_note}; the IMC row uses Kp = 0")
     pi_at = tune_pi(plant, sample_period=TS, margins=MARGIN, n_grid=300)
     log(f"{name}: auto-tuned PI Kp={pi_at.kp:.4g} Ki={pi_at.ki:.4g} "
         f"(Ms {pi_at.analysis.peak_sensitivity:.3f})")
@@ -185,7 +194,8 @@ def line_table(name: str, freqs: Sequence[float], *, log: Callable[[str], None]
     for f in freqs:
         t0 = time.perf_counter()
         f_now[0] = f
-        table["PI"][f] = _guard(lambda: linear(pi_transfer_function(kp_h, ki_h, TS)))
+        table["PI"][f] = (Cell(math.nan, hand_note) if hand_note else
+                          _guard(lambda: linear(pi_transfer_function(kp_h, ki_h, TS))))
         table["PI-AT"][f] = _guard(lambda: linear(pi_at.transfer_function()))
         sim = simulated_reduction(plant, PaperPI(**pi_at.gains()), f, line_speed=speed)
         checks.append(("PI-AT", f, sim, table["PI-AT"][f].reduction))
@@ -308,15 +318,34 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="osu only, three frequencies")
     parser.add_argument("--markdown", action="store_true", help="print the Markdown table")
+    parser.add_argument("--line", action="append", choices=LINES,
+                        help="run only this line (repeatable)")
+    parser.add_argument("--save", help="write the table(s) to this JSON file")
+    parser.add_argument("--load", action="append", default=[],
+                        help="read tables saved with --save instead of computing (repeatable)")
     args = parser.parse_args(argv)
-    lines = ("osu",) if args.quick else LINES
+    lines = ("osu",) if args.quick else tuple(args.line or LINES)
     freqs = (0.5, 2.0, 7.5) if args.quick else FREQS
     t0 = time.perf_counter()
-    tables = {}
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        for name in lines:
-            tables[name] = line_table(name, freqs, log=lambda s: print(s, file=sys.stderr))
+    tables: dict[str, dict[str, dict[float, Cell]]] = {}
+    if args.load:
+        for path in args.load:
+            with open(path) as fh:
+                for name, table in json.load(fh).items():
+                    tables[name] = {c: {float(f): Cell(v[0] if v[0] is not None else math.nan,
+                                                       v[1]) for f, v in row.items()}
+                                    for c, row in table.items()}
+    else:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            for name in lines:
+                tables[name] = line_table(name, freqs, log=lambda s: print(s, file=sys.stderr))
+    if args.save:
+        with open(args.save, "w") as fh:
+            json.dump({name: {c: {str(f): [cell.reduction if not math.isnan(cell.reduction)
+                                           else None, cell.note] for f, cell in row.items()}
+                              for c, row in table.items()} for name, table in tables.items()},
+                      fh)
     for name, table in tables.items():
         print(f"\n{name}: reduction % at the disturbance frequency")
         print(f"{'controller':>10} " + " ".join(f"{f:>7g}" for f in freqs))

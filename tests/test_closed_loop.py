@@ -227,3 +227,18 @@ def test_hidden_modes_do_not_count_but_are_reported() -> None:
     unstable = analyze_loop(control.tf([1e-6], [1.0], dt=0.05), control.tf([1.0], [1.0, -5.0]),
                             freq_hz=[0.0])
     assert not unstable.stable
+
+
+def test_slow_drift_of_a_barely_unstable_open_loop_mode_is_reported_not_counted() -> None:
+    from webtension.analysis.closed_loop import slow_drift_modes
+
+    # A weakly coupled mode growing at 1e-4 1/s (a numerically marginal line mode) next to a
+    # normal first-order span.
+    a = [[-1.0, 0.0], [0.0, 1e-4]]
+    plant = control.ss(a, [[1.0], [1e-6]], [[1.0, 1e-6]], [[0.0]])
+    res = analyze_loop(control.tf([2.0], [1.0], dt=0.1), plant, freq_hz=[0.5])
+    assert res.stable and res.hidden_drift()
+    # A real instability (fast growth) is never called a drift.
+    pd = discretize_plant(control.tf([1.0], [1.0, -5.0]), 0.01)
+    keep, drift = slow_drift_modes(np.linalg.eigvals(np.asarray(pd.A)), pd)
+    assert drift.size == 0 and keep.size == 1

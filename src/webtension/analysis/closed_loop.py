@@ -68,6 +68,7 @@ __all__ = [
     "reduction_percent",
     "split_hidden_modes",
     "hidden_plant_modes",
+    "slow_drift_modes",
     "LinePlant",
     "line_plant",
 ]
@@ -501,12 +502,19 @@ def closed_loop_poles(controller: LTI, plant_d: control.StateSpace) -> ComplexAr
     return np.asarray(np.linalg.eigvals(acl), dtype=complex)
 
 
-def hidden_plant_modes(plant_d: control.StateSpace, *, tol: float = 1e-8) -> ComplexArray:
-    """Poles of a SISO plant that the input does not reach or the output does not see.
+def hidden_plant_modes(plant_d: control.StateSpace, *, tol: float = 1e-8,
+                       band_hz: float = 0.05, weak: float = 1e-4) -> ComplexArray:
+    """Poles of a SISO plant that the loop cannot (or practically does not) move.
 
-    Popov–Belevitch–Hautus test per eigenvalue λ: the mode is uncontrollable when
-    ``σ_min([λI − A, B])`` and unobservable when ``σ_min([λI − A; C])`` is below
-    ``tol · ‖[A B; C 0]‖``. Feedback cannot move these poles.
+    Two tests per eigenvalue λ of the discrete plant:
+
+    - Popov–Belevitch–Hautus: the mode is uncontrollable when ``σ_min([λI − A, B])``, or
+      unobservable when ``σ_min([λI − A; C])``, is below ``tol · ‖[A B; C 0]‖``;
+    - weak coupling: its modal residue ``r = (C v)(w B)`` contributes less than ``weak`` of the
+      plant's median response at every frequency above ``band_hz``
+      (``|r| / |e^{jωT_s} − λ| < weak · median |P|``). A linearised line has such modes: roll
+      radii, brake pressures, an endless web's total length — drifts of minutes to hours that
+      the line's own slow loops handle, far below any tension disturbance.
 
     Parameters
     ----------
@@ -514,6 +522,10 @@ def hidden_plant_modes(plant_d: control.StateSpace, *, tol: float = 1e-8) -> Com
         The (discrete) plant.
     tol : float
         Relative tolerance of the rank test.
+    band_hz : float
+        Lowest frequency of interest, Hz.
+    weak : float
+        Relative contribution below which a mode counts as outside the loop.
 
     Returns
     -------
@@ -535,14 +547,75 @@ def hidden_plant_modes(plant_d: control.StateSpace, *, tol: float = 1e-8) -> Com
     c = np.asarray(plant_d.C, dtype=float)[:1, :]
     scale = max(1.0, float(np.linalg.norm(np.block([[a, b], [c, np.zeros((1, 1))]]), 2)))
     eye = np.eye(n)
+    lams, vecs = np.linalg.eig(a)
+    residues = np.full(n, np.nan)
+    ts = float(plant_d.dt) if plant_d.isdtime(strict=True) else math.nan
+    if math.isfinite(ts) and np.linalg.cond(vecs) < 1e10:
+        left = np.linalg.inv(vecs)
+        residues = np.abs((c @ vecs).ravel() * (left @ b).ravel())
+        grid = np.geomspace(band_hz, 0.45 / ts, 200)
+        median = float(np.median(np.abs(loop_frequency_response(plant_d, grid))))
+        z = np.exp(2j * math.pi * grid * ts)
     hidden = []
-    for lam in np.linalg.eigvals(a):
+    for i, lam in enumerate(lams):
         m = lam * eye - a
         ctrb = np.linalg.svd(np.hstack([m, b]), compute_uv=False)[-1]
         obsv = np.linalg.svd(np.vstack([m, c]), compute_uv=False)[-1]
         if min(ctrb, obsv) <= tol * scale:
             hidden.append(complex(lam))
+        elif np.isfinite(residues[i]) and median > 0 and float(
+                np.max(residues[i] / np.abs(z - lam))) < weak * median:
+            hidden.append(complex(lam))
     return np.asarray(hidden, dtype=complex)
+
+
+#: Growth rate (1/s) below which a barely moved open-loop pole counts as a slow drift
+#: (1 %/s: a doubling time of more than a minute, far slower than any tension transient).
+DRIFT_RATE = 1e-2
+
+
+def slow_drift_modes(moved: ArrayLike, plant_d: control.StateSpace, *,
+                     rate: float = DRIFT_RATE, rtol: float = 1e-5
+                     ) -> tuple[ComplexArray, ComplexArray]:
+    """Separate closed-loop poles that are an open-loop plant's ultra-slow drift, barely moved.
+
+    A linearised line has modes that should be exactly marginal (an endless web's total length,
+    an unwinder's brake pressure) and come out of the central differences at ``|z|`` a hair
+    above 1, with growth times of minutes; the tension loop leaves them (almost) where they
+    are. They are reported (``LoopAnalysis.hidden_modes``, ``hidden_drift()``), not counted as
+    instability of the tension loop.
+    A closed-loop pole counts as such a drift when its growth rate ``ln|z| / T_s`` is below
+    ``rate`` (1/s) and it lies within ``rtol`` of an open-loop pole.
+
+    Parameters
+    ----------
+    moved : array_like of complex
+        Closed-loop poles (after :func:`split_hidden_modes`).
+    plant_d : control.StateSpace
+        The discrete plant.
+    rate : float
+        Largest growth rate of a drift, 1/s.
+    rtol : float
+        Distance to an open-loop pole, relative.
+
+    Returns
+    -------
+    (ndarray, ndarray)
+        The remaining poles and the drift poles.
+    """
+    poles = np.asarray(moved, dtype=complex).ravel()
+    ts = float(plant_d.dt)
+    a = np.asarray(plant_d.A, dtype=float)
+    open_poles = np.asarray(np.linalg.eigvals(a), dtype=complex) if a.size else np.zeros(0)
+    keep, drift = [], []
+    for p in poles:
+        r = abs(p)
+        if (open_poles.size and r >= 1.0 - 1e-9 and math.log(max(r, 1e-300)) / ts < rate
+                and float(np.min(np.abs(open_poles - p))) <= rtol * max(1.0, r)):
+            drift.append(complex(p))
+        else:
+            keep.append(complex(p))
+    return np.asarray(keep, dtype=complex), np.asarray(drift, dtype=complex)
 
 
 def split_hidden_modes(closed: ArrayLike, open_loop: ArrayLike, *, rtol: float = 1e-7
@@ -672,11 +745,12 @@ class LoopAnalysis:
     grid_hz, grid_sensitivity : ndarray
         The dense grid (Hz) and ``|S|`` on it (for ``M_s`` and the plot).
     hidden_modes : ndarray of complex
-        Closed-loop poles equal to open-loop plant poles: modes the loop cannot move (not
-        controllable from the command or not seen by the sensor, e.g. a linearised line's roll
-        angles, or the dancer position integrating the velocity command). They do not enter
-        ``stable``; one on or outside the unit circle means a drift the tension loop does not
-        correct (see :meth:`hidden_drift`).
+        Closed-loop poles at open-loop plant poles the loop cannot, or practically does not,
+        move (:func:`hidden_plant_modes`: not controllable from the command, not seen by the
+        sensor, or coupled too weakly to matter above 0.05 Hz — a linearised line's roll angles
+        and radii, the dancer position integrating a constant command). They do not enter
+        ``stable``; one on or outside the unit circle means a slow drift the tension loop does
+        not correct (see :meth:`hidden_drift`).
     """
 
     freq_hz: FloatArray
@@ -811,6 +885,8 @@ def analyze_loop(controller: Any, plant: LTI, *, freq_hz: Sequence[float] | Arra
     plant_d = discretize_plant(plant, ts, actuator=actuator, delay_samples=delay_samples)
     poles = closed_loop_poles(ctf, plant_d)
     moved, hidden = split_hidden_modes(poles, hidden_plant_modes(plant_d))
+    moved, drift = slow_drift_modes(moved, plant_d)
+    hidden = np.concatenate([hidden, drift])
     radius = float(np.max(np.abs(moved))) if moved.size else 0.0
     stable = bool(radius < 1.0 - 1e-9)
 

@@ -62,6 +62,7 @@ from webtension.analysis.closed_loop import (
     imc_transfer_function,
     loop_frequency_response,
     pi_transfer_function,
+    slow_drift_modes,
     split_hidden_modes,
 )
 from webtension.control.base import check_sample_period
@@ -279,6 +280,7 @@ class _Problem:
         if not np.all(np.isfinite(acl)):
             return False
         moved, _ = split_hidden_modes(np.linalg.eigvals(acl), self.open_poles)
+        moved, _ = slow_drift_modes(moved, self.plant_d)
         return bool(moved.size == 0 or np.max(np.abs(moved)) < 1.0 - 1e-9)
 
     def loop(self, kp: float, k2: float) -> ComplexArray:
@@ -645,6 +647,7 @@ def tune_gain_scale(build: Callable[[float], control.TransferFunction], plant: L
             if margins.gain_margin_db is not None and gm_db < margins.gain_margin_db:
                 return False
         moved, _ = split_hidden_modes(closed_loop_poles(ctf, plant_d), open_poles)
+        moved, _ = slow_drift_modes(moved, plant_d)
         return bool(moved.size == 0 or np.max(np.abs(moved)) < 1.0 - 1e-9)
 
     scan = np.geomspace(lo_b, hi_b, 61)
