@@ -166,3 +166,15 @@ def test_round_trip_of_random_files(values: list[float], style: tuple[str, str],
     assert log.names == ("time", "tension") and log.units["tension"] == "N"
     assert log.column("tension").tolist() == values
     assert log.delimiter == sep
+
+
+def test_unit_from_webtension_column_suffix(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    from webtension.io.logs import read_log, uniform_signal
+
+    path = tmp_path / "result.csv"
+    rows = ["time_s,span6.tension_N,active.velocity_m_s"]
+    rows += [f"{i / 100},{36.5 + 0.1 * (i % 7)},{0.001 * i}" for i in range(50)]
+    path.write_text("\n".join(rows) + "\n")
+    log = read_log(path)
+    assert uniform_signal(log, "span6.tension_N", time_column="time_s").unit == "N"
+    assert uniform_signal(log, "active.velocity_m_s", time_column="time_s").unit == "m/s"

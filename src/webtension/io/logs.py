@@ -155,6 +155,19 @@ def _split_unit(header: str) -> tuple[str, str]:
     return text, ""
 
 
+#: Unit suffixes of webtension's own result columns (``span6.tension_N``), longest first.
+_SUFFIX_UNITS = (("_rad_s", "rad/s"), ("_m_s", "m/s"), ("_Nm", "N·m"), ("_Pa", "Pa"),
+                 ("_rad", "rad"), ("_N", "N"), ("_m", "m"), ("_s", "s"))
+
+
+def _suffix_unit(name: str) -> str:
+    """The unit a webtension result column carries in its name, or ``""``."""
+    for suffix, unit in _SUFFIX_UNITS:
+        if name.endswith(suffix):
+            return unit
+    return ""
+
+
 def _detect_delimiter(line: str) -> str:
     for delimiter in ("\t", ";"):
         if delimiter in line:
@@ -318,7 +331,7 @@ def uniform_signal(log: Log, column: str, *, fs: float | None = None,
     if (fs is None) == (time_column is None):
         raise ParameterError("--fs/--time-column", None, "exactly one of them", log.path)
     key = log.resolve(column)
-    unit = log.units.get(key, "")
+    unit = log.units.get(key, "") or _suffix_unit(key)
     values = log.columns[key]
     notes: list[str] = []
     if fs is not None:
