@@ -192,7 +192,7 @@ def beyond_controllers(ctx: RunContext) -> pd.DataFrame:
     linearize_line = require("webtension.sim.linearize", "linearize_line", owner=_H3)
     circumference = simtools.disturbance_circumference(simtools.load("fife"))
     tension = FIFE_RUNS[0].tension
-    points = [(spec.key, spec.speed) for spec in FIFE_RUNS]
+    points = [(spec.key, spec.speed) for spec in FIFE_RUNS if spec.tension == tension]
     frequencies = (3.5, 7.5, 15.5) if ctx.quick else FIG15_FREQUENCIES_HZ
     points += [(f"fig15-15lbf-{f:g}Hz", f * circumference) for f in frequencies]
     rows = []

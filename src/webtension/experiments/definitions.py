@@ -129,10 +129,13 @@ ENDLESS_RUNS: tuple[EndlessRun, ...] = (
     EndlessRun("endless-200fpm", 200.0, 1.016, 2.7, "Fig. 12"),
 )
 
-#: The Fife runs the paper shows (15 lbf at 300 and 700 fpm, Figs. 13 and 14); Fig. 15 adds 20 lbf.
+#: The Fife runs: the two the paper shows (15 lbf at 300 and 700 fpm, Figs. 13 and 14) and the
+#: same speeds at 20 lbf, which the paper summarizes with them ("30-60 %", Fig. 15).
 FIFE_RUNS: tuple[FifeRun, ...] = (
     FifeRun("fife-300fpm-15lbf", 300.0, 1.52, 15.0, FIG15_TENSIONS_N[0], 5.5, "Fig. 13"),
     FifeRun("fife-700fpm-15lbf", 700.0, 3.5, 15.0, FIG15_TENSIONS_N[0], 7.5, "Fig. 14"),
+    FifeRun("fife-300fpm-20lbf", 300.0, 1.52, 20.0, FIG15_TENSIONS_N[1], 5.5, "Fig. 15"),
+    FifeRun("fife-700fpm-20lbf", 700.0, 3.5, 20.0, FIG15_TENSIONS_N[1], 7.5, "Fig. 15"),
 )
 
 
@@ -219,7 +222,7 @@ PAPER_NUMBERS: tuple[PaperNumber, ...] = (
         PaperNumber(run.key, "fundamental frequency", "Hz", f"Section 5.2, {run.figure}",
                     value=run.fundamental_hz, tolerance=0.3,
                     criterion=_criterion_number(run.fundamental_hz, 0.3, "Hz"))
-        for run in FIFE_RUNS
+        for run in FIFE_RUNS if run.figure in ("Fig. 13", "Fig. 14")
     ),
 )
 

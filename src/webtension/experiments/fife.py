@@ -288,7 +288,7 @@ def _figure(spec: FifeRun, traces: pd.DataFrame, reductions: dict[str, float], n
 
 
 def run(ctx: RunContext, done: dict[str, ExperimentResult]) -> ExperimentResult:
-    """Figs. 13 and 14 in the simulator.
+    """Figs. 13 and 14 in the simulator, and the same speeds at 20 lbf.
 
     Parameters
     ----------
@@ -309,7 +309,7 @@ def run(ctx: RunContext, done: dict[str, ExperimentResult]) -> ExperimentResult:
             "The built-in fife line of the first-principles simulator with the paper's three "
             "controllers on its electro-hydraulic active dancer, switched on at 10 s. Gains are "
             "tuned in the simulator at 300 fpm and 15 lbf (one free gain per controller, the "
-            "largest reduction among event-free runs) and reused unchanged."))
+            "largest reduction among event-free runs) and reused unchanged, also at 20 lbf."))
     tuned = tune_all(ctx, FIFE_RUNS[0])
     for name, t in tuned.items():
         result.metrics[f"{name}_gain"] = t.gain
@@ -321,7 +321,8 @@ def run(ctx: RunContext, done: dict[str, ExperimentResult]) -> ExperimentResult:
         "IMC and PI fixed gains", f"IMC Kp = {IMC_KP:g} m/s/N; PI Ki = {PI_KI_OVER_KP:g} 1/s · Kp",
         "the paper gives no gains; one gain per controller is tuned, the other fixed"))
     advantage = -math.inf
-    for number, spec in zip((13, 14), FIFE_RUNS, strict=True):
+    for spec in FIFE_RUNS:
+        number = int(spec.figure.removeprefix("Fig. "))
         line = fife_line(speed=spec.speed, tension=spec.tension)
         frequency = spec.speed / simtools.disturbance_circumference(line)
         traces: dict[str, Any] = {}
@@ -345,7 +346,7 @@ def run(ctx: RunContext, done: dict[str, ExperimentResult]) -> ExperimentResult:
                     row, agrees=False,
                     note=f"not a working loop: {run_.events} (the reduction is measured anyway)")
             result.comparisons.append(row)
-        for error in (0.95, 1.05):
+        for error in (0.95, 1.05) if number in (13, 14) else ():
             ctx.say(f"{spec.speed_fpm:g} fpm, IMC with its model {100 * (error - 1):+.0f} %")
             run_, reduction = run_controller(ctx, line, "imc", tuned["imc"].gain,
                                              frequency_hz=error * frequency, stream=spec.key)
@@ -356,13 +357,14 @@ def run(ctx: RunContext, done: dict[str, ExperimentResult]) -> ExperimentResult:
                 "none: a robustness check", _MODEL, f"Section 5.2, Fig. {number}",
                 "the paper's IMC knows θ only approximately; with an exact θ the simulated IMC "
                 "removes the tone" + (f"; {run_.events}" if run_.events else "")))
-        n = min(len(v) for v in traces.values())
-        frame = pd.DataFrame({k: np.asarray(v)[:n] for k, v in traces.items()})
-        result.figures.append(_figure(spec, frame, reductions, number, frequency))
-        result.comparisons.append(Comparison.against(
-            paper_number(spec.key, "fundamental frequency"), frequency, model=_MODEL,
-            note="speed / circumference of the out-of-round roller (0.276 m, set for 5.5 Hz "
-                 "at 300 fpm); the paper's 7.5 Hz at 700 fpm implies another roller"))
+        if number in (13, 14):
+            n = min(len(v) for v in traces.values())
+            frame = pd.DataFrame({k: np.asarray(v)[:n] for k, v in traces.items()})
+            result.figures.append(_figure(spec, frame, reductions, number, frequency))
+            result.comparisons.append(Comparison.against(
+                paper_number(spec.key, "fundamental frequency"), frequency, model=_MODEL,
+                note="speed / circumference of the out-of-round roller (0.276 m, set for "
+                     "5.5 Hz at 300 fpm); the paper's 7.5 Hz at 700 fpm implies another roller"))
         finite = {k: v for k, v in reductions.items() if math.isfinite(v)}
         if "pi" in finite:
             for name in ("imc", "stc"):
