@@ -247,3 +247,28 @@ def test_full_default_run_within_budget(tmp_path: Path) -> None:
     # Budget: 60 s on 2 quiet cores (docs/reproduction.md); the bound leaves room for a
     # loaded CI machine and a cold numba cache.
     assert elapsed < 180.0, f"full run took {elapsed:.0f} s"
+
+
+# ----------------------------------------------------------------------------- line helpers
+
+def test_names_and_settings_are_read_from_the_built_in_lines() -> None:
+    pytest.importorskip("webtension.sim")
+    from webtension.experiments import simtools
+    from webtension.experiments.fife import fife_line
+
+    osu = simtools.load("osu")
+    names = simtools.endless_names(osu)
+    assert names.active == osu.control.actuator and names.cell_b == osu.control.sensor
+    assert osu.element(names.passive).dancer.actuator is None
+    assert names.cell_a != names.cell_b
+    lengths = {s.name: s.length for s in osu.spans}
+    assert lengths[names.l2_span] < 2 * lengths[names.l1_span]  # the platform obeys the paper
+    assert simtools.disturbance_circumference(osu) == pytest.approx(0.284 / 0.74, rel=0.02)
+    changed = simtools.with_span_length(osu, names.l2_span, 3.0)
+    assert {s.name: s.length for s in changed.spans}[names.l2_span] == 3.0
+    fife = fife_line(speed=2.0, tension=89.0)
+    assert fife.settings.speed == 2.0 and fife.settings.tension == 89.0
+    assert fife.control.reference == 89.0
+    setpoints = [e.drive.tension for e in fife.elements
+                 if e.drive is not None and e.drive.tension is not None]
+    assert setpoints and all(t == 89.0 for t in setpoints)
