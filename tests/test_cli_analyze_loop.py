@@ -91,6 +91,16 @@ def test_default_model_is_the_linearised_line_and_files_work(
     assert data["phase_margin_deg"] >= 36.0 and data["gain_margin_db"] >= 8.4
 
 
+def test_harmonic_imc_removes_its_harmonics(capsys: pytest.CaptureFixture[str]) -> None:
+    code, out, _ = _run(capsys, "--line", "osu", "--controller", "harmonic-imc", "--imc-freq",
+                        "2.7", "--freq", "2.7", "--freq", "5.4", "--freq", "8.1", "--json")
+    assert code == 0
+    data = json.loads(out)
+    assert data["stable"] and data["gains"]["harmonics"] == 3
+    assert max(data["sensitivity"]) < 1e-6
+    assert data["peak_sensitivity"] <= 1.6 * 1.001
+
+
 @pytest.mark.parametrize("args", [
     ["--line", "osu", "--speed", "1.0"],
     ["--line", "missing.toml"],

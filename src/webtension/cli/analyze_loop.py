@@ -230,7 +230,10 @@ def _controller(name: str, plant: Any, ts: float, actuator: Any, margins: Any, *
         if ki is not None or kimc is not None:
             raise ParameterError("--ki/--kimc", (ki, kimc), "left out for harmonic-imc "
                                  "(its adaptation gain is auto-tuned)")
-        kp0 = 0.0 if kp is None else kp
+        # Default proportional part: the Kp of the auto-tuned PI (a P-free resonator bank
+        # cannot hold a line whose tension integrates the dancer velocity).
+        kp0 = tune_pi(plant, sample_period=ts, margins=margins, actuator=actuator).kp \
+            if kp is None else kp
         harmonics = tuple(h for h in (1, 2, 3) if h * f_imc < 0.45 / ts)
         cls_kwargs: dict[str, Any] = {
             "kp": kp0, "circumference": line_speed / f_imc, "harmonics": harmonics,
@@ -246,7 +249,7 @@ def _controller(name: str, plant: Any, ts: float, actuator: Any, margins: Any, *
             return ctrl.transfer_function(line_speed=speed)
 
         g, _ = tune_gain_scale(build, plant, sample_period=ts, margins=margins,
-                               actuator=actuator, bounds=(1e-6, 1.0))
+                               actuator=actuator, bounds=(1e-7, 1.0))
         ctrl = HarmonicIMC.from_plant(_with_actuator(plant, actuator), gains=[g] * len(harmonics),
                                       **cls_kwargs)
         return ctrl, {"kp": kp0, "gain": g, "harmonics": len(harmonics),
