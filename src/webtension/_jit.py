@@ -33,6 +33,21 @@ def njit(func: F) -> F:
     return compiled
 
 
+def njit_specializing(func: F) -> F:
+    """Compile ``func`` like :func:`njit`, but without numba's on-disk cache.
+
+    For loops that take a compiled controller step as an argument and specialise on it:
+    numba's cache index pickles the dispatcher type of every step it has seen, and a step that
+    no longer exists in the reading process (a kernel defined in a test, a closure) makes every
+    later save fail with ``ReferenceError: underlying object has vanished``. Such loops compile
+    once per process and controller type instead (about 2 s).
+    """
+    if _numba is None:
+        return func
+    compiled: F = _numba.njit(cache=False, fastmath=False)(func)
+    return compiled
+
+
 def python_function(func: Callable[..., Any]) -> Callable[..., Any]:
     """The pure-Python version of a function returned by :func:`njit`."""
     return getattr(func, "py_func", func)

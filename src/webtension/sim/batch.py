@@ -61,7 +61,9 @@ if HAVE_NUMBA:  # pragma: no cover - depends on the environment
     _prange: Any = numba.prange
 
     def _parallel_njit(func: Callable[..., Any]) -> Any:
-        return numba.njit(parallel=True, cache=True, fastmath=False)(func)
+        # Not cached on disk: the kernel specialises on the controller's step (see
+        # webtension._jit.njit_specializing for why numba's cache cannot hold that).
+        return numba.njit(parallel=True, cache=False, fastmath=False)(func)
 else:  # pragma: no cover
     _prange = range
 

@@ -15,9 +15,9 @@ At the sample instant ``t_k = k T_s`` the measurement ``y_m = C[m] x(t_k) + D[m]
 taken with the input still holding the previous command (the new one is not yet applied), the
 controller computes the new command, the actuator limits its rate (``actuator_rate_limit``) and
 clips it to ``actuator_limits``, and the plant runs to ``t_{k+1}``. The loop, controller call
-included, is one numba kernel (:func:`webtension._jit.njit`) that receives the controller's
-step function as an argument; with ``compiled=False`` (or ``WEBTENSION_NO_NUMBA=1``) the same
-source runs as plain Python and gives the same numbers.
+included, is one numba kernel (:func:`webtension._jit.njit_specializing`) that receives the
+controller's step function as an argument; with ``compiled=False`` (or
+``WEBTENSION_NO_NUMBA=1``) the same source runs as plain Python and gives the same numbers.
 
 Divergence (a non-finite state, or a state beyond ``divergence_limit``) stops the loop; it is
 reported with its time and the state's name, as a
@@ -48,7 +48,7 @@ import numpy as np
 import scipy.linalg
 from numpy.typing import ArrayLike, NDArray
 
-from webtension._jit import HAVE_NUMBA, njit, python_function
+from webtension._jit import HAVE_NUMBA, njit_specializing, python_function
 from webtension.control.base import (
     DANCER_POSITION,
     ENABLED,
@@ -415,7 +415,7 @@ class LoopResult:
         return frame
 
 
-@njit
+@njit_specializing
 def _loop_kernel(step: Any, cparams: FloatArray, cstate: FloatArray,
                  a: FloatArray, b: FloatArray, c: FloatArray, d: FloatArray,
                  ad: FloatArray, bd: FloatArray, method: int, h: float, substeps: int,
