@@ -62,7 +62,9 @@ def _public_callables() -> list[tuple[str, object, str | None]]:
             if inspect.isclass(obj):
                 doc = (obj.__doc__ or "") + "\n" + (obj.__init__.__doc__ or "")
                 items.append((f"{module_name}.{name}", obj, doc))
-            elif inspect.isfunction(obj):
+            elif hasattr(obj, "py_func"):  # a numba dispatcher: check the Python function
+                obj = obj.py_func
+            if inspect.isfunction(obj) and not inspect.isclass(obj):
                 if obj.__name__.endswith("_step") or obj.__name__.endswith("_kernel"):
                     continue  # compiled kernels: documented by their module's contract
                 items.append((f"{module_name}.{name}", obj, obj.__doc__))

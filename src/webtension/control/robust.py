@@ -143,7 +143,17 @@ def common_state() -> FloatArray:
 
 @njit
 def accept_measurement(state: FloatArray, params: FloatArray, measurement: float) -> bool:
-    """True when ``measurement`` is usable (finite, not stale); updates the stale counter."""
+    """True when ``measurement`` is usable (finite, not stale); updates the stale counter.
+
+    Parameters
+    ----------
+    state : ndarray
+        The kernel state; its common block is read and updated in place.
+    params : ndarray
+        The kernel parameters; their common block holds the safeguard settings.
+    measurement : float
+        This sample's measured tension, N (NaN on a load-cell dropout).
+    """
     if not math.isfinite(measurement):
         return False
     stale = params[P_STALE]
@@ -162,7 +172,13 @@ def accept_measurement(state: FloatArray, params: FloatArray, measurement: float
 
 @njit
 def hold_command(state: FloatArray) -> float:
-    """Dropout: flag it and return the last command unchanged."""
+    """Dropout: flag it and return the last command unchanged.
+
+    Parameters
+    ----------
+    state : ndarray
+        The kernel state; its common block is read and updated in place.
+    """
     flags = FLAG_DROPOUT
     if state[S_LATCH] > 0.0:
         flags = flags | FLAG_UNSTABLE
@@ -172,7 +188,17 @@ def hold_command(state: FloatArray) -> float:
 
 @njit
 def limit_command(state: FloatArray, params: FloatArray, raw: float) -> float:
-    """Rate-limit then clip ``raw``; returns the command to apply (not yet stored)."""
+    """Rate-limit then clip ``raw``; returns the command to apply (not yet stored).
+
+    Parameters
+    ----------
+    state : ndarray
+        The kernel state; its common block is read and updated in place.
+    params : ndarray
+        The kernel parameters; their common block holds the safeguard settings.
+    raw : float
+        The unlimited command.
+    """
     command = raw
     rate = params[P_RATE]
     if rate < math.inf:
@@ -191,7 +217,17 @@ def limit_command(state: FloatArray, params: FloatArray, raw: float) -> float:
 
 @njit
 def watch_divergence(state: FloatArray, params: FloatArray, error: float) -> bool:
-    """Update the divergence detector with this sample's error; True once divergence is seen."""
+    """Update the divergence detector with this sample's error; True once divergence is seen.
+
+    Parameters
+    ----------
+    state : ndarray
+        The kernel state; its common block is read and updated in place.
+    params : ndarray
+        The kernel parameters; their common block holds the safeguard settings.
+    error : float
+        This sample's control error, reference − measurement, N.
+    """
     if not math.isfinite(error) or abs(error) > params[P_ERROR_LIMIT]:
         state[S_LATCH] = 1.0
         return True
@@ -216,7 +252,14 @@ def watch_divergence(state: FloatArray, params: FloatArray, error: float) -> boo
 def finish_sample(state: FloatArray, command: float, raw: float) -> float:
     """Store the applied ``command``, set the status word and return the command.
 
-    ``raw`` is the unlimited command; a difference means the output was clipped.
+    Parameters
+    ----------
+    state : ndarray
+        The kernel state; its common block is updated in place.
+    command : float
+        The command applied (after limits).
+    raw : float
+        The unlimited command; a difference means the output was clipped.
     """
     flags = 0
     if command != raw:
@@ -230,7 +273,15 @@ def finish_sample(state: FloatArray, command: float, raw: float) -> float:
 
 @njit
 def track_feedforward(state: FloatArray, feedforward: float) -> float:
-    """Before switch-on: output the feedforward (clears the status word except the latch)."""
+    """Before switch-on: output the feedforward (clears the status word except the latch).
+
+    Parameters
+    ----------
+    state : ndarray
+        The kernel state; its common block is read and updated in place.
+    feedforward : float
+        The feedforward command, output unchanged.
+    """
     flags = 0
     if state[S_LATCH] > 0.0:
         flags = flags | FLAG_UNSTABLE
@@ -241,7 +292,13 @@ def track_feedforward(state: FloatArray, feedforward: float) -> float:
 
 @njit
 def mark_unstable(state: FloatArray) -> None:
-    """Latch ``FLAG_UNSTABLE`` (e.g. an internal state became non-finite)."""
+    """Latch ``FLAG_UNSTABLE`` (e.g. an internal state became non-finite).
+
+    Parameters
+    ----------
+    state : ndarray
+        The kernel state; its common block is read and updated in place.
+    """
     state[S_LATCH] = 1.0
 
 
