@@ -40,7 +40,9 @@ def test_low_frequency_limit(section: DancerSection) -> None:
     assert d is not None
     K = section.K1 + section.K2
     assert low_frequency_ratio(section) == pytest.approx(d.spring / (d.spring + K))
-    r0 = attenuation_ratio([1e-7], section)[0]
+    # "Low" means the damper and the mass are negligible against the springs: b·ω ≪ k + K.
+    f_low = 1e-9 * (d.spring + K) / (2 * np.pi * max(d.damping, d.mass, 1.0))
+    r0 = attenuation_ratio([f_low], section)[0]
     assert r0 == pytest.approx(d.spring / (d.spring + K), rel=1e-6, abs=1e-6)
 
 

@@ -29,7 +29,7 @@ def njit(func: F) -> F:
     """Compile ``func`` in nopython mode (cached) when numba is available, else return it."""
     if _numba is None:
         return func
-    compiled: F = _numba.njit(cache=True, fastmath=False)(func)
+    compiled: F = _numba.njit(cache=True, fastmath=False, error_model="numpy")(func)
     return compiled
 
 

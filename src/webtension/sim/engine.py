@@ -187,7 +187,7 @@ def _compiled_loop(func: Any) -> Any:
     step_type = nt.FunctionType(nt.float64(f1, f1, f1))
     signature = nt.int64(f1, f1, nt.int64, nt.int64, i2, f2, i2, f2, i2, f2, f1, step_type,
                          f1, f1, i1, f1, f1, f2, f2, i1, nt.int64, f1, i1)
-    return numba.njit(signature, cache=True, fastmath=False)(func)
+    return numba.njit(signature, cache=True, fastmath=False, error_model="numpy")(func)
 
 
 @_compiled_loop
