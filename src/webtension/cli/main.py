@@ -10,21 +10,35 @@ from __future__ import annotations
 import importlib
 import sys
 
-import click
 import typer
 
 from webtension.errors import WebtensionError
 
-# Newer typer ships its own copy of click, with its own exception classes: catch both.
-_EXIT: tuple[type[BaseException], ...] = (click.exceptions.Exit, typer.Exit)
-_ABORT: tuple[type[BaseException], ...] = (click.exceptions.Abort, typer.Abort)
-_CLICK_ERROR: tuple[type[BaseException], ...] = (click.ClickException,)
-try:
-    from typer._click.exceptions import ClickException as _TyperClickException
 
-    _CLICK_ERROR = (click.ClickException, _TyperClickException)
-except ImportError:  # pragma: no cover - typer that uses click itself
-    pass
+def _exception_classes() -> tuple[tuple[type[BaseException], ...], ...]:
+    """Exit, abort and usage-error classes of typer and of whichever click it runs on.
+
+    Newer typer ships its own copy of click (and does not install click); older typer uses
+    click itself. Catch the classes of both, importing only what is there.
+    """
+    exits: list[type[BaseException]] = [typer.Exit]
+    aborts: list[type[BaseException]] = [typer.Abort]
+    errors: list[type[BaseException]] = []
+    for module_name in ("typer._click.exceptions", "click.exceptions"):
+        try:
+            module = importlib.import_module(module_name)
+        except ImportError:
+            continue
+        for names, target in ((("Exit",), exits), (("Abort",), aborts),
+                              (("ClickException",), errors)):
+            for name in names:
+                cls = getattr(module, name, None)
+                if isinstance(cls, type) and issubclass(cls, BaseException):
+                    target.append(cls)
+    return tuple(exits), tuple(aborts), tuple(errors)
+
+
+_EXIT, _ABORT, _CLICK_ERROR = _exception_classes()
 
 #: Command modules, in the order their commands appear in ``webtension --help``.
 COMMAND_MODULES = [
