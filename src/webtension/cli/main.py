@@ -81,7 +81,8 @@ def main(argv: list[str] | None = None) -> None:
     except WebtensionError as exc:
         print(f"error: {exc}", file=sys.stderr)
         sys.exit(2)
-    except (ValueError, OSError) as exc:
+    except (ValueError, OSError, ImportError) as exc:
         # A library error we did not anticipate: still one line, never a traceback.
-        print(f"error: {type(exc).__name__}: {exc}", file=sys.stderr)
+        first_line = (str(exc).strip().splitlines() or [""])[0]
+        print(f"error: {type(exc).__name__}: {first_line}", file=sys.stderr)
         sys.exit(2)

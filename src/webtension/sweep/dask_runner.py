@@ -70,7 +70,11 @@ def run_on_dask(spec: SweepSpec, scheduler: Any, out: dict[str, NDArray[np.float
     address : str
         The scheduler's address.
     """
-    from distributed import Client, as_completed
+    try:
+        from distributed import Client, as_completed
+    except ImportError:
+        raise ParameterError("--scheduler", scheduler,
+                             "used with Dask installed: pip install 'webtension[sweep]'") from None
 
     from webtension.sweep.runner import chunk_indices
 
