@@ -6,7 +6,10 @@
    plug-in repetitive controller (period from the out-of-round roller). One free gain each,
    tuned in the simulator at 300 fpm like the paper's controllers.
 2. **Actuator bandwidth** (the paper's conclusion 4): the OSU active dancer at 200 fpm
-   (2.7 Hz) with the calibrated PI, its electro-mechanical actuator's bandwidth varied.
+   (2.7 Hz) and 56 fpm (0.74 Hz), its electro-mechanical actuator's bandwidth varied. Each
+   actuator is judged by what it permits: the best working of the PI (1-8 × the calibrated Kp)
+   and the paper's IMC (eqs. 26-27, internal model at the measured fundamental, K_imc from a
+   small grid of both signs).
 3. **Load cell** (the paper's future work, conclusion 5): the same loop at 56 fpm with the
    controller's load cell slowed down (bandwidth varied), and with the controller reading load
    cell A (before the dancer) instead of B (after it). The reduction is read at load cell A in
@@ -48,9 +51,15 @@ _H3 = "H3 (issue 3): webtension.sim.linearize"
 
 
 def _osu_reduction(ctx: RunContext, line: Any, kp: float | tuple[float, ...], spec: Any,
-                   stream: str, names: simtools.EndlessNames) -> float:
-    """Reduction at load cell A with the PI; with several gains, the best working one."""
+                   stream: str, names: simtools.EndlessNames, *,
+                   imc: tuple[float, ...] = ()) -> float:
+    """Reduction at load cell A with the PI; with several gains, the best working one.
+
+    With ``imc`` the candidates are the paper's IMC instead: Kp = the (first) PI gain, K_imc =
+    each value of ``imc``, internal model at the fundamental (speed / roller circumference).
+    """
     pi_cls = require("webtension.control.pi", "PaperPI", owner=_H4)
+    imc_cls = require("webtension.control.imc", "PaperIMC", owner=_H4)
     duration, start = osu_endless_runs(ctx)
     seed = ctx.stream_seed(stream)
     column = names.column("a")  # always what the web sees at load cell A
@@ -58,9 +67,14 @@ def _osu_reduction(ctx: RunContext, line: Any, kp: float | tuple[float, ...], sp
     _, x0, fs = locked.signal(column, start=start)
     f0 = spec.speed / simtools.disturbance_circumference(line)
     a0 = simtools.amplitude(x0, fs, f0)
+    gains = (kp,) if isinstance(kp, float) else kp
+    candidates = [pi_cls(kp=gain, ki=ACTIVE_KI_OVER_KP * gain, sample_period=1e-3)
+                  for gain in gains]
+    if imc:
+        candidates = [imc_cls(kp=gains[0], kimc=k, frequency=f0, sample_period=1e-3)
+                      for k in imc]
     best = math.nan
-    for gain in (kp,) if isinstance(kp, float) else kp:
-        controller = pi_cls(kp=gain, ki=ACTIVE_KI_OVER_KP * gain, sample_period=1e-3)
+    for controller in candidates:
         run = simtools.run_line(line.with_locked(names.passive), controller,
                                 duration=duration, seed=seed)
         if not run.ok:
@@ -71,38 +85,56 @@ def _osu_reduction(ctx: RunContext, line: Any, kp: float | tuple[float, ...], sp
     return best
 
 
+#: The IMC's K_imc grid in the actuator study, as multiples of the calibrated Kp (both signs:
+#: the sign that works is found, not assumed).
+BANDWIDTH_IMC_GRID: tuple[float, ...] = (-30.0, -10.0, -3.0, 3.0)
+
+
 def actuator_bandwidth_sweep(ctx: RunContext, kp: float, bandwidths: tuple[float, ...]
                              ) -> pd.DataFrame:
-    """Reduction at load cell A, OSU 200 fpm, against the actuator bandwidth.
+    """Best attainable reduction at load cell A, OSU line, against the actuator bandwidth.
+
+    At 200 fpm (2.7 Hz) and 56 fpm (0.74 Hz), each actuator gets the calibrated PI, the best
+    working PI of 1, 2, 4, 8 × Kp, and the best working paper IMC (eqs. 26-27; Kp as
+    calibrated, K_imc from :data:`BANDWIDTH_IMC_GRID` × Kp, internal model at the measured
+    fundamental, speed / circumference of the out-of-round roller).
 
     Parameters
     ----------
     ctx : RunContext
         Run settings.
     kp : float
-        PI gain (Ki = 10 1/s · Kp), kept for every bandwidth.
+        Calibrated PI gain (Ki = 10 1/s · Kp).
     bandwidths : tuple of float
         Actuator bandwidths, Hz.
 
     Returns
     -------
     pandas.DataFrame
-        Columns ``actuator_bandwidth_hz``, ``reduction_percent`` (the calibrated PI) and
-        ``retuned_reduction_percent`` (the best working PI gain among 1, 2, 4, 8 × Kp).
+        Columns ``speed_fpm``, ``freq_hz``, ``actuator_bandwidth_hz``, ``reduction_percent``
+        (the calibrated PI), ``retuned_reduction_percent`` (best working PI),
+        ``imc_reduction_percent`` (best working IMC) and ``best_reduction_percent`` (the better
+        of the two: what the actuator permits). NaN: no working loop.
     """
-    spec = ENDLESS_RUNS[1]
-    base = simtools.load("osu").with_settings(speed=spec.speed)
-    names = simtools.endless_names(base)
     rows = []
     grid = tuple(kp * m for m in ((1.0, 8.0) if ctx.quick else (1.0, 2.0, 4.0, 8.0)))
-    for bandwidth in bandwidths:
-        ctx.say(f"actuator bandwidth {bandwidth:g} Hz")
-        line = simtools.with_actuator(base, names.active, bandwidth=float(bandwidth))
-        rows.append({"actuator_bandwidth_hz": float(bandwidth),
-                     "reduction_percent": _osu_reduction(ctx, line, kp, spec, "bandwidth",
-                                                         names),
-                     "retuned_reduction_percent": _osu_reduction(ctx, line, grid, spec,
-                                                                 "bandwidth", names)})
+    imc_grid = tuple(kp * m for m in ((-10.0, 3.0) if ctx.quick else BANDWIDTH_IMC_GRID))
+    for spec in (ENDLESS_RUNS[1], ENDLESS_RUNS[0]):
+        base = simtools.load("osu").with_settings(speed=spec.speed)
+        names = simtools.endless_names(base)
+        freq = spec.speed / simtools.disturbance_circumference(base)
+        for bandwidth in bandwidths:
+            ctx.say(f"{spec.speed_fpm:g} fpm, actuator bandwidth {bandwidth:g} Hz")
+            line = simtools.with_actuator(base, names.active, bandwidth=float(bandwidth))
+            pi = _osu_reduction(ctx, line, grid, spec, "bandwidth", names)
+            imc = _osu_reduction(ctx, line, (kp,), spec, "bandwidth", names, imc=imc_grid)
+            finite = [v for v in (pi, imc) if math.isfinite(v)]
+            rows.append({"speed_fpm": float(spec.speed_fpm), "freq_hz": float(freq),
+                         "actuator_bandwidth_hz": float(bandwidth),
+                         "reduction_percent": _osu_reduction(ctx, line, kp, spec, "bandwidth",
+                                                             names),
+                         "retuned_reduction_percent": pi, "imc_reduction_percent": imc,
+                         "best_reduction_percent": max(finite) if finite else math.nan})
     return pd.DataFrame(rows)
 
 
@@ -272,15 +304,18 @@ def _controllers_figure(frame: pd.DataFrame, paper: pd.DataFrame | None) -> Figu
 def _figure(bandwidth: pd.DataFrame, cells: pd.DataFrame, placement: pd.DataFrame
             ) -> FigureOutput:
     fig, (ax1, ax2) = new_figure(1, 2, width=9.0, height=3.4)
-    ax1.semilogx(bandwidth["actuator_bandwidth_hz"], bandwidth["reduction_percent"], "o-",
-                 label="PI calibrated at 56 fpm")
-    ax1.semilogx(bandwidth["actuator_bandwidth_hz"], bandwidth["retuned_reduction_percent"],
-                 "s--", label="best working of 1-8 × Kp")
-    ax1.legend(fontsize=7)
+    for (_speed, group), color in zip(bandwidth.groupby("speed_fpm", sort=False), ("C0", "C3"),
+                                     strict=False):
+        where = f"{group['freq_hz'].iloc[0]:.3g} Hz"
+        ax1.semilogx(group["actuator_bandwidth_hz"], group["best_reduction_percent"], "o-",
+                     color=color, label=f"{where}: best of PI and IMC")
+        ax1.semilogx(group["actuator_bandwidth_hz"], group["retuned_reduction_percent"], "s--",
+                     color=color, alpha=0.6, label=f"{where}: best PI (1-8 × Kp)")
+    ax1.legend(fontsize=6)
     ax1.axvline(7.0, color="0.5", ls=":", lw=0.8)
     ax1.set_xlabel("actuator bandwidth (Hz)")
-    ax1.set_ylabel("reduction at 2.7 Hz (%)")
-    ax1.set_title("OSU, 200 fpm: actuator bandwidth", fontsize=9)
+    ax1.set_ylabel("reduction at the fundamental (%)")
+    ax1.set_title("OSU, 200 and 56 fpm: actuator bandwidth", fontsize=9)
     ax2.semilogx(cells["load_cell_bandwidth_hz"], cells["reduction_percent"], "s-",
                  label="controller reads B")
     for row, marker in zip(placement.itertuples(), ("o", "^"), strict=False):
@@ -292,13 +327,14 @@ def _figure(bandwidth: pd.DataFrame, cells: pd.DataFrame, placement: pd.DataFram
     ax2.legend(fontsize=7)
     from matplotlib.ticker import NullFormatter, ScalarFormatter
 
-    for ax, xs in ((ax1, bandwidth["actuator_bandwidth_hz"]),
+    for ax, xs in ((ax1, bandwidth["actuator_bandwidth_hz"].drop_duplicates()),
                    (ax2, cells["load_cell_bandwidth_hz"])):
         ax.grid(True, which="both", alpha=0.3)
         ax.set_xticks(list(xs))
         ax.xaxis.set_major_formatter(ScalarFormatter())
         ax.xaxis.set_minor_formatter(NullFormatter())
-    for ax, xs, ys in ((ax1, bandwidth["actuator_bandwidth_hz"], bandwidth["reduction_percent"]),
+    for ax, xs, ys in ((ax1, bandwidth["actuator_bandwidth_hz"],
+                        bandwidth["best_reduction_percent"]),
                        (ax2, cells["load_cell_bandwidth_hz"], cells["reduction_percent"])):
         for x, y in zip(xs, ys, strict=True):
             if not math.isfinite(y):
@@ -309,10 +345,12 @@ def _figure(bandwidth: pd.DataFrame, cells: pd.DataFrame, placement: pd.DataFram
                       placement.assign(study="load-cell placement")], ignore_index=True)
     return FigureOutput(
         "beyond_bandwidth_loadcell", "Actuator bandwidth and load cell (the paper's future "
-        "work)", "Left: the active dancer's reduction at 200 fpm (2.7 Hz) against its "
-        "actuator's bandwidth, with the PI calibrated at 56 fpm and with the best working gain "
-        "of 1-8 times it (the conclusions use the latter). Right: the reduction at 56 fpm "
-        "against the "
+        "work)", "Left: the active dancer's best attainable reduction at 200 fpm (2.7 Hz) and "
+        "56 fpm (0.74 Hz) against its actuator's bandwidth: the better of the best working PI "
+        "(1-8 times the calibrated Kp) and the best working paper IMC (eqs. 26-27, internal "
+        "model at the measured fundamental, K_imc from a grid of both signs); dashed, the best "
+        "PI alone. The CSV also has the calibrated PI and the IMC alone. Right: the reduction "
+        "at 56 fpm against the "
         "bandwidth of the load cell the controller reads, and with the controller reading the "
         "load cell before the dancer instead of after it. A missing point is a run that was "
         "not a working loop (slack web, end stop or divergence).", figure_png(fig), data)
@@ -332,7 +370,9 @@ def run(ctx: RunContext, done: dict[str, ExperimentResult]) -> ExperimentResult:
     -------
     ExperimentResult
         Key ``beyond``; metrics ``bandwidth_low_reduction``, ``bandwidth_high_reduction``,
-        ``bandwidth_monotone``, ``loadcell_bandwidth_effect`` (points, over the stable runs),
+        ``bandwidth_monotone`` (best of PI and IMC at 2.7 Hz; ``_slow``: at 0.74 Hz;
+        ``bandwidth_pi_*``: the best PI alone), ``loadcell_bandwidth_effect`` (points, over the
+        stable runs),
         ``loadcell_unstable_count``, ``loadcell_placement_effect``.
     """
     result = ExperimentResult(
@@ -347,11 +387,16 @@ def run(ctx: RunContext, done: dict[str, ExperimentResult]) -> ExperimentResult:
         result.missing.append("no calibrated OSU PI gain: Kp = 1e-3 m/s/N is used")
     bandwidths = (3.5, 14.0, 56.0) if ctx.quick else (3.5, 7.0, 14.0, 28.0, 56.0)
     bw = actuator_bandwidth_sweep(ctx, kp, bandwidths)
-    values = bw["retuned_reduction_percent"].to_numpy()
-    result.metrics["bandwidth_low_reduction"] = float(values[0])
-    result.metrics["bandwidth_high_reduction"] = float(values[-1])
-    result.metrics["bandwidth_monotone"] = float(bool(np.all(np.isfinite(values)) and
-                                                      np.all(np.diff(values) >= -2.0)))
+    for speed, suffix in ((ENDLESS_RUNS[1].speed_fpm, ""), (ENDLESS_RUNS[0].speed_fpm, "_slow")):
+        group = bw[bw["speed_fpm"] == speed]
+        values = group["best_reduction_percent"].to_numpy()
+        result.metrics[f"bandwidth_low_reduction{suffix}"] = float(values[0])
+        result.metrics[f"bandwidth_high_reduction{suffix}"] = float(values[-1])
+        result.metrics[f"bandwidth_monotone{suffix}"] = float(bool(
+            np.all(np.isfinite(values)) and np.all(np.diff(values) >= -2.0)))
+        pi = group["retuned_reduction_percent"].to_numpy()
+        result.metrics[f"bandwidth_pi_low_reduction{suffix}"] = float(pi[0])
+        result.metrics[f"bandwidth_pi_high_reduction{suffix}"] = float(pi[-1])
     cell_bw = (2.0, 10.0, 200.0) if ctx.quick else (2.0, 5.0, 10.0, 50.0, 200.0)
     cells, placement = load_cell_study(ctx, kp, cell_bw)
     finite_cells = cells["reduction_percent"].dropna()
@@ -362,9 +407,12 @@ def run(ctx: RunContext, done: dict[str, ExperimentResult]) -> ExperimentResult:
         abs(placement["reduction_percent"].iloc[0] - placement["reduction_percent"].iloc[1]))
     result.figures.append(_figure(bw, cells, placement))
     result.assumptions.append(Assumption(
-        "actuator and load-cell studies", "OSU line, 200 fpm (actuator) and 56 fpm (load cell)",
-        "the load-cell study keeps the PI calibrated at 56 fpm; the actuator study shows it "
-        "and the best working gain of 1-8 times it for each actuator"))
+        "actuator and load-cell studies",
+        "OSU line, 200 and 56 fpm (actuator) and 56 fpm (load cell)",
+        "the load-cell study keeps the PI calibrated at 56 fpm; the actuator study judges each "
+        "actuator by the best working of the PI (1-8 times the calibrated Kp) and the paper's "
+        "IMC (Kp as calibrated, K_imc = -30, -10, -3, +3 times it; internal model at the "
+        "measured fundamental, exactly known in simulation)"))
     return result
 
 

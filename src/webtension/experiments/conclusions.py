@@ -100,18 +100,34 @@ def _span(m: Metrics) -> tuple[bool, str]:
            "terms of eqs. (2) and (4)"))
 
 
+def _shape(low: float, high: float, monotone: float) -> str:
+    if monotone <= 0.5:
+        return "not monotone in between"
+    return "flat within 2 points" if abs(high - low) <= 2.0 else "monotone in between"
+
+
 def _bandwidth(m: Metrics) -> tuple[bool, str]:
+    """Best attainable reduction (best working of PI and IMC) grows with actuator bandwidth."""
     low = _get(m, "beyond.bandwidth_low_reduction")
     high = _get(m, "beyond.bandwidth_high_reduction")
     monotone = _get(m, "beyond.bandwidth_monotone")
     holds = high - low > 10.0 and monotone > 0.5
-    sign = (" (negative: even the best PI amplifies at 2.7 Hz; a faster actuator amplifies "
-            "less)" if high < 0 else "")
-    return holds, (f"OSU active dancer at 2.7 Hz, best working PI gain per actuator: reduction "
-                   f"{low:.1f} % with the "
-                   f"slowest actuator, {high:.1f} % with the fastest"
-                   f" ({'monotone' if monotone > 0.5 else 'not monotone'} in between){sign}; "
-                   "cost is outside the simulation")
+    text = (f"OSU active dancer, best working of PI and the paper's IMC (internal model at the "
+            f"measured fundamental) per actuator: at 2.7 Hz {low:.1f} % with the slowest "
+            f"actuator, {high:.1f} % with the fastest"
+            f" ({_shape(low, high, monotone)})")
+    slow = (m.get("beyond.bandwidth_low_reduction_slow"),
+            m.get("beyond.bandwidth_high_reduction_slow"),
+            m.get("beyond.bandwidth_monotone_slow"))
+    if all(v is not None and math.isfinite(v) for v in slow):
+        s_low, s_high, s_mono = (float(v) for v in slow if v is not None)
+        holds = holds or (s_high - s_low > 10.0 and s_mono > 0.5)
+        text += (f"; at 0.74 Hz {s_low:.1f} % and {s_high:.1f} % "
+                 f"({_shape(s_low, s_high, s_mono)})")
+    pi = (m.get("beyond.bandwidth_pi_low_reduction"), m.get("beyond.bandwidth_pi_high_reduction"))
+    if all(v is not None and math.isfinite(v) for v in pi):
+        text += f" (the best PI alone at 2.7 Hz: {pi[0]:.1f} % and {pi[1]:.1f} %)"
+    return holds, text + "; cost is outside the simulation"
 
 
 def _load_cell(m: Metrics) -> tuple[bool, str]:

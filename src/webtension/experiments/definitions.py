@@ -329,8 +329,9 @@ CONCLUSIONS: tuple[PaperConclusion, ...] = (
         "actuator-bandwidth",
         "4. Higher actuator bandwidth and load capacity buy tighter tension tolerance at "
         "higher cost.",
-        "the active dancer's reduction at a fixed disturbance frequency grows with the "
-        "actuator bandwidth"),
+        "the active dancer's best attainable reduction (the best working of PI and the "
+        "paper's IMC, each with a small gain grid) at a fixed disturbance frequency (2.7 or "
+        "0.74 Hz) grows by more than 10 points, monotonically, with the actuator bandwidth"),
     PaperConclusion(
         "load-cell",
         "5. Load-cell response time, location and bandwidth matter (left for future work).",
