@@ -345,12 +345,17 @@ class ControlSpec:
         Reference tension, N.
     sample_period : float
         Sample period of the outer loop when the controller does not give one, s.
+    dancer : str, optional
+        Dancer whose position the controller reads (``signals[DANCER_POSITION]``) when the
+        actuator is a roller's speed trim: the industrial dancer-position trim. Default: the
+        actuator itself when it is a dancer, else none.
     """
 
     sensor: str
     actuator: str
     reference: float
     sample_period: float = 1.0e-3
+    dancer: str | None = None
 
 
 @dataclass(frozen=True)

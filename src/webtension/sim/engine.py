@@ -531,6 +531,8 @@ def simulate(line: Line, controller: Any = None, *, duration: float,
             cfg_i[CI_POS_STATE] = plant.index(f"{spec.actuator}.position_m")
         else:
             cfg_i[CI_INPUT] = plant.input_index(f"{spec.actuator}.speed_trim_m_s")
+        if spec.dancer is not None:
+            cfg_i[CI_POS_STATE] = plant.index(f"{spec.dancer}.position_m")
     profile = np.zeros((0, 2))
     cfg_f[CF_LINE_SPEED] = line.settings.speed
     if opts.speed_profile is not None:

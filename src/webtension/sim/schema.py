@@ -739,10 +739,15 @@ def _parse_control(t: Table, elements: list[Element], cells: list[LoadCell]) -> 
     if actuator not in allowed:
         raise t.error("actuator", actuator, f"an active dancer or a speed-driven roller: "
                       f"one of {allowed}")
+    dancer = t.string("dancer") if t.has("dancer") else None
+    dancers = [e.name for e in elements if e.dancer is not None]
+    if dancer is not None and dancer not in dancers:
+        raise t.error("dancer", dancer, f"one of the dancers {dancers}")
     spec = ControlSpec(sensor=sensor, actuator=actuator,
                        reference=t.quantity("reference", "force", minimum=0.0, strict=True),
                        sample_period=t.quantity("sample_period", "time", 1.0e-3, minimum=0.0,
-                                                strict=True))
+                                                strict=True),
+                       dancer=dancer)
     t.finish()
     return spec
 
