@@ -48,7 +48,7 @@ import numpy as np
 import scipy.linalg
 from numpy.typing import ArrayLike, NDArray
 
-from webtension._jit import HAVE_NUMBA, njit_specializing, python_function
+from webtension._jit import HAVE_NUMBA, njit, njit_specializing, python_function
 from webtension.control.base import (
     DANCER_POSITION,
     ENABLED,
@@ -415,6 +415,17 @@ class LoopResult:
         return frame
 
 
+@njit
+def _affine_rate(a: FloatArray, x: FloatArray, bu: FloatArray, out: FloatArray) -> None:
+    """out = A x + (B u): one RK4 stage of the linear plant."""
+    n = a.shape[0]
+    for i in range(n):
+        acc = bu[i]
+        for q in range(n):
+            acc += a[i, q] * x[q]
+        out[i] = acc
+
+
 @njit_specializing
 def _loop_kernel(step: Any, cparams: FloatArray, cstate: FloatArray,
                  a: FloatArray, b: FloatArray, c: FloatArray, d: FloatArray,
@@ -516,32 +527,16 @@ def _loop_kernel(step: Any, cparams: FloatArray, cstate: FloatArray,
                     for q in range(m):
                         acc += b[i, q] * u[q]
                     bu[i] = acc
-                for i in range(n):
-                    acc = bu[i]
-                    for q in range(n):
-                        acc += a[i, q] * x[q]
-                    k1[i] = acc
+                _affine_rate(a, x, bu, k1)
                 for i in range(n):
                     xt[i] = x[i] + 0.5 * h * k1[i]
-                for i in range(n):
-                    acc = bu[i]
-                    for q in range(n):
-                        acc += a[i, q] * xt[q]
-                    k2[i] = acc
+                _affine_rate(a, xt, bu, k2)
                 for i in range(n):
                     xt[i] = x[i] + 0.5 * h * k2[i]
-                for i in range(n):
-                    acc = bu[i]
-                    for q in range(n):
-                        acc += a[i, q] * xt[q]
-                    k3[i] = acc
+                _affine_rate(a, xt, bu, k3)
                 for i in range(n):
                     xt[i] = x[i] + h * k3[i]
-                for i in range(n):
-                    acc = bu[i]
-                    for q in range(n):
-                        acc += a[i, q] * xt[q]
-                    k4[i] = acc
+                _affine_rate(a, xt, bu, k4)
                 for i in range(n):
                     xn[i] = x[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
             for i in range(n):
