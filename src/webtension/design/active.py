@@ -43,6 +43,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from webtension.design.disturbance import spectrum_lines
 from webtension.errors import ParameterError, UnstableDesignError
 from webtension.model.params import DancerSection
 
@@ -194,17 +195,6 @@ class ActiveDesign:
         }
 
 
-def _lines(spectrum: Any) -> tuple[FloatArray, FloatArray]:
-    pairs = np.asarray(spectrum, dtype=float)
-    if pairs.ndim != 2 or pairs.shape[1] != 2 or pairs.shape[0] == 0:
-        raise ParameterError("spectrum", spectrum, "a list of (freq_hz, amplitude) pairs")
-    if np.any(pairs[:, 0] <= 0) or np.any(pairs[:, 1] < 0) or not np.all(np.isfinite(pairs)):
-        raise ParameterError("spectrum", spectrum, "frequencies > 0 Hz and amplitudes >= 0")
-    if not pairs[:, 1].sum() > 0:
-        raise ParameterError("spectrum", spectrum, "at least one amplitude > 0")
-    return pairs[:, 0].copy(), pairs[:, 1].copy()
-
-
 def design_active(section: DancerSection, *, tolerance: float, spectrum: Any,
                   options: ActiveDesignOptions = ActiveDesignOptions()) -> ActiveDesign:
     """Size an active dancer's actuator and pick and tune its controller.
@@ -233,7 +223,7 @@ def design_active(section: DancerSection, *, tolerance: float, spectrum: Any,
 
     if not (isinstance(tolerance, int | float) and math.isfinite(tolerance) and tolerance > 0):
         raise ParameterError("tolerance", tolerance, "> 0 N")
-    freq, amp = _lines(spectrum)
+    freq, amp = spectrum_lines(spectrum)
     nyquist = 0.5 / options.sample_period
     if freq.max() * (1 + options.frequency_tolerance) >= nyquist:
         raise ParameterError("spectrum", freq.max(), f"frequencies below Nyquist {nyquist:g} Hz")

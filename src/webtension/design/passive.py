@@ -51,6 +51,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.optimize import minimize
 
+from webtension.design.disturbance import spectrum_lines
 from webtension.design.loading import DancerLoading, pressure_for_tension
 from webtension.errors import ParameterError, UnstableDesignError
 from webtension.model.params import DancerSection
@@ -196,14 +197,8 @@ def _lines(band_hz: tuple[float, float] | None, spectrum: Any, amplitude: float
         if not amplitude > 0:
             raise ParameterError("amplitude", amplitude, "> 0 N")
         return freq, np.full(freq.size, amplitude / freq.size), True
-    pairs = np.asarray(spectrum, dtype=float)
-    if pairs.ndim != 2 or pairs.shape[1] != 2 or pairs.shape[0] == 0:
-        raise ParameterError("spectrum", spectrum, "a list of (freq_hz, amplitude) pairs")
-    if np.any(pairs[:, 0] <= 0) or np.any(pairs[:, 1] < 0) or not np.all(np.isfinite(pairs)):
-        raise ParameterError("spectrum", spectrum, "frequencies > 0 Hz and amplitudes >= 0")
-    if not pairs[:, 1].sum() > 0:
-        raise ParameterError("spectrum", spectrum, "at least one amplitude > 0")
-    return pairs[:, 0].copy(), pairs[:, 1].copy(), False
+    freq, amp = spectrum_lines(spectrum)
+    return freq, amp, False
 
 
 def _evaluate(mass: FloatArray, spring: FloatArray, zeta: FloatArray, *, section: DancerSection,
