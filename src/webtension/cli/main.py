@@ -1,18 +1,46 @@
 """Entry point of the ``webtension`` command line.
 
 Each command group lives in its own module under ``webtension.cli`` and exposes
-``register(app)``; this module only assembles them and turns every
-:class:`~webtension.errors.WebtensionError` into one line on stderr and exit code 2.
+``register(app)``; this module only assembles them and decides the exit code (see
+:data:`EXIT_CODES`): 0 success, 1 a run that diverged or an experiment that failed, 2 bad input
+(one line on stderr naming the field), 130 interrupted by Ctrl-C and 143 by SIGTERM (``aborted``
+printed), 70 an internal error (a bug: one line, the traceback only with ``WEBTENSION_DEBUG=1``).
 """
 
 from __future__ import annotations
 
 import importlib
+import os
+import signal
 import sys
+import traceback
+from types import FrameType
 
-import typer
+#: Signals received while this module imports the commands (Ctrl-C right after start): recorded
+#: here and answered by :func:`run` with exit code 130/143, instead of a KeyboardInterrupt
+#: traceback from the middle of an import.
+_received: list[int] = []
 
-from webtension.errors import WebtensionError
+
+def _record(signum: int, _frame: FrameType | None) -> None:
+    _received.append(signum)
+
+
+def _swap_handlers(handler: object) -> dict[int, object]:
+    previous: dict[int, object] = {}
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        try:
+            previous[sig] = signal.signal(sig, handler)  # type: ignore[arg-type]
+        except (ValueError, OSError, TypeError):  # not the main thread: keep the default
+            pass
+    return previous
+
+
+_IMPORT_HANDLERS = _swap_handlers(_record)
+
+import typer  # noqa: E402 - after the import-time signal guard
+
+from webtension.errors import WebtensionError  # noqa: E402
 
 
 def _exception_classes() -> tuple[tuple[type[BaseException], ...], ...]:
@@ -64,25 +92,110 @@ app = typer.Typer(
 for _name in COMMAND_MODULES:
     importlib.import_module(_name).register(app)
 
+for _sig, _handler in _IMPORT_HANDLERS.items():
+    signal.signal(_sig, _handler)  # type: ignore[arg-type]
 
-def main(argv: list[str] | None = None) -> None:
-    """Run the CLI; bad input exits with code 2 and one line naming what is wrong."""
+
+#: The exit codes of ``webtension``, documented in the README.
+EXIT_CODES: dict[int, str] = {
+    0: "success",
+    1: "a run that diverged or an experiment that failed (the output says which)",
+    2: "bad input: one line on stderr naming the field, the value and what is allowed",
+    70: "internal error (a bug in webtension): one line; WEBTENSION_DEBUG=1 shows the traceback",
+    130: "interrupted by Ctrl-C (SIGINT); 'aborted' printed, previous outputs left untouched",
+    143: "stopped by SIGTERM; 'aborted' printed, previous outputs left untouched",
+}
+
+
+def _on_signal(signum: int, _frame: FrameType | None) -> None:
+    """First SIGINT/SIGTERM: unwind (cleanup runs, workers stop); a second one: leave now."""
+    if _received:
+        print("aborted", file=sys.stderr, flush=True)
+        os._exit(128 + _received[0])
+    _received.append(signum)
+    raise KeyboardInterrupt
+
+
+def _interrupted() -> int:
+    print("aborted", file=sys.stderr, flush=True)
+    return 128 + (_received[0] if _received else signal.SIGINT)
+
+
+def _one_line(exc: BaseException) -> str:
+    return (str(exc).strip().splitlines() or [""])[0]
+
+
+def run(argv: list[str] | None = None) -> int:
+    """Run the CLI and return its exit code (see :data:`EXIT_CODES`) instead of exiting.
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        Arguments after ``webtension``; default ``sys.argv[1:]``.
+
+    Returns
+    -------
+    int
+        The exit code.
+    """
+    previous = _swap_handlers(_on_signal)
+    if _received:  # interrupted while the commands were imported
+        _received[:] = _received[:1]
+        code = _interrupted()
+        _received.clear()
+        return code
     try:
-        app(args=argv, standalone_mode=False)
+        return _run(argv)
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)  # type: ignore[arg-type]
+        _received.clear()
+
+
+def _run(argv: list[str] | None) -> int:
+    try:
+        code = app(args=argv, standalone_mode=False)
     except _EXIT as exc:
-        sys.exit(getattr(exc, "exit_code", 0))
+        code = getattr(exc, "exit_code", 0)
     except _ABORT:
-        print("aborted", file=sys.stderr)
-        sys.exit(130)
+        return _interrupted()
+    except KeyboardInterrupt:
+        return _interrupted()
     except _CLICK_ERROR as exc:
         exc.show()  # type: ignore[attr-defined]
         code = getattr(exc, "exit_code", 2)
-        sys.exit(2 if code in (1, 2) else code)
+        return 2 if code in (1, 2) else int(code)
     except WebtensionError as exc:
         print(f"error: {exc}", file=sys.stderr)
-        sys.exit(2)
+        return 2
     except (ValueError, OSError, ImportError) as exc:
         # A library error we did not anticipate: still one line, never a traceback.
-        first_line = (str(exc).strip().splitlines() or [""])[0]
-        print(f"error: {type(exc).__name__}: {first_line}", file=sys.stderr)
-        sys.exit(2)
+        print(f"error: {type(exc).__name__}: {_one_line(exc)}", file=sys.stderr)
+        return 2
+    except Exception as exc:  # noqa: BLE001 - the last resort: a bug, said in one line
+        if os.environ.get("WEBTENSION_DEBUG"):
+            traceback.print_exc()
+        print(f"error: internal error {type(exc).__name__}: {_one_line(exc)} (a bug in "
+              "webtension; WEBTENSION_DEBUG=1 shows the traceback)", file=sys.stderr)
+        return 70
+    if not isinstance(code, int) or isinstance(code, bool):
+        return 0
+    if code == 130 or _received:
+        return _interrupted()
+    return code
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Run the CLI and exit with its code (see :data:`EXIT_CODES`).
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        Arguments after ``webtension``; default ``sys.argv[1:]``.
+    """
+    code = run(argv)
+    try:
+        sys.stdout.flush()
+    except (OSError, ValueError):  # stdout closed or a broken pipe: nothing left to say
+        pass
+    sys.exit(code)

@@ -1,0 +1,132 @@
+"""Exit codes through the installed console script (README "Exit codes").
+
+0 success, 1 a diverged run, 2 bad input, 130 Ctrl-C / 143 SIGTERM with ``aborted`` printed,
+70 a last-resort internal error. Each case runs the real ``webtension`` script in a
+subprocess, the way a shell or a CI job sees it.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+import webtension
+from webtension.cli.main import EXIT_CODES
+
+SRC = str(Path(webtension.__file__).resolve().parent.parent)
+
+
+def script() -> list[str]:
+    """The ``webtension`` console script of this interpreter (``python -m`` as a fallback)."""
+    candidate = Path(sys.executable).parent / "webtension"
+    if candidate.exists():
+        return [str(candidate)]
+    return [sys.executable, "-m", "webtension"]  # pragma: no cover - no scripts dir
+
+
+def env() -> dict[str, str]:
+    """This checkout's sources first, so the script runs the code under test."""
+    out = dict(os.environ)
+    out["PYTHONPATH"] = SRC + (os.pathsep + out["PYTHONPATH"] if out.get("PYTHONPATH") else "")
+    out.pop("WEBTENSION_DEBUG", None)
+    return out
+
+
+def run(*args: str, cwd: Path | None = None, timeout: float = 120) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([*script(), *args], capture_output=True, text=True, env=env(),
+                          cwd=cwd, timeout=timeout)
+
+
+def test_exit_codes_are_documented() -> None:
+    readme = (Path(SRC).parent / "README.md")
+    if not readme.exists():
+        pytest.skip("README not beside the sources (installed package)")
+    text = readme.read_text(encoding="utf-8")
+    for code in EXIT_CODES:
+        assert f"| {code} |" in text, code
+
+
+def test_success_is_0(tmp_path: Path) -> None:
+    result = run("simulate", "osu", "--duration", "0.2", "--no-progress", "--out",
+                 str(tmp_path / "run"))
+    assert result.returncode == 0, result.stderr
+    assert (tmp_path / "run" / "result.csv").exists()
+
+
+def test_diverged_run_is_1() -> None:
+    # The issue's case: a PI with absurd gains runs away; it printed "diverged" and exited 0.
+    result = run("simulate", "osu", "--duration", "5", "--controller", "pi", "--param", "kp=1",
+                 "--param", "ki=1", "--no-progress")
+    assert result.returncode == 1, result.stderr
+    assert "diverged: t = " in result.stdout
+    assert "Traceback" not in result.stderr
+
+
+@pytest.mark.parametrize("args", [
+    ["analyze", "passive", "--L1", "-3"],
+    ["simulate", "osu", "--duration", "-1"],
+    ["no-such-command"],
+    ["simulate", "no-such-line.toml"],
+])
+def test_bad_input_is_2_with_one_line(args: list[str]) -> None:
+    result = run(*args)
+    assert result.returncode == 2, (result.returncode, result.stderr)
+    assert "Traceback" not in result.stderr
+    assert result.stderr.strip()
+
+
+def test_help_is_0() -> None:
+    result = run("--help")
+    assert result.returncode == 0
+    assert "simulate" in result.stdout
+
+
+def _start_long_run(tmp_path: Path) -> subprocess.Popen[str]:
+    return subprocess.Popen([*script(), "simulate", "osu", "--duration", "3000", "--no-progress"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env(),
+                            cwd=tmp_path)
+
+
+@pytest.mark.parametrize(("sig", "code"), [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+@pytest.mark.parametrize("delay", [0.25, 1.5])
+def test_interrupt_is_130_or_143_with_aborted(tmp_path: Path, sig: int, code: int,
+                                              delay: float) -> None:
+    # 0.25 s lands while the commands are imported (or, on a slow machine, while Python
+    # itself starts); 1.5 s inside the simulation.
+    proc = _start_long_run(tmp_path)
+    time.sleep(delay)
+    proc.send_signal(sig)
+    try:
+        out, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:  # pragma: no cover - only when the test fails
+            proc.kill()
+    startup = proc.returncode in (-sig, 1) and (
+        "init_import_site" in err or "webtension" not in err)
+    if startup:
+        # The signal arrived before Python ran any of webtension (interpreter start-up, the
+        # site module): Python's own default action. Nothing of ours ran or was written.
+        assert not out
+        return
+    assert proc.returncode == code, (proc.returncode, err)
+    assert "aborted" in err
+    assert "Traceback" not in err
+
+
+def test_internal_error_is_one_line() -> None:
+    # The last resort: an exception no code path expects is one line and code 70, not a
+    # traceback (the fuzz tests assert that no input reaches it).
+    code = ("import sys; import webtension.cli.main as m\n"
+            "def boom():\n    raise RuntimeError('boom')\n"
+            "m.app.command('boom')(boom)\nsys.exit(m.run(['boom']))\n")
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                            env=env(), timeout=120)
+    assert result.returncode == 70
+    assert "Traceback" not in result.stderr
+    assert "internal error RuntimeError: boom" in result.stderr
