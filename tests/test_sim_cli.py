@@ -42,7 +42,7 @@ def test_simulate_builtin_writes_csv_and_summary(tmp_path: Path,
                                                  capsys: pytest.CaptureFixture[str]) -> None:
     out_dir = tmp_path / "run"
     code, out, err = run(["simulate", "osu", "--duration", "0.3", "--out", str(out_dir),
-                          "--lock", "passive", "--controller", "pi", "--param", "kp=2e-3",
+                          "--format", "csv", "--lock", "passive", "--controller", "pi", "--param", "kp=2e-3",
                           "--param", "ki=6e-3", "--no-progress"], capsys)
     assert code == 0, err
     assert "span6" in out and "mean N" in out and "x real time" in out
@@ -93,7 +93,7 @@ def test_simulate_reports_the_file_line_of_a_bad_value(tmp_path: Path,
 
 def test_simulate_speed_profile(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     code, _, err = run(["simulate", "osu", "--duration", "3", "--out", str(tmp_path),
-                        "--lock-all", "--speed-profile", "0.5:56 fpm,1.5:200 fpm"], capsys)
+                        "--format", "csv", "--lock-all", "--speed-profile", "0.5:56 fpm,1.5:200 fpm"], capsys)
     assert code == 0, err
     frame = pd.read_csv(tmp_path / "result.csv", index_col="time_s")
     assert frame["master.speed_m_s"].iloc[0] == pytest.approx(0.2845, abs=1e-3)

@@ -39,16 +39,96 @@ def _parse_profile(text: str) -> tuple[tuple[float, float], ...]:
     return tuple(points)
 
 
+def _parse_signals(text: str) -> tuple[str, ...]:
+    names = tuple(item.strip() for item in text.split(",") if item.strip())
+    if not names:
+        raise ParameterError("--signals", text, "column names or glob patterns separated by "
+                             "commas (e.g. 'span*.tension_N,control.*')")
+    return names
+
+
+class _Sink:
+    """Streams the records to the result file (if any) and keeps the tension summary.
+
+    The summary (mean, std, peak-to-peak of every span tension) is merged chunk by chunk
+    (Chan's parallel variance), so nothing but the current chunk is held in memory.
+    """
+
+    def __init__(self, path: Path | None, chosen: tuple[str, ...] | None) -> None:
+        self.path = path
+        self.chosen = chosen
+        self.writer: Any = None
+        self.n_file = 0
+        self.stats: dict[str, list[float]] = {}
+        self.rows: list[int] = []
+
+    def begin(self, columns: tuple[str, ...]) -> None:
+        from webtension.sim.engine import _select
+        from webtension.sim.result_files import ResultWriter
+
+        names = columns
+        if self.chosen is not None:  # the file gets the chosen columns, not the extra tensions
+            names, self.rows = _select(columns, list(range(len(columns))), self.chosen)
+        else:
+            self.rows = list(range(len(columns)))
+        self.tension_rows = [(i, c) for i, c in enumerate(columns) if c.endswith(".tension_N")]
+        self.contiguous = self.rows == list(range(len(self.rows)))
+        if self.path is not None:
+            self.writer = ResultWriter(self.path, names)
+
+    def write(self, time: Any, data: Any) -> None:
+        import numpy as np
+
+        if self.writer is not None:
+            chunk = data[:len(self.rows)] if self.contiguous else data[self.rows]
+            self.writer.write(time, chunk)
+        n = time.shape[0]
+        for i, name in self.tension_rows:
+            v = data[i]
+            mean, m2 = float(np.mean(v)), float(np.var(v)) * n
+            lo, hi = float(np.min(v)), float(np.max(v))
+            if name not in self.stats:
+                self.stats[name] = [n, mean, m2, lo, hi]
+                continue
+            s = self.stats[name]
+            total = s[0] + n
+            delta = mean - s[1]
+            s[2] += m2 + delta * delta * s[0] * n / total
+            s[1] += delta * n / total
+            s[0] = total
+            s[3], s[4] = min(s[3], lo), max(s[4], hi)
+
+    def summary(self) -> dict[str, float]:
+        out: dict[str, float] = {}
+        for name, (n, mean, m2, lo, hi) in self.stats.items():
+            out[f"{name} mean"] = mean
+            out[f"{name} std"] = math.sqrt(m2 / n)
+            out[f"{name} p2p"] = hi - lo
+        return out
+
+    def close(self) -> Path | None:
+        return self.writer.close() if self.writer is not None else None
+
+    def abort(self) -> None:
+        if self.writer is not None:
+            self.writer.abort()
+
+
 def simulate_command(
     line: Annotated[str, typer.Argument(help="A line TOML file, or a built-in name (osu, fife).")],
     duration: Annotated[float, typer.Option("--duration", help="Simulated time, s.")] = 30.0,
     out: Annotated[Path | None, typer.Option(
-        "--out", help="Directory for result.csv (or .parquet) and line.toml.")] = None,
-    fmt: Annotated[str, typer.Option("--format", help="csv or parquet.")] = "csv",
+        "--out", help="Directory for result.parquet (or .csv) and line.toml.")] = None,
+    fmt: Annotated[str | None, typer.Option(
+        "--format", help="parquet (default when pyarrow is installed) or csv.")] = None,
+    signals: Annotated[str | None, typer.Option(
+        "--signals", help="Columns to write, names or globs separated by commas "
+        "(e.g. 'span*.tension_N,control.*'; default: all).")] = None,
     dt: Annotated[float | None, typer.Option("--dt", help="Plant step, s.")] = None,
     seed: Annotated[int, typer.Option("--seed", help="Seed of the load-cell noise.")] = 0,
     record_every: Annotated[int | None, typer.Option(
-        "--record-every", help="Record every N steps (default: 1 ms).")] = None,
+        "--record-every", help="Record every N steps (default: every 1 ms, 1 kHz: the "
+        "controller's rate, 10x the fastest sensor; coarser beyond 200 s).")] = None,
     controller: Annotated[str | None, typer.Option(
         "--controller", help="Outer controller by name (pi, imc, stc, ...).")] = None,
     param: Annotated[list[str] | None, typer.Option(
@@ -72,8 +152,12 @@ def simulate_command(
 
     if not (math.isfinite(duration) and duration > 0):
         raise ParameterError("--duration", duration, "a time > 0 s")
+    from webtension.sim.result_files import default_format
+
+    fmt = fmt or default_format()
     if fmt not in ("csv", "parquet"):
         raise ParameterError("--format", fmt, "csv or parquet")
+    chosen = _parse_signals(signals) if signals is not None else None
     the_line = load_line(line)
     if lock_all:
         the_line = the_line.with_locked()
@@ -97,13 +181,22 @@ def simulate_command(
     elif param:
         raise ParameterError("--param", param, "given with --controller")
     profile = _parse_profile(speed_profile) if speed_profile else None
+    # the span tensions are recorded for the summary even when --signals leaves them out
+    recorded = None if chosen is None else (*chosen, "*.tension_N")
     opts = SimOptions(dt=dt, seed=seed, record_every=record_every, switch_on_time=switch_on,
-                      progress=progress, on_divergence="warn", speed_profile=profile)
-    result = simulate(the_line, ctrl, duration=duration, options=opts)
-    typer.echo(f"{the_line.name}: {result.time[-1] + result.dt:g} s simulated in "
+                      progress=progress, on_divergence="warn", speed_profile=profile,
+                      signals=recorded)
+    sink = _Sink(out / f"result.{fmt}" if out is not None else None, chosen)
+    try:
+        result = simulate(the_line, ctrl, duration=duration, options=opts, sink=sink)
+        target = sink.close()
+    except BaseException:
+        sink.abort()
+        raise
+    typer.echo(f"{the_line.name}: {result.simulated_time:g} s simulated in "
                f"{result.wall_time:.3g} s ({result.realtime_factor:.0f}x real time), "
                f"dt = {result.dt:g} s")
-    summary = result.summary()
+    summary = sink.summary()
     spans = [c[:-len(" mean")] for c in summary if c.endswith(" mean")]
     typer.echo(f"{'span':<12}{'mean N':>10}{'std N':>10}{'p2p N':>10}")
     for c in spans:
@@ -114,11 +207,11 @@ def simulate_command(
     if result.diverged is not None:
         typer.echo(f"diverged: t = {result.diverged.time:.6g} s, {result.diverged.element}: "
                    f"{result.diverged.message}")
-    if out is not None:
-        out.mkdir(parents=True, exist_ok=True)
-        target = result.save(out / f"result.{fmt}")
+    if out is not None and target is not None:
         if the_line.source:
-            (out / "line.toml").write_text(the_line.source, encoding="utf-8")
+            from webtension.io.atomic import write_text_atomic
+
+            write_text_atomic(out / "line.toml", the_line.source)
         typer.echo(f"wrote {target}")
     if result.diverged is not None:
         raise typer.Exit(1)

@@ -35,7 +35,7 @@ import math
 import time as _time
 import warnings
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -58,7 +58,8 @@ from webtension.sim.actuators import drop_stale_cache
 from webtension.sim.line import CompiledLine, Line
 from webtension.sim.result import SimEvent, SimResult, SimulationWarning
 
-__all__ = ["SimOptions", "amplification", "check_step", "hold_step", "jacobian", "simulate"]
+__all__ = ["RecordSink", "SimOptions", "amplification", "check_step", "hold_step", "jacobian",
+           "simulate"]
 
 METHODS = {"rk4": 0, "euler": 1}
 #: The default recording keeps at most this many samples (every 1 ms, coarser for long runs).
@@ -121,6 +122,10 @@ class SimOptions:
         time (s), held before the first and after the last point; every speed drive's
         reference scales with it (the draws between drives are kept). The operating point
         is still the line's ``speed``.
+    signals : tuple of str, optional
+        Columns to record, by name or glob pattern (``"span*.tension_N"``), in the order
+        given (None: every column; see :mod:`webtension.sim.result`). A pattern that matches
+        no column is an error.
     """
 
     dt: float | None = None
@@ -133,8 +138,13 @@ class SimOptions:
     on_divergence: str = "raise"
     strict: bool = False
     speed_profile: tuple[tuple[float, float], ...] | None = None
+    signals: tuple[str, ...] | None = None
 
     def __post_init__(self) -> None:
+        if self.signals is not None and (isinstance(self.signals, str) or not all(
+                isinstance(p, str) and p for p in self.signals) or not self.signals):
+            raise ParameterError("signals", self.signals, "a tuple of column names or glob "
+                                 "patterns (e.g. ('span*.tension_N',))")
         if self.speed_profile is not None:
             points = np.asarray(self.speed_profile, dtype=float)
             if (points.ndim != 2 or points.shape[1] != 2 or points.shape[0] < 1
@@ -206,7 +216,8 @@ def run_kernel(x: FloatArray, u: FloatArray, step0: int, n_steps: int,
     command when the controller drives one of those trims.
 
     A record is ``full[keep]`` with ``full = [t, x..., aux..., measurement, command, flags,
-    events...]``.
+    events...]``, written as column ``k_rec`` of ``rec`` (one row per recorded quantity, so
+    that each signal is contiguous for the file writers).
     """
     nx = x.shape[0]
     n_sp = isp.shape[0]
@@ -341,7 +352,7 @@ def run_kernel(x: FloatArray, u: FloatArray, step0: int, n_steps: int,
                 if events[n_sp + e] != 0.0 and math.isnan(first_event[n_sp + e]):
                     first_event[n_sp + e] = t
         # --- record
-        if step % rec_every == 0 and k_rec < rec.shape[0]:
+        if step % rec_every == 0 and k_rec < rec.shape[1]:
             full[0] = t
             for i in range(nx):
                 full[1 + i] = x[i]
@@ -353,7 +364,7 @@ def run_kernel(x: FloatArray, u: FloatArray, step0: int, n_steps: int,
             for i in range(n_sp + n_el):
                 full[4 + nx + n_aux + i] = events[i]
             for i in range(keep.shape[0]):
-                rec[k_rec, i] = full[keep[i]]
+                rec[i, k_rec] = full[keep[i]]
             k_rec += 1
         # --- advance
         if n_stages == 1:
@@ -462,7 +473,7 @@ def check_step(plant: CompiledLine, dt: float, method: str = "rk4") -> float:
 
 
 def simulate(line: Line, controller: Any = None, *, duration: float,
-             options: SimOptions | None = None) -> SimResult:
+             options: SimOptions | None = None, sink: RecordSink | None = None) -> SimResult:
     """Simulate the line, with a controller on its ``[control]`` loop if one is given.
 
     Parameters
@@ -476,6 +487,12 @@ def simulate(line: Line, controller: Any = None, *, duration: float,
         Simulated time, s.
     options : SimOptions, optional
         Step, seed, recording, switch-on time, progress.
+    sink : RecordSink, optional
+        ``sink.begin(columns)``, then ``sink.write(time, data)`` for every chunk of records
+        as it is computed (``time`` of shape ``(n,)``, ``data`` of shape ``(n_columns, n)``,
+        valid only during the call; a :class:`~webtension.sim.result_files.ResultWriter`
+        writes them to a file): memory stays bounded for runs of any length, and the returned
+        result holds no records (its ``columns`` name them).
 
     Returns
     -------
@@ -543,10 +560,11 @@ def simulate(line: Line, controller: Any = None, *, duration: float,
     noise = np.random.default_rng(opts.seed).standard_normal(n_samples)
 
     n_sp, n_el = len(plant.span_names), len(plant.element_names)
-    n_rec = (n_steps - 1) // record_every + 1
-    columns, keep_list = _columns(plant, line)
+    columns, keep_list = _select(*_columns(plant, line), opts.signals)
     keep = np.array([0, *keep_list], dtype=np.int64)
-    rec = np.full((n_rec, keep.shape[0]), np.nan)
+    chunk = record_every * max(1, 20000 // record_every)
+    n_rec = (n_steps - 1) // record_every + 1 if sink is None else chunk // record_every
+    rec = np.full((keep.shape[0], n_rec), np.nan)
     first_event = np.full(n_sp + n_el, np.nan)
     status = np.zeros(3, dtype=np.int64)
     x = plant.x0.copy()
@@ -557,9 +575,11 @@ def simulate(line: Line, controller: Any = None, *, duration: float,
         raise ParameterError("controller", getattr(kernel.step, "__name__", kernel.step),
                              "a step function compiled with webtension._jit.njit")
 
-    chunk = max(record_every, 1) * max(1, 20000 // max(record_every, 1))
+    if sink is not None:
+        sink.begin(columns)
     progress = _Progress(opts.progress, n_steps, duration)
     k_rec = 0
+    n_written = 0
     step = 0
     t_start = _time.perf_counter()
     loop_time = 0.0
@@ -571,11 +591,16 @@ def simulate(line: Line, controller: Any = None, *, duration: float,
                            first_event, status)
         loop_time += _time.perf_counter() - t0
         step += count
+        if sink is not None:
+            sink.write(rec[0, :k_rec], rec[1:, :k_rec])
+            n_written += k_rec
+            k_rec = 0
         progress.advance(count, _time.perf_counter() - t_start)
     progress.close()
 
-    data = rec[:k_rec, 1:]
-    times = rec[:k_rec, 0]
+    data = rec[1:, :k_rec].T  # (records, columns), each column contiguous
+    times = rec[0, :k_rec]
+    n_written += k_rec
     events = _events(plant, first_event)
     diverged = None
     if status[0] != ST_OK:
@@ -605,8 +630,10 @@ def simulate(line: Line, controller: Any = None, *, duration: float,
                                           element=first.element)
         warnings.warn(text + (" ..." if len(events) > 4 else ""), SimulationWarning,
                       stacklevel=2)
+    simulated = (float(status[1]) if status[0] != ST_OK else float(n_steps)) * dt
     return SimResult(line_name=line.name, time=times, columns=columns, data=data,
-                     events=tuple(events), diverged=diverged, wall_time=loop_time, dt=dt)
+                     events=tuple(events), diverged=diverged, wall_time=loop_time, dt=dt,
+                     simulated_time=simulated, n_records=n_written)
 
 
 def _kernel_of(controller: Any) -> ControllerKernel:
@@ -657,6 +684,33 @@ def _columns(plant: CompiledLine, line: Line) -> tuple[tuple[str, ...], list[int
         names.append(f"{plant.element_names[e_idx]}.end_stop")
         keep.append(base + 3 + n_sp + e_idx)
     return tuple(names), keep
+
+
+def _select(names: tuple[str, ...], keep: list[int], patterns: tuple[str, ...] | None
+            ) -> tuple[tuple[str, ...], list[int]]:
+    """The columns named by ``patterns`` (names or globs), in the patterns' order."""
+    if patterns is None:
+        return names, keep
+    from fnmatch import fnmatchcase
+
+    chosen: list[int] = []
+    for pattern in patterns:
+        hits = [i for i, n in enumerate(names) if fnmatchcase(n, pattern)]
+        if not hits:
+            raise ParameterError("signals", pattern, f"a column name or glob pattern "
+                                 f"matching one of {list(names)}")
+        chosen += [i for i in hits if i not in chosen]
+    return tuple(names[i] for i in chosen), [keep[i] for i in chosen]
+
+
+class RecordSink(Protocol):
+    """Receives a run's records chunk by chunk (see :func:`simulate`)."""
+
+    def begin(self, columns: tuple[str, ...]) -> None:
+        """Called once before the first chunk with the names of the recorded columns."""
+
+    def write(self, time: FloatArray, data: FloatArray) -> None:
+        """Take one chunk: ``time`` ``(n,)`` and ``data`` ``(n_columns, n)``."""
 
 
 def _events(plant: CompiledLine, first_event: FloatArray) -> list[SimEvent]:

@@ -17,8 +17,7 @@ Columns of :meth:`SimResult.to_pandas` (index ``time_s``):
 
 from __future__ import annotations
 
-import os
-import tempfile
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -80,6 +79,11 @@ class SimResult:
         compilation or cache load).
     dt : float
         Plant step, s.
+    simulated_time : float
+        Simulated time, s (NaN: from ``time``).
+    n_records : int
+        Records the run produced (-1: ``len(time)``); more than ``len(time)`` when they were
+        streamed to a sink (``simulate(..., sink=...)``) instead of kept.
     """
 
     line_name: str
@@ -90,6 +94,8 @@ class SimResult:
     diverged: SimEvent | None = None
     wall_time: float = 0.0
     dt: float = 0.0
+    simulated_time: float = float("nan")
+    n_records: int = -1
     _index: dict[str, int] = field(default_factory=dict, repr=False, compare=False)
 
     def __post_init__(self) -> None:
@@ -111,7 +117,9 @@ class SimResult:
     @property
     def realtime_factor(self) -> float:
         """Simulated time per wall-clock second of the loop."""
-        span = float(self.time[-1] - self.time[0]) + self.dt if len(self.time) else 0.0
+        span = self.simulated_time
+        if math.isnan(span):
+            span = float(self.time[-1] - self.time[0]) + self.dt if len(self.time) else 0.0
         return span / self.wall_time if self.wall_time > 0 else float("inf")
 
     def to_pandas(self) -> Any:
@@ -175,24 +183,8 @@ class SimResult:
         Path
             The written file.
         """
-        target = Path(path)
-        suffix = target.suffix.lower()
-        if suffix not in (".csv", ".parquet"):
-            raise ParameterError("path", str(path), "a file name ending in .csv or .parquet")
-        target.parent.mkdir(parents=True, exist_ok=True)
-        frame = self.to_pandas()
-        fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", dir=target.parent)
-        os.close(fd)
-        try:
-            if suffix == ".csv":
-                frame.to_csv(tmp, float_format="%.10g")
-            else:
-                frame.to_parquet(tmp)
-            umask = os.umask(0)
-            os.umask(umask)
-            os.chmod(tmp, 0o666 & ~umask)
-            os.replace(tmp, target)
-        finally:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
-        return target
+        from webtension.sim.result_files import ResultWriter
+
+        with ResultWriter(path, self.columns) as writer:
+            writer.write(self.time, self.data.T)
+        return Path(path)
