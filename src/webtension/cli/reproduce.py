@@ -117,9 +117,10 @@ def reproduce_command(
                   f"{outcome.elapsed_s:.1f} s)")
     if as_json:
         sys.stdout.write(json.dumps(outcome.summary, indent=2, allow_nan=False) + "\n")
-    failed = [m for m in outcome.summary["missing"] if "the experiment failed" in m]
-    if failed:
-        raise typer.Exit(1)  # an experiment raised: the report is incomplete (exit code 1)
+    if outcome.summary["failed"]:
+        for item in outcome.summary["failed"]:
+            err.print(f"[red]failed:[/red] {item}")
+        raise typer.Exit(1)
 
 
 def register(app: typer.Typer) -> None:

@@ -27,7 +27,11 @@ import pandas as pd
 
 from webtension.experiments import simtools
 from webtension.experiments.calibration import ACTIVE_KI_OVER_KP, osu_endless_runs
-from webtension.experiments.context import RunContext, require
+from webtension.control.harmonic_imc import HarmonicIMC
+from webtension.control.imc import PaperIMC
+from webtension.control.pi import PaperPI
+from webtension.control.repetitive import RepetitiveController
+from webtension.experiments.context import RunContext
 from webtension.experiments.definitions import ENDLESS_RUNS, FIFE_RUNS, FIG15_FREQUENCIES_HZ
 from webtension.experiments.fife import (
     SAMPLE_PERIOD,
@@ -37,6 +41,7 @@ from webtension.experiments.fife import (
 )
 from webtension.experiments.results import Assumption, Comparison, ExperimentResult, FigureOutput
 from webtension.report.figures import figure_png, new_figure
+from webtension.sim.linearize import linearize_line
 
 __all__ = [
     "actuator_bandwidth_sweep",
@@ -45,9 +50,6 @@ __all__ = [
     "run",
     "run_controllers",
 ]
-
-_H4 = "H4 (issue 4): webtension.control"
-_H3 = "H3 (issue 3): webtension.sim.linearize"
 
 
 def _osu_reduction(ctx: RunContext, line: Any, kp: float | tuple[float, ...], spec: Any,
@@ -58,8 +60,6 @@ def _osu_reduction(ctx: RunContext, line: Any, kp: float | tuple[float, ...], sp
     With ``imc`` the candidates are the paper's IMC instead: Kp = the (first) PI gain, K_imc =
     each value of ``imc``, internal model at the fundamental (speed / roller circumference).
     """
-    pi_cls = require("webtension.control.pi", "PaperPI", owner=_H4)
-    imc_cls = require("webtension.control.imc", "PaperIMC", owner=_H4)
     duration, start = osu_endless_runs(ctx)
     seed = ctx.stream_seed(stream)
     column = names.column("a")  # always what the web sees at load cell A
@@ -68,10 +68,10 @@ def _osu_reduction(ctx: RunContext, line: Any, kp: float | tuple[float, ...], sp
     f0 = spec.speed / simtools.disturbance_circumference(line)
     a0 = simtools.amplitude(x0, fs, f0)
     gains = (kp,) if isinstance(kp, float) else kp
-    candidates = [pi_cls(kp=gain, ki=ACTIVE_KI_OVER_KP * gain, sample_period=1e-3)
+    candidates = [PaperPI(kp=gain, ki=ACTIVE_KI_OVER_KP * gain, sample_period=1e-3)
                   for gain in gains]
     if imc:
-        candidates = [imc_cls(kp=gains[0], kimc=k, frequency=f0, sample_period=1e-3)
+        candidates = [PaperIMC(kp=gains[0], kimc=k, frequency=f0, sample_period=1e-3)
                       for k in imc]
     best = math.nan
     for controller in candidates:
@@ -181,13 +181,11 @@ def load_cell_study(ctx: RunContext, kp: float, bandwidths: tuple[float, ...]
 
 def _build(name: str, gain: float, *, speed: float, plant: Any, circumference: float) -> Any:
     if name == "harmonic-imc":
-        cls = require("webtension.control.harmonic_imc", "HarmonicIMC", owner=_H4)
-        return cls.from_plant(plant, kp=1e-3, circumference=circumference,
+        return HarmonicIMC.from_plant(plant, kp=1e-3, circumference=circumference,
                               harmonics=(1, 2, 3), gains=[gain] * 3,
                               sample_period=SAMPLE_PERIOD, freq_range=(0.5, 60.0),
                               points=1200)
-    cls = require("webtension.control.repetitive", "RepetitiveController", owner=_H4)
-    return cls.from_roller(kp=1e-3, ki=0.0, gain=gain, sample_period=SAMPLE_PERIOD,
+    return RepetitiveController.from_roller(kp=1e-3, ki=0.0, gain=gain, sample_period=SAMPLE_PERIOD,
                            circumference=circumference, line_speed=speed, lead=REPETITIVE_LEAD)
 
 
@@ -221,7 +219,6 @@ def beyond_controllers(ctx: RunContext) -> pd.DataFrame:
         Columns ``experiment``, ``freq_hz``, ``controller``, ``gain``, ``reduction_percent``,
         ``events``.
     """
-    linearize_line = require("webtension.sim.linearize", "linearize_line", owner=_H3)
     circumference = simtools.disturbance_circumference(simtools.load("fife"))
     tension = FIFE_RUNS[0].tension
     points = [(spec.key, spec.speed) for spec in FIFE_RUNS if spec.tension == tension]

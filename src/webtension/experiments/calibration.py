@@ -24,10 +24,13 @@ from typing import Any
 
 from scipy.optimize import brentq
 
-from webtension.experiments.context import MissingPiece, RunContext, require
+from webtension.control.pi import PaperPI
+from webtension.experiments.context import RunContext
 from webtension.experiments.definitions import ENDLESS_RUNS, paper_number
 from webtension.experiments.results import Assumption, Calibration, ExperimentResult
+from webtension.model import presets
 from webtension.model.params import DancerSection, PassiveDancer
+from webtension.model.simplified_passive import attenuation_ratio
 
 __all__ = [
     "ACTIVE_KI_OVER_KP",
@@ -40,13 +43,6 @@ __all__ = [
 
 #: Assumed ratio Ki/Kp of the OSU active dancer's PI, 1/s (an integral time of 0.1 s).
 ACTIVE_KI_OVER_KP = 10.0
-
-_OWNER = "H1 (issue 2): webtension.model"
-
-
-def _presets() -> Any:
-    return require("webtension.model.presets", owner=_OWNER)
-
 
 def fit_passive_damping(section: DancerSection, freq_hz: float, target_reduction: float
                         ) -> float:
@@ -66,7 +62,7 @@ def fit_passive_damping(section: DancerSection, freq_hz: float, target_reduction
     float
         The damping, N·s/m (found by Brent's method on H1's ``attenuation_ratio``).
     """
-    ratio = require("webtension.model.simplified_passive", "attenuation_ratio", owner=_OWNER)
+    ratio = attenuation_ratio
     dancer = section.dancer
     assert dancer is not None
 
@@ -92,7 +88,7 @@ def calibrated_osu_section(damping: float, *, speed: float = 0.284) -> DancerSec
     -------
     DancerSection
     """
-    section: DancerSection = _presets().osu_section(speed=speed)
+    section: DancerSection = presets.osu_section(speed=speed)
     dancer = section.dancer
     assert dancer is not None
     return section.replace(dancer=PassiveDancer(mass=dancer.mass, spring=dancer.spring,
@@ -156,7 +152,6 @@ def osu_endless_runs(ctx: RunContext) -> tuple[float, float]:
 def _simulator_calibrations(ctx: RunContext, result: ExperimentResult) -> None:
     from webtension.experiments import simtools
 
-    control_pi = require("webtension.control.pi", "PaperPI", owner="H4 (issue 4)")
     run56 = ENDLESS_RUNS[0]
     duration, start = osu_endless_runs(ctx)
     base = simtools.load("osu").with_settings(speed=run56.speed)
@@ -186,7 +181,7 @@ def _simulator_calibrations(ctx: RunContext, result: ExperimentResult) -> None:
     active_line = base.with_locked(names.passive)
 
     def active_reduction(kp: float) -> float:
-        controller = control_pi(kp=kp, ki=ACTIVE_KI_OVER_KP * kp, sample_period=1e-3)
+        controller = PaperPI(kp=kp, ki=ACTIVE_KI_OVER_KP * kp, sample_period=1e-3)
         run = simtools.run_line(active_line, controller, duration=duration, seed=seed)
         if not run.ok:
             return -math.inf
@@ -226,11 +221,11 @@ def run(ctx: RunContext, done: dict[str, ExperimentResult]) -> ExperimentResult:
         ``sim_passive_damping`` and ``sim_active_kp`` (simulator).
     """
     ctx.say("fitting the passive dancer damping")
-    ratio = require("webtension.model.simplified_passive", "attenuation_ratio", owner=_OWNER)
+    ratio = attenuation_ratio
     run56 = ENDLESS_RUNS[0]
     target = paper_number(run56.key, "passive reduction")
     assert target.value is not None
-    preset: DancerSection = _presets().osu_section(speed=run56.speed)
+    preset: DancerSection = presets.osu_section(speed=run56.speed)
     b = fit_passive_damping(preset, run56.fundamental_hz, target.value)
     fitted = calibrated_osu_section(b, speed=run56.speed)
     achieved = 100.0 * (1.0 - float(ratio([run56.fundamental_hz], fitted)[0]))
@@ -261,8 +256,5 @@ def run(ctx: RunContext, done: dict[str, ExperimentResult]) -> ExperimentResult:
         metrics={"passive_damping": b, "preset_damping": preset.dancer.damping,
                  "preset_simplified_reduction_56": preset_reduction},
     )
-    try:
-        _simulator_calibrations(ctx, result)
-    except MissingPiece as exc:
-        result.missing.append(f"simulator calibrations: {exc}")
+    _simulator_calibrations(ctx, result)
     return result

@@ -1,4 +1,4 @@
-"""What every experiment receives: the seed, the run size, and a way to report missing pieces.
+"""What every experiment receives: the seed, the run size and a progress callback.
 
 Examples
 --------
@@ -12,75 +12,12 @@ False
 from __future__ import annotations
 
 import hashlib
-import importlib
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 
-from webtension.errors import WebtensionError
-
-__all__ = ["MissingPiece", "RunContext", "require"]
-
-
-class MissingPiece(WebtensionError):
-    """A module or function another part of the project provides is not available (yet).
-
-    Parameters
-    ----------
-    what : str
-        The dotted name that is missing.
-    owner : str
-        Who provides it (issue or helper), for the report.
-    reason : str
-        The import or attribute error.
-    """
-
-    def __init__(self, what: str, owner: str, reason: str) -> None:
-        self.what = what
-        self.owner = owner
-        self.reason = reason
-        super().__init__(f"{what} ({owner}) is not available: {reason}")
-
-
-def require(module: str, name: str | None = None, *, owner: str) -> Any:
-    """Import ``module`` (and get ``name`` from it), or raise :class:`MissingPiece`.
-
-    Parameters
-    ----------
-    module : str
-        Dotted module name.
-    name : str, optional
-        Attribute to return; the module itself when omitted.
-    owner : str
-        Who provides it, named in the error.
-
-    Returns
-    -------
-    object
-        The module or the attribute.
-
-    Examples
-    --------
-    >>> require("webtension.units", "to_si", owner="core").__name__
-    'to_si'
-    >>> require("webtension.nonexistent", owner="nobody")
-    Traceback (most recent call last):
-    ...
-    webtension.experiments.context.MissingPiece: webtension.nonexistent (nobody) is not ...
-    """
-    what = module if name is None else f"{module}.{name}"
-    try:
-        mod = importlib.import_module(module)
-    except ImportError as exc:
-        raise MissingPiece(what, owner, str(exc)) from None
-    if name is None:
-        return mod
-    try:
-        return getattr(mod, name)
-    except AttributeError as exc:
-        raise MissingPiece(what, owner, str(exc)) from None
+__all__ = ["RunContext"]
 
 
 @dataclass

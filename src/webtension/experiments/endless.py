@@ -23,7 +23,9 @@ import pandas as pd
 
 from webtension.experiments import simtools
 from webtension.experiments.calibration import ACTIVE_KI_OVER_KP, osu_endless_runs
-from webtension.experiments.context import RunContext, require
+from webtension.analysis import spectrum
+from webtension.control.pi import PaperPI
+from webtension.experiments.context import RunContext
 from webtension.experiments.definitions import ENDLESS_RUNS, EndlessRun, paper_number
 from webtension.experiments.results import Assumption, Comparison, ExperimentResult, FigureOutput
 from webtension.report.figures import figure_png, new_figure
@@ -59,8 +61,6 @@ def run_speed(ctx: RunContext, spec: EndlessRun, *, damping: float, kp: float
         ``traces`` (DataFrame), ``spectra`` (DataFrame), ``fundamental_hz``, ``reduction``
         (config -> {"A": %, "B": %}), ``events`` (config -> str).
     """
-    pi_cls = require("webtension.control.pi", "PaperPI", owner="H4 (issue 4)")
-    spectrum = require("webtension.analysis.spectrum", owner="H6 (issue 6)")
     duration, start = osu_endless_runs(ctx)
     base = simtools.load("osu").with_settings(speed=spec.speed)
     names = simtools.endless_names(base)
@@ -69,7 +69,7 @@ def run_speed(ctx: RunContext, spec: EndlessRun, *, damping: float, kp: float
              "passive": (simtools.with_dancer(base, names.passive, damping=damping)
                          .with_locked(names.active), None),
              "active": (base.with_locked(names.passive),
-                        pi_cls(kp=kp, ki=ACTIVE_KI_OVER_KP * kp, sample_period=1e-3))}
+                        PaperPI(kp=kp, ki=ACTIVE_KI_OVER_KP * kp, sample_period=1e-3))}
     traces: dict[str, Any] = {}
     spectra: dict[str, Any] = {}
     signals: dict[str, dict[str, np.ndarray]] = {}

@@ -27,7 +27,9 @@ import numpy as np
 import pandas as pd
 
 from webtension.experiments import simtools
-from webtension.experiments.context import RunContext, require
+from webtension.analysis.spectrum import switch_on_reduction
+from webtension.control.registry import make_controller as make
+from webtension.experiments.context import RunContext
 from webtension.experiments.definitions import (
     FIFE_CONTROLLERS,
     FIFE_RUNS,
@@ -60,8 +62,6 @@ PI_KI_OVER_KP = 1.0
 #: Assumed proportional gain of the IMC, m/s per N.
 IMC_KP = 1e-3
 
-_H4 = "H4 (issue 4): webtension.control"
-_H6 = "H6 (issue 6): webtension.analysis.spectrum"
 _MODEL = "simulator"
 
 
@@ -139,7 +139,6 @@ def build_controller(name: str, gain: float, *, frequency_hz: float) -> Any:
     object
         A webtension.control controller.
     """
-    make = require("webtension.control.registry", "make_controller", owner=_H4)
     if name == "pi":
         return make("pi", kp=gain, ki=PI_KI_OVER_KP * gain, sample_period=SAMPLE_PERIOD)
     if name == "imc":
@@ -183,8 +182,6 @@ def measure_switch_on(run: simtools.Run, column: str, *, frequency_hz: float | N
     float
         NaN when the run ended before enough samples after the switch-on.
     """
-    switch_on_reduction = require("webtension.analysis.spectrum", "switch_on_reduction",
-                                  owner=_H6)
     time, values, fs = run.signal(column)
     if time[-1] < SWITCH_ON_S + SETTLE_S + 1.0:
         return math.nan

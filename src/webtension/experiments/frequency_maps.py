@@ -25,15 +25,19 @@ import pandas as pd
 
 from webtension.errors import WebtensionError
 from webtension.experiments.calibration import calibrated_osu_section
-from webtension.experiments.context import RunContext, require
+from webtension.analysis import closed_loop as closed
+from webtension.control import tuning
+from webtension.control.pi import PaperPI
+from webtension.experiments.context import RunContext
 from webtension.experiments.definitions import ENDLESS_RUNS, paper_number
 from webtension.experiments.results import Comparison, ExperimentResult, FigureOutput
+from webtension.model import presets, simplified_passive
+from webtension.model.paper_active import active_transfer_functions as active_tf
+from webtension.model.paper_passive import passive_transfer_functions as passive_tf
+from webtension.model.simplified_passive import attenuation_ratio as ratio
 from webtension.report.figures import figure_png, new_figure
 
 __all__ = ["l2l1_map", "passive_ratio_curves", "run"]
-
-_H1 = "H1 (issue 2): webtension.model"
-_H5 = "H5 (issue 4): webtension.control.tuning / analysis.closed_loop"
 
 #: Sample period of the outer loop in the L2/L1 map, s.
 SAMPLE_PERIOD = 0.002
@@ -55,11 +59,6 @@ def passive_ratio_curves(freq_hz: np.ndarray, damping: float | None) -> pd.DataF
         Columns ``freq_hz``, ``r_simplified_preset``, ``r_full_preset`` and, with a
         calibration, ``r_simplified_calibrated``, ``r_full_calibrated``.
     """
-    ratio = require("webtension.model.simplified_passive", "attenuation_ratio", owner=_H1)
-    passive_tf = require("webtension.model.paper_passive", "passive_transfer_functions",
-                         owner=_H1)
-    active_tf = require("webtension.model.paper_active", "active_transfer_functions", owner=_H1)
-    presets = require("webtension.model.presets", owner=_H1)
     s = 2j * np.pi * np.asarray(freq_hz, dtype=float)
     columns: dict[str, Any] = {"freq_hz": np.asarray(freq_hz, dtype=float)}
     sections = {"preset": presets.osu_section()}
@@ -89,10 +88,6 @@ def l2l1_map(ratios: np.ndarray, *, freq_hz: float = 0.74) -> tuple[pd.DataFrame
         One row per ratio and model (``model``: ``"paper"`` or ``"first-principles"``) with
         ``rhp_zero_hz`` (NaN: none), ``stable``, ``reduction_percent``; and the tuning used.
     """
-    active_tf = require("webtension.model.paper_active", "active_transfer_functions", owner=_H1)
-    presets = require("webtension.model.presets", owner=_H1)
-    tuning = require("webtension.control.tuning", owner=_H5)
-    closed = require("webtension.analysis.closed_loop", owner=_H5)
     base = presets.osu_section()
     assert base.actuator is not None
     lag = closed.ActuatorLag(base.actuator.bandwidth_hz)
@@ -142,7 +137,6 @@ def simulator_l2l1(ctx: RunContext, ratios: np.ndarray, kp: float) -> pd.DataFra
     from webtension.experiments import simtools
     from webtension.experiments.calibration import ACTIVE_KI_OVER_KP, osu_endless_runs
 
-    pi_cls = require("webtension.control.pi", "PaperPI", owner="H4 (issue 4)")
     duration, start = osu_endless_runs(ctx)
     base = simtools.load("osu").with_settings(speed=ENDLESS_RUNS[0].speed)
     names = simtools.endless_names(base)
@@ -154,7 +148,7 @@ def simulator_l2l1(ctx: RunContext, ratios: np.ndarray, kp: float) -> pd.DataFra
         line = simtools.with_span_length(base, names.l2_span, float(ratio) * l1)
         seed = ctx.stream_seed("l2l1")
         locked = simtools.run_line(line.with_locked(), duration=duration, seed=seed)
-        controller = pi_cls(kp=kp, ki=ACTIVE_KI_OVER_KP * kp, sample_period=1e-3)
+        controller = PaperPI(kp=kp, ki=ACTIVE_KI_OVER_KP * kp, sample_period=1e-3)
         run = simtools.run_line(line.with_locked(names.passive), controller, duration=duration,
                                 seed=seed)
         _, x0, fs = locked.signal(names.column("b"), start=start)
@@ -279,7 +273,7 @@ def run(ctx: RunContext, done: dict[str, ExperimentResult]) -> ExperimentResult:
         Metrics ``r_min_above_resonance``, ``paper_loss_past_2``,
         ``first_principles_loss_past_2``.
     """
-    simplified = require("webtension.model.simplified_passive", owner=_H1)
+    simplified = simplified_passive
     calibration = done.get("calibration")
     damping = calibration.metrics.get("passive_damping") if calibration else None
     result = ExperimentResult(
@@ -295,7 +289,7 @@ def run(ctx: RunContext, done: dict[str, ExperimentResult]) -> ExperimentResult:
     freq = np.geomspace(0.1, 200.0, 120 if ctx.quick else 400)
     curves = passive_ratio_curves(freq, damping)
     section = (calibrated_osu_section(damping) if damping is not None
-               else require("webtension.model.presets", owner=_H1).osu_section())
+               else presets.osu_section())
     f_res = float(simplified.resonance_hz(section))
     column = "r_simplified_calibrated" if damping is not None else "r_simplified_preset"
     above = curves[(curves["freq_hz"] >= f_res) & (curves["freq_hz"] <= 10 * f_res)]

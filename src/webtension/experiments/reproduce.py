@@ -9,11 +9,13 @@ random stream derived from one seed, decides the paper's conclusions from the co
 - ``<table>.csv``: every extra table;
 - ``summary.json``: ``comparisons`` (``experiment``, ``quantity``, ``paper``, ``simulated``,
   ``unit``, ...) and ``conclusions`` (``conclusion``, ``holds``, ``evidence``), plus the
-  assumptions, calibrations and the pieces that could not be run.
+  assumptions, calibrations and ``failed`` (experiments that raised).
 
-An experiment whose building blocks are missing, or that fails, does not stop the run: the
-report says what is missing and which numbers could not be simulated (``simulated: null``);
-nothing is invented to fill the gap.
+An experiment that raises does not stop the other experiments, but it is loud: it is named in
+``summary["failed"]`` (with the exception) and at the top of the report, its numbers are
+``simulated: null`` and the conclusions that need them do not hold, and ``webtension
+reproduce`` exits with code 1. Nothing is invented to fill the gap. On a healthy install
+``failed`` and ``missing`` are empty (a test asserts it).
 """
 
 from __future__ import annotations
@@ -30,7 +32,7 @@ import pandas as pd
 
 import webtension
 from webtension.experiments.conclusions import evaluate_conclusions
-from webtension.experiments.context import MissingPiece, RunContext
+from webtension.experiments.context import RunContext
 from webtension.experiments.definitions import PAPER
 from webtension.experiments.results import Comparison, ExperimentResult, Verdict
 from webtension.report.files import atomic_write_bytes, atomic_write_text, write_csv, write_json
@@ -95,17 +97,15 @@ def _run_one(spec: str, title: str, ctx: RunContext,
              results: dict[str, ExperimentResult]) -> ExperimentResult:
     module_name, _, function = spec.partition(":")
     key = _key_of(spec)
+    module = importlib.import_module(module_name)  # a project module: an ImportError is a bug
+    run: Callable[..., ExperimentResult] = getattr(module, function or "run")
     try:
-        module = importlib.import_module(module_name)
-        run: Callable[..., ExperimentResult] = getattr(module, function or "run")
         result = run(ctx, results)
-    except MissingPiece as exc:
-        result = ExperimentResult(key=key, title=title, missing=[str(exc)])
-    except Exception as exc:  # noqa: BLE001 - one failing experiment must not hide the others
+    except Exception as exc:  # noqa: BLE001 - reported loudly: summary["failed"], exit code 1
         result = ExperimentResult(
             key=key, title=title,
-            missing=[f"{title}: the experiment failed with {type(exc).__name__}: {exc}; "
-                     "its numbers are not in this report"])
+            failed=f"{title}: the experiment failed with {type(exc).__name__}: {exc}; "
+                   "its numbers are not in this report")
     return result
 
 
@@ -202,8 +202,9 @@ def build_summary(results: list[ExperimentResult], verdicts: list[Verdict], *,
     -------
     dict
         Keys ``paper``, ``seed``, ``quick``, ``comparisons``, ``conclusions``, ``assumptions``,
-        ``calibrations``, ``missing`` (pieces that could not be run), ``notes`` (events in the
-        runs), ``figures``, ``timings_s`` (wall time per experiment).
+        ``calibrations``, ``failed`` (experiments that raised, with the error), ``missing``
+        (numbers an experiment could not compute), ``notes`` (events in the runs),
+        ``figures``, ``timings_s`` (wall time per experiment).
     """
     comparisons: list[Comparison] = [c for r in results for c in r.comparisons]
     return {
@@ -217,6 +218,7 @@ def build_summary(results: list[ExperimentResult], verdicts: list[Verdict], *,
         "calibrations": [{"experiment": r.key, "parameter": c.parameter, "value": c.value,
                           "unit": c.unit, "target": c.target, "achieved": c.achieved,
                           "method": c.method} for r in results for c in r.calibrations],
+        "failed": [r.failed for r in results if r.failed],
         "missing": [m for r in results for m in r.missing],
         "notes": [n for r in results for n in r.notes],
         "figures": [f.name for r in results for f in r.figures],
@@ -251,7 +253,8 @@ def _page(summary: dict[str, Any], results: list[ExperimentResult],
              "assumptions, listed with their reasoning; parameters fitted to one of the paper's "
              "numbers are labelled calibrated, with their target. A mismatch is reported as a "
              "mismatch.")
-    warnings = ([f"Missing: {m}" for m in summary["missing"]]
+    warnings = ([f"FAILED: {m}" for m in summary["failed"]]
+                + [f"Missing: {m}" for m in summary["missing"]]
                 + [f"Note: {n}" for n in summary["notes"]])
     comparisons = pd.DataFrame(summary["comparisons"])
     if comparisons.empty:
@@ -290,7 +293,8 @@ def _page(summary: dict[str, Any], results: list[ExperimentResult],
         figures = [Figure(f.title, f.caption, f.png, [f"{f.name}.png", f"{f.name}.csv"])
                    for f in result.figures]
         sections.append(Section(result.title, result.description,
-                                [f"Missing: {m}" for m in result.missing]
+                                ([f"FAILED: {result.failed}"] if result.failed else [])
+                                + [f"Missing: {m}" for m in result.missing]
                                 + [f"Note: {n}" for n in result.notes], sec_tables, figures))
     return ReportPage(title="webtension reproduce: Dwivedula, Zhu & Pagilla (2006)", intro=intro,
                       meta=meta, warnings=warnings, tables=tables, sections=sections)

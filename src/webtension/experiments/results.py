@@ -243,8 +243,10 @@ class ExperimentResult:
         Parameters the paper does not give.
     calibrations : list of Calibration
         Parameters fitted to the paper's numbers.
+    failed : str
+        The error when the experiment raised ("" otherwise); the CLI then exits with code 1.
     missing : list of str
-        Pieces that could not be run, and why (shown prominently in the report).
+        Numbers that could not be computed, and why (shown prominently in the report).
     notes : list of str
         What happened in the runs that the reader should know (slack web, end stops).
     metrics : dict
@@ -262,6 +264,7 @@ class ExperimentResult:
     figures: list[FigureOutput] = field(default_factory=list)
     assumptions: list[Assumption] = field(default_factory=list)
     calibrations: list[Calibration] = field(default_factory=list)
+    failed: str = ""
     missing: list[str] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)
     metrics: dict[str, float] = field(default_factory=dict)

@@ -1,9 +1,11 @@
-"""Small helpers the experiments share around the nonlinear simulator (webtension.sim, H2).
+"""Small helpers the experiments share around the nonlinear simulator (webtension.sim).
 
 Nothing here models physics: lines come from :func:`webtension.sim.load_line`, runs from
-:func:`webtension.sim.simulate`, spectra from :mod:`webtension.analysis.spectrum` (H6). These
+:func:`webtension.sim.simulate`, spectra from :mod:`webtension.analysis.spectrum`. These
 helpers change a built-in line's parameters, run it without raising on a diverging closed loop
-(a divergence is a result to report, not a crash), and read the paper's figure of merit.
+(a divergence is a result to report, not a crash), judge every run with the one working-loop
+definition (:func:`webtension.analysis.working_loop.assess_loop`) and read the paper's figure
+of merit.
 """
 
 from __future__ import annotations
@@ -16,7 +18,9 @@ from typing import Any
 
 import numpy as np
 
-from webtension.experiments.context import require
+from webtension.analysis.spectrum import amplitude_at
+from webtension.analysis.working_loop import LoopAssessment, actuator_limits, assess_loop
+from webtension.sim import SimOptions, SimulationWarning, load_line, simulate
 
 __all__ = [
     "EndlessNames",
@@ -32,10 +36,6 @@ __all__ = [
     "with_span_length",
 ]
 
-_H2 = "H2 (issue 3): webtension.sim"
-_H6 = "H6 (issue 6): webtension.analysis.spectrum"
-
-
 def load(name: str) -> Any:
     """A built-in line of the simulator.
 
@@ -48,7 +48,7 @@ def load(name: str) -> Any:
     -------
     webtension.sim.Line
     """
-    return require("webtension.sim", "load_line", owner=_H2)(name)
+    return load_line(name)
 
 
 def _replace_element(line: Any, name: str, **changes: Any) -> Any:
@@ -234,15 +234,27 @@ class Run:
     ----------
     result : webtension.sim.SimResult
         The recorded run.
-    ok : bool
-        No divergence, no slack web, no end stop.
-    events : str
-        The reported events, in words ("" when ``ok``).
+    assessment : LoopAssessment
+        The working-loop verdict (:func:`~webtension.analysis.working_loop.assess_loop`).
     """
 
     result: Any
-    ok: bool
-    events: str
+    assessment: LoopAssessment
+
+    @property
+    def ok(self) -> bool:
+        """Whether the run was a working loop."""
+        return self.assessment.working
+
+    @property
+    def events(self) -> str:
+        """The failed criteria in words ("" for a working loop)."""
+        return self.assessment.summary()
+
+    @property
+    def event_list(self) -> list[str]:
+        """Every failed criterion, one string each."""
+        return list(self.assessment.events)
 
     def signal(self, column: str, *, start: float = 0.0) -> tuple[np.ndarray, np.ndarray, float]:
         """Time, values and sample rate of ``column`` from ``start`` on.
@@ -272,8 +284,12 @@ RECORD_EVERY = 4
 
 def run_line(line: Any, controller: Any = None, *, duration: float, seed: int = 0,
              switch_on: float = 0.0, dt: float | None = None,
-             record_every: int = RECORD_EVERY) -> Run:
+             record_every: int = RECORD_EVERY, speed_profile: Any = None) -> Run:
     """Simulate ``line``; divergence, slack and end stops are recorded instead of raised.
+
+    Only the simulator's own :class:`~webtension.sim.SimulationWarning` (the events it
+    reports) is silenced: they are judged by the working-loop definition and reported; any
+    other warning reaches the caller.
 
     Parameters
     ----------
@@ -291,23 +307,22 @@ def run_line(line: Any, controller: Any = None, *, duration: float, seed: int = 
         Plant step (default the line's).
     record_every : int
         Record one sample every this many plant steps.
+    speed_profile : object, optional
+        Passed to :class:`~webtension.sim.SimOptions` (a speed ramp).
 
     Returns
     -------
     Run
     """
-    simulate = require("webtension.sim", "simulate", owner=_H2)
-    options_cls = require("webtension.sim", "SimOptions", owner=_H2)
-    options = options_cls(seed=seed, switch_on_time=switch_on, on_divergence="warn", dt=dt,
-                          record_every=record_every)
+    extra = {} if speed_profile is None else {"speed_profile": speed_profile}
+    options = SimOptions(seed=seed, switch_on_time=switch_on, on_divergence="warn", dt=dt,
+                         record_every=record_every, **extra)
     with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
+        warnings.simplefilter("ignore", SimulationWarning)
         result = simulate(line, controller, duration=duration, options=options)
-    events = [f"t = {e.time:.2f} s {e.element}: {e.kind}" for e in result.events]
-    if result.diverged is not None:
-        events.append(f"diverged: {result.diverged.message}")
-    ok = result.diverged is None and not result.events
-    return Run(result, ok, "; ".join(events[:4]) + (" ..." if len(events) > 4 else ""))
+    assessment = assess_loop(result, switch_on_s=switch_on if controller is not None else 0.0,
+                             limits=actuator_limits(line))
+    return Run(result, assessment)
 
 
 def amplitude(values: np.ndarray, fs: float, freq_hz: float) -> float:
@@ -327,5 +342,4 @@ def amplitude(values: np.ndarray, fs: float, freq_hz: float) -> float:
     float
         Amplitude in the unit of ``values``.
     """
-    amplitude_at = require("webtension.analysis.spectrum", "amplitude_at", owner=_H6)
     return float(amplitude_at(values, fs, freq_hz))
