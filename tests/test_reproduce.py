@@ -17,7 +17,7 @@ from webtension.cli.main import main
 from webtension.errors import ParameterError
 from webtension.experiments import conclusions, reproduce
 from webtension.experiments.calibration import fit_monotone
-from webtension.experiments.context import MissingPiece, RunContext
+from webtension.experiments.context import RunContext
 from webtension.experiments.definitions import (
     CONCLUSIONS,
     PAPER_NUMBERS,
@@ -116,30 +116,36 @@ def test_missing_numbers_mean_not_holding() -> None:
 
 # ----------------------------------------------------------------------------- orchestration
 
-def test_a_missing_or_failing_experiment_is_reported_not_raised(monkeypatch: pytest.MonkeyPatch
-                                                                ) -> None:
-    missing = types.ModuleType("webtension_fake_missing")
-
-    def run_missing(ctx: RunContext, done: dict) -> ExperimentResult:
-        raise MissingPiece("webtension.sim.simulate", "H2", "not landed")
-
-    missing.run = run_missing  # type: ignore[attr-defined]
+def test_a_failing_experiment_is_loud(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
+    """An experiment that raises is named in summary["failed"], the others still run, and the
+    CLI exits with code 1."""
     failing = types.ModuleType("webtension_fake_failing")
 
     def run_failing(ctx: RunContext, done: dict) -> ExperimentResult:
         raise RuntimeError("boom")
 
+    fine = types.ModuleType("webtension_fake_fine")
+
+    def run_fine(ctx: RunContext, done: dict) -> ExperimentResult:
+        return ExperimentResult("fine", "A")
+
     failing.run = run_failing  # type: ignore[attr-defined]
-    monkeypatch.setitem(sys.modules, "webtension_fake_missing", missing)
+    fine.run = run_fine  # type: ignore[attr-defined]
     monkeypatch.setitem(sys.modules, "webtension_fake_failing", failing)
-    monkeypatch.setattr(reproduce, "EXPERIMENTS", (("webtension_fake_missing", "A"),
+    monkeypatch.setitem(sys.modules, "webtension_fake_fine", fine)
+    monkeypatch.setattr(reproduce, "EXPERIMENTS", (("webtension_fake_fine", "A"),
                                                    ("webtension_fake_failing", "B")))
+    monkeypatch.setattr(reproduce, "SECOND_PROCESS", frozenset())
     results = reproduce.run_experiments(RunContext())
-    assert "webtension.sim.simulate (H2) is not available" in results[0].missing[0]
-    assert "RuntimeError: boom" in results[1].missing[0]
+    assert results[0].failed == "" and "RuntimeError: boom" in results[1].failed
     summary = reproduce.build_summary(results, conclusions.evaluate_conclusions(results),
                                       seed=0, quick=True)
-    assert len(summary["missing"]) == 2 and summary["comparisons"] == []
+    assert len(summary["failed"]) == 1 and "B: the experiment failed" in summary["failed"][0]
+    assert summary["comparisons"] == []
+    from webtension.cli.main import run as cli_run
+
+    assert cli_run(["reproduce", "--out", str(tmp_path), "--quick"]) == 1
+    assert "boom" in (tmp_path / "report.html").read_text()
 
 
 def test_fit_monotone_solves_and_reports_an_unreachable_target() -> None:
@@ -179,9 +185,16 @@ def test_summary_contract_and_files(quick_run: tuple[Path, dict, str]) -> None:
     on_disk = json.loads((out / "summary.json").read_text())
     assert on_disk == summary
     assert summary["seed"] == 3 and summary["quick"] is True
+    # A healthy install: nothing failed, nothing missing.
+    assert summary["failed"] == [] and summary["missing"] == []
     assert summary["comparisons"], "no comparisons"
     for row in summary["comparisons"]:
         assert CONTRACT_COMPARISON <= set(row)
+        assert isinstance(row["working"], bool) and isinstance(row["events"], list)
+        if not row["working"]:  # a failed loop never yields a number nor agrees
+            assert row["agrees"] is not True and row["events"]
+            if row["unit"] == "%":
+                assert row["simulated"] is None
         assert isinstance(row["experiment"], str) and isinstance(row["unit"], str)
         assert row["simulated"] is None or isinstance(row["simulated"], float)
     assert len(summary["conclusions"]) == 5
@@ -204,11 +217,8 @@ def test_summary_contract_and_files(quick_run: tuple[Path, dict, str]) -> None:
         assert calibration["target"] and html_lib.escape(calibration["parameter"]) in html
 
 
-def test_paper_figures_are_all_there_when_the_simulator_is(quick_run: tuple[Path, dict, str]
-                                                          ) -> None:
+def test_paper_figures_are_all_there(quick_run: tuple[Path, dict, str]) -> None:
     _, summary, _ = quick_run
-    if any("webtension.sim" in m for m in summary["missing"]):
-        pytest.skip("the simulator is not available in this checkout")
     names = set(summary["figures"])
     assert {"passive_r_omega", "l2l1_map", "fig11_endless_56fpm", "fig12_endless_200fpm",
             "fig13_fife_300fpm", "fig14_fife_700fpm", "fig15_reduction"} <= names

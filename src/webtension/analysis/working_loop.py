@@ -38,7 +38,7 @@ Examples
 ...                   reference_N=50.0, events=[("span1", "slack", 4.71)])
 >>> bad.working, "span1 slack at 4.71 s" in bad.events
 (False, True)
->>> bad.events[0]
+>>> bad.events[1]
 'span1 tension outside 25-75 N at 0.68 s (range 10-90 N)'
 """
 
@@ -128,7 +128,8 @@ class LoopAssessment:
     working : bool
         True when no criterion failed.
     events : list of str
-        One line per failed criterion, in time order where a time is known
+        One line per failed criterion, the gravest first (divergence, slack and end stops,
+        then the tension band, growth, actuator limits), each kind in time order
         (``"span11 slack at 11.78 s"``).
     """
 
@@ -253,16 +254,17 @@ def assess_loop(source: Any, *, reference_N: float | Mapping[str, float] | None 
     tensions = {c: v for c, v in columns.items() if c.endswith(".tension_N")}
     if not tensions:
         raise ParameterError("traces", sorted(columns), "at least one '<span>.tension_N' column")
-    found: list[tuple[float, str]] = []
+    found: list[tuple[int, float, str]] = []
     diverged = getattr(source, "diverged", None)
     if diverged is not None:
-        found.append((float(diverged.time), f"{diverged.element} "
+        found.append((0, float(diverged.time), f"{diverged.element} "
                       f"{_KIND_WORDS.get(diverged.kind, diverged.kind)} at "
                       f"{diverged.time:.2f} s"))
     for element, kind, when in _recorded_events(source, events):
         if kind in ("slack", "end_stop") and when < switch_on_s:
             continue  # the open-loop line's, not the loop's
-        found.append((when, f"{element} {_KIND_WORDS.get(kind, kind)} at {when:.2f} s"))
+        found.append((0 if kind in ("nan", "runaway_tension") else 1, when,
+                      f"{element} {_KIND_WORDS.get(kind, kind)} at {when:.2f} s"))
     after = time >= switch_on_s
     for column, values in tensions.items():
         span = column.removesuffix(".tension_N")
@@ -279,14 +281,14 @@ def assess_loop(source: Any, *, reference_N: float | Mapping[str, float] | None 
         outside = np.flatnonzero(~((part >= low) & (part <= high)))
         if outside.size:
             when = float(t_part[outside[0]])
-            found.append((when, f"{span} tension outside {low:.3g}-{high:.3g} N at {when:.2f} s "
+            found.append((2, when, f"{span} tension outside {low:.3g}-{high:.3g} N at {when:.2f} s "
                                 f"(range {np.nanmin(part):.3g}-{np.nanmax(part):.3g} N)"))
         quarter = len(part) // 4
         if quarter >= 8:
             last, before = np.ptp(part[-quarter:]), np.ptp(part[-2 * quarter:-quarter])
             if (last > thresholds.growth_floor * ref
                     and last > thresholds.growth_ratio * max(before, 1e-12)):
-                found.append((float(t_part[-quarter]),
+                found.append((3, float(t_part[-quarter]),
                               f"{span} oscillation growing (peak-to-peak {before:.3g} -> "
                               f"{last:.3g} N over the last half of the record)"))
     settled = time >= switch_on_s + thresholds.settle_s
@@ -297,8 +299,8 @@ def assess_loop(source: Any, *, reference_N: float | Mapping[str, float] | None 
         share = float(np.mean(at_limit))
         if share > thresholds.pinned_fraction:
             first = float(time[settled][np.argmax(at_limit)])
-            found.append((first, f"{column} pinned at its limit {limit:.4g} "
+            found.append((4, first, f"{column} pinned at its limit {limit:.4g} "
                                  f"({100 * share:.0f} % of the time after the transient)"))
-    found.sort(key=lambda item: item[0])
-    messages = list(dict.fromkeys(text for _, text in found))
+    found.sort(key=lambda item: item[:2])  # the gravest first (divergence, slack, end stop)
+    messages = list(dict.fromkeys(text for _, _, text in found))
     return LoopAssessment(not messages, messages)

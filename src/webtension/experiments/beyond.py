@@ -25,12 +25,12 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from webtension.experiments import simtools
-from webtension.experiments.calibration import ACTIVE_KI_OVER_KP, osu_endless_runs
 from webtension.control.harmonic_imc import HarmonicIMC
 from webtension.control.imc import PaperIMC
 from webtension.control.pi import PaperPI
 from webtension.control.repetitive import RepetitiveController
+from webtension.experiments import simtools
+from webtension.experiments.calibration import ACTIVE_KI_OVER_KP, osu_endless_runs
 from webtension.experiments.context import RunContext
 from webtension.experiments.definitions import ENDLESS_RUNS, FIFE_RUNS, FIG15_FREQUENCIES_HZ
 from webtension.experiments.fife import (
@@ -68,7 +68,7 @@ def _osu_reduction(ctx: RunContext, line: Any, kp: float | tuple[float, ...], sp
     f0 = spec.speed / simtools.disturbance_circumference(line)
     a0 = simtools.amplitude(x0, fs, f0)
     gains = (kp,) if isinstance(kp, float) else kp
-    candidates = [PaperPI(kp=gain, ki=ACTIVE_KI_OVER_KP * gain, sample_period=1e-3)
+    candidates: list[Any] = [PaperPI(kp=gain, ki=ACTIVE_KI_OVER_KP * gain, sample_period=1e-3)
                   for gain in gains]
     if imc:
         candidates = [PaperIMC(kp=gains[0], kimc=k, frequency=f0, sample_period=1e-3)

@@ -21,10 +21,10 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from webtension.experiments import simtools
-from webtension.experiments.calibration import ACTIVE_KI_OVER_KP, osu_endless_runs
 from webtension.analysis import spectrum
 from webtension.control.pi import PaperPI
+from webtension.experiments import simtools
+from webtension.experiments.calibration import ACTIVE_KI_OVER_KP, osu_endless_runs
 from webtension.experiments.context import RunContext
 from webtension.experiments.definitions import ENDLESS_RUNS, EndlessRun, paper_number
 from webtension.experiments.results import Assumption, Comparison, ExperimentResult, FigureOutput
@@ -59,7 +59,8 @@ def run_speed(ctx: RunContext, spec: EndlessRun, *, damping: float, kp: float
     -------
     dict
         ``traces`` (DataFrame), ``spectra`` (DataFrame), ``fundamental_hz``, ``reduction``
-        (config -> {"A": %, "B": %}), ``events`` (config -> str).
+        (config -> {"A": %, "B": %}; NaN for a run that is not a working loop),
+        ``assessment`` (config -> LoopAssessment).
     """
     duration, start = osu_endless_runs(ctx)
     base = simtools.load("osu").with_settings(speed=spec.speed)
@@ -73,13 +74,13 @@ def run_speed(ctx: RunContext, spec: EndlessRun, *, damping: float, kp: float
     traces: dict[str, Any] = {}
     spectra: dict[str, Any] = {}
     signals: dict[str, dict[str, np.ndarray]] = {}
-    events: dict[str, str] = {}
+    assessment: dict[str, Any] = {}
     fs = math.nan
     for config in CONFIGURATIONS:
         ctx.say(f"{spec.speed_fpm:g} fpm, {_LABELS[config]}")
         line, controller = lines[config]
         run = simtools.run_line(line, controller, duration=duration, seed=seed)
-        events[config] = run.events
+        assessment[config] = run.assessment
         time, a_values, fs = run.signal(names.column("a"), start=start)
         _, b_values, _ = run.signal(names.column("b"), start=start)
         signals[config] = {"A": a_values, "B": b_values}
@@ -97,13 +98,14 @@ def run_speed(ctx: RunContext, spec: EndlessRun, *, damping: float, kp: float
         for cell in ("A", "B"):
             ref = simtools.amplitude(signals["locked"][cell], fs, f0)
             amp = simtools.amplitude(signals[config][cell], fs, f0)
-            reduction[config][cell] = 100.0 * (1.0 - amp / ref)
+            reduction[config][cell] = (100.0 * (1.0 - amp / ref)
+                                       if assessment[config].working else math.nan)
     n = min(len(v) for v in traces.values())
     frame = pd.DataFrame({k: np.asarray(v)[:n] for k, v in traces.items()})
     spec_frame = pd.DataFrame(spectra)
     spec_frame = spec_frame[spec_frame["freq_hz"] <= 20.0].reset_index(drop=True)
     return {"traces": frame, "spectra": spec_frame, "fundamental_hz": f0,
-            "reduction": reduction, "events": events,
+            "reduction": reduction, "assessment": assessment,
             "amplitude_locked": simtools.amplitude(signals["locked"]["A"], fs, f0)}
 
 
@@ -127,8 +129,10 @@ def _figure(spec: EndlessRun, data: dict[str, Any], number: int) -> FigureOutput
         ax_f.set_ylabel("FFT (N)")
         if config != "locked":
             red = data["reduction"][config]["A"]
-            ax_f.set_title(f"reduction at {data['fundamental_hz']:.2f} Hz: {red:.0f} %",
-                           fontsize=9)
+            verdict = data["assessment"][config]
+            ax_f.set_title(f"reduction at {data['fundamental_hz']:.2f} Hz: {red:.0f} %"
+                           if verdict.working else
+                           f"not a working loop: {verdict.summary(1)}", fontsize=9)
         for ax in (ax_t, ax_f):
             ax.grid(True, alpha=0.3)
     axes[2, 0].set_xlabel("time (s)")
@@ -185,6 +189,7 @@ def run(ctx: RunContext, done: dict[str, ExperimentResult]) -> ExperimentResult:
         "dancer)", "the paper: 'Fig. 11 shows the tension measured by load cell A'; load cell "
         "B (after the active dancer, the one the PI reads) is reported beside it"))
     reductions: dict[str, dict[str, dict[str, float]]] = {}
+    assessments: dict[str, dict[str, Any]] = {}
     for number, spec in zip((11, 12), ENDLESS_RUNS, strict=True):
         data = run_speed(ctx, spec, damping=damping, kp=kp)
         reductions[spec.key] = data["reduction"]
@@ -192,28 +197,38 @@ def run(ctx: RunContext, done: dict[str, ExperimentResult]) -> ExperimentResult:
         result.tables[f"fig{number}_spectra"] = data["spectra"]
         key = "56" if spec.speed_fpm == 56.0 else "200"
         for config in ("passive", "active"):
-            result.metrics[f"{config}_{key}"] = data["reduction"][config]["A"]
-            result.metrics[f"{config}_{key}_lcB"] = data["reduction"][config]["B"]
-        bad = {c: e for c, e in data["events"].items() if e}
+            # A run that is not a working loop counts as no attenuation (0 %).
+            working = data["assessment"][config].working
+            result.metrics[f"{config}_{key}"] = data["reduction"][config]["A"] if working else 0.0
+            result.metrics[f"{config}_{key}_lcB"] = (data["reduction"][config]["B"]
+                                                     if working else 0.0)
+            result.metrics[f"{config}_{key}_working"] = float(working)
+        assessments[spec.key] = data["assessment"]
+        bad = {c: a.summary() for c, a in data["assessment"].items()
+               if c != "locked" and not a.working}
         if bad:
-            result.notes.append(f"{spec.speed_fpm:g} fpm: events in the runs: "
+            result.notes.append(f"{spec.speed_fpm:g} fpm: not a working loop: "
                                   + "; ".join(f"{c}: {e}" for c, e in bad.items()))
         result.comparisons.append(Comparison.against(
             paper_number(spec.key, "fundamental frequency"), data["fundamental_hz"],
-            model=_MODEL))
+            model=_MODEL, note="an input by construction: speed / circumference of the "
+            "out-of-round roller, read back from the locked run's FFT; not evidence of "
+            "agreement"))
     active_56 = result.metrics["active_56"]
     for spec in ENDLESS_RUNS:
         key = "56" if spec.speed_fpm == 56.0 else "200"
         for config in ("passive", "active"):
             paper = paper_number(spec.key, f"{config} reduction")
             note = ("fitted to this number (calibration)" if key == "56" else "prediction")
+            verdict = assessments[spec.key][config]
             result.comparisons.append(Comparison.against(
-                paper, result.metrics[f"{config}_{key}"], model=_MODEL + ", cell A",
-                reference=active_56, note=note))
+                paper, reductions[spec.key][config]["A"], model=_MODEL + ", cell A",
+                reference=active_56, note=note, assessment=verdict))
             result.comparisons.append(Comparison(
                 spec.key, f"{config} reduction at load cell B", None,
-                result.metrics[f"{config}_{key}_lcB"], "%", model=_MODEL + ", cell B",
-                source=paper.source, note="the paper reports load cell A only"))
+                reductions[spec.key][config]["B"], "%", model=_MODEL + ", cell B",
+                source=paper.source, note="the paper reports load cell A only",
+                working=verdict.working, events=tuple(verdict.events)))
     rows = []
     for spec_key, per_config in reductions.items():
         for config, cells in per_config.items():

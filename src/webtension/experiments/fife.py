@@ -26,9 +26,9 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from webtension.experiments import simtools
 from webtension.analysis.spectrum import switch_on_reduction
 from webtension.control.registry import make_controller as make
+from webtension.experiments import simtools
 from webtension.experiments.context import RunContext
 from webtension.experiments.definitions import (
     FIFE_CONTROLLERS,
@@ -261,15 +261,21 @@ def tune_all(ctx: RunContext, spec: FifeRun) -> dict[str, Tuned]:
 
 
 def _figure(spec: FifeRun, traces: pd.DataFrame, reductions: dict[str, float], number: int,
-            frequency: float) -> FigureOutput:
+            frequency: float, verdicts: dict[str, Any]) -> FigureOutput:
     fig, axes = new_figure(3, 1, width=8.0, height=6.6, sharex=True)
     for ax, name in zip(axes, FIFE_CONTROLLERS, strict=True):
         ax.plot(traces["time_s"], traces[f"{name}_tension_N"], lw=0.6)
         ax.axvline(SWITCH_ON_S, color="C3", lw=0.8, ls="--")
         ax.set_ylabel("tension (N)")
         red = reductions[name]
-        ax.set_title(f"{name.upper()}: reduction {red:.0f} % at {frequency:.2f} Hz"
-                     if math.isfinite(red) else f"{name.upper()}: run ended early", fontsize=9)
+        verdict = verdicts[name]
+        if not verdict.working:
+            title = f"{name.upper()}: not a working loop: {verdict.summary(1)}"
+        elif math.isfinite(red):
+            title = f"{name.upper()}: reduction {red:.0f} % at {frequency:.2f} Hz"
+        else:
+            title = f"{name.upper()}: run ended early"
+        ax.set_title(title, fontsize=9, color="C3" if not verdict.working else "black")
         ax.grid(True, alpha=0.3)
     axes[-1].set_xlabel("time (s)")
     fig.suptitle(f"Fife line, {spec.speed:g} m/s ({spec.speed_fpm:g} fpm), "
@@ -324,6 +330,7 @@ def run(ctx: RunContext, done: dict[str, ExperimentResult]) -> ExperimentResult:
         frequency = spec.speed / simtools.disturbance_circumference(line)
         traces: dict[str, Any] = {}
         reductions: dict[str, float] = {}
+        verdicts: dict[str, Any] = {}
         for name in FIFE_CONTROLLERS:
             ctx.say(f"{spec.speed_fpm:g} fpm, {name.upper()}")
             run_, reduction = run_controller(ctx, line, name, tuned[name].gain,
@@ -332,17 +339,16 @@ def run(ctx: RunContext, done: dict[str, ExperimentResult]) -> ExperimentResult:
             traces["time_s"] = time
             traces[f"{name}_tension_N"] = values
             reductions[name] = reduction
-            result.metrics[f"{spec.key}.{name}"] = reduction
-            if run_.events:
-                result.notes.append(f"{spec.key} {name.upper()}: {run_.events}")
-            row = Comparison.against(
+            verdicts[name] = run_.assessment
+            # A run that is not a working loop counts as no attenuation (0 %).
+            result.metrics[f"{spec.key}.{name}"] = reduction if run_.ok else 0.0
+            if not run_.ok:
+                result.notes.append(f"{spec.key} {name.upper()}: not a working loop: "
+                                    f"{run_.events}")
+            result.comparisons.append(Comparison.against(
                 paper_number(spec.key, f"{name.upper()} reduction"), reduction, model=_MODEL,
-                note="" if math.isfinite(reduction) else "the run ended early (divergence)")
-            if run_.events:
-                row = dataclasses.replace(
-                    row, agrees=False,
-                    note=f"not a working loop: {run_.events} (the reduction is measured anyway)")
-            result.comparisons.append(row)
+                note="" if math.isfinite(reduction) else "the run ended early (divergence)",
+                assessment=run_.assessment))
         for error in (0.95, 1.05) if number in (13, 14) else ():
             ctx.say(f"{spec.speed_fpm:g} fpm, IMC with its model {100 * (error - 1):+.0f} %")
             run_, reduction = run_controller(ctx, line, "imc", tuned["imc"].gain,
@@ -350,19 +356,22 @@ def run(ctx: RunContext, done: dict[str, ExperimentResult]) -> ExperimentResult:
             result.metrics[f"{spec.key}.imc_{error:g}"] = reduction
             result.comparisons.append(Comparison(
                 spec.key, f"IMC reduction, internal model {100 * (error - 1):+.0f} % off", None,
-                reduction if math.isfinite(reduction) else None, "%", None,
+                reduction if math.isfinite(reduction) and run_.ok else None, "%", None,
                 "none: a robustness check", _MODEL, f"Section 5.2, Fig. {number}",
                 "the paper's IMC knows θ only approximately; with an exact θ the simulated IMC "
-                "removes the tone" + (f"; {run_.events}" if run_.events else "")))
+                "removes the tone" + (f"; not a working loop: {run_.events}"
+                                      if not run_.ok else ""),
+                working=run_.ok, events=tuple(run_.event_list)))
         if number in (13, 14):
             n = min(len(v) for v in traces.values())
             frame = pd.DataFrame({k: np.asarray(v)[:n] for k, v in traces.items()})
-            result.figures.append(_figure(spec, frame, reductions, number, frequency))
+            result.figures.append(_figure(spec, frame, reductions, number, frequency, verdicts))
             result.comparisons.append(Comparison.against(
                 paper_number(spec.key, "fundamental frequency"), frequency, model=_MODEL,
                 note="speed / circumference of the out-of-round roller (0.276 m, set for "
                      "5.5 Hz at 300 fpm); the paper's 7.5 Hz at 700 fpm implies another roller"))
-        finite = {k: v for k, v in reductions.items() if math.isfinite(v)}
+        finite = {k: v for k, v in reductions.items()
+                  if math.isfinite(v) and verdicts[k].working}
         if "pi" in finite:
             for name in ("imc", "stc"):
                 if name in finite:

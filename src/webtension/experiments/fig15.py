@@ -51,7 +51,8 @@ def sweep(ctx: RunContext, gains: dict[str, float], *, frequencies: tuple[float,
     -------
     pandas.DataFrame
         Columns ``tension_N``, ``tension_lbf``, ``freq_hz``, ``speed_m_s``, ``controller``,
-        ``reduction_percent``, ``events``.
+        ``reduction_percent`` (NaN when the run is not a working loop), ``working``,
+        ``events``.
     """
     rows = []
     circumference = simtools.disturbance_circumference(simtools.load("fife"))
@@ -74,8 +75,9 @@ def sweep(ctx: RunContext, gains: dict[str, float], *, frequencies: tuple[float,
                         stream=f"fig15-{tension:.1f}-{freq:g}-{name}")
                 rows.append({"tension_N": tension, "tension_lbf": tension / 4.4482216152605,
                              "freq_hz": freq, "speed_m_s": speed, "controller": name,
-                             "gain": gain, "reduction_percent": reduction,
-                             "events": run.events})
+                             "gain": gain,
+                             "reduction_percent": reduction if run.ok else math.nan,
+                             "working": run.ok, "events": run.events})
     return pd.DataFrame(rows)
 
 
@@ -111,8 +113,12 @@ def _figure(frame: pd.DataFrame) -> FigureOutput:
                             ["reduction_percent"].iloc[0]) for f in freqs]
             shown = [v if math.isfinite(v) else 0.0 for v in values]
             ax.bar(x + (i - 1) * width, np.clip(shown, -100.0, 100.0), width,
-                   label=name.upper())
+                   label=name.upper(), color=f"C{i}")
+            for xi, v in zip(x + (i - 1) * width, values, strict=True):
+                if not math.isfinite(v):  # not a working loop: no bar, a red cross at 0
+                    ax.plot(xi, 0.0, "x", color="C3", ms=8, mew=2)
         ax.axhspan(30.0, 60.0, color="0.85", zorder=0, label="paper's text: 30-60 %")
+        ax.plot([], [], "x", color="C3", label="not a working loop")
         ax.axhline(0.0, color="0.3", lw=0.8)
         ax.set_ylim(-100.0, 105.0)
         ax.set_ylabel("reduction (%)")
@@ -123,10 +129,12 @@ def _figure(frame: pd.DataFrame) -> FigureOutput:
     axes[0, 0].legend(fontsize=8, ncol=4)
     return FigureOutput(
         "fig15_reduction", "Fig. 15: percentage reduction per controller and frequency",
-        "Simulated reduction at the fundamental across the switch-on, per controller, at the "
-        "paper's five frequencies (by web speed) and two reference tensions. Bars are clipped "
-        "to ±100 %; the CSV has the exact values (NaN: the run diverged). The grey band is "
-        "the paper's overall statement, its bar heights not being legible.",
+ f"Simulated reduction at the fundamental across the switch-on, per controller, at "
+        f"{len(freqs)} of the paper's frequencies ({', '.join(f'{f:g}' for f in freqs)} Hz, "
+        f"set by the web speed) and {len(tensions)} reference "
+        f"tension{'s' if len(tensions) > 1 else ''}. Bars are clipped to ±100 %; a red cross "
+        "is a run that is not a working loop (no reduction; the CSV names its events). The "
+        "grey band is the paper's overall statement, its bar heights not being legible.",
         figure_png(fig), frame)
 
 
@@ -165,32 +173,30 @@ def run(ctx: RunContext, done: dict[str, ExperimentResult]) -> ExperimentResult:
     tensions = FIG15_TENSIONS_N[:1] if ctx.quick else FIG15_TENSIONS_N
     frame = sweep(ctx, gains, frequencies=frequencies, tensions=tensions)
     result.figures.append(_figure(frame))
-    finite = frame[np.isfinite(frame["reduction_percent"])]
-    diverged = frame[~np.isfinite(frame["reduction_percent"])]
-    if not diverged.empty:
-        result.notes.append("Fig. 15: runs ended early (diverged): " + ", ".join(
-            f"{r.controller.upper()} {r.freq_hz:g} Hz {r.tension_lbf:.0f} lbf"
-            for r in diverged.itertuples()))
-    result.metrics["min_reduction"] = (float(finite["reduction_percent"].min())
-                                       if len(diverged) == 0 and not finite.empty
-                                       else -math.inf)
-    if not finite.empty:
-        result.metrics["mean_reduction"] = float(finite["reduction_percent"].mean())
-        ok = finite[finite["events"] == ""]
-        best = ok.groupby(["tension_N", "freq_hz"])["reduction_percent"].max()
-        points = len(frame.groupby(["tension_N", "freq_hz"]))
-        result.metrics["min_best_reduction"] = (float(best.min()) if len(best) == points
-                                                else -100.0)
+    # A run that is not a working loop counts as no attenuation: 0 %.
+    counted = frame["reduction_percent"].where(frame["working"], 0.0).fillna(0.0)
+    failed = frame[~frame["working"]]
+    if not failed.empty:
+        result.notes.append("Fig. 15: not a working loop (counted as 0 %): " + "; ".join(
+            f"{r.controller.upper()} {r.freq_hz:g} Hz {r.tension_lbf:.0f} lbf ({r.events})"
+            for r in failed.itertuples()))
+    result.metrics["min_reduction"] = float(counted.min())
+    result.metrics["mean_reduction"] = float(counted.mean())
+    result.metrics["working_fraction"] = float(frame["working"].mean())
+    best = frame.assign(counted=counted).groupby(["tension_N", "freq_hz"])["counted"].max()
+    result.metrics["min_best_reduction"] = float(best.min())
     for name in FIFE_CONTROLLERS:
-        sub = finite[finite["controller"] == name]
-        if not sub.empty:
-            result.metrics[f"{name}_mean"] = float(sub["reduction_percent"].mean())
+        sub = counted[frame["controller"] == name]
+        result.metrics[f"{name}_mean"] = float(sub.mean())
     for row in frame.itertuples():
         simulated: Any = row.reduction_percent
         result.comparisons.append(Comparison(
             f"fig15-{row.tension_lbf:.0f}lbf-{row.freq_hz:g}Hz",
             f"{str(row.controller).upper()} reduction", None,
-            float(simulated) if math.isfinite(simulated) else None, "%", None,
+            float(simulated) if math.isfinite(simulated) else None, "%",
+            False if not row.working else None,
             "none: the paper's bar heights are not legible", "simulator", "Section 5.2, Fig. 15",
-            "the paper's text gives 30-60 % overall" + (f"; {row.events}" if row.events else "")))
+            "the paper's text gives 30-60 % overall"
+            + (f"; not a working loop: {row.events}" if not row.working else ""),
+            working=bool(row.working), events=(str(row.events),) if row.events else ()))
     return result

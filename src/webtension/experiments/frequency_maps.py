@@ -23,18 +23,18 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from webtension.errors import WebtensionError
-from webtension.experiments.calibration import calibrated_osu_section
 from webtension.analysis import closed_loop as closed
 from webtension.control import tuning
 from webtension.control.pi import PaperPI
+from webtension.errors import WebtensionError
+from webtension.experiments.calibration import calibrated_osu_section
 from webtension.experiments.context import RunContext
 from webtension.experiments.definitions import ENDLESS_RUNS, paper_number
 from webtension.experiments.results import Comparison, ExperimentResult, FigureOutput
 from webtension.model import presets, simplified_passive
 from webtension.model.paper_active import active_transfer_functions as active_tf
 from webtension.model.paper_passive import passive_transfer_functions as passive_tf
-from webtension.model.simplified_passive import attenuation_ratio as ratio
+from webtension.model.simplified_passive import attenuation_ratio
 from webtension.report.figures import figure_png, new_figure
 
 __all__ = ["l2l1_map", "passive_ratio_curves", "run"]
@@ -65,7 +65,8 @@ def passive_ratio_curves(freq_hz: np.ndarray, damping: float | None) -> pd.DataF
     if damping is not None:
         sections["calibrated"] = calibrated_osu_section(damping)
     for label, section in sections.items():
-        columns[f"r_simplified_{label}"] = np.asarray(ratio(freq_hz, section), dtype=float)
+        columns[f"r_simplified_{label}"] = np.asarray(attenuation_ratio(freq_hz, section),
+                                                      dtype=float)
         locked = active_tf(section)["T0_to_T2"]
         passive = passive_tf(section)["T0_to_T2"]
         columns[f"r_full_{label}"] = np.abs(passive(s)) / np.abs(locked(s))

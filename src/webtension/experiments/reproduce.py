@@ -156,6 +156,8 @@ def _run_parallel(ctx: RunContext) -> list[ExperimentResult]:
 
     second = [e for e in EXPERIMENTS if e[0] in SECOND_PROCESS]
     first = [e for e in EXPERIMENTS if e[0] not in SECOND_PROCESS]
+    if not second:
+        return run_experiments(ctx)
     try:
         pool = concurrent.futures.ProcessPoolExecutor(
             max_workers=1, mp_context=multiprocessing.get_context("spawn"))

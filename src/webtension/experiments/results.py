@@ -23,6 +23,7 @@ from typing import Any
 
 import pandas as pd
 
+from webtension.analysis.working_loop import LoopAssessment
 from webtension.experiments.definitions import PaperNumber, agrees
 
 __all__ = [
@@ -68,6 +69,13 @@ class Comparison:
         Where in the paper.
     note : str
         Anything the reader must know (a calibration target, a missing piece).
+    working : bool
+        Whether the run behind the number was a working loop
+        (:func:`webtension.analysis.working_loop.assess_loop`); for a number no loop is
+        involved in (a fundamental frequency), whether its run had no event. A row with
+        ``working`` false has no ``simulated`` reduction and ``agrees`` false.
+    events : tuple of str
+        Why it was not a working loop (``"span11 slack at 11.78 s"``); empty otherwise.
     """
 
     experiment: str
@@ -80,10 +88,13 @@ class Comparison:
     model: str = ""
     source: str = ""
     note: str = ""
+    working: bool = True
+    events: tuple[str, ...] = ()
 
     @classmethod
     def against(cls, number: PaperNumber, simulated: float | None, *, model: str,
-                reference: float | None = None, note: str = "") -> Comparison:
+                reference: float | None = None, note: str = "",
+                assessment: LoopAssessment | None = None) -> Comparison:
         """Compare a simulated value with a :class:`PaperNumber`.
 
         Parameters
@@ -98,12 +109,21 @@ class Comparison:
             Passed to :func:`~webtension.experiments.definitions.agrees` (relative criteria).
         note : str
             Extra note for the report.
+        assessment : LoopAssessment, optional
+            The working-loop verdict of the run; a run that is not a working loop yields no
+            number (``simulated`` None) and ``agrees`` false.
 
         Returns
         -------
         Comparison
         """
         value = _clean(simulated)
+        if assessment is not None and not assessment.working:
+            measured = "" if value is None else f" (its FFT line alone would read {value:g})"
+            return cls(number.experiment, number.quantity, number.paper, None, number.unit,
+                       False, number.criterion, model, number.source,
+                       f"not a working loop: {assessment.summary()}{measured}"
+                       + (f"; {note}" if note else ""), False, tuple(assessment.events))
         return cls(number.experiment, number.quantity, number.paper, value, number.unit,
                    agrees(number, value, reference=reference), number.criterion, model,
                    number.source, note)
@@ -121,6 +141,8 @@ class Comparison:
             "model": self.model,
             "source": self.source,
             "note": self.note,
+            "working": bool(self.working),
+            "events": list(self.events),
         }
 
 
