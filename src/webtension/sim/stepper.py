@@ -167,7 +167,7 @@ class LineStepper:
                                  "a step function compiled with webtension._jit.njit")
         self.first_event = np.full(len(plant.span_names) + len(plant.element_names), np.nan)
         self._status = np.zeros(3, dtype=np.int64)
-        self._rec = np.zeros((0, 1))
+        self._rec = np.zeros((1, 0))  # no record slots (rows: signals, columns: records)
         self._keep = np.zeros(1, dtype=np.int64)
         self.steps = 0
         #: line-speed ramp: (t_start, v_start, t_end, v_end), line time s and m/s
