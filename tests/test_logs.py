@@ -13,6 +13,14 @@ from webtension.errors import ParameterError
 from webtension.io.logs import read_log, uniform_signal
 
 
+@pytest.fixture(autouse=True, params=["arrow", "pandas"])
+def engine(request: pytest.FixtureRequest, monkeypatch: pytest.MonkeyPatch) -> str:
+    """Every test runs on both bulk readers: Arrow's, and pandas' when pyarrow is missing."""
+    if request.param == "pandas":
+        monkeypatch.setattr("webtension.io._text._have_pyarrow", lambda: False)
+    return str(request.param)
+
+
 def _write(tmp_path: Path, text: str, name: str = "log.csv") -> Path:
     path = tmp_path / name
     path.write_text(text, encoding="utf-8")
@@ -84,7 +92,7 @@ def test_non_uniform_timestamps_are_resampled(tmp_path: Path) -> None:
 
 
 def test_time_gap_is_reported(tmp_path: Path) -> None:
-    t = np.r_[np.arange(50), np.arange(60, 100)] * 0.1
+    t = np.r_[np.arange(50), np.arange(53, 100)] * 0.1  # 3 samples missing: bridged
     text = "t,x\n" + "\n".join(f"{a:.1f},{np.sin(a):.5f}" for a in t) + "\n"
     signal = uniform_signal(read_log(_write(tmp_path, text)), "x", time_column="t")
     assert signal.resampled

@@ -2,24 +2,36 @@
 
 DAQ exports differ in every detail; :func:`read_log` handles the common ones and reports the
 rest with the file and line number (a :class:`~webtension.errors.ParameterError`, which the CLI
-prints as one line with exit code 2):
+prints as one line with exit code 2). Text logs:
 
 - **Delimiter**: comma, semicolon or tab, detected from the first data line.
 - **Decimal comma** (``36,5``) when the delimiter is a semicolon or a tab.
-- **Preamble**: lines before the header with a different number of fields (``Sample rate: 1 kHz``)
-  and comment lines starting with ``#`` are skipped.
+- **Preamble**: metadata lines before the header (``Sample rate: 1 kHz``, ``Channels;3``) and
+  comment lines starting with ``#`` are skipped; the first data line is the first line whose
+  following lines agree with it in field count and in which fields are numbers.
 - **Header with units**: ``tension [N]``, ``tension (N)``, ``tension/N`` and ``tension in N`` give
   the column ``tension`` with unit ``N``; a second header row holding only units (``s;N``, or
   ``[s];[N]``) is read as the units row.
+- **Text columns** (status, quality, channel name) beside the numbers are listed in
+  :attr:`Log.text_columns` and not read; selecting one is an error naming it.
 - **Gaps**: empty fields and ``NaN``/``NA``/``null``/``-`` read as NaN; :func:`uniform_signal`
-  fills NaN runs by linear interpolation and says how many samples it filled; more than
-  :data:`MAX_MISSING_FRACTION` missing is an error.
-- **Time stamps**: numeric seconds or ISO date-times (``2024-05-01 10:00:00.125``). Time must
-  increase; a step back or a repeated time stamp is reported with its line number. Non-uniform
-  sampling (jitter, dropped samples) is resampled by linear interpolation onto a uniform grid at
-  the median sample rate (:func:`uniform_signal`).
-- **Malformed lines**: a line with the wrong number of fields, or a field that is not a number,
-  is an error naming the line (``log.csv:17``), never skipped silently.
+  fills short NaN runs by linear interpolation and says how many samples it filled; more than
+  :data:`MAX_MISSING_FRACTION` missing, or one gap longer than :data:`MAX_GAP_FRACTION` of the
+  record, is an error (a bridged 6 s hole in a 10 s log would give a wrong frequency).
+- **Time stamps**: numeric seconds (or ``ms``/``min``/``h`` by the column's unit), ISO 8601
+  date-times (``2024-05-01T10:00:00.125``), locale date-times (``14.12.2026 10:00:00,123``), time
+  of day, and Excel serial days (a column with unit ``d``/``days``), all converted to seconds
+  from the first row. Time must increase; a step back or a repeated time stamp is reported with
+  its line number. Non-uniform sampling (jitter, dropped samples) is resampled by linear
+  interpolation onto a uniform grid at the median sample rate (:func:`uniform_signal`).
+- **Encodings**: UTF-8 with or without a byte-order mark, UTF-16 (with or without a BOM),
+  Windows-1252 headers; binary data in a text file is refused, never echoed.
+- **Malformed lines**: a line with the wrong number of fields, or a field that is not a number
+  in a numeric column, is an error naming the line (``log.csv:17``), never skipped silently.
+
+Binary formats, each through its maintained reader: NI TDMS (npTDMS), MATLAB ``.mat`` v4–v7
+(scipy.io), Parquet (pyarrow), Excel ``.xlsx`` (openpyxl); see :mod:`webtension.io._binary`.
+Special files (``/dev/zero``, FIFOs, directories) are refused before anything is read.
 
 Examples
 --------
@@ -40,120 +52,32 @@ Examples
 from __future__ import annotations
 
 import math
-import re
-from dataclasses import dataclass, field
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
-from numpy.typing import NDArray
 
 from webtension.errors import ParameterError
 
-__all__ = ["Log", "UniformSignal", "read_log", "uniform_signal", "MAX_MISSING_FRACTION"]
+from ._types import FloatArray, Log, UniformSignal
 
-FloatArray = NDArray[np.float64]
+__all__ = ["Log", "UniformSignal", "read_log", "uniform_signal", "MAX_MISSING_FRACTION",
+           "MAX_GAP_FRACTION", "MAX_BRIDGED_SAMPLES", "GAP_FACTOR"]
 
 #: Largest fraction of NaN samples :func:`uniform_signal` fills before refusing the column.
 MAX_MISSING_FRACTION = 0.2
+#: Longest single gap (a run of NaN samples, or missing time stamps) bridged by interpolation,
+#: as a fraction of the record's duration; a longer one is an error.
+MAX_GAP_FRACTION = 0.02
+#: A gap of at most this many sample intervals is always bridged, however short the record.
+MAX_BRIDGED_SAMPLES = 5
 #: A sample interval longer than this many median intervals is reported as a gap.
 GAP_FACTOR = 1.5
-
-_MISSING = {"", "nan", "na", "n/a", "null", "none", "-", "--", "#n/a", "nan(ind)"}
-_UNIT_PATTERNS = (
-    re.compile(r"^(?P<name>.*?)\s*\[(?P<unit>[^\]]*)\]$"),
-    re.compile(r"^(?P<name>.*?)\s*\((?P<unit>[^)]*)\)$"),
-    re.compile(r"^(?P<name>[^/]*?)\s*/\s*(?P<unit>[^/\s]+)$"),
-    re.compile(r"^(?P<name>.*?)\s+in\s+(?P<unit>\S+)$"),
-)
-_UNIT_ONLY = re.compile(r"^[\[(]?\s*[A-Za-z°%µ][A-Za-z0-9°%µ/*^.·\- ]*\s*[\])]?$")
-_NUMBER = re.compile(r"^[+-]?(\d+([.]\d*)?|[.]\d+)([eE][+-]?\d+)?$")
-_NUMBER_COMMA = re.compile(r"^[+-]?(\d+(,\d*)?|,\d+)([eE][+-]?\d+)?$")
-_DATETIME = re.compile(r"^\d{4}-\d{2}-\d{2}[T ]\d{2}:\d{2}(:\d{2}([.,]\d+)?)?$")
-
-
-@dataclass(frozen=True)
-class Log:
-    """A log read by :func:`read_log`.
-
-    Attributes
-    ----------
-    path : str
-        The file read.
-    names : tuple of str
-        Column names without their units.
-    units : dict
-        Unit of each column (``""`` when the file gives none).
-    columns : dict
-        Values of each column (float64; NaN where missing; date-times as seconds from the first).
-    line_numbers : ndarray
-        1-based line number in the file of each data row.
-    delimiter, decimal : str
-        What was detected.
-    """
-
-    path: str
-    names: tuple[str, ...]
-    units: dict[str, str]
-    columns: dict[str, FloatArray]
-    line_numbers: NDArray[np.int64]
-    delimiter: str
-    decimal: str
-
-    def column(self, name: str) -> FloatArray:
-        """The values of column ``name`` (exact name, or case-insensitive, or with its unit)."""
-        return self.columns[self.resolve(name)]
-
-    def resolve(self, name: str) -> str:
-        """The column name matching ``name``; a :class:`ParameterError` lists the columns."""
-        if name in self.columns:
-            return name
-        wanted = _split_unit(name)[0].strip().lower()
-        for candidate in self.names:
-            if candidate.lower() == wanted:
-                return candidate
-        raise ParameterError("--column", name, f"one of the columns {list(self.names)}",
-                             self.path)
-
-
-@dataclass(frozen=True)
-class UniformSignal:
-    """A column on a uniform time grid, ready for spectral analysis.
-
-    Attributes
-    ----------
-    values : ndarray
-        Samples, finite.
-    fs : float
-        Sample rate, Hz.
-    t0 : float
-        Time of the first sample, s.
-    unit : str
-        Unit of the column.
-    filled : int
-        Samples that were NaN and were filled by linear interpolation.
-    resampled : bool
-        Whether the time stamps were non-uniform and the column was resampled.
-    notes : tuple of str
-        What was done, in words (gaps, fills, resampling), for the user.
-    """
-
-    values: FloatArray
-    fs: float
-    t0: float
-    unit: str
-    filled: int = 0
-    resampled: bool = False
-    notes: tuple[str, ...] = field(default_factory=tuple)
-
-
-def _split_unit(header: str) -> tuple[str, str]:
-    text = header.strip().strip('"').strip()
-    for pattern in _UNIT_PATTERNS:
-        match = pattern.match(text)
-        if match and match.group("name").strip():
-            return match.group("name").strip(), match.group("unit").strip()
-    return text, ""
-
+#: Largest magnitude of a time stamp, s (beyond it float64 cannot hold a millisecond).
+MAX_TIME_S = 1e12
+#: Time units a time column may carry, and their factor to seconds.
+TIME_UNITS = {"": 1.0, "s": 1.0, "sec": 1.0, "ms": 1e-3, "us": 1e-6, "µs": 1e-6, "min": 60.0,
+              "h": 3600.0}
 
 #: Unit suffixes of webtension's own result columns (``span6.tension_N``), longest first.
 _SUFFIX_UNITS = (("_rad_s", "rad/s"), ("_m_s", "m/s"), ("_Nm", "N·m"), ("_Pa", "Pa"),
@@ -168,55 +92,20 @@ def _suffix_unit(name: str) -> str:
     return ""
 
 
-def _detect_delimiter(line: str) -> str:
-    for delimiter in ("\t", ";"):
-        if delimiter in line:
-            return delimiter
-    return ","
+def read_log(path: str | Path, columns: Sequence[str | int] | None = None) -> Log:
+    """Read a tension log (text, TDMS, .mat, Parquet or .xlsx) into named float columns.
 
-
-def _is_number(text: str, decimal: str) -> bool:
-    token = text.strip().strip('"').strip()
-    if token.lower() in _MISSING:
-        return True
-    pattern = _NUMBER_COMMA if decimal == "," else _NUMBER
-    return bool(pattern.match(token)) or token.lower() in {"inf", "-inf", "+inf"}
-
-
-def _is_data(fields: list[str], decimal: str) -> bool:
-    tokens = [f.strip().strip('"').strip() for f in fields]
-    numeric = [t for t in tokens if t.lower() not in _MISSING]
-    if not numeric:
-        return False
-    return all(_is_number(t, decimal) or _DATETIME.match(t) for t in numeric)
-
-
-def _is_units_row(fields: list[str]) -> bool:
-    tokens = [f.strip().strip('"').strip() for f in fields]
-    return any(tokens) and all(not t or _UNIT_ONLY.match(t) for t in tokens) and all(
-        len(t) <= 12 for t in tokens)
-
-
-def _parse_value(token: str, decimal: str, where: str, column: str) -> float:
-    text = token.strip().strip('"').strip()
-    if text.lower() in _MISSING:
-        return math.nan
-    if decimal == ",":
-        text = text.replace(",", ".")
-    try:
-        return float(text)
-    except ValueError:
-        raise ParameterError(column, token.strip(), "a number (or empty/NaN for a gap)",
-                             where) from None
-
-
-def read_log(path: str | Path) -> Log:
-    """Read a DAQ tension log (CSV-like) into named float columns.
+    The format is told by the file's first bytes, not its name. Text logs are parsed in place
+    by a vectorized reader (Arrow's, or pandas' when pyarrow is missing): a million rows take a
+    fraction of a second, and memory grows with the columns read, not the file.
 
     Parameters
     ----------
     path : str or Path
         The file.
+    columns : sequence of str or int, optional
+        Only these columns are converted (names as :meth:`Log.resolve` accepts them, or
+        1-based numbers); default: every numeric and date-time column.
 
     Returns
     -------
@@ -225,89 +114,34 @@ def read_log(path: str | Path) -> Log:
     Raises
     ------
     ParameterError
-        A missing or empty file, no header, a line with the wrong number of fields or a field
-        that is not a number, with ``path:line``.
+        A missing, empty or special file, no header, a line with the wrong number of fields or
+        a field that is not a number, with ``path:line``.
+
+    See Also
+    --------
+    uniform_signal : one column on a uniform time grid.
     """
-    file = Path(path)
-    name = str(path)
-    try:
-        raw = file.read_text(encoding="utf-8-sig", errors="replace")
-    except OSError as exc:
-        raise ParameterError("log", name, f"a readable file ({exc.strerror})") from None
-    lines = raw.splitlines()
-    content = [(i + 1, line) for i, line in enumerate(lines)
-               if line.strip() and not line.lstrip().startswith("#")]
-    if not content:
-        raise ParameterError("log", name, "a file with a header and data lines")
+    from ._source import sniff
 
-    # The first data line fixes the delimiter, the decimal mark and the number of fields.
-    first_data = None
-    for index, (_, line) in enumerate(content):
-        delimiter = _detect_delimiter(line)
-        fields = line.split(delimiter)
-        decimal = "," if delimiter != "," and any(
-            _NUMBER_COMMA.match(f.strip()) and "," in f for f in fields) else "."
-        if len(fields) >= 1 and _is_data(fields, decimal):
-            first_data = index
-            break
-    if first_data is None:
-        raise ParameterError("log", name, "a file with numeric data lines")
-    width = len(content[first_data][1].split(delimiter))
-    header_rows = [(n, line.split(delimiter)) for n, line in content[:first_data]
-                   if len(line.split(delimiter)) == width]
-    if not header_rows:
-        names = [f"column{i + 1}" for i in range(width)]
-        units = [""] * width
-    else:
-        split = [_split_unit(f) for f in header_rows[0][1]]
-        names = [n or f"column{i + 1}" for i, (n, _) in enumerate(split)]
-        units = [u for _, u in split]
-        if len(header_rows) > 1 and _is_units_row(header_rows[1][1]):
-            units = [u.strip().strip('"').strip().strip("[]()").strip() or units[i]
-                     for i, u in enumerate(header_rows[1][1])]
-    if len(set(names)) != len(names):
-        dup = next(n for n in names if names.count(n) > 1)
-        raise ParameterError("header", dup, "unique column names",
-                             f"{name}:{header_rows[0][0] if header_rows else 1}")
+    kind = sniff(path)
+    if kind == "text":
+        from ._text import read_text
 
-    rows: list[list[float]] = []
-    numbers: list[int] = []
-    datetime_columns: set[int] = set()
-    for line_no, line in content[first_data:]:
-        where = f"{name}:{line_no}"
-        fields = line.split(delimiter)
-        if len(fields) != width:
-            raise ParameterError("line", line.strip()[:60],
-                                 f"{width} fields separated by {delimiter!r}, "
-                                 f"found {len(fields)}", where)
-        row = []
-        for col, token in enumerate(fields):
-            text = token.strip().strip('"').strip()
-            if _DATETIME.match(text):
-                datetime_columns.add(col)
-                stamp = np.datetime64(text.replace(" ", "T").replace(",", "."), "ns")
-                row.append(float(stamp.astype(np.int64)) * 1e-9)
-            else:
-                row.append(_parse_value(token, decimal, where, names[col]))
-        rows.append(row)
-        numbers.append(line_no)
-    data = np.asarray(rows, dtype=float)
-    for col in datetime_columns:
-        finite = data[np.isfinite(data[:, col]), col]
-        if finite.size:
-            data[:, col] -= finite[0]
-        units[col] = units[col] or "s"
-    columns = {n: np.ascontiguousarray(data[:, i]) for i, n in enumerate(names)}
-    return Log(name, tuple(names), dict(zip(names, units, strict=True)), columns,
-               np.asarray(numbers, dtype=np.int64), delimiter, decimal)
+        return read_text(str(path), columns)
+    from ._binary import read_binary
+
+    return read_binary(str(path), kind, columns)
 
 
-def _fill_nans(values: FloatArray, source: str, column: str) -> tuple[FloatArray, int]:
-    return _fill_nans_in_time(np.arange(values.size, dtype=float), values, source, column)
+def _fill_nans(values: FloatArray, source: str, column: str,
+               max_gap: float) -> tuple[FloatArray, int]:
+    return _fill_nans_in_time(np.arange(values.size, dtype=float), values, source, column,
+                              max_gap, None)
 
 
 def uniform_signal(log: Log, column: str, *, fs: float | None = None,
-                   time_column: str | None = None) -> UniformSignal:
+                   time_column: str | None = None,
+                   max_gap_fraction: float = MAX_GAP_FRACTION) -> UniformSignal:
     """Column ``column`` of ``log`` on a uniform time grid, NaN gaps filled.
 
     Give exactly one of ``fs`` (the samples are uniform at ``fs`` Hz) or ``time_column``.
@@ -315,18 +149,31 @@ def uniform_signal(log: Log, column: str, *, fs: float | None = None,
     (else the offending line is reported), and non-uniform stamps are resampled by linear
     interpolation onto ``t0 + k / fs`` with ``fs = 1 / median(dt)``; intervals longer than
     :data:`GAP_FACTOR` median intervals are reported in ``notes``. NaN samples of the column
-    are filled by linear interpolation (in time) first.
+    are filled by linear interpolation (in time) first. A single gap longer than both
+    ``max_gap_fraction`` of the record and :data:`MAX_BRIDGED_SAMPLES` intervals is an error,
+    not bridged.
 
     Parameters
     ----------
     log : Log
         From :func:`read_log`.
     column : str
-        The column analysed.
+        The column analysed (name, name with unit, or 1-based number).
     fs : float, optional
         Sample rate, Hz, when the rows are uniformly sampled.
     time_column : str, optional
-        Column of time stamps, s.
+        Column of time stamps, s (or in the unit its header gives: ms, min, h).
+    max_gap_fraction : float
+        Longest gap bridged, as a fraction of the record's duration.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> log = Log("log.csv", ("t", "x"), {"t": "s", "x": "N"},
+    ...           {"t": np.arange(5) * 0.1, "x": np.array([1.0, np.nan, 3.0, 4.0, 5.0])},
+    ...           np.arange(2, 7), ",", ".")
+    >>> uniform_signal(log, "x", time_column="t").values.tolist()
+    [1.0, 2.0, 3.0, 4.0, 5.0]
     """
     if (fs is None) == (time_column is None):
         raise ParameterError("--fs/--time-column", None, "exactly one of them", log.path)
@@ -336,9 +183,9 @@ def uniform_signal(log: Log, column: str, *, fs: float | None = None,
     notes: list[str] = []
     if fs is not None:
         fs_value = float(fs)
-        if not (math.isfinite(fs_value) and fs_value > 0):
-            raise ParameterError("--fs", fs, "> 0 Hz", log.path)
-        filled_values, filled = _fill_nans(values, log.path, key)
+        if not (math.isfinite(fs_value) and 1e-9 < fs_value < 1e12):
+            raise ParameterError("--fs", fs, "between 1e-9 and 1e12 Hz", log.path)
+        filled_values, filled = _fill_nans(values, log.path, key, max_gap_fraction)
         if filled:
             notes.append(f"filled {filled} missing samples of {key!r} by linear interpolation")
         return UniformSignal(filled_values, fs_value, 0.0, unit, filled, False, tuple(notes))
@@ -349,13 +196,25 @@ def uniform_signal(log: Log, column: str, *, fs: float | None = None,
         raise ParameterError("--time-column", time_column, "a column other than --column",
                              log.path)
     t = log.columns[tkey]
+    tunit = log.units.get(tkey, "")
+    factor = TIME_UNITS.get(tunit, TIME_UNITS.get(tunit.lower()))
+    if factor is None:
+        raise ParameterError(f"{tkey} unit", tunit, f"a time unit: one of "
+                             f"{sorted(u for u in TIME_UNITS if u)}", log.path)
+    if factor != 1.0:
+        t = t * factor
+        notes.append(f"time column {tkey!r} in {tunit} converted to s")
     lines = log.line_numbers
     keep = np.isfinite(t)
     if not keep.all():
         notes.append(f"dropped {int((~keep).sum())} rows without a time stamp")
-    t, values, lines = t[keep], values[keep], lines[keep]
+        t, values, lines = t[keep], values[keep], lines[keep]
     if t.size < 2:
         raise ParameterError(tkey, f"{t.size} time stamps", "at least 2", log.path)
+    big = np.flatnonzero(np.abs(t) > MAX_TIME_S)
+    if big.size:
+        raise ParameterError(tkey, float(t[big[0]]), f"a time stamp of at most {MAX_TIME_S:g} s",
+                             f"{log.path}:{lines[big[0]]}")
     dt = np.diff(t)
     bad = np.flatnonzero(dt <= 0)
     if bad.size:
@@ -363,13 +222,22 @@ def uniform_signal(log: Log, column: str, *, fs: float | None = None,
         what = "repeats" if dt[bad[0]] == 0 else "goes back in"
         raise ParameterError(tkey, float(t[i]), f"a time stamp after {t[i - 1]:g} "
                              f"(time {what} time)", f"{log.path}:{lines[i]}")
-    filled_values, filled = _fill_nans_in_time(t, values, log.path, key)
+    step = float(np.median(dt))
+    duration = float(t[-1] - t[0])
+    gaps = np.flatnonzero(dt > GAP_FACTOR * step)
+    if gaps.size:
+        longest = int(gaps[np.argmax(dt[gaps])])
+        if dt[longest] - step > max(max_gap_fraction * duration, MAX_BRIDGED_SAMPLES * step):
+            raise ParameterError(tkey, f"a gap of {dt[longest]:g} s after {t[longest]:g} s",
+                                 f"gaps of at most {max_gap_fraction:.0%} of the record "
+                                 f"({duration:g} s); analyse the parts on either side "
+                                 "separately", f"{log.path}:{lines[longest + 1]}")
+    filled_values, filled = _fill_nans_in_time(t, values, log.path, key, max_gap_fraction,
+                                               lines)
     if filled:
         notes.append(f"filled {filled} missing samples of {key!r} by linear interpolation")
-    step = float(np.median(dt))
     fs_value = 1.0 / step
     uniform = bool(np.all(np.abs(dt - step) <= 1e-6 * step + 1e-12))
-    gaps = np.flatnonzero(dt > GAP_FACTOR * step)
     if gaps.size:
         first = int(gaps[0])
         notes.append(f"{gaps.size} gaps in the time stamps (first after line {lines[first]}, "
@@ -377,7 +245,7 @@ def uniform_signal(log: Log, column: str, *, fs: float | None = None,
     if uniform:
         return UniformSignal(filled_values, fs_value, float(t[0]), unit, filled, False,
                              tuple(notes))
-    n = int(math.floor((t[-1] - t[0]) * fs_value + 1e-9)) + 1
+    n = int(math.floor(duration * fs_value + 1e-9)) + 1
     grid = t[0] + np.arange(n) / fs_value
     resampled = np.interp(grid, t, filled_values)
     notes.append(f"non-uniform time stamps resampled to {fs_value:g} Hz (median interval) "
@@ -385,8 +253,8 @@ def uniform_signal(log: Log, column: str, *, fs: float | None = None,
     return UniformSignal(resampled, fs_value, float(t[0]), unit, filled, True, tuple(notes))
 
 
-def _fill_nans_in_time(t: FloatArray, values: FloatArray, source: str,
-                       column: str) -> tuple[FloatArray, int]:
+def _fill_nans_in_time(t: FloatArray, values: FloatArray, source: str, column: str,
+                       max_gap: float, lines: np.ndarray | None) -> tuple[FloatArray, int]:
     missing = ~np.isfinite(values)
     count = int(missing.sum())
     if count == 0:
@@ -394,6 +262,19 @@ def _fill_nans_in_time(t: FloatArray, values: FloatArray, source: str,
     if count > MAX_MISSING_FRACTION * values.size or count > values.size - 2:
         raise ParameterError(column, f"{count} of {values.size} samples missing",
                              f"at most {MAX_MISSING_FRACTION:.0%} missing", source)
+    # The longest run of missing samples, in time: from the last good sample before it to the
+    # first good one after it.
+    good = np.flatnonzero(~missing)
+    spans = np.diff(t[good])
+    steps = np.diff(good)
+    if spans.size and (steps > MAX_BRIDGED_SAMPLES + 1).any():
+        worst = int(np.argmax(np.where(steps > 1, spans, -np.inf)))
+        duration = float(t[-1] - t[0])
+        step = duration / max(values.size - 1, 1)
+        if spans[worst] - step > max(max_gap * duration, MAX_BRIDGED_SAMPLES * step):
+            where = source if lines is None else f"{source}:{lines[good[worst] + 1]}"
+            raise ParameterError(column, f"{int(steps[worst]) - 1} missing samples in a row",
+                                 f"gaps of at most {max_gap:.0%} of the record", where)
     filled = values.copy()
-    filled[missing] = np.interp(t[missing], t[~missing], values[~missing])
+    filled[missing] = np.interp(t[missing], t[good], values[good])
     return filled, count
