@@ -78,6 +78,7 @@ COMMAND_MODULES = [
     "webtension.cli.sweep",
     "webtension.cli.reproduce",
     "webtension.cli.app",
+    "webtension.cli.export",
 ]
 
 app = typer.Typer(

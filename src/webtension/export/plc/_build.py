@@ -1,0 +1,205 @@
+"""From an export name and ``KEY=VALUE`` options to a controller object and its block."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+from webtension.errors import ParameterError
+from webtension.export.plc._model import FunctionBlock
+
+__all__ = ["PLC_BLOCKS", "SAFEGUARD_KEYS", "BlockSpec", "block_for", "make_exported"]
+
+#: Flat option names of :class:`webtension.control.robust.Safeguards` accepted as ``--param``.
+SAFEGUARD_KEYS = ("output_min", "output_max", "rate_limit", "stale_samples",
+                  "divergence_window", "divergence_ratio", "divergence_windows",
+                  "divergence_floor", "error_limit")
+
+
+@dataclass(frozen=True)
+class BlockSpec:
+    """What one export name builds.
+
+    Parameters
+    ----------
+    name : str
+        Export name (``--controller``).
+    target : str
+        ``module:Class`` of the object built from the options.
+    law : str
+        One line saying what the block computes.
+    safeguards : bool
+        The class takes ``safeguards=Safeguards(...)`` (else only ``output_min/max`` for the PI).
+    """
+
+    name: str
+    target: str
+    law: str
+    safeguards: bool
+
+
+_SPECS = (
+    BlockSpec("pi", "webtension.control.pi:PaperPI",
+              "the paper's PI, eq. (24), limits and conditional integration", False),
+    BlockSpec("pi-industrial", "webtension.control.industrial_pi:IndustrialPI",
+              "velocity-form PI with output and rate limits", True),
+    BlockSpec("imc", "webtension.control.imc:PaperIMC",
+              "the paper's IMC at a fixed frequency, eqs. (26)-(27)", True),
+    BlockSpec("harmonic-imc", "webtension.control.harmonic_imc:HarmonicIMC",
+              "IMC whose internal models follow the line speed", True),
+    BlockSpec("dancer-trim", "webtension.control.dancer_control:DancerPositionTrim",
+              "dancer-position PID trim of a driven roller's speed", True),
+    BlockSpec("load-cell-pi", "webtension.control.dancer_control:LoadCellTensionPI",
+              "load-cell tension PI trimming a driven roller's speed", True),
+    BlockSpec("taper", "webtension.control.taper:TaperSpec",
+              "taper tension set point from the roll diameter", False),
+    BlockSpec("diameter", "webtension.control.diameter:DiameterOptions",
+              "roll diameter from v/omega, rate limited and monotone", False),
+)
+
+#: Export names of the blocks ``webtension export plc`` writes, in a stable order.
+PLC_BLOCKS: dict[str, BlockSpec] = {s.name: s for s in _SPECS}
+
+
+def _spec(name: str) -> BlockSpec:
+    try:
+        return PLC_BLOCKS[name]
+    except (KeyError, TypeError):
+        raise ParameterError("--controller", name, "one of " + ", ".join(PLC_BLOCKS)) from None
+
+
+def _load(target: str) -> Any:
+    import importlib
+
+    module, _, cls = target.partition(":")
+    return getattr(importlib.import_module(module), cls)
+
+
+def _int_option(key: str, value: Any) -> int:
+    if isinstance(value, str):
+        try:
+            value = float(value)
+        except ValueError:
+            raise ParameterError(key, value, "an integer") from None
+    if not (isinstance(value, int | float) and math.isfinite(value) and value == int(value)):
+        raise ParameterError(key, value, "an integer")
+    return int(value)
+
+
+def _bool_option(key: str, value: Any) -> bool:
+    text = str(value).strip().lower()
+    if text in ("1", "1.0", "true", "yes", "on"):
+        return True
+    if text in ("0", "0.0", "false", "no", "off"):
+        return False
+    raise ParameterError(key, value, "true or false")
+
+
+_INT_KEYS = {"stale_samples", "divergence_windows", "direction"}
+_BOOL_KEYS = {"speed_proportional", "winding"}
+
+
+def make_exported(name: str, options: dict[str, Any], *,
+                  sample_period: float | None = None) -> Any:
+    """Build the object behind export ``name`` from flat ``options`` (``--param`` values).
+
+    Parameters
+    ----------
+    name : str
+        One of :data:`PLC_BLOCKS`.
+    options : dict
+        Constructor options of the class; for the loop controllers also the flat safeguard
+        keys :data:`SAFEGUARD_KEYS` (``output_min``, ``rate_limit``...).
+    sample_period : float, optional
+        T_s, s (``sample_period`` of the controllers, the sample period of the diameter
+        calculation); an explicit ``sample_period`` option wins.
+    """
+    from webtension.control.robust import Safeguards
+
+    spec = _spec(name)
+    opts = dict(options)
+    for key in list(opts):
+        if key in _INT_KEYS:
+            opts[key] = _int_option(key, opts[key])
+        elif key in _BOOL_KEYS:
+            opts[key] = _bool_option(key, opts[key])
+    low = opts.pop("output_min", -math.inf)
+    high = opts.pop("output_max", math.inf)
+    for key, value in (("output_min", low), ("output_max", high)):
+        if not isinstance(value, int | float):
+            raise ParameterError(key, value, "a number")
+    guard = {k: opts.pop(k) for k in SAFEGUARD_KEYS[2:] if k in opts}
+    cls = _load(spec.target)
+    if name in ("taper", "diameter"):
+        if guard or (low, high) != (-math.inf, math.inf):
+            raise ParameterError("--param", sorted(guard), f"options of {name} (it has no "
+                                 "controller safeguards)")
+        dt = opts.pop("sample_period", sample_period)
+        initial = opts.pop("initial", None)
+        obj = _construct(cls, name, opts)
+        return _RollCalc(name, obj, dt, initial)
+    if sample_period is not None:
+        opts.setdefault("sample_period", sample_period)
+    if spec.safeguards:
+        opts["safeguards"] = Safeguards(output_limits=(float(low), float(high)), **guard)
+    else:
+        if guard:
+            raise ParameterError("--param", sorted(guard), f"options of {name} (only "
+                                 "output_min and output_max limit it)")
+        opts["output_limits"] = (float(low), float(high))
+    return _construct(cls, name, opts)
+
+
+def _construct(cls: Any, name: str, opts: dict[str, Any]) -> Any:
+    try:
+        return cls(**opts)
+    except TypeError as exc:
+        raise ParameterError("--param", sorted(opts), f"parameters of {name} ({exc})") from None
+
+
+@dataclass(frozen=True)
+class _RollCalc:
+    """A taper or diameter calculation with its sample period and initial value."""
+
+    name: str
+    spec: Any
+    sample_period: float | None
+    initial: Any
+
+
+def block_for(obj: Any) -> FunctionBlock:
+    """The function block (LREAL) for an object built by :func:`make_exported`.
+
+    Parameters
+    ----------
+    obj : Any
+        A controller of ``webtension.control`` or a taper/diameter calculation.
+    """
+    from webtension.control.dancer_control import DancerPositionTrim, LoadCellTensionPI
+    from webtension.control.harmonic_imc import HarmonicIMC
+    from webtension.control.imc import PaperIMC
+    from webtension.control.industrial_pi import IndustrialPI
+    from webtension.control.pi import PaperPI
+    from webtension.export.plc import _loops
+
+    builders: list[tuple[type, Callable[[Any], FunctionBlock]]] = [
+        (PaperPI, _loops.paper_pi_block), (IndustrialPI, _loops.industrial_pi_block),
+        (PaperIMC, _loops.imc_block), (DancerPositionTrim, _loops.trim_block),
+        (LoadCellTensionPI, _loops.trim_block)]
+    for cls, build in builders:
+        if isinstance(obj, cls):
+            return build(obj)
+    if isinstance(obj, HarmonicIMC):
+        from webtension.export.plc._harmonic import harmonic_imc_block
+
+        return harmonic_imc_block(obj)
+    if isinstance(obj, _RollCalc):
+        from webtension.export.plc import _roll
+
+        if obj.name == "taper":
+            return _roll.taper_block(obj.spec)
+        return _roll.diameter_block(obj.spec, obj.sample_period, obj.initial)
+    raise ParameterError("controller", type(obj).__name__,
+                         "one of the exported controllers: " + ", ".join(PLC_BLOCKS))

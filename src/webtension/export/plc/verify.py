@@ -1,0 +1,269 @@
+"""Run an exported block and the kernel it transcribes on the same test vectors.
+
+:func:`signal_vectors` builds the signals (steps, ramps, noise, saturation, enable toggling, NaN
+dropouts, stale repeats, speed ramps); :func:`run_kernel` runs the project's own
+implementation (the controller's kernel through its Python object, or the taper/diameter
+function); :func:`run_block` executes the generated Structured Text with
+:mod:`webtension.export.plc.evaluate`; :func:`compare` gives the largest difference.
+
+Examples
+--------
+>>> from webtension.control.pi import PaperPI
+>>> pi = PaperPI(kp=0.01, ki=0.5, sample_period=0.001, output_limits=(-0.02, 0.02))
+>>> report = compare(pi, signal_vectors(n=400, seed=1))
+>>> report.max_difference <= 1e-9, report.status_mismatches
+(True, 0)
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from webtension.export.plc._build import block_for
+from webtension.export.plc._model import FunctionBlock, render_st
+from webtension.export.plc.evaluate import load_st
+
+__all__ = ["Comparison", "compare", "parameter_values", "run_block", "run_kernel",
+           "signal_vectors"]
+
+FloatArray = NDArray[np.float64]
+
+
+def signal_vectors(n: int = 2000, seed: int = 0, *,
+                   reference: float = 36.5) -> dict[str, FloatArray]:
+    """Signals for one comparison run, ``n`` samples.
+
+    Tension: noise around the reference, a step of the reference at 40 %, a ramp of the
+    measurement from 60 % to 75 % that drives a limited output into saturation and holds it
+    there (wind-up), NaN dropouts (single samples and a run of 20), a stale run of repeats;
+    enable off for the first 5 % and again from 80 to 85 % (toggling); feedforward ramp; line
+    speed ramping 0.5 → 2 m/s; dancer position a sine with noise; a roll's angular speed for
+    the diameter (including a stop).
+
+    Parameters
+    ----------
+    n : int
+        Number of samples (>= 200).
+    seed : int
+        Seed of the noise.
+    reference : float
+        Reference tension, N.
+    """
+    rng = np.random.default_rng(seed)
+    k = np.arange(n)
+    meas = reference + rng.normal(0.0, 0.5, n)
+    ref = np.full(n, reference)
+    ref[int(0.4 * n):] = reference + 3.0
+    lo, hi = int(0.6 * n), int(0.75 * n)
+    meas[lo:hi] -= np.linspace(0.0, 40.0, hi - lo)
+    meas[int(0.3 * n)] = np.nan
+    meas[int(0.5 * n):int(0.5 * n) + 20] = np.nan
+    meas[int(0.9 * n):int(0.9 * n) + 6] = meas[int(0.9 * n)]
+    enabled = np.ones(n)
+    enabled[:int(0.05 * n)] = 0.0
+    enabled[int(0.8 * n):int(0.85 * n)] = 0.0
+    speed = np.linspace(0.5, 2.0, n)
+    position = 0.01 * np.sin(2 * np.pi * k / 300.0) + rng.normal(0.0, 1e-4, n)
+    position[int(0.35 * n)] = np.nan
+    position[int(0.7 * n):] += 0.05  # a large offset: the trim saturates
+    radius = np.linspace(0.05, 0.08, n)
+    angular = speed / radius
+    angular[int(0.45 * n):int(0.5 * n)] = 0.0  # the roll stops: estimate held
+    angular[int(0.55 * n)] = np.nan
+    return {"measurement": meas, "reference": ref, "feedforward": np.linspace(0.0, 0.01, n),
+            "line_speed": speed, "dancer_position": position, "enabled": enabled,
+            "diameter": 2.0 * radius, "angular_speed": angular}
+
+
+def run_kernel(obj: Any, vectors: dict[str, FloatArray]) -> tuple[FloatArray, FloatArray]:
+    """The project's own implementation on ``vectors``: (outputs, status words).
+
+    Parameters
+    ----------
+    obj : Any
+        A controller (``KernelController``) or a taper/diameter calculation from
+        :func:`webtension.export.plc.make_exported`.
+    vectors : dict
+        From :func:`signal_vectors`.
+    """
+    from webtension.control.diameter import estimate_diameter_kernel
+    from webtension.control.taper import taper_tension
+
+    n = len(vectors["measurement"])
+    name = getattr(obj, "name", None)
+    if name == "taper":
+        on = vectors["enabled"] > 0.5
+        out = np.where(on, taper_tension(vectors["diameter"], obj.spec),
+                       float(obj.spec.reference))
+        return out, np.zeros(n)
+    if name == "diameter":
+        from webtension.export.plc._roll import diameter_block
+
+        block = diameter_block(obj.spec, obj.sample_period, obj.initial)
+        initial = float(next(v.init for v in block.inputs if v.name == "InitialDiameter")
+                        or 0.0)
+        out = np.empty(n)
+        enabled = vectors["enabled"] > 0.5
+        k = 0
+        while k < n:  # each enabled stretch starts again from the initial diameter
+            if not enabled[k]:
+                out[k] = initial
+                k += 1
+                continue
+            end = k
+            while end < n and enabled[end]:
+                end += 1
+            out[k:end] = estimate_diameter_kernel(
+                np.ascontiguousarray(vectors["line_speed"][k:end]),
+                np.ascontiguousarray(vectors["angular_speed"][k:end]),
+                float(obj.sample_period), initial, obj.spec.params())
+            k = end
+        return out, np.zeros(n)
+    obj.reset()
+    out = np.empty(n)
+    flags = np.empty(n)
+    for i in range(n):
+        out[i] = obj.step(vectors["measurement"][i], vectors["reference"][i],
+                          feedforward=vectors["feedforward"][i],
+                          line_speed=vectors["line_speed"][i],
+                          dancer_position=vectors["dancer_position"][i],
+                          enabled=vectors["enabled"][i])
+        flags[i] = obj.flags
+    return out, flags
+
+
+_INPUTS = {"Measurement": "measurement", "TensionReference": "reference",
+           "Feedforward": "feedforward", "LineSpeed": "line_speed",
+           "DancerPosition": "dancer_position", "Diameter": "diameter",
+           "AngularSpeed": "angular_speed"}
+
+
+def run_block(source: str, name: str, vectors: dict[str, FloatArray],
+              parameters: dict[str, Any] | None = None) -> tuple[FloatArray, FloatArray]:
+    """Execute function block ``name`` of ``source`` on ``vectors``: (outputs, status).
+
+    The first output (``Command``, ``TensionSetpoint`` or ``Diameter``) and the ``Status``
+    word (0 when the block has none) are recorded each call.
+
+    Parameters
+    ----------
+    source : str
+        Structured Text.
+    name : str
+        The function block to run.
+    vectors : dict
+        From :func:`signal_vectors`.
+    parameters : dict, optional
+        Parameter inputs set at every call (instead of the declared defaults).
+    """
+    definition = _load_cached(source)[name]
+    inst = definition.instance()
+    feeds = [(st, vectors[key]) for st, key in _INPUTS.items() if st in definition.inputs]
+    enabled = vectors["enabled"] > 0.5
+    first = definition.outputs[0]
+    n = len(enabled)
+    out = np.empty(n)
+    flags = np.zeros(n)
+    has_status = "Status" in definition.outputs
+    for i in range(n):
+        inputs: dict[str, Any] = {st: float(values[i]) for st, values in feeds}
+        inputs["Enable"] = bool(enabled[i])
+        if parameters:
+            inputs.update(parameters)
+        result = inst(**inputs)
+        out[i] = result[first]
+        if has_status:
+            flags[i] = result["Status"]
+    return out, flags
+
+
+@functools.lru_cache(maxsize=16)
+def _load_cached(source: str) -> dict[str, Any]:
+    return load_st(source)
+
+
+def parameter_values(block: FunctionBlock) -> dict[str, Any]:
+    """The parameter inputs of ``block`` and their exported values (from the declarations).
+
+    Parameters
+    ----------
+    block : FunctionBlock
+        A generated block.
+    """
+    values: dict[str, Any] = {}
+    for v in block.inputs:
+        if v.init is None:
+            continue
+        if v.type == "BOOL":
+            values[v.name] = v.init == "TRUE"
+        elif v.type in ("DINT", "WORD"):
+            values[v.name] = int(v.init)
+        elif v.type.startswith("ARRAY"):
+            values[v.name] = [float(x) for x in v.init.strip("[]").split(",")]
+        else:
+            values[v.name] = float(v.init)
+    return values
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """Result of :func:`compare`.
+
+    Attributes
+    ----------
+    block : str
+        Function block name.
+    samples : int
+        Samples compared.
+    max_difference : float
+        Largest |block output − kernel output| (NaN where both are NaN counts as equal).
+    max_relative : float
+        Largest difference relative to max(1, |kernel output|).
+    status_mismatches : int
+        Samples whose status word differs from the kernel's.
+    real_type : str
+        ``"LREAL"`` or ``"REAL"``.
+    """
+
+    block: str
+    samples: int
+    max_difference: float
+    max_relative: float
+    status_mismatches: int
+    real_type: str
+
+
+def compare(obj: Any, vectors: dict[str, FloatArray], real_type: str = "LREAL", *,
+            source: str | None = None) -> Comparison:
+    """Generate the block for ``obj``, run it and its kernel on ``vectors``, compare.
+
+    Parameters
+    ----------
+    obj : Any
+        What :func:`webtension.export.plc.make_exported` returns.
+    vectors : dict
+        From :func:`signal_vectors`.
+    real_type : str
+        ``"LREAL"`` or ``"REAL"`` for the generated block.
+    source : str, optional
+        Run this text (a block of the same kind generated for other parameter values) with
+        ``obj``'s parameters set as inputs, instead of the text generated for ``obj``: parsing
+        is the slow part, so random-parameter tests parse once.
+    """
+    block = block_for(obj).retyped(real_type)
+    if source is None:
+        ours, our_flags = run_block(render_st(block), block.name, vectors)
+    else:
+        ours, our_flags = run_block(source, block.name, vectors, parameter_values(block))
+    ref, ref_flags = run_kernel(obj, vectors)
+    both_nan = np.isnan(ours) & np.isnan(ref)
+    diff = np.where(both_nan, 0.0, np.abs(ours - ref))
+    diff = np.where(np.isnan(diff), np.inf, diff)
+    rel = diff / np.maximum(1.0, np.abs(np.nan_to_num(ref)))
+    return Comparison(block.name, len(ref), float(diff.max()), float(rel.max()),
+                      int(np.count_nonzero(our_flags != ref_flags)), real_type)
