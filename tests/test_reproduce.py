@@ -156,6 +156,26 @@ def test_fit_monotone_solves_and_reports_an_unreachable_target() -> None:
     assert value == pytest.approx(100.0) and got == pytest.approx(20.0)
 
 
+def test_a_calibration_says_whether_it_reached_its_target() -> None:
+    from webtension.experiments.results import Calibration
+
+    ok = Calibration.fit("b", 1.0, "N·s/m", target=28.0, achieved=27.6, target_unit="%",
+                         fitted_to="28 %", method="brentq")
+    missed = Calibration.fit("b", 1.0, "N·s/m", target=28.0, achieved=20.0, target_unit="%",
+                             fitted_to="28 %", method="brentq")
+    assert ok.reached and not missed.reached
+    assert missed.as_dict()["reached"] is False and missed.as_dict()["achieved"] == 20.0
+    from rich.console import Console
+
+    from webtension.cli.reproduce import summary_table
+
+    console = Console(width=200, record=True)
+    for table in summary_table({"comparisons": [], "conclusions": [],
+                                "calibrations": [dict(missed.as_dict(), experiment="x")]}):
+        console.print(table)
+    assert "not reached" in console.export_text()
+
+
 def test_rng_streams_are_reproducible_and_independent() -> None:
     a, b = RunContext(seed=1), RunContext(seed=1)
     assert a.stream_seed("x") == b.stream_seed("x")
@@ -215,6 +235,13 @@ def test_summary_contract_and_files(quick_run: tuple[Path, dict, str]) -> None:
         assert html_lib.escape(item.split(":")[0]) in html
     for calibration in summary["calibrations"]:
         assert calibration["target"] and html_lib.escape(calibration["parameter"]) in html
+        assert isinstance(calibration["reached"], bool)
+        assert calibration["reached"] == (
+            abs(calibration["achieved"] - calibration["target"]) <= calibration["tolerance"])
+    # Quantities that are inputs by construction are labelled so, never counted as agreement.
+    inputs = [r for r in summary["comparisons"] if r["role"] == "input"]
+    assert inputs and all(r["agrees"] is None for r in inputs)
+    assert {r["quantity"] for r in inputs} == {"fundamental frequency"}
 
 
 def test_paper_figures_are_all_there(quick_run: tuple[Path, dict, str]) -> None:

@@ -53,11 +53,25 @@ def summary_table(summary: dict[str, Any]) -> list[Table]:
         style = {True: "green", False: "red"}.get(row["agrees"], "")
         cells = [_fmt(row[k]) for k in ("experiment", "quantity", "paper", "simulated", "unit",
                                         "agrees", "model")]
-        if str(row.get("note", "")).startswith("fitted"):
-            cells[5] = "fitted"  # a calibration target: agreement by construction
+        role = row.get("role", "prediction")
+        if role == "calibrated":  # agreement by construction, if the fit reached its target
+            cells[5] = "fitted (reached)" if row["agrees"] else "fitted (not reached)"
+            style = "" if row["agrees"] else "red"
+        elif role == "input":
+            cells[5], style = "input", ""  # follows from the inputs: not evidence
         table.add_row(*cells, style=style)
-    table.caption = ("'fitted': the number a parameter was calibrated to (agreement by "
-                     "construction); every other row is a prediction.")
+    table.caption = ("'fitted (reached)': the number a parameter was calibrated to, and the fit "
+                     "reached it (agreement by construction); 'input': follows from the inputs "
+                     "by construction (not evidence); every other row is a prediction.")
+    fits = Table(title="Calibrations (each fitted to one number of the paper)")
+    for column in ("parameter", "value", "target", "achieved", "reached"):
+        fits.add_column(column, overflow="fold")
+    for row in summary.get("calibrations", []):
+        unit = row.get("target_unit", "")
+        fits.add_row(row["parameter"], f"{row['value']:.4g} {row['unit']}",
+                     f"{row['target']:g} {unit}", _fmt(row["achieved"]) + f" {unit}",
+                     "fitted (reached)" if row["reached"] else "not reached",
+                     style="" if row["reached"] else "red")
     verdicts = Table(title="The paper's conclusions", show_lines=True)
     verdicts.add_column("conclusion", overflow="fold", ratio=2)
     verdicts.add_column("holds")
@@ -65,7 +79,7 @@ def summary_table(summary: dict[str, Any]) -> list[Table]:
     for row in summary["conclusions"]:
         verdicts.add_row(row["conclusion"], _fmt(row["holds"]), row["evidence"],
                          style="green" if row["holds"] else "red")
-    return [table, verdicts]
+    return [table, fits, verdicts]
 
 
 def reproduce_command(

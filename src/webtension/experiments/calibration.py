@@ -171,11 +171,12 @@ def _simulator_calibrations(ctx: RunContext, result: ExperimentResult) -> None:
     target_p = paper_number(run56.key, "passive reduction")
     assert target_p.value is not None
     b, got_b, n_b = fit_monotone(passive_reduction, target_p.value, (1000.0, 6000.0))
-    result.calibrations.append(Calibration(
+    result.calibrations.append(Calibration.fit(
         f"simulator: osu '{names.passive}' dancer damping b", b, "N·s/m",
-        f"{target_p.value:g} % reduction at load cell A, 56 fpm ({target_p.source})",
-        f"{got_b:.2f} % in the simulator",
-        f"Brent's method on log10 b, {n_b} simulations of {duration:g} s (webtension.sim)"))
+        target=target_p.value, achieved=got_b, target_unit="%",
+        fitted_to=f"{target_p.value:g} % reduction at load cell A, 56 fpm ({target_p.source})",
+        method=f"Brent's method on log10 b in [1000, 6000] N·s/m, {n_b} simulations of "
+               f"{duration:g} s (webtension.sim)"))
     result.metrics["sim_passive_damping"] = b
     active_line = base.with_locked(names.passive)
 
@@ -191,11 +192,12 @@ def _simulator_calibrations(ctx: RunContext, result: ExperimentResult) -> None:
     target_a = paper_number(run56.key, "active reduction")
     assert target_a.value is not None
     kp, got_kp, n_kp = fit_monotone(active_reduction, target_a.value, (5e-4, 3e-3))
-    result.calibrations.append(Calibration(
+    result.calibrations.append(Calibration.fit(
         "simulator: osu active dancer PI gain Kp (Ki = 10 1/s · Kp)", kp, "m/s per N",
-        f"{target_a.value:g} % reduction at load cell A, 56 fpm ({target_a.source})",
-        f"{got_kp:.2f} % in the simulator",
-        f"Brent's method on log10 Kp, {n_kp} simulations of {duration:g} s (webtension.sim)"))
+        target=target_a.value, achieved=got_kp, target_unit="%",
+        fitted_to=f"{target_a.value:g} % reduction at load cell A, 56 fpm ({target_a.source})",
+        method=f"Brent's method on log10 Kp in [5e-4, 3e-3] m/s/N, {n_kp} simulations of "
+               f"{duration:g} s (webtension.sim)"))
     result.metrics["sim_active_kp"] = kp
     result.assumptions.append(Assumption(
         "OSU active dancer PI integral gain", "Ki = 10 1/s · Kp (integral time 0.1 s)",
@@ -239,12 +241,12 @@ def run(ctx: RunContext, done: dict[str, ExperimentResult]) -> ExperimentResult:
             "28 %. The damping alone is fitted to the 28 % (a dancer whose cylinder and guides "
             "are dominated by friction); mass and spring rate are kept. The 200 fpm result is "
             "not fitted and is checked as a prediction."),
-        calibrations=[Calibration(
-            "passive dancer damping b", b, "N·s/m",
-            f"{target.value:g} % reduction at {run56.fundamental_hz:g} Hz "
-            f"({target.source})",
-            f"{achieved:.2f} % in the simplified model, eq. (22)",
-            "Brent's method on r(ω) of eq. (22) (webtension.model.simplified_passive)")],
+        calibrations=[Calibration.fit(
+            "eq. (22): passive dancer damping b", b, "N·s/m", target=target.value,
+            achieved=achieved, target_unit="%",
+            fitted_to=f"{target.value:g} % reduction at {run56.fundamental_hz:g} Hz "
+                      f"({target.source}), in the simplified model eq. (22)",
+            method="Brent's method on r(ω) of eq. (22) (webtension.model.simplified_passive)")],
         assumptions=[
             Assumption("passive dancer moving mass M", f"{preset.dancer.mass:g} kg",
                        "preset guess (model/presets.py): roller, shaft and cylinder rod"),

@@ -211,19 +211,20 @@ def run(ctx: RunContext, done: dict[str, ExperimentResult]) -> ExperimentResult:
                                   + "; ".join(f"{c}: {e}" for c, e in bad.items()))
         result.comparisons.append(Comparison.against(
             paper_number(spec.key, "fundamental frequency"), data["fundamental_hz"],
-            model=_MODEL, note="an input by construction: speed / circumference of the "
-            "out-of-round roller, read back from the locked run's FFT; not evidence of "
-            "agreement"))
+            model=_MODEL, role="input", note="an input by construction: speed / "
+            "circumference of the out-of-round roller, read back from the locked run's FFT; "
+            "not evidence of agreement"))
     active_56 = result.metrics["active_56"]
     for spec in ENDLESS_RUNS:
         key = "56" if spec.speed_fpm == 56.0 else "200"
         for config in ("passive", "active"):
             paper = paper_number(spec.key, f"{config} reduction")
-            note = ("fitted to this number (calibration)" if key == "56" else "prediction")
+            role = "calibrated" if key == "56" else "prediction"
+            note = "fitted to this number (calibration)" if key == "56" else ""
             verdict = assessments[spec.key][config]
             result.comparisons.append(Comparison.against(
                 paper, reductions[spec.key][config]["A"], model=_MODEL + ", cell A",
-                reference=active_56, note=note, assessment=verdict))
+                reference=active_56, note=note, assessment=verdict, role=role))
             result.comparisons.append(Comparison(
                 spec.key, f"{config} reduction at load cell B", None,
                 reductions[spec.key][config]["B"], "%", model=_MODEL + ", cell B",

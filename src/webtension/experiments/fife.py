@@ -368,8 +368,11 @@ def run(ctx: RunContext, done: dict[str, ExperimentResult]) -> ExperimentResult:
             result.figures.append(_figure(spec, frame, reductions, number, frequency, verdicts))
             result.comparisons.append(Comparison.against(
                 paper_number(spec.key, "fundamental frequency"), frequency, model=_MODEL,
-                note="speed / circumference of the out-of-round roller (0.276 m, set for "
-                     "5.5 Hz at 300 fpm); the paper's 7.5 Hz at 700 fpm implies another roller"))
+                role="input" if number == 13 else "prediction",
+                note="an input by construction: the out-of-round roller's circumference "
+                     "(0.276 m) was chosen for 5.5 Hz at 300 fpm" if number == 13 else
+                     "speed / the same roller's circumference: one roller cannot also give "
+                     "the paper's 7.5 Hz at 700 fpm"))
         finite = {k: v for k, v in reductions.items()
                   if math.isfinite(v) and verdicts[k].working}
         if "pi" in finite:

@@ -309,10 +309,11 @@ def run(ctx: RunContext, done: dict[str, ExperimentResult]) -> ExperimentResult:
                          if damping is not None else section.replace(speed=run56.speed))
         r = float(simplified.attenuation_ratio([run56.fundamental_hz], speed_section)[0])
         number = paper_number(run56.key, "passive reduction")
+        fitted = run56 is ENDLESS_RUNS[0] and damping is not None
         result.comparisons.append(Comparison.against(
             number, 100.0 * (1.0 - r), model=f"eq. (22), {key} b",
-            note=("fitted to this number (calibration)" if run56 is ENDLESS_RUNS[0]
-                  and damping is not None else "prediction")))
+            note="fitted to this number (calibration)" if fitted else "",
+            role="calibrated" if fitted else "prediction"))
     ctx.say("L2/L1 map")
     ratios = np.array([0.5, 1.5, 2.5, 3.5]) if ctx.quick else np.array(
         [0.5, 0.8, 1.0, 1.3, 1.6, 1.9, 2.1, 2.4, 2.8, 3.2, 4.0])

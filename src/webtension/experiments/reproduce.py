@@ -217,9 +217,8 @@ def build_summary(results: list[ExperimentResult], verdicts: list[Verdict], *,
         "conclusions": [v.as_dict() for v in verdicts],
         "assumptions": [{"experiment": r.key, "parameter": a.parameter, "value": a.value,
                          "reasoning": a.reasoning} for r in results for a in r.assumptions],
-        "calibrations": [{"experiment": r.key, "parameter": c.parameter, "value": c.value,
-                          "unit": c.unit, "target": c.target, "achieved": c.achieved,
-                          "method": c.method} for r in results for c in r.calibrations],
+        "calibrations": [{"experiment": r.key, **c.as_dict()}
+                         for r in results for c in r.calibrations],
         "failed": [r.failed for r in results if r.failed],
         "missing": [m for r in results for m in r.missing],
         "notes": [n for r in results for n in r.notes],
@@ -289,9 +288,11 @@ def _page(summary: dict[str, Any], results: list[ExperimentResult],
                 columns=["parameter", "value", "reasoning"])))
         if result.calibrations:
             sec_tables.append(Table("Calibrated parameters", pd.DataFrame(
-                [(c.parameter, f"{c.value:.6g} {c.unit}", c.target, c.achieved, c.method)
+                [(c.parameter, f"{c.value:.6g} {c.unit}", f"{c.target:g} {c.target_unit}",
+                  f"{c.achieved:.4g} {c.target_unit}", c.reached, c.fitted_to, c.method)
                  for c in result.calibrations],
-                columns=["parameter", "value", "target (paper)", "achieved", "method"])))
+                columns=["parameter", "value", "target (paper)", "achieved", "reached",
+                         "fitted to", "method"]), flag_column="reached"))
         figures = [Figure(f.title, f.caption, f.png, [f"{f.name}.png", f"{f.name}.csv"])
                    for f in result.figures]
         sections.append(Section(result.title, result.description,

@@ -69,6 +69,11 @@ class Comparison:
         Where in the paper.
     note : str
         Anything the reader must know (a calibration target, a missing piece).
+    role : str
+        ``"prediction"`` (the default), ``"calibrated"`` (a parameter was fitted to this very
+        number: agreement by construction) or ``"input"`` (the number follows from the inputs
+        by construction, e.g. fundamental = speed / circumference: not evidence of agreement,
+        ``agrees`` is None).
     working : bool
         Whether the run behind the number was a working loop
         (:func:`webtension.analysis.working_loop.assess_loop`); for a number no loop is
@@ -88,13 +93,15 @@ class Comparison:
     model: str = ""
     source: str = ""
     note: str = ""
+    role: str = "prediction"
     working: bool = True
     events: tuple[str, ...] = ()
 
     @classmethod
     def against(cls, number: PaperNumber, simulated: float | None, *, model: str,
                 reference: float | None = None, note: str = "",
-                assessment: LoopAssessment | None = None) -> Comparison:
+                assessment: LoopAssessment | None = None, role: str = "prediction"
+                ) -> Comparison:
         """Compare a simulated value with a :class:`PaperNumber`.
 
         Parameters
@@ -112,6 +119,8 @@ class Comparison:
         assessment : LoopAssessment, optional
             The working-loop verdict of the run; a run that is not a working loop yields no
             number (``simulated`` None) and ``agrees`` false.
+        role : str
+            ``"prediction"``, ``"calibrated"`` or ``"input"`` (then ``agrees`` is None).
 
         Returns
         -------
@@ -123,10 +132,10 @@ class Comparison:
             return cls(number.experiment, number.quantity, number.paper, None, number.unit,
                        False, number.criterion, model, number.source,
                        f"not a working loop: {assessment.summary()}{measured}"
-                       + (f"; {note}" if note else ""), False, tuple(assessment.events))
+                       + (f"; {note}" if note else ""), role, False, tuple(assessment.events))
+        verdict = None if role == "input" else agrees(number, value, reference=reference)
         return cls(number.experiment, number.quantity, number.paper, value, number.unit,
-                   agrees(number, value, reference=reference), number.criterion, model,
-                   number.source, note)
+                   verdict, number.criterion, model, number.source, note, role)
 
     def as_dict(self) -> dict[str, Any]:
         """The row as ``summary.json`` stores it (contract keys first)."""
@@ -141,6 +150,7 @@ class Comparison:
             "model": self.model,
             "source": self.source,
             "note": self.note,
+            "role": self.role,
             "working": bool(self.working),
             "events": list(self.events),
         }
@@ -194,7 +204,7 @@ class Assumption:
 
 @dataclass(frozen=True)
 class Calibration:
-    """A parameter fitted to one of the paper's numbers.
+    """A parameter fitted to one of the paper's numbers, and whether the fit reached it.
 
     Parameters
     ----------
@@ -204,10 +214,18 @@ class Calibration:
         Fitted value.
     unit : str
         Its unit.
-    target : str
-        The paper's number it was fitted to.
-    achieved : str
-        What the fitted value gives in the model used for fitting.
+    target : float
+        The paper's number it was fitted to (in ``target_unit``).
+    achieved : float
+        What the fitted value gives in the model used for fitting (in ``target_unit``).
+    reached : bool
+        ``|achieved - target| <= tolerance``; a fit that is not reached is reported as such.
+    target_unit : str
+        Unit of ``target`` and ``achieved``.
+    tolerance : float
+        The tolerance of ``reached``, in ``target_unit``.
+    fitted_to : str
+        The target in words, with its source in the paper.
     method : str
         How it was fitted (model, solver).
     """
@@ -215,9 +233,41 @@ class Calibration:
     parameter: str
     value: float
     unit: str
-    target: str
-    achieved: str
+    target: float
+    achieved: float
+    reached: bool
+    target_unit: str
+    tolerance: float
+    fitted_to: str
     method: str
+
+    @classmethod
+    def fit(cls, parameter: str, value: float, unit: str, *, target: float, achieved: float,
+            target_unit: str, fitted_to: str, method: str, tolerance: float = 1.0
+            ) -> Calibration:
+        """A calibration whose ``reached`` is decided from ``target`` and ``achieved``.
+
+        Parameters
+        ----------
+        parameter, unit, target_unit, fitted_to, method : str
+            As in the class.
+        value, target, achieved, tolerance : float
+            As in the class.
+
+        Returns
+        -------
+        Calibration
+        """
+        reached = bool(math.isfinite(achieved) and abs(achieved - target) <= tolerance)
+        return cls(parameter, float(value), unit, float(target), float(achieved), reached,
+                   target_unit, float(tolerance), fitted_to, method)
+
+    def as_dict(self) -> dict[str, Any]:
+        """The entry of ``summary.json``'s ``calibrations``."""
+        return {"parameter": self.parameter, "value": float(self.value), "unit": self.unit,
+                "target": self.target, "achieved": _clean(self.achieved), "reached": self.reached,
+                "target_unit": self.target_unit, "tolerance": self.tolerance,
+                "fitted_to": self.fitted_to, "method": self.method}
 
 
 @dataclass
