@@ -69,7 +69,7 @@ from webtension.analysis.closed_loop import (
     pi_transfer_function,
 )
 from webtension.control.pi import PaperPI
-from webtension.control.tuning import MarginSpec, tune_gain_scale, tune_imc, tune_pi
+from webtension.design.tuning import MarginSpec, tune_gain_scale, tune_imc, tune_pi
 from webtension.errors import WebtensionError
 from webtension.sim.lti import LoopOptions, simulate_loop
 

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from webtension.analysis.closed_loop import ActuatorLag, analyze_loop, pi_transfer_function
-from webtension.control.tuning import MarginSpec, rhp_zeros_hz, tune_imc, tune_pi
+from webtension.design.tuning import MarginSpec, rhp_zeros_hz, tune_imc, tune_pi
 from webtension.errors import ParameterError, UnstableDesignError
 from webtension.model.paper_active import active_transfer_functions
 from webtension.model.presets import fife_section, osu_section
@@ -148,7 +148,7 @@ def test_gains_round_trip_to_controllers() -> None:
 
 
 def test_gain_scale_for_a_resonant_family() -> None:
-    from webtension.control.tuning import tune_gain_scale
+    from webtension.design.tuning import tune_gain_scale
 
     plant = control.tf([2.0], [0.1, 1.0])
     ts = 0.002

@@ -46,9 +46,13 @@ from typing import TYPE_CHECKING, Any, TypeAlias
 
 import control
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
+from webtension.core.contract import check_sample_period
+from webtension.core.discretize import zoh_discretize
+from webtension.core.types import ComplexArray, FloatArray
 from webtension.errors import ParameterError
+from webtension.sim.linearize import LinePlant, line_plant
 
 if TYPE_CHECKING:  # pragma: no cover
     import pandas as pd
@@ -58,6 +62,7 @@ __all__ = [
     "ActuatorLag",
     "LoopAnalysis",
     "analyze_loop",
+    "closed_loop_matrix",
     "closed_loop_poles",
     "controller_tf",
     "discretize_plant",
@@ -73,8 +78,6 @@ __all__ = [
     "line_plant",
 ]
 
-FloatArray = NDArray[np.float64]
-ComplexArray = NDArray[np.complex128]
 LTI: TypeAlias = control.TransferFunction | control.StateSpace
 
 
@@ -151,8 +154,7 @@ def controller_tf(controller: Any, *, line_speed: float | None = None
     - a discrete ``control.TransferFunction`` or ``StateSpace`` (``dt`` > 0), returned as a
       transfer function;
     - any object with a ``transfer_function()`` method (controllers that know their own
-      linear part, e.g. IMC, repetitive, harmonic IMC);
-    - :class:`webtension.control.pi.PaperPI` (eq. 24);
+      linear part: the paper's PI and IMC, repetitive, harmonic IMC);
     - an object with ``kp``, ``kimc`` (or ``k_imc``), a frequency (``frequency_hz`` or
       ``imc_freq_hz``) and ``sample_period``: the IMC of eq. (26).
 
@@ -201,17 +203,13 @@ def controller_tf(controller: Any, *, line_speed: float | None = None
                                      f"of {type(controller).__name__} depends on it")
             return controller_tf(method(line_speed=line_speed))
         return controller_tf(method())
-    from webtension.control.pi import PaperPI
-
-    if isinstance(controller, PaperPI):
-        return pi_transfer_function(controller.kp, controller.ki, controller.sample_period)
     kimc = getattr(controller, "kimc", getattr(controller, "k_imc", None))
     freq = getattr(controller, "frequency_hz", getattr(controller, "imc_freq_hz", None))
     if kimc is not None and freq is not None and hasattr(controller, "kp"):
         return imc_transfer_function(controller.kp, kimc, freq, controller.sample_period)
     raise ParameterError("controller", type(controller).__name__,
                          "a discrete control.TransferFunction, an object with "
-                         "transfer_function(), PaperPI, or an IMC with kp/kimc/frequency_hz")
+                         "transfer_function(), or an IMC with kp/kimc/frequency_hz")
 
 
 # --------------------------------------------------------------------------------------------
@@ -307,118 +305,12 @@ def discretize_plant(plant: LTI, sample_period: float, *, actuator: ActuatorLag 
 
 
 def _c2d_zoh(sys: control.StateSpace, ts: float) -> control.StateSpace:
-    """Exact ZOH sampling via the matrix exponential of the augmented matrix."""
-    from scipy.linalg import expm
-
+    """Exact ZOH sampling (:func:`webtension.core.discretize.zoh_discretize`)."""
     a, b, c, d = (np.asarray(m, dtype=float) for m in (sys.A, sys.B, sys.C, sys.D))
-    n, m = a.shape[0], b.shape[1]
-    if n == 0:
+    if a.shape[0] == 0:
         return control.ss([], [], [], d, dt=ts)
-    # Scale states (diagonal similarity) so stiff models keep precision.
-    scale = _state_scaling(a, b, c)
-    a_s = a * scale[None, :] / scale[:, None]
-    b_s = b / scale[:, None]
-    c_s = c * scale[None, :]
-    aug = np.zeros((n + m, n + m))
-    aug[:n, :n] = a_s * ts
-    aug[:n, n:] = b_s * ts
-    phi = expm(aug)
-    return control.ss(phi[:n, :n], phi[:n, n:], c_s, d, dt=ts)
-
-
-def _state_scaling(a: FloatArray, b: FloatArray, c: FloatArray) -> FloatArray:
-    try:
-        from scipy.linalg import matrix_balance
-
-        _, (s, _perm) = matrix_balance(a, permute=False, separate=True)
-        scale = np.asarray(s, dtype=float)
-        if np.all(np.isfinite(scale)) and np.all(scale > 0):
-            return scale
-    except (ValueError, np.linalg.LinAlgError):  # pragma: no cover - defensive
-        pass
-    return np.ones(a.shape[0])
-
-
-@dataclass(frozen=True, eq=False)
-class LinePlant:
-    """The linear model of a simulator line from its controlled actuator to its sensor.
-
-    Attributes
-    ----------
-    system : control.StateSpace
-        Continuous SISO model (the line's actuator dynamics and load-cell filter included).
-    line : str
-        Line name.
-    actuator_input : str
-        The input driven (e.g. ``"active.velocity_cmd_m_s"``).
-    sensor_state : str
-        The state read (e.g. ``"lcB.filtered_N"``).
-    speed : float
-        Line speed at the operating point, m/s (NaN when unknown).
-    sample_period : float
-        The line's outer-loop sample period, s.
-    label : str
-        A description for reports.
-    """
-
-    system: control.StateSpace
-    line: str
-    actuator_input: str
-    sensor_state: str
-    speed: float
-    sample_period: float
-    label: str
-
-
-def line_plant(line: Any, *, lock_other_dancers: bool = True) -> LinePlant:
-    """Linearise a simulator line (:func:`webtension.sim.linearize.linearize_line`) and cut out
-    the loop of its ``[control]`` table: actuator command → filtered load-cell reading.
-
-    Parameters
-    ----------
-    line : str, Path or Line
-        Built-in line name (``"osu"``, ``"fife"``), TOML file, or a loaded line.
-    lock_other_dancers : bool
-        Lock every dancer except the controlled one (the paper's "active only" runs).
-
-    Returns
-    -------
-    LinePlant
-    """
-    from webtension.sim import load_line
-    from webtension.sim.linearize import linearize_line
-
-    obj = line if hasattr(line, "compile") else load_line(line)
-    spec = obj.control
-    if spec is None:
-        raise ParameterError("line", getattr(obj, "name", line), "a line with a [control] table "
-                             "(sensor and actuator)")
-    if lock_other_dancers:
-        others = [e.name for e in obj.elements if e.dancer is not None and e.name != spec.actuator]
-        if others:
-            obj = obj.with_locked(*others)
-    compiled = obj.compile()
-    inputs = list(compiled.input_names)
-    matches = [i for i, name in enumerate(inputs) if name.split(".")[0] == spec.actuator]
-    if not matches:
-        raise ParameterError("control.actuator", spec.actuator, f"an element with an input "
-                             f"(inputs: {inputs})")
-    iu = matches[0]
-    sensor = f"{spec.sensor}.filtered_N"
-    states = list(compiled.state_names)
-    if sensor not in states:
-        raise ParameterError("control.sensor", spec.sensor, "a load cell of the line")
-    full = linearize_line(obj)
-    c = np.zeros((1, full.nstates))
-    c[0, states.index(sensor)] = 1.0
-    system = control.ss(np.asarray(full.A), np.asarray(full.B)[:, iu:iu + 1], c, [[0.0]])
-    speed = float(getattr(obj.settings, "speed", math.nan)) if hasattr(obj, "settings") \
-        else math.nan
-    name = str(getattr(obj, "name", line))
-    label = (f"linearised {name} line (webtension.sim.linearize): {inputs[iu]} -> {sensor}"
-             + (", other dancers locked" if lock_other_dancers else ""))
-    return LinePlant(system=system, line=name, actuator_input=inputs[iu], sensor_state=sensor,
-                     speed=speed, sample_period=float(spec.sample_period), label=label)
+    ad, bd = zoh_discretize(a, b, ts)
+    return control.ss(ad, bd, c, d, dt=ts)
 
 
 # --------------------------------------------------------------------------------------------
@@ -496,7 +388,7 @@ def closed_loop_poles(controller: LTI, plant_d: control.StateSpace) -> ComplexAr
     plant_m = tuple(np.asarray(m, dtype=float) for m in (plant_d.A, plant_d.B, plant_d.C,
                                                           plant_d.D))
     ctrl_m = tuple(np.asarray(m, dtype=float) for m in (ctrl.A, ctrl.B, ctrl.C, ctrl.D))
-    acl = _closed_loop_matrix(plant_m, ctrl_m)
+    acl = closed_loop_matrix(plant_m, ctrl_m)
     if acl.size == 0:
         return np.zeros(0, dtype=complex)
     return np.asarray(np.linalg.eigvals(acl), dtype=complex)
@@ -662,9 +554,26 @@ def split_hidden_modes(closed: ArrayLike, open_loop: ArrayLike, *, rtol: float =
     return np.asarray(moved, dtype=complex), np.asarray(hidden, dtype=complex)
 
 
-def _closed_loop_matrix(plant: tuple[FloatArray, ...], ctrl: tuple[FloatArray, ...]
+def closed_loop_matrix(plant: tuple[FloatArray, ...], ctrl: tuple[FloatArray, ...]
                         ) -> FloatArray:
-    """State matrix of the negative-feedback loop of two SISO state-space systems."""
+    """State matrix of the negative-feedback loop of two SISO state-space systems.
+
+    Parameters
+    ----------
+    plant, ctrl : tuple of ndarray
+        ``(A, B, C, D)`` of the (discrete) plant and of the controller, each SISO.
+
+    Returns
+    -------
+    ndarray
+        ``A_cl`` over the stacked state ``[x_plant; x_controller]`` for ``e = −y``; its
+        eigenvalues are the closed-loop poles.
+
+    Raises
+    ------
+    ParameterError
+        When the loop is not well posed (``1 + D_c D_p = 0``).
+    """
     ap, bp, cp, dp = plant
     ac, bc, cc, dc = ctrl
     # y = Cp xp + Dp u ; u = Cc xc + Dc e ; e = -y  =>  u = (Cc xc - Dc Cp xp) / (1 + Dc Dp)
@@ -1058,8 +967,6 @@ def _as_ss(system: Any, name: str) -> control.StateSpace:
 
 
 def _sample_period(value: float) -> float:
-    from webtension.control.base import check_sample_period
-
     return check_sample_period(value)
 
 

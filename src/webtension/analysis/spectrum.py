@@ -36,9 +36,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 from scipy.optimize import minimize_scalar
 
+from webtension.core.types import FloatArray
 from webtension.errors import ParameterError
 
 __all__ = [
@@ -55,7 +56,6 @@ __all__ = [
     "switch_on_reduction",
 ]
 
-FloatArray = NDArray[np.float64]
 
 #: Smallest number of samples an analysis accepts (a few periods are needed in any case).
 MIN_SAMPLES = 16

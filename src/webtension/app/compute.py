@@ -34,13 +34,13 @@ from typing import Any
 
 import control
 import numpy as np
-from numpy.typing import NDArray
 
 from webtension.analysis.closed_loop import ActuatorLag, analyze_loop
 from webtension.analysis.constraint import check_active_constraint
 from webtension.analysis.spectrum import amplitude_at, amplitude_spectrum
 from webtension.control.registry import make_controller
-from webtension.control.tuning import MarginSpec, tune_imc, tune_pi
+from webtension.core.types import FloatArray
+from webtension.design.tuning import MarginSpec, tune_imc, tune_pi
 from webtension.errors import ParameterError
 from webtension.model.paper_active import (
     active_state_space,
@@ -74,7 +74,6 @@ __all__ = [
     "tune_gains",
 ]
 
-FloatArray = NDArray[np.float64]
 
 #: The Bellofram cylinder's stroke on the paper's OSU platform, m (paper, Section 5).
 BELLOFRAM_STROKE = 0.0457
@@ -599,8 +598,8 @@ def evaluate(design: Design) -> dict[str, Any]:
 def tune_gains(design: Design, *, max_sensitivity: float = 1.6) -> dict[str, str]:
     """Gains of the design's controller tuned for ``max |S| <= max_sensitivity``.
 
-    PI: the largest integral gain (``control.tuning.tune_pi``); IMC: the largest K_imc at the
-    IMC frequency (``control.tuning.tune_imc``); both on the paper's U→T2 (or the model without
+    PI: the largest integral gain (``design.tuning.tune_pi``); IMC: the largest K_imc at the
+    IMC frequency (``design.tuning.tune_imc``); both on the paper's U→T2 (or the model without
     X terms) behind the actuator lag, sampled at T_s.
 
     Parameters

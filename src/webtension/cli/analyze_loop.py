@@ -10,7 +10,7 @@ The line's linear model, from the controlled actuator's command to its load cell
 - ``--model physical``: the same without the paper's X terms.
 
 The output names its source (``"plant"`` in the JSON). Gains left out are auto-tuned
-(:mod:`webtension.control.tuning`) for ``--max-sensitivity``.
+(:mod:`webtension.design.tuning`) for ``--max-sensitivity``.
 """
 
 from __future__ import annotations
@@ -97,7 +97,7 @@ def loop_command(
 ) -> None:
     """Sensitivity |S|, margins and stability of a controller on a line's linear model."""
     from webtension.analysis.closed_loop import ActuatorLag, analyze_loop
-    from webtension.control.tuning import MarginSpec
+    from webtension.design.tuning import MarginSpec
 
     if controller not in LINEAR_CONTROLLERS:
         hint = (" (the STC has no fixed linear part: simulate it instead)"
@@ -199,7 +199,7 @@ def _controller(name: str, plant: Any, ts: float, actuator: Any, margins: Any, *
                 kp: float | None, ki: float | None, kimc: float | None, f_imc: float,
                 line_speed: float) -> tuple[Any, dict[str, float], bool]:
     from webtension.control.registry import make_controller
-    from webtension.control.tuning import tune_gain_scale, tune_imc, tune_pi
+    from webtension.design.tuning import tune_gain_scale, tune_imc, tune_pi
 
     if name in ("pi", "pi-industrial"):
         if kimc is not None:

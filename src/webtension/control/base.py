@@ -1,4 +1,5 @@
-"""The controller contract shared by every controller and by the simulator's compiled loop.
+"""The controller contract (re-exported from :mod:`webtension.core.contract`) and the base class
+of every controller, :class:`KernelController`.
 
 A controller is written once, as a *kernel*: a pure function
 
@@ -28,70 +29,52 @@ Examples
 
 from __future__ import annotations
 
-import math
-from collections.abc import Callable
-from dataclasses import dataclass
-from typing import Protocol, runtime_checkable
-
 import numpy as np
-from numpy.typing import NDArray
 
 from webtension._jit import python_function
 
-FloatArray = NDArray[np.float64]
-KernelStep = Callable[[FloatArray, FloatArray, FloatArray], float]
+# The contract itself lives in the core layer (the simulators need it without the controllers);
+# it is re-exported here so that a controller module finds everything it implements in one place.
+from webtension.core.contract import (
+    DANCER_POSITION,
+    ENABLED,
+    FEEDFORWARD,
+    FLAG_DROPOUT,
+    FLAG_SATURATED,
+    FLAG_UNSTABLE,
+    FLAG_WEB_BREAK,
+    LINE_SPEED,
+    MEASUREMENT,
+    N_SIGNALS,
+    REFERENCE,
+    TIME,
+    Controller,
+    ControllerKernel,
+    KernelStep,
+    check_sample_period,
+)
+from webtension.core.types import FloatArray
 
-# Indices into ``signals``.
-MEASUREMENT = 0  #: measured tension (load cell), N; NaN on dropout
-REFERENCE = 1  #: reference tension, N
-FEEDFORWARD = 2  #: feedforward command added to the output (same unit as the command)
-LINE_SPEED = 3  #: measured line speed, m/s
-TIME = 4  #: time of this sample, s
-DANCER_POSITION = 5  #: measured dancer position, m
-ENABLED = 6  #: 1.0 when the controller is switched on, 0.0 before
-N_SIGNALS = 7
-
-# Bits of the status word ``state[0]``.
-FLAG_DROPOUT = 1  #: the measurement was NaN or stale; the last command is held
-FLAG_SATURATED = 2  #: the output was clipped at a limit
-FLAG_UNSTABLE = 4  #: the controller detected divergence (e.g. an RLS blow-up)
-FLAG_WEB_BREAK = 8  #: a web-break condition was detected
-
-
-@dataclass(frozen=True)
-class ControllerKernel:
-    """What the simulator's compiled loop runs for one controller.
-
-    Attributes
-    ----------
-    step : callable
-        ``step(state, params, signals) -> command``; compiled with :func:`webtension._jit.njit`.
-    params : ndarray
-        Read-only parameters (gains, limits, sample period...).
-    initial_state : ndarray
-        State at reset; ``initial_state[0]`` is the status word (0.0).
-    sample_period : float
-        Controller sample period T_s, s.
-    """
-
-    step: KernelStep
-    params: FloatArray
-    initial_state: FloatArray
-    sample_period: float
-
-
-@runtime_checkable
-class Controller(Protocol):
-    """What every controller offers."""
-
-    sample_period: float
-
-    def reset(self) -> None: ...
-
-    def step(self, measurement: float, reference: float, feedforward: float = 0.0,
-             **signals: float) -> float: ...
-
-    def kernel(self) -> ControllerKernel: ...
+__all__ = [
+    "DANCER_POSITION",
+    "ENABLED",
+    "FEEDFORWARD",
+    "FLAG_DROPOUT",
+    "FLAG_SATURATED",
+    "FLAG_UNSTABLE",
+    "FLAG_WEB_BREAK",
+    "LINE_SPEED",
+    "MEASUREMENT",
+    "N_SIGNALS",
+    "REFERENCE",
+    "TIME",
+    "Controller",
+    "ControllerKernel",
+    "FloatArray",
+    "KernelController",
+    "KernelStep",
+    "check_sample_period",
+]
 
 
 class KernelController:
@@ -156,18 +139,3 @@ class KernelController:
         command = float(self._step(self._state, self._kernel.params, sig))
         self._time = sig[TIME] + self.sample_period
         return command
-
-
-def check_sample_period(value: float) -> float:
-    """Validate a sample period.
-
-    Parameters
-    ----------
-    value : float
-        Sample period, s; must be finite and > 0.
-    """
-    from webtension.errors import ParameterError
-
-    if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
-        raise ParameterError("sample_period", value, "a finite number of seconds > 0")
-    return float(value)

@@ -34,9 +34,10 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
 from webtension._jit import njit
+from webtension.core.types import FloatArray
 from webtension.errors import ParameterError
 
 __all__ = [
@@ -53,7 +54,6 @@ __all__ = [
     "winder_torque",
 ]
 
-FloatArray = NDArray[np.float64]
 
 
 def _positive(name: str, value: float) -> float:

@@ -30,14 +30,14 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
 from webtension.control.diameter import RollProperties, roll_inertia
+from webtension.core.types import FloatArray
 from webtension.errors import ParameterError
 
 __all__ = ["SCHEDULE_KINDS", "GainSchedule"]
 
-FloatArray = NDArray[np.float64]
 SCHEDULE_KINDS = ("linear", "inertia", "inertia_per_radius", "table")
 
 

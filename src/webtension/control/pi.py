@@ -111,3 +111,42 @@ class PaperPI(KernelController):
         params = np.array([self.kp, self.ki, self.sample_period, *self.output_limits])
         return ControllerKernel(step=pi_step, params=params, initial_state=np.zeros(3),
                                 sample_period=self.sample_period)
+
+    def transfer_coefficients(self) -> tuple[list[float], list[float]]:
+        """Eq. (24) in powers of z⁻¹: ``(Kp + Ki T_s − Kp z⁻¹) / (1 − z⁻¹)``.
+
+        Eq. (24) sums the error up to and including the current sample, so the integral term is
+        ``Ki T_s E(z)/(1 − z⁻¹)``. Output limits are not part of the linear law.
+
+        Returns
+        -------
+        num, den : list of float
+            Coefficients for ``scipy.signal.lfilter``.
+
+        References
+        ----------
+        .. [1] Dwivedula, Zhu & Pagilla, "Characteristics of active and passive dancers: A
+           comparative study", Control Eng. Practice 14 (2006) 409-423, eq. (24).
+
+        Examples
+        --------
+        >>> PaperPI(kp=2.0, ki=10.0, sample_period=0.01).transfer_coefficients()
+        ([2.1, -2.0], [1.0, -1.0])
+        """
+        return [self.kp + self.ki * self.sample_period, -self.kp], [1.0, -1.0]
+
+    def transfer_function(self) -> object:
+        """Eq. (24) as a discrete ``control.TransferFunction`` with ``dt = T_s``.
+
+        Returns
+        -------
+        control.TransferFunction
+
+        See Also
+        --------
+        webtension.analysis.closed_loop.controller_tf : uses it for loop analysis.
+        """
+        import control
+
+        num, den = self.transfer_coefficients()
+        return control.tf(num, den, self.sample_period)

@@ -30,42 +30,92 @@ pi-industrial, imc, stc, harmonic-imc, repetitive
 
 from __future__ import annotations
 
-import importlib
+from collections.abc import Callable
 from typing import Any
 
+from webtension.core.contract import Controller
 from webtension.errors import ParameterError
 
-#: name -> (module, class name)
-_REGISTRY: dict[str, tuple[str, str]] = {
-    "pi": ("webtension.control.pi", "PaperPI"),
-    "pi-industrial": ("webtension.control.industrial_pi", "IndustrialPI"),
-    "imc": ("webtension.control.imc", "PaperIMC"),
-    "stc": ("webtension.control.stc", "DirectSTR"),
-    "harmonic-imc": ("webtension.control.harmonic_imc", "HarmonicIMC"),
-    "repetitive": ("webtension.control.repetitive", "RepetitiveController"),
+# Each controller module is imported on first use, by an ordinary (function-level) import that
+# readers, mypy and the architecture test see; importing the registry stays cheap.
+
+
+def _pi() -> type[Controller]:
+    from webtension.control.pi import PaperPI
+
+    return PaperPI
+
+
+def _industrial_pi() -> type[Controller]:
+    from webtension.control.industrial_pi import IndustrialPI
+
+    return IndustrialPI
+
+
+def _imc() -> type[Controller]:
+    from webtension.control.imc import PaperIMC
+
+    return PaperIMC
+
+
+def _stc() -> type[Controller]:
+    from webtension.control.stc import DirectSTR
+
+    return DirectSTR
+
+
+def _harmonic_imc() -> type[Controller]:
+    from webtension.control.harmonic_imc import HarmonicIMC
+
+    return HarmonicIMC
+
+
+def _repetitive() -> type[Controller]:
+    from webtension.control.repetitive import RepetitiveController
+
+    return RepetitiveController
+
+
+#: name -> loader of the class
+_REGISTRY: dict[str, Callable[[], type[Controller]]] = {
+    "pi": _pi,
+    "pi-industrial": _industrial_pi,
+    "imc": _imc,
+    "stc": _stc,
+    "harmonic-imc": _harmonic_imc,
+    "repetitive": _repetitive,
 }
 
 #: The registered controller names, in a stable order.
 CONTROLLER_NAMES: tuple[str, ...] = tuple(_REGISTRY)
 
 
-def controller_class(name: str) -> type[Any]:
+def controller_class(name: str) -> type[Controller]:
     """The class registered under ``name``.
 
     Parameters
     ----------
     name : str
         One of :data:`CONTROLLER_NAMES`.
+
+    Returns
+    -------
+    type
+        A class whose instances follow :class:`webtension.core.contract.Controller`.
+
+    Raises
+    ------
+    ParameterError
+        When ``name`` is not registered.
     """
     try:
-        module_name, class_name = _REGISTRY[name]
+        loader = _REGISTRY[name]
     except (KeyError, TypeError):
         raise ParameterError("controller", name, "one of " + ", ".join(CONTROLLER_NAMES)) from None
-    cls: type[Any] = getattr(importlib.import_module(module_name), class_name)
-    return cls
+    return loader()
 
 
-def make_controller(name: str, **options: Any) -> Any:
+def make_controller(name: str, **options: Any) -> Controller:
     """Construct the controller registered under ``name`` with its keyword ``options``.
 
     Parameters
@@ -74,5 +124,19 @@ def make_controller(name: str, **options: Any) -> Any:
         One of :data:`CONTROLLER_NAMES`.
     **options : Any
         Passed to the class's constructor by keyword (see each class for its parameters).
+
+    Returns
+    -------
+    Controller
+        The constructed controller.
+
+    Raises
+    ------
+    ParameterError
+        When ``name`` is not registered or an option is out of range.
+
+    See Also
+    --------
+    webtension.sim.simulate : runs any :class:`~webtension.core.contract.Controller`.
     """
     return controller_class(name)(**options)

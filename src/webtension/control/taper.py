@@ -25,14 +25,14 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
+from webtension.core.types import FloatArray
 from webtension.errors import ParameterError
 from webtension.units import to_si
 
 __all__ = ["TAPER_KINDS", "TaperSpec", "taper_tension"]
 
-FloatArray = NDArray[np.float64]
 TAPER_KINDS = ("linear", "hyperbolic", "profile")
 
 

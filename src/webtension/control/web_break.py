@@ -33,6 +33,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from webtension._jit import njit
+from webtension.core.types import FloatArray
 from webtension.errors import ParameterError
 
 __all__ = [
@@ -46,7 +47,6 @@ __all__ = [
     "web_break_kernel",
 ]
 
-FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
 
 END_STOP = 1

@@ -7,7 +7,7 @@ the harmonics of ``webtension fft`` on a log — the design answers:
 1. **The L2 < 2·L1 check.** The paper's U → T2 transfer function (eq. 9, from
    :func:`webtension.model.paper_active.active_transfer_functions`) has a right-half-plane zero
    when L2 > 2 L1 (the constant term of D_ad, β(2/τ2 − 1/τ1), turns negative); its frequency is
-   reported (:func:`webtension.control.tuning.rhp_zeros_hz`) and bounds any controller.
+   reported (:func:`webtension.design.tuning.rhp_zeros_hz`) and bounds any controller.
 2. **Kinematics.** To cancel line i the dancer must move with the velocity amplitude
    ``|U_i| = a_i / |G_U(j ω_i)|``; the stroke (peak to peak) is ``2 Σ |U_i| / ω_i``, the
    velocity ``Σ |U_i|``, the acceleration ``Σ ω_i |U_i|`` and the force
@@ -16,7 +16,7 @@ the harmonics of ``webtension fft`` on a log — the design answers:
 3. **Bandwidth and controller.** The required reduction is ``ρ = ΔT / Σ a_i`` at every line,
    and it must hold for frequencies within ``±frequency_tolerance`` of each line (the speed,
    hence the frequency, is known only approximately). For each candidate actuator bandwidth
-   (ascending) the project's controllers are tuned by :mod:`webtension.control.tuning` with the
+   (ascending) the project's controllers are tuned by :mod:`webtension.design.tuning` with the
    actuator as a first-order lag — the paper's IMC (eq. 26) at the strongest line first when one
    line dominates, the paper's PI (eq. 24) first otherwise — and the sampled loop is analysed
    (:func:`webtension.analysis.closed_loop.analyze_loop`). The first bandwidth where some
@@ -41,15 +41,14 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
 
+from webtension.core.types import FloatArray
 from webtension.design.disturbance import spectrum_lines
 from webtension.errors import ParameterError, UnstableDesignError
 from webtension.model.params import DancerSection
 
 __all__ = ["ActiveDesignOptions", "ActiveDesign", "design_active", "DEFAULT_BANDWIDTHS_HZ"]
 
-FloatArray = NDArray[np.float64]
 
 #: Actuator bandwidths tried, Hz (electro-mechanical to electro-hydraulic).
 DEFAULT_BANDWIDTHS_HZ: tuple[float, ...] = (1.0, 2.0, 3.0, 5.0, 7.0, 10.0, 15.0, 20.0, 30.0,
@@ -218,7 +217,7 @@ def design_active(section: DancerSection, *, tolerance: float, spectrum: Any,
     import control
 
     from webtension.analysis.closed_loop import ActuatorLag, analyze_loop
-    from webtension.control.tuning import MarginSpec, rhp_zeros_hz, tune_imc, tune_pi
+    from webtension.design.tuning import MarginSpec, rhp_zeros_hz, tune_imc, tune_pi
     from webtension.model.paper_active import active_transfer_functions
 
     if not (isinstance(tolerance, int | float) and math.isfinite(tolerance) and tolerance > 0):

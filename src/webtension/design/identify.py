@@ -40,15 +40,15 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 from scipy import signal
 from scipy.optimize import least_squares
 
+from webtension.core.types import FloatArray
 from webtension.errors import ParameterError
 
 __all__ = ["Identification", "identify_passive"]
 
-FloatArray = NDArray[np.float64]
 
 _NAMES = ("EA", "mass", "damping", "spring")
 

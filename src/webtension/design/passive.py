@@ -48,9 +48,9 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
 from scipy.optimize import minimize
 
+from webtension.core.types import FloatArray
 from webtension.design.disturbance import spectrum_lines
 from webtension.design.loading import DancerLoading, pressure_for_tension
 from webtension.errors import ParameterError, UnstableDesignError
@@ -59,7 +59,6 @@ from webtension.model.simplified_passive import GRAVITY, attenuation_ratio_of
 
 __all__ = ["PassiveDesignOptions", "PassiveDesign", "design_passive", "plot_tradeoff"]
 
-FloatArray = NDArray[np.float64]
 
 
 @dataclass(frozen=True)

@@ -11,7 +11,7 @@ L2/L1 map
     paper's model (9) (with the X terms of eqs. 2 and 4) and in the first-principles model
     without them (webtension.model.paper_active, ``x_terms=False``): its right-half-plane zeros,
     and the closed loop with the paper's PI (24) tuned once, at the platform's own geometry, for
-    ``max|S| <= 1.6`` (webtension.control.tuning) — stability and reduction at 0.74 Hz. The
+    ``max|S| <= 1.6`` (webtension.design.tuning) — stability and reduction at 0.74 Hz. The
     "loss past 2" is 1 when the loop that works below L2/L1 = 2 fails above it.
 """
 
@@ -24,8 +24,8 @@ import numpy as np
 import pandas as pd
 
 from webtension.analysis import closed_loop as closed
-from webtension.control import tuning
 from webtension.control.pi import PaperPI
+from webtension.design import tuning
 from webtension.errors import WebtensionError
 from webtension.experiments.calibration import calibrated_osu_section
 from webtension.experiments.context import RunContext

@@ -8,9 +8,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
+from webtension.core.types import FloatArray
 from webtension.errors import ParameterError
-
-FloatArray = NDArray[np.float64]
 
 _UNIT_PATTERNS = (
     re.compile(r"^(?P<name>.*?)\s*\[(?P<unit>[^\]]*)\]$"),

@@ -33,7 +33,7 @@ from typing import Any, TypeVar, cast
 import numpy as np
 
 from webtension._jit import HAVE_NUMBA
-from webtension.control.base import FloatArray
+from webtension.core.types import FloatArray
 
 _F = TypeVar("_F", bound=Callable[..., Any])
 

@@ -28,11 +28,10 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-import scipy.linalg
 from numpy.typing import ArrayLike, NDArray
 
 from webtension._jit import HAVE_NUMBA, python_function
-from webtension.control.base import (
+from webtension.core.contract import (
     ENABLED,
     FEEDFORWARD,
     LINE_SPEED,
@@ -41,19 +40,21 @@ from webtension.control.base import (
     REFERENCE,
     TIME,
     ControllerKernel,
+    ControllerLike,
+    as_controller_kernel,
 )
+from webtension.core.discretize import zoh_discretize
+from webtension.core.types import FloatArray
 from webtension.errors import ParameterError
 from webtension.sim.lti import (
     _disturbance,
     _index,
-    as_controller_kernel,
     as_linear_plant,
     n_samples_of,
 )
 
 __all__ = ["BatchOptions", "BatchResult", "simulate_batch", "stack_plants", "zoh_discretize_stack"]
 
-FloatArray = NDArray[np.float64]
 
 if HAVE_NUMBA:  # pragma: no cover - depends on the environment
     import numba
@@ -188,34 +189,8 @@ def stack_plants(plants: Sequence[Any]) -> tuple[FloatArray, FloatArray, FloatAr
             np.stack([p.c for p in lins]), np.stack([p.d for p in lins]))
 
 
-def zoh_discretize_stack(a: FloatArray, b: FloatArray, h: float
-                         ) -> tuple[FloatArray, FloatArray]:
-    """Exact ZOH discretization of stacked plants in one batched matrix exponential.
-
-    Parameters
-    ----------
-    a, b : ndarray
-        Stacked continuous matrices, shapes (P, n, n) and (P, n, m).
-    h : float
-        Step, s.
-
-    Returns
-    -------
-    ad, bd : ndarray
-        Shapes (P, n, n) and (P, n, m); equal to :func:`webtension.sim.lti.zoh_discretize`
-        applied to each set.
-    """
-    n_sets, n, _ = a.shape
-    m = b.shape[2]
-    aug = np.zeros((n_sets, n + m, n + m))
-    aug[:, :n, :n] = a * h
-    aug[:, :n, n:] = b * h
-    scales = np.ones((n_sets, n + m))
-    for p in range(n_sets):  # exact power-of-two similarity, as in balanced_expm
-        aug[p], (scales[p], _) = scipy.linalg.matrix_balance(aug[p], permute=False,
-                                                             separate=True)
-    phi = scipy.linalg.expm(aug) * scales[:, :, None] / scales[:, None, :]
-    return np.ascontiguousarray(phi[:, :n, :n]), np.ascontiguousarray(phi[:, :n, n:])
+#: :func:`webtension.core.discretize.zoh_discretize` discretizes stacks in one batched call.
+zoh_discretize_stack = zoh_discretize
 
 
 @_parallel_njit
@@ -341,8 +316,8 @@ def _controller_arrays(controllers: Any, n_sets: int) -> tuple[Any, FloatArray, 
     return first.step, params, states, float(first.sample_period)
 
 
-def simulate_batch(plants: Any, controllers: Any, *, duration: float,
-                   options: BatchOptions = BatchOptions()) -> BatchResult:
+def simulate_batch(plants: Any, controllers: ControllerLike | Sequence[ControllerLike], *,
+                   duration: float, options: BatchOptions = BatchOptions()) -> BatchResult:
     """Run the same sampled-data loop for many parameter sets at once.
 
     Parameters

@@ -40,7 +40,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from webtension._jit import HAVE_NUMBA, njit
-from webtension.control.base import (
+from webtension.core.contract import (
     DANCER_POSITION,
     ENABLED,
     FEEDFORWARD,
@@ -50,8 +50,10 @@ from webtension.control.base import (
     REFERENCE,
     TIME,
     ControllerKernel,
-    FloatArray,
+    ControllerLike,
+    as_controller_kernel,
 )
+from webtension.core.types import FloatArray
 from webtension.errors import ParameterError, SimulationDivergedError
 from webtension.sim import physics as ph
 from webtension.sim.actuators import drop_stale_cache
@@ -472,7 +474,7 @@ def check_step(plant: CompiledLine, dt: float, method: str = "rk4") -> float:
     return lo
 
 
-def simulate(line: Line, controller: Any = None, *, duration: float,
+def simulate(line: Line, controller: ControllerLike | None = None, *, duration: float,
              options: SimOptions | None = None, sink: RecordSink | None = None) -> SimResult:
     """Simulate the line, with a controller on its ``[control]`` loop if one is given.
 
@@ -636,18 +638,11 @@ def simulate(line: Line, controller: Any = None, *, duration: float,
                      simulated_time=simulated, n_records=n_written)
 
 
-def _kernel_of(controller: Any) -> ControllerKernel:
+def _kernel_of(controller: ControllerLike | None) -> ControllerKernel:
     if controller is None:
         return ControllerKernel(step=hold_step, params=np.zeros(1), initial_state=np.zeros(1),
                                 sample_period=0.0)
-    if isinstance(controller, ControllerKernel):
-        return controller
-    if hasattr(controller, "kernel"):
-        kernel = controller.kernel()
-        if isinstance(kernel, ControllerKernel):
-            return kernel
-    raise ParameterError("controller", type(controller).__name__,
-                         "a ControllerKernel or an object with kernel() (webtension.control)")
+    return as_controller_kernel(controller)
 
 
 def _columns(plant: CompiledLine, line: Line) -> tuple[tuple[str, ...], list[int]]:

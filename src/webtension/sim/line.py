@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from webtension.control.base import FloatArray
+from webtension.core.types import FloatArray
 from webtension.errors import ParameterError
 from webtension.sim import physics as ph
 from webtension.sim.actuators import (

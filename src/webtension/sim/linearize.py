@@ -30,14 +30,16 @@ Examples
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
 import control
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
+from webtension.core.types import FloatArray
 from webtension.errors import ParameterError
 
 __all__ = [
@@ -49,9 +51,10 @@ __all__ = [
     "compare_with_paper",
     "PAPER_STATES",
     "PAPER_INPUTS",
+    "LinePlant",
+    "line_plant",
 ]
 
-FloatArray = NDArray[np.float64]
 
 #: States and inputs of the paper's subsystem, eqs (1)–(6).
 PAPER_STATES: tuple[str, ...] = ("V0", "T1", "V1", "T2", "V2", "X")
@@ -371,3 +374,84 @@ def compare_with_paper(subsystem: DancerSubsystem) -> list[dict[str, Any]]:
                          "first_principles": 0.0 if abs(values[0]) < 1e-12 else values[0],
                          "paper": values[1], "paper_no_x": values[2]})
     return rows
+
+
+@dataclass(frozen=True, eq=False)
+class LinePlant:
+    """The linear model of a simulator line from its controlled actuator to its sensor.
+
+    Attributes
+    ----------
+    system : control.StateSpace
+        Continuous SISO model (the line's actuator dynamics and load-cell filter included).
+    line : str
+        Line name.
+    actuator_input : str
+        The input driven (e.g. ``"active.velocity_cmd_m_s"``).
+    sensor_state : str
+        The state read (e.g. ``"lcB.filtered_N"``).
+    speed : float
+        Line speed at the operating point, m/s (NaN when unknown).
+    sample_period : float
+        The line's outer-loop sample period, s.
+    label : str
+        A description for reports.
+    """
+
+    system: control.StateSpace
+    line: str
+    actuator_input: str
+    sensor_state: str
+    speed: float
+    sample_period: float
+    label: str
+
+
+def line_plant(line: Any, *, lock_other_dancers: bool = True) -> LinePlant:
+    """Linearise a simulator line (:func:`webtension.sim.linearize.linearize_line`) and cut out
+    the loop of its ``[control]`` table: actuator command → filtered load-cell reading.
+
+    Parameters
+    ----------
+    line : str, Path or Line
+        Built-in line name (``"osu"``, ``"fife"``), TOML file, or a loaded line.
+    lock_other_dancers : bool
+        Lock every dancer except the controlled one (the paper's "active only" runs).
+
+    Returns
+    -------
+    LinePlant
+    """
+    from webtension.sim.line import load_line
+
+    obj = line if hasattr(line, "compile") else load_line(line)
+    spec = obj.control
+    if spec is None:
+        raise ParameterError("line", getattr(obj, "name", line), "a line with a [control] table "
+                             "(sensor and actuator)")
+    if lock_other_dancers:
+        others = [e.name for e in obj.elements if e.dancer is not None and e.name != spec.actuator]
+        if others:
+            obj = obj.with_locked(*others)
+    compiled = obj.compile()
+    inputs = list(compiled.input_names)
+    matches = [i for i, name in enumerate(inputs) if name.split(".")[0] == spec.actuator]
+    if not matches:
+        raise ParameterError("control.actuator", spec.actuator, f"an element with an input "
+                             f"(inputs: {inputs})")
+    iu = matches[0]
+    sensor = f"{spec.sensor}.filtered_N"
+    states = list(compiled.state_names)
+    if sensor not in states:
+        raise ParameterError("control.sensor", spec.sensor, "a load cell of the line")
+    full = linearize_line(obj)
+    c = np.zeros((1, full.nstates))
+    c[0, states.index(sensor)] = 1.0
+    system = control.ss(np.asarray(full.A), np.asarray(full.B)[:, iu:iu + 1], c, [[0.0]])
+    speed = float(getattr(obj.settings, "speed", math.nan)) if hasattr(obj, "settings") \
+        else math.nan
+    name = str(getattr(obj, "name", line))
+    label = (f"linearised {name} line (webtension.sim.linearize): {inputs[iu]} -> {sensor}"
+             + (", other dancers locked" if lock_other_dancers else ""))
+    return LinePlant(system=system, line=name, actuator_input=inputs[iu], sensor_state=sensor,
+                     speed=speed, sample_period=float(spec.sample_period), label=label)

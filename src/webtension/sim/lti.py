@@ -45,11 +45,10 @@ from dataclasses import dataclass, field
 from typing import Any, Literal
 
 import numpy as np
-import scipy.linalg
 from numpy.typing import ArrayLike, NDArray
 
 from webtension._jit import HAVE_NUMBA, njit, njit_specializing, python_function
-from webtension.control.base import (
+from webtension.core.contract import (
     DANCER_POSITION,
     ENABLED,
     FEEDFORWARD,
@@ -58,8 +57,11 @@ from webtension.control.base import (
     N_SIGNALS,
     REFERENCE,
     TIME,
-    ControllerKernel,
+    ControllerLike,
+    as_controller_kernel,
 )
+from webtension.core.discretize import balanced_expm, zoh_discretize
+from webtension.core.types import FloatArray
 from webtension.errors import ParameterError, SimulationDivergedError
 
 __all__ = [
@@ -74,7 +76,6 @@ __all__ = [
     "METHODS",
 ]
 
-FloatArray = NDArray[np.float64]
 SignalSpec = float | ArrayLike | Callable[[FloatArray], ArrayLike]
 
 #: Plant integration methods and their codes inside the kernel.
@@ -187,89 +188,6 @@ def as_linear_plant(plant: Any) -> LinearPlant:
     return LinearPlant(np.ascontiguousarray(a), np.ascontiguousarray(b),
                        np.ascontiguousarray(c), np.ascontiguousarray(d),
                        state_names, input_names, output_names)
-
-
-def as_controller_kernel(controller: Any) -> ControllerKernel:
-    """The :class:`~webtension.control.base.ControllerKernel` of a controller object or kernel.
-
-    Parameters
-    ----------
-    controller : ControllerKernel or object with ``kernel()``
-        E.g. :class:`webtension.control.pi.PaperPI`.
-
-    Returns
-    -------
-    ControllerKernel
-    """
-    if isinstance(controller, ControllerKernel):
-        return controller
-    if hasattr(controller, "kernel"):
-        kernel = controller.kernel()
-        if isinstance(kernel, ControllerKernel):
-            return kernel
-    raise ParameterError("controller", type(controller).__name__,
-                         "a ControllerKernel or a controller with kernel()")
-
-
-def zoh_discretize(a: ArrayLike, b: ArrayLike, h: float) -> tuple[FloatArray, FloatArray]:
-    """Exact zero-order-hold discretization over a step ``h``.
-
-    Parameters
-    ----------
-    a, b : array_like
-        Continuous ``A`` (n, n) and ``B`` (n, m).
-    h : float
-        Step, s.
-
-    Returns
-    -------
-    ad, bd : ndarray
-        ``x(t+h) = ad x(t) + bd u`` for ``u`` constant over the step, from the matrix exponential
-        of the augmented matrix ``h [[A, B], [0, 0]]``.
-
-    Examples
-    --------
-    >>> ad, bd = zoh_discretize([[-1.0]], [[1.0]], 0.5)
-    >>> bool(np.isclose(ad[0, 0], np.exp(-0.5))), bool(np.isclose(bd[0, 0], 1 - np.exp(-0.5)))
-    (True, True)
-    """
-    a_arr = np.atleast_2d(np.asarray(a, dtype=np.float64))
-    b_arr = np.atleast_2d(np.asarray(b, dtype=np.float64))
-    n, m = b_arr.shape
-    aug = np.zeros((n + m, n + m))
-    aug[:n, :n] = a_arr * h
-    aug[:n, n:] = b_arr * h
-    phi = balanced_expm(aug)
-    return np.ascontiguousarray(phi[:n, :n]), np.ascontiguousarray(phi[:n, n:])
-
-
-def balanced_expm(matrix: FloatArray) -> FloatArray:
-    """``expm(matrix)`` computed on a balanced similar matrix.
-
-    A diagonal similarity ``D`` of powers of two (LAPACK ``gebal``, so applying it is exact in
-    floating point) makes rows and columns of comparable norm: ``expm(M) = D expm(D⁻¹ M D)
-    D⁻¹``. Plants with inputs in very different units (N and m/s) otherwise give an augmented
-    ZOH matrix of huge norm and a slow, less accurate scaling-and-squaring.
-
-    Parameters
-    ----------
-    matrix : ndarray
-        Square matrix.
-
-    Returns
-    -------
-    ndarray
-        Its matrix exponential.
-
-    Examples
-    --------
-    >>> m = np.array([[0.0, 1e9], [0.0, -1.0]])
-    >>> bool(np.allclose(balanced_expm(m), scipy.linalg.expm(m), rtol=1e-12))
-    True
-    """
-    balanced, (scale, _) = scipy.linalg.matrix_balance(matrix, permute=False, separate=True)
-    phi = scipy.linalg.expm(balanced)
-    return np.asarray(phi * scale[:, None] / scale[None, :], dtype=np.float64)
 
 
 @dataclass(frozen=True)
@@ -590,7 +508,7 @@ def n_samples_of(duration: float, sample_period: float) -> int:
     return max(1, int(round(duration / sample_period)))
 
 
-def simulate_loop(plant: Any, controller: Any, *, duration: float,
+def simulate_loop(plant: Any, controller: ControllerLike, *, duration: float,
                   options: LoopOptions = LoopOptions()) -> LoopResult:
     """Simulate the sampled-data loop of a continuous LTI plant and a controller kernel.
 

@@ -29,7 +29,7 @@ import math
 import numpy as np
 
 from webtension._jit import python_function
-from webtension.control.base import FloatArray
+from webtension.core.types import FloatArray
 from webtension.sim import actuators
 from webtension.sim.actuators import (
     _inline,

@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from webtension.control.base import FloatArray
+from webtension.core.types import FloatArray
 from webtension.errors import ParameterError
 
 __all__ = ["SimEvent", "SimResult", "SimulationWarning"]

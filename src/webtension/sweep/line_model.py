@@ -32,14 +32,13 @@ import warnings
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
 
+from webtension.core.types import FloatArray
 from webtension.errors import ParameterError, WebtensionError
 from webtension.sweep.spec import SweepSpec
 
 __all__ = ["LINE_METRICS", "apply_line_parameter", "evaluate_line_points"]
 
-FloatArray = NDArray[np.float64]
 
 LINE_METRICS = ("amplitude", "baseline_amplitude", "reduction_percent", "fundamental_hz",
                 "rms_deviation", "stable", "events")

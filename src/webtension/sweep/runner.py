@@ -52,8 +52,8 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
 
+from webtension.core.types import FloatArray
 from webtension.errors import ParameterError
 from webtension.model.params import Actuator, DancerSection, PassiveDancer, Roller, Web
 from webtension.sweep.spec import SweepSpec
@@ -70,7 +70,6 @@ __all__ = [
     "run_sweep",
 ]
 
-FloatArray = NDArray[np.float64]
 
 PASSIVE_METRICS = ("attenuation_ratio", "reduction_percent", "resonance_hz",
                    "equilibrium_tension_sum", "frequency_hz")

@@ -53,8 +53,8 @@ from webtension.analysis.closed_loop import (
     LTI,
     ActuatorLag,
     LoopAnalysis,
-    _closed_loop_matrix,
     analyze_loop,
+    closed_loop_matrix,
     closed_loop_poles,
     discretize_plant,
     frequency_grid,
@@ -65,7 +65,8 @@ from webtension.analysis.closed_loop import (
     slow_drift_modes,
     split_hidden_modes,
 )
-from webtension.control.base import check_sample_period
+from webtension.core.contract import check_sample_period
+from webtension.core.types import FloatArray
 from webtension.errors import ParameterError, UnstableDesignError
 
 __all__ = [
@@ -77,7 +78,6 @@ __all__ = [
     "rhp_zeros_hz",
 ]
 
-FloatArray = NDArray[np.float64]
 ComplexArray = NDArray[np.complex128]
 
 
@@ -276,7 +276,7 @@ class _Problem:
                 np.array([[k2 * self.s, 0.0]]), np.array([[kp]]))
 
     def stable(self, kp: float, k2: float) -> bool:
-        acl = _closed_loop_matrix(self.pm, self.ctrl_matrices(kp, k2))
+        acl = closed_loop_matrix(self.pm, self.ctrl_matrices(kp, k2))
         if not np.all(np.isfinite(acl)):
             return False
         moved, _ = split_hidden_modes(np.linalg.eigvals(acl), self.open_poles)
