@@ -34,7 +34,7 @@ from typing import Any
 
 import numpy as np
 
-from webtension.control.base import FloatArray
+from webtension.core.types import FloatArray
 from webtension.errors import ParameterError, SimulationDivergedError
 from webtension.sim import engine as en
 from webtension.sim import physics as ph

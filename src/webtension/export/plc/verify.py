@@ -22,8 +22,8 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
 
+from webtension.core.types import FloatArray
 from webtension.export.plc._build import block_for
 from webtension.export.plc._model import FunctionBlock, render_st
 from webtension.export.plc.evaluate import load_st
@@ -31,7 +31,6 @@ from webtension.export.plc.evaluate import load_st
 __all__ = ["Comparison", "compare", "parameter_values", "run_block", "run_kernel",
            "signal_vectors"]
 
-FloatArray = NDArray[np.float64]
 
 
 def signal_vectors(n: int = 2000, seed: int = 0, *,
