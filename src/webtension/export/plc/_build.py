@@ -97,7 +97,22 @@ def _bool_option(key: str, value: Any) -> bool:
     raise ParameterError(key, value, "true or false")
 
 
+def _list_option(key: str, value: Any, integer: bool) -> tuple[Any, ...]:
+    items = str(value).replace(";", ",").split(",") if isinstance(value, str) else [value]
+    try:
+        numbers = [float(x) for x in items if str(x).strip()]
+    except ValueError:
+        raise ParameterError(key, value, "numbers separated by commas, e.g. 1,2") from None
+    if not numbers:
+        raise ParameterError(key, value, "at least one number")
+    if integer:
+        return tuple(_int_option(key, x) for x in numbers)
+    return tuple(numbers)
+
+
 _INT_KEYS = {"stale_samples", "divergence_windows", "direction"}
+_LIST_KEYS = {"harmonics": True, "gains": False, "table_freq": False, "table_phase": False,
+              "table_gain": False}
 _BOOL_KEYS = {"speed_proportional", "winding"}
 
 
@@ -125,6 +140,8 @@ def make_exported(name: str, options: dict[str, Any], *,
             opts[key] = _int_option(key, opts[key])
         elif key in _BOOL_KEYS:
             opts[key] = _bool_option(key, opts[key])
+        elif key in _LIST_KEYS and name == "harmonic-imc":
+            opts[key] = _list_option(key, opts[key], _LIST_KEYS[key])
     low = opts.pop("output_min", -math.inf)
     high = opts.pop("output_max", math.inf)
     for key, value in (("output_min", low), ("output_max", high)):

@@ -1,0 +1,159 @@
+"""Every exported block: parses with blark, runs like its kernel on the test vectors to 1e-9."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from webtension.export.plc import PLC_BLOCKS, make_exported, st_source
+from webtension.export.plc.verify import compare, run_kernel, signal_vectors
+
+TOL = 1e-9
+LIMITS = {"output_min": -0.03, "output_max": 0.03, "rate_limit": 20.0, "stale_samples": 4}
+
+#: One configuration per block; limits tight enough that the vectors saturate the output.
+CASES: dict[str, dict[str, Any]] = {
+    "pi": {"kp": 0.01, "ki": 0.5, "output_min": -0.02, "output_max": 0.02},
+    "pi-industrial": {"kp": 0.01, "ki": 0.5, **LIMITS},
+    "imc": {"kp": 0.005, "kimc": 0.02, "frequency": 2.7, **LIMITS},
+    "dancer-trim": {"kp": 2.0, "ki": 5.0, "kd": 0.05, "derivative_filter": 0.01,
+                    "centre": 0.0, "speed_proportional": 1.0, "trim_limit": 0.05,
+                    "output_max": 2.1, "stale_samples": 3},
+    "load-cell-pi": {"kp": 0.01, "ki": 0.1, "direction": -1.0, "trim_limit": 0.05,
+                     "rate_limit": 5.0},
+    "harmonic-imc": {"kp": 0.002, "circumference": 0.38, "harmonics": "1,2",
+                     "gains": "0.01,0.005", "table_freq": "0.5,2,4,6,8,12",
+                     "table_phase": "0.1,0.0,-0.3,-0.5,-0.8,-1.0",
+                     "table_gain": "1.0,1.2,1.5,2.0,2.5,3.0", "leakage": 1e-4, **LIMITS},
+    "taper": {"kind": "hyperbolic", "reference": 80.0, "core_diameter": 0.1, "taper": 0.6},
+    "diameter": {"core_diameter": 0.08, "max_diameter": 0.2, "thickness": 5e-5,
+                 "filter_time": 0.02, "min_angular_speed": 1.0},
+}
+
+
+def _obj(name: str, **extra: Any) -> Any:
+    return make_exported(name, CASES[name] | extra, sample_period=0.001)
+
+
+@pytest.mark.parametrize("name", list(CASES))
+def test_block_runs_like_its_kernel(name: str) -> None:
+    obj = _obj(name)
+    vectors = signal_vectors(n=2000, seed=7)
+    report = compare(obj, vectors)
+    print(f"{report.block}: max |ST - kernel| = {report.max_difference:.3g} over "
+          f"{report.samples} samples, {report.status_mismatches} status mismatches")
+    assert report.max_difference <= TOL
+    assert report.status_mismatches == 0
+
+
+@pytest.mark.parametrize("name", ["pi-industrial", "imc", "harmonic-imc", "dancer-trim",
+                                  "load-cell-pi"])
+def test_vectors_exercise_limits_dropout_and_tracking(name: str) -> None:
+    obj = _obj(name)
+    vectors = signal_vectors(n=2000, seed=7)
+    out, flags = run_kernel(obj, vectors)
+    bits = np.asarray(flags, dtype=int)
+    assert np.any(bits & 1), "no dropout in the vectors"
+    assert np.any(bits & 2), "no saturation in the vectors"
+    off = vectors["enabled"] < 0.5
+    usable = off & np.isfinite(vectors["measurement"]) & np.isfinite(vectors["dancer_position"])
+    assert np.array_equal(out[usable], vectors["feedforward"][usable])
+
+
+def test_every_exported_name_has_a_case() -> None:
+    assert set(PLC_BLOCKS) == set(CASES)
+
+
+def test_linear_taper_and_unwinder_diameter() -> None:
+    taper = make_exported("taper", {"kind": "linear", "reference": 60.0, "core_diameter": 0.1,
+                                    "max_diameter": 0.18, "taper": 0.3})
+    assert compare(taper, signal_vectors(n=500, seed=2)).max_difference <= TOL
+    unwind = make_exported("diameter", {"core_diameter": 0.08, "max_diameter": 0.2,
+                                        "thickness": 1e-4, "winding": "false"},
+                           sample_period=0.001)
+    report = compare(unwind, signal_vectors(n=800, seed=2))
+    assert report.max_difference <= TOL
+
+
+def test_taper_holds_on_a_bad_diameter() -> None:
+    from webtension.export.plc.evaluate import load_st
+
+    text = st_source(_obj("taper"))
+    fb = load_st(text)["WT_TaperTension"].instance()
+    good = fb(Enable=True, Diameter=0.2)["TensionSetpoint"]
+    assert good == pytest.approx(80.0 * (1 - 0.6 * (1 - 0.1 / 0.2)), abs=1e-12)
+    bad = fb(Enable=True, Diameter=float("nan"))
+    assert bad["TensionSetpoint"] == good and bad["Status"] == 1
+
+
+@pytest.mark.parametrize("name", list(CASES))
+def test_real_blocks_differ_by_a_bounded_amount(name: str) -> None:
+    report = compare(_obj(name), signal_vectors(n=600, seed=7), "REAL")
+    print(f"{report.block} in REAL: max |ST - kernel| = {report.max_difference:.3g}, "
+          f"{report.status_mismatches} status mismatches")
+    assert report.max_difference > 0.0  # single precision is emulated, not skipped
+    if name == "imc":
+        # Eq. (27) sampled 370 times per period: 2 cos(wT_s) = 1.99971, and REAL keeps
+        # only 3-4 digits of its distance from 2 (the pole's angle); the REAL run leaves
+        # the kernel's by a visible fraction of the limits (docs/plc-export.md: use LREAL).
+        # The harmonic IMC's oscillator form has no such cancellation (checked below).
+        assert report.max_difference > 1e-4
+    else:
+        assert report.max_relative < 1e-4
+    assert "LREAL" not in st_source(_obj(name), "REAL")
+
+
+_TEXT = {name: st_source(_obj(name))
+         for name in ("pi-industrial", "imc", "dancer-trim", "harmonic-imc")}
+
+
+@settings(max_examples=12, deadline=None)
+@given(kp=st.floats(-0.05, 0.05), ki=st.floats(-1.0, 1.0), limit=st.floats(1e-3, 0.1),
+       rate=st.floats(0.5, 100.0), stale=st.integers(0, 5), seed=st.integers(0, 10_000))
+def test_industrial_pi_random(kp: float, ki: float, limit: float, rate: float, stale: int,
+                              seed: int) -> None:
+    obj = make_exported("pi-industrial", {"kp": kp, "ki": ki, "output_min": -limit,
+                                          "output_max": limit, "rate_limit": rate,
+                                          "stale_samples": stale}, sample_period=0.001)
+    report = compare(obj, signal_vectors(n=300, seed=seed), source=_TEXT["pi-industrial"])
+    assert report.max_difference <= TOL and report.status_mismatches == 0
+
+
+@settings(max_examples=12, deadline=None)
+@given(kp=st.floats(-0.02, 0.02), kimc=st.floats(-0.05, 0.05), freq=st.floats(0.2, 40.0),
+       limit=st.floats(1e-3, 0.1), seed=st.integers(0, 10_000))
+def test_imc_random(kp: float, kimc: float, freq: float, limit: float, seed: int) -> None:
+    obj = make_exported("imc", {"kp": kp, "kimc": kimc, "frequency": freq,
+                                "output_min": -limit, "output_max": limit},
+                        sample_period=0.001)
+    report = compare(obj, signal_vectors(n=300, seed=seed), source=_TEXT["imc"])
+    assert report.max_difference <= TOL and report.status_mismatches == 0
+
+
+@settings(max_examples=12, deadline=None)
+@given(kp=st.floats(-5.0, 5.0), ki=st.floats(-5.0, 5.0), kd=st.floats(0.0, 0.2),
+       tf=st.floats(0.0, 0.05), prop=st.booleans(), direction=st.sampled_from([-1, 1]),
+       seed=st.integers(0, 10_000))
+def test_dancer_trim_random(kp: float, ki: float, kd: float, tf: float, prop: bool,
+                            direction: int, seed: int) -> None:
+    obj = make_exported("dancer-trim", {"kp": kp, "ki": ki, "kd": kd, "derivative_filter": tf,
+                                        "speed_proportional": prop, "direction": direction,
+                                        "trim_limit": 0.05}, sample_period=0.001)
+    report = compare(obj, signal_vectors(n=300, seed=seed), source=_TEXT["dancer-trim"])
+    assert report.max_difference <= TOL and report.status_mismatches == 0
+
+
+@settings(max_examples=8, deadline=None)
+@given(kp=st.floats(-0.01, 0.01), g1=st.floats(0.0, 0.05), g2=st.floats(0.0, 0.05),
+       circ=st.floats(0.1, 1.0), leak=st.floats(0.0, 0.01), seed=st.integers(0, 10_000))
+def test_harmonic_imc_random(kp: float, g1: float, g2: float, circ: float, leak: float,
+                             seed: int) -> None:
+    opts = CASES["harmonic-imc"] | {"kp": kp, "gains": f"{g1!r},{g2!r}", "circumference": circ,
+                                    "leakage": leak}
+    obj = make_exported("harmonic-imc", opts, sample_period=0.001)
+    report = compare(obj, signal_vectors(n=300, seed=seed), source=_TEXT["harmonic-imc"])
+    assert report.max_difference <= TOL and report.status_mismatches == 0
