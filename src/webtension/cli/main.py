@@ -79,6 +79,7 @@ COMMAND_MODULES = [
     "webtension.cli.reproduce",
     "webtension.cli.app",
     "webtension.cli.export",
+    "webtension.cli.opcua",
 ]
 
 app = typer.Typer(

@@ -1,0 +1,244 @@
+"""The node tree of a served line: what is published, in which unit and range, what is writable.
+
+This module knows nothing of OPC UA: it turns a :class:`~webtension.sim.stepper.LineStepper`
+(and the controller it runs) into a list of :class:`NodeSpec`, each with a function that reads
+its present value and, for a setpoint, a function that applies a new one (raising
+:class:`~webtension.errors.ParameterError` when the value is not allowed). The server maps
+these onto OPC UA variables (``webtension.opcua._server``); docs/opcua.md shows the tree.
+"""
+
+from __future__ import annotations
+
+import inspect
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+from webtension.errors import ParameterError
+from webtension.sim.stepper import LineStepper
+
+__all__ = ["NodeSpec", "build_nodes", "UNECE_CODES"]
+
+#: UNECE Recommendation 20 common codes of the units the tree uses (OPC UA Part 8 EUInformation).
+UNECE_CODES: dict[str, str] = {"N": "NEW", "m/s": "MTS", "m": "MTR", "s": "SEC"}
+
+#: Units of the gains of the registered PI controllers (command m/s, tension N).
+_GAIN_UNITS: dict[str, str] = {"kp": "(m/s)/N", "ki": "(m/s)/(N*s)"}
+
+#: Allowed line speed and tension reference, as multiples of the line's operating values.
+SPEED_RANGE = (0.05, 3.0)
+REFERENCE_RANGE = (0.1, 3.0)
+
+
+@dataclass(frozen=True)
+class NodeSpec:
+    """One variable of the tree.
+
+    Parameters
+    ----------
+    path : tuple of str
+        Browse names below the line's object, e.g. ``("Spans", "span11", "Tension")``.
+    unit : str
+        Engineering unit ("" for none).
+    low, high : float
+        EURange (NaN: no range property).
+    kind : str
+        ``"double"``, ``"boolean"``, ``"uint32"`` or ``"string"``.
+    description : str
+        One line for the node's Description attribute.
+    read : callable
+        ``read() -> value`` now.
+    write : callable or None
+        ``write(value)`` for a setpoint; raises ParameterError when the value is refused.
+    dimension : str or None
+        For a setpoint with a unit: the :mod:`webtension.units` dimension a string value with a
+        unit (``"300 fpm"``) is converted from.
+    """
+
+    path: tuple[str, ...]
+    unit: str
+    low: float
+    high: float
+    kind: str
+    description: str
+    read: Callable[[], Any]
+    write: Callable[[Any], None] | None = None
+    dimension: str | None = None
+
+    @property
+    def writable(self) -> bool:
+        """Whether a client may write it."""
+        return self.write is not None
+
+
+def _in_range(name: str, value: float, low: float, high: float, unit: str) -> float:
+    if not (math.isfinite(value) and low <= value <= high):
+        raise ParameterError(name, value, f"{low:g} to {high:g} {unit}".rstrip())
+    return value
+
+
+def build_nodes(stepper: LineStepper, controller_name: str | None = None,
+                controller_options: dict[str, Any] | None = None) -> list[NodeSpec]:
+    """The variables of a served line, in browse order.
+
+    Parameters
+    ----------
+    stepper : LineStepper
+        The running line.
+    controller_name : str, optional
+        Registered name of the built-in controller (its float parameters become writable gains).
+    controller_options : dict, optional
+        The options it was built with.
+
+    Returns
+    -------
+    list of NodeSpec
+        Measurements first, then the setpoints.
+    """
+    line = stepper.line
+    plant = stepper.plant
+    t_max = max(line.span_tension(i) for i in range(len(line.spans))) * 50.0
+    if math.isfinite(line.settings.max_tension):
+        t_max = line.settings.max_tension
+    v_nom = line.settings.speed
+    nodes: list[NodeSpec] = [NodeSpec(("SimulatedTime",), "s", 0.0, math.inf, "double",
+                                      "line time simulated since the server started",
+                                      lambda: stepper.time)]
+    aux = plant.aux_names
+
+    def aux_reader(k: int) -> Callable[[], float]:
+        return lambda: float(stepper.aux[k])
+
+    def state_reader(k: int) -> Callable[[], float]:
+        return lambda: float(stepper.x[k])
+
+    for s in plant.span_names:
+        nodes.append(NodeSpec(("Spans", s, "Tension"), "N", 0.0, t_max, "double",
+                              f"tension of {s}", aux_reader(aux.index(f"{s}.tension_N"))))
+    for e in plant.element_names:
+        nodes.append(NodeSpec(("Rollers", e, "Speed"), "m/s", 0.0, SPEED_RANGE[1] * v_nom,
+                              "double", f"web speed on {e}",
+                              aux_reader(aux.index(f"{e}.speed_m_s"))))
+    for e_idx in plant.dancer_elements:
+        name = plant.element_names[e_idx]
+        d = line.elements[e_idx].dancer
+        assert d is not None
+        low = d.stroke_min if math.isfinite(d.stroke_min) else -1.0
+        high = d.stroke_max if math.isfinite(d.stroke_max) else 1.0
+        nodes.append(NodeSpec(("Dancers", name, "Position"), "m", low, high, "double",
+                              f"position of {name} (0 mid-stroke)",
+                              state_reader(plant.index(f"{name}.position_m"))))
+    for c in plant.load_cell_names:
+        nodes.append(NodeSpec(("LoadCells", c, "Reading"), "N", 0.0, t_max, "double",
+                              f"filtered reading of load cell {c}",
+                              state_reader(plant.index(f"{c}.filtered_N"))))
+    if line.control is not None:
+        nodes += [
+            NodeSpec(("Control", "Command"), "m/s", -math.inf, math.inf, "double",
+                     f"command held on {line.control.actuator} (velocity or speed trim)",
+                     lambda: stepper.command),
+            NodeSpec(("Control", "Flags"), "", math.nan, math.nan, "uint32",
+                     "the controller's status word (1 dropout, 2 saturated, 4 unstable, "
+                     "8 web break)", lambda: stepper.flags),
+        ]
+    nodes += _setpoints(stepper, controller_name, controller_options or {})
+    return nodes
+
+
+def _setpoints(stepper: LineStepper, name: str | None,
+               options: dict[str, Any]) -> list[NodeSpec]:
+    line = stepper.line
+    v_nom = line.settings.speed
+    v_lo, v_hi = SPEED_RANGE[0] * v_nom, SPEED_RANGE[1] * v_nom
+
+    def set_speed(value: float) -> None:
+        stepper.set_line_speed(_in_range("LineSpeedSetpoint", value, v_lo, v_hi, "m/s"))
+
+    out = [NodeSpec(("Setpoints", "LineSpeedSetpoint"), "m/s", v_lo, v_hi, "double",
+                    "line speed setpoint (ramped at the server's acceleration)",
+                    lambda: stepper.speed_target, set_speed, "speed")]
+    spec = line.control
+    if spec is None:
+        return out
+    r_lo, r_hi = REFERENCE_RANGE[0] * spec.reference, REFERENCE_RANGE[1] * spec.reference
+
+    def set_reference(value: float) -> None:
+        stepper.reference = _in_range("TensionReference", value, r_lo, r_hi, "N")
+
+    def set_enable(value: bool) -> None:
+        stepper.enabled = bool(value)
+
+    out += [
+        NodeSpec(("Setpoints", "TensionReference"), "N", r_lo, r_hi, "double",
+                 f"tension reference of the {spec.sensor} loop", lambda: stepper.reference,
+                 set_reference, "force"),
+        NodeSpec(("Setpoints", "DancerEnable"), "", math.nan, math.nan, "boolean",
+                 f"{spec.actuator}'s controller on (bumpless) or off (command 0)",
+                 lambda: stepper.enabled, set_enable),
+    ]
+    if stepper.options.external:
+        c_max = _command_limit(stepper)
+
+        def set_command(value: float) -> None:
+            stepper.external_command = _in_range("DancerCommand", value, -c_max, c_max, "m/s")
+
+        out.append(NodeSpec(("Setpoints", "DancerCommand"), "m/s", -c_max, c_max, "double",
+                            f"external controller's command to {spec.actuator} (velocity "
+                            f"or speed trim)", lambda: stepper.external_command, set_command,
+                            "speed"))
+    elif name is not None:
+        out += _gain_nodes(stepper, name, options)
+    return out
+
+
+def _command_limit(stepper: LineStepper) -> float:
+    """Largest external command: the actuator's velocity limit, or half the line speed."""
+    spec = stepper.line.control
+    assert spec is not None
+    elem = stepper.line.element(spec.actuator)
+    act = elem.dancer.actuator if elem.dancer is not None else None
+    if act is not None and hasattr(act, "max_velocity"):
+        return float(act.max_velocity)
+    if act is not None and hasattr(act, "max_flow"):
+        return float(act.max_flow / act.area)
+    return 0.5 * stepper.line.settings.speed
+
+
+def _gain_nodes(stepper: LineStepper, name: str, options: dict[str, Any]) -> list[NodeSpec]:
+    """Writable float parameters of the controller's constructor (not its sample period)."""
+    from webtension.control.registry import controller_class, make_controller
+
+    signature = inspect.signature(controller_class(name).__init__)
+    current = {k: v for k, v in options.items() if k != "sample_period"}
+    fixed = {"sample_period": stepper.ctrl_every * stepper.dt} if (
+        "sample_period" in signature.parameters) else {}
+    gains: list[str] = []
+    for p_name, p in signature.parameters.items():
+        if p_name in ("self", "sample_period") or p.kind in (p.VAR_KEYWORD, p.VAR_POSITIONAL):
+            continue
+        value = current.get(p_name, p.default)
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            continue
+        current[p_name] = float(value)
+        gains.append(p_name)
+
+    def reader(key: str) -> Callable[[], float]:
+        return lambda: float(current[key])
+
+    def writer(key: str) -> Callable[[float], None]:
+        def write(value: float) -> None:
+            if not math.isfinite(value):
+                raise ParameterError(key, value, "a finite number")
+            trial = {**current, **fixed, key: float(value)}
+            try:
+                kernel = make_controller(name, **trial).kernel()
+            except (TypeError, ValueError) as exc:
+                raise ParameterError(key, value, f"a value {name} accepts ({exc})") from None
+            stepper.set_controller_params(kernel.params)
+            current[key] = float(value)
+        return write
+
+    return [NodeSpec(("Setpoints", "Controller", g), _GAIN_UNITS.get(g, ""), math.nan, math.nan,
+                     "double", f"{name} parameter {g} (state kept when changed)", reader(g),
+                     writer(g)) for g in gains]

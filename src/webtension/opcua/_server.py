@@ -1,0 +1,414 @@
+"""The nonlinear line as a live OPC UA server (asyncua).
+
+One asyncio task paces the line: every publishing cycle (``1 / publish_rate`` s of wall
+time) it advances the line by ``speedup / publish_rate`` s of line time through
+:class:`~webtension.sim.stepper.LineStepper` (internal step: the line's ``dt``, 1 ms on the
+built-in lines), then writes every measured value with one source and server timestamp, so a
+client's subscription gets rows that belong together. A cycle that starts late advances the
+missed line time too (up to ``max_catchup`` cycles; beyond that the line time slips and the
+slip is counted), so the line keeps time with the wall clock.
+
+Client writes go through :class:`_CheckedAttributeService` before asyncua stores them: a
+setpoint's value must be of its type (Double, or a string with a unit such as
+``"300 fpm"``, or Boolean), finite and inside its EURange, or the write is answered with
+``BadTypeMismatch`` / ``BadOutOfRange`` and nothing changes; the line runs on either way.
+A diverged line (runaway tension) stops advancing, says why in ``Status/Diverged``, and the
+server keeps answering.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import dataclasses
+import logging
+import math
+from collections import deque
+from dataclasses import dataclass
+from datetime import UTC, datetime
+from typing import Any
+
+import numpy as np
+
+from webtension.errors import ParameterError, SimulationDivergedError
+from webtension.opcua._nodes import UNECE_CODES, NodeSpec
+from webtension.opcua._security import SecurityOptions, apply_security, user_manager
+from webtension.sim.stepper import LineStepper
+
+__all__ = ["CycleStats", "LineServer", "ServeOptions", "NAMESPACE_URI"]
+
+NAMESPACE_URI = "urn:webtension:line"
+_log = logging.getLogger("webtension.opcua")
+
+
+@dataclass(frozen=True)
+class ServeOptions:
+    """Options of :class:`LineServer`.
+
+    Parameters
+    ----------
+    host : str
+        Address to bind (127.0.0.1 by default; any other value needs ``security``).
+    port : int
+        TCP port (0: an ephemeral port; read :attr:`LineServer.url` after start).
+    speedup : float
+        Line seconds per wall-clock second (1: real time).
+    publish_rate : float
+        Publishing cycles per wall-clock second, Hz.
+    max_catchup : int
+        Most cycles of line time one late cycle may make up.
+    security : SecurityOptions or None
+        Basic256Sha256 with certificates and a user (required off loopback).
+    """
+
+    host: str = "127.0.0.1"
+    port: int = 4840
+    speedup: float = 1.0
+    publish_rate: float = 50.0
+    max_catchup: int = 10
+    security: SecurityOptions | None = None
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.speedup) and 0.01 <= self.speedup <= 1000):
+            raise ParameterError("--speedup", self.speedup, "0.01 to 1000")
+        if not (math.isfinite(self.publish_rate) and 1 <= self.publish_rate <= 1000):
+            raise ParameterError("--publish-rate", self.publish_rate, "1 to 1000 Hz")
+        if not (isinstance(self.port, int) and 0 <= self.port <= 65535):
+            raise ParameterError("--port", self.port, "0 to 65535")
+        if self.max_catchup < 1:
+            raise ParameterError("max_catchup", self.max_catchup, ">= 1")
+        if self.host not in ("127.0.0.1", "localhost", "::1") and self.security is None:
+            raise ParameterError("--host", self.host, "loopback, or given with security "
+                                 "(--user and its password)")
+
+
+class CycleStats:
+    """Timing of the publishing cycles: lateness of each start, work time, late cycles.
+
+    Parameters
+    ----------
+    keep : int
+        How many of the latest cycles are kept for the percentiles.
+    """
+
+    def __init__(self, keep: int = 200_000) -> None:
+        self.lateness: deque[float] = deque(maxlen=keep)
+        self.work: deque[float] = deque(maxlen=keep)
+        self.cycles = 0
+        self.late = 0
+        self.slipped_cycles = 0
+
+    def percentiles(self, q: tuple[float, ...] = (50, 90, 99, 99.9, 100)) -> dict[str, float]:
+        """Start-lateness percentiles (s) of the kept cycles, keyed ``"p50"``... ``"p100"``.
+
+        Parameters
+        ----------
+        q : tuple of float
+            Percentiles, 0 to 100.
+        """
+        data = np.asarray(self.lateness, dtype=float)
+        if data.size == 0:
+            return {f"p{v:g}": math.nan for v in q}
+        return {f"p{v:g}": float(np.percentile(data, v)) for v in q}
+
+
+class _CheckedAttributeService:
+    """Factory of an asyncua AttributeService whose writes to setpoints are checked first."""
+
+    @staticmethod
+    def install(server: Any, checks: dict[Any, Any]) -> None:
+        ua = _ua()
+        from asyncua.server.address_space import AttributeService
+
+        class Checked(AttributeService):  # type: ignore[misc]
+            async def write(self, params: Any, user: Any = None) -> list[Any]:
+                results: list[Any] = [None] * len(params.NodesToWrite)
+                passed: list[tuple[int, Any]] = []
+                for i, wv in enumerate(params.NodesToWrite):
+                    check = checks.get(wv.NodeId) if wv.AttributeId == ua.AttributeIds.Value \
+                        else None
+                    if check is not None:
+                        code, value = check(wv.Value)
+                        if code is not None:
+                            results[i] = ua.StatusCode(code)
+                            continue
+                        wv = dataclasses.replace(wv, Value=value)
+                    passed.append((i, wv))
+                if passed:
+                    sub = ua.WriteParameters()
+                    sub.NodesToWrite = [wv for _, wv in passed]
+                    codes = await (super().write(sub) if user is None
+                                   else super().write(sub, user=user))
+                    for (i, _), c in zip(passed, codes, strict=True):
+                        results[i] = c
+                return results
+
+        server.iserver.attribute_service = Checked(server.iserver.aspace)
+
+
+def _check(spec: NodeSpec) -> Any:
+    """``check(DataValue) -> (bad status or None, DataValue to store)``; applies a good one."""
+    ua = _ua()
+
+    from webtension.units import to_si
+
+    def check(dv: Any) -> tuple[Any, Any]:
+        variant = dv.Value
+        if variant is None or variant.Value is None or variant.is_array or (
+                dv.StatusCode is not None and not dv.StatusCode.is_good()):
+            return ua.StatusCodes.BadTypeMismatch, None
+        vt = variant.VariantType
+        if spec.kind == "boolean":
+            if vt != ua.VariantType.Boolean:
+                return ua.StatusCodes.BadTypeMismatch, None
+            value: Any = bool(variant.Value)
+            out = ua.Variant(value, ua.VariantType.Boolean)
+        else:
+            if vt in (ua.VariantType.Double, ua.VariantType.Float):
+                value = float(variant.Value)
+            elif vt == ua.VariantType.String and spec.dimension is not None:
+                try:
+                    value = to_si(str(variant.Value), spec.dimension, "/".join(spec.path))
+                except ParameterError:
+                    return ua.StatusCodes.BadTypeMismatch, None
+            else:
+                return ua.StatusCodes.BadTypeMismatch, None
+            out = ua.Variant(value, ua.VariantType.Double)
+        assert spec.write is not None
+        try:
+            spec.write(value)
+        except ParameterError as exc:
+            _log.info("write refused: %s", exc)
+            return ua.StatusCodes.BadOutOfRange, None
+        now = datetime.now(UTC)
+        return None, ua.DataValue(out, SourceTimestamp=now, ServerTimestamp=now)
+
+    return check
+
+
+class LineServer:
+    """A line served over OPC UA (see the module's description).
+
+    Parameters
+    ----------
+    stepper : LineStepper
+        The line to run.
+    nodes : list of NodeSpec
+        Its variables (:func:`webtension.opcua._nodes.build_nodes`).
+    options : ServeOptions, optional
+        Address, pacing, security.
+
+    Examples
+    --------
+    >>> import asyncio
+    >>> from webtension.sim import load_line
+    >>> from webtension.opcua import LineServer, ServeOptions, build_nodes
+    >>> from webtension.sim.stepper import LineStepper
+    >>> async def main():
+    ...     stepper = LineStepper(load_line("osu"))
+    ...     server = LineServer(stepper, build_nodes(stepper),
+    ...                         ServeOptions(port=0, speedup=10))
+    ...     await server.start()
+    ...     await asyncio.sleep(0.3)
+    ...     await server.stop()
+    ...     return stepper.time > 0.5
+    >>> asyncio.run(main())
+    True
+    """
+
+    def __init__(self, stepper: LineStepper, nodes: list[NodeSpec],
+                 options: ServeOptions | None = None) -> None:
+        self.stepper = stepper
+        self.options = options or ServeOptions()
+        self.stats = CycleStats()
+        self.nodes = list(nodes) + self._status_nodes()
+        self.server: Any = None
+        self._task: asyncio.Task[None] | None = None
+        self._published: list[tuple[Any, NodeSpec, Any]] = []
+        self.node_ids: dict[tuple[str, ...], Any] = {}
+        self.diverged = ""
+        self._wall0 = 0.0
+
+    def _status_nodes(self) -> list[NodeSpec]:
+        st = self.stats
+        nan = math.nan
+        return [
+            NodeSpec(("Status", "Cycles"), "", nan, nan, "uint32", "publishing cycles so far",
+                     lambda: st.cycles),
+            NodeSpec(("Status", "LateCycles"), "", nan, nan, "uint32",
+                     "cycles published after the next cycle's deadline", lambda: st.late),
+            NodeSpec(("Status", "SlippedCycles"), "", nan, nan, "uint32",
+                     "cycles of line time dropped to keep up with the wall clock",
+                     lambda: st.slipped_cycles),
+            NodeSpec(("Status", "Diverged"), "", nan, nan, "string",
+                     "why the line stopped ('' while it runs)", lambda: self.diverged),
+        ]
+
+    @property
+    def url(self) -> str:
+        """``opc.tcp://host:port/webtension/`` with the port actually bound."""
+        port = self.options.port
+        if self.server is not None and self.server.bserver is not None:
+            port = self.server.bserver.port
+        return f"opc.tcp://{self.options.host}:{port}/webtension/"
+
+    async def start(self) -> None:
+        """Build the address space, start listening and start the line."""
+        from asyncua import Server
+
+        ua = _ua()
+
+        sec = self.options.security
+        server = Server(user_manager=user_manager(sec) if sec is not None else None)
+        await server.init()
+        server.set_endpoint(f"opc.tcp://{self.options.host}:{self.options.port}/webtension/")
+        server.set_server_name(f"webtension line {self.stepper.line.name}")
+        if sec is not None:
+            await apply_security(server, sec)
+        else:
+            server.set_security_policy([ua.SecurityPolicyType.NoSecurity])
+        idx = await server.register_namespace(NAMESPACE_URI)
+        root = await server.nodes.objects.add_object(
+            ua.NodeId(self.stepper.line.name, idx), ua.QualifiedName(self.stepper.line.name, idx))
+        folders: dict[tuple[str, ...], Any] = {(): root}
+        checks: dict[Any, Any] = {}
+        for spec in self.nodes:
+            parent = await self._folder(folders, spec.path[:-1], idx)
+            node = await self._add_variable(parent, spec, idx)
+            self.node_ids[spec.path] = node.nodeid
+            if spec.writable:
+                await node.set_writable(True)
+                checks[node.nodeid] = _check(spec)
+            else:
+                self._published.append((node.nodeid, spec, _variant_type(spec.kind)))
+        _CheckedAttributeService.install(server, checks)
+        await server.start()
+        self.server = server
+        self._task = asyncio.get_running_loop().create_task(self._run(), name="line")
+
+    async def _folder(self, folders: dict[tuple[str, ...], Any], path: tuple[str, ...],
+                      idx: int) -> Any:
+        ua = _ua()
+
+        if path in folders:
+            return folders[path]
+        parent = await self._folder(folders, path[:-1], idx)
+        node_id = ua.NodeId(".".join((self.stepper.line.name, *path)), idx)
+        folders[path] = await parent.add_folder(node_id, ua.QualifiedName(path[-1], idx))
+        return folders[path]
+
+    async def _add_variable(self, parent: Any, spec: NodeSpec, idx: int) -> Any:
+        ua = _ua()
+
+        node_id = ua.NodeId(".".join((self.stepper.line.name, *spec.path)), idx)
+        value = _convert(spec.kind, spec.read())
+        node = await parent.add_variable(node_id, ua.QualifiedName(spec.path[-1], idx),
+                                         ua.Variant(value, _variant_type(spec.kind)))
+        await node.write_attribute(ua.AttributeIds.Description, ua.DataValue(
+            ua.Variant(ua.LocalizedText(spec.description), ua.VariantType.LocalizedText)))
+        if spec.unit:
+            await node.add_property(ua.NodeId(f"{node_id.Identifier}.EngineeringUnits", idx),
+                                    ua.QualifiedName("EngineeringUnits", 0),
+                                    _eu_information(spec.unit))
+        if not math.isnan(spec.low):
+            await node.add_property(ua.NodeId(f"{node_id.Identifier}.EURange", idx),
+                                    ua.QualifiedName("EURange", 0),
+                                    ua.Range(spec.low, spec.high))
+        return node
+
+    async def stop(self) -> None:
+        """Stop the line and the server."""
+        if self._task is not None:
+            self._task.cancel()
+            try:
+                await self._task
+            except asyncio.CancelledError:
+                pass
+            self._task = None
+        if self.server is not None:
+            await self.server.stop()
+
+    async def _publish(self) -> None:
+        ua = _ua()
+
+        now = datetime.now(UTC)
+        write = self.server.iserver.aspace.write_attribute_value
+        for node_id, spec, vt in self._published:
+            dv = ua.DataValue(ua.Variant(_convert(spec.kind, spec.read()), vt),
+                              SourceTimestamp=now, ServerTimestamp=now)
+            await write(node_id, ua.AttributeIds.Value, dv)
+
+    async def _run(self) -> None:
+        loop = asyncio.get_running_loop()
+        opts = self.options
+        period = 1.0 / opts.publish_rate
+        line_per_cycle = opts.speedup * period
+        st = self.stats
+        start = loop.time()
+        self._wall0 = start
+        k = 0  # cycles of line time done
+        t_line0 = self.stepper.time
+        while True:
+            deadline = start + k * period
+            delay = deadline - loop.time()
+            if delay > 0:
+                await asyncio.sleep(delay)
+            began = loop.time()
+            due = int((began - start) / period) - k + 1
+            if due > opts.max_catchup:
+                st.slipped_cycles += due - opts.max_catchup
+                k += due - opts.max_catchup
+                due = opts.max_catchup
+            if not self.diverged:
+                try:
+                    target = t_line0 + (k + due) * line_per_cycle
+                    self.stepper.advance(max(0.0, target - self.stepper.time))
+                except SimulationDivergedError as exc:
+                    self.diverged = str(exc)
+                    _log.error("the line diverged: %s", exc)
+            await self._publish()
+            k += due
+            done = loop.time()
+            st.cycles += 1
+            st.lateness.append(began - deadline)
+            st.work.append(done - began)
+            st.late += (due - 1) + int(done > start + k * period)
+
+
+def _ua() -> Any:
+    """asyncua's ``ua`` module, imported on first use (untyped: its NewType aliases reject
+    plain str/int/datetime arguments that it accepts at run time)."""
+    from asyncua import ua
+
+    return ua
+
+
+def _variant_type(kind: str) -> Any:
+    ua = _ua()
+
+    return {"double": ua.VariantType.Double, "boolean": ua.VariantType.Boolean,
+            "uint32": ua.VariantType.UInt32, "string": ua.VariantType.String}[kind]
+
+
+def _convert(kind: str, value: Any) -> Any:
+    if kind == "boolean":
+        return bool(value)
+    if kind == "uint32":
+        return int(value)
+    if kind == "string":
+        return str(value)
+    return float(value)
+
+
+def _eu_information(unit: str) -> Any:
+    """OPC UA EUInformation of ``unit`` (UNECE code when it has one, else UnitId -1)."""
+    ua = _ua()
+
+    code = UNECE_CODES.get(unit)
+    unit_id = -1
+    if code is not None:
+        unit_id = 0
+        for ch in code:
+            unit_id = (unit_id << 8) | ord(ch)
+    return ua.EUInformation(NamespaceUri="http://www.opcfoundation.org/UA/units/un/cefact",
+                            UnitId=unit_id, DisplayName=ua.LocalizedText(unit),
+                            Description=ua.LocalizedText(unit))

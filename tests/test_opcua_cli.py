@@ -1,0 +1,132 @@
+"""``webtension opcua serve``: the command, its bad input, and security off loopback."""
+
+from __future__ import annotations
+
+import asyncio
+import socket
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+pytest.importorskip("asyncua")
+
+from asyncua import Client  # noqa: E402
+
+from webtension.cli.main import run  # noqa: E402
+from webtension.errors import ParameterError  # noqa: E402
+from webtension.opcua import (  # noqa: E402
+    PASSWORD_ENV,
+    LineServer,
+    SecurityOptions,
+    ServeOptions,
+    build_nodes,
+)
+from webtension.sim import load_line  # noqa: E402
+from webtension.sim.stepper import LineStepper  # noqa: E402
+
+
+def test_serve_runs_for_its_duration_and_reports_timing(
+        capsys: pytest.CaptureFixture[str]) -> None:
+    code = run(["opcua", "serve", "fife", "--port", "0", "--speedup", "5", "--duration", "1.5",
+                "--param", "kp=3e-3", "--param", "ki=3e-2"])
+    err = capsys.readouterr().err
+    assert code == 0, err
+    assert "serving fife at opc.tcp://127.0.0.1:" in err
+    assert "writable ns=2;s=fife.Setpoints.LineSpeedSetpoint" in err
+    assert "writable ns=2;s=fife.Setpoints.Controller.kp" in err
+    line_time = float(err.split(" s of line time")[0].split()[-1])
+    assert line_time > 2.0  # 1.5 s at 5x, less the start-up
+
+
+@pytest.mark.parametrize(("args", "message"), [
+    (["--host", "0.0.0.0"], "--user"),
+    (["--user", "op"], "given with --host"),
+    (["--speedup", "0"], "--speedup"),
+    (["--publish-rate", "5000"], "--publish-rate"),
+    (["--external-controller", "--param", "kp=1"], "--external-controller"),
+    (["--controller", "nope"], "controller"),
+    (["--duration", "-1"], "--duration"),
+])
+def test_bad_serve_input_is_one_line(capsys: pytest.CaptureFixture[str], args: list[str],
+                                     message: str) -> None:
+    code = run(["opcua", "serve", "fife", "--port", "0", *args])
+    err = capsys.readouterr().err
+    assert code == 2, err
+    assert message in err and len(err.strip().splitlines()) == 1, err
+
+
+def test_busy_port_is_one_line(capsys: pytest.CaptureFixture[str]) -> None:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        s.listen()
+        code = run(["opcua", "serve", "osu", "--port", str(s.getsockname()[1]),
+                    "--duration", "1"])
+    err = capsys.readouterr().err
+    assert code == 2 and "a free port" in err and len(err.strip().splitlines()) == 1, err
+
+
+def test_short_password_is_refused(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv(PASSWORD_ENV, "short")
+    with pytest.raises(ParameterError, match=PASSWORD_ENV):
+        SecurityOptions.from_environment("op")
+
+
+async def _client_certificate(folder: Path) -> tuple[Path, Path]:
+    from asyncua.crypto.cert_gen import setup_self_signed_certificate
+    from cryptography.x509.oid import ExtendedKeyUsageOID
+
+    cert, key = folder / "client_cert.der", folder / "client_key.pem"
+    await setup_self_signed_certificate(key, cert, "urn:webtension:test:client",
+                                        socket.gethostname(), [ExtendedKeyUsageOID.CLIENT_AUTH],
+                                        {"commonName": "test client"})
+    return cert, key
+
+
+def test_basic256sha256_with_user_and_password(tmp_path: Path) -> None:
+    password = "correct horse battery"
+    security = SecurityOptions(user="operator", password=password, pki_dir=tmp_path / "pki")
+    stepper = LineStepper(load_line("osu"))
+    server = LineServer(stepper, build_nodes(stepper),
+                        ServeOptions(host="127.0.0.1", port=0, speedup=5, security=security))
+
+    async def attempt(url: str, cert: Path, key: Path, user: str | None, pwd: str | None,
+                      secure: bool) -> Any:
+        client = Client(url, timeout=5)
+        if secure:
+            await client.set_security_string(f"Basic256Sha256,SignAndEncrypt,{cert},{key}")
+        if user:
+            client.set_user(user)
+            client.set_password(pwd or "")
+        try:
+            await client.connect()
+        except Exception as exc:  # noqa: BLE001 - any refusal is what we look for
+            return exc
+        try:
+            return await client.get_node(server.node_ids[("SimulatedTime",)]).read_value()
+        finally:
+            await client.disconnect()
+
+    async def scenario() -> list[Any]:
+        cert, key = await _client_certificate(tmp_path)
+        await server.start()
+        try:
+            endpoints = await server.server.get_endpoints()
+            url = server.url
+            return [
+                {e.SecurityPolicyUri.rsplit("#", 1)[1] for e in endpoints},
+                await attempt(url, cert, key, "operator", password, secure=True),
+                await attempt(url, cert, key, "operator", "wrong password", secure=True),
+                await attempt(url, cert, key, None, None, secure=True),
+                await attempt(url, cert, key, "operator", password, secure=False),
+            ]
+        finally:
+            await server.stop()
+
+    policies, good, wrong, anonymous, plain = asyncio.run(asyncio.wait_for(scenario(), 90))
+    assert policies == {"Basic256Sha256"}
+    assert isinstance(good, float) and good >= 0.0
+    for refused in (wrong, anonymous, plain):
+        assert isinstance(refused, Exception), refused
+    assert (tmp_path / "pki" / "server_cert.der").exists()
+    assert (tmp_path / "pki" / "server_key.pem").stat().st_mode & 0o077 == 0

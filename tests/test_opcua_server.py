@@ -1,0 +1,257 @@
+"""The Fife line served over OPC UA (loopback, ephemeral ports, bounded waits)."""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import math
+import socket
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+pytest.importorskip("asyncua")
+
+from asyncua import Client, ua  # noqa: E402
+
+from webtension.cli.main import run  # noqa: E402
+from webtension.control.pi import PaperPI  # noqa: E402
+from webtension.opcua import LineServer, ServeOptions, build_nodes, record, write_log  # noqa: E402
+from webtension.sim import load_line  # noqa: E402
+from webtension.sim.stepper import LineStepper, StepperOptions  # noqa: E402
+
+#: Circumference of the Fife line's out-of-round infeed nip (fife.toml): f = v / C.
+FIFE_RUNOUT_CIRCUMFERENCE = 0.276
+
+
+def _fife_server(speedup: float, rate: float, *, external: bool = False,
+                 kp: float = 0.0, ki: float = 0.0) -> LineServer:
+    line = load_line("fife")
+    name, options, ctrl = None, {}, None
+    if not external:
+        name, options = "pi", {"kp": kp, "ki": ki}
+        ctrl = PaperPI(kp=kp, ki=ki, sample_period=line.control.sample_period)
+    stepper = LineStepper(line, ctrl, options=StepperOptions(external=external))
+    return LineServer(stepper, build_nodes(stepper, name, options),
+                      ServeOptions(port=0, speedup=speedup, publish_rate=rate))
+
+
+def _run(coro: Any, timeout: float = 60.0) -> Any:
+    async def bounded() -> Any:
+        return await asyncio.wait_for(coro, timeout)
+    return asyncio.run(bounded())
+
+
+async def _wait_for(predicate: Any, timeout: float) -> bool:
+    loop = asyncio.get_running_loop()
+    end = loop.time() + timeout
+    while loop.time() < end:
+        if await predicate():
+            return True
+        await asyncio.sleep(0.05)
+    return False
+
+
+def _node(client: Client, server: LineServer, *path: str) -> Any:
+    return client.get_node(server.node_ids[path])
+
+
+def test_fife_follows_speed_setpoint_and_the_recorded_tension_has_its_runout(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """Write a speed setpoint, see the line follow, record a tension, run webtension fft."""
+    server = _fife_server(speedup=2.0, rate=100.0)
+    v_new = 1.8  # m/s, from the line's 1.52 m/s
+
+    async def scenario() -> Any:
+        await server.start()
+        try:
+            async with Client(server.url) as client:
+                setpoint = _node(client, server, "Setpoints", "LineSpeedSetpoint")
+                speed = _node(client, server, "Rollers", "r11", "Speed")
+                assert await setpoint.read_value() == pytest.approx(1.52)
+                await setpoint.write_value(ua.DataValue(ua.Variant(v_new, ua.VariantType.Double)))
+
+                async def arrived() -> bool:
+                    return bool(abs(await speed.read_value() - v_new) < 0.01)
+                assert await _wait_for(arrived, timeout=10.0), "the line did not follow"
+                await asyncio.sleep(0.5)  # let the ramp's transient pass
+            return await record(server.url, ["fife/Spans/span11/Tension",
+                                             "ns=2;s=fife.Rollers.r11.Speed"],
+                                3.0, time_node="fife/SimulatedTime")
+        finally:
+            await server.stop()
+
+    recording = _run(scenario())
+    assert recording.columns == ("fife.Spans.span11.Tension [N]", "fife.Rollers.r11.Speed [m/s]")
+    assert np.all(np.diff(recording.time) > 0)
+    assert recording.time[-1] - recording.time[0] > 4.0  # 3 s of wall time at speedup 2
+    np.testing.assert_allclose(recording.values[:, 1], v_new, atol=0.02)
+    log = write_log(recording, tmp_path / "log.csv")
+    assert log.read_text().splitlines()[0].startswith("time_s,")
+    capsys.readouterr()
+    # Search 4-12 Hz: it holds the runout at the old (5.51 Hz) and the new speed (6.52 Hz) but
+    # not the line's 3.3 Hz mode, which the speed ramp rings for seconds with the dancer held.
+    code = run(["fft", str(log), "--column", "fife.Spans.span11.Tension",
+                "--time-column", "time_s", "--fmin", "4", "--fmax", "12", "--json"])
+    assert code == 0
+    result = json.loads(capsys.readouterr().out)
+    # the fundamental is the infeed nip's runout at the NEW speed, in line time
+    expected = v_new / FIFE_RUNOUT_CIRCUMFERENCE
+    assert result["fundamental_hz"] == pytest.approx(expected, abs=2 * result["resolution_hz"])
+
+
+def test_bad_writes_get_bad_status_and_the_line_runs_on() -> None:
+    server = _fife_server(speedup=5.0, rate=50.0)
+
+    async def scenario() -> dict[str, Any]:
+        await server.start()
+        try:
+            async with Client(server.url) as client:
+                speed = _node(client, server, "Setpoints", "LineSpeedSetpoint")
+                enable = _node(client, server, "Setpoints", "DancerEnable")
+                kp = _node(client, server, "Setpoints", "Controller", "kp")
+                tension = _node(client, server, "Spans", "span11", "Tension")
+                clock = _node(client, server, "SimulatedTime")
+                cases = [
+                    (speed, ua.Variant(99.0, ua.VariantType.Double), "BadOutOfRange"),
+                    (speed, ua.Variant(-1.0, ua.VariantType.Double), "BadOutOfRange"),
+                    (speed, ua.Variant(math.nan, ua.VariantType.Double), "BadOutOfRange"),
+                    (speed, ua.Variant(2, ua.VariantType.Int32), "BadTypeMismatch"),
+                    (speed, ua.Variant("5 N", ua.VariantType.String), "BadTypeMismatch"),
+                    (speed, ua.Variant("fast", ua.VariantType.String), "BadTypeMismatch"),
+                    (speed, ua.Variant([1.0, 2.0], ua.VariantType.Double), "BadTypeMismatch"),
+                    (enable, ua.Variant(1.0, ua.VariantType.Double), "BadTypeMismatch"),
+                    (kp, ua.Variant(math.inf, ua.VariantType.Double), "BadOutOfRange"),
+                    (tension, ua.Variant(10.0, ua.VariantType.Double), "BadUserAccessDenied"),
+                ]
+                t0 = await clock.read_value()
+                for node, variant, status in cases:
+                    with pytest.raises(ua.UaStatusCodeError) as err:
+                        await node.write_value(ua.DataValue(variant))
+                    assert type(err.value).__name__ == status, (variant, err.value)
+                assert await speed.read_value() == pytest.approx(1.52)
+                assert server.stepper.speed_target == pytest.approx(1.52)
+                # a unit string of the right dimension is converted: 300 fpm = 1.524 m/s
+                await speed.write_value(ua.DataValue(ua.Variant("300 fpm", ua.VariantType.String)))
+                assert await speed.read_value() == pytest.approx(1.524)
+                await kp.write_value(ua.DataValue(ua.Variant(1e-3, ua.VariantType.Double)))
+                assert server.stepper.c_params[0] == pytest.approx(1e-3)
+                await enable.write_value(ua.DataValue(ua.Variant(False, ua.VariantType.Boolean)))
+                assert not server.stepper.enabled
+                await asyncio.sleep(0.5)
+                assert await clock.read_value() - t0 > 1.0  # 5x: the line ran on
+                props: dict[str, Any] = {}
+                for path in (("Spans", "span11", "Tension"), ("Dancers", "dancer", "Position"),
+                             ("Setpoints", "LineSpeedSetpoint")):
+                    props[path[-1]] = {}
+                    for prop in await _node(client, server, *path).get_properties():
+                        name = (await prop.read_browse_name()).Name
+                        props[path[-1]][name] = await prop.read_value()
+                return props
+        finally:
+            await server.stop()
+
+    props = _run(scenario())
+    assert not server.diverged
+    # engineering units and ranges are properties of the variables
+    assert props["Tension"]["EngineeringUnits"].DisplayName.Text == "N"
+    # UNECE code NEW (newton), encoded as OPC UA Part 8 says
+    assert props["Tension"]["EngineeringUnits"].UnitId == (
+        (ord("N") << 16) | (ord("E") << 8) | ord("W"))
+    assert props["Position"]["EngineeringUnits"].DisplayName.Text == "m"
+    rng = props["LineSpeedSetpoint"]["EURange"]
+    assert rng.Low < 1.52 < rng.High
+    assert props["Position"]["EURange"].High > props["Position"]["EURange"].Low
+
+
+def test_hostile_clients_do_not_stop_the_line() -> None:
+    """Subscribe to everything, flood reads and writes, drop connections mid-session."""
+    server = _fife_server(speedup=5.0, rate=50.0)
+
+    class Sink:
+        count = 0
+
+        def datachange_notification(self, node: Any, val: Any, data: Any) -> None:
+            Sink.count += 1
+
+    async def everything(client: Client) -> list[Any]:
+        """Every variable under Objects (the line's and the server's own), up to 1500."""
+        found: list[Any] = []
+        stack = [client.nodes.objects]
+        visited = 0
+        while stack and len(found) < 1500 and visited < 600:
+            node = stack.pop()
+            visited += 1
+            for desc in await node.get_children_descriptions():
+                child = client.get_node(desc.NodeId)
+                if desc.NodeClass == ua.NodeClass.Variable:
+                    found.append(child)
+                stack.append(child)
+        return found
+
+    async def scenario() -> None:
+        await server.start()
+        try:
+            host, port = "127.0.0.1", int(server.url.rsplit(":", 1)[1].split("/")[0])
+            greedy = Client(server.url)
+            await greedy.connect()
+            nodes = await everything(greedy)
+            assert len(nodes) > 100
+            sub = await greedy.create_subscription(0, Sink())
+            await sub.subscribe_data_change(nodes, sampling_interval=0)
+            t_start = server.stepper.time
+            loop = asyncio.get_running_loop()
+            wall0 = loop.time()
+            # garbage on a raw socket, then a half-open connection that just goes away
+            for payload in (b"HEL\x00garbage" * 50, b"\xff" * 10_000, b""):
+                s = socket.create_connection((host, port), timeout=2)
+                s.sendall(payload)
+                s.close()
+            flooder = Client(server.url)
+            await flooder.connect()
+            speed = flooder.get_node(server.node_ids[("Setpoints", "LineSpeedSetpoint")])
+            for _ in range(300):
+                with pytest.raises(ua.UaStatusCodeError):
+                    await speed.write_value(ua.DataValue(ua.Variant(1e9, ua.VariantType.Double)))
+            # a client that vanishes without closing its session
+            assert flooder.uaclient.protocol is not None
+            flooder.uaclient.protocol.transport.abort()
+            await asyncio.sleep(1.0)
+            wall = loop.time() - wall0
+            advanced = server.stepper.time - t_start
+            assert advanced > 0.5 * 5.0 * wall, (advanced, wall)
+            assert Sink.count > 100
+            await greedy.disconnect()
+        finally:
+            await server.stop()
+
+    _run(scenario())
+    assert server.stats.cycles > 20
+
+
+def test_external_controller_takes_the_dancer_command_from_a_node() -> None:
+    server = _fife_server(speedup=5.0, rate=50.0, external=True)
+
+    async def scenario() -> None:
+        await server.start()
+        try:
+            async with Client(server.url) as client:
+                command = _node(client, server, "Setpoints", "DancerCommand")
+                position = _node(client, server, "Dancers", "dancer", "Position")
+                assert ("Setpoints", "Controller", "kp") not in server.node_ids
+                x0 = await position.read_value()
+                with pytest.raises(ua.UaStatusCodeError):
+                    await command.write_value(ua.DataValue(ua.Variant(100.0,
+                                                                      ua.VariantType.Double)))
+                await command.write_value(ua.DataValue(ua.Variant(0.02, ua.VariantType.Double)))
+
+                async def moved() -> bool:
+                    return await position.read_value() - x0 > 5e-3
+                assert await _wait_for(moved, timeout=5.0)
+                assert server.stepper.command == pytest.approx(0.02)
+        finally:
+            await server.stop()
+
+    _run(scenario())
