@@ -36,6 +36,86 @@ SI_UNITS: dict[str, str] = {
 }
 
 
+#: Units parsed without pint (``"1.2 m"``, ``"4 ms"``, ``"56 fpm"``): spelling -> (SI unit as
+#: pint spells it, the factor pint itself converts with). Loading pint costs about 0.5 s, more
+#: than the rest of a short simulation; these factors are pint's own floats (``float(ureg(
+#: "1 thou").to("m").magnitude)`` is 2.5399999999999997e-05), so ``value * factor`` is
+#: bit-identical to pint's conversion (checked against pint by tests/test_units_params.py).
+#: Anything else, and any unit spelled as its SI target, goes to pint or is taken as SI.
+FAST_UNITS: dict[str, tuple[str, float]] = {
+    "mil": ("m", 2.5399999999999997e-05),
+    "mils": ("m", 2.5399999999999997e-05),
+    "thou": ("m", 2.5399999999999997e-05),
+    "in": ("m", 0.0254),
+    "ft": ("m", 0.30479999999999996),
+    "mm": ("m", 0.001),
+    "cm": ("m", 0.01),
+    "um": ("m", 1e-06),
+    "ms": ("s", 0.001),
+    "min": ("s", 60.0),
+    "kHz": ("Hz", 1000.0),
+    "g": ("kg", 0.001),
+    "kN": ("N", 1000.0),
+    "lbf": ("N", 4.4482216152605005),
+    "kPa": ("Pa", 1000.0),
+    "MPa": ("Pa", 1000000.0),
+    "GPa": ("Pa", 1000000000.0),
+    "bar": ("Pa", 100000.0),
+    "psi": ("Pa", 6894.7572931683635),
+    "deg": ("rad", 0.017453292519943295),
+    "fpm": ("m/s", 0.0050799999999999994),
+    "ft/min": ("m/s", 0.0050799999999999994),
+    "mpm": ("m/s", 0.016666666666666666),
+    "pli": ("N/m", 175.12683524647645),
+    "lbf/in": ("N/m", 175.12683524647645),
+    "L": ("m**3", 0.0010000000000000002),
+    "L/min": ("m**3/s", 1.666666666666667e-05),
+}
+_NUMBER_UNIT = re.compile(r"\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*(\S+)?\s*")
+
+
+def _fast(text: str, target: str) -> float | None:
+    """``text`` converted to ``target`` without pint, or None when pint is needed."""
+    match = _NUMBER_UNIT.fullmatch(text)
+    if match is None:
+        return None
+    number, unit = match.groups()
+    if unit is None or unit.replace("^", "**") == target:
+        return float(number)
+    entry = FAST_UNITS.get(unit)
+    if entry is None or entry[0] != target:
+        return None
+    return float(number) * entry[1]
+
+
+def convert(text: str, unit: str) -> float:
+    """The quantity ``text`` (``"30 L/min"``) in ``unit`` as pint spells it (``"m**3/s"``).
+
+    Parameters
+    ----------
+    text : str
+        A number with a unit.
+    unit : str
+        The target unit.
+
+    Returns
+    -------
+    float
+        The magnitude in ``unit`` (pint's exceptions propagate for bad input).
+
+    Examples
+    --------
+    >>> convert("30 L/min", "m**3/s")
+    0.0005000000000000001
+    >>> convert("1390 kg/m^3", "kg/m**3")
+    1390.0
+    """
+    fast = _fast(text, unit)
+    if fast is not None:
+        return fast
+    return float(registry().Quantity(text).to(unit).magnitude)
+
+
 @lru_cache(maxsize=1)
 def registry() -> Any:
     """The shared pint registry, with the web-handling units ``fpm`` and ``pli`` added."""
@@ -99,6 +179,9 @@ def _hint(dimension: str) -> str:
 
 
 def _parse(text: str, dimension: str, field: str, source: str | None) -> float:
+    fast = _fast(text, SI_UNITS[dimension]) if SI_UNITS[dimension] else None
+    if fast is not None:
+        return fast
     import pint
 
     ureg = registry()

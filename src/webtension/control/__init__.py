@@ -1,14 +1,44 @@
-"""Controllers: the paper's PI, IMC and STC, industrial dancer control, and beyond."""
+"""Controllers: the paper's PI, IMC and STC, industrial dancer control, and beyond.
 
-from webtension.control.cascade import Cascade, compose_cascade
-from webtension.control.harmonic_imc import HarmonicIMC
-from webtension.control.imc import PaperIMC
-from webtension.control.industrial_pi import IndustrialPI
-from webtension.control.pi import PaperPI
-from webtension.control.registry import CONTROLLER_NAMES, controller_class, make_controller
-from webtension.control.repetitive import RepetitiveController
-from webtension.control.robust import Safeguards
-from webtension.control.stc import DirectSTR
+Names are imported on first use (``webtension.control.PaperPI`` loads only
+:mod:`webtension.control.pi`), so code that needs the controller contract
+(:mod:`webtension.control.base`) does not load every controller.
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from webtension.control.cascade import Cascade, compose_cascade  # noqa: F401
+    from webtension.control.harmonic_imc import HarmonicIMC  # noqa: F401
+    from webtension.control.imc import PaperIMC  # noqa: F401
+    from webtension.control.industrial_pi import IndustrialPI  # noqa: F401
+    from webtension.control.pi import PaperPI  # noqa: F401
+    from webtension.control.registry import (  # noqa: F401
+        CONTROLLER_NAMES,
+        controller_class,
+        make_controller,
+    )
+    from webtension.control.repetitive import RepetitiveController  # noqa: F401
+    from webtension.control.robust import Safeguards  # noqa: F401
+    from webtension.control.stc import DirectSTR  # noqa: F401
+
+_LAZY: dict[str, str] = {
+    "Cascade": "cascade",
+    "compose_cascade": "cascade",
+    "HarmonicIMC": "harmonic_imc",
+    "PaperIMC": "imc",
+    "IndustrialPI": "industrial_pi",
+    "PaperPI": "pi",
+    "CONTROLLER_NAMES": "registry",
+    "controller_class": "registry",
+    "make_controller": "registry",
+    "RepetitiveController": "repetitive",
+    "Safeguards": "robust",
+    "DirectSTR": "stc",
+}
 
 __all__ = [
     "CONTROLLER_NAMES",
@@ -24,3 +54,16 @@ __all__ = [
     "controller_class",
     "make_controller",
 ]
+
+
+def __getattr__(name: str) -> Any:
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module 'webtension.control' has no attribute {name!r}")
+    value = getattr(importlib.import_module(f"webtension.control.{module}"), name)
+    globals()[name] = value  # later lookups skip this function
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))

@@ -1,31 +1,64 @@
 """The nonlinear line simulator and its sampled-data engine.
 
->>> from webtension.sim import load_line, simulate, SimOptions
+Names are imported on first use (``webtension.sim.simulate`` loads the engine, not the
+linearization, python-control or scipy.signal), so a command loads only what it runs.
+
+>>> from webtension.sim import list_lines, load_line, simulate, SimOptions
 >>> sorted(list_lines())[:2]
 ['fife', 'osu']
 """
 
-from webtension.sim.batch import BatchOptions, BatchResult, simulate_batch
-from webtension.sim.elements import (
-    ControlSpec,
-    Dancer,
-    Drive,
-    ElectroHydraulic,
-    ElectroMechanical,
-    Element,
-    LineSettings,
-    LoadCell,
-    Roll,
-    Runout,
-    Span,
-    WebSpec,
-)
-from webtension.sim.engine import SimOptions, check_step, jacobian, simulate
-from webtension.sim.line import CompiledLine, Line, builtin_line_path, list_lines, load_line
-from webtension.sim.linearize import dancer_subsystem, linearize, linearize_line
-from webtension.sim.lti import LoopOptions, LoopResult, simulate_loop
-from webtension.sim.result import SimEvent, SimResult, SimulationWarning
-from webtension.sim.schema import parse_line
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from webtension.sim.batch import BatchOptions, BatchResult, simulate_batch  # noqa: F401
+    from webtension.sim.elements import (  # noqa: F401
+        ControlSpec,
+        Dancer,
+        Drive,
+        ElectroHydraulic,
+        ElectroMechanical,
+        Element,
+        LineSettings,
+        LoadCell,
+        Roll,
+        Runout,
+        Span,
+        WebSpec,
+    )
+    from webtension.sim.engine import SimOptions, check_step, jacobian, simulate  # noqa: F401
+    from webtension.sim.line import (  # noqa: F401
+        CompiledLine,
+        Line,
+        builtin_line_path,
+        list_lines,
+        load_line,
+    )
+    from webtension.sim.linearize import (  # noqa: F401
+        dancer_subsystem,
+        linearize,
+        linearize_line,
+    )
+    from webtension.sim.lti import LoopOptions, LoopResult, simulate_loop  # noqa: F401
+    from webtension.sim.result import SimEvent, SimResult, SimulationWarning  # noqa: F401
+    from webtension.sim.schema import parse_line  # noqa: F401
+
+_LAZY: dict[str, str] = {
+    **dict.fromkeys(["BatchOptions", "BatchResult", "simulate_batch"], "batch"),
+    **dict.fromkeys(["ControlSpec", "Dancer", "Drive", "ElectroHydraulic", "ElectroMechanical",
+                     "Element", "LineSettings", "LoadCell", "Roll", "Runout", "Span",
+                     "WebSpec"], "elements"),
+    **dict.fromkeys(["SimOptions", "check_step", "jacobian", "simulate"], "engine"),
+    **dict.fromkeys(["CompiledLine", "Line", "builtin_line_path", "list_lines", "load_line"],
+                    "line"),
+    **dict.fromkeys(["dancer_subsystem", "linearize", "linearize_line"], "linearize"),
+    **dict.fromkeys(["LoopOptions", "LoopResult", "simulate_loop"], "lti"),
+    **dict.fromkeys(["SimEvent", "SimResult", "SimulationWarning"], "result"),
+    "parse_line": "schema",
+}
 
 __all__ = [
     "CompiledLine",
@@ -64,3 +97,16 @@ __all__ = [
     "simulate_batch",
     "simulate_loop",
 ]
+
+
+def __getattr__(name: str) -> Any:
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module 'webtension.sim' has no attribute {name!r}")
+    value = getattr(importlib.import_module(f"webtension.sim.{module}"), name)
+    globals()[name] = value  # later lookups skip this function
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))

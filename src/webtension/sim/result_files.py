@@ -65,7 +65,10 @@ def default_format() -> str:
     >>> default_format() in FORMATS
     True
     """
-    return "parquet" if _pyarrow() is not None else "csv"
+    from importlib.util import find_spec
+
+    # find_spec, not an import: a run that writes no file should not pay for loading pyarrow
+    return "parquet" if find_spec("pyarrow") is not None else "csv"
 
 
 def round_to_resolution(values: np.ndarray, digits: int = CSV_DIGITS) -> np.ndarray:

@@ -244,7 +244,7 @@ class Table:
         strict : bool
             The bound is exclusive.
         """
-        from webtension.units import registry
+        from webtension.units import convert
 
         value = self.raw(key, default)
         if key not in self.data:
@@ -253,7 +253,7 @@ class Table:
             raise self.error(key, value, f"a number (SI, {unit}) or a quantity in {unit}")
         if isinstance(value, str):
             try:
-                number = float(registry().Quantity(value).to(unit).magnitude)
+                number = convert(value, unit)
             except Exception:  # noqa: BLE001 - any pint failure is a bad value
                 raise self.error(key, value, f"a quantity in {unit}") from None
         else:
