@@ -46,7 +46,6 @@ from dataclasses import dataclass
 
 import control
 import numpy as np
-from numpy.typing import NDArray
 from scipy.optimize import minimize_scalar
 
 from webtension.analysis.closed_loop import (
@@ -66,7 +65,7 @@ from webtension.analysis.closed_loop import (
     split_hidden_modes,
 )
 from webtension.core.contract import check_sample_period
-from webtension.core.types import FloatArray
+from webtension.core.types import ComplexArray, FloatArray
 from webtension.errors import ParameterError, UnstableDesignError
 
 __all__ = [
@@ -78,7 +77,6 @@ __all__ = [
     "rhp_zeros_hz",
 ]
 
-ComplexArray = NDArray[np.complex128]
 
 
 @dataclass(frozen=True)

@@ -43,6 +43,14 @@ import control
 import numpy as np
 from numpy.typing import NDArray
 
+from webtension.model._polynomials import (
+    Poly,
+    a1_polynomials,
+    poly_add,
+    poly_mul,
+    poly_of,
+    poly_scale,
+)
 from webtension.model.params import DancerSection
 
 __all__ = [
@@ -65,31 +73,6 @@ ACTIVE_STATES: tuple[str, ...] = ("V0", "T1", "V1", "T2", "V2", "X")
 ACTIVE_INPUTS: tuple[str, ...] = ("T0", "T3", "U")
 #: Output names of :func:`active_state_space`, in order.
 ACTIVE_OUTPUTS: tuple[str, ...] = ("T1", "T2", "X")
-
-Poly = NDArray[np.float64]
-
-
-def _poly(*coefficients: float) -> Poly:
-    return np.asarray(coefficients, dtype=float)
-
-
-def _mul(*polys: Poly) -> Poly:
-    result = _poly(1.0)
-    for p in polys:
-        result = np.asarray(np.polymul(result, p), dtype=np.float64)
-    return result
-
-
-def _add(*polys: Poly) -> Poly:
-    result = _poly(0.0)
-    for p in polys:
-        result = np.asarray(np.polyadd(result, p), dtype=np.float64)
-    return result
-
-
-def _scale(p: Poly, factor: float) -> Poly:
-    return np.asarray(p * factor, dtype=float)
-
 
 def polynomial_response(num: Poly | Sequence[float], den: Poly | Sequence[float],
                         freq_hz: NDArray[np.float64] | Sequence[float] | float
@@ -188,36 +171,6 @@ def active_state_space(section: DancerSection, *, x_terms: bool = True) -> contr
                               name="active_dancer" if x_terms else "active_dancer_physical")
 
 
-@dataclass(frozen=True)
-class _ANumerators:
-    """Polynomials of (A.1): βs+γ, the denominators d1, d2, the G3 and G6 numerators."""
-
-    roller: Poly  # βs + γ
-    c: Poly  # βs + γ + a
-    d1: Poly  # (βs+γ)(τ1 s+1) + 2a
-    d2: Poly  # (βs+γ)(τ2 s+1) + 2a
-    n3: Poly  # a(βs+γ)(s+λ1)
-    n6: Poly  # a(βs+γ)(s+δ)
-
-
-def _a1_polynomials(section: DancerSection, x_terms: bool, gamma: float | None = None
-                    ) -> _ANumerators:
-    beta = section.beta
-    g = section.gamma if gamma is None else gamma
-    a, tau1, tau2 = section.a, section.tau1, section.tau2
-    lam1 = section.lambda1 if x_terms else 0.0
-    delta = section.delta if x_terms else 0.0
-    roller = _poly(beta, g)
-    return _ANumerators(
-        roller=roller,
-        c=_poly(beta, g + a),
-        d1=_add(_mul(roller, _poly(tau1, 1.0)), _poly(2.0 * a)),
-        d2=_add(_mul(roller, _poly(tau2, 1.0)), _poly(2.0 * a)),
-        n3=_scale(_mul(roller, _poly(1.0, lam1)), a),
-        n6=_scale(_mul(roller, _poly(1.0, delta)), a),
-    )
-
-
 def active_g_functions(section: DancerSection, *, x_terms: bool = True
                        ) -> dict[str, control.TransferFunction]:
     """G1–G6 of (A.1), with bearing friction γ kept: T1 = G1 T0 + G2 T2 + G3 X (7), T2 = G4 T1
@@ -241,14 +194,14 @@ def active_g_functions(section: DancerSection, *, x_terms: bool = True
     >>> round(float(np.real(g["G1"](0))), 6)  # γ = 0: G1(0) = a / 2a
     0.5
     """
-    p = _a1_polynomials(section, x_terms)
+    p = a1_polynomials(section, x_terms)
     a = section.a
     spec = {
         "G1": (p.c, p.d1, "T0", "T1"),
-        "G2": (_poly(a), p.d1, "T2", "T1"),
+        "G2": (poly_of(a), p.d1, "T2", "T1"),
         "G3": (p.n3, p.d1, "X", "T1"),
         "G4": (p.c, p.d2, "T1", "T2"),
-        "G5": (_poly(a), p.d2, "T3", "T2"),
+        "G5": (poly_of(a), p.d2, "T3", "T2"),
         "G6": (p.n6, p.d2, "X", "T2"),
     }
     return {name: control.TransferFunction(num, den, inputs=inp, outputs=out, name=name)
@@ -307,15 +260,15 @@ def active_io_polynomials(section: DancerSection, *, x_terms: bool = True) -> Ac
     """
     beta, eta = section.beta, section.eta
     tau1, tau2 = section.tau1, section.tau2
-    A_ad = _mul(_poly(eta, 1.0), _poly(eta, 1.0))
-    B_ad = _add(_mul(_poly(eta, 0.0), _poly(tau1, 1.0)), _poly(2.0))
-    C_ad = _poly(eta**2 * tau1 * tau2, eta**2 * (tau1 + tau2), eta * (eta + 2 * tau1 + 2 * tau2),
+    A_ad = poly_mul(poly_of(eta, 1.0), poly_of(eta, 1.0))
+    B_ad = poly_add(poly_mul(poly_of(eta, 0.0), poly_of(tau1, 1.0)), poly_of(2.0))
+    C_ad = poly_of(eta**2 * tau1 * tau2, eta**2 * (tau1 + tau2), eta * (eta + 2 * tau1 + 2 * tau2),
                  3 * eta, 3.0)
     if x_terms:
-        D_ad = _scale(_poly(eta * tau1, eta * (1 + tau1 / tau2), 3 + eta / tau2,
+        D_ad = poly_scale(poly_of(eta * tau1, eta * (1 + tau1 / tau2), 3 + eta / tau2,
                             2 / tau2 - 1 / tau1), beta)
     else:
-        D_ad = _scale(_poly(eta * tau1, 2 * eta, 3.0, 0.0), beta)
+        D_ad = poly_scale(poly_of(eta * tau1, 2 * eta, 3.0, 0.0), beta)
     return ActivePolynomials(A_ad=A_ad, B_ad=B_ad, C_ad=C_ad, D_ad=D_ad)
 
 
@@ -345,20 +298,20 @@ def active_transfer_polynomials(section: DancerSection, *, x_terms: bool = True
     >>> bool(np.allclose(num, p.D_ad) and np.allclose(den, p.C_ad))
     True
     """
-    p = _a1_polynomials(section, x_terms)
+    p = a1_polynomials(section, x_terms)
     a = section.a
-    den = _scale(_add(_mul(p.d1, p.d2), _scale(p.c, -a)), 1.0 / a**2)
-    t0 = _scale(_mul(p.c, p.c), 1.0 / a**2)
-    t3 = _scale(p.d1, 1.0 / a)
+    den = poly_scale(poly_add(poly_mul(p.d1, p.d2), poly_scale(p.c, -a)), 1.0 / a**2)
+    t0 = poly_scale(poly_mul(p.c, p.c), 1.0 / a**2)
+    t3 = poly_scale(p.d1, 1.0 / a)
     # a X (βs+γ)[...] / a² with X = U / s
-    u_num = _scale(_add(_mul(p.c, p.n3), _mul(p.d1, p.n6)), 1.0 / a**2)
+    u_num = poly_scale(poly_add(poly_mul(p.c, p.n3), poly_mul(p.d1, p.n6)), 1.0 / a**2)
     if section.gamma == 0.0 or not x_terms:
         # With γ = 0, n3 and n6 carry the factor βs; without the X terms they carry (s + 0).
         # Either way the numerator's constant term is exactly zero: cancel s against X = U/s.
         u_num = np.asarray(u_num[:-1], dtype=float)
         u_den = den
     else:
-        u_den = _mul(den, _poly(1.0, 0.0))
+        u_den = poly_mul(den, poly_of(1.0, 0.0))
     return {"U_to_T2": (u_num, u_den), "T0_to_T2": (t0, den), "T3_to_T2": (t3, den)}
 
 

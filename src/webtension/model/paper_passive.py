@@ -40,14 +40,15 @@ import numpy as np
 from numpy.typing import NDArray
 
 from webtension.errors import ParameterError
-from webtension.model.paper_active import (
-    _a1_polynomials,
-    _add,
-    _mul,
-    _poly,
-    _scale,
-    active_matrices,
+from webtension.model._polynomials import (
+    Poly,
+    a1_polynomials,
+    poly_add,
+    poly_mul,
+    poly_of,
+    poly_scale,
 )
+from webtension.model.paper_active import active_matrices
 from webtension.model.params import DancerSection, PassiveDancer
 
 __all__ = [
@@ -71,7 +72,6 @@ PASSIVE_INPUTS: tuple[str, ...] = ("T0", "T3", "F")
 #: Output names of :func:`passive_state_space`, in order.
 PASSIVE_OUTPUTS: tuple[str, ...] = ("T1", "T2", "X")
 
-Poly = NDArray[np.float64]
 
 
 def require_dancer(section: DancerSection) -> PassiveDancer:
@@ -181,10 +181,10 @@ class _Passive:
 
 def _passive(section: DancerSection, x_terms: bool, gamma: float | None) -> _Passive:
     dancer = require_dancer(section)
-    p = _a1_polynomials(section, x_terms, gamma)
-    P = _poly(dancer.mass, dancer.damping, dancer.spring)
-    return _Passive(c=p.c, a=_poly(section.a), P=P, E1=_add(_mul(p.d1, P), p.n3),
-                    E2=_add(_mul(p.d2, P), p.n6), n3=p.n3, n6=p.n6, d1=p.d1, d2=p.d2)
+    p = a1_polynomials(section, x_terms, gamma)
+    P = poly_of(dancer.mass, dancer.damping, dancer.spring)
+    return _Passive(c=p.c, a=poly_of(section.a), P=P, E1=poly_add(poly_mul(p.d1, P), p.n3),
+                    E2=poly_add(poly_mul(p.d2, P), p.n6), n3=p.n3, n6=p.n6, d1=p.d1, d2=p.d2)
 
 
 def passive_h_functions(section: DancerSection, *, x_terms: bool = True
@@ -213,13 +213,13 @@ def passive_h_functions(section: DancerSection, *, x_terms: bool = True
     q = _passive(section, x_terms, None)
     scale = 1.0 / (section.a * require_dancer(section).mass)
     spec = {
-        "H1": (_mul(q.c, q.P), q.E1, "T0", "T1"),
-        "H2": (_add(_mul(q.a, q.P), -q.n3), q.E1, "T2", "T1"),
-        "H3": (_add(_mul(q.c, q.P), -q.n6), q.E2, "T1", "T2"),
-        "H4": (_mul(q.a, q.P), q.E2, "T3", "T2"),
+        "H1": (poly_mul(q.c, q.P), q.E1, "T0", "T1"),
+        "H2": (poly_add(poly_mul(q.a, q.P), -q.n3), q.E1, "T2", "T1"),
+        "H3": (poly_add(poly_mul(q.c, q.P), -q.n6), q.E2, "T1", "T2"),
+        "H4": (poly_mul(q.a, q.P), q.E2, "T3", "T2"),
     }
-    return {name: control.TransferFunction(_scale(num, scale), _scale(den, scale), inputs=inp,
-                                           outputs=out, name=name)
+    return {name: control.TransferFunction(poly_scale(num, scale), poly_scale(den, scale),
+                                           inputs=inp, outputs=out, name=name)
             for name, (num, den, inp, out) in spec.items()}
 
 
@@ -249,21 +249,22 @@ def _passive_polynomials(section: DancerSection, x_terms: bool, reduced: bool,
                          gamma: float | None) -> PassivePolynomials:
     q = _passive(section, x_terms, gamma)
     a, M = section.a, require_dancer(section).mass
-    h3_num = _add(_mul(q.c, q.P), -q.n6)  # (βs+γ+a)P − n6
+    h3_num = poly_add(poly_mul(q.c, q.P), -q.n6)  # (βs+γ+a)P − n6
     if not reduced:
         scale = 1.0 / (a * M) ** 2
-        A_pd = _mul(h3_num, q.c, q.P)
-        B_pd = _mul(q.a, q.P, q.E1)
-        C_pd = _add(_mul(q.E1, q.E2), -_mul(h3_num, _add(_mul(q.a, q.P), -q.n3)))
+        A_pd = poly_mul(h3_num, q.c, q.P)
+        B_pd = poly_mul(q.a, q.P, q.E1)
+        C_pd = poly_add(poly_mul(q.E1, q.E2),
+                        -poly_mul(h3_num, poly_add(poly_mul(q.a, q.P), -q.n3)))
     else:
         # C_pd / P = (d1 d2 − a(βs+γ+a)) P + (d1 + a) n6 + (d2 + βs+γ+a) n3: no division needed.
         scale = 1.0 / (a**2 * M)
-        A_pd = _mul(h3_num, q.c)
-        B_pd = _mul(q.a, q.E1)
-        C_pd = _add(_mul(_add(_mul(q.d1, q.d2), -_mul(q.a, q.c)), q.P),
-                    _mul(_add(q.d1, q.a), q.n6), _mul(_add(q.d2, q.c), q.n3))
-    return PassivePolynomials(A_pd=_scale(A_pd, scale), B_pd=_scale(B_pd, scale),
-                              C_pd=_scale(C_pd, scale), reduced=reduced)
+        A_pd = poly_mul(h3_num, q.c)
+        B_pd = poly_mul(q.a, q.E1)
+        C_pd = poly_add(poly_mul(poly_add(poly_mul(q.d1, q.d2), -poly_mul(q.a, q.c)), q.P),
+                    poly_mul(poly_add(q.d1, q.a), q.n6), poly_mul(poly_add(q.d2, q.c), q.n3))
+    return PassivePolynomials(A_pd=poly_scale(A_pd, scale), B_pd=poly_scale(B_pd, scale),
+                              C_pd=poly_scale(C_pd, scale), reduced=reduced)
 
 
 def passive_io_polynomials(section: DancerSection, *, x_terms: bool = True,

@@ -47,10 +47,10 @@ from webtension.core.discretize import zoh_discretize
 from webtension.core.types import FloatArray
 from webtension.errors import ParameterError
 from webtension.sim.lti import (
-    _disturbance,
-    _index,
     as_linear_plant,
+    disturbance_samples,
     n_samples_of,
+    signal_index,
 )
 
 __all__ = ["BatchOptions", "BatchResult", "simulate_batch", "stack_plants", "zoh_discretize_stack"]
@@ -346,14 +346,14 @@ def simulate_batch(plants: Any, controllers: ControllerLike | Sequence[Controlle
     m = b.shape[2]
     names_in = tuple(f"u{i}" for i in range(m))
     names_out = tuple(f"y{i}" for i in range(c.shape[1]))
-    ctrl = _index(options.control_input, names_in, "control_input")
-    meas = _index(options.measurement_output, names_out, "measurement_output")
+    ctrl = signal_index(options.control_input, names_in, "control_input")
+    meas = signal_index(options.measurement_output, names_out, "measurement_output")
     step, cparams, cstates, ts = _controller_arrays(controllers, n_sets)
     n_samples = n_samples_of(duration, ts)
     substeps = int(options.substeps)
     h = ts / substeps
     plant_times: FloatArray = np.arange(n_samples * substeps, dtype=np.float64) * h
-    dist = _disturbance(options.disturbance, plant_times, m)
+    dist = disturbance_samples(options.disturbance, plant_times, m)
     ad, bd = zoh_discretize_stack(a, b, h)
     settle_index = int(math.ceil(options.settle_time / ts - 1e-9)) if options.settle_time > 0 else 0
     every = int(options.record_every)

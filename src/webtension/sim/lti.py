@@ -72,6 +72,8 @@ __all__ = [
     "as_controller_kernel",
     "zoh_discretize",
     "balanced_expm",
+    "disturbance_samples",
+    "signal_index",
     "simulate_loop",
     "METHODS",
 ]
@@ -119,14 +121,34 @@ class LinearPlant:
 
     def input_index(self, key: int | str) -> int:
         """Index of an input given by position or name."""
-        return _index(key, self.input_names, "control_input")
+        return signal_index(key, self.input_names, "control_input")
 
     def output_index(self, key: int | str) -> int:
         """Index of an output given by position or name."""
-        return _index(key, self.output_names, "measurement_output")
+        return signal_index(key, self.output_names, "measurement_output")
 
 
-def _index(key: int | str, names: tuple[str, ...], field_name: str) -> int:
+def signal_index(key: int | str, names: tuple[str, ...], field_name: str) -> int:
+    """The index of a plant input or output given by index or by name.
+
+    Parameters
+    ----------
+    key : int or str
+        An index ``0..len(names)-1`` or one of ``names``.
+    names : tuple of str
+        The signal names, in order.
+    field_name : str
+        The option's name, for the error message.
+
+    Returns
+    -------
+    int
+
+    Raises
+    ------
+    ParameterError
+        When ``key`` is neither.
+    """
     if isinstance(key, str):
         if key not in names:
             raise ParameterError(field_name, key, f"one of {list(names)}")
@@ -478,7 +500,29 @@ def _per_sample(spec: Any, times: FloatArray, field_name: str) -> FloatArray:
     return np.ascontiguousarray(arr)
 
 
-def _disturbance(spec: Any, times: FloatArray, n_inputs: int) -> FloatArray:
+def disturbance_samples(spec: Any, times: FloatArray, n_inputs: int) -> FloatArray:
+    """The disturbance added to the plant inputs at each plant step, as an array.
+
+    Parameters
+    ----------
+    spec : None, array_like or callable
+        ``None`` (no disturbance), an array of shape ``(len(times), n_inputs)`` (or 1-D for a
+        single input), or a function of ``times`` returning one.
+    times : ndarray
+        Times of the plant steps, s.
+    n_inputs : int
+        Number of plant inputs.
+
+    Returns
+    -------
+    ndarray
+        Shape ``(len(times), n_inputs)``, C-contiguous.
+
+    Raises
+    ------
+    ParameterError
+        On a wrong shape or non-finite values.
+    """
     if spec is None:
         return np.zeros((times.size, n_inputs))
     values = spec(times) if callable(spec) else spec
@@ -547,7 +591,7 @@ def simulate_loop(plant: Any, controller: ControllerLike, *, duration: float,
     plant_times: FloatArray = np.arange(n_samples * substeps, dtype=np.float64) * h
     reference = _per_sample(options.reference, times, "reference")
     feedforward = _per_sample(options.feedforward, times, "feedforward")
-    dist = _disturbance(options.disturbance, plant_times, lin.n_inputs)
+    dist = disturbance_samples(options.disturbance, plant_times, lin.n_inputs)
     if options.measurement_noise > 0:
         noise = np.random.default_rng(options.seed).normal(0.0, options.measurement_noise,
                                                            n_samples)
