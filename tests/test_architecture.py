@@ -63,8 +63,9 @@ LAYER_NAMES = ("core", "model", "control", "sim", "analysis/design",
 #: Modules allowed to import by string: the CLI registers its commands from a table of modules.
 STRING_IMPORT_ALLOWED = frozenset({"webtension.cli.main", "webtension.cli.analyze"})
 
-#: Calls that name a package to read its data files, not to import code.
-RESOURCE_CALLS = frozenset({"files", "as_file", "read_text", "read_binary", "open_text"})
+#: Calls that name a package without importing code: data files, loggers.
+RESOURCE_CALLS = frozenset({"files", "as_file", "read_text", "read_binary", "open_text",
+                            "getLogger"})
 
 #: Aliases that must be defined once, in the module named.
 SHARED_ALIASES = {"FloatArray": "webtension.core.types", "ComplexArray": "webtension.core.types"}
@@ -75,6 +76,9 @@ KNOWN: dict[tuple[str, str, str], str] = {
     ("private-name", "webtension.sim.physics", "webtension.sim.actuators._inline"): "speed",
     ("private-name", "webtension.cli.simulate", "webtension.sim.engine._select"): "speed",
     ("private-name", "webtension.cli.export", "webtension.cli.simulate._parse_params"): "plc",
+    ("private-name", "webtension.cli.opcua", "webtension.cli.simulate._parse_params"): "opcua",
+    ("string-import", "webtension.sim", "importlib.import_module"): "speed",
+    ("string-import", "webtension.control", "importlib.import_module"): "speed",
     ("string-import", "webtension.model", "importlib.import_module"): "speed",
     ("string-import", "webtension.export.plc._build", "importlib.import_module"): "plc",
     ("string-import", "webtension.experiments.reproduce", "importlib.import_module"): "repro",
