@@ -70,7 +70,7 @@ def test_a_changed_block_fails_the_comparison() -> None:
     assert np.max(np.abs(ours - ref)) > 1e-3
 
 
-_PI_TEXT = st_source(make_exported("pi", {"kp": 1.0, "ki": 1.0}, sample_period=1.0))
+_PI_TEXT = st_source(_pi())  # the same text as the fixed tests: parsed once
 
 
 @settings(max_examples=25, deadline=None)
@@ -130,8 +130,9 @@ def test_cli_writes_the_block_atomically(tmp_path, capsys) -> None:
 
 
 def test_cli_real_states_the_measured_loss(tmp_path, capsys) -> None:
-    code, out, _ = run(["export", "plc", "--controller", "pi", "--param", "kp=0.002",
-                        "--param", "ki=0.02", "--sample-period", "0.001", "--real",
+    code, out, _ = run(["export", "plc", "--controller", "pi", "--param", "kp=0.01",
+                        "--param", "ki=0.5", "--param", "output_min=-0.02",
+                        "--param", "output_max=0.02", "--sample-period", "0.001", "--real",
                         "--out", str(tmp_path)], capsys)
     assert code == 0
     line = [x for x in out.splitlines() if x.startswith("REAL precision")][0]

@@ -90,7 +90,10 @@ def test_taper_holds_on_a_bad_diameter() -> None:
     assert bad["TensionSetpoint"] == good and bad["Status"] == 1
 
 
-@pytest.mark.parametrize("name", list(CASES))
+# REAL for the blocks with distinct arithmetic (the industrial PI and the trims share the
+# safeguard code of the IMC; ``export plc --real`` measures every export anyway). Parsing is
+# the slow part of these tests (blark's Earley parser: seconds per block).
+@pytest.mark.parametrize("name", ["pi", "imc", "harmonic-imc", "taper", "diameter"])
 def test_real_blocks_differ_by_a_bounded_amount(name: str) -> None:
     report = compare(_obj(name), signal_vectors(n=600, seed=7), "REAL")
     print(f"{report.block} in REAL: max |ST - kernel| = {report.max_difference:.3g}, "
