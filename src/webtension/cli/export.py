@@ -34,6 +34,10 @@ def plc_command(
         "--sample-period", help="Sample period T_s ('1 ms' or seconds).")] = None,
     out: Annotated[Path | None, typer.Option(
         "--out", help="Directory for the .st files and the PLCopen XML project.")] = None,
+    from_line: Annotated[str | None, typer.Option(
+        "--from-line", help="A line TOML file (or built-in name): export the blocks it "
+        "configures (its [control] loop with --controller, a diameter calculation per "
+        "wound roll).")] = None,
     real: Annotated[bool, typer.Option(
         "--real", help="Write REAL (single precision) instead of LREAL.")] = False,
     type_name: Annotated[str | None, typer.Option(
@@ -41,31 +45,42 @@ def plc_command(
 ) -> None:
     """Write IEC 61131-3 Structured Text function blocks and a PLCopen XML project."""
     from webtension.cli.simulate import _parse_params
-    from webtension.export.plc import make_exported, st_source
+    from webtension.export.plc import block_for, make_exported
+    from webtension.export.plc.lines import Exported, blocks_from_line, write_plc
     from webtension.export.plc.verify import compare, signal_vectors
-    from webtension.io.atomic import write_text_atomic
     from webtension.units import to_si
 
     chosen = _real_type(real, type_name)
     if out is None:
         raise ParameterError("--out", None, "a directory for the exported files")
-    if controller is None:
-        raise ParameterError("--controller", None, "a block name (pi, imc, ...)")
     ts = to_si(sample_period, "time", "--sample-period") if sample_period is not None else None
     if ts is not None and not ts > 0:
         raise ParameterError("--sample-period", sample_period, "> 0 s")
-    obj = make_exported(controller, _parse_params(param or []), sample_period=ts)
-    text = st_source(obj, chosen)
-    name = text.split("FUNCTION_BLOCK ", 1)[1].split()[0]
-    target = out / f"{name}.st"
-    write_text_atomic(target, text)
-    typer.echo(f"wrote {target}")
+    options = _parse_params(param or [])
+    if from_line is not None:
+        from webtension.sim import load_line
+
+        line = load_line(from_line)
+        exported = blocks_from_line(line, controller, options, sample_period=ts)
+        project = line.settings.name
+    elif controller is None:
+        raise ParameterError("--controller", None, "a block name (pi, imc, ...) or --from-line")
+    else:
+        obj = make_exported(controller, options, sample_period=ts)
+        exported = [Exported(obj, block_for(obj), "from --param")]
+        project = f"webtension_{controller.replace('-', '_')}"
+    paths = write_plc(exported, out, real_type=chosen, project=project)
+    for item in exported:
+        typer.echo(f"{item.block.name}: {item.note}")
+    for path in paths:
+        typer.echo(f"wrote {path}")
     if chosen == "REAL":
-        check = compare(obj, signal_vectors(), "REAL")
-        typer.echo(f"REAL precision: on the built-in test vectors ({check.samples} samples) "
-                   f"the REAL block differs from the LREAL kernel by up to "
-                   f"{check.max_difference:.3g} (relative {check.max_relative:.3g}); "
-                   f"{check.status_mismatches} status words differ")
+        for item in exported:
+            check = compare(item.obj, signal_vectors(), "REAL")
+            typer.echo(f"REAL precision of {item.block.name}: on the built-in test vectors "
+                       f"({check.samples} samples) it differs from the LREAL kernel by up to "
+                       f"{check.max_difference:.3g} (relative {check.max_relative:.3g}); "
+                       f"{check.status_mismatches} status words differ")
 
 
 def register(app: typer.Typer) -> None:
