@@ -38,6 +38,19 @@ def env() -> dict[str, str]:
     return out
 
 
+def before_the_cli(returncode: int, err: str) -> bool:
+    """Whether a signal landed before ``webtension.cli.main`` took over the signals.
+
+    That window (interpreter start-up, the ``site`` module, ``import webtension`` and its
+    numpy import) runs none of the command line's code: Python's default action applies (a
+    ``KeyboardInterrupt`` traceback, or death by SIGTERM). Nothing is written then. Once
+    ``webtension/cli/main.py`` runs, no signal may produce a traceback.
+    """
+    if returncode not in (-signal.SIGINT, -signal.SIGTERM, 1):
+        return False
+    return "webtension/cli/" not in err and "aborted" not in err
+
+
 def run(*args: str, cwd: Path | None = None, timeout: float = 120) -> subprocess.CompletedProcess[str]:
     return subprocess.run([*script(), *args], capture_output=True, text=True, env=env(),
                           cwd=cwd, timeout=timeout)
@@ -107,11 +120,7 @@ def test_interrupt_is_130_or_143_with_aborted(tmp_path: Path, sig: int, code: in
     finally:
         if proc.poll() is None:  # pragma: no cover - only when the test fails
             proc.kill()
-    startup = proc.returncode in (-sig, 1) and (
-        "init_import_site" in err or "webtension" not in err)
-    if startup:
-        # The signal arrived before Python ran any of webtension (interpreter start-up, the
-        # site module): Python's own default action. Nothing of ours ran or was written.
+    if before_the_cli(proc.returncode, err):
         assert not out
         return
     assert proc.returncode == code, (proc.returncode, err)

@@ -10,8 +10,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Annotated, Any
@@ -222,19 +220,15 @@ def _dense_grid(freq_hz: NDArray[np.float64]) -> NDArray[np.float64]:
 
 
 def _save_figure(fig: Any, path: Path) -> None:
-    """Write atomically: a temporary file in the same directory, then ``os.replace``."""
+    """Write atomically (:func:`webtension.io.atomic.save_figure_atomic`) and close."""
     import matplotlib.pyplot as plt
 
-    target = path.expanduser().resolve()
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.stem}-", suffix=".png", dir=target.parent)
-    os.close(fd)
+    from webtension.io.atomic import save_figure_atomic
+
     try:
-        fig.savefig(tmp, format="png", dpi=120)
-        os.replace(tmp, target)
+        save_figure_atomic(fig, path.expanduser(), dpi=120)
     finally:
         plt.close(fig)
-        if os.path.exists(tmp):
-            os.unlink(tmp)
 
 
 def _plot_passive(section: DancerSection, freq_hz: NDArray[np.float64], model: str,

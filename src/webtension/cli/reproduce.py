@@ -94,6 +94,7 @@ def reproduce_command(
     from rich.progress import BarColumn, Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
 
     from webtension.experiments.reproduce import EXPERIMENTS, reproduce
+    from webtension.io.atomic import atomic_directory
 
     if seed < 0:
         raise ParameterError("--seed", seed, "an integer >= 0")
@@ -116,7 +117,8 @@ def reproduce_command(
                 current = seen[-1] if seen else "reproduce"
                 bar.update(task, description=f"{current} · {message}")
 
-        outcome = reproduce(out, seed=seed, quick=quick, progress=progress)
+        with atomic_directory(out) as staging:  # an interrupt leaves the old report whole
+            outcome = reproduce(staging, seed=seed, quick=quick, progress=progress)
         bar.update(task, completed=len(EXPERIMENTS) + 1, description="done")
     console = err if as_json else Console()
     if not console.is_terminal:

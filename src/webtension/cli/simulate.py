@@ -47,6 +47,15 @@ def _parse_signals(text: str) -> tuple[str, ...]:
     return names
 
 
+def _staging(out: Path | None) -> Any:
+    """``atomic_directory(out)``, or a context that yields None when there is no ``--out``."""
+    import contextlib
+
+    from webtension.io.atomic import atomic_directory
+
+    return atomic_directory(out) if out is not None else contextlib.nullcontext(None)
+
+
 class _Sink:
     """Streams the records to the result file (if any) and keeps the tension summary.
 
@@ -158,6 +167,10 @@ def simulate_command(
     if fmt not in ("csv", "parquet"):
         raise ParameterError("--format", fmt, "csv or parquet")
     chosen = _parse_signals(signals) if signals is not None else None
+    if out is not None:
+        from webtension.io.atomic import check_output_directory
+
+        check_output_directory(out)
     the_line = load_line(line)
     if lock_all:
         the_line = the_line.with_locked()
@@ -186,13 +199,18 @@ def simulate_command(
     opts = SimOptions(dt=dt, seed=seed, record_every=record_every, switch_on_time=switch_on,
                       progress=progress, on_divergence="warn", speed_profile=profile,
                       signals=recorded)
-    sink = _Sink(out / f"result.{fmt}" if out is not None else None, chosen)
-    try:
-        result = simulate(the_line, ctrl, duration=duration, options=opts, sink=sink)
-        target = sink.close()
-    except BaseException:
-        sink.abort()
-        raise
+    # The output directory is filled in a staging sibling and swapped in whole at the end: an
+    # interrupted run leaves the previous output as it was (webtension.io.atomic).
+    with _staging(out) as staging:
+        sink = _Sink(staging / f"result.{fmt}" if staging is not None else None, chosen)
+        try:
+            result = simulate(the_line, ctrl, duration=duration, options=opts, sink=sink)
+            target = sink.close()
+        except BaseException:
+            sink.abort()
+            raise
+        if staging is not None and target is not None and the_line.source:
+            (staging / "line.toml").write_text(the_line.source, encoding="utf-8")
     typer.echo(f"{the_line.name}: {result.simulated_time:g} s simulated in "
                f"{result.wall_time:.3g} s ({result.realtime_factor:.0f}x real time), "
                f"dt = {result.dt:g} s")
@@ -208,11 +226,7 @@ def simulate_command(
         typer.echo(f"diverged: t = {result.diverged.time:.6g} s, {result.diverged.element}: "
                    f"{result.diverged.message}")
     if out is not None and target is not None:
-        if the_line.source:
-            from webtension.io.atomic import write_text_atomic
-
-            write_text_atomic(out / "line.toml", the_line.source)
-        typer.echo(f"wrote {target}")
+        typer.echo(f"wrote {out / Path(target).name}")
     if result.diverged is not None:
         raise typer.Exit(1)
 

@@ -31,6 +31,7 @@ def sweep_command(
 ) -> None:
     """Evaluate a model over a grid of parameters; write tidy CSV, a heat map, throughput."""
     from webtension.errors import ParameterError
+    from webtension.io.atomic import atomic_files
     from webtension.sweep import load_spec, run_sweep
     from webtension.sweep.output import heat_map, write_netcdf, write_tidy_csv
 
@@ -47,11 +48,13 @@ def sweep_command(
     if name not in ds.data_vars:
         raise ParameterError("--metric", name, "one of " + ", ".join(map(str, ds.data_vars)))
     csv_path = csv or Path(spec_path.stem + ".csv")
-    write_tidy_csv(ds, csv_path)
-    if netcdf is not None:
-        write_netcdf(ds, netcdf)
-    if plot is not None:
-        heat_map(ds, plot, metric=name)
+    # All outputs staged, then moved in together: an interrupt leaves the previous set whole.
+    with atomic_files() as staging:
+        write_tidy_csv(ds, staging.path(csv_path))
+        if netcdf is not None:
+            write_netcdf(ds, staging.path(netcdf))
+        if plot is not None:
+            heat_map(ds, staging.path(plot), metric=name)
     values = ds[name].values
     summary: dict[str, Any] = {
         "n_points": spec.n_points, "model": spec.model, "axes": list(spec.axis_names),

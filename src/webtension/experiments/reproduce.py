@@ -149,6 +149,13 @@ def _worker_chain(experiments: list[tuple[str, str]], seed: int, quick: bool
     return _run_chain(experiments, RunContext(seed=seed, quick=quick))
 
 
+def _worker_ignores_ctrl_c() -> None:
+    """In the worker: Ctrl-C reaches the whole process group; the parent decides and stops us."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
 def _run_parallel(ctx: RunContext) -> list[ExperimentResult]:
     """The OSU chain here, the Fife chain in a second process; serial if that fails."""
     import concurrent.futures
@@ -160,10 +167,11 @@ def _run_parallel(ctx: RunContext) -> list[ExperimentResult]:
         return run_experiments(ctx)
     try:
         pool = concurrent.futures.ProcessPoolExecutor(
-            max_workers=1, mp_context=multiprocessing.get_context("spawn"))
+            max_workers=1, mp_context=multiprocessing.get_context("spawn"),
+            initializer=_worker_ignores_ctrl_c)
     except (OSError, ValueError):  # no processes allowed here: run everything in this one
         return run_experiments(ctx)
-    with pool:
+    try:
         future = pool.submit(_worker_chain, second, ctx.seed, ctx.quick)
         results = _run_chain(first, ctx)
         ctx.say("Fife line (second process)")
@@ -171,6 +179,14 @@ def _run_parallel(ctx: RunContext) -> list[ExperimentResult]:
             results += future.result()
         except (concurrent.futures.process.BrokenProcessPool, OSError, EOFError):
             results += _run_chain(second, ctx)  # the worker died: run its part here
+    except BaseException:
+        # Ctrl-C or SIGTERM (KeyboardInterrupt) or a failure here: stop the worker now rather
+        # than wait for its whole chain (pool.shutdown(wait=True) would).
+        for process in list((getattr(pool, "_processes", None) or {}).values()):
+            process.terminate()
+        pool.shutdown(wait=False, cancel_futures=True)
+        raise
+    pool.shutdown()
     for _, title in second:
         ctx.say(title)
     order = {key: i for i, key in enumerate(

@@ -1,13 +1,27 @@
-"""Atomic file writes: write to a temporary file next to the target, then ``os.replace``.
+"""The one way webtension writes files: atomically, with the permissions of a normal file.
 
-A reader never sees a half-written file, and an interrupted write leaves the old file intact.
+Every file is written to a temporary sibling (same directory, so the same file system) and moved
+onto its name with :func:`os.replace`: a reader sees the old file or the new one, never half of
+one, and an interrupted write leaves the old file intact. A command that writes a whole output
+directory (``simulate --out``, ``reproduce --out``) fills a temporary sibling directory and swaps
+it in whole at the end (:func:`atomic_directory`), so an interrupted run leaves the previous
+output untouched and a finished one never mixes its files with an earlier run's. Several files
+that belong together (a sweep's CSV, NetCDF and heat map) are staged and moved in together
+(:func:`atomic_files`).
+
+Permission rule (one for every writer): files get ``0o666 & ~umask`` and directories
+``0o777 & ~umask`` -- what ``open(path, "w")`` and ``mkdir`` would give -- never the ``0600`` /
+``0700`` of :func:`tempfile.mkstemp` / :func:`tempfile.mkdtemp`.
+
+The moves at the end run with SIGINT and SIGTERM held back (:func:`signals_deferred`): a Ctrl-C
+arriving then takes effect right after, when the outputs are consistent again.
 
 Examples
 --------
 >>> import os, tempfile
 >>> with tempfile.TemporaryDirectory() as d:
 ...     path = os.path.join(d, "out.json")
-...     write_text_atomic(path, '{"ok": true}')
+...     _ = write_text_atomic(path, '{"ok": true}')
 ...     print(open(path).read(), sorted(os.listdir(d)))
 {"ok": true} ['out.json']
 """
@@ -15,79 +29,362 @@ Examples
 from __future__ import annotations
 
 import os
+import shutil
+import signal
 import tempfile
+import threading
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
-__all__ = ["atomic_path", "write_text_atomic", "save_figure_atomic", "write_with"]
+__all__ = [
+    "MARKER",
+    "atomic_directory",
+    "atomic_files",
+    "atomic_path",
+    "check_output_directory",
+    "current_umask",
+    "save_figure_atomic",
+    "signals_deferred",
+    "write_bytes_atomic",
+    "write_text_atomic",
+    "write_with",
+]
+
+#: Name of the file :func:`atomic_directory` leaves in every output directory it writes: the
+#: names that run wrote, so that the next run removes the stale ones and keeps a user's files.
+MARKER = ".webtension-output"
+
+
+def current_umask() -> int:
+    """The process umask, read without changing it where the system allows.
+
+    Returns
+    -------
+    int
+        The umask (for example ``0o022``).
+    """
+    try:
+        with open("/proc/self/status", encoding="ascii") as handle:
+            for line in handle:
+                if line.startswith("Umask:"):
+                    return int(line.split()[1], 8)
+    except (OSError, ValueError, IndexError):
+        pass
+    mask = os.umask(0o022)  # elsewhere: set and restore (not thread-safe, but brief)
+    os.umask(mask)
+    return mask
+
+
+def _file_mode() -> int:
+    return 0o666 & ~current_umask()
+
+
+def _dir_mode() -> int:
+    return 0o777 & ~current_umask()
 
 
 @contextmanager
-def atomic_path(path: str | Path) -> Iterator[Path]:
-    """Yield a temporary path in the target's directory; on success move it onto ``path``.
+def signals_deferred() -> Iterator[None]:
+    """Hold back SIGINT and SIGTERM for the duration (main thread, POSIX); deliver them after.
+
+    Used around the final moves of outputs so an interrupt cannot land between two of them.
+
+    Yields
+    ------
+    None
+    """
+    mask = getattr(signal, "pthread_sigmask", None)
+    if mask is None or threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    wanted = {signal.SIGINT, signal.SIGTERM}
+    old = mask(signal.SIG_BLOCK, wanted)
+    try:
+        yield
+    finally:
+        mask(signal.SIG_SETMASK, old)
+
+
+@contextmanager
+def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
+    """Yield a temporary path beside ``path``; on success move it onto ``path``.
+
+    The directory is created when missing. On any exception (also KeyboardInterrupt) the
+    temporary file is removed and ``path`` is left as it was.
 
     Parameters
     ----------
-    path : str or Path
+    path : path-like
         The file finally written.
+
+    Yields
+    ------
+    pathlib.Path
+        Where to write the content.
     """
     target = Path(path)
     directory = target.parent if str(target.parent) else Path(".")
     directory.mkdir(parents=True, exist_ok=True)
-    fd, tmp_name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=target.suffix,
-                                    dir=directory)
+    fd, tmp_name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=directory)
     os.close(fd)
     tmp = Path(tmp_name)
     try:
         yield tmp
-        os.replace(tmp, target)
+        os.chmod(tmp, _file_mode())
+        with signals_deferred():
+            os.replace(tmp, target)
     finally:
         if tmp.exists():
             tmp.unlink()
 
 
-def write_text_atomic(path: str | Path, text: str) -> None:
+def write_bytes_atomic(path: str | os.PathLike[str], data: bytes) -> Path:
+    """Write ``data`` to ``path`` atomically (flushed to disk before the move).
+
+    Parameters
+    ----------
+    path : path-like
+        Target file; its directory is created when missing.
+    data : bytes
+        Content.
+
+    Returns
+    -------
+    pathlib.Path
+        The target.
+    """
+    target = Path(path)
+    with atomic_path(target) as tmp, open(tmp, "wb") as handle:
+        handle.write(data)
+        handle.flush()
+        os.fsync(handle.fileno())
+    return target
+
+
+def write_text_atomic(path: str | os.PathLike[str], text: str) -> Path:
     """Write ``text`` (UTF-8) to ``path`` atomically.
 
     Parameters
     ----------
-    path : str or Path
+    path : path-like
         Target file.
     text : str
         Content.
+
+    Returns
+    -------
+    pathlib.Path
+        The target.
     """
-    with atomic_path(path) as tmp:
-        tmp.write_text(text, encoding="utf-8")
+    return write_bytes_atomic(path, text.encode("utf-8"))
 
 
-def save_figure_atomic(figure: Any, path: str | Path, **savefig: Any) -> None:
+def save_figure_atomic(figure: Any, path: str | os.PathLike[str], **savefig: Any) -> Path:
     """Save a matplotlib ``figure`` to ``path`` atomically (format from the suffix).
 
     Parameters
     ----------
     figure : matplotlib.figure.Figure
         The figure.
-    path : str or Path
+    path : path-like
         Target image file.
     **savefig : Any
         Passed to ``figure.savefig``.
+
+    Returns
+    -------
+    pathlib.Path
+        The target.
     """
     fmt = Path(path).suffix.lstrip(".") or "png"
     with atomic_path(path) as tmp:
         figure.savefig(tmp, format=fmt, **savefig)
+    return Path(path)
 
 
-def write_with(path: str | Path, writer: Callable[[Path], None]) -> None:
+def write_with(path: str | os.PathLike[str], writer: Callable[[Path], object]) -> Path:
     """Call ``writer(tmp_path)`` and move the result onto ``path`` atomically.
 
     Parameters
     ----------
-    path : str or Path
+    path : path-like
         Target file.
     writer : callable
         Writes the content to the temporary path it is given.
+
+    Returns
+    -------
+    pathlib.Path
+        The target.
     """
     with atomic_path(path) as tmp:
         writer(tmp)
+    return Path(path)
+
+
+def _manifest(directory: Path) -> list[str]:
+    """The names an earlier run listed in ``directory``'s :data:`MARKER` (none if absent)."""
+    try:
+        text = (directory / MARKER).read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError):
+        return []
+    return [name for name in text.splitlines()
+            if name and name not in (".", "..") and "/" not in name and name != MARKER]
+
+
+def check_output_directory(path: str | os.PathLike[str], field: str = "--out") -> Path:
+    """Refuse an output directory that is an existing file; return it as an absolute path.
+
+    Parameters
+    ----------
+    path : path-like
+        The intended output directory.
+    field : str
+        The option or key to name in the error.
+
+    Returns
+    -------
+    pathlib.Path
+
+    Raises
+    ------
+    webtension.errors.ParameterError
+        If ``path`` exists and is not a directory.
+    """
+    from webtension.errors import ParameterError
+
+    target = Path(path).expanduser().absolute()
+    if target.exists() and not target.is_dir():
+        raise ParameterError(field, str(path), "a directory (it is an existing file)")
+    return target
+
+
+@contextmanager
+def atomic_directory(path: str | os.PathLike[str], field: str = "--out") -> Iterator[Path]:
+    """Fill a temporary sibling directory, then put its content in place of ``path``'s whole.
+
+    After success ``path`` holds exactly what this run wrote, plus files that were there and
+    that no webtension run wrote (a user's own files are kept); files an earlier run wrote
+    and this one did not are removed, so two runs never mix. After an exception or an
+    interrupt ``path`` holds exactly what it held before and the temporary sibling is gone.
+
+    Parameters
+    ----------
+    path : path-like
+        The output directory (missing, empty, an earlier output, or a folder of other files).
+    field : str
+        The option or key to name in errors.
+
+    Yields
+    ------
+    pathlib.Path
+        The temporary directory to write into.
+
+    Raises
+    ------
+    webtension.errors.ParameterError
+        If ``path`` is an existing file.
+
+    Notes
+    -----
+    The names written are listed in :data:`MARKER` inside the directory. When ``path`` does
+    not exist the temporary directory is renamed onto it (one atomic rename); otherwise each
+    entry is moved in with :func:`os.replace`. The moves run with SIGINT and SIGTERM held back
+    (:func:`signals_deferred`), so only a crash of the machine can land between two of them.
+    """
+    target = check_output_directory(path, field)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.new-", dir=target.parent))
+    trash: Path | None = None
+    try:
+        os.chmod(tmp, _dir_mode())
+        yield tmp
+        names = sorted(entry.name for entry in tmp.iterdir() if entry.name != MARKER)
+        marker = tmp / MARKER
+        marker.write_text("".join(f"{name}\n" for name in names), encoding="utf-8")
+        os.chmod(marker, _file_mode())
+        with signals_deferred():
+            if not target.exists():
+                os.replace(tmp, target)
+            else:
+                trash = Path(tempfile.mkdtemp(prefix=f".{target.name}.old-", dir=target.parent))
+                stale = set(_manifest(target)) - set(names)
+                for name in [*stale, *names]:
+                    old = target / name
+                    if old.is_dir() and not old.is_symlink():
+                        os.replace(old, trash / name)
+                    elif name in stale and (old.exists() or old.is_symlink()):
+                        os.replace(old, trash / name)
+                for name in [*names, MARKER]:
+                    os.replace(tmp / name, target / name)
+    finally:
+        if tmp.exists():
+            shutil.rmtree(tmp, ignore_errors=True)
+        if trash is not None:
+            shutil.rmtree(trash, ignore_errors=True)
+
+
+class _Staging:
+    """The files of one :func:`atomic_files` transaction (target -> temporary sibling)."""
+
+    def __init__(self) -> None:
+        self.staged: dict[Path, Path] = {}
+
+    def path(self, target: str | os.PathLike[str]) -> Path:
+        """A temporary path that becomes ``target`` when the transaction commits.
+
+        Parameters
+        ----------
+        target : path-like
+            The final file.
+
+        Returns
+        -------
+        pathlib.Path
+        """
+        final = Path(target)
+        if final in self.staged:
+            return self.staged[final]
+        directory = final.parent if str(final.parent) else Path(".")
+        directory.mkdir(parents=True, exist_ok=True)
+        fd, name = tempfile.mkstemp(prefix=f".{final.name}.", suffix=f".tmp{final.suffix}",
+                                    dir=directory)
+        os.close(fd)
+        self.staged[final] = Path(name)
+        return self.staged[final]
+
+
+@contextmanager
+def atomic_files() -> Iterator[_Staging]:
+    """Stage several files and move them onto their names together at the end.
+
+    Yields
+    ------
+    staging
+        ``staging.path(target)`` gives the temporary path to write ``target`` to.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     with atomic_files() as staging:
+    ...         _ = staging.path(pathlib.Path(d) / "a.csv").write_text("t\\n")
+    ...         _ = staging.path(pathlib.Path(d) / "b.csv").write_text("u\\n")
+    ...     print(sorted(p.name for p in pathlib.Path(d).iterdir()))
+    ['a.csv', 'b.csv']
+    """
+    staging = _Staging()
+    try:
+        yield staging
+        mode = _file_mode()
+        for tmp in staging.staged.values():
+            os.chmod(tmp, mode)
+        with signals_deferred():
+            for final, tmp in staging.staged.items():
+                os.replace(tmp, final)
+    finally:
+        for tmp in staging.staged.values():
+            if tmp.exists():
+                tmp.unlink()

@@ -18,16 +18,14 @@ from __future__ import annotations
 
 import json
 import os
-import tempfile
 from pathlib import Path
 from typing import Any
 
 import pandas as pd
 
-__all__ = ["atomic_write_bytes", "atomic_write_text", "write_csv", "write_json"]
+from webtension.io.atomic import write_bytes_atomic
 
-_UMASK = os.umask(0o022)
-os.umask(_UMASK)
+__all__ = ["atomic_write_bytes", "atomic_write_text", "write_csv", "write_json"]
 
 #: Float format of every CSV the report writes (round-trips float64 to 12 significant digits).
 CSV_FLOAT_FORMAT = "%.12g"
@@ -47,22 +45,12 @@ def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> Path:
     -------
     pathlib.Path
         The destination.
+
+    See Also
+    --------
+    webtension.io.atomic.write_bytes_atomic : the one atomic writer this delegates to.
     """
-    target = Path(path)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp_name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
-    try:
-        with os.fdopen(fd, "wb") as handle:
-            handle.write(data)
-            handle.flush()
-            os.fsync(handle.fileno())
-        os.chmod(tmp_name, 0o666 & ~_UMASK)  # mkstemp creates 0600; a report is for readers
-        os.replace(tmp_name, target)
-    except BaseException:
-        if os.path.exists(tmp_name):
-            os.unlink(tmp_name)
-        raise
-    return target
+    return write_bytes_atomic(path, data)
 
 
 def atomic_write_text(path: str | os.PathLike[str], text: str) -> Path:
