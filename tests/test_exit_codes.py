@@ -66,8 +66,8 @@ def test_exit_codes_are_documented() -> None:
 
 
 def test_success_is_0(tmp_path: Path) -> None:
-    result = run("simulate", "osu", "--duration", "0.2", "--no-progress", "--out",
-                 str(tmp_path / "run"))
+    result = run("simulate", "osu", "--duration", "0.2", "--no-progress", "--format", "csv",
+                 "--out", str(tmp_path / "run"))
     assert result.returncode == 0, result.stderr
     assert (tmp_path / "run" / "result.csv").exists()
 

@@ -124,7 +124,7 @@ def test_output_directory_that_is_a_file_is_bad_input(tmp_path: Path) -> None:
 def _previous_run(tmp_path: Path) -> tuple[Path, dict[str, str]]:
     out = tmp_path / "run"
     done = subprocess.run([*script(), "simulate", "osu", "--duration", "0.2", "--no-progress",
-                           "--out", str(out)], capture_output=True, text=True, env=env(),
+                           "--format", "csv", "--out", str(out)], capture_output=True, text=True, env=env(),
                           timeout=120)
     assert done.returncode == 0, done.stderr
     return out, snapshot(out)
@@ -148,7 +148,7 @@ def test_interrupted_simulate_leaves_previous_output(tmp_path: Path, sig: int,
     out, before = _previous_run(tmp_path)
     # 20 s simulated, every step recorded: seconds of work and a CSV of 20 000 rows.
     proc = subprocess.Popen([*script(), "simulate", "osu", "--duration", "20", "--record-every",
-                             "1", "--no-progress", "--out", str(out)], stdout=subprocess.PIPE,
+                             "1", "--no-progress", "--format", "csv", "--out", str(out)], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True, env=env())
     if moment == "import":
         time.sleep(0.25)
