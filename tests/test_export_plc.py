@@ -153,6 +153,20 @@ def test_cli_real_states_the_measured_loss(tmp_path, capsys) -> None:
       "--param", "rate_limit=3"], "output_min and output_max"),
     (["--controller", "imc", "--param", "kp=1", "--param", "kimc=1",
       "--param", "frequency=900", "--sample-period", "1 ms"], "frequency"),
+    (["--controller", "pi", "--param", "kp=nan", "--param", "ki=1", "--sample-period", "1"],
+     "kp"),
+    (["--controller", "pi-industrial", "--param", "kp=1", "--param", "ki=1",
+      "--param", "stale_samples=1.5", "--sample-period", "1"], "stale_samples"),
+    (["--controller", "diameter", "--param", "core_diameter=0.08",
+      "--param", "max_diameter=0.2", "--param", "thickness=1e-4"], "--sample-period"),
+    (["--controller", "taper", "--param", "kind=profile"], "profile"),
+    (["--controller", "taper", "--param", "kind=linear", "--param", "reference=50",
+      "--param", "core_diameter=0.1", "--param", "max_diameter=0.3", "--param", "taper=0.2",
+      "--param", "rate_limit=1"], "safeguards"),
+    (["--controller", "harmonic-imc", "--param", "kp=0", "--param", "circumference=0.4",
+      "--param", "harmonics=1.5", "--param", "gains=0.01", "--param", "table_freq=1,2",
+      "--param", "table_phase=0,0", "--param", "table_gain=1,1", "--sample-period", "1 ms"],
+     "harmonics"),
 ])
 def test_cli_bad_options_exit_2_with_one_line(tmp_path, capsys, args, needle) -> None:
     code, out, err = run(["export", "plc", *args, "--out", str(tmp_path)], capsys)

@@ -50,6 +50,26 @@ def test_block_runs_like_its_kernel(name: str) -> None:
     assert report.status_mismatches == 0
 
 
+@pytest.mark.parametrize("name", ["pi", "pi-industrial", "imc", "harmonic-imc", "dancer-trim",
+                                  "load-cell-pi"])
+def test_block_runs_like_the_compiled_kernel(name: str) -> None:
+    """The simulator's compiled kernel (numba when installed) gives the same run."""
+    from webtension.export.plc.verify import run_block
+
+    obj = _obj(name)
+    vectors = signal_vectors(n=2000, seed=7)
+    ours, our_flags = run_block(st_source(obj), block_name(obj), vectors)
+    ref, ref_flags = run_kernel(obj, vectors, compiled=True)
+    assert np.max(np.abs(ours - ref)) <= TOL
+    assert np.array_equal(our_flags, ref_flags)
+
+
+def block_name(obj: Any) -> str:
+    from webtension.export.plc import block_for
+
+    return block_for(obj).name
+
+
 @pytest.mark.parametrize("name", ["pi-industrial", "imc", "harmonic-imc", "dancer-trim",
                                   "load-cell-pi"])
 def test_vectors_exercise_limits_dropout_and_tracking(name: str) -> None:
@@ -160,3 +180,19 @@ def test_harmonic_imc_random(kp: float, g1: float, g2: float, circ: float, leak:
     obj = make_exported("harmonic-imc", opts, sample_period=0.001)
     report = compare(obj, signal_vectors(n=300, seed=seed), source=_TEXT["harmonic-imc"])
     assert report.max_difference <= TOL and report.status_mismatches == 0
+
+
+_DIAMETER_TEXT = st_source(_obj("diameter"))
+
+
+@settings(max_examples=10, deadline=None)
+@given(core=st.floats(0.05, 0.1), extra=st.floats(0.01, 0.3), h=st.floats(1e-5, 5e-4),
+       winding=st.booleans(), margin=st.floats(1.0, 3.0), tf=st.floats(0.0, 0.1),
+       seed=st.integers(0, 10_000))
+def test_diameter_random(core: float, extra: float, h: float, winding: bool, margin: float,
+                         tf: float, seed: int) -> None:
+    obj = make_exported("diameter", {"core_diameter": core, "max_diameter": core + extra,
+                                     "thickness": h, "winding": winding, "filter_time": tf,
+                                     "layers_per_rev_margin": margin}, sample_period=0.001)
+    report = compare(obj, signal_vectors(n=300, seed=seed), source=_DIAMETER_TEXT)
+    assert report.max_difference <= TOL

@@ -75,11 +75,13 @@ def plc_command(
     for path in paths:
         typer.echo(f"wrote {path}")
     if chosen == "REAL":
+        units = {"taper": "N", "diameter": "m"}
         for item in exported:
             check = compare(item.obj, signal_vectors(), "REAL")
+            unit = units.get(item.block.kind, "m/s")
             typer.echo(f"REAL precision of {item.block.name}: on the built-in test vectors "
                        f"({check.samples} samples) it differs from the LREAL kernel by up to "
-                       f"{check.max_difference:.3g} (relative {check.max_relative:.3g}); "
+                       f"{check.max_difference:.3g} {unit} (relative {check.max_relative:.3g}); "
                        f"{check.status_mismatches} status words differ")
 
 

@@ -79,8 +79,11 @@ def parse_st(source: str) -> Any:
     UnsupportedST
         When blark's IEC 61131-3 grammar rejects the text (the message names the line).
     """
-    import blark
-
+    try:
+        import blark
+    except ImportError:
+        raise WebtensionError("checking Structured Text needs the blark package: "
+                              "pip install -e '.[plant]'") from None
     result = blark.parse_source_code(source)
     if result.exception is not None:
         first = (str(result.exception).strip().splitlines() or ["?"])[0]

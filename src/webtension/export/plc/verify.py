@@ -79,7 +79,8 @@ def signal_vectors(n: int = 2000, seed: int = 0, *,
             "diameter": 2.0 * radius, "angular_speed": angular}
 
 
-def run_kernel(obj: Any, vectors: dict[str, FloatArray]) -> tuple[FloatArray, FloatArray]:
+def run_kernel(obj: Any, vectors: dict[str, FloatArray], *,
+               compiled: bool = False) -> tuple[FloatArray, FloatArray]:
     """The project's own implementation on ``vectors``: (outputs, status words).
 
     Parameters
@@ -89,6 +90,9 @@ def run_kernel(obj: Any, vectors: dict[str, FloatArray]) -> tuple[FloatArray, Fl
         :func:`webtension.export.plc.make_exported`.
     vectors : dict
         From :func:`signal_vectors`.
+    compiled : bool
+        Call the controller's compiled kernel (what the simulator runs) on a fresh state
+        instead of the Python object's pure-Python path.
     """
     from webtension.control.diameter import estimate_diameter_kernel
     from webtension.control.taper import taper_tension
@@ -123,6 +127,8 @@ def run_kernel(obj: Any, vectors: dict[str, FloatArray]) -> tuple[FloatArray, Fl
                 float(obj.sample_period), initial, obj.spec.params())
             k = end
         return out, np.zeros(n)
+    if compiled:
+        return _run_compiled(obj, vectors)
     obj.reset()
     out = np.empty(n)
     flags = np.empty(n)
@@ -133,6 +139,37 @@ def run_kernel(obj: Any, vectors: dict[str, FloatArray]) -> tuple[FloatArray, Fl
                           dancer_position=vectors["dancer_position"][i],
                           enabled=vectors["enabled"][i])
         flags[i] = obj.flags
+    return out, flags
+
+
+def _run_compiled(obj: Any, vectors: dict[str, FloatArray]) -> tuple[FloatArray, FloatArray]:
+    from webtension.core.contract import (
+        DANCER_POSITION,
+        ENABLED,
+        FEEDFORWARD,
+        LINE_SPEED,
+        MEASUREMENT,
+        N_SIGNALS,
+        REFERENCE,
+        TIME,
+    )
+
+    kernel = obj.kernel()
+    state = kernel.initial_state.copy()
+    signals = np.zeros(N_SIGNALS)
+    n = len(vectors["measurement"])
+    out = np.empty(n)
+    flags = np.empty(n)
+    for i in range(n):
+        signals[MEASUREMENT] = vectors["measurement"][i]
+        signals[REFERENCE] = vectors["reference"][i]
+        signals[FEEDFORWARD] = vectors["feedforward"][i]
+        signals[LINE_SPEED] = vectors["line_speed"][i]
+        signals[DANCER_POSITION] = vectors["dancer_position"][i]
+        signals[ENABLED] = vectors["enabled"][i]
+        signals[TIME] = i * kernel.sample_period
+        out[i] = kernel.step(state, kernel.params, signals)
+        flags[i] = state[0]
     return out, flags
 
 
