@@ -76,7 +76,6 @@ KNOWN: dict[tuple[str, str, str], str] = {
     ("private-name", "webtension.sim.physics", "webtension.sim.actuators._inline"): "speed",
     ("private-name", "webtension.cli.simulate", "webtension.sim.engine._select"): "speed",
     ("private-name", "webtension.cli.export", "webtension.cli.simulate._parse_params"): "plc",
-    ("private-name", "webtension.cli.opcua", "webtension.cli.simulate._parse_params"): "opcua",
     ("string-import", "webtension.sim", "importlib.import_module"): "speed",
     ("string-import", "webtension.control", "importlib.import_module"): "speed",
     ("string-import", "webtension.model", "importlib.import_module"): "speed",

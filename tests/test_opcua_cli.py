@@ -130,3 +130,22 @@ def test_basic256sha256_with_user_and_password(tmp_path: Path) -> None:
         assert isinstance(refused, Exception), refused
     assert (tmp_path / "pki" / "server_cert.der").exists()
     assert (tmp_path / "pki" / "server_key.pem").stat().st_mode & 0o077 == 0
+
+
+def test_benchmark_smoke() -> None:
+    """benchmarks/bench_opcua.py runs and reports every column (a smoke run, not a measurement)."""
+    import sys
+
+    bench = Path(__file__).resolve().parents[1] / "benchmarks"
+    sys.path.insert(0, str(bench))
+    try:  # the client process (spawned) imports bench_opcua from the same path
+        import bench_opcua
+
+        report = bench_opcua.run(duration=1.0, rates=(20.0,), warmup=0.3, throwaway=False)
+    finally:
+        sys.path.remove(str(bench))
+    row = report["rows"][0]
+    assert row["cycles"] > 5 and row["client_samples"] > 2 and not row["diverged"]
+    assert 0.5 < row["line_time"] / row["wall"] < 1.5
+    text = bench_opcua.format_report(report)
+    assert "20Hz" in text and "bare p99" in text

@@ -17,6 +17,20 @@ opcua_app = typer.Typer(help="The simulated line as a live OPC UA server; record
                         "variables into a log.", no_args_is_help=True)
 
 
+def _params(items: list[str]) -> dict[str, Any]:
+    """``KEY=VALUE`` items as a dict (numbers as floats), as ``simulate --param`` reads them."""
+    out: dict[str, Any] = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep or not key.strip():
+            raise ParameterError("--param", item, "KEY=VALUE (for example kp=0.002)")
+        try:
+            out[key.strip()] = float(value.strip())
+        except ValueError:
+            out[key.strip()] = value.strip()
+    return out
+
+
 def _quiet_asyncua() -> None:
     # asyncua logs every refused write and revised parameter as a warning; the server's own
     # answers (status codes) say it to the client, and the console stays readable.
@@ -64,7 +78,6 @@ def serve_command(
         "--trust", help="Directory of trusted client certificates (default: any).")] = None,
 ) -> None:
     """Serve LINE over OPC UA: tensions, speeds, dancer positions, load cells, setpoints."""
-    from webtension.cli.simulate import _parse_params
     from webtension.opcua import LineServer, SecurityOptions, ServeOptions, build_nodes
     from webtension.sim import load_line
     from webtension.sim.stepper import LineStepper, StepperOptions
@@ -72,7 +85,7 @@ def serve_command(
     if duration is not None and not (math.isfinite(duration) and duration > 0):
         raise ParameterError("--duration", duration, "a time > 0 s")
     the_line = load_line(line)
-    options = _parse_params(param or [])
+    options = _params(param or [])
     name = None
     ctrl = None
     if external and (controller is not None or options):

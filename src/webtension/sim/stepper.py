@@ -34,6 +34,7 @@ from typing import Any
 
 import numpy as np
 
+from webtension.core.contract import ControllerKernel, as_controller_kernel
 from webtension.core.types import FloatArray
 from webtension.errors import ParameterError, SimulationDivergedError
 from webtension.sim import engine as en
@@ -116,7 +117,11 @@ class LineStepper:
                                  "used with a line that has a [control] table")
         if opts.external and spec is None:
             raise ParameterError("external", True, "used with a line that has a [control] table")
-        kernel = en._kernel_of(None if opts.external else controller)
+        if controller is None or opts.external:  # the engine's hold step: the feedforward
+            kernel = ControllerKernel(step=en.hold_step, params=np.zeros(1),
+                                      initial_state=np.zeros(1), sample_period=0.0)
+        else:
+            kernel = as_controller_kernel(controller)
         period = kernel.sample_period if kernel.sample_period > 0 else (
             spec.sample_period if spec is not None else dt)
         self.ctrl_every = max(1, int(round(period / dt)))
