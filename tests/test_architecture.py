@@ -75,11 +75,9 @@ SHARED_ALIASES = {"FloatArray": "webtension.core.types", "ComplexArray": "webten
 KNOWN: dict[tuple[str, str, str], str] = {
     ("private-name", "webtension.sim.physics", "webtension.sim.actuators._inline"): "speed",
     ("private-name", "webtension.cli.simulate", "webtension.sim.engine._select"): "speed",
-    ("private-name", "webtension.cli.export", "webtension.cli.simulate._parse_params"): "plc",
     ("string-import", "webtension.sim", "importlib.import_module"): "speed",
     ("string-import", "webtension.control", "importlib.import_module"): "speed",
     ("string-import", "webtension.model", "importlib.import_module"): "speed",
-    ("string-import", "webtension.export.plc._build", "importlib.import_module"): "plc",
     ("string-import", "webtension.experiments.reproduce", "importlib.import_module"): "repro",
     ("module-cycle", "webtension.sim.line", "webtension.sim.line <-> webtension.sim.schema"):
         "robust (sim/schema.py split) / speed (sim/line.py)",

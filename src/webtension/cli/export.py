@@ -44,7 +44,7 @@ def plc_command(
         "--type", help="Floating-point type: LREAL (default) or REAL.")] = None,
 ) -> None:
     """Write IEC 61131-3 Structured Text function blocks and a PLCopen XML project."""
-    from webtension.cli.simulate import _parse_params
+    from webtension.cli.simulate import parse_params
     from webtension.export.plc import block_for, make_exported
     from webtension.export.plc.lines import Exported, blocks_from_line, write_plc
     from webtension.export.plc.verify import compare, signal_vectors
@@ -56,7 +56,7 @@ def plc_command(
     ts = to_si(sample_period, "time", "--sample-period") if sample_period is not None else None
     if ts is not None and not ts > 0:
         raise ParameterError("--sample-period", sample_period, "> 0 s")
-    options = _parse_params(param or [])
+    options = parse_params(param or [])
     if from_line is not None:
         from webtension.sim import load_line
 

@@ -11,7 +11,16 @@ import typer
 from webtension.errors import ParameterError
 
 
-def _parse_params(items: list[str]) -> dict[str, Any]:
+def parse_params(items: list[str]) -> dict[str, Any]:
+    """``--param KEY=VALUE`` items as a dict: numbers as float, anything else as text.
+
+    Shared by every command with ``--param`` (``simulate``, ``export plc``, ``opcua serve``).
+
+    Parameters
+    ----------
+    items : list of str
+        The ``KEY=VALUE`` strings, in the order given.
+    """
     out: dict[str, Any] = {}
     for item in items:
         key, sep, value = item.partition("=")
@@ -182,7 +191,7 @@ def simulate_command(
     if controller is not None:
         from webtension.control.registry import make_controller
 
-        options = _parse_params(param or [])
+        options = parse_params(param or [])
         if the_line.control is None:
             raise ParameterError("--controller", controller, "used with a line that has a "
                                  "[control] table")

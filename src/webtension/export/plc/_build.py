@@ -26,8 +26,8 @@ class BlockSpec:
     ----------
     name : str
         Export name (``--controller``).
-    target : str
-        ``module:Class`` of the object built from the options.
+    load : callable
+        Returns the class built from the options (imported on first use).
     law : str
         One line saying what the block computes.
     safeguards : bool
@@ -35,27 +35,67 @@ class BlockSpec:
     """
 
     name: str
-    target: str
+    load: Callable[[], type]
     law: str
     safeguards: bool
 
 
+def _paper_pi() -> type:
+    from webtension.control.pi import PaperPI
+    return PaperPI
+
+
+def _industrial_pi() -> type:
+    from webtension.control.industrial_pi import IndustrialPI
+    return IndustrialPI
+
+
+def _paper_imc() -> type:
+    from webtension.control.imc import PaperIMC
+    return PaperIMC
+
+
+def _harmonic_imc() -> type:
+    from webtension.control.harmonic_imc import HarmonicIMC
+    return HarmonicIMC
+
+
+def _dancer_trim() -> type:
+    from webtension.control.dancer_control import DancerPositionTrim
+    return DancerPositionTrim
+
+
+def _load_cell_pi() -> type:
+    from webtension.control.dancer_control import LoadCellTensionPI
+    return LoadCellTensionPI
+
+
+def _taper() -> type:
+    from webtension.control.taper import TaperSpec
+    return TaperSpec
+
+
+def _diameter() -> type:
+    from webtension.control.diameter import DiameterOptions
+    return DiameterOptions
+
+
 _SPECS = (
-    BlockSpec("pi", "webtension.control.pi:PaperPI",
+    BlockSpec("pi", _paper_pi,
               "the paper's PI, eq. (24), limits and conditional integration", False),
-    BlockSpec("pi-industrial", "webtension.control.industrial_pi:IndustrialPI",
+    BlockSpec("pi-industrial", _industrial_pi,
               "velocity-form PI with output and rate limits", True),
-    BlockSpec("imc", "webtension.control.imc:PaperIMC",
+    BlockSpec("imc", _paper_imc,
               "the paper's IMC at a fixed frequency, eqs. (26)-(27)", True),
-    BlockSpec("harmonic-imc", "webtension.control.harmonic_imc:HarmonicIMC",
+    BlockSpec("harmonic-imc", _harmonic_imc,
               "IMC whose internal models follow the line speed", True),
-    BlockSpec("dancer-trim", "webtension.control.dancer_control:DancerPositionTrim",
+    BlockSpec("dancer-trim", _dancer_trim,
               "dancer-position PID trim of a driven roller's speed", True),
-    BlockSpec("load-cell-pi", "webtension.control.dancer_control:LoadCellTensionPI",
+    BlockSpec("load-cell-pi", _load_cell_pi,
               "load-cell tension PI trimming a driven roller's speed", True),
-    BlockSpec("taper", "webtension.control.taper:TaperSpec",
+    BlockSpec("taper", _taper,
               "taper tension set point from the roll diameter", False),
-    BlockSpec("diameter", "webtension.control.diameter:DiameterOptions",
+    BlockSpec("diameter", _diameter,
               "roll diameter from v/omega, rate limited and monotone", False),
 )
 
@@ -68,13 +108,6 @@ def _spec(name: str) -> BlockSpec:
         return PLC_BLOCKS[name]
     except (KeyError, TypeError):
         raise ParameterError("--controller", name, "one of " + ", ".join(PLC_BLOCKS)) from None
-
-
-def _load(target: str) -> Any:
-    import importlib
-
-    module, _, cls = target.partition(":")
-    return getattr(importlib.import_module(module), cls)
 
 
 def _int_option(key: str, value: Any) -> int:
@@ -148,7 +181,7 @@ def make_exported(name: str, options: dict[str, Any], *,
         if not isinstance(value, int | float):
             raise ParameterError(key, value, "a number")
     guard = {k: opts.pop(k) for k in SAFEGUARD_KEYS[2:] if k in opts}
-    cls = _load(spec.target)
+    cls = spec.load()
     if name in ("taper", "diameter"):
         if guard or (low, high) != (-math.inf, math.inf):
             raise ParameterError("--param", sorted(guard), f"options of {name} (it has no "
