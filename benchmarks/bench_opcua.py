@@ -15,8 +15,8 @@ a span tension and the simulated time at the publishing period. Measured, after 
   client received from the period, p50/p99 of its absolute value, and the gaps (intervals
   longer than 1.5 periods: a sample missed or late).
 
-A throwaway pass runs first (asyncua imports parts of itself when the first client
-subscribes: a one-off stall, not the steady state). The baseline, measured in the same run
+A throwaway pass runs first (the first pass of a process showed a one-off stall, not the
+steady state). The baseline, measured in the same run
 and process, is a bare asyncio loop with the same period and no work: the jitter this
 machine's scheduler gives any Python timer. The ratio served / bare of the p99 lateness is
 what serving the line adds.
@@ -157,9 +157,9 @@ def run(duration: float = 10.0, rates: Sequence[float] = (10.0, 50.0, 100.0),
     throwaway : bool
         Serve once, unmeasured, before the first rate.
     """
-    # One throwaway pass first: asyncua imports parts of itself when the first client
-    # subscribes, a one-off stall of up to seconds on a loaded machine that is not the
-    # steady-state jitter (the server's catch-up makes it up; the first table row would show it).
+    # One throwaway pass first: the first pass of a process showed a one-off stall of up to
+    # 1.8 s on the loaded machine (first client session, first spawned client importing
+    # asyncua next to it), which is not the steady-state jitter.
     if throwaway:
         asyncio.run(_served(rates[0], min(duration, 1.0), warmup))
     rows = []

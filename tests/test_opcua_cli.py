@@ -149,3 +149,33 @@ def test_benchmark_smoke() -> None:
     assert 0.5 < row["line_time"] / row["wall"] < 1.5
     text = bench_opcua.format_report(report)
     assert "20Hz" in text and "bare p99" in text
+
+
+@pytest.mark.parametrize(("sig", "code"), [("SIGINT", 130), ("SIGTERM", 143)])
+def test_signal_stops_the_server_cleanly(sig: str, code: int, tmp_path: Path) -> None:
+    """Ctrl-C or SIGTERM: the server stops, prints its timing, exits 130 / 143, no traceback."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[1] / "src")}
+    proc = subprocess.Popen([sys.executable, "-m", "webtension", "opcua", "serve", "osu",
+                             "--port", "0", "--speedup", "2"], stderr=subprocess.PIPE,
+                            stdout=subprocess.DEVNULL, text=True, env=env)
+    try:
+        assert proc.stderr is not None
+        deadline = time.monotonic() + 120
+        for text in proc.stderr:  # wait until it serves
+            if "serving osu" in text or time.monotonic() > deadline:
+                break
+        time.sleep(1.0)
+        proc.send_signal(getattr(signal, sig))
+        rest = proc.stderr.read()
+        assert proc.wait(timeout=60) == code
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert "s of line time" in rest and "aborted" in rest
+    assert "Traceback" not in rest

@@ -6,6 +6,7 @@ import asyncio
 import logging
 import math
 import os
+import signal
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -120,13 +121,18 @@ def serve_command(
                                         if k != "sample_period"})
     server = LineServer(stepper, nodes, serve_opts)
     _quiet_asyncua()
-    asyncio.run(_serve(server, duration, name, options))
+    stopped_by = asyncio.run(_serve(server, duration, name, options))
+    if stopped_by is not None:  # Ctrl-C / SIGTERM: a clean stop, exit code as the CLI's
+        if stopped_by != signal.SIGINT:  # (cli.main says 'aborted' for 130 itself)
+            typer.echo("aborted", err=True)
+        raise typer.Exit(128 + stopped_by)
     if server.diverged:
         raise typer.Exit(1)
 
 
 async def _serve(server: Any, duration: float | None, name: str | None,
-                 options: dict[str, Any]) -> None:
+                 options: dict[str, Any]) -> int | None:
+    """Serve until ``duration`` or a signal; returns the signal's number, or None."""
     try:
         await server.start()
     except OSError as exc:
@@ -145,10 +151,32 @@ async def _serve(server: Any, duration: float | None, name: str | None,
         for path, node_id in server.node_ids.items():
             if path[0] == "Setpoints":
                 typer.echo(f"  writable {node_id.to_string()}", err=True)
-        if duration is None:
-            await asyncio.Event().wait()
-        else:
-            await asyncio.sleep(duration)
+        stop = asyncio.Event()
+        received: list[int] = []
+        loop = asyncio.get_running_loop()
+        previous = {sig: signal.getsignal(sig) for sig in (signal.SIGINT, signal.SIGTERM)}
+
+        def on_signal(number: int) -> None:
+            received.append(number)
+            stop.set()
+
+        for sig in previous:
+            try:  # stop the server cleanly and print its timing (main thread only)
+                loop.add_signal_handler(sig, on_signal, int(sig))
+            except (NotImplementedError, RuntimeError, ValueError):
+                pass
+        try:
+            await asyncio.wait_for(stop.wait(), duration)
+        except TimeoutError:
+            pass
+        finally:
+            for sig, handler in previous.items():
+                try:
+                    loop.remove_signal_handler(sig)
+                    signal.signal(sig, handler)
+                except (NotImplementedError, RuntimeError, ValueError, TypeError):
+                    pass
+        return int(received[0]) if received else None
     finally:
         await server.stop()
         st = server.stats
