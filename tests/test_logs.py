@@ -186,3 +186,14 @@ def test_unit_from_webtension_column_suffix(tmp_path) -> None:  # type: ignore[n
     log = read_log(path)
     assert uniform_signal(log, "span6.tension_N", time_column="time_s").unit == "N"
     assert uniform_signal(log, "active.velocity_m_s", time_column="time_s").unit == "m/s"
+
+
+def test_blank_and_comment_lines_inside_the_data_keep_line_numbers(tmp_path: Path) -> None:
+    text = "t,x\n0,1\n\n1,2\n# operator note\n   \n2,3\n3,oops\n"
+    path = _write(tmp_path, text)
+    with pytest.raises(ParameterError, match="number") as info:
+        read_log(path)
+    assert f"{path}:8:" in str(info.value)
+    log = read_log(_write(tmp_path, text.replace("3,oops\n", "3,4\n"), "ok.csv"))
+    assert log.column("x").tolist() == [1.0, 2.0, 3.0, 4.0]
+    assert log.line_numbers.tolist() == [2, 4, 7, 8]

@@ -135,3 +135,95 @@ def test_constant_signal_has_no_fundamental() -> None:
 def test_fundamental_outside_nyquist_is_refused() -> None:
     with pytest.raises(ParameterError, match="fundamental_hz"):
         sp.fit_harmonics(np.sin(np.arange(100.0)), 10.0, 6.0)
+
+
+def _reference_fit(x: np.ndarray, fs: float, f0: float, n_harmonics: int,
+                   refine: bool) -> tuple[float, list[float], list[float], float, float]:
+    """The explicit least-squares solve on the N×(2+2H) design matrix (the former implementation)."""
+    from scipy.optimize import minimize_scalar
+
+    t = np.arange(x.size) / fs
+    bin_hz = fs / x.size
+
+    def orders(f: float) -> int:
+        return max(1, min(n_harmonics, int(np.ceil(fs / 2 / f)) - 1))
+
+    def design(f: float) -> np.ndarray:
+        cols = [np.ones_like(t), t - t.mean()]
+        for order in range(1, orders(f) + 1):
+            cols.extend((np.cos(2 * np.pi * order * f * t), np.sin(2 * np.pi * order * f * t)))
+        return np.column_stack(cols)
+
+    def solve(f: float) -> tuple[np.ndarray, float]:
+        a = design(f)
+        coef, *_ = np.linalg.lstsq(a, x, rcond=None)
+        resid = x - a @ coef
+        return coef, float(resid @ resid)
+
+    if refine:
+        lo, hi = max(f0 - bin_hz, 0.25 * bin_hz), min(f0 + bin_hz, fs / 2 * 0.999)
+        grid = np.linspace(lo, hi, 9)
+        costs = [solve(f)[1] for f in grid]
+        best = int(np.argmin(costs))
+        a, b = grid[max(best - 1, 0)], grid[min(best + 1, grid.size - 1)]
+        opt = minimize_scalar(lambda f: solve(float(f))[1], bounds=(a, b), method="bounded",
+                              options={"xatol": bin_hz * 1e-6})
+        f0 = float(opt.x) if opt.fun <= costs[best] else float(grid[best])
+    coef, cost = solve(f0)
+    amps = [float(np.hypot(coef[2 * k], coef[2 * k + 1])) for k in range(1, orders(f0) + 1)]
+    phases = [float(np.arctan2(-coef[2 * k + 1], coef[2 * k])) for k in range(1, orders(f0) + 1)]
+    return f0, amps, phases, float(coef[0]), float(np.sqrt(cost / x.size))
+
+
+@given(n=st.integers(200, 6000), f_bins=st.floats(3.0, 60.0), first=st.floats(0.2, 5.0),
+       amps=st.lists(st.floats(0.0, 5.0), max_size=3), noise=st.sampled_from([0.0, 1e-3, 0.1, 1.0]),
+    trend=st.floats(-2.0, 2.0), refine=st.booleans(), seed=st.integers(0, 10))
+def test_fast_fit_agrees_with_the_explicit_least_squares_solve(
+        n: int, f_bins: float, first: float, amps: list[float], noise: float, trend: float,
+        refine: bool, seed: int) -> None:
+    """The block-moment fit (no design matrix) gives the explicit solve's numbers.
+
+    Stated tolerances: f0 within 1e-5 bin (the minimiser's own tolerance is 1e-6 bin),
+    amplitudes, mean and residual RMS within 1e-5 of the signal's scale, phases within 1e-4 rad
+    where the amplitude is not negligible. (On noise-free tones the residual's floor, 1e-16 of
+    the signal energy, sets where within ~1e-7 bin either minimiser stops; with noise they agree
+    far closer.) The fundamental lies 3 bins or more above 0: below that the bracket reaches
+    sub-harmonics where the trend and the first harmonic are nearly collinear and any two
+    minimisers stop at different points of a flat, meaningless residual.
+    """
+    fs = 100.0
+    f0 = f_bins * fs / n
+    amps = [first, *amps]
+    rng = np.random.default_rng(seed)
+    t = np.arange(n) / fs
+    x = 36.5 + trend * t / t[-1] + noise * rng.standard_normal(n)
+    for k, a in enumerate(amps, start=1):
+        if k * f0 < fs / 2:
+            x += a * np.cos(2 * np.pi * k * f0 * t + 0.3 * k)
+    guess = f0 * (1 + 0.2 / f_bins)  # a first estimate a fraction of a bin off
+    h = len(amps) + 1
+    f_ref, a_ref, p_ref, m_ref, r_ref = _reference_fit(x, fs, guess, h, refine)
+    f_new, harmonics, m_new, r_new = sp.fit_harmonics(x, fs, guess, n_harmonics=h, refine=refine)
+    scale = 1.0 + max(amps) + noise + abs(trend)
+    assert abs(f_new - f_ref) <= 1e-5 * fs / n
+    assert len(harmonics) == len(a_ref)
+    for harmonic, a, p in zip(harmonics, a_ref, p_ref, strict=True):
+        assert abs(harmonic.amplitude - a) <= 1e-5 * scale
+        if a > 1e-3 * scale:
+            assert abs(np.angle(np.exp(1j * (harmonic.phase_rad - p)))) <= 1e-4
+    assert abs(m_new - m_ref) <= 1e-5 * scale
+    assert abs(r_new - r_ref) <= 1e-5 * scale
+
+
+def test_fundamental_below_the_resolution_is_refused() -> None:
+    x = _tone(10.0, 200, [(2.0, 2.0, 0.0)])  # 20 s record: resolution 0.05 Hz
+    with pytest.raises(ParameterError, match="resolution"):
+        sp.analyze(x, 10.0, fundamental_hz=0.01)
+    with pytest.raises(ParameterError, match="resolution"):
+        sp.amplitude_at(x, 10.0, 0.04)
+
+
+def test_huge_values_are_refused() -> None:
+    x = 2e300 + _tone(10.0, 200, [(2.0, 2.0, 0.0)])
+    with pytest.raises(ParameterError, match="magnitude"):
+        sp.analyze(x, 10.0)

@@ -33,14 +33,17 @@ Examples
 
 from __future__ import annotations
 
+import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.optimize import minimize_scalar
 
 from webtension.core.types import FloatArray
 from webtension.errors import ParameterError
+
+from ._spectrum_fit import HarmonicFit
 
 __all__ = [
     "Spectrum",
@@ -59,6 +62,8 @@ __all__ = [
 
 #: Smallest number of samples an analysis accepts (a few periods are needed in any case).
 MIN_SAMPLES = 16
+#: Largest sample magnitude analysed: beyond it sums of squares of long records overflow.
+MAX_ABS = 1e100
 
 
 @dataclass(frozen=True)
@@ -158,9 +163,13 @@ def _as_signal(x: ArrayLike, fs: float, field: str = "signal") -> tuple[FloatArr
         bad = int(np.flatnonzero(~np.isfinite(values))[0])
         raise ParameterError(field, f"non-finite sample at index {bad}",
                              "finite samples (fill or drop NaN gaps first)")
+    peak = float(np.max(np.abs(values)))
+    if peak > MAX_ABS:
+        raise ParameterError(field, f"a sample of magnitude {peak:.3g}",
+                             f"samples of magnitude at most {MAX_ABS:g}")
     fs_value = float(fs)
-    if not (np.isfinite(fs_value) and fs_value > 0):
-        raise ParameterError("fs", fs, "> 0 Hz")
+    if not (np.isfinite(fs_value) and 0 < fs_value < 1e15):
+        raise ParameterError("fs", fs, "> 0 Hz and below 1e15 Hz")
     return values, fs_value
 
 
@@ -229,12 +238,25 @@ def interpolate_peak(spectrum: Spectrum, k: int) -> tuple[float, float]:
     return float((k + delta) * spectrum.resolution_hz), centre / float(kernel)
 
 
-def _design(t: FloatArray, f0: float, n_harmonics: int) -> FloatArray:
-    columns = [np.ones_like(t), t - t.mean()]
-    for order in range(1, n_harmonics + 1):
-        phase = 2.0 * np.pi * order * f0 * t
-        columns.extend((np.cos(phase), np.sin(phase)))
-    return np.column_stack(columns)
+def _golden_minimum(cost: Callable[[float], float], a: float, b: float,
+                    xatol: float) -> tuple[float, float]:
+    """Minimum of a unimodal ``cost`` on ``[a, b]`` by golden-section search, to ``xatol``.
+
+    (Not scipy.optimize: importing it costs more start-up than this search takes.)
+    """
+    ratio = (math.sqrt(5.0) - 1.0) / 2.0
+    c, d = b - ratio * (b - a), a + ratio * (b - a)
+    fc, fd = cost(c), cost(d)
+    while b - a > xatol:
+        if fc <= fd:
+            b, d, fd = d, c, fc
+            c = b - ratio * (b - a)
+            fc = cost(c)
+        else:
+            a, c, fc = c, d, fd
+            d = a + ratio * (b - a)
+            fd = cost(d)
+    return (c, fc) if fc <= fd else (d, fd)
 
 
 def fit_harmonics(x: ArrayLike, fs: float, f0: float, *, n_harmonics: int = 5,
@@ -271,29 +293,34 @@ def fit_harmonics(x: ArrayLike, fs: float, f0: float, *, n_harmonics: int = 5,
         raise ParameterError("fundamental_hz", f0, f"between 0 and fs/2 = {fs_value / 2:g} Hz")
     if n_harmonics < 1:
         raise ParameterError("n_harmonics", n_harmonics, ">= 1")
-    t = np.arange(values.size) / fs_value
     bin_hz = fs_value / values.size
+    if f0 < bin_hz * (1.0 - 1e-9):
+        raise ParameterError("fundamental_hz", f0, f"at least the resolution 1/T = {bin_hz:g} Hz "
+                             f"(one period in the {values.size / fs_value:g} s record)")
 
     def orders(f: float) -> int:
         return max(1, min(n_harmonics, int(np.ceil(fs_value / 2 / f)) - 1))
 
+    lo, hi = max(f0 - bin_hz, 0.25 * bin_hz), min(f0 + bin_hz, fs_value / 2 * 0.999)
+    model = HarmonicFit(values, fs_value, f0, orders(lo) if refine else orders(f0),
+                        exact=not refine)
+
     def solve(f: float) -> tuple[FloatArray, float]:
-        design = _design(t, f, orders(f))
-        coef, *_ = np.linalg.lstsq(design, values, rcond=None)
-        resid = values - design @ coef
-        return np.asarray(coef, dtype=np.float64), float(resid @ resid)
+        return model.solve(f, orders(f))
 
     if refine:
-        lo, hi = max(f0 - bin_hz, 0.25 * bin_hz), min(f0 + bin_hz, fs_value / 2 * 0.999)
         # Sample the bracket first (the residual may have side minima), then polish locally.
         grid = np.linspace(lo, hi, 9)
-        costs = [solve(f)[1] for f in grid]
+        costs = [solve(float(f))[1] for f in grid]
         best = int(np.argmin(costs))
         a, b = grid[max(best - 1, 0)], grid[min(best + 1, grid.size - 1)]
-        opt = minimize_scalar(lambda f: solve(float(f))[1], bounds=(a, b), method="bounded",
-                              options={"xatol": bin_hz * 1e-6})
-        f0 = float(opt.x) if opt.fun <= costs[best] else float(grid[best])
+        x_opt, f_opt = _golden_minimum(lambda f: solve(f)[1], float(a), float(b),
+                                       bin_hz * 1e-6)
+        f0 = x_opt if f_opt <= costs[best] else float(grid[best])
     coef, cost = solve(f0)
+    if not np.all(np.isfinite(coef)) or not np.isfinite(cost):
+        raise ParameterError("signal", "a fit that is not finite",
+                             "samples of moderate magnitude (see MAX_ABS)")
     harmonics = []
     for order in range(1, orders(f0) + 1):
         a_n, b_n = coef[2 * order], coef[2 * order + 1]

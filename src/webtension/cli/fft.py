@@ -11,16 +11,32 @@ import typer
 
 from webtension.errors import ParameterError
 
+#: Most harmonics reported (each costs a few coefficients; far more are never meaningful).
+MAX_HARMONICS = 100
+
 
 def _signal(path: Path, column: str, fs: float | None, time_column: str | None) -> Any:
     from webtension.io.logs import read_log, uniform_signal
 
-    return uniform_signal(read_log(path), column, fs=fs, time_column=time_column)
+    # Only the columns analysed are converted: memory follows them, not the file's width.
+    wanted = [column] + ([time_column] if time_column is not None else [])
+    return uniform_signal(read_log(path, columns=wanted), column, fs=fs, time_column=time_column)
+
+
+def _finite(out: dict[str, Any], source: str) -> None:
+    """A result that is not finite is never printed as one."""
+    numbers = [v for k, v in out.items() if isinstance(v, float)]
+    numbers += [h["amplitude"] for h in out["harmonics"]] + [h["freq_hz"] for h in out["harmonics"]]
+    if not all(np.isfinite(numbers)):
+        raise ParameterError("log", source, "a log whose spectrum is finite (values of moderate "
+                             "magnitude)")
 
 
 def fft_command(
-    log: Annotated[Path, typer.Argument(help="CSV log (comma/semicolon/tab, decimal commas).")],
-    column: Annotated[str, typer.Option("--column", help="Column to analyse, by name.")],
+    log: Annotated[Path, typer.Argument(
+        help="Log: CSV/TSV (comma/semicolon/tab, decimal commas), .tdms, .mat, .parquet, .xlsx.")],
+    column: Annotated[str, typer.Option(
+        "--column", help="Column to analyse, by name or 1-based number.")],
     fs: Annotated[float | None, typer.Option("--fs", help="Sample rate, Hz.")] = None,
     time_column: Annotated[str | None, typer.Option(
         "--time-column", help="Column of time stamps, s (non-uniform ones are resampled).")] = None,
@@ -45,8 +61,16 @@ def fft_command(
         raise ParameterError("--fs/--time-column", None, "exactly one of --fs or --time-column")
     if compare is not None and switch_on is not None:
         raise ParameterError("--compare/--switch-on", None, "at most one of them")
-    if harmonics < 1:
-        raise ParameterError("--harmonics", harmonics, ">= 1")
+    if not 1 <= harmonics <= MAX_HARMONICS:
+        raise ParameterError("--harmonics", harmonics, f"between 1 and {MAX_HARMONICS}")
+    for name, value in (("--fundamental", fundamental), ("--fmin", fmin), ("--fmax", fmax),
+                        ("--switch-on", switch_on), ("--settle", settle)):
+        if value is not None and not (np.isfinite(value) and abs(value) < 1e12):
+            raise ParameterError(name, value, "a finite number below 1e12")
+    if fundamental is not None and fundamental <= 0:
+        raise ParameterError("--fundamental", fundamental, "> 0 Hz")
+    if settle < 0:
+        raise ParameterError("--settle", settle, ">= 0 s")
     signal = _signal(log, column, fs, time_column)
     values = signal.values
     before = values
@@ -58,6 +82,14 @@ def fft_command(
             raise ParameterError("--switch-on", switch_on,
                                  f"a time after at least {sp.MIN_SAMPLES} samples "
                                  f"(log spans {t[0]:g} to {t[-1]:g} s)")
+    resolution = signal.fs / before.size
+    if fundamental is not None and fundamental < resolution:
+        raise ParameterError("--fundamental", fundamental, f"at least the resolution 1/T = "
+                             f"{resolution:g} Hz of the {before.size / signal.fs:g} s record "
+                             "(a tone needs one period in the record)", str(log))
+    if fundamental is not None and fundamental >= signal.fs / 2:
+        raise ParameterError("--fundamental", fundamental,
+                             f"below the Nyquist frequency {signal.fs / 2:g} Hz", str(log))
     result = sp.analyze(before, signal.fs, n_harmonics=harmonics, fundamental_hz=fundamental,
                         fmin=fmin, fmax=fmax)
     out: dict[str, Any] = {
@@ -83,11 +115,16 @@ def fft_command(
                                  f"a time leaving at least {sp.MIN_SAMPLES} samples after it "
                                  f"and --settle (log ends at {t[-1]:g} s)")
     if after is not None:
+        if result.fundamental_hz < fs_after / after.size:
+            raise ParameterError("--compare" if compare is not None else "--switch-on",
+                                 str(compare or switch_on), f"a part after it longer than one "
+                                 f"period of the fundamental ({1 / result.fundamental_hz:g} s)")
         a_after = sp.amplitude_at(after, fs_after, result.fundamental_hz)
         out["amplitude_before"] = result.fundamental_amplitude
         out["amplitude_after"] = a_after
         out["reduction_percent"] = 100.0 * (1.0 - a_after / result.fundamental_amplitude)
     out["notes"] = notes
+    _finite(out, str(log))
     if plot is not None:
         _plot(result, signal.unit, plot, None if after is None else
               sp.amplitude_spectrum(after, fs_after))

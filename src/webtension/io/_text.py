@@ -175,8 +175,24 @@ def _read(source: Source, wanted: Sequence[str | int] | None) -> Log:
                                        f"{name}:{given[0][0]}"
     selected = _select(names, wanted)
     read = [i for i in (range(width) if selected is None else selected) if kinds[i] != "text"]
-    data, line_numbers = _data_region(source, offset, first_line)
-    raw = _bulk(data, name, delimiter, decimal, names, read, kinds, line_numbers, first_line)
+    args = (name, delimiter, decimal, names, read, kinds)
+    raw: dict[int, Any] | None = None
+    if _have_pyarrow():
+        # Straight from the memory map. A blank, indented or comment line inside the data
+        # makes Arrow refuse a row (empty lines are not skipped), so only then is the data
+        # scanned for such lines, which are dropped with their line numbers kept.
+        try:
+            raw = _bulk_arrow(memoryview(source.data)[offset:],  # type: ignore[arg-type]
+                              *args, np.empty(0, dtype=np.int64), first_line)
+            line_numbers = np.empty(0, dtype=np.int64)
+        except ParameterError:
+            data, line_numbers = _data_region(source, offset, first_line)
+            if line_numbers.size == 0:
+                raise
+    else:
+        data, line_numbers = _data_region(source, offset, first_line)
+    if raw is None:
+        raw = _bulk(data, *args, line_numbers, first_line)
     if line_numbers.size == 0 or line_numbers.size != _rows(raw):
         line_numbers = first_line + np.arange(_rows(raw), dtype=np.int64)
     notes: list[str] = []
@@ -266,13 +282,14 @@ def _bulk_arrow(data: bytes | memoryview, name: str, delimiter: str, decimal: st
     buffer = pa.py_buffer(data)
     labels = [f"c{i}" for i in range(width)]
 
-    def attempt(as_text: bool, threads: bool = True, handler: Any = None) -> Any:
+    def attempt(as_text: bool, handler: Any = None) -> Any:
         types = {labels[i]: pa.string() if as_text or not kinds[i] == "number" else pa.float64()
                  for i in read}
         return pacsv.read_csv(
             pa.BufferReader(buffer),
-            read_options=pacsv.ReadOptions(column_names=labels, use_threads=threads,
-                                           block_size=1 << 23),
+            # One thread: on 2 shared cores Arrow's threads measured slower, not faster.
+            read_options=pacsv.ReadOptions(column_names=labels, use_threads=False,
+                                           block_size=1 << 22),
             parse_options=pacsv.ParseOptions(delimiter=delimiter, ignore_empty_lines=False,
                                              invalid_row_handler=handler),
             convert_options=pacsv.ConvertOptions(
@@ -292,7 +309,7 @@ def _bulk_arrow(data: bytes | memoryview, name: str, delimiter: str, decimal: st
                 return "error"
 
             try:
-                attempt(True, threads=False, handler=handler)
+                attempt(True, handler=handler)
             except pa.ArrowInvalid:
                 pass
             if bad:
@@ -309,8 +326,29 @@ def _bulk_arrow(data: bytes | memoryview, name: str, delimiter: str, decimal: st
         lines = line_numbers if line_numbers.size else first_line + np.arange(rows)
         return {i: (_numbers(s, decimal, names[i], lines, name) if kinds[i] == "number" else s)
                 for i, s in strings.items()}
-    return {i: table.column(labels[i]).to_numpy(zero_copy_only=False) for i in read} if read \
-        else {0: np.empty(table.num_rows)}
+    if not read:
+        return {0: np.empty(table.num_rows)}
+    return {i: _float64(table.column(labels[i])) if kinds[i] == "number" else
+            table.column(labels[i]).to_numpy(zero_copy_only=False) for i in read}
+
+
+def _float64(column: Any) -> FloatArray:
+    """An Arrow float64 column as one NumPy array, nulls as NaN.
+
+    Read from the Arrow buffers directly: ``to_numpy`` would import pandas (a second of start-up
+    on a loaded machine) for nothing.
+    """
+    parts = []
+    for chunk in column.chunks:
+        validity, data = chunk.buffers()[:2]
+        start, size = chunk.offset, len(chunk)
+        values = np.frombuffer(data, dtype=np.float64)[start:start + size] if size else \
+            np.empty(0)
+        if chunk.null_count:
+            bits = np.unpackbits(np.frombuffer(validity, dtype=np.uint8), bitorder="little")
+            values = np.where(bits[start:start + size].astype(bool), values, np.nan)
+        parts.append(values)
+    return np.concatenate(parts) if len(parts) != 1 else parts[0].copy()
 
 
 def _numbers(strings: Any, decimal: str, column: str, lines: NDArray[np.int64],
