@@ -255,3 +255,19 @@ def test_external_controller_takes_the_dancer_command_from_a_node() -> None:
             await server.stop()
 
     _run(scenario())
+
+
+def test_docs_show_the_tree_that_is_served() -> None:
+    """docs/opcua.md's node tree names every folder and leaf the Fife server builds."""
+    docs = (Path(__file__).resolve().parents[1] / "docs" / "opcua.md").read_text()
+    tree = docs.split("```text\nObjects/", 1)[1].split("```", 1)[0]
+    server = _fife_server(speedup=1.0, rate=10.0)
+    external = _fife_server(speedup=1.0, rate=10.0, external=True)
+    paths = {spec.path for spec in server.nodes} | {spec.path for spec in external.nodes}
+    for path in paths:
+        for part in (path[0], path[-1]):
+            name = part if not part.startswith(("span", "r", "guide")) else None
+            if name is not None:
+                assert name in tree, f"{'/'.join(path)} is served but not in docs/opcua.md"
+    assert {p[0] for p in paths} == {"SimulatedTime", "Spans", "Rollers", "Dancers",
+                                     "LoadCells", "Control", "Setpoints", "Status"}
