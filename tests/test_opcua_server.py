@@ -142,6 +142,9 @@ def test_bad_writes_get_bad_status_and_the_line_runs_on() -> None:
                 assert not server.stepper.enabled
                 await asyncio.sleep(0.5)
                 assert await clock.read_value() - t0 > 1.0  # 5x: the line ran on
+                typedefs = await tension.get_references(refs=ua.ObjectIds.HasTypeDefinition,
+                                                        direction=ua.BrowseDirection.Forward)
+                assert [r.NodeId for r in typedefs] == [ua.NodeId(ua.ObjectIds.AnalogItemType)]
                 props: dict[str, Any] = {}
                 for path in (("Spans", "span11", "Tension"), ("Dancers", "dancer", "Position"),
                              ("Setpoints", "LineSpeedSetpoint")):

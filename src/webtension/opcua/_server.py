@@ -313,6 +313,11 @@ class LineServer:
             await node.add_property(ua.NodeId(f"{node_id.Identifier}.EURange", idx),
                                     ua.QualifiedName("EURange", 0),
                                     ua.Range(spec.low, spec.high))
+            # with its EURange (mandatory) it is an AnalogItem: say so, for HMIs that look
+            await node.delete_reference(ua.NodeId(ua.ObjectIds.BaseDataVariableType),
+                                        ua.ObjectIds.HasTypeDefinition, bidirectional=False)
+            await node.add_reference(ua.NodeId(ua.ObjectIds.AnalogItemType),
+                                     ua.ObjectIds.HasTypeDefinition, bidirectional=False)
         return node
 
     async def stop(self) -> None:
