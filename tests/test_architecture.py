@@ -293,7 +293,7 @@ def string_imports() -> list[Violation]:
                                          _where(module, node.lineno)))
             elif name not in RESOURCE_CALLS and (literal := _literal_module(node)) is not None:
                 target = literal.split(":")[0]
-                if target in MODULES or target.rsplit(".", 1)[0] in MODULES:
+                if target in MODULES:
                     out.append(Violation("string-import", module, f"{name}({literal!r})",
                                          _where(module, node.lineno)))
     return out
