@@ -87,8 +87,8 @@ def test_conclusions_hold_only_on_supporting_numbers() -> None:
         frequency_maps={"r_min_above_resonance": 0.98, "paper_loss_past_2": 1.0,
                         "first_principles_loss_past_2": 0.0, "simulator_loss_past_2": 0.9},
         fig15={"min_best_reduction": 20.0}, fife={"best_advanced_minus_pi": 12.0},
-        beyond={"bandwidth_low_reduction": 10.0, "bandwidth_high_reduction": 50.0,
-                "bandwidth_monotone": 1.0, "loadcell_bandwidth_effect": 9.0})
+        hardware={"actuator_bandwidth_holds": 1.0, "actuator_capacity_holds": 1.0,
+                  "load_cell_holds": 1.0})
     verdicts = conclusions.evaluate_conclusions(good)
     assert [v.key for v in verdicts] == [c.key for c in CONCLUSIONS]
     assert all(v.holds for v in verdicts), [v.evidence for v in verdicts]
@@ -97,8 +97,8 @@ def test_conclusions_hold_only_on_supporting_numbers() -> None:
         frequency_maps={"r_min_above_resonance": 0.98, "paper_loss_past_2": 1.0,
                         "first_principles_loss_past_2": 0.0, "simulator_loss_past_2": 0.1},
         fig15={"min_best_reduction": -5.0}, fife={"best_advanced_minus_pi": 12.0},
-        beyond={"bandwidth_low_reduction": 10.0, "bandwidth_high_reduction": 12.0,
-                "bandwidth_monotone": 1.0, "loadcell_bandwidth_effect": 1.0})
+        hardware={"actuator_bandwidth_holds": 1.0, "actuator_capacity_holds": 0.0,
+                  "load_cell_holds": 0.0})
     assert not any(v.holds for v in conclusions.evaluate_conclusions(bad))
     # The span verdict follows the simulator and says where the models disagree.
     span = conclusions.evaluate_conclusions(bad)[2]
@@ -146,6 +146,31 @@ def test_a_failing_experiment_is_loud(monkeypatch: pytest.MonkeyPatch, tmp_path:
 
     assert cli_run(["reproduce", "--out", str(tmp_path), "--quick"]) == 1
     assert "boom" in (tmp_path / "report.html").read_text()
+
+
+def test_hardware_judges_apply_the_written_tests() -> None:
+    import pandas as pd
+
+    from webtension.experiments.hardware import judge_actuator, judge_load_cell
+
+    rows = []
+    for bw, p2p in ((1.0, 8.0), (10.0, 5.0), (100.0, 2.0)):
+        for limit, factor in ((78.0, 1.5), (300.0, 1.0)):
+            for dist in ("tone 3.5 Hz", "ramp"):
+                rows.append({"bandwidth_hz": bw, "force_limit_N": limit, "disturbance": dist,
+                             "controller": "pi", "tension_p2p_percent": p2p * factor,
+                             "working": True, "locked_p2p_percent": 9.0})
+    frame = pd.DataFrame(rows)
+    assert judge_actuator(frame)[:2] == (True, True)
+    flat = frame.assign(tension_p2p_percent=5.0)
+    assert judge_actuator(flat)[:2] == (False, False)
+    # A failed loop counts as the locked line's p2p, never as a success.
+    broken = frame.assign(working=frame["bandwidth_hz"] < 50.0)
+    assert judge_actuator(broken)[0] is False
+    cells = pd.DataFrame({"speed_fpm": [56.0] * 3, "reduction_percent": [70.0, 68.0, 71.0],
+                          "tension_p2p_percent": [1.0, 1.05, 1.1], "working": [True] * 3})
+    assert judge_load_cell(cells)[0] is False
+    assert judge_load_cell(cells.assign(working=[True, True, False]))[0] is True
 
 
 def test_fit_monotone_solves_and_reports_an_unreachable_target() -> None:

@@ -30,6 +30,14 @@ __all__ = ["evaluate_conclusions", "gather_metrics"]
 
 Metrics = dict[str, float]
 
+#: Evidence texts of the experiments (``ExperimentResult.evidence``), keyed like the metrics;
+#: set by :func:`evaluate_conclusions` for the rules that quote a study's own words.
+_EVIDENCE: dict[str, str] = {}
+
+
+def _text(m: Metrics, key: str) -> str:
+    return _EVIDENCE.get(key, "")
+
 
 def gather_metrics(results: Sequence[ExperimentResult]) -> Metrics:
     """All experiments' metrics in one mapping, keyed ``"<experiment>.<name>"``.
@@ -100,47 +108,19 @@ def _span(m: Metrics) -> tuple[bool, str]:
            "terms of eqs. (2) and (4)"))
 
 
-def _shape(low: float, high: float, monotone: float) -> str:
-    if monotone <= 0.5:
-        return "not monotone in between"
-    return "flat within 2 points" if abs(high - low) <= 2.0 else "monotone in between"
-
-
 def _bandwidth(m: Metrics) -> tuple[bool, str]:
-    """Best attainable reduction (best working of PI and IMC) grows with actuator bandwidth."""
-    low = _get(m, "beyond.bandwidth_low_reduction")
-    high = _get(m, "beyond.bandwidth_high_reduction")
-    monotone = _get(m, "beyond.bandwidth_monotone")
-    holds = high - low > 10.0 and monotone > 0.5
-    text = (f"OSU active dancer, best working of PI and the paper's IMC (internal model at the "
-            f"measured fundamental) per actuator: at 2.7 Hz {low:.1f} % with the slowest "
-            f"actuator, {high:.1f} % with the fastest"
-            f" ({_shape(low, high, monotone)})")
-    slow = (m.get("beyond.bandwidth_low_reduction_slow"),
-            m.get("beyond.bandwidth_high_reduction_slow"),
-            m.get("beyond.bandwidth_monotone_slow"))
-    if all(v is not None and math.isfinite(v) for v in slow):
-        s_low, s_high, s_mono = (float(v) for v in slow if v is not None)
-        holds = holds or (s_high - s_low > 10.0 and s_mono > 0.5)
-        text += (f"; at 0.74 Hz {s_low:.1f} % and {s_high:.1f} % "
-                 f"({_shape(s_low, s_high, s_mono)})")
-    pi = (m.get("beyond.bandwidth_pi_low_reduction"), m.get("beyond.bandwidth_pi_high_reduction"))
-    if all(v is not None and math.isfinite(v) for v in pi):
-        text += f" (the best PI alone at 2.7 Hz: {pi[0]:.1f} % and {pi[1]:.1f} %)"
-    return holds, text + "; cost is outside the simulation"
+    """Conclusion 4: the test of docs/reproduction.md, decided in experiments.hardware."""
+    bandwidth = _get(m, "hardware.actuator_bandwidth_holds") > 0.5
+    capacity = _get(m, "hardware.actuator_capacity_holds") > 0.5
+    parts = (f"bandwidth part {'holds' if bandwidth else 'does not hold'}, capacity part "
+             f"{'holds' if capacity else 'does not hold'}")
+    return bandwidth and capacity, f"{parts}: {_text(m, 'hardware.actuator')}"
 
 
 def _load_cell(m: Metrics) -> tuple[bool, str]:
-    bw = _get(m, "beyond.loadcell_bandwidth_effect")
-    unstable = m.get("beyond.loadcell_unstable_count", 0.0)
-    placement = m.get("beyond.loadcell_placement_effect")
-    effect = max(bw, placement if placement is not None else -math.inf)
-    where = ("" if placement is None
-             else f", between placements {placement:.1f} points")
-    lost = (f"; with {unstable:.0f} of the slower load cells the loop no longer works"
-            if unstable else "")
-    return effect > 5.0 or unstable > 0, (f"largest change of the reduction between stable "
-                                          f"load-cell bandwidths {bw:.1f} points{where}{lost}")
+    """Conclusion 5: the test of docs/reproduction.md, decided in experiments.hardware."""
+    holds = _get(m, "hardware.load_cell_holds") > 0.5
+    return holds, _text(m, "hardware.load_cell")
 
 
 _RULES: dict[str, Callable[[Metrics], tuple[bool, str]]] = {
@@ -177,4 +157,7 @@ def evaluate_conclusions(results: Sequence[ExperimentResult]) -> list[Verdict]:
         One per conclusion, in the paper's order.
     """
     metrics = gather_metrics(results)
+    _EVIDENCE.clear()
+    _EVIDENCE.update({f"{r.key}.{name}": text for r in results
+                      for name, text in r.evidence.items()})
     return [_verdict(conclusion, metrics) for conclusion in CONCLUSIONS]

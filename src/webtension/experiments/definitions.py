@@ -311,30 +311,36 @@ CONCLUSIONS: tuple[PaperConclusion, ...] = (
         "passive-low-frequency",
         "1. A passive dancer attenuates only low-frequency disturbances; near and above its "
         "resonance it does nothing or amplifies.",
-        "the simulated passive reduction is clearly larger at 0.74 Hz than at 2.7 Hz, and r(ω) "
-        "of the calibrated dancer is >= 1 at and above its resonance"),
+        "holds if the simulated passive reduction at 0.74 Hz exceeds that at 2.7 Hz by >= 10 "
+        "points, the 2.7 Hz reduction is < 10 %, r(ω) of the calibrated dancer is >= 0.9 from "
+        "its resonance up, and both runs are working loops"),
     PaperConclusion(
         "active-wider-band",
         "2. An active dancer attenuates over a wider band, up to its actuator bandwidth, and "
         "admits advanced control on the same mechanics.",
-        "on the Fife line's higher-bandwidth actuator some working controller reduces the "
-        "disturbance at every Fig. 15 frequency (3.5-15.5 Hz), and a controller beyond PI "
-        "improves on PI by more than 5 points on the same mechanics"),
+        "holds if on the Fife line, at every Fig. 15 frequency, the best working active "
+        "controller (PI, IMC, STC retuned per point to Ms <= 1.6; failed loops 0 %) beats a "
+        "passive dancer simulated on the same line by >= 10 points, and the mean of "
+        "max(IMC, STC) - PI over the points exceeds 5 points"),
     PaperConclusion(
         "span-constraint",
         "3. Active dancers require L1 > L2/2.",
-        "in the first-principles simulator the active dancer's attenuation collapses (or the "
-        "loop cannot be stabilised) once L2/L1 exceeds 2, as the paper's linear model predicts"),
+        "holds if in the nonlinear simulator, the PI retuned at every L2/L1 (Ms <= 1.6), the "
+        "mean reduction over L2/L1 > 2 is below half of that over L2/L1 < 2 (a ratio where "
+        "nothing works is NaN, reported, and counts as 0 % above 2)"),
     PaperConclusion(
         "actuator-bandwidth",
         "4. Higher actuator bandwidth and load capacity buy tighter tension tolerance at "
         "higher cost.",
-        "the active dancer's best attainable reduction (the best working of PI and the "
-        "paper's IMC, each with a small gain grid) at a fixed disturbance frequency (2.7 or "
-        "0.74 Hz) grows by more than 10 points, monotonically, with the actuator bandwidth"),
+        "holds if, controllers retuned per actuator, the best working controller's "
+        "peak-to-peak tension is >= 20 % tighter with the fastest than with the slowest "
+        "actuator (and never looser by > 5 % from one bandwidth to the next) in at least half "
+        "of the disturbances, and the larger force capacity is never looser by > 5 % and is "
+        ">= 20 % tighter somewhere"),
     PaperConclusion(
         "load-cell",
         "5. Load-cell response time, location and bandwidth matter (left for future work).",
-        "the simulated reduction changes by more than 5 points between a fast and a slow "
-        "load cell, or between load-cell placements"),
+        "holds if, the PI retuned per load cell, the reduction changes by > 5 points or the "
+        "peak-to-peak tension by > 20 % between the fastest and slowest load cell or the two "
+        "locations, at 56 or 200 fpm"),
 )

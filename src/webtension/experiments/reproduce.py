@@ -55,7 +55,7 @@ EXPERIMENTS: tuple[tuple[str, str], ...] = (
     ("webtension.experiments.frequency_maps", "Passive dancer r(ω) and the L2/L1 constraint"),
     ("webtension.experiments.fife", "Fife line: Figs. 13 and 14"),
     ("webtension.experiments.fig15", "Fife line: Fig. 15 sweep"),
-    ("webtension.experiments.beyond", "Beyond the paper: actuator bandwidth and load cell"),
+    ("webtension.experiments.hardware", "Actuator and load cell (conclusions 4 and 5)"),
     ("webtension.experiments.beyond:run_controllers", "Beyond the paper: better controllers"),
 )
 

@@ -325,6 +325,8 @@ class ExperimentResult:
         Named numbers other parts (the conclusions) read, e.g. ``"passive_56"``.
     tables : dict of str to DataFrame
         Extra tables (written as CSV, shown in the report).
+    evidence : dict of str to str
+        Verdict texts the conclusions quote (a study's own test, in words).
     elapsed_s : float
         Wall-clock time the experiment took, s (set by the orchestrator).
     """
@@ -341,4 +343,5 @@ class ExperimentResult:
     notes: list[str] = field(default_factory=list)
     metrics: dict[str, float] = field(default_factory=dict)
     tables: dict[str, pd.DataFrame] = field(default_factory=dict)
+    evidence: dict[str, str] = field(default_factory=dict)
     elapsed_s: float = 0.0

@@ -29,6 +29,7 @@ __all__ = [
     "amplitude",
     "disturbance_circumference",
     "load",
+    "replace_element",
     "run_line",
     "with_actuator",
     "with_dancer",
@@ -51,7 +52,22 @@ def load(name: str) -> Any:
     return load_line(name)
 
 
-def _replace_element(line: Any, name: str, **changes: Any) -> Any:
+def replace_element(line: Any, name: str, **changes: Any) -> Any:
+    """A copy of ``line`` with fields of element ``name`` changed (``radius=...``).
+
+    Parameters
+    ----------
+    line : webtension.sim.Line
+        The line.
+    name : str
+        Element name.
+    **changes : Any
+        Fields of :class:`webtension.sim.Element`.
+
+    Returns
+    -------
+    webtension.sim.Line
+    """
     elements = tuple(dataclasses.replace(e, **changes) if e.name == name else e
                      for e in line.elements)
     return dataclasses.replace(line, elements=elements)
@@ -74,7 +90,7 @@ def with_dancer(line: Any, name: str, **changes: Any) -> Any:
     webtension.sim.Line
     """
     dancer = line.element(name).dancer
-    return _replace_element(line, name, dancer=dataclasses.replace(dancer, **changes))
+    return replace_element(line, name, dancer=dataclasses.replace(dancer, **changes))
 
 
 def with_actuator(line: Any, name: str, **changes: Any) -> Any:
