@@ -36,6 +36,7 @@ __all__ = [
     "calibrated_osu_section",
     "fit_monotone",
     "fit_passive_damping",
+    "fit_simulator_passive_damping",
     "osu_endless_runs",
     "run",
 ]
@@ -148,7 +149,22 @@ def osu_endless_runs(ctx: RunContext) -> tuple[float, float]:
     return ctx.scale(20.0, 10.0), ctx.scale(5.0, 3.0)
 
 
-def _simulator_calibrations(ctx: RunContext, result: ExperimentResult) -> None:
+def fit_simulator_passive_damping(ctx: RunContext) -> tuple[float, float, int]:
+    """The osu line's passive-dancer damping that gives the paper's 28 % at 56 fpm (cell A).
+
+    Deterministic for a seed, so the Fife-line experiments (in another process) get the same
+    value as the calibration.
+
+    Parameters
+    ----------
+    ctx : RunContext
+        Run settings.
+
+    Returns
+    -------
+    (float, float, int)
+        Damping (N·s/m), the reduction it gives (%) and the number of simulations.
+    """
     from webtension.experiments import simtools
 
     run56 = ENDLESS_RUNS[0]
@@ -167,10 +183,26 @@ def _simulator_calibrations(ctx: RunContext, result: ExperimentResult) -> None:
         _, x, _ = run.signal(names.column("a"), start=start)
         return 100.0 * (1.0 - simtools.amplitude(x, fs, run56.fundamental_hz) / a0)
 
+    target = paper_number(run56.key, "passive reduction")
+    assert target.value is not None
+    return fit_monotone(passive_reduction, target.value, (1000.0, 6000.0))
+
+
+def _simulator_calibrations(ctx: RunContext, result: ExperimentResult) -> None:
+    from webtension.experiments import simtools
+
+    run56 = ENDLESS_RUNS[0]
+    duration, start = osu_endless_runs(ctx)
+    base = simtools.load("osu").with_settings(speed=run56.speed)
+    names = simtools.endless_names(base)
+    seed = ctx.stream_seed("calibration-osu")
+    locked = simtools.run_line(base.with_locked(), duration=duration, seed=seed)
+    _, x0, fs = locked.signal(names.column("a"), start=start)
+    a0 = simtools.amplitude(x0, fs, run56.fundamental_hz)
     ctx.say("fitting the simulated passive dancer's damping")
     target_p = paper_number(run56.key, "passive reduction")
     assert target_p.value is not None
-    b, got_b, n_b = fit_monotone(passive_reduction, target_p.value, (1000.0, 6000.0))
+    b, got_b, n_b = fit_simulator_passive_damping(ctx)
     result.calibrations.append(Calibration.fit(
         f"simulator: osu '{names.passive}' dancer damping b", b, "N·s/m",
         target=target_p.value, achieved=got_b, target_unit="%",

@@ -80,17 +80,12 @@ def _passive(m: Metrics) -> tuple[bool, str]:
 
 
 def _active(m: Metrics) -> tuple[bool, str]:
+    """Conclusion 2: the test of docs/reproduction.md, decided in experiments.fig15."""
+    holds = _get(m, "fig15.conclusion_holds") > 0.5
     a200, p200 = _get(m, "endless.active_200"), _get(m, "endless.passive_200")
-    fife_min = _get(m, "fig15.min_best_reduction")
-    advanced = _get(m, "fife.best_advanced_minus_pi")
-    holds = fife_min > 0.0 and advanced > 5.0
-    return holds, (f"on the Fife line (electro-hydraulic actuator) the best working controller "
-                   f"at the worst Fig. 15 point (3.5-15.5 Hz, both tensions) reduces "
-                   f"{fife_min:.1f} % (needs > 0, where the passive dancer does nothing above "
-                   f"2.7 Hz); the best advanced controller (IMC/STC) beats PI by "
-                   f"{advanced:.1f} points (needs > 5). For reference, the OSU active dancer "
-                   f"(7 Hz actuator) gives {a200:.1f} % at 2.7 Hz vs passive {p200:.1f} %: "
-                   "the paper also saw it fall short there")
+    return holds, (f"{_text(m, 'fig15.conclusion')}. For reference, the OSU active dancer "
+                   f"(7 Hz actuator, PI calibrated at 0.74 Hz) gives {a200:.1f} % at 2.7 Hz vs "
+                   f"passive {p200:.1f} %")
 
 
 def _span(m: Metrics) -> tuple[bool, str]:

@@ -1,34 +1,35 @@
 """The Fife unwind/rewind line, Figs. 13 and 14: PI, IMC and STC, the dancer switched on at 10 s.
 
-The built-in ``fife`` line of the simulator (webtension.sim, H2): unwind with a tension-PI
-brake, 17 rollers, the out-of-round roller, the electro-hydraulic active dancer and the load
-cell immediately downstream of it, a pull nip and the rewind. The controllers are the paper's
-(webtension.control, H4): PI (eq. 24), IMC (eqs. 26-27) with its internal model at the run's
-fundamental, and the direct self-tuning regulator (eqs. 28-32).
+The built-in ``fife`` line of the simulator: unwind with a tension-PI brake, 17 rollers, the
+out-of-round roller, the electro-hydraulic active dancer and the load cell immediately
+downstream of it, a pull nip and the rewind. The controllers are the paper's: PI (eq. 24), IMC
+(eqs. 26-27) and the direct self-tuning regulator (eqs. 28-32).
 
-Gains. The paper gives none. Each controller has one free gain, tuned *in the simulator* at
-the Fig. 13 operating point (300 fpm, 15 lbf): the gain of a fixed grid that gives the largest
-reduction among the runs that stay free of slack web, end-stop contact and divergence. This is
-a tuning for performance, not a fit to the paper's 30-60 %; those numbers are then compared.
+Gains. The paper gives none. Every operating point (speed and tension) is designed on its own,
+by the one standard of :mod:`webtension.experiments.standard`: the line is linearized there,
+the PI and IMC are tuned to Ms ≤ 1.6, the STC's desired pole is put at the PI's crossover, and
+the IMC's internal model is at the frequency the project's FFT finds in the first 10 s of the
+log (the line before the switch-on), not the simulator's exact value. A design whose nonlinear
+run is not a working loop has its gains halved (at most twice); a run that still is not a
+working loop yields no reduction and counts as 0 %.
 
 The paper's figure of merit: the FFT amplitude at the fundamental after the switch-on (2 s of
-transient left out) against before it (webtension.analysis.spectrum.switch_on_reduction, H6).
+transient left out) against before it (webtension.analysis.spectrum.switch_on_reduction).
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 import pandas as pd
 
 from webtension.analysis.spectrum import switch_on_reduction
-from webtension.control.registry import make_controller as make
-from webtension.experiments import simtools
+from webtension.analysis.working_loop import LoopAssessment
+from webtension.experiments import simtools, standard
 from webtension.experiments.context import RunContext
 from webtension.experiments.definitions import (
     FIFE_CONTROLLERS,
@@ -42,25 +43,25 @@ from webtension.report.figures import figure_png, new_figure
 __all__ = [
     "SAMPLE_PERIOD",
     "SWITCH_ON_S",
-    "Tuned",
-    "build_controller",
+    "Point",
     "fife_line",
     "measure_switch_on",
+    "passive_baseline",
     "run",
-    "tune_all",
+    "run_point",
 ]
 
 #: Sample period of every Fife outer loop, s.
-SAMPLE_PERIOD = 1e-3
+SAMPLE_PERIOD = standard.SAMPLE_PERIOD
 #: Switch-on time of the active dancer, s ("around 10 s").
 SWITCH_ON_S = 10.0
 #: Transient after switch-on left out of the FFT, s.
 SETTLE_S = 2.0
-#: Assumed ratio Ki/Kp of the PI, 1/s (an integral time of 1 s: with a faster integral the
-#: dancer drifts to its end stop within the run, see the tuning note in the report).
-PI_KI_OVER_KP = 1.0
-#: Assumed proportional gain of the IMC, m/s per N.
-IMC_KP = 1e-3
+#: The part of the log before the switch-on the IMC's frequency is estimated from, s.
+ESTIMATE_WINDOW_S = (2.0, SWITCH_ON_S)
+#: Damping of the lightly damped passive dancer shown beside the baseline, N·s/m (an
+#: orifice-sized value; the baseline itself has the simulator's calibrated damping).
+LIGHT_DAMPING = 300.0
 
 _MODEL = "simulator"
 
@@ -95,73 +96,45 @@ def fife_line(*, speed: float, tension: float) -> Any:
     return line
 
 
-@dataclass(frozen=True)
-class Tuned:
-    """One controller's tuned gain.
+@dataclass
+class Point:
+    """Everything one Fife operating point produced.
 
     Parameters
     ----------
-    name : str
-        ``"pi"``, ``"imc"`` or ``"stc"``.
-    gain : float
-        The tuned free gain (PI: Kp; IMC: K_imc; STC: closed-loop bandwidth of A_m, Hz).
-    reduction : float
-        Reduction at the tuning point, %.
-    ok : bool
-        Whether the tuning run was free of events.
-    description : str
-        The controller and its gains in words.
+    estimate_hz : float
+        The fundamental found in the log before the switch-on, Hz (the IMC's model).
+    true_hz : float
+        Speed / circumference of the out-of-round roller, Hz (for the error only).
+    reduction : dict
+        Controller -> reduction %, NaN when not a working loop.
+    runs : dict
+        Controller -> simtools.Run (None: no design).
+    designs : dict
+        Controller -> standard.Design (with the scale used).
     """
 
-    name: str
-    gain: float
-    reduction: float
-    ok: bool
-    description: str
+    estimate_hz: float
+    true_hz: float
+    reduction: dict[str, float] = field(default_factory=dict)
+    runs: dict[str, Any] = field(default_factory=dict)
+    designs: dict[str, standard.Design] = field(default_factory=dict)
+
+    def working(self, name: str) -> bool:
+        """Whether controller ``name``'s run was a working loop."""
+        run = self.runs.get(name)
+        return bool(run is not None and run.ok)
+
+    def events(self, name: str) -> list[str]:
+        """Why controller ``name``'s run was not a working loop."""
+        run = self.runs.get(name)
+        if run is None:
+            return [self.designs[name].reason or "no design"]
+        return run.event_list
 
 
-def build_controller(name: str, gain: float, *, frequency_hz: float) -> Any:
-    """The controller ``name`` with its free gain ``gain``.
-
-    Parameters
-    ----------
-    name : str
-        ``"pi"`` (gain: Kp, Ki = 1 1/s · Kp), ``"imc"`` (gain: K_imc, Kp = 1e-3 m/s/N, internal
-        model at ``frequency_hz``), ``"stc"`` (gain: bandwidth of A_m, Hz; first-order process
-        model, b0 = 300 N per m/s).
-    gain : float
-        The free gain.
-    frequency_hz : float
-        Disturbance fundamental, Hz (IMC).
-
-    Returns
-    -------
-    object
-        A webtension.control controller.
-    """
-    if name == "pi":
-        return make("pi", kp=gain, ki=PI_KI_OVER_KP * gain, sample_period=SAMPLE_PERIOD)
-    if name == "imc":
-        return make("imc", kp=IMC_KP, kimc=gain, frequency=frequency_hz,
-                    sample_period=SAMPLE_PERIOD)
-    pole = math.exp(-2.0 * math.pi * gain * SAMPLE_PERIOD)
-    return make("stc", am=[1.0, -pole], bm=[1.0 - pole], sample_period=SAMPLE_PERIOD, na=1,
-                nb=0, delay=1, b0=300.0, forgetting=0.995, estimate_offset=True)
-
-
-#: The grid of each controller's free gain.
-GAIN_GRIDS: dict[str, tuple[float, ...]] = {
-    "pi": (5e-4, 1e-3, 1.5e-3, 2e-3, 3e-3, 4e-3, 6e-3),
-    "imc": (-1e-4, -3e-5, -1e-5, -3e-6, 3e-6, 7e-6, 3e-5),
-    "stc": (2.0, 4.0, 7.0, 10.0, 14.0, 20.0, 28.0),
-}
-
-_DESCRIBE: dict[str, Callable[[float], str]] = {
-    "pi": lambda g: f"PI (24): Kp = {g:.3g} m/s/N, Ki = {PI_KI_OVER_KP * g:.3g} m/s/(N s)",
-    "imc": lambda g: f"IMC (26): Kp = {IMC_KP:g} m/s/N, K_imc = {g:.3g} m/s/N, ϖ = fundamental",
-    "stc": lambda g: (f"STC: A_m with a {g:g} Hz pole, first-order process, b0 = 300, "
-                      "λ = 0.995, offset estimated"),
-}
+def _duration(ctx: RunContext) -> float:
+    return ctx.scale(20.0, 16.0)
 
 
 def measure_switch_on(run: simtools.Run, column: str, *, frequency_hz: float | None = None
@@ -192,90 +165,101 @@ def measure_switch_on(run: simtools.Run, column: str, *, frequency_hz: float | N
         return math.nan
 
 
-def _durations(ctx: RunContext) -> float:
-    return ctx.scale(20.0, 16.0)
-
-
-def run_controller(ctx: RunContext, line: Any, name: str, gain: float, *,
-                   frequency_hz: float, stream: str) -> tuple[simtools.Run, float]:
-    """Run one controller on ``line`` (switched on at 10 s) and measure its reduction.
+def run_point(ctx: RunContext, line: Any, *, stream: str) -> Point:
+    """Design PI, IMC and STC for ``line`` (the standard) and run each, switched on at 10 s.
 
     Parameters
     ----------
     ctx : RunContext
         Run settings.
     line : webtension.sim.Line
-        The line.
-    name : str
-        Controller name.
-    gain : float
-        Its free gain.
-    frequency_hz : float
-        Fundamental, Hz.
+        The Fife line at the point's speed and tension.
     stream : str
-        Random stream name (noise seed).
+        Random stream name (the same noise for every controller of the point).
 
     Returns
     -------
-    (simtools.Run, float)
-        The run and the reduction (%, NaN when it ended early).
+    Point
     """
-    controller = build_controller(name, gain, frequency_hz=frequency_hz)
-    run = simtools.run_line(line, controller, duration=_durations(ctx),
-                            seed=ctx.stream_seed(stream), switch_on=SWITCH_ON_S)
-    sensor = line.control.sensor
-    return run, measure_switch_on(run, f"{sensor}.filtered_N", frequency_hz=frequency_hz)
+    seed = ctx.stream_seed(stream)
+    sensor = f"{line.control.sensor}.filtered_N"
+    before = simtools.run_line(line, duration=SWITCH_ON_S, seed=seed)
+    t, x, fs = before.signal(sensor)
+    estimate = standard.estimate_frequency(
+        x, fs, seconds=ESTIMATE_WINDOW_S[1] - ESTIMATE_WINDOW_S[0],
+        start_s=ESTIMATE_WINDOW_S[0], time0=float(t[0]), fmin=1.0)
+    point = Point(estimate, line.settings.speed / simtools.disturbance_circumference(line))
+    design = standard.LinearDesign.of_line(line)
+    pi = design.tune_pi()
+    for name, d in (("pi", pi), ("imc", design.tune_imc(estimate)),
+                    ("stc", design.tune_stc(pi))):
+        run, used = standard.run_designed(line, d, duration=_duration(ctx), seed=seed,
+                                          switch_on=SWITCH_ON_S)
+        point.runs[name], point.designs[name] = run, used
+        red = measure_switch_on(run, sensor) if run is not None else math.nan
+        point.reduction[name] = red if point.working(name) else math.nan
+    return point
 
 
-def tune_all(ctx: RunContext, spec: FifeRun) -> dict[str, Tuned]:
-    """Tune each controller's free gain on the grid :data:`GAIN_GRIDS` at ``spec``.
+def passive_baseline(ctx: RunContext, line: Any, *, stream: str, damping: float
+                     ) -> tuple[float, bool, str]:
+    """A passive dancer put in place of the active one: conclusion 2's baseline.
+
+    The OSU platform's dancer (M = 3 kg, k = 400 N/m, its ±22.85 mm stroke) loaded by air
+    pressure to 2·T, with damping ``damping``; reduction at the same load cell after 12 s
+    against the line with its dancer held (the first 10 s, same noise).
 
     Parameters
     ----------
     ctx : RunContext
         Run settings.
-    spec : FifeRun
-        The tuning point (Fig. 13: 300 fpm, 15 lbf).
+    line : webtension.sim.Line
+        The Fife line at the point.
+    stream : str
+        Random stream name (the point's).
+    damping : float
+        Damping b, N·s/m.
 
     Returns
     -------
-    dict
-        name -> :class:`Tuned`.
+    (float, bool, str)
+        The reduction (%; NaN when not a working loop), whether it was working, its events.
     """
-    line = fife_line(speed=spec.speed, tension=spec.tension)
-    frequency = spec.speed / simtools.disturbance_circumference(line)
-    tuned: dict[str, Tuned] = {}
-    for name in FIFE_CONTROLLERS:
-        ctx.say(f"tuning {name.upper()} in the simulator")
-        trials = []
-        grid = GAIN_GRIDS[name][1::2] if ctx.quick else GAIN_GRIDS[name]
-        for gain in grid:
-            run, reduction = run_controller(ctx, line, name, gain, frequency_hz=frequency,
-                                            stream=f"tune-{name}")
-            trials.append((run.ok and math.isfinite(reduction), reduction, gain))
-        good = [t for t in trials if t[0]]
-        pool = good or [t for t in trials if math.isfinite(t[1])] or trials
-        ok, reduction, gain = max(pool, key=lambda t: t[1] if math.isfinite(t[1]) else -1e9)
-        tuned[name] = Tuned(name, gain, reduction, ok, _DESCRIBE[name](gain))
-    return tuned
+    seed = ctx.stream_seed(stream)
+    sensor = f"{line.control.sensor}.filtered_N"
+    osu = simtools.load("osu")
+    template = osu.element(simtools.endless_names(osu).passive).dancer
+    name = line.control.actuator
+    active = line.element(name).dancer
+    held = simtools.run_line(line, duration=SWITCH_ON_S, seed=seed)
+    _, x0, fs = held.signal(sensor, start=ESTIMATE_WINDOW_S[0])
+    f0 = standard.estimate_frequency(x0, fs, seconds=len(x0) / fs, fmin=1.0)
+    a0 = simtools.amplitude(x0, fs, f0)
+    dancer = dataclasses.replace(template, damping=float(damping), actuator=None,
+                                 load=2.0 * active.wrap * float(line.control.reference),
+                                 wrap=active.wrap)
+    passive = dataclasses.replace(simtools.with_dancer(line, name, **{
+        f.name: getattr(dancer, f.name) for f in dataclasses.fields(dancer)}), control=None)
+    run = simtools.run_line(passive, duration=_duration(ctx), seed=seed)
+    if not run.ok:
+        return math.nan, False, run.events
+    _, x, _ = run.signal(sensor, start=SWITCH_ON_S + SETTLE_S)
+    return 100.0 * (1.0 - simtools.amplitude(x, fs, f0) / a0), True, ""
 
 
-def _figure(spec: FifeRun, traces: pd.DataFrame, reductions: dict[str, float], number: int,
-            frequency: float, verdicts: dict[str, Any]) -> FigureOutput:
+def _figure(spec: FifeRun, traces: pd.DataFrame, point: Point, number: int) -> FigureOutput:
     fig, axes = new_figure(3, 1, width=8.0, height=6.6, sharex=True)
     for ax, name in zip(axes, FIFE_CONTROLLERS, strict=True):
         ax.plot(traces["time_s"], traces[f"{name}_tension_N"], lw=0.6)
         ax.axvline(SWITCH_ON_S, color="C3", lw=0.8, ls="--")
         ax.set_ylabel("tension (N)")
-        red = reductions[name]
-        verdict = verdicts[name]
-        if not verdict.working:
-            title = f"{name.upper()}: not a working loop: {verdict.summary(1)}"
-        elif math.isfinite(red):
-            title = f"{name.upper()}: reduction {red:.0f} % at {frequency:.2f} Hz"
+        red = point.reduction[name]
+        if not point.working(name):
+            title = f"{name.upper()}: not a working loop: {'; '.join(point.events(name)[:1])}"
         else:
-            title = f"{name.upper()}: run ended early"
-        ax.set_title(title, fontsize=9, color="C3" if not verdict.working else "black")
+            title = (f"{name.upper()}: reduction {red:.0f} % at {point.estimate_hz:.2f} Hz "
+                     f"({point.designs[name].describe()})")
+        ax.set_title(title, fontsize=8, color="black" if point.working(name) else "C3")
         ax.grid(True, alpha=0.3)
     axes[-1].set_xlabel("time (s)")
     fig.suptitle(f"Fife line, {spec.speed:g} m/s ({spec.speed_fpm:g} fpm), "
@@ -285,9 +269,11 @@ def _figure(spec: FifeRun, traces: pd.DataFrame, reductions: dict[str, float], n
         f"fig{number}_fife_{spec.speed_fpm:g}fpm",
         f"Fig. {number}: tension with the dancer switched on at 10 s, per controller",
         f"Simulated tension at the load cell immediately downstream of the active dancer; the "
-        f"dancer is switched on at {SWITCH_ON_S:g} s (dashed). Paper's fundamental "
-        f"{spec.fundamental_hz:g} Hz; simulated {frequency:.2f} Hz (speed / circumference of "
-        "the out-of-round roller).", figure_png(fig), traces)
+        f"dancer is switched on at {SWITCH_ON_S:g} s (dashed). Each controller designed for "
+        f"this point (Ms ≤ 1.6 on the linearized line). Paper's fundamental "
+        f"{spec.fundamental_hz:g} Hz; found in the log before the switch-on "
+        f"{point.estimate_hz:.2f} Hz (speed / circumference of the out-of-round roller: "
+        f"{point.true_hz:.2f} Hz).", figure_png(fig), traces)
 
 
 def run(ctx: RunContext, done: dict[str, ExperimentResult]) -> ExperimentResult:
@@ -303,81 +289,62 @@ def run(ctx: RunContext, done: dict[str, ExperimentResult]) -> ExperimentResult:
     Returns
     -------
     ExperimentResult
-        Metrics ``<controller>_gain``, ``<run key>.<controller>`` reductions and
-        ``best_advanced_minus_pi``.
+        Metrics ``<run key>.<controller>`` (reductions; 0 for a run that is not a working loop)
+        and ``<run key>.estimate_hz``.
     """
     result = ExperimentResult(
         key="fife", title="Fife line: Figs. 13 and 14",
         description=(
             "The built-in fife line of the first-principles simulator with the paper's three "
-            "controllers on its electro-hydraulic active dancer, switched on at 10 s. Gains are "
-            "tuned in the simulator at 300 fpm and 15 lbf (one free gain per controller, the "
-            "largest reduction among event-free runs) and reused unchanged, also at 20 lbf."))
-    tuned = tune_all(ctx, FIFE_RUNS[0])
-    for name, t in tuned.items():
-        result.metrics[f"{name}_gain"] = t.gain
-        result.assumptions.append(Assumption(
-            f"{name.upper()} gains", t.description,
-            f"tuned in the simulator at 300 fpm / 15 lbf: reduction {t.reduction:.1f} %"
-            + ("" if t.ok else " (no event-free gain on the grid: best of the others)")))
+            "controllers on its electro-hydraulic active dancer, switched on at 10 s. Every "
+            "operating point is designed on its own (Ms ≤ 1.6 on the line linearized there; "
+            "the IMC's internal model at the frequency found in the log before the switch-on)."))
     result.assumptions.append(Assumption(
-        "IMC and PI fixed gains", f"IMC Kp = {IMC_KP:g} m/s/N; PI Ki = {PI_KI_OVER_KP:g} 1/s · Kp",
-        "the paper gives no gains; one gain per controller is tuned, the other fixed"))
-    advantage = -math.inf
+        "Fife controllers", "retuned at every point: PI (largest Ki with Ms ≤ 1.6 over Ki/Kp "
+        f"in {standard.PI_RATIOS} 1/s), IMC (largest |K_imc| with Ms ≤ 1.6, Kp a fraction of "
+        "the Ms-bounded P gain), STC (A_m pole at the PI's crossover, first-order process, "
+        "λ = 0.995, b0 from the linear model)",
+        "the paper gives no gains; one robustness bound for every configuration"))
     for spec in FIFE_RUNS:
         number = int(spec.figure.removeprefix("Fig. "))
         line = fife_line(speed=spec.speed, tension=spec.tension)
-        frequency = spec.speed / simtools.disturbance_circumference(line)
+        ctx.say(f"{spec.speed_fpm:g} fpm, {spec.tension_lbf:g} lbf: design and runs")
+        point = run_point(ctx, line, stream=spec.key)
+        result.metrics[f"{spec.key}.estimate_hz"] = point.estimate_hz
         traces: dict[str, Any] = {}
-        reductions: dict[str, float] = {}
-        verdicts: dict[str, Any] = {}
         for name in FIFE_CONTROLLERS:
-            ctx.say(f"{spec.speed_fpm:g} fpm, {name.upper()}")
-            run_, reduction = run_controller(ctx, line, name, tuned[name].gain,
-                                             frequency_hz=frequency, stream=spec.key)
-            time, values, _ = run_.signal(f"{line.control.sensor}.filtered_N")
-            traces["time_s"] = time
-            traces[f"{name}_tension_N"] = values
-            reductions[name] = reduction
-            verdicts[name] = run_.assessment
-            # A run that is not a working loop counts as no attenuation (0 %).
-            result.metrics[f"{spec.key}.{name}"] = reduction if run_.ok else 0.0
-            if not run_.ok:
+            run_ = point.runs[name]
+            if run_ is not None:
+                time, values, _ = run_.signal(f"{line.control.sensor}.filtered_N")
+                traces["time_s"] = time
+                traces[f"{name}_tension_N"] = values
+            reduction = point.reduction[name]
+            result.metrics[f"{spec.key}.{name}"] = reduction if point.working(name) else 0.0
+            if not point.working(name):
                 result.notes.append(f"{spec.key} {name.upper()}: not a working loop: "
-                                    f"{run_.events}")
+                                    + "; ".join(point.events(name)[:3]))
+            verdict = (run_.assessment if run_ is not None else
+                       LoopAssessment(False, point.events(name)))
             result.comparisons.append(Comparison.against(
                 paper_number(spec.key, f"{name.upper()} reduction"), reduction, model=_MODEL,
-                note="" if math.isfinite(reduction) else "the run ended early (divergence)",
-                assessment=run_.assessment))
-        for error in (0.95, 1.05) if number in (13, 14) else ():
-            ctx.say(f"{spec.speed_fpm:g} fpm, IMC with its model {100 * (error - 1):+.0f} %")
-            run_, reduction = run_controller(ctx, line, "imc", tuned["imc"].gain,
-                                             frequency_hz=error * frequency, stream=spec.key)
-            result.metrics[f"{spec.key}.imc_{error:g}"] = reduction
-            result.comparisons.append(Comparison(
-                spec.key, f"IMC reduction, internal model {100 * (error - 1):+.0f} % off", None,
-                reduction if math.isfinite(reduction) and run_.ok else None, "%", None,
-                "none: a robustness check", _MODEL, f"Section 5.2, Fig. {number}",
-                "the paper's IMC knows θ only approximately; with an exact θ the simulated IMC "
-                "removes the tone" + (f"; not a working loop: {run_.events}"
-                                      if not run_.ok else ""),
-                working=run_.ok, events=tuple(run_.event_list)))
-        if number in (13, 14):
+                note=point.designs[name].describe(), assessment=verdict))
+        result.comparisons.append(Comparison(
+            spec.key, "IMC internal-model frequency (estimated from the log)", None,
+            point.estimate_hz, "Hz", None, "none: what the IMC is given", _MODEL,
+            "Section 4.2", f"speed / circumference {point.true_hz:.3f} Hz; estimate off by "
+            f"{100 * (point.estimate_hz / point.true_hz - 1):+.2f} %"))
+        if number in (13, 14) and "time_s" in traces:
             n = min(len(v) for v in traces.values())
             frame = pd.DataFrame({k: np.asarray(v)[:n] for k, v in traces.items()})
-            result.figures.append(_figure(spec, frame, reductions, number, frequency, verdicts))
+            for name in FIFE_CONTROLLERS:
+                if f"{name}_tension_N" not in frame:
+                    frame[f"{name}_tension_N"] = math.nan
+            result.figures.append(_figure(spec, frame, point, number))
             result.comparisons.append(Comparison.against(
-                paper_number(spec.key, "fundamental frequency"), frequency, model=_MODEL,
+                paper_number(spec.key, "fundamental frequency"), point.true_hz, model=_MODEL,
                 role="input" if number == 13 else "prediction",
                 note="an input by construction: the out-of-round roller's circumference "
                      "(0.276 m) was chosen for 5.5 Hz at 300 fpm" if number == 13 else
                      "speed / the same roller's circumference: one roller cannot also give "
                      "the paper's 7.5 Hz at 700 fpm"))
-        finite = {k: v for k, v in reductions.items()
-                  if math.isfinite(v) and verdicts[k].working}
-        if "pi" in finite:
-            for name in ("imc", "stc"):
-                if name in finite:
-                    advantage = max(advantage, finite[name] - finite["pi"])
-    result.metrics["best_advanced_minus_pi"] = advantage
     return result

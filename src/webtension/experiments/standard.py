@@ -202,7 +202,7 @@ class LinearDesign:
         lo = float(scan[i])
         if i + 1 < len(scan):
             hi = float(scan[i + 1])
-            for _ in range(10):
+            for _ in range(7):
                 mid = math.sqrt(lo * hi)
                 if self._ms(response(mid)) <= MS_MAX and self._stable(tf(mid)):
                     lo = mid
@@ -243,7 +243,8 @@ class LinearDesign:
             return kp + kimc * math.sin(wt) * zi / (1.0 - 2.0 * math.cos(wt) * zi + zi * zi)
 
     def _crossover_hz(self, c: np.ndarray) -> float:
-        gain = np.abs(c * self.response)
+        with np.errstate(all="ignore"):
+            gain = np.abs(c * self.response)
         above = np.flatnonzero(gain >= 1.0)
         return float(self.grid[above[-1]]) if above.size else math.nan
 
@@ -292,10 +293,15 @@ class LinearDesign:
     # -- designs ------------------------------------------------------------------------------
 
     def _sign(self) -> float:
-        for sign in (1.0, -1.0):
-            if math.isfinite(self._largest_pi(sign, 0.0)):
-                return sign
-        return math.nan
+        """The sign of the feedback that works (cached with the largest P gain)."""
+        if not hasattr(self, "_p_gain"):
+            self._p_gain = (math.nan, math.nan)
+            for sign in (1.0, -1.0):
+                g = self._largest_pi(sign, 0.0)
+                if math.isfinite(g):
+                    self._p_gain = (sign, g)
+                    break
+        return self._p_gain[0]
 
     def tune_pi(self) -> Design:
         """The PI with the largest Ki over :data:`PI_RATIOS` meeting Ms ≤ :data:`MS_MAX`.
@@ -309,7 +315,10 @@ class LinearDesign:
             return Design("pi", feasible=False, reason="no proportional gain of either sign "
                           "gives a stable loop within the bound")
         best: Design | None = None
+        worse = 0
         for ratio in PI_RATIOS:
+            if worse >= 2:
+                break  # Ki fell twice in a row along the ratio grid: the optimum is behind
             g = self._largest_pi(sign, sign * ratio)
             if not math.isfinite(g):
                 continue
@@ -317,6 +326,10 @@ class LinearDesign:
             crossover = self._crossover_hz(c)
             if not crossover > 10.0 * self.grid[0]:
                 continue  # its |S| peak would lie below the grid: not a verified design
+            if best is not None and abs(ratio * g) <= abs(best.ki):
+                worse += 1
+                continue
+            worse = 0
             if best is None or abs(ratio * g) > abs(best.ki):
                 best = Design("pi", kp=sign * g, ki=sign * ratio * g,
                               peak_sensitivity=self._ms(c), crossover_hz=self._crossover_hz(c))
@@ -342,7 +355,7 @@ class LinearDesign:
             return Design("imc", frequency_hz=frequency_hz, feasible=False,
                           reason="no stable proportional part" if not math.isfinite(sign)
                           else "internal-model frequency outside (0, Nyquist)")
-        p_max = self._largest_pi(sign, 0.0)
+        p_max = self._p_gain[1]
         # The sensitivity peaks beside the notch the internal model digs: a dense grid there.
         extra = frequency_hz * np.geomspace(0.5, 2.0, 401)
         extra = extra[extra < 0.5 / self.ts]
@@ -411,8 +424,20 @@ def _modal_response(plant_d: control.StateSpace, z: np.ndarray) -> np.ndarray:
         residues = (c @ vec) * np.linalg.solve(vec, b)
         with np.errstate(all="ignore"):
             return d + (residues[None, :] / (z[:, None] - lam[None, :])).sum(axis=1)
-    eye = np.eye(a.shape[0])
-    return np.array([d + c @ np.linalg.solve(zk * eye - a, b) for zk in z])
+    # Ill-conditioned eigenvectors (repeated modes): complex Schur form A = Q T Q^H and one
+    # back-substitution vectorized over every z.
+    from scipy.linalg import schur
+
+    t, q = schur(a.astype(complex), output="complex")
+    bq = q.conj().T @ b
+    cq = c @ q
+    n = a.shape[0]
+    x = np.zeros((n, z.size), dtype=complex)
+    with np.errstate(all="ignore"):
+        for i in range(n - 1, -1, -1):
+            acc = bq[i] + (t[i, i + 1:] @ x[i + 1:]) if i + 1 < n else bq[i]
+            x[i] = acc / (z - t[i, i])
+    return d + cq @ x
 
 
 def estimate_frequency(values: np.ndarray, fs: float, *, seconds: float, start_s: float = 0.0,
