@@ -86,7 +86,7 @@ def test_conclusions_hold_only_on_supporting_numbers() -> None:
         endless={"passive_56": 28.0, "passive_200": 2.0, "active_56": 75.0, "active_200": 30.0},
         frequency_maps={"r_min_above_resonance": 0.98, "paper_loss_past_2": 1.0,
                         "first_principles_loss_past_2": 0.0, "simulator_loss_past_2": 0.9},
-        fig15={"min_best_reduction": 20.0}, fife={"best_advanced_minus_pi": 12.0},
+        fig15={"conclusion_holds": 1.0},
         hardware={"actuator_bandwidth_holds": 1.0, "actuator_capacity_holds": 1.0,
                   "load_cell_holds": 1.0})
     verdicts = conclusions.evaluate_conclusions(good)
@@ -96,7 +96,7 @@ def test_conclusions_hold_only_on_supporting_numbers() -> None:
         endless={"passive_56": 28.0, "passive_200": 25.0, "active_56": 75.0, "active_200": 30.0},
         frequency_maps={"r_min_above_resonance": 0.98, "paper_loss_past_2": 1.0,
                         "first_principles_loss_past_2": 0.0, "simulator_loss_past_2": 0.1},
-        fig15={"min_best_reduction": -5.0}, fife={"best_advanced_minus_pi": 12.0},
+        fig15={"conclusion_holds": 0.0},
         hardware={"actuator_bandwidth_holds": 1.0, "actuator_capacity_holds": 0.0,
                   "load_cell_holds": 0.0})
     assert not any(v.holds for v in conclusions.evaluate_conclusions(bad))
