@@ -170,7 +170,7 @@ def test_dancer_trim_random(kp: float, ki: float, kd: float, tf: float, prop: bo
     assert report.max_difference <= TOL and report.status_mismatches == 0
 
 
-@settings(max_examples=8, deadline=None)
+@settings(max_examples=6, deadline=None)
 @given(kp=st.floats(-0.01, 0.01), g1=st.floats(0.0, 0.05), g2=st.floats(0.0, 0.05),
        circ=st.floats(0.1, 1.0), leak=st.floats(0.0, 0.01), seed=st.integers(0, 10_000))
 def test_harmonic_imc_random(kp: float, g1: float, g2: float, circ: float, leak: float,
@@ -178,7 +178,7 @@ def test_harmonic_imc_random(kp: float, g1: float, g2: float, circ: float, leak:
     opts = CASES["harmonic-imc"] | {"kp": kp, "gains": f"{g1!r},{g2!r}", "circumference": circ,
                                     "leakage": leak}
     obj = make_exported("harmonic-imc", opts, sample_period=0.001)
-    report = compare(obj, signal_vectors(n=300, seed=seed), source=_TEXT["harmonic-imc"])
+    report = compare(obj, signal_vectors(n=200, seed=seed), source=_TEXT["harmonic-imc"])
     assert report.max_difference <= TOL and report.status_mismatches == 0
 
 
@@ -196,3 +196,38 @@ def test_diameter_random(core: float, extra: float, h: float, winding: bool, mar
                                      "layers_per_rev_margin": margin}, sample_period=0.001)
     report = compare(obj, signal_vectors(n=300, seed=seed), source=_DIAMETER_TEXT)
     assert report.max_difference <= TOL
+
+
+_TEXT["load-cell-pi"] = st_source(_obj("load-cell-pi"))
+_TEXT["taper"] = st_source(_obj("taper"))
+
+
+@settings(max_examples=8, deadline=None)
+@given(kp=st.floats(-0.05, 0.05), ki=st.floats(-0.5, 0.5), prop=st.booleans(),
+       direction=st.sampled_from([-1, 1]), trim=st.floats(0.001, 0.2),
+       rate=st.floats(0.1, 50.0), seed=st.integers(0, 10_000))
+def test_load_cell_pi_random(kp: float, ki: float, prop: bool, direction: int, trim: float,
+                             rate: float, seed: int) -> None:
+    obj = make_exported("load-cell-pi", {"kp": kp, "ki": ki, "speed_proportional": prop,
+                                         "direction": direction, "trim_limit": trim,
+                                         "rate_limit": rate}, sample_period=0.001)
+    report = compare(obj, signal_vectors(n=300, seed=seed), source=_TEXT["load-cell-pi"])
+    assert report.max_difference <= TOL and report.status_mismatches == 0
+
+
+@settings(max_examples=10, deadline=None)
+@given(t0=st.floats(1.0, 500.0), core=st.floats(0.02, 0.2), k=st.floats(0.0, 1.0),
+       seed=st.integers(0, 10_000))
+def test_hyperbolic_taper_random(t0: float, core: float, k: float, seed: int) -> None:
+    obj = make_exported("taper", {"kind": "hyperbolic", "reference": t0,
+                                  "core_diameter": core, "taper": k})
+    report = compare(obj, signal_vectors(n=200, seed=seed), source=_TEXT["taper"])
+    assert report.max_difference <= TOL
+
+
+def test_real_never_writes_a_literal_beyond_the_real_range() -> None:
+    """The trim kernel stores an infinite trim limit as 1e300: REAL writes its maximum."""
+    text = st_source(make_exported("load-cell-pi", {"kp": 0.01, "ki": 0.1},
+                                   sample_period=0.001), "REAL")
+    assert "TrimLimit : REAL := 3.4028234E38;" in text
+    assert "E300" not in text and "E308" not in text

@@ -111,9 +111,20 @@ class FunctionBlock:
         def fix(text: str) -> str:
             return text.replace(big, new_big).replace("LREAL", real_type)
 
+        def fix_init(text: str) -> str:
+            # A finite LREAL value beyond the REAL range (e.g. a 1e300 "no limit") would be
+            # an invalid REAL literal: it becomes the REAL's largest value, same meaning.
+            try:
+                value = float(text)
+            except ValueError:
+                return fix(text)
+            if "." in text and abs(value) > float(new_big):
+                return ("-" if value < 0 else "") + new_big
+            return fix(text)
+
         def fix_vars(items: tuple[Var, ...]) -> tuple[Var, ...]:
             return tuple(Var(v.name, fix(v.type), v.comment,
-                             None if v.init is None else fix(v.init)) for v in items)
+                             None if v.init is None else fix_init(v.init)) for v in items)
 
         return FunctionBlock(self.name, self.kind, self.header, fix_vars(self.inputs),
                              fix_vars(self.outputs), fix_vars(self.internals),
