@@ -28,8 +28,6 @@ from __future__ import annotations
 
 import math
 import warnings
-from collections.abc import Mapping
-from dataclasses import dataclass
 from typing import Any
 
 import control
@@ -38,29 +36,30 @@ import numpy as np
 from webtension.analysis.closed_loop import ActuatorLag, analyze_loop
 from webtension.analysis.constraint import check_active_constraint
 from webtension.analysis.spectrum import amplitude_at, amplitude_spectrum
+from webtension.app._design import (
+    DEFAULTS,
+    PRESETS,
+    Design,
+    Disturbance,
+    LoopSettings,
+    format_number,
+    parse_design,
+)
+from webtension.app._toml import design_to_toml
 from webtension.control.registry import make_controller
-from webtension.core.types import FloatArray
 from webtension.design.tuning import MarginSpec, tune_imc, tune_pi
-from webtension.errors import ParameterError
 from webtension.model.paper_active import (
     active_state_space,
     active_transfer_functions,
 )
 from webtension.model.paper_passive import passive_state_space, passive_transfer_functions
-from webtension.model.params import Actuator, DancerSection, PassiveDancer, Roller, Web, positive
-from webtension.model.presets import (
-    OSU_DISTURBANCE_CIRCUMFERENCE,
-    OSU_SPEEDS,
-    fife_section,
-    osu_section,
-)
+from webtension.model.params import DancerSection
 from webtension.model.simplified_passive import (
     attenuation_ratio,
     low_frequency_ratio,
     resonance_hz,
 )
 from webtension.sim.lti import LoopOptions, n_samples_of, simulate_loop
-from webtension.units import to_si
 
 __all__ = [
     "DEFAULTS",
@@ -75,278 +74,10 @@ __all__ = [
 ]
 
 
-#: The Bellofram cylinder's stroke on the paper's OSU platform, m (paper, Section 5).
-BELLOFRAM_STROKE = 0.0457
-
-
-def _g(value: float) -> str:
-    return f"{value:.6g}"
-
-
-def _preset_defaults() -> dict[str, str]:
-    """The form's initial values: the OSU platform preset (``presets.osu_section``) at 56 fpm."""
-    s = osu_section()
-    assert s.dancer is not None and s.actuator is not None
-    assert s.web.modulus is not None and s.web.width is not None
-    assert s.web.thickness is not None
-    return {
-        "web_input": "ea", "ea": _g(s.EA), "modulus": _g(s.web.modulus),
-        "width": _g(s.web.width), "thickness": _g(s.web.thickness),
-        "L1": _g(s.L1), "L2": _g(s.L2), "speed": _g(s.speed), "tension": _g(s.tension),
-        "radius": _g(s.roller.radius), "inertia": _g(s.roller.inertia),
-        "dancer": "passive", "model": "paper",
-        "mass": _g(s.dancer.mass), "spring": _g(s.dancer.spring),
-        "damping": _g(s.dancer.damping),
-        "bandwidth_hz": _g(s.actuator.bandwidth_hz), "stroke": _g(BELLOFRAM_STROKE),
-        "max_velocity": _g(s.actuator.max_velocity),
-        "disturbance": "roller", "freq_hz": "0.74",
-        "circumference": _g(OSU_DISTURBANCE_CIRCUMFERENCE), "amplitude": "2.0",
-        "harmonics": "1",
-        "controller": "pi", "kp": "5e-4", "ki": "2e-3", "kimc": "1e-4", "imc_freq_hz": "auto",
-        "sample_period": "1e-3", "duration": "20",
-    }
-
-
-#: Default value of every form field (the OSU endless platform at 56 fpm; assumptions in
-#: ``webtension.model.presets``). Gains: a PI that is stable with margin on this plant and an
-#: IMC that removes the 0.74 Hz disturbance in a few seconds.
-DEFAULTS: dict[str, str] = _preset_defaults()
-
-
-def _fife_active() -> dict[str, str]:
-    s = fife_section()
-    assert s.actuator is not None
-    return {**DEFAULTS, "L1": _g(s.L1), "L2": _g(s.L2), "speed": _g(s.speed),
-            "tension": _g(s.tension), "dancer": "active",
-            "bandwidth_hz": _g(s.actuator.bandwidth_hz), "stroke": _g(s.actuator.stroke),
-            "max_velocity": _g(s.actuator.max_velocity), "disturbance": "frequency",
-            "freq_hz": "5.5", "controller": "imc", "kp": "1e-4", "kimc": "1e-4",
-            "duration": "10"}
-
-
-#: Starting points offered by the page: the paper's experiments (Section 5) on the presets.
-PRESETS: dict[str, dict[str, str]] = {
-    "OSU platform, passive dancer, 56 fpm": DEFAULTS,
-    "OSU platform, passive dancer, 200 fpm": {**DEFAULTS, "speed": _g(OSU_SPEEDS[1])},
-    "OSU platform, active dancer (PI), 56 fpm": {**DEFAULTS, "dancer": "active"},
-    "OSU platform, active dancer (IMC), 56 fpm": {**DEFAULTS, "dancer": "active",
-                                                  "controller": "imc"},
-    "Fife line, active dancer (IMC), 300 fpm, 5.5 Hz": _fife_active(),
-}
-
 #: Frequency grid of the frequency-response plot, Hz.
 PLOT_FREQ_HZ: FloatArray = np.logspace(-2, 2, 400)
 #: At most this many points of a time trace are sent to the page.
 MAX_TRACE_POINTS = 1500
-#: The disturbance band is [BAND_LOW * f0, BAND_HIGH * n * f0] for n harmonics of f0.
-BAND_LOW = 0.8
-BAND_HIGH = 1.25
-
-
-@dataclass(frozen=True)
-class Disturbance:
-    """A periodic upstream tension disturbance T0(t) = Σ_n (A/n) sin(2π n f0 t).
-
-    Parameters
-    ----------
-    fundamental_hz : float
-        f0, Hz (from an out-of-round roller: line speed / circumference).
-    amplitude : float
-        A, the fundamental's amplitude in T0, N.
-    harmonics : int
-        Number n of harmonics (1 = a pure sinusoid); harmonic h has amplitude A/h.
-    circumference : float or None
-        The out-of-round roller's circumference, m, when the frequency came from it.
-    """
-
-    fundamental_hz: float
-    amplitude: float
-    harmonics: int = 1
-    circumference: float | None = None
-
-    @property
-    def band_hz(self) -> tuple[float, float]:
-        """The band the disturbance occupies, Hz: [0.8 f0, 1.25 n f0]."""
-        return BAND_LOW * self.fundamental_hz, BAND_HIGH * self.harmonics * self.fundamental_hz
-
-    def signal(self, t: FloatArray) -> FloatArray:
-        """T0(t), N, at the times ``t`` (s)."""
-        out = np.zeros_like(t)
-        for h in range(1, self.harmonics + 1):
-            out += self.amplitude / h * np.sin(2 * np.pi * h * self.fundamental_hz * t)
-        return out
-
-
-@dataclass(frozen=True)
-class LoopSettings:
-    """The active dancer's outer tension loop and the time-response settings.
-
-    Parameters
-    ----------
-    controller : str
-        ``"pi"`` (eq. 24) or ``"imc"`` (eqs. 26–27).
-    kp, ki : float
-        Proportional (m/s per N) and integral (m/s per N·s) gains.
-    kimc : float
-        The IMC resonator gain K_imc (m/s per N).
-    imc_freq_hz : float
-        The IMC's internal-model frequency ϖ/2π, Hz.
-    sample_period : float
-        T_s, s.
-    duration : float
-        Length of the simulated time response, s.
-    """
-
-    controller: str
-    kp: float
-    ki: float
-    kimc: float
-    imc_freq_hz: float
-    sample_period: float
-    duration: float
-
-
-@dataclass(frozen=True)
-class Design:
-    """Everything the page describes: the section, the dancer kind, disturbance and loop.
-
-    Parameters
-    ----------
-    section : DancerSection
-        Web, rollers, spans, operating point, and the passive dancer or the actuator.
-    kind : str
-        ``"passive"`` or ``"active"``.
-    disturbance : Disturbance
-        The upstream tension disturbance.
-    loop : LoopSettings
-        Controller (used when ``kind == "active"``) and simulation settings.
-    x_terms : bool
-        Use the paper's model as published (with the X terms of eqs. 2 and 4), or the
-        first-principles model without them.
-    """
-
-    section: DancerSection
-    kind: str
-    disturbance: Disturbance
-    loop: LoopSettings
-    x_terms: bool = True
-
-
-def _field(values: Mapping[str, Any], name: str) -> Any:
-    value = values.get(name, DEFAULTS.get(name))
-    if isinstance(value, str):
-        value = value.strip()
-        if value == "":
-            raise ParameterError(name, value, "a value (it is empty)")
-    if value is None:
-        raise ParameterError(name, value, "a value (it is missing)")
-    return value
-
-
-def _choice(values: Mapping[str, Any], name: str, allowed: tuple[str, ...]) -> str:
-    value = str(_field(values, name)).lower()
-    if value not in allowed:
-        raise ParameterError(name, value, "one of " + ", ".join(allowed))
-    return value
-
-
-def _number(values: Mapping[str, Any], name: str, dimension: str = "dimensionless") -> float:
-    return to_si(_field(values, name), dimension, name)
-
-
-def _bounded(values: Mapping[str, Any], name: str, dimension: str, low: float,
-             high: float) -> float:
-    value = _number(values, name, dimension)
-    if not low <= value <= high:
-        raise ParameterError(name, _field(values, name), f"between {low:g} and {high:g}")
-    return value
-
-
-def parse_design(values: Mapping[str, Any]) -> Design:
-    """Validate the page's field values and build the :class:`Design`.
-
-    Parameters
-    ----------
-    values : mapping
-        Field name → value (a number, or a string with or without a unit). Missing fields take
-        :data:`DEFAULTS`.
-
-    Returns
-    -------
-    Design
-
-    Raises
-    ------
-    ParameterError
-        Naming the offending field (its ``field`` attribute is the form field's name).
-
-    Examples
-    --------
-    >>> d = parse_design({"speed": "200 fpm", "circumference": "0.38 m"})
-    >>> round(d.disturbance.fundamental_hz, 3)
-    2.674
-    >>> parse_design({"L1": "-1"})
-    Traceback (most recent call last):
-    ...
-    webtension.errors.ParameterError: L1 = '-1' is not allowed: must be > 0 ...
-    """
-    if values.get("web_input", DEFAULTS["web_input"]) == "material":
-        web = Web(modulus=_field(values, "modulus"), width=_field(values, "width"),
-                  thickness=_field(values, "thickness"))
-    else:
-        web = Web(ea=_field(values, "ea"))
-    roller = Roller(radius=_field(values, "radius"), inertia=_field(values, "inertia"))
-    kind = _choice(values, "dancer", ("passive", "active"))
-    dancer = PassiveDancer(mass=_field(values, "mass"), spring=_field(values, "spring"),
-                           damping=_field(values, "damping"))
-    actuator = Actuator(bandwidth_hz=_field(values, "bandwidth_hz"),
-                        stroke=_field(values, "stroke"),
-                        max_velocity=_field(values, "max_velocity"))
-    section = DancerSection(web=web, roller=roller, L1=_field(values, "L1"),
-                            L2=_field(values, "L2"), speed=_field(values, "speed"),
-                            tension=_field(values, "tension"), dancer=dancer, actuator=actuator)
-
-    sample_period = _bounded(values, "sample_period", "time", 1e-4, 0.05)
-    nyquist = 0.5 / sample_period
-    harmonics = int(_bounded(values, "harmonics", "dimensionless", 1, 10))
-    mode = _choice(values, "disturbance", ("frequency", "roller"))
-    circumference: float | None = None
-    if mode == "roller":
-        circumference = positive("circumference", _field(values, "circumference"), "length")
-        f0 = section.speed / circumference
-        if harmonics * f0 > 0.4 * nyquist:
-            raise ParameterError("circumference", _field(values, "circumference"),
-                                 f"large enough that {harmonics} harmonic(s) of speed/"
-                                 f"circumference stay below {0.4 * nyquist:g} Hz")
-    else:
-        f0 = positive("freq_hz", _field(values, "freq_hz"), "frequency")
-        if harmonics * f0 > 0.4 * nyquist:
-            raise ParameterError("freq_hz", _field(values, "freq_hz"),
-                                 f"with its harmonics below {0.4 * nyquist:g} Hz (0.4/T_s)")
-    amplitude = positive("amplitude", _field(values, "amplitude"), "force")
-    disturbance = Disturbance(f0, amplitude, harmonics, circumference)
-
-    controller = _choice(values, "controller", ("pi", "imc"))
-    imc_text = str(_field(values, "imc_freq_hz")).lower()
-    if imc_text == "auto":
-        imc_freq = f0
-    else:
-        imc_freq = positive("imc_freq_hz", _field(values, "imc_freq_hz"), "frequency")
-        if imc_freq >= nyquist:
-            raise ParameterError("imc_freq_hz", imc_text, f"below the Nyquist {nyquist:g} Hz")
-    duration = _bounded(values, "duration", "time", 1.0, 120.0)
-    if duration / sample_period > 200_000:
-        raise ParameterError("duration", _field(values, "duration"),
-                             "at most 200000 samples (duration / sample_period)")
-    if duration * f0 < 3:
-        raise ParameterError("duration", _field(values, "duration"),
-                             f"long enough for 3 periods of the disturbance (>= {3 / f0:.3g} s)")
-    loop = LoopSettings(controller=controller, kp=_number(values, "kp"),
-                        ki=_number(values, "ki"), kimc=_number(values, "kimc"),
-                        imc_freq_hz=imc_freq, sample_period=sample_period, duration=duration)
-    x_terms = _choice(values, "model", ("paper", "physical")) == "paper"
-    return Design(section=section, kind=kind, disturbance=disturbance, loop=loop,
-                  x_terms=x_terms)
 
 
 # --------------------------------------------------------------------------------------------
@@ -626,117 +357,7 @@ def tune_gains(design: Design, *, max_sensitivity: float = 1.6) -> dict[str, str
     lag = ActuatorLag(s.actuator.bandwidth_hz)
     if loop.controller == "pi":
         pi = tune_pi(plant, sample_period=loop.sample_period, margins=margins, actuator=lag)
-        return {"kp": _g(pi.kp), "ki": _g(pi.ki)}
+        return {"kp": format_number(pi.kp), "ki": format_number(pi.ki)}
     imc = tune_imc(plant, sample_period=loop.sample_period, frequency_hz=loop.imc_freq_hz,
                    margins=margins, actuator=lag)
-    return {"kp": _g(imc.kp), "kimc": _g(imc.kimc)}
-
-
-def _q(value: float, unit: str) -> str:
-    return f'"{value:.6g} {unit}"'
-
-
-def design_to_toml(design: Design) -> str:
-    """The design as a line description (TOML) that ``webtension simulate`` reads.
-
-    The line is an endless loop: a master speed roller with a nip, the out-of-round roller
-    (circumference = speed / f0), the roller before the dancer, the dancer between spans L1 and
-    L2, and the roller carrying the load cell on span L2. The designer's disturbance is an
-    amplitude of T0; the file's runout eccentricity is the quasi-static estimate
-    e = A·L/EA for the span after the out-of-round roller (stated in the file).
-
-    Parameters
-    ----------
-    design : Design
-        From :func:`parse_design`.
-
-    Returns
-    -------
-    str
-        TOML text (schema: ``docs/line-schema.md``).
-
-    Examples
-    --------
-    >>> text = design_to_toml(parse_design({"dancer": "active"}))
-    >>> "[control]" in text and 'type = "electro-mechanical"' in text
-    True
-    """
-    s, dist, loop = design.section, design.disturbance, design.loop
-    assert s.actuator is not None and s.dancer is not None
-    circumference = dist.circumference or s.speed / dist.fundamental_hz
-    ecc_radius = circumference / (2 * math.pi)
-    feed_span = 1.0
-    ecc = dist.amplitude * feed_span / s.EA
-    r, j = s.roller.radius, s.roller.inertia
-    lines = [
-        "# A line written by the webtension dancer designer (`webtension app`).",
-        f"# Model in the designer: {'paper (with X terms)' if design.x_terms else 'physical'};"
-        f" dancer: {design.kind}.",
-        f"# Disturbance: T0 amplitude {dist.amplitude:.6g} N at f0 = "
-        f"{dist.fundamental_hz:.6g} Hz, {dist.harmonics} harmonic(s).",
-        "# ASSUMPTION: the runout eccentricity below is the quasi-static estimate "
-        "e = A * L / EA",
-        f"# (A = {dist.amplitude:.6g} N, L = {feed_span:g} m, EA = {s.EA:.6g} N); "
-        "check the simulated amplitude.",
-    ]
-    command = f"webtension simulate design.toml --duration {loop.duration:g}"
-    if design.kind == "active":
-        gains = ({"kp": loop.kp, "ki": loop.ki} if loop.controller == "pi" else
-                 {"kp": loop.kp, "kimc": loop.kimc, "frequency": loop.imc_freq_hz})
-        command += f" --controller {loop.controller}" + "".join(
-            f" --param {key}={value:.6g}" for key, value in gains.items())
-    lines.append(f"# Run it: {command}")
-    lines += [
-        "",
-        "[line]",
-        'name = "designer"',
-        'description = "Dancer section designed in the webtension designer"',
-        'topology = "endless"',
-        f"speed = {_q(s.speed, 'm/s')}",
-        f"tension = {_q(s.tension, 'N')}",
-        f"dt = {_q(loop.sample_period, 's')}",
-        "",
-        "[web]",
-    ]
-    web = s.web
-    if web.modulus is not None and web.width is not None and web.thickness is not None:
-        lines += [f"modulus = {_q(web.modulus, 'Pa')}", f"width = {_q(web.width, 'm')}",
-                  f"thickness = {_q(web.thickness, 'm')}"]
-    else:
-        lines.append(f"ea = {_q(s.EA, 'N')}")
-    idler = ['type = "idler"', f"radius = {_q(r, 'm')}", f"inertia = {_q(j, 'kg*m^2')}"]
-    lines += [
-        "", "[[element]]", 'name = "master"', 'type = "driven"', f"radius = {_q(r, 'm')}",
-        f"inertia = {_q(j, 'kg*m^2')}", "nip = true", "[element.drive]", 'mode = "speed"',
-        "master = true", 'bandwidth = "5 Hz"',
-        "", "[[element]]", 'name = "ecc"', 'type = "idler"',
-        f"radius = {_q(ecc_radius, 'm')}", f"inertia = {_q(j, 'kg*m^2')}",
-        "[element.runout]", f"eccentricity = {_q(ecc, 'm')}",
-    ]
-    if dist.harmonics > 1:
-        terms = ", ".join(f'{{ order = {h}, amplitude = "{ecc / h:.6g} m" }}'
-                          for h in range(2, dist.harmonics + 1))
-        lines.append(f"harmonics = [{terms}]")
-    lines += ["", "[[element]]", 'name = "roller0"', *idler,
-              "", "[[element]]", 'name = "dancer"', 'type = "dancer"',
-              f"radius = {_q(r, 'm')}", f"inertia = {_q(j, 'kg*m^2')}", "[element.dancer]",
-              f"mass = {_q(s.dancer.mass, 'kg')}"]
-    if design.kind == "passive":
-        lines += [f"stiffness = {_q(s.dancer.spring, 'N/m')}",
-                  f"damping = {_q(s.dancer.damping, 'N*s/m')}"]
-    lines += ['wrap_angle = "180 deg"', f"stroke = {_q(s.actuator.stroke, 'm')}"]
-    if design.kind == "active":
-        lines += ["[element.actuator]", 'type = "electro-mechanical"',
-                  f"bandwidth = {_q(s.actuator.bandwidth_hz, 'Hz')}",
-                  f"max_velocity = {_q(s.actuator.max_velocity, 'm/s')}"]
-    lines += ["", "[[element]]", 'name = "roller2"', *idler]
-    for name, length in (("feed", feed_span), ("approach", 1.0), ("L1", s.L1), ("L2", s.L2),
-                         ("return", 1.5)):
-        lines += ["", "[[span]]", f'name = "{name}"', f"length = {_q(length, 'm')}"]
-    lines += ["", "[[load_cell]]", 'name = "lc"', 'span = "L2"', 'roller = "roller2"',
-              'bandwidth = "50 Hz"']
-    if design.kind == "active":
-        lines += ["", "[control]", 'sensor = "lc"', 'actuator = "dancer"',
-                  f"reference = {_q(s.tension, 'N')}",
-                  f"sample_period = {_q(loop.sample_period, 's')}"]
-    return "\n".join(lines) + "\n"
+    return {"kp": format_number(imc.kp), "kimc": format_number(imc.kimc)}
