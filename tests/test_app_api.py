@@ -74,11 +74,15 @@ def test_page_and_assets_are_served_and_offline(server: DesignerServer) -> None:
     for name, kind_prefix in (("app.js", "text/javascript"), ("app.css", "text/css")):
         status, kind, _ = _get(server, f"static/{name}")
         assert status == 200 and kind.startswith(kind_prefix)
-    # No CDN, no web font, no remote anything: the only URL allowed is the SVG namespace.
-    for path in STATIC.iterdir():
+    # No CDN, no web font, no remote anything: the only URLs allowed are the SVG namespace and
+    # the vendored library's home page in its licence comment (never loaded).
+    allowed = {"http://www.w3.org/2000/svg", "https://github.com/leeoniya/uPlot"}
+    for path in STATIC.rglob("*"):
+        if not path.is_file() or path.suffix not in (".html", ".js", ".css"):
+            continue
         urls = set(re.findall(r"(?:https?:)?//[A-Za-z0-9.-]+\.[a-z]{2,}[^\s\"')]*",
                               path.read_text()))
-        assert urls <= {"http://www.w3.org/2000/svg"}, (path.name, urls)
+        assert urls <= allowed, (path.name, urls)
 
 
 def test_unknown_paths_are_404(server: DesignerServer) -> None:
@@ -414,3 +418,241 @@ def test_cli_serves_the_page() -> None:
     finally:
         process.terminate()
         process.wait(timeout=10)
+
+
+# ------------------------------------------------------------------------------ hardening
+# Hostile and broken requests, all sent to 127.0.0.1 with bounded loops and timeouts.
+
+
+def _raw(server: DesignerServer, request: bytes, *, timeout: float = 30.0) -> tuple[int, bytes]:
+    """Send raw bytes, read the whole answer; (status, body)."""
+    with socket.create_connection((HOST, server.port), timeout=timeout) as sock:
+        sock.sendall(request)
+        chunks = []
+        while True:
+            chunk = sock.recv(65536)
+            if not chunk:
+                break
+            chunks.append(chunk)
+    answer = b"".join(chunks)
+    head, _, body = answer.partition(b"\r\n\r\n")
+    return int(head.split()[1]), body
+
+
+def _request(method: str, path: str, headers: dict[str, str], body: bytes = b"") -> bytes:
+    lines = [f"{method} {path} HTTP/1.1", *(f"{k}: {v}" for k, v in headers.items())]
+    if body and "Content-Length" not in headers:
+        lines.append(f"Content-Length: {len(body)}")
+    return ("\r\n".join(lines) + "\r\n\r\n").encode() + body
+
+
+def _host(server: DesignerServer) -> str:
+    return f"127.0.0.1:{server.port}"
+
+
+@pytest.mark.parametrize("host", ["evil.example.com", "", "127.0.0.1", "127.0.0.1:1",
+                                  "localhost.evil.example.com:{port}"])
+def test_foreign_host_is_refused(server: DesignerServer, host: str) -> None:
+    """DNS rebinding: a page of another name resolving to 127.0.0.1 gets nothing."""
+    headers = {"Host": host.format(port=server.port)} if host else {}
+    status, body = _raw(server, _request("GET", "/api/defaults", headers))
+    assert status == 403 and b"Host" in body
+    status, _ = _raw(server, _request("POST", "/api/compute", {
+        **headers, "Content-Type": "application/json"}, b"{}"))
+    assert status == 403
+
+
+@pytest.mark.parametrize("host", ["127.0.0.1:{port}", "localhost:{port}", "LOCALHOST:{port}"])
+def test_own_host_is_served(server: DesignerServer, host: str) -> None:
+    status, body = _raw(server, _request("GET", "/api/defaults",
+                                         {"Host": host.format(port=server.port)}))
+    assert status == 200 and b"defaults" in body
+
+
+@pytest.mark.parametrize(("headers", "status"), [
+    ({"Origin": "http://evil.example.com"}, 403),
+    ({"Origin": "null"}, 403),
+    ({"Origin": "http://127.0.0.1:1"}, 403),
+    ({"Sec-Fetch-Site": "cross-site"}, 403),
+    ({"Content-Type": "text/plain"}, 415),
+    ({"Content-Type": "application/x-www-form-urlencoded"}, 415),
+    ({"Content-Type": None}, 415),
+    ({"Origin": "http://127.0.0.1:{port}", "Sec-Fetch-Site": "same-origin"}, 200),
+    ({"Origin": "http://localhost:{port}"}, 200),
+])
+def test_cross_origin_posts_are_refused(server: DesignerServer, headers: dict[str, Any],
+                                        status: int) -> None:
+    sent = {"Host": _host(server), "Content-Type": "application/json"}
+    for key, value in headers.items():
+        if value is None:
+            sent.pop(key)
+        else:
+            sent[key] = value.format(port=server.port)
+    got, body = _raw(server, _request("POST", "/api/tune", sent,
+                                      json.dumps({"dancer": "active"}).encode()))
+    assert got == status, body
+    if status != 200:
+        assert json.loads(body)["ok"] is False
+
+
+def test_fifty_concurrent_clients_are_all_served(server: DesignerServer) -> None:
+    """50 clients connect at once (a barrier), half GET, half POST a design: no resets."""
+    import threading
+
+    barrier = threading.Barrier(50, timeout=30)
+    results: list[Any] = []
+    lock = threading.Lock()
+    design = json.dumps({**compute.DEFAULTS, "duration": "2", "freq_hz": "2",
+                         "disturbance": "frequency"}).encode()
+
+    def client(i: int) -> None:
+        try:
+            sock = socket.create_connection((HOST, server.port), timeout=60)
+            barrier.wait()
+            with sock:
+                if i % 2:
+                    sock.sendall(_request("GET", "/api/defaults", {"Host": _host(server)}))
+                else:
+                    sock.sendall(_request("POST", "/api/compute", {
+                        "Host": _host(server), "Content-Type": "application/json"}, design))
+                data = b""
+                while chunk := sock.recv(65536):
+                    data += chunk
+            outcome: Any = int(data.split()[1])
+        except Exception as exc:  # a reset shows up here
+            outcome = repr(exc)
+        with lock:
+            results.append(outcome)
+
+    threads = [threading.Thread(target=client, args=(i,)) for i in range(50)]
+    for thread in threads:
+        thread.start()
+    for thread in threads:
+        thread.join(timeout=120)
+    assert results == [200] * 50, results
+
+
+def test_short_body_times_out_without_holding_the_server() -> None:
+    """Content-Length larger than the body: 408 after the body timeout, and in the meantime
+    (with more stalled clients than worker threads) the server keeps answering."""
+    import time
+
+    from webtension.app._http import WORKERS
+
+    srv = DesignerServer(port=0, body_timeout=1.0)
+    srv.start()
+    stalled = []
+    try:
+        start = time.monotonic()
+        for _ in range(WORKERS + 4):
+            sock = socket.create_connection((HOST, srv.port), timeout=30)
+            sock.sendall(_request("POST", "/api/compute", {
+                "Host": _host(srv), "Content-Type": "application/json",
+                "Content-Length": "5000"}, b'{"L1": '))
+            stalled.append(sock)
+        status, _ = _raw(srv, _request("GET", "/api/defaults", {"Host": _host(srv)}))
+        assert status == 200
+        for sock in stalled:
+            data = b""
+            while chunk := sock.recv(65536):
+                data += chunk
+            assert int(data.split()[1]) == 408 and b"5000" in data
+        assert time.monotonic() - start < 20
+        # A client that sends nothing at all is dropped after the timeout too.
+        with socket.create_connection((HOST, srv.port), timeout=10) as idle:
+            assert idle.recv(100) == b""  # closed by the server, not by this 10 s timeout
+    finally:
+        for sock in stalled:
+            sock.close()
+        srv.stop()
+
+
+@pytest.mark.parametrize(("body", "status", "words"), [
+    (b"[" * 30_000 + b"]" * 30_000, 400, "nested"),
+    (b'{"a": ' * 20 + b"1" + b"}" * 20, 400, "nested"),
+    (b'{"L1": NaN}', 400, "NaN"),
+    (b'{"L1": Infinity}', 400, "Infinity"),
+    (b'{"L1": 1' + b"0" * 5000 + b"}", 400, ""),
+    (b"\xff\xfe{", 400, "JSON"),
+    (b" " * 300_000, 413, "bytes"),
+])
+def test_json_size_and_depth_are_capped(server: DesignerServer, body: bytes, status: int,
+                                        words: str) -> None:
+    got, answer = _raw(server, _request("POST", "/api/compute", {
+        "Host": _host(server), "Content-Type": "application/json",
+        "Content-Length": str(len(body))}, body))
+    assert got == status
+    if status == 413:
+        return
+    error = json.loads(answer)["error"]
+    assert words in error["message"]
+
+
+def test_missing_or_bad_content_length(server: DesignerServer) -> None:
+    base = {"Host": _host(server), "Content-Type": "application/json"}
+    status, _ = _raw(server, _request("POST", "/api/compute", base))
+    assert status == 411
+    status, _ = _raw(server, _request("POST", "/api/compute", {**base, "Content-Length": "x"}))
+    assert status == 400
+    status, _ = _raw(server, _request("POST", "/api/compute", {**base, "Content-Length": "-5"}))
+    assert status == 400
+
+
+_EXTREMES = ["1e300", "-1e300", "1e-300", "-1e-300", "inf", "-inf", "nan", "9" * 60,
+             "1e308 m", 1e300, -1e300, True, [1], {"a": 1}]
+
+
+#: The form context in which each field is read (a field of the other mode is ignored).
+_CONTEXT = {"modulus": {"web_input": "material"}, "width": {"web_input": "material"},
+            "thickness": {"web_input": "material"}, "freq_hz": {"disturbance": "frequency"},
+            "imc_freq_hz": {"controller": "imc"}, "kimc": {"controller": "imc"}}
+
+
+@pytest.mark.parametrize("field", sorted(compute.FIELD_RANGES))
+def test_extreme_values_are_400_naming_the_field(field: str) -> None:
+    """Every numeric field at absurd values: a 400 that names the field, never a 500; an
+    in-range extreme (1e-300 for a spring that may be 0) is computed with finite numbers."""
+    from webtension.app.server import handle_compute, handle_tune
+
+    dancer = "passive" if field in ("mass", "spring", "damping") else "active"
+    base = {**compute.DEFAULTS, "dancer": dancer, "duration": "5", **_CONTEXT.get(field, {})}
+    for value in _EXTREMES:
+        body = {**base, field: value}
+        status, answer = handle_compute(body)
+        if status == 400:
+            error = answer["error"]
+            assert error["field"] == field and field in error["message"], (value, error)
+        else:
+            assert status == 200, (value, answer)
+            json.dumps(answer, allow_nan=False)  # finite numbers only
+        if dancer == "active" and value in ("1e300", "nan"):
+            status, answer = handle_tune(body)
+            assert status == 400 and answer["error"]["field"] in (field, "kp"), answer
+
+
+def test_disconnecting_clients_are_logged_quietly(caplog: pytest.LogCaptureFixture,
+                                                  capfd: pytest.CaptureFixture[str]) -> None:
+    """Clients that hang up before the answer: no traceback, no error log, still serving."""
+    import logging
+    import time
+
+    srv = DesignerServer(port=0)
+    srv.start()
+    try:
+        with caplog.at_level(logging.DEBUG, logger="webtension.app"):
+            design = json.dumps(compute.DEFAULTS).encode()
+            for _ in range(10):
+                sock = socket.create_connection((HOST, srv.port), timeout=10)
+                sock.setsockopt(socket.SOL_SOCKET, socket.SO_LINGER, b"\x01\x00\x00\x00"
+                                b"\x00\x00\x00\x00")  # close with a reset
+                sock.sendall(_request("POST", "/api/compute", {
+                    "Host": _host(srv), "Content-Type": "application/json"}, design))
+                sock.close()
+            time.sleep(3.0)
+            status, _ = _raw(srv, _request("GET", "/api/defaults", {"Host": _host(srv)}))
+            assert status == 200
+        assert not [r for r in caplog.records if r.levelno >= logging.WARNING]
+        err = capfd.readouterr().err
+        assert "Traceback" not in err and "BrokenPipe" not in err
+    finally:
+        srv.stop()

@@ -17,6 +17,7 @@ Examples
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -25,17 +26,17 @@ import numpy as np
 
 from webtension.core.types import FloatArray
 from webtension.errors import ParameterError
-from webtension.model.params import Actuator, DancerSection, PassiveDancer, Roller, Web, positive
+from webtension.model.params import Actuator, DancerSection, PassiveDancer, Roller, Web
 from webtension.model.presets import (
     OSU_DISTURBANCE_CIRCUMFERENCE,
     OSU_SPEEDS,
     fife_section,
     osu_section,
 )
-from webtension.units import to_si
+from webtension.units import SI_UNITS, to_si
 
-__all__ = ["BAND_HIGH", "BAND_LOW", "BELLOFRAM_STROKE", "DEFAULTS", "PRESETS", "Design",
-           "Disturbance", "LoopSettings", "format_number", "parse_design"]
+__all__ = ["BAND_HIGH", "BAND_LOW", "BELLOFRAM_STROKE", "DEFAULTS", "FIELD_RANGES", "PRESETS",
+           "Design", "Disturbance", "LoopSettings", "format_number", "parse_design"]
 
 
 #: The Bellofram cylinder's stroke on the paper's OSU platform, m (paper, Section 5).
@@ -195,14 +196,57 @@ class Design:
     x_terms: bool = True
 
 
+#: Physical range of every numeric form field: (dimension, lowest, highest) in SI. A value
+#: outside it is refused naming the field, before any model sees it (an EA of 1e300 N or a
+#: roller inertia of 1e-300 kg·m² would only make the linear algebra fail). The ranges are wide
+#: enough for any real line, from lab rigs to paper machines.
+FIELD_RANGES: dict[str, tuple[str, float, float]] = {
+    "ea": ("force", 1.0, 1e10),
+    "modulus": ("modulus", 1e6, 1e12),
+    "width": ("length", 1e-3, 10.0),
+    "thickness": ("length", 1e-7, 0.1),
+    "tension": ("force", 0.01, 1e6),
+    "L1": ("length", 0.01, 100.0),
+    "L2": ("length", 0.01, 100.0),
+    "speed": ("speed", 1e-3, 50.0),
+    "radius": ("length", 1e-3, 2.0),
+    "inertia": ("inertia", 1e-7, 1e4),
+    "mass": ("mass", 1e-3, 1e4),
+    "spring": ("stiffness", 0.0, 1e8),
+    "damping": ("damping", 0.0, 1e6),
+    "bandwidth_hz": ("frequency", 0.01, 1e3),
+    "stroke": ("length", 1e-5, 10.0),
+    "max_velocity": ("speed", 1e-5, 100.0),
+    "circumference": ("length", 1e-3, 100.0),
+    "freq_hz": ("frequency", 1e-3, 1e4),
+    "amplitude": ("force", 1e-6, 1e6),
+    "harmonics": ("dimensionless", 1.0, 10.0),
+    "kp": ("dimensionless", 0.0, 1e3),
+    "ki": ("dimensionless", 0.0, 1e4),
+    "kimc": ("dimensionless", 0.0, 1e3),
+    "imc_freq_hz": ("frequency", 1e-3, 1e4),
+    "sample_period": ("time", 1e-4, 0.05),
+    "duration": ("time", 1.0, 120.0),
+}
+#: Longest text accepted in a field (a number with a unit needs a few dozen characters).
+MAX_FIELD_CHARS = 64
+#: The longest simulated record, s (the upper end of ``duration``).
+MAX_DURATION = FIELD_RANGES["duration"][2]
+
+
 def _field(values: Mapping[str, Any], name: str) -> Any:
     value = values.get(name, DEFAULTS.get(name))
     if isinstance(value, str):
         value = value.strip()
         if value == "":
             raise ParameterError(name, value, "a value (it is empty)")
-    if value is None:
+        if len(value) > MAX_FIELD_CHARS:
+            raise ParameterError(name, value[:20] + "...",
+                                 f"at most {MAX_FIELD_CHARS} characters")
+    elif value is None:
         raise ParameterError(name, value, "a value (it is missing)")
+    elif isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ParameterError(name, value, "a number or a text such as '56 fpm'")
     return value
 
 
@@ -213,20 +257,74 @@ def _choice(values: Mapping[str, Any], name: str, allowed: tuple[str, ...]) -> s
     return value
 
 
-def _number(values: Mapping[str, Any], name: str, dimension: str = "dimensionless") -> float:
-    return to_si(_field(values, name), dimension, name)
-
-
-def _bounded(values: Mapping[str, Any], name: str, dimension: str, low: float,
-             high: float) -> float:
-    value = _number(values, name, dimension)
-    if not low <= value <= high:
-        raise ParameterError(name, _field(values, name), f"between {low:g} and {high:g}")
+def _ranged(values: Mapping[str, Any], name: str) -> float:
+    """The field in SI, inside its :data:`FIELD_RANGES` (else a ParameterError naming it)."""
+    dimension, low, high = FIELD_RANGES[name]
+    raw = _field(values, name)
+    try:
+        value = to_si(raw, dimension, name)
+    except (OverflowError, ArithmeticError):
+        value = math.inf
+    if not low <= value <= high:  # also refuses NaN
+        unit = SI_UNITS[dimension]
+        raise ParameterError(name, raw, f"between {low:g} and {high:g}" + (
+            f" {unit}" if unit else "") + " (finite)")
     return value
+
+
+def _section(values: Mapping[str, Any]) -> DancerSection:
+    if values.get("web_input", DEFAULTS["web_input"]) == "material":
+        web = Web(modulus=_ranged(values, "modulus"), width=_ranged(values, "width"),
+                  thickness=_ranged(values, "thickness"))
+    else:
+        web = Web(ea=_ranged(values, "ea"))
+    if web.EA > FIELD_RANGES["ea"][2]:
+        raise ParameterError("modulus", _field(values, "modulus"),
+                             f"such that E × width × thickness <= {FIELD_RANGES['ea'][2]:g} N")
+    roller = Roller(radius=_ranged(values, "radius"), inertia=_ranged(values, "inertia"))
+    dancer = PassiveDancer(mass=_ranged(values, "mass"), spring=_ranged(values, "spring"),
+                           damping=_ranged(values, "damping"))
+    actuator = Actuator(bandwidth_hz=_ranged(values, "bandwidth_hz"),
+                        stroke=_ranged(values, "stroke"),
+                        max_velocity=_ranged(values, "max_velocity"))
+    return DancerSection(web=web, roller=roller, L1=_ranged(values, "L1"),
+                         L2=_ranged(values, "L2"), speed=_ranged(values, "speed"),
+                         tension=_ranged(values, "tension"), dancer=dancer, actuator=actuator)
+
+
+def _disturbance(values: Mapping[str, Any], speed: float, nyquist: float) -> Disturbance:
+    harmonics_value = _ranged(values, "harmonics")
+    if harmonics_value != int(harmonics_value):
+        raise ParameterError("harmonics", _field(values, "harmonics"), "a whole number")
+    harmonics = int(harmonics_value)
+    mode = _choice(values, "disturbance", ("frequency", "roller"))
+    circumference: float | None = None
+    lowest = 3.0 / MAX_DURATION  # three periods in the longest record
+    if mode == "roller":
+        circumference = _ranged(values, "circumference")
+        f0 = speed / circumference
+        source = "circumference"
+        if harmonics * f0 > 0.4 * nyquist:
+            raise ParameterError("circumference", _field(values, "circumference"),
+                                 f"large enough that {harmonics} harmonic(s) of speed/"
+                                 f"circumference stay below {0.4 * nyquist:g} Hz")
+    else:
+        f0 = _ranged(values, "freq_hz")
+        source = "freq_hz"
+        if harmonics * f0 > 0.4 * nyquist:
+            raise ParameterError("freq_hz", _field(values, "freq_hz"),
+                                 f"with its harmonics below {0.4 * nyquist:g} Hz (0.4/T_s)")
+    if f0 < lowest:
+        raise ParameterError(source, _field(values, source),
+                             f"giving a disturbance of at least {lowest:g} Hz (three periods "
+                             f"in the longest record, {MAX_DURATION:g} s); it gives {f0:.3g} Hz")
+    return Disturbance(f0, _ranged(values, "amplitude"), harmonics, circumference)
 
 
 def parse_design(values: Mapping[str, Any]) -> Design:
     """Validate the page's field values and build the :class:`Design`.
+
+    Every numeric field must lie in its :data:`FIELD_RANGES` (physical units, finite).
 
     Parameters
     ----------
@@ -251,61 +349,32 @@ def parse_design(values: Mapping[str, Any]) -> Design:
     >>> parse_design({"L1": "-1"})
     Traceback (most recent call last):
     ...
-    webtension.errors.ParameterError: L1 = '-1' is not allowed: must be > 0 ...
+    webtension.errors.ParameterError: L1 = '-1' is not allowed: must be between 0.01 and 100 m ...
     """
-    if values.get("web_input", DEFAULTS["web_input"]) == "material":
-        web = Web(modulus=_field(values, "modulus"), width=_field(values, "width"),
-                  thickness=_field(values, "thickness"))
-    else:
-        web = Web(ea=_field(values, "ea"))
-    roller = Roller(radius=_field(values, "radius"), inertia=_field(values, "inertia"))
+    section = _section(values)
     kind = _choice(values, "dancer", ("passive", "active"))
-    dancer = PassiveDancer(mass=_field(values, "mass"), spring=_field(values, "spring"),
-                           damping=_field(values, "damping"))
-    actuator = Actuator(bandwidth_hz=_field(values, "bandwidth_hz"),
-                        stroke=_field(values, "stroke"),
-                        max_velocity=_field(values, "max_velocity"))
-    section = DancerSection(web=web, roller=roller, L1=_field(values, "L1"),
-                            L2=_field(values, "L2"), speed=_field(values, "speed"),
-                            tension=_field(values, "tension"), dancer=dancer, actuator=actuator)
-
-    sample_period = _bounded(values, "sample_period", "time", 1e-4, 0.05)
+    sample_period = _ranged(values, "sample_period")
     nyquist = 0.5 / sample_period
-    harmonics = int(_bounded(values, "harmonics", "dimensionless", 1, 10))
-    mode = _choice(values, "disturbance", ("frequency", "roller"))
-    circumference: float | None = None
-    if mode == "roller":
-        circumference = positive("circumference", _field(values, "circumference"), "length")
-        f0 = section.speed / circumference
-        if harmonics * f0 > 0.4 * nyquist:
-            raise ParameterError("circumference", _field(values, "circumference"),
-                                 f"large enough that {harmonics} harmonic(s) of speed/"
-                                 f"circumference stay below {0.4 * nyquist:g} Hz")
-    else:
-        f0 = positive("freq_hz", _field(values, "freq_hz"), "frequency")
-        if harmonics * f0 > 0.4 * nyquist:
-            raise ParameterError("freq_hz", _field(values, "freq_hz"),
-                                 f"with its harmonics below {0.4 * nyquist:g} Hz (0.4/T_s)")
-    amplitude = positive("amplitude", _field(values, "amplitude"), "force")
-    disturbance = Disturbance(f0, amplitude, harmonics, circumference)
+    disturbance = _disturbance(values, section.speed, nyquist)
+    f0 = disturbance.fundamental_hz
 
     controller = _choice(values, "controller", ("pi", "imc"))
     imc_text = str(_field(values, "imc_freq_hz")).lower()
     if imc_text == "auto":
         imc_freq = f0
     else:
-        imc_freq = positive("imc_freq_hz", _field(values, "imc_freq_hz"), "frequency")
+        imc_freq = _ranged(values, "imc_freq_hz")
         if imc_freq >= nyquist:
             raise ParameterError("imc_freq_hz", imc_text, f"below the Nyquist {nyquist:g} Hz")
-    duration = _bounded(values, "duration", "time", 1.0, 120.0)
+    duration = _ranged(values, "duration")
     if duration / sample_period > 200_000:
         raise ParameterError("duration", _field(values, "duration"),
                              "at most 200000 samples (duration / sample_period)")
     if duration * f0 < 3:
         raise ParameterError("duration", _field(values, "duration"),
                              f"long enough for 3 periods of the disturbance (>= {3 / f0:.3g} s)")
-    loop = LoopSettings(controller=controller, kp=_number(values, "kp"),
-                        ki=_number(values, "ki"), kimc=_number(values, "kimc"),
+    loop = LoopSettings(controller=controller, kp=_ranged(values, "kp"),
+                        ki=_ranged(values, "ki"), kimc=_ranged(values, "kimc"),
                         imc_freq_hz=imc_freq, sample_period=sample_period, duration=duration)
     x_terms = _choice(values, "model", ("paper", "physical")) == "paper"
     return Design(section=section, kind=kind, disturbance=disturbance, loop=loop,

@@ -38,6 +38,7 @@ from webtension.analysis.constraint import check_active_constraint
 from webtension.analysis.spectrum import amplitude_at, amplitude_spectrum
 from webtension.app._design import (
     DEFAULTS,
+    FIELD_RANGES,
     PRESETS,
     Design,
     Disturbance,
@@ -63,6 +64,7 @@ from webtension.sim.lti import LoopOptions, n_samples_of, simulate_loop
 
 __all__ = [
     "DEFAULTS",
+    "FIELD_RANGES",
     "PRESETS",
     "Disturbance",
     "LoopSettings",

@@ -35,21 +35,19 @@ True
 
 from __future__ import annotations
 
-import json
 import threading
 import time
 from http import HTTPStatus
-from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 from importlib import resources
 from typing import Any
 
+import numpy as np
+
 from webtension.app import compute
+from webtension.app._http import HOST, BadRequest, JsonRequestHandler, LocalHTTPServer
 from webtension.errors import ParameterError, WebtensionError
 
 __all__ = ["HOST", "DesignerServer", "handle_compute", "handle_toml", "handle_tune"]
-
-#: The only address the designer listens on: it is a local tool, never exposed to a network.
-HOST = "127.0.0.1"
 
 _CONTENT_TYPES = {
     ".html": "text/html; charset=utf-8",
@@ -57,13 +55,22 @@ _CONTENT_TYPES = {
     ".css": "text/css; charset=utf-8",
     ".png": "image/png",
     ".svg": "image/svg+xml",
+    ".txt": "text/plain; charset=utf-8",
 }
-_MAX_BODY = 64 * 1024
+#: Numerical failures deep inside a model for a combination of in-range values; answered as
+#: bad input (400), never as a server error.
+_NUMERIC_ERRORS = (ArithmeticError, ValueError, np.linalg.LinAlgError)
 
 
 def _error(exc: Exception) -> dict[str, Any]:
     field = exc.field if isinstance(exc, ParameterError) else None
     return {"ok": False, "error": {"field": field, "message": str(exc)}}
+
+
+def _numeric_error(exc: Exception) -> dict[str, Any]:
+    return {"ok": False, "error": {"field": None, "message": (
+        "the models cannot be evaluated for this combination of values "
+        f"({type(exc).__name__}: {exc}); move the last value changed back towards its default")}}
 
 
 def handle_compute(values: dict[str, Any]) -> tuple[int, dict[str, Any]]:
@@ -85,17 +92,15 @@ def handle_compute(values: dict[str, Any]) -> tuple[int, dict[str, Any]]:
         result = compute.evaluate(compute.parse_design(values))
     except WebtensionError as exc:
         return int(HTTPStatus.BAD_REQUEST), _error(exc)
+    except _NUMERIC_ERRORS as exc:
+        return int(HTTPStatus.BAD_REQUEST), _numeric_error(exc)
     result["ok"] = True
     result["elapsed_ms"] = round(1e3 * (time.perf_counter() - start), 1)
     return int(HTTPStatus.OK), result
 
 
 def handle_toml(values: dict[str, Any]) -> tuple[int, dict[str, Any] | str]:
-    """Answer of ``POST /api/tune``
-    Body as for ``/api/compute``. Answer: ``{"ok": true, "values": {"kp": ..., "ki" or
-    "kimc": ...}}``, the controller's gains tuned for ``max |S| <= 1.6``, or HTTP 400 with the
-    reason no gains exist (``field`` ``"kp"``).
-``POST /api/toml``: HTTP status and the TOML text (or a JSON error).
+    """Answer of ``POST /api/toml``: HTTP status and the TOML text (or a JSON error).
 
     Parameters
     ----------
@@ -106,6 +111,8 @@ def handle_toml(values: dict[str, Any]) -> tuple[int, dict[str, Any] | str]:
         return int(HTTPStatus.OK), compute.design_to_toml(compute.parse_design(values))
     except WebtensionError as exc:
         return int(HTTPStatus.BAD_REQUEST), _error(exc)
+    except _NUMERIC_ERRORS as exc:
+        return int(HTTPStatus.BAD_REQUEST), _numeric_error(exc)
 
 
 def handle_tune(values: dict[str, Any]) -> tuple[int, dict[str, Any]]:
@@ -122,88 +129,56 @@ def handle_tune(values: dict[str, Any]) -> tuple[int, dict[str, Any]]:
         return int(HTTPStatus.BAD_REQUEST), _error(exc)
     try:
         return int(HTTPStatus.OK), {"ok": True, "values": compute.tune_gains(design)}
-    except WebtensionError as exc:
+    except (WebtensionError, *_NUMERIC_ERRORS) as exc:
         return int(HTTPStatus.BAD_REQUEST), {"ok": False, "error": {
             "field": "kp", "message": f"tuning: {exc}"}}
 
 
-class _Handler(BaseHTTPRequestHandler):
-    server_version = "webtension-designer"
-    quiet = True
+def _static(name: str) -> tuple[bytes, str] | None:
+    """An asset of the page: ``static/NAME`` or ``static/vendor/LIB/NAME`` (no other paths)."""
+    parts = name.split("/")
+    if not 1 <= len(parts) <= 3 or any(
+            not p or p.startswith(".") or not all(c.isalnum() or c in "._-" for c in p)
+            for p in parts):
+        return None
+    if len(parts) > 1 and parts[0] != "vendor":
+        return None
+    suffix = parts[-1][parts[-1].rfind("."):] if "." in parts[-1] else ""
+    asset = resources.files("webtension.app").joinpath("static", *parts)
+    if suffix not in _CONTENT_TYPES or not asset.is_file():
+        return None
+    return asset.read_bytes(), _CONTENT_TYPES[suffix]
 
-    def log_message(self, format: str, *args: Any) -> None:  # noqa: A002 - stdlib signature
-        if not self.quiet:
-            super().log_message(format, *args)
 
-    def _send(self, status: int, body: bytes, content_type: str,
-              extra: dict[str, str] | None = None) -> None:
-        self.send_response(status)
-        self.send_header("Content-Type", content_type)
-        self.send_header("Content-Length", str(len(body)))
-        self.send_header("Cache-Control", "no-store")
-        for key, value in (extra or {}).items():
-            self.send_header(key, value)
-        self.end_headers()
-        self.wfile.write(body)
+_POST_ROUTES = {"/api/compute": handle_compute, "/api/tune": handle_tune,
+                "/api/toml": handle_toml}
 
-    def _send_json(self, status: int, payload: dict[str, Any]) -> None:
-        self._send(status, json.dumps(payload, allow_nan=False).encode(),
-                   "application/json; charset=utf-8")
 
-    def do_GET(self) -> None:  # noqa: N802 - stdlib naming
-        path = self.path.split("?", 1)[0]
-        if path == "/favicon.ico":
-            self._send(HTTPStatus.NO_CONTENT, b"", "image/x-icon")
-            return
-        if path == "/api/defaults":
-            self._send_json(HTTPStatus.OK, {"defaults": compute.DEFAULTS,
-                                            "presets": compute.PRESETS})
-            return
-        name = "index.html" if path in ("/", "/index.html") else None
-        if path.startswith("/static/"):
-            name = path[len("/static/"):]
-        static = resources.files("webtension.app") / "static"
-        if name is None or "/" in name or name.startswith(".") or "." not in name:
-            self._send(HTTPStatus.NOT_FOUND, b"not found", "text/plain; charset=utf-8")
-            return
-        asset = static / name
-        suffix = name[name.rindex("."):]
-        if not asset.is_file() or suffix not in _CONTENT_TYPES:
-            self._send(HTTPStatus.NOT_FOUND, b"not found", "text/plain; charset=utf-8")
-            return
-        self._send(HTTPStatus.OK, asset.read_bytes(), _CONTENT_TYPES[suffix])
-
-    def do_POST(self) -> None:  # noqa: N802 - stdlib naming
-        path = self.path.split("?", 1)[0]
-        if path not in ("/api/compute", "/api/toml", "/api/tune"):
-            self._send(HTTPStatus.NOT_FOUND, b"not found", "text/plain; charset=utf-8")
-            return
-        try:
-            length = int(self.headers.get("Content-Length", "0"))
-            if not 0 < length <= _MAX_BODY:
-                raise ValueError(f"a body of 1 to {_MAX_BODY} bytes, got {length}")
-            values = json.loads(self.rfile.read(length))
-            if not isinstance(values, dict):
-                raise ValueError("a JSON object of field values")
-        except ValueError as exc:
-            self._send_json(HTTPStatus.BAD_REQUEST, {"ok": False, "error": {
-                "field": None, "message": f"bad request: {exc}"}})
-            return
-        try:
-            if path in ("/api/compute", "/api/tune"):
-                status, body = (handle_compute if path == "/api/compute" else handle_tune)(values)
-                self._send_json(status, body)
-                return
-            status, text = handle_toml(values)
-        except Exception as exc:  # a bug must not kill the server: report it on the page
-            self._send_json(HTTPStatus.INTERNAL_SERVER_ERROR, {"ok": False, "error": {
-                "field": None, "message": f"internal error: {type(exc).__name__}: {exc}"}})
-            return
-        if isinstance(text, dict):
-            self._send_json(status, text)
-        else:
-            self._send(status, text.encode(), "text/plain; charset=utf-8",
-                       {"Content-Disposition": 'attachment; filename="design.toml"'})
+class _Handler(JsonRequestHandler):
+    def route(self, method: str, path: str, body: Any) -> tuple[int, Any, str | None,
+                                                                 dict[str, str] | None]:
+        if method == "GET":
+            if path == "/favicon.ico":
+                return HTTPStatus.NO_CONTENT, b"", "image/x-icon", None
+            if path == "/api/defaults":
+                return HTTPStatus.OK, {"defaults": compute.DEFAULTS,
+                                       "presets": compute.PRESETS}, None, None
+            name = "index.html" if path in ("/", "/index.html") else (
+                path[len("/static/"):] if path.startswith("/static/") else None)
+            found = _static(name) if name else None
+            if found is None:
+                raise BadRequest(HTTPStatus.NOT_FOUND, "not found")
+            return HTTPStatus.OK, found[0], found[1], None
+        handler = _POST_ROUTES.get(path)
+        if handler is None:
+            raise BadRequest(HTTPStatus.NOT_FOUND, "not found")
+        if not isinstance(body, dict):
+            raise BadRequest(HTTPStatus.BAD_REQUEST, "bad request: a JSON object of field values")
+        status, answer = handler(body)
+        if isinstance(answer, str):
+            return status, answer, "text/plain; charset=utf-8", {
+                "Content-Disposition": 'attachment; filename="design.toml"'}
+        return status, answer, None, None
 
 
 class DesignerServer:
@@ -214,18 +189,20 @@ class DesignerServer:
     port : int
         TCP port; 0 picks a free one (see :attr:`port` after construction).
     quiet : bool
-        Do not log each request on stderr.
+        Do not log each request (logger ``webtension.app``).
+    body_timeout : float
+        Seconds a client has to send its request; a slower or shorter body gets 408.
     """
 
-    def __init__(self, port: int = 8050, *, quiet: bool = True) -> None:
+    def __init__(self, port: int = 8050, *, quiet: bool = True,
+                 body_timeout: float = 10.0) -> None:
         if not (isinstance(port, int) and 0 <= port <= 65535):
             raise ParameterError("port", port, "an integer from 0 to 65535")
         handler = type("Handler", (_Handler,), {"quiet": quiet})
         try:
-            self._httpd = ThreadingHTTPServer((HOST, port), handler)
+            self._httpd = LocalHTTPServer(port, handler, body_timeout=body_timeout)
         except OSError as exc:
             raise ParameterError("port", port, f"a free port ({exc.strerror})") from None
-        self._httpd.daemon_threads = True
         self._thread: threading.Thread | None = None
 
     @property
