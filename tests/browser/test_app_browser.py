@@ -225,9 +225,7 @@ def test_designer_in_chromium(browser_page: tuple[Any, list[str]], tmp_path: Pat
     server_ms = float(page.evaluate("window.webtensionApp.lastServerMs"))
     summary = {"redraw_ms": [round(t) for t in timings], "median_ms": statistics.median(timings),
                "max_ms": max(timings), "last_server_ms": server_ms}
+    # A measurement, printed (tests never assert timings: the CI machine is shared).
     print("\nredraw timing:", json.dumps(summary))
-    # "Well under a second" on a quiet machine (typically 200-450 ms); the CI machine runs
-    # other tests on the same two cores, so a single slow redraw is tolerated.
-    assert statistics.median(timings) < 1000.0 and max(timings) < 1500.0, summary
 
     assert not foreign, foreign

@@ -48,6 +48,7 @@ from webtension.app._design import (
 )
 from webtension.app._toml import design_to_toml
 from webtension.control.registry import make_controller
+from webtension.core.types import FloatArray
 from webtension.design.tuning import MarginSpec, tune_imc, tune_pi
 from webtension.model.paper_active import (
     active_state_space,
