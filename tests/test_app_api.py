@@ -372,8 +372,9 @@ def test_saved_toml_runs_with_webtension_simulate(server: DesignerServer, tmp_pa
     args = command.removeprefix("# Run it: ").split()
     assert args[:3] == ["webtension", "simulate", "design.toml"]
     (tmp_path / "design.toml").write_text(text)
-    cli_main.main(["simulate", str(tmp_path / "design.toml"), *args[3:], "--no-progress",
-                   "--out", str(tmp_path / "run")])
+    code = cli_main.run(["simulate", str(tmp_path / "design.toml"), *args[3:], "--no-progress",
+                         "--out", str(tmp_path / "run")])
+    assert code == 0
     out = capsys.readouterr().out
     assert "L2" in out and (tmp_path / "run").is_dir()
 
