@@ -179,3 +179,14 @@ def test_signal_stops_the_server_cleanly(sig: str, code: int, tmp_path: Path) ->
             proc.kill()
     assert "s of line time" in rest and "aborted" in rest
     assert "Traceback" not in rest
+
+
+def test_without_asyncua_the_command_says_how_to_install(
+        monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]) -> None:
+    import sys
+
+    monkeypatch.setitem(sys.modules, "asyncua", None)  # import asyncua raises ImportError
+    code = run(["opcua", "record", "opc.tcp://127.0.0.1:4840/", "--node", "i=2258",
+                "--duration", "1", "--out", "x.csv"])
+    err = capsys.readouterr().err
+    assert code == 2 and 'pip install "webtension[plant]"' in err

@@ -12,7 +12,7 @@ from typing import Annotated, Any
 
 import typer
 
-from webtension.errors import ParameterError
+from webtension.errors import ParameterError, WebtensionError
 
 opcua_app = typer.Typer(help="The simulated line as a live OPC UA server; record OPC UA "
                         "variables into a log.", no_args_is_help=True)
@@ -33,6 +33,12 @@ def _params(items: list[str]) -> dict[str, Any]:
 
 
 def _quiet_asyncua() -> None:
+    """Check asyncua is installed (one line if not) and quiet its console logging."""
+    try:
+        import asyncua  # noqa: F401
+    except ImportError:
+        raise WebtensionError("webtension opcua needs asyncua: pip install "
+                              "\"webtension[plant]\"") from None
     # asyncua logs every refused write and revised parameter as a warning; the server's own
     # answers (status codes) say it to the client, and the console stays readable.
     logging.getLogger("asyncua").setLevel(logging.ERROR)
@@ -83,6 +89,7 @@ def serve_command(
     from webtension.sim import load_line
     from webtension.sim.stepper import LineStepper, StepperOptions
 
+    _quiet_asyncua()
     if duration is not None and not (math.isfinite(duration) and duration > 0):
         raise ParameterError("--duration", duration, "a time > 0 s")
     the_line = load_line(line)
@@ -120,7 +127,6 @@ def serve_command(
     nodes = build_nodes(stepper, name, {k: v for k, v in options.items()
                                         if k != "sample_period"})
     server = LineServer(stepper, nodes, serve_opts)
-    _quiet_asyncua()
     stopped_by = asyncio.run(_serve(server, duration, name, options))
     if stopped_by is not None:  # Ctrl-C / SIGTERM: a clean stop, exit code as the CLI's
         if stopped_by != signal.SIGINT:  # (cli.main says 'aborted' for 130 itself)
@@ -210,11 +216,11 @@ def record_command(
     """Record OPC UA variables into a log that ``webtension fft`` reads (time_s + columns)."""
     from webtension.opcua import PASSWORD_ENV, record, write_log
 
+    _quiet_asyncua()
     if not url.startswith("opc.tcp://"):
         raise ParameterError("URL", url, "an opc.tcp:// address")
     if out.suffix.lower() != ".csv":
         raise ParameterError("--out", str(out), "a file name ending in .csv")
-    _quiet_asyncua()
     password = os.environ.get(PASSWORD_ENV) if user else None
     recording = asyncio.run(record(url, list(node), duration, interval=interval,
                                    time_node=time_node, user=user, password=password,
