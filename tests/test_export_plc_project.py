@@ -118,3 +118,20 @@ def test_from_line_errors_are_one_line(tmp_path, capsys, args, needle) -> None:
     code, _, err = run(["export", "plc", *args, "--out", str(tmp_path / "o")], capsys)
     assert code == 2 and len(err.strip().splitlines()) == 1 and needle in err
     assert not (tmp_path / "o").exists()
+
+
+def test_the_calling_example_of_the_docs_parses_with_the_block() -> None:
+    import re
+    from pathlib import Path
+
+    from webtension.export.plc import st_source
+    from webtension.export.plc.evaluate import parse_st
+
+    doc = (Path(__file__).resolve().parents[1] / "docs" / "plc-export.md").read_text()
+    program = re.search(r"```st\n(.*?)```", doc, flags=re.DOTALL)
+    assert program is not None
+    imc = make_exported("imc", {"kp": 0.002, "kimc": 0.002, "frequency": 2.7},
+                        sample_period=0.001)
+    tree = parse_st(st_source(imc) + program.group(1))
+    kinds = [type(item).__name__ for item in tree.items]
+    assert kinds == ["FunctionBlock", "Program"]
