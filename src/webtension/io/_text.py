@@ -58,9 +58,9 @@ def _head(source: Source) -> list[tuple[int, int, str]]:
         pieces = pieces[:-1]  # possibly cut in the middle
     out = []
     offset = source.start
+    codec = "utf-8" if source.encoding.startswith("utf") else source.encoding  # UTF-16: recoded
     for number, piece in enumerate(pieces, start=1):
-        text = piece.decode(source.encoding if source.encoding != "utf-8-sig" else "utf-8",
-                            errors="replace")
+        text = piece.decode(codec, errors="replace")
         if text.strip() and not text.lstrip().startswith("#"):
             out.append((number, offset, text.rstrip("\r")))
         offset += len(piece) + 1

@@ -124,6 +124,8 @@ def read_log(path: str | Path, columns: Sequence[str | int] | None = None) -> Lo
     from ._source import sniff
 
     kind = sniff(path)
+    if kind == "text" and Path(path).suffix.lower() == ".mat":
+        kind = "mat"  # MATLAB v4 files have no signature
     if kind == "text":
         from ._text import read_text
 
