@@ -175,6 +175,14 @@ def test_cli_bad_options_exit_2_with_one_line(tmp_path, capsys, args, needle) ->
     assert not list(tmp_path.iterdir())
 
 
+def test_out_that_is_a_file_is_refused(tmp_path, capsys) -> None:
+    target = tmp_path / "file"
+    target.write_text("keep")
+    code, _, err = run(["export", "plc", "--controller", "pi", "--param", "kp=1",
+                        "--param", "ki=1", "--sample-period", "1", "--out", str(target)], capsys)
+    assert code == 2 and "--out" in err and target.read_text() == "keep"
+
+
 def test_infinite_limits_become_the_largest_value() -> None:
     text = st_source(make_exported("pi", {"kp": 1.0, "ki": 1.0}, sample_period=0.01))
     assert "OutputMax : LREAL := 1.7976931348623157E308;" in text
