@@ -231,3 +231,44 @@ def test_real_never_writes_a_literal_beyond_the_real_range() -> None:
                                    sample_period=0.001), "REAL")
     assert "TrimLimit : REAL := 3.4028234E38;" in text
     assert "E300" not in text and "E308" not in text
+
+
+#: Block inputs whose name is not the CamelCase of the Python argument, and why.
+RENAMED = {
+    "DivergenceSamples": "divergence_window",  # the window in samples (window / T_s)
+    "TableFrequency": "table_freq",
+    "CoreTension": "reference",  # REFERENCE is an IEC 61131-3 keyword
+    "InitialDiameter": "initial",
+}
+
+
+def _snake(name: str) -> str:
+    import re
+
+    return re.sub(r"(?<!^)(?=[A-Z])", "_", name).lower()
+
+
+@pytest.mark.parametrize("name", list(CASES))
+def test_parameters_are_named_after_the_python_arguments(name: str) -> None:
+    """Every parameter input maps to an argument, and no argument is dropped (kwargs meta-test)."""
+    import inspect
+
+    from webtension.export.plc import SAFEGUARD_KEYS, block_for
+
+    obj = _obj(name)
+    block = block_for(obj)
+    params = [v.name for v in block.inputs if v.init is not None]
+    target = getattr(obj, "spec", obj)
+    arguments = set(inspect.signature(type(target)).parameters) - {"safeguards",
+                                                                   "output_limits"}
+    if name in ("taper", "diameter"):
+        arguments |= {"sample_period", "initial"} if name == "diameter" else set()
+        arguments -= {"profile"}  # the profile table is not exported (docs)
+    else:
+        arguments |= set(SAFEGUARD_KEYS) if name != "pi" else {"output_min", "output_max"}
+    mapped = {RENAMED.get(p, _snake(p)) for p in params}
+    assert mapped <= arguments, sorted(mapped - arguments)
+    if name == "taper":
+        # The law (kind) is chosen at export; the hyperbolic law has no full-roll diameter.
+        arguments -= {"kind", "max_diameter"}
+    assert arguments <= mapped, sorted(arguments - mapped)
