@@ -89,18 +89,9 @@ def _active(m: Metrics) -> tuple[bool, str]:
 
 
 def _span(m: Metrics) -> tuple[bool, str]:
-    paper_loss = _get(m, "frequency_maps.paper_loss_past_2")
-    linear_loss = _get(m, "frequency_maps.first_principles_loss_past_2")
-    sim_loss = _get(m, "frequency_maps.simulator_loss_past_2")
-    holds = sim_loss > 0.5
-    return holds, (
-        f"fraction of the attenuation lost past L2/L1 = 2 with the same PI (1 = all of it or "
-        f"no working loop): paper's linear model {paper_loss:.2f}, first-principles linear "
-        f"model {linear_loss:.2f}, nonlinear simulator {sim_loss:.2f}. The verdict follows the "
-        "simulator (conservation of mass in spans of varying length, no X terms): "
-        + ("it agrees with the paper's model" if (paper_loss > 0.5) == holds else
-           "it disagrees with the paper's model, whose right-half-plane zero comes from the X "
-           "terms of eqs. (2) and (4)"))
+    """Conclusion 3: the test of docs/reproduction.md, judged in the nonlinear simulator."""
+    holds = _get(m, "frequency_maps.span_simulator_shows") > 0.5
+    return holds, _text(m, "frequency_maps.span")
 
 
 def _bandwidth(m: Metrics) -> tuple[bool, str]:

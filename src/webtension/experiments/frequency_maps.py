@@ -6,13 +6,14 @@ r(ω)
     full linear model (18) gives, ``|T2/T0|`` with the passive dancer over ``|T2/T0|`` with the
     dancer locked; the disturbance frequencies of Figs. 11 and 12 are marked.
 
-L2/L1 map
-    For L2/L1 from 0.5 to 4 (L1 fixed), the active dancer's transfer function U → T2 in the
-    paper's model (9) (with the X terms of eqs. 2 and 4) and in the first-principles model
-    without them (webtension.model.paper_active, ``x_terms=False``): its right-half-plane zeros,
-    and the closed loop with the paper's PI (24) tuned once, at the platform's own geometry, for
-    ``max|S| <= 1.6`` (webtension.design.tuning) — stability and reduction at 0.74 Hz. The
-    "loss past 2" is 1 when the loop that works below L2/L1 = 2 fails above it.
+L2/L1 map (conclusion 3)
+    For L2/L1 from 0.5 to 4 (L1 fixed), in three models — the paper's linear model (9) (with
+    the X terms of eqs. 2 and 4), the mass-balance linear model without them
+    (webtension.model.paper_active, ``x_terms=False``) and the nonlinear simulator (the osu
+    line, L2 varied) — the PI of eq. (24) is retuned at every ratio to ``Ms <= 1.6``
+    (:mod:`webtension.experiments.standard`; the simulator: on its linearization, then the
+    nonlinear run must be a working loop). The right-half-plane zero (rad/s, time constant) is
+    reported beside the reduction at 0.74 Hz; a ratio where nothing works is NaN.
 """
 
 from __future__ import annotations
@@ -26,7 +27,7 @@ import pandas as pd
 from webtension.analysis import closed_loop as closed
 from webtension.control.pi import PaperPI
 from webtension.design import tuning
-from webtension.errors import WebtensionError
+from webtension.experiments import standard
 from webtension.experiments.calibration import calibrated_osu_section
 from webtension.experiments.context import RunContext
 from webtension.experiments.definitions import ENDLESS_RUNS, paper_number
@@ -73,53 +74,66 @@ def passive_ratio_curves(freq_hz: np.ndarray, damping: float | None) -> pd.DataF
     return pd.DataFrame(columns)
 
 
+#: Zeros faster than this are left out, rad/s (far above the 500 Hz Nyquist frequency of the
+#: 1 ms loop; the linearized line's state space has numerical zeros at 1e7-1e9 rad/s).
+ZERO_LIMIT_RAD_S = 2.0 * math.pi * 5000.0
+
+
+def _zero(plant: Any) -> tuple[float, float]:
+    """The slowest right-half-plane zero of a plant: (rad/s, time constant s); NaN when none."""
+    zeros = [z for z in tuning.rhp_zeros_hz(plant) if 2.0 * math.pi * z < ZERO_LIMIT_RAD_S]
+    if not zeros:
+        return math.nan, math.nan
+    rad = 2.0 * math.pi * float(zeros[0])
+    return rad, 1.0 / rad
+
+
 def l2l1_map(ratios: np.ndarray, *, freq_hz: float = 0.74) -> tuple[pd.DataFrame, str]:
-    """The L2/L1 map of the active dancer (OSU platform preset, L1 fixed).
+    """The L2/L1 map in the two linear models, the PI retuned at every ratio (Ms ≤ 1.6).
 
     Parameters
     ----------
     ratios : ndarray
-        Values of L2/L1.
+        Values of L2/L1 (L1 fixed at the OSU preset's).
     freq_hz : float
         Disturbance frequency at which the reduction is read, Hz.
 
     Returns
     -------
     (pandas.DataFrame, str)
-        One row per ratio and model (``model``: ``"paper"`` or ``"first-principles"``) with
-        ``rhp_zero_hz`` (NaN: none), ``stable``, ``reduction_percent``; and the tuning used.
+        One row per ratio and model (``"paper"``: eq. 9 with the X terms;
+        ``"mass-balance"``: without them) with ``rhp_zero_rad_s`` and ``rhp_zero_tau_s``
+        (NaN: none), ``reduction_percent`` (NaN: no design meets the bound), ``design``; and
+        the tuning rule in words.
     """
     base = presets.osu_section()
     assert base.actuator is not None
     lag = closed.ActuatorLag(base.actuator.bandwidth_hz)
-    nominal = active_tf(base, x_terms=True)["U_to_T2"]
-    tuned = tuning.tune_pi(nominal, sample_period=SAMPLE_PERIOD, actuator=lag, n_grid=300)
-    controller = tuned.transfer_function()
     rows = []
     for ratio in ratios:
         section = base.replace(L2=float(ratio) * base.L1)
-        for model, x_terms in (("paper", True), ("first-principles", False)):
+        for model, x_terms in (("paper", True), ("mass-balance", False)):
             plant = active_tf(section, x_terms=x_terms)["U_to_T2"]
-            zeros = tuning.rhp_zeros_hz(plant)
-            loop = closed.analyze_loop(controller, plant, freq_hz=[freq_hz], actuator=lag,
-                                       n_grid=100)
+            rad, tau = _zero(plant)
+            design = standard.LinearDesign(plant, sample_period=SAMPLE_PERIOD, actuator=lag)
+            pi = design.tune_pi()
+            reduction = design.reduction_percent(pi, freq_hz) if pi.feasible else math.nan
             rows.append({"L2_over_L1": float(ratio), "model": model,
-                         "rhp_zero_hz": float(zeros[0]) if zeros else math.nan,
-                         "stable": bool(loop.stable),
-                         "reduction_percent": float(loop.reduction_percent[0]),
-                         "peak_sensitivity": float(loop.peak_sensitivity)})
-    how = (f"PI of eq. (24) tuned once on the paper's model at L2/L1 = {base.L2 / base.L1:.2f} "
-           f"(kp = {tuned.kp:.3g}, ki = {tuned.ki:.3g}; {tuned.method}), T_s = "
-           f"{SAMPLE_PERIOD:g} s, {base.actuator.bandwidth_hz:g} Hz actuator lag")
+                         "rhp_zero_rad_s": rad, "rhp_zero_tau_s": tau,
+                         "reduction_percent": reduction, "working": bool(pi.feasible),
+                         "design": pi.describe()})
+    how = (f"the PI of eq. (24) retuned at every L2/L1 to Ms ≤ {standard.MS_MAX:g} on each "
+           f"model (T_s = {SAMPLE_PERIOD:g} s, {base.actuator.bandwidth_hz:g} Hz actuator lag)")
     return pd.DataFrame(rows), how
 
 
-def simulator_l2l1(ctx: RunContext, ratios: np.ndarray, kp: float) -> pd.DataFrame:
+def simulator_l2l1(ctx: RunContext, ratios: np.ndarray) -> pd.DataFrame:
     """The same map in the nonlinear simulator: the osu line's active dancer, L2 varied.
 
-    The active dancer's downstream span (L2) is set to ratio × its upstream span (L1, 1.2 m on
-    the built-in line); the PI calibrated at 56 fpm runs unchanged; the reduction is read
-    at load cell B (span 2 of the paper's subsystem) against the locked run.
+    The active dancer's downstream span (L2) is set to ratio × its upstream span (L1); at every
+    ratio the line is linearized and the PI retuned (Ms ≤ 1.6), then run in the nonlinear line
+    (switched on at 3 s); the reduction is read at load cell B against the locked run. A ratio
+    without a design or without a working loop is NaN.
 
     Parameters
     ----------
@@ -127,8 +141,6 @@ def simulator_l2l1(ctx: RunContext, ratios: np.ndarray, kp: float) -> pd.DataFra
         Run settings.
     ratios : ndarray
         Values of L2/L1.
-    kp : float
-        PI gain (Ki = 10 1/s · Kp).
 
     Returns
     -------
@@ -136,9 +148,10 @@ def simulator_l2l1(ctx: RunContext, ratios: np.ndarray, kp: float) -> pd.DataFra
         Rows with ``model = "simulator"``.
     """
     from webtension.experiments import simtools
-    from webtension.experiments.calibration import ACTIVE_KI_OVER_KP, osu_endless_runs
+    from webtension.experiments.calibration import osu_endless_runs
 
-    duration, start = osu_endless_runs(ctx)
+    duration, _ = osu_endless_runs(ctx)
+    switch_on, start = 3.0, 5.0
     base = simtools.load("osu").with_settings(speed=ENDLESS_RUNS[0].speed)
     names = simtools.endless_names(base)
     l1 = next(sp.length for sp in base.spans if sp.name == names.l1_span)
@@ -149,33 +162,100 @@ def simulator_l2l1(ctx: RunContext, ratios: np.ndarray, kp: float) -> pd.DataFra
         line = simtools.with_span_length(base, names.l2_span, float(ratio) * l1)
         seed = ctx.stream_seed("l2l1")
         locked = simtools.run_line(line.with_locked(), duration=duration, seed=seed)
-        controller = PaperPI(kp=kp, ki=ACTIVE_KI_OVER_KP * kp, sample_period=1e-3)
-        run = simtools.run_line(line.with_locked(names.passive), controller, duration=duration,
-                                seed=seed)
-        _, x0, fs = locked.signal(names.column("b"), start=start)
-        _, x, _ = run.signal(names.column("b"), start=start)
-        reduction = 100.0 * (1.0 - simtools.amplitude(x, fs, f0) / simtools.amplitude(x0, fs, f0))
-        rows.append({"L2_over_L1": float(ratio), "model": "simulator", "rhp_zero_hz": math.nan,
-                     "stable": bool(run.ok), "reduction_percent": float(reduction),
-                     "peak_sensitivity": math.nan})
+        active_only = line.with_locked(names.passive)
+        design = standard.LinearDesign.of_line(active_only)
+        plant = closed.line_plant(active_only).system
+        rad, tau = _zero(plant)
+        pi = design.tune_pi()
+        run, used = standard.run_designed(active_only, pi, duration=duration, seed=seed,
+                                          switch_on=switch_on)
+        reduction = math.nan
+        if run is not None and run.ok:
+            _, x0, fs = locked.signal(names.column("b"), start=start)
+            _, x, _ = run.signal(names.column("b"), start=start)
+            reduction = 100.0 * (1.0 - simtools.amplitude(x, fs, f0)
+                                 / simtools.amplitude(x0, fs, f0))
+        rows.append({"L2_over_L1": float(ratio), "model": "simulator", "rhp_zero_rad_s": rad,
+                     "rhp_zero_tau_s": tau, "reduction_percent": reduction,
+                     "working": bool(run is not None and run.ok),
+                     "design": used.describe() + ("" if run is None or run.ok
+                                                  else f"; not a working loop: {run.events}")})
     return pd.DataFrame(rows)
 
 
-def _loss_past_2(frame: pd.DataFrame, model: str) -> float:
-    sub = frame[frame["model"] == model]
-    below = sub[sub["L2_over_L1"] < 2.0]
-    above = sub[sub["L2_over_L1"] > 2.0]
-    if below.empty or above.empty:
-        return math.nan
-    def attenuation(part: pd.DataFrame) -> float:
-        return float(np.mean(np.where(part["stable"], np.maximum(part["reduction_percent"], 0.0),
-                                      0.0)))
+def held_displacement(ctx: RunContext, rise_n: float = 7.29) -> dict[str, float]:
+    """What a held dancer displacement does to an endless loop's tension, simulated.
 
-    ref = attenuation(below)
-    if ref <= 0.0:
-        # Nothing works below 2 either: whatever is lost is not lost at 2.
-        return 0.0
-    return float(np.clip(1.0 - attenuation(above) / ref, 0.0, 1.0))
+    The osu line (passive dancer locked) with the active dancer's PI asked for the reference
+    tension + ``rise_n``: the dancer moves until the loop carries it and is then held there.
+    Its final displacement X beside the closed form ``X = ΔT · L_loop / (2 · w · EA)`` (the
+    loop is stretched by 2·w·X): a held displacement raises every span's tension by
+    ``2·w·EA·X / L_loop`` and creates no zero in U → T2.
+
+    Parameters
+    ----------
+    ctx : RunContext
+        Run settings.
+    rise_n : float
+        Tension rise asked for, N.
+
+    Returns
+    -------
+    dict
+        ``reference_N``, ``final_tension_N`` (mean span tension at the end),
+        ``displacement_m`` (simulated), ``closed_form_m``, ``loop_length_m``, ``ea_N``.
+    """
+    from webtension.experiments import simtools
+    from webtension.sim import SimOptions, simulate
+
+    base = simtools.load("osu").with_settings(speed=ENDLESS_RUNS[0].speed)
+    names = simtools.endless_names(base)
+    line = base.with_locked(names.passive)
+    reference = float(base.control.reference)
+    result = simulate(line, PaperPI(kp=1e-3, ki=1e-2, sample_period=1e-3),
+                      duration=ctx.scale(12.0, 8.0),
+                      options=SimOptions(seed=ctx.stream_seed("held"),
+                                         reference=reference + rise_n))
+    t = np.asarray(result.time)
+    tail = t >= t[-1] - 1.0
+    spans = [c for c in result.columns if c.endswith(".tension_N")]
+    final = float(np.mean([np.mean(result[c][tail]) for c in spans]))
+    x = float(np.mean(result[f"{names.active}.position_m"][tail]))
+    loop = float(sum(sp.length for sp in base.spans))
+    ea = float(base.web.ea)
+    wrap = float(base.element(names.active).dancer.wrap)
+    return {"reference_N": reference, "final_tension_N": final, "displacement_m": abs(x),
+            "closed_form_m": (final - reference) * loop / (2.0 * wrap * ea),
+            "loop_length_m": loop, "ea_N": ea}
+
+
+def judge_span(frame: pd.DataFrame, model: str) -> tuple[bool | None, float, float, int]:
+    """Conclusion 3's test in one model: (shows, mean below 2, mean above 2, NaN count).
+
+    A ratio where nothing works (NaN) counts as 0 % above 2 and is left out below 2; "shows"
+    is None when nothing works below 2 either (then there is nothing to lose).
+
+    Parameters
+    ----------
+    frame : pandas.DataFrame
+        The map.
+    model : str
+        ``"paper"``, ``"mass-balance"`` or ``"simulator"``.
+
+    Returns
+    -------
+    (bool or None, float, float, int)
+    """
+    sub = frame[frame["model"] == model]
+    below = sub[sub["L2_over_L1"] < 2.0]["reduction_percent"]
+    above = sub[sub["L2_over_L1"] > 2.0]["reduction_percent"].fillna(0.0)
+    nan_count = int(sub["reduction_percent"].isna().sum())
+    if below.dropna().empty:
+        return None, math.nan, float(above.mean()), nan_count
+    low = float(below.dropna().mean())
+    high = float(above.mean())
+    none_above = bool(sub[sub["L2_over_L1"] > 2.0]["reduction_percent"].isna().all())
+    return bool(high < 0.5 * low or none_above), low, high, nan_count
 
 
 def _passive_figure(curves: pd.DataFrame, resonance: float,
@@ -216,45 +296,40 @@ def _passive_figure(curves: pd.DataFrame, resonance: float,
 
 
 def _l2l1_figure(frame: pd.DataFrame, how: str) -> FigureOutput:
-    fig, (ax1, ax2) = new_figure(2, 1, height=5.2, sharex=True)
-    labels = {"paper": "paper's linear model (9)", "first-principles":
-              "first-principles linear model", "simulator": "nonlinear simulator (cell B)"}
-    for model, color in (("paper", "C0"), ("first-principles", "C2"), ("simulator", "C1")):
+    fig, (ax1, ax2, ax3) = new_figure(3, 1, height=7.0, sharex=True)
+    styles = {"paper": ("paper's linear model (9), with the X terms", "C0"),
+              "mass-balance": ("mass-balance linear model, no X terms", "C2"),
+              "simulator": ("nonlinear simulator, osu line (cell B)", "C1")}
+    for model, (label, color) in styles.items():
         sub = frame[frame["model"] == model]
-        if sub.empty:
-            continue
-        shown = np.where(sub["stable"], np.maximum(sub["reduction_percent"], 0.0), 0.0)
-        scale = float(np.max(shown)) if np.max(shown) > 0 else 1.0
-        note = f"max {scale:.3g} %" if np.max(shown) > 0 else "no working loop"
-        ax1.plot(sub["L2_over_L1"], shown / scale, "o-", color=color,
-                 label=f"{labels[model]} ({note})")
-        bad = sub[~sub["stable"]]
-        ax1.plot(bad["L2_over_L1"], np.zeros(len(bad)), "x", color=color, ms=9)
-        if model != "simulator":
-            zeros = sub["rhp_zero_hz"].to_numpy()
-            ax2.plot(sub["L2_over_L1"], np.where(np.isfinite(zeros), zeros, np.nan), "s-",
-                     color=color, label=labels[model])
-    for ax in (ax1, ax2):
+        ax = ax1 if model == "simulator" else ax2
+        values = sub["reduction_percent"].to_numpy()
+        ax.plot(sub["L2_over_L1"], values, "o-", color=color, label=label)
+        bad = sub[~np.isfinite(values)]
+        ax.plot(bad["L2_over_L1"], np.zeros(len(bad)), "x", color="C3", ms=9)
+        zeros = sub["rhp_zero_rad_s"].to_numpy()
+        if np.any(np.isfinite(zeros)):
+            ax3.semilogy(sub["L2_over_L1"], zeros, "s-", color=color, label=label)
+    for ax in (ax1, ax2, ax3):
         ax.axvline(2.0, color="C3", lw=1.0, ls="--")
         ax.grid(True, alpha=0.3)
-    ax1.set_ylabel("reduction at 0.74 Hz,\nrelative to its max (x: unstable)")
-    ax1.set_title("Active dancer vs L2/L1 (fixed PI tuned at the platform's geometry)")
-    ax1.legend(fontsize=8)
-    ax2.set_ylabel("RHP zero of U→T2 (Hz)")
-    ax2.set_xlabel("L2 / L1")
-    ax2.legend(fontsize=8)
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=7)
+    ax1.set_ylabel("reduction at\n0.74 Hz (%)")
+    ax1.set_title("Active dancer vs L2/L1, the PI retuned at every ratio (Ms ≤ 1.6); "
+                  "x: nothing works", fontsize=9)
+    ax2.set_ylabel("reduction at\n0.74 Hz (%)")
+    ax3.set_ylabel("RHP zero of\nU→T2 (rad/s)")
+    ax3.set_xlabel("L2 / L1")
     return FigureOutput(
         "l2l1_map", "The L2/L1 map: attenuation and right-half-plane zero against L2/L1",
-        f"Both models of U → T2, the paper's (with the X terms) and the first-principles one "
-        f"(without them), and the nonlinear simulator's active dancer on the osu line (L2 = "
-        f"the active dancer's downstream span varied, the calibrated PI unchanged, "
-        f"reduction at load cell B). {how}. Each "
-        "curve is scaled by its own maximum (in the legend; the linear models' T0/T3 "
-        "boundaries make their absolute reductions tiny); a cross marks a closed loop that "
-        "does not work (unstable, or slack web/end stop in the simulator). The dashed line is "
-        "the paper's limit L2 = 2 L1. For the first-principles linear model the PI's "
-        "integrator is cancelled by the zero of U → T2 at s = 0, so its loop is only "
-        "marginally stable at every L2/L1.", figure_png(fig), frame)
+        "Top: the nonlinear simulator's active dancer on the osu line (L2 = the active "
+        "dancer's downstream span varied), reduction at load cell B. Middle: the two linear "
+        "models of U → T2 with the same retuning (their reductions are tiny: T0 and T3 are "
+        "held by the boundary rollers). Bottom: the slowest right-half-plane zero where one "
+        f"exists (only the paper's model has one). {how}. The dashed line is the paper's limit "
+        "L2 = 2 L1; a cross marks a ratio where no design meets the bound or the nonlinear run "
+        "is not a working loop (NaN in the CSV).", figure_png(fig), frame)
 
 
 def run(ctx: RunContext, done: dict[str, ExperimentResult]) -> ExperimentResult:
@@ -271,8 +346,9 @@ def run(ctx: RunContext, done: dict[str, ExperimentResult]) -> ExperimentResult:
     Returns
     -------
     ExperimentResult
-        Metrics ``r_min_above_resonance``, ``paper_loss_past_2``,
-        ``first_principles_loss_past_2``.
+        Metrics ``r_min_above_resonance``, ``resonance_hz``, ``span_<model>_shows`` (1/0/NaN),
+        ``span_<model>_below`` / ``_above`` (mean reductions, %), ``held_displacement_mm``,
+        ``held_closed_form_mm``; evidence ``span``.
     """
     simplified = simplified_passive
     calibration = done.get("calibration")
@@ -317,37 +393,42 @@ def run(ctx: RunContext, done: dict[str, ExperimentResult]) -> ExperimentResult:
     ctx.say("L2/L1 map")
     ratios = np.array([0.5, 1.5, 2.5, 3.5]) if ctx.quick else np.array(
         [0.5, 0.8, 1.0, 1.3, 1.6, 1.9, 2.1, 2.4, 2.8, 3.2, 4.0])
-    try:
-        frame, how = l2l1_map(ratios)
-    except WebtensionError as exc:
-        result.missing.append(f"L2/L1 map: {exc}")
-        return result
-    calibration = done.get("calibration")
-    kp = calibration.metrics.get("sim_active_kp") if calibration is not None else None
-    if kp is not None:
-        try:
-            frame = pd.concat([frame, simulator_l2l1(ctx, ratios, kp)], ignore_index=True)
-        except WebtensionError as exc:
-            result.missing.append(f"L2/L1 map in the simulator: {exc}")
-    else:
-        result.missing.append("L2/L1 map in the simulator: no calibrated PI gain")
-    result.metrics["paper_loss_past_2"] = _loss_past_2(frame, "paper")
-    result.metrics["first_principles_loss_past_2"] = _loss_past_2(frame, "first-principles")
-    if (frame["model"] == "simulator").any():
-        sim_loss = _loss_past_2(frame, "simulator")
-        result.metrics["simulator_loss_past_2"] = sim_loss
-        paper_loss = result.metrics["paper_loss_past_2"]
-        agree = (paper_loss > 0.5) == (sim_loss > 0.5)
-        result.description += (
-            f"\n\nWhat the evidence supports: with the same PI, the paper's linear model loses "
-            f"{100 * paper_loss:.0f} % of its attenuation past L2/L1 = 2, the nonlinear "
-            f"simulator {100 * sim_loss:.0f} %. "
-            + ("The two agree." if agree else
-               "They disagree; the simulator (conservation of mass in spans of varying length, "
-               "the physics the paper's own derivation starts from) is the better evidence, so "
-               "the report follows it: the L2 < 2 L1 constraint comes from the X terms of the "
-               "paper's eqs. (2) and (4), not from the line."))
+    frame, how = l2l1_map(ratios)
+    frame = pd.concat([frame, simulator_l2l1(ctx, ratios)], ignore_index=True)
+    words = {}
+    for model in ("paper", "mass-balance", "simulator"):
+        shows, low, high, nans = judge_span(frame, model)
+        result.metrics[f"span_{model}_shows"] = math.nan if shows is None else float(shows)
+        result.metrics[f"span_{model}_below"] = low
+        result.metrics[f"span_{model}_above"] = high
+        sub = frame[frame["model"] == model]
+        zeros = sub["rhp_zero_rad_s"].dropna()
+        first = sub[sub["rhp_zero_rad_s"].notna()]["L2_over_L1"].min()
+        zero_text = (f"RHP zero from +{zeros.min():.3g} rad/s (τ = {1 / zeros.min():.3g} s) to "
+                     f"+{zeros.max():.3g} rad/s (τ = {1 / zeros.max():.3g} s) where it exists "
+                     f"(L2/L1 ≥ {first:g})" if not zeros.empty else "no RHP zero at any ratio")
+        words[model] = (f"mean reduction {low:.3g} % below 2, {high:.3g} % above"
+                        + (f", {nans} ratio(s) where nothing works (NaN)" if nans else "")
+                        + f"; {zero_text}")
+    held = held_displacement(ctx)
+    result.metrics["held_displacement_mm"] = 1e3 * held["displacement_m"]
+    result.metrics["held_closed_form_mm"] = 1e3 * held["closed_form_m"]
+    finding = (
+        "What the physics backs: the X terms of eqs. (2) and (4) are what make the zero; a mass "
+        "balance over a span of length L + X(t) linearized about a steady point gives only "
+        "dX/dt terms; in an endless loop a held displacement raises every span's tension by "
+        "2·EA·X / L_loop (the simulator here: "
+        f"{held['reference_N']:.1f} → {held['final_tension_N']:.1f} N with the dancer held "
+        f"{1e3 * held['displacement_m']:.2f} mm off, the closed form "
+        f"{1e3 * held['closed_form_m']:.2f} mm for that rise), which creates no zero either; "
+        "with bearing friction (γ > 0) the zero at the origin of U → T2 moves off it. "
+        "The paper's zero, where it exists, is slow: it limits integral action over tens to "
+        "hundreds of seconds, not attenuation at 0.74 Hz.")
+    result.evidence["span"] = (
+        f"the PI retuned at every L2/L1 (Ms ≤ {standard.MS_MAX:g}); reduction at 0.74 Hz. "
+        f"Nonlinear simulator (the verdict): {words['simulator']}. Paper's linear model: "
+        f"{words['paper']}. Mass-balance linear model: {words['mass-balance']}. {finding}")
+    result.description += "\n\n" + finding
     result.figures.append(_l2l1_figure(frame, how))
-    stable = frame.pivot(index="L2_over_L1", columns="model", values="stable")
-    result.tables["l2l1_stability"] = stable.reset_index()
+    result.tables["l2l1_map"] = frame
     return result

@@ -119,8 +119,9 @@ class Design:
             return f"{self.kind.upper()}: no design meets Ms <= {MS_MAX:g} ({self.reason})"
         scaled = "" if self.scale == 1.0 else f", gains × {self.scale:g} after a failed run"
         if self.kind == "pi":
+            why = f"; {self.reason}" if self.reason else ""
             return (f"PI: Kp = {self.kp * self.scale:.3g}, Ki = {self.ki * self.scale:.3g} "
-                    f"(Ms {self.peak_sensitivity:.2f}{scaled})")
+                    f"(Ms {self.peak_sensitivity:.2f}{scaled}{why})")
         if self.kind == "imc":
             return (f"IMC at {self.frequency_hz:.3f} Hz (estimated): Kp = "
                     f"{self.kp * self.scale:.3g}, K_imc = {self.kimc * self.scale:.3g} "
@@ -334,8 +335,16 @@ class LinearDesign:
                 best = Design("pi", kp=sign * g, ki=sign * ratio * g,
                               peak_sensitivity=self._ms(c), crossover_hz=self._crossover_hz(c))
         if best is None:
-            return Design("pi", feasible=False, reason="no PI of the ratio grid is stable "
-                          "within the bound (an integrator cannot be added)")
+            # No integral action is possible (a zero at or near s = 0): the PI of eq. (24) with
+            # Ki = 0, i.e. a P controller, is the design that is left.
+            g = self._p_gain[1]
+            if not math.isfinite(g):
+                return Design("pi", feasible=False, reason="no PI of the ratio grid nor a P "
+                              "gain is stable within the bound")
+            c = self._pi_response(sign * g, 0.0)
+            return Design("pi", kp=sign * g, ki=0.0, peak_sensitivity=self._ms(c),
+                          crossover_hz=self._crossover_hz(c),
+                          reason="no integral action within the bound: Ki = 0")
         return best
 
     def tune_imc(self, frequency_hz: float) -> Design:
