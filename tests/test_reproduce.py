@@ -84,8 +84,7 @@ def _results(**metrics: dict[str, float]) -> list[ExperimentResult]:
 def test_conclusions_hold_only_on_supporting_numbers() -> None:
     good = _results(
         endless={"passive_56": 28.0, "passive_200": 2.0, "active_56": 75.0, "active_200": 30.0},
-        frequency_maps={"r_min_above_resonance": 0.98, "paper_loss_past_2": 1.0,
-                        "first_principles_loss_past_2": 0.0, "simulator_loss_past_2": 0.9},
+        frequency_maps={"r_min_above_resonance": 0.98, "span_simulator_shows": 1.0},
         fig15={"conclusion_holds": 1.0},
         hardware={"actuator_bandwidth_holds": 1.0, "actuator_capacity_holds": 1.0,
                   "load_cell_holds": 1.0})
@@ -94,15 +93,11 @@ def test_conclusions_hold_only_on_supporting_numbers() -> None:
     assert all(v.holds for v in verdicts), [v.evidence for v in verdicts]
     bad = _results(
         endless={"passive_56": 28.0, "passive_200": 25.0, "active_56": 75.0, "active_200": 30.0},
-        frequency_maps={"r_min_above_resonance": 0.98, "paper_loss_past_2": 1.0,
-                        "first_principles_loss_past_2": 0.0, "simulator_loss_past_2": 0.1},
+        frequency_maps={"r_min_above_resonance": 0.98, "span_simulator_shows": 0.0},
         fig15={"conclusion_holds": 0.0},
         hardware={"actuator_bandwidth_holds": 1.0, "actuator_capacity_holds": 0.0,
                   "load_cell_holds": 0.0})
     assert not any(v.holds for v in conclusions.evaluate_conclusions(bad))
-    # The span verdict follows the simulator and says where the models disagree.
-    span = conclusions.evaluate_conclusions(bad)[2]
-    assert "disagrees with the paper's model" in span.evidence
 
 
 def test_missing_numbers_mean_not_holding() -> None:
@@ -146,6 +141,23 @@ def test_a_failing_experiment_is_loud(monkeypatch: pytest.MonkeyPatch, tmp_path:
 
     assert cli_run(["reproduce", "--out", str(tmp_path), "--quick"]) == 1
     assert "boom" in (tmp_path / "report.html").read_text()
+
+
+def test_the_span_judge_counts_nothing_works_as_nan_not_as_no_loss() -> None:
+    import pandas as pd
+
+    from webtension.experiments.frequency_maps import judge_span
+
+    def frame(values: list[float]) -> pd.DataFrame:
+        return pd.DataFrame({"L2_over_L1": [0.5, 1.5, 2.5, 3.5], "model": ["m"] * 4,
+                             "reduction_percent": values})
+
+    assert judge_span(frame([60.0, 60.0, 55.0, 58.0]), "m")[0] is False
+    assert judge_span(frame([60.0, 60.0, 10.0, 5.0]), "m")[0] is True
+    shows, _, above, nans = judge_span(frame([60.0, 60.0, math.nan, math.nan]), "m")
+    assert shows is True and above == 0.0 and nans == 2
+    # Nothing works below 2 either: no verdict from this model (None), not "no loss".
+    assert judge_span(frame([math.nan, math.nan, math.nan, 5.0]), "m")[0] is None
 
 
 def test_hardware_judges_apply_the_written_tests() -> None:
