@@ -248,12 +248,12 @@ def test_external_controller_takes_the_dancer_command_from_a_node() -> None:
                 with pytest.raises(ua.UaStatusCodeError):
                     await command.write_value(ua.DataValue(ua.Variant(100.0,
                                                                       ua.VariantType.Double)))
-                await command.write_value(ua.DataValue(ua.Variant(0.02, ua.VariantType.Double)))
+                await command.write_value(ua.DataValue(ua.Variant(0.002, ua.VariantType.Double)))
 
                 async def moved() -> bool:
-                    return await position.read_value() - x0 > 5e-3
+                    return bool(await position.read_value() - x0 > 1e-3)
                 assert await _wait_for(moved, timeout=5.0)
-                assert server.stepper.command == pytest.approx(0.02)
+                assert server.stepper.command == pytest.approx(0.002)
         finally:
             await server.stop()
 
@@ -274,3 +274,36 @@ def test_docs_show_the_tree_that_is_served() -> None:
                 assert name in tree, f"{'/'.join(path)} is served but not in docs/opcua.md"
     assert {p[0] for p in paths} == {"SimulatedTime", "Spans", "Rollers", "Dancers",
                                      "LoadCells", "Control", "Setpoints", "Status"}
+
+
+def test_a_client_closes_a_loop_through_the_external_command() -> None:
+    """A PLC-like client: P control of the dancer's position through DancerCommand."""
+    server = _fife_server(speedup=5.0, rate=50.0, external=True)
+    # 3 mm: between the two nips each mm of dancer travel stretches the web (span11 is 82 N,
+    # not 66.7 N, with the dancer held there; 10 mm slackens span11), so a small target
+    target = 0.003  # m, from mid-stroke
+    gain = 1.0  # 1/s: velocity command per metre of position error
+
+    async def scenario() -> list[float]:
+        await server.start()
+        try:
+            async with Client(server.url) as client:
+                position = _node(client, server, "Dancers", "dancer", "Position")
+                command = _node(client, server, "Setpoints", "DancerCommand")
+                errors = []
+                for _ in range(150):  # the client's own cycle, 20 ms of wall time
+                    error = target - await position.read_value()
+                    velocity = max(-0.005, min(0.005, gain * error))
+                    await command.write_value(ua.DataValue(ua.Variant(velocity,
+                                                                      ua.VariantType.Double)))
+                    errors.append(error)
+                    await asyncio.sleep(0.02)
+                return errors
+        finally:
+            await server.stop()
+
+    errors = np.array(_run(scenario()))
+    assert errors[0] == pytest.approx(target, abs=1e-4)  # it started at mid-stroke
+    # the loop brought it there (P control of an integrating actuator: no offset)
+    assert np.max(np.abs(errors[-30:])) < 3e-4
+    assert server.stepper.events() == [] and not server.diverged  # no slack, no end stop
