@@ -59,43 +59,65 @@ def server() -> Iterator[DesignerServer]:
 
 
 @pytest.fixture(scope="module")
-def browser_page(server: DesignerServer, tmp_path_factory: pytest.TempPathFactory
-                 ) -> Iterator[tuple[Any, list[str]]]:
+def browser(server: DesignerServer, tmp_path_factory: pytest.TempPathFactory
+            ) -> Iterator[tuple[Any, list[str], list[str]]]:
+    """A persistent Chromium context with a fresh profile, the foreign-request guard and the
+    page-error log shared by every page opened in it."""
     sync_api = _require_browser()
     profile = tmp_path_factory.mktemp("chromium-profile")
     foreign: list[str] = []
+    errors: list[str] = []
     with sync_api.sync_playwright() as playwright:
         context = playwright.chromium.launch_persistent_context(
             str(profile), executable_path=str(CHROMIUM), headless=True, args=CHROMIUM_ARGS,
-            viewport={"width": 1400, "height": 1000}, accept_downloads=True)
+            viewport={"width": 1280, "height": 900}, accept_downloads=True)
+
+        def guard(route: Any) -> None:
+            # Everything must come from the local server: no CDN, no fonts, no telemetry.
+            if route.request.url.startswith(server.url) or route.request.url.startswith(
+                    ("data:", "blob:")):
+                route.continue_()
+            else:
+                foreign.append(route.request.url)
+                route.abort()
+
+        context.route("**/*", guard)
         try:
-            page = context.new_page()
-
-            def guard(route: Any) -> None:
-                # Everything must come from the local server: no CDN, no fonts, no telemetry.
-                if route.request.url.startswith(server.url) or route.request.url.startswith(
-                        ("data:", "blob:")):
-                    route.continue_()
-                else:
-                    foreign.append(route.request.url)
-                    route.abort()
-
-            page.route("**/*", guard)
-            errors: list[str] = []
-            page.on("pageerror", lambda exc: errors.append(str(exc)))
-            page.goto(server.url)
-            page.wait_for_function("window.webtensionApp && window.webtensionApp.renders > 0",
-                                   timeout=30_000)
-            yield page, foreign
+            yield context, foreign, errors
             assert not errors, errors
+            assert not foreign, foreign
         finally:
             context.close()
 
 
+def _open(browser: tuple[Any, list[str], list[str]], server: DesignerServer,
+          width: int) -> Any:
+    context, _, errors = browser
+    page = context.new_page()
+    page.set_viewport_size({"width": width, "height": 900})
+    page.on("pageerror", lambda exc: errors.append(str(exc)))
+    page.goto(server.url)
+    page.wait_for_function("window.webtensionApp && window.webtensionApp.renders > 0 && "
+                           "!window.webtensionApp.busy", timeout=60_000)
+    return page
+
+
+@pytest.fixture(scope="module")
+def browser_page(browser: tuple[Any, list[str], list[str]], server: DesignerServer
+                 ) -> Iterator[tuple[Any, list[str]]]:
+    page = _open(browser, server, 1280)
+    yield page, browser[1]
+    page.close()
+
+
 def _path(page: Any, plot: str, index: int = 0) -> str:
-    return str(page.eval_on_selector(f"#plot-{plot}",
-                                     f"s => s.querySelectorAll('path.series')[{index}]"
-                                     ".getAttribute('d')"))
+    """The plotted values of one trace (as JSON), to tell whether a plot changed."""
+    return str(page.evaluate(
+        f"JSON.stringify(window.webtensionPlots.charts['{plot}'].data[{index + 1}])"))
+
+
+def _n_traces(page: Any, plot: str) -> int:
+    return int(page.evaluate(f"window.webtensionPlots.charts['{plot}'].plot.series.length - 1"))
 
 
 def _renders(page: Any) -> int:
@@ -121,8 +143,8 @@ def test_designer_in_chromium(browser_page: tuple[Any, list[str]], tmp_path: Pat
     page, foreign = browser_page
     timings: list[float] = []
     assert "dancer designer" in page.title()
-    assert page.locator("#plot-frequency path.series").count() == 3
-    assert "r(ω)" in page.text_content("#plot-frequency")
+    assert _n_traces(page, "frequency") == 3
+    assert "r(ω)" in page.text_content("#fig-frequency")
 
     # 0. The preset menu loads a whole design (here the paper's 200 fpm run) and back.
     start = _path(page, "time")
@@ -173,7 +195,7 @@ def test_designer_in_chromium(browser_page: tuple[Any, list[str]], tmp_path: Pat
     page.fill("#f-L1", "-2 m")
     page.wait_for_function(f"window.webtensionApp.errors > {n_errors}", timeout=20_000)
     message = page.text_content("#err-L1") or ""
-    assert "L1" in message and "> 0" in message
+    assert "L1" in message and "between 0.01 and 100 m" in message
     assert "invalid" in (page.get_attribute("#f-L1", "class") or "")
     assert _renders(page) == n
     assert _path(page, "frequency") == good_freq and _path(page, "time") == good_time
@@ -185,7 +207,7 @@ def test_designer_in_chromium(browser_page: tuple[Any, list[str]], tmp_path: Pat
     n = _renders(page)
     page.check("input[name=dancer][value=active]")
     timings.append(_wait_render(page, n))
-    assert "sensitivity" in page.text_content("#plot-frequency")
+    assert "sensitivity" in page.text_content("#fig-frequency")
     assert page.is_visible("#f-kp") and not page.is_visible("#f-mass")
     pi_path = _path(page, "frequency")
     n = _renders(page)
@@ -229,3 +251,225 @@ def test_designer_in_chromium(browser_page: tuple[Any, list[str]], tmp_path: Pat
     print("\nredraw timing:", json.dumps(summary))
 
     assert not foreign, foreign
+
+
+# ------------------------------------------------------------------ any screen, readable plots
+
+_LAYOUT = """() => {
+  const box = (sel) => document.querySelector(sel).getBoundingClientRect();
+  const over = [...document.querySelectorAll('body *')].filter(e => {
+    const r = e.getBoundingClientRect();
+    return r.width > 0 && (r.right > innerWidth + 0.5 || r.left < -0.5)
+      && !e.closest('.u-over, .u-under, .u-cursor-x, .u-cursor-y, .u-select');
+  }).map(e => e.tagName + '#' + e.id + '.' + e.className).slice(0, 5);
+  return {scroll: document.documentElement.scrollWidth, inner: innerWidth,
+          form: box('#design'), results: box('#results'), over,
+          plots: [...document.querySelectorAll('.chart-holder canvas')].map(
+              c => c.getBoundingClientRect().width)};
+}"""
+
+
+@pytest.mark.parametrize("width", [390, 1280])
+def test_layout_fits_the_screen(browser: Any, server: DesignerServer, width: int,
+                                tmp_path: Path) -> None:
+    page = _open(browser, server, width)
+    try:
+        layout = page.evaluate(_LAYOUT)
+        assert layout["scroll"] <= width, layout  # no sideways scrolling
+        assert not layout["over"], layout
+        assert len(layout["plots"]) == 3 and min(layout["plots"]) >= 300, layout
+        form, results = layout["form"], layout["results"]
+        if width < 900:  # stacked: the plots below the form, both full width
+            assert results["top"] >= form["bottom"] - 1, layout
+            assert results["width"] >= width - 40, layout
+        else:  # side by side
+            assert results["left"] >= form["right"] - 1 and results["top"] < form["bottom"]
+        # The active dancer too (its time plot has a second axis).
+        n = _renders(page)
+        page.check("input[name=dancer][value=active]")
+        _wait_render(page, n)
+        layout = page.evaluate(_LAYOUT)
+        assert layout["scroll"] <= width and min(layout["plots"]) >= 300, layout
+        shot = tmp_path / f"app-{width}.png"
+        page.screenshot(path=str(shot), full_page=True)
+        target = os.environ.get("WEBTENSION_SCREENSHOT_DIR")
+        if target:
+            shutil.copyfile(shot, Path(target) / f"app-screenshot-{width}.png")
+    finally:
+        page.close()
+
+
+@pytest.mark.parametrize("width", [390, 1280])
+def test_plots_read_out_zoom_and_export(browser: Any, server: DesignerServer, width: int,
+                                        tmp_path: Path) -> None:
+    page = _open(browser, server, width)
+    try:
+        # Log axes where the data are magnitudes (frequency plot: both axes).
+        scales = page.evaluate("(() => { const u = window.webtensionPlots.charts.frequency.plot;"
+                               " return [u.scales.x.distr, u.scales.y.distr]; })()")
+        assert scales == [3, 3]
+        # Hover read-out: the legend shows the values under the cursor.
+        canvas = page.locator("#plot-time .u-over")
+        canvas.scroll_into_view_if_needed()
+        bbox = canvas.bounding_box()
+        assert bbox is not None
+        page.mouse.move(bbox["x"] + bbox["width"] * 0.5, bbox["y"] + bbox["height"] * 0.5)
+        page.wait_for_timeout(100)
+        values = page.eval_on_selector_all("#plot-time .u-legend .u-value",
+                                           "vs => vs.map(v => v.textContent)")
+        assert values[0] != "—" and float(values[0]) > 0, values  # the time under the cursor
+        assert any(v not in ("—", "") for v in values[1:]), values
+        # Drag to zoom in on x, then reset.
+        full = page.evaluate("window.webtensionPlots.charts.time.plot.scales.x.max - "
+                             "window.webtensionPlots.charts.time.plot.scales.x.min")
+        page.mouse.move(bbox["x"] + bbox["width"] * 0.3, bbox["y"] + 20)
+        page.mouse.down()
+        page.mouse.move(bbox["x"] + bbox["width"] * 0.5, bbox["y"] + 20, steps=5)
+        page.mouse.up()
+        zoomed = page.evaluate("window.webtensionPlots.charts.time.plot.scales.x.max - "
+                               "window.webtensionPlots.charts.time.plot.scales.x.min")
+        assert zoomed < 0.5 * full, (zoomed, full)
+        page.click("#reset-time")
+        back = page.evaluate("window.webtensionPlots.charts.time.plot.scales.x.max - "
+                             "window.webtensionPlots.charts.time.plot.scales.x.min")
+        assert back == pytest.approx(full, rel=1e-6)
+        # Export: a PNG of the plot and its data as CSV (real downloads).
+        with page.expect_download() as info:
+            page.click("#png-frequency")
+        png = tmp_path / "frequency.png"
+        info.value.save_as(str(png))
+        assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 5000
+        with page.expect_download() as info:
+            page.click("#csv-spectrum")
+        csv = tmp_path / "spectrum.csv"
+        info.value.save_as(str(csv))
+        rows = csv.read_text().splitlines()
+        assert rows[0].startswith('"frequency (Hz)","with the dancer","dancer locked"')
+        data = page.evaluate("window.webtensionPlots.charts.spectrum.data")
+        assert len(rows) == len(data[0]) + 1
+        first = [float(v) for v in rows[1].split(",")]
+        assert first == pytest.approx([col[0] for col in data])
+    finally:
+        page.close()
+
+
+# ------------------------------------------------------------------ numbers that explain themselves
+
+
+def test_numbers_name_their_model(browser: Any, server: DesignerServer) -> None:
+    page = _open(browser, server, 1280)
+    try:
+        assert "paper's model" in page.text_content("#model-name")
+        assert "eq. 22" in page.text_content("#fig-frequency .chart-model")
+        # Passive default: eq. 22 and the full model side by side, with the reason.
+        table = page.text_content("#comparison") or ""
+        assert "eq. 22" in table and "eqs. 1–6" in table and "different questions" in table
+        r = page.evaluate("window.webtensionApp.lastResult.metrics.r_at_fundamental")
+        assert f"{100 * (1 - r):.3g} %" in table
+        # The preset menu follows the design: a change makes it "custom", the values back
+        # make it the preset again; switching to the active IMC design names that preset.
+        assert page.input_value("#preset") == "OSU platform, passive dancer, 56 fpm"
+        n = _renders(page)
+        page.fill("#f-mass", "5")
+        _wait_render(page, n)
+        assert page.input_value("#preset") == ""
+        n = _renders(page)
+        page.fill("#f-mass", "3")
+        _wait_render(page, n)
+        assert page.input_value("#preset") == "OSU platform, passive dancer, 56 fpm"
+        n = _renders(page)
+        page.check("input[name=dancer][value=active]")
+        page.check("input[name=controller][value=imc]")
+        _wait_render(page, n)
+        assert page.input_value("#preset") == "OSU platform, active dancer (IMC), 56 fpm"
+        assert page.is_hidden("#comparison")
+        # An unstable loop: no margins shown, marked meaningless.
+        n = _renders(page)
+        page.fill("#f-kimc", "0.05")
+        _wait_render(page, n)
+        assert page.evaluate("window.webtensionApp.lastResult.metrics.stable") is False
+        metrics = page.text_content("#metrics") or ""
+        assert "meaningless" in metrics and "gain margin" not in metrics
+        # Limit lines and traces: distinct colours and dash patterns, no two traces alike.
+        styles = page.evaluate("""window.webtensionPlots.charts.time.plot.series.slice(1).map(
+            s => [s.label, String(s._stroke || s.stroke), JSON.stringify(s.dash || null),
+                  s.width])""")
+        limits = [st for st in styles if "limit" in st[0]]
+        traces = [st for st in styles if "limit" not in st[0]]
+        assert len(limits) == 2 and len(traces) == 3
+        assert {tuple(st[1:]) for st in limits}.isdisjoint({tuple(st[1:]) for st in traces})
+        assert len({st[1] for st in traces}) == 3  # three different colours
+        freq = page.evaluate("""window.webtensionPlots.charts.frequency.plot.series.slice(1).map(
+            s => JSON.stringify([s.dash || null, s.width]))""")
+        assert len(set(freq)) == len(freq)  # overlapping curves keep their own dash/width
+    finally:
+        page.close()
+
+
+# ------------------------------------------------------------------ accessible basics
+
+_CONTRAST = """() => {
+  const parse = (c) => { const m = c.match(/[\\d.]+/g).map(Number);
+                          return m.length > 3 ? m : [...m, 1]; };
+  const lum = ([r, g, b]) => { const f = (v) => { v /= 255;
+      return v <= 0.03928 ? v / 12.92 : Math.pow((v + 0.055) / 1.055, 2.4); };
+    return 0.2126 * f(r) + 0.7152 * f(g) + 0.0722 * f(b); };
+  const background = (el) => { for (let e = el; e; e = e.parentElement) {
+      const c = parse(getComputedStyle(e).backgroundColor); if (c[3] > 0.5) return c; }
+    return [255, 255, 255, 1]; };
+  const bad = [];
+  const walker = document.createTreeWalker(document.body, NodeFilter.SHOW_TEXT);
+  while (walker.nextNode()) {
+    const node = walker.currentNode, el = node.parentElement;
+    if (!node.textContent.trim() || !el || !el.offsetParent) continue;
+    const style = getComputedStyle(el);
+    if (style.visibility === 'hidden' || el.closest('.u-legend .u-marker')) continue;
+    const fg = parse(style.color), bg = background(el);
+    const l1 = lum(fg), l2 = lum(bg);
+    const ratio = (Math.max(l1, l2) + 0.05) / (Math.min(l1, l2) + 0.05);
+    const large = parseFloat(style.fontSize) >= 24 ||
+      (parseFloat(style.fontSize) >= 18.66 && Number(style.fontWeight) >= 700);
+    if (ratio < (large ? 3 : 4.5)) bad.push([node.textContent.trim().slice(0, 30),
+                                             style.color, ratio.toFixed(2)]);
+  }
+  const unlabelled = [...document.querySelectorAll('input, select, button')].filter(e => {
+    if (e.offsetParent === null) return false;
+    if (e.getAttribute('aria-label') || (e.labels && e.labels.length)) return false;
+    return !(e.tagName === 'BUTTON' && e.textContent.trim());
+  }).map(e => e.outerHTML.slice(0, 80));
+  return {bad, unlabelled};
+}"""
+
+
+def test_accessible_basics(browser: Any, server: DesignerServer) -> None:
+    page = _open(browser, server, 1280)
+    try:
+        for kind in ("passive", "active"):
+            n = _renders(page)
+            page.check(f"input[name=dancer][value={kind}]")
+            if kind == "active":
+                _wait_render(page, n)
+            report = page.evaluate(_CONTRAST)
+            assert not report["bad"], report["bad"]  # WCAG AA text contrast
+            assert not report["unlabelled"], report["unlabelled"]  # every control labelled
+        # Keyboard only: Tab reaches the speed field, typing changes it and redraws.
+        page.focus("#preset")
+        for _ in range(60):
+            page.keyboard.press("Tab")
+            if page.evaluate("document.activeElement.id") == "f-speed":
+                break
+        assert page.evaluate("document.activeElement.id") == "f-speed"
+        n = _renders(page)
+        page.keyboard.press("Control+A")
+        page.keyboard.type("200 fpm")
+        _wait_render(page, n)
+        assert page.evaluate("window.webtensionApp.lastResult.metrics.fundamental_hz") == \
+            pytest.approx(1.016 / 0.38, rel=1e-3)
+        # The preset menu works from the keyboard as well.
+        page.focus("#preset")
+        n = _renders(page)
+        page.keyboard.press("End")
+        _wait_render(page, n)
+        assert "Fife" in page.input_value("#preset")
+    finally:
+        page.close()

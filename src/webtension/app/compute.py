@@ -197,6 +197,7 @@ def evaluate(design: Design) -> dict[str, Any]:
             low_frequency_ratio=low_frequency_ratio(s),
             r_at_fundamental=float(attenuation_ratio([f0], s)[0]),
         )
+        comparison_rows = _passive_comparison(design, f0)
         frequency: dict[str, Any] = {
             "title": "Passive dancer: attenuation r(ω) = |G_passive(jω)| (eq. 22)",
             "ylabel": "magnitude", "log_y": True,
@@ -219,9 +220,12 @@ def evaluate(design: Design) -> dict[str, Any]:
         analysis = analyze_loop(
             controller, active_transfer_functions(s, x_terms=design.x_terms)["U_to_T2"],
             freq_hz=freq, actuator=ActuatorLag(s.actuator.bandwidth_hz), n_grid=500)
-        metrics.update(stable=analysis.stable, gain_margin_db=analysis.gain_margin_db,
-                       phase_margin_deg=analysis.phase_margin_deg,
+        # Margins of an unstable loop are numbers without a meaning: not shown.
+        metrics.update(stable=analysis.stable,
+                       gain_margin_db=analysis.gain_margin_db if analysis.stable else None,
+                       phase_margin_deg=analysis.phase_margin_deg if analysis.stable else None,
                        peak_sensitivity=analysis.peak_sensitivity)
+        comparison_rows = None
         _, outputs, diverged = _run(active, controller, "U_cmd", loop, dist)
         frequency = {
             "title": f"Active dancer, {loop.controller.upper()} loop: sensitivity |S(jω)|",
@@ -317,15 +321,71 @@ def evaluate(design: Design) -> dict[str, Any]:
                       "limit": half_stroke * 1e3},
         "markers": [],
     }
+    model_name = ("the paper's model (eqs. 1–6 with the X terms)" if design.x_terms else
+                  "the model without X terms (eqs. 1–6)")
+    comparison = None
+    if comparison_rows is not None and "reduction_percent" in metrics:
+        comparison = _explain_passive(comparison_rows, metrics["reduction_percent"])
     return {
         "kind": design.kind,
         "model": "paper" if design.x_terms else "physical",
+        "model_name": model_name,
+        "models": {
+            "frequency": ("eq. 22 (spans as springs) and " if design.kind == "passive" else
+                          "sampled loop, ") + model_name,
+            "time": f"sampled linear simulation of {model_name}",
+            "spectrum": f"FFT of the simulated T2 ({model_name})",
+            "r_at_fundamental": "eq. 22, simplified passive model",
+            "resonance_hz": "eq. 21, simplified passive model",
+            "low_frequency_ratio": "eq. 22 at ω = 0",
+            "reduction_percent": "time simulation, " + model_name,
+            "stable": "sampled closed loop, " + model_name,
+        },
+        "comparison": comparison,
         "frequency": frequency,
         "time": time,
         "spectrum": spectrum,
         "metrics": {k: (v if not isinstance(v, float) or math.isfinite(v) else None)
                     for k, v in metrics.items()},
         "warnings": warnings_out,
+    }
+
+
+def _passive_comparison(design: Design, f0: float) -> dict[str, float]:
+    """The attenuation at f0 by the simplified model (eq. 22) and by the full model."""
+    s = design.section
+    w = np.array([2j * np.pi * f0])
+    dancer = float(np.abs(np.ravel(passive_transfer_functions(s, x_terms=design.x_terms)
+                                   ["T0_to_T2"](w)))[0])
+    locked = float(np.abs(np.ravel(active_transfer_functions(s, x_terms=design.x_terms)
+                                   ["T0_to_T2"](w)))[0])
+    return {"r_eq22": float(attenuation_ratio([f0], s)[0]), "full_dancer": dancer,
+            "full_locked": locked, "full_reduction": 100.0 * (1.0 - dancer / locked)}
+
+
+def _explain_passive(rows: dict[str, float], simulated: float) -> dict[str, Any]:
+    """Eq. 22 against the full model at f0, side by side, with the reason they differ."""
+    r = rows["r_eq22"]
+    return {
+        "rows": [
+            {"model": "eq. 22 (simplified: spans as springs)",
+             "quantity": "r(f0) = |(T1+T2)/(d1+d2)|", "value": r,
+             "reading": f"{100 * (1 - r):.3g} % attenuation"},
+            {"model": "eqs. 1–6 with 14 (full linear model)",
+             "quantity": "|T2/T0| at f0, dancer / locked",
+             "value": rows["full_dancer"],
+             "reading": f"{rows['full_dancer']:.3g} / {rows['full_locked']:.3g} → "
+                        f"{rows['full_reduction']:.3g} % reduction"},
+            {"model": "time simulation of the full model",
+             "quantity": "reduction at f0 (FFT)", "value": simulated,
+             "reading": f"{simulated:.3g} %"},
+        ],
+        "sentence": ("They answer different questions: eq. 22 treats the spans as springs and "
+                     "divides the tension change on the dancer by the disturbance entering the "
+                     "spans, while the reduction compares T2 with the dancer against T2 with the "
+                     "dancer locked in the full model, which has the rollers' inertia and the "
+                     "web transport (and there the locked section already passes only "
+                     f"{rows['full_locked']:.3g} of T0 at f0)."),
     }
 
 

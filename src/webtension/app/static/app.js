@@ -1,13 +1,11 @@
-/* webtension dancer designer: form, debounced fetch to /api/compute, SVG plots.
-   No dependencies; everything is served by `webtension app` from the package. */
+/* webtension dancer designer: form, debounced fetch to /api/compute, plots (plots.js, uPlot).
+   Everything is served by `webtension app` from the package; nothing comes from the internet. */
 "use strict";
 
 (function () {
   const DEBOUNCE_MS = 120;
   const THROTTLE_MS = 40;
   const SLIDER_STEPS = 1000;
-  const COLORS = ["#1f5fbf", "#d1495b", "#7a869a", "#2a9d8f", "#8e44ad"];
-  const SVG_NS = "http://www.w3.org/2000/svg";
 
   const form = document.getElementById("design");
   const statusEl = document.getElementById("status");
@@ -197,6 +195,7 @@
     }
     clearErrors();
     render(body);
+    syncPreset();
     requestAnimationFrame(() => {
       const ms = performance.now() - changedAt;
       app.lastRedrawMs = ms;
@@ -249,15 +248,20 @@
     for (const w of result.warnings) {
       const div = document.createElement("div");
       div.className = "warning";
+      div.setAttribute("role", "status");
       div.dataset.code = w.code;
       div.textContent = "⚠ " + w.message;
       warnings.appendChild(div);
     }
+    document.getElementById("model-name").textContent =
+      `Model: ${result.model_name}; ${result.kind} dancer.`;
     renderMetrics(result);
-    drawPlot(document.getElementById("plot-frequency"),
-      Object.assign({ log_x: true }, result.frequency));
-    drawPlot(document.getElementById("plot-time"), result.time);
-    drawPlot(document.getElementById("plot-spectrum"), result.spectrum);
+    renderComparison(result.comparison);
+    const models = result.models || {};
+    const plots = window.webtensionPlots;
+    plots.draw("frequency", result.frequency, { logX: true, model: models.frequency });
+    plots.draw("time", result.time, { model: models.time });
+    plots.draw("spectrum", result.spectrum, { model: models.spectrum });
   }
 
   function fmt(v, digits) {
@@ -268,195 +272,72 @@
 
   function renderMetrics(result) {
     const m = result.metrics;
-    const items = [["f0", fmt(m.fundamental_hz) + " Hz"]];
+    const models = result.models || {};
+    const items = [["f0", fmt(m.fundamental_hz) + " Hz", "speed / circumference"]];
     if (result.kind === "passive") {
-      items.push(["resonance", fmt(m.resonance_hz) + " Hz"],
-                 ["r(0)", fmt(m.low_frequency_ratio)],
-                 ["r(f0)", fmt(m.r_at_fundamental)]);
+      items.push(["resonance", fmt(m.resonance_hz) + " Hz", models.resonance_hz],
+                 ["r(0)", fmt(m.low_frequency_ratio), models.low_frequency_ratio],
+                 ["r(f0)", fmt(m.r_at_fundamental), models.r_at_fundamental]);
     } else {
-      items.push(["stable", fmt(m.stable)],
-                 ["gain margin", fmt(m.gain_margin_db) + " dB"],
-                 ["phase margin", fmt(m.phase_margin_deg) + "°"],
-                 ["peak |U|", fmt(m.peak_velocity_m_s) + " m/s"]);
-    }
-    items.push(["reduction at f0", fmt(m.reduction_percent) + " %"],
-               ["peak |X|", fmt(1e3 * m.peak_displacement_m) + " mm"],
-               ["RHP zero", fmt(m.non_minimum_phase)]);
-    document.getElementById("metrics").innerHTML =
-      items.map(([k, v]) => `<span>${k}: <b>${v}</b></span>`).join("");
-  }
-
-  function el(name, attrs, parent) {
-    const node = document.createElementNS(SVG_NS, name);
-    for (const [k, v] of Object.entries(attrs || {})) node.setAttribute(k, v);
-    if (parent) parent.appendChild(node);
-    return node;
-  }
-
-  function niceTicks(lo, hi, count) {
-    const span = hi - lo;
-    if (!(span > 0)) return [lo];
-    const raw = span / count;
-    const mag = Math.pow(10, Math.floor(Math.log10(raw)));
-    const step = [1, 2, 5, 10].map((m) => m * mag).find((s) => span / s <= count) || 10 * mag;
-    const ticks = [];
-    for (let t = Math.ceil(lo / step) * step; t <= hi + 1e-9 * span; t += step) {
-      ticks.push(Math.abs(t) < 1e-12 * span ? 0 : t);
-    }
-    return ticks;
-  }
-
-  function tickLabel(v) {
-    const a = Math.abs(v);
-    if (v === 0) return "0";
-    if (a >= 1e4 || a < 1e-2) return v.toExponential(0).replace("e+", "e");
-    return String(parseFloat(v.toPrecision(3)));
-  }
-
-  function scale(lo, hi, a, b, log) {
-    if (log) {
-      const l0 = Math.log10(lo), l1 = Math.log10(hi);
-      return (v) => a + (Math.log10(v) - l0) / (l1 - l0) * (b - a);
-    }
-    return (v) => a + (v - lo) / (hi - lo) * (b - a);
-  }
-
-  function extent(arrays, log) {
-    let lo = Infinity, hi = -Infinity;
-    for (const arr of arrays) {
-      for (const v of arr) {
-        if (v === null || !Number.isFinite(v) || (log && v <= 0)) continue;
-        if (v < lo) lo = v;
-        if (v > hi) hi = v;
+      items.push(["stable", fmt(m.stable), models.stable]);
+      if (m.stable) {
+        items.push(["gain margin", fmt(m.gain_margin_db) + " dB", models.stable],
+                   ["phase margin", fmt(m.phase_margin_deg) + "°", models.stable]);
+      } else {
+        items.push(["margins", "meaningless (unstable loop)", models.stable]);
       }
+      items.push(["peak |U|", fmt(m.peak_velocity_m_s) + " m/s", models.reduction_percent]);
     }
-    if (!Number.isFinite(lo)) return log ? [0.1, 10] : [-1, 1];
-    if (log) {
-      lo = Math.max(lo, hi * 1e-6);
-      return [Math.pow(10, Math.floor(Math.log10(lo))), Math.pow(10, Math.ceil(Math.log10(hi)))];
+    items.push(["reduction at f0", fmt(m.reduction_percent) + " %", models.reduction_percent],
+               ["peak |X|", fmt(1e3 * m.peak_displacement_m) + " mm", models.reduction_percent],
+               ["RHP zero", fmt(m.non_minimum_phase), "U→T2 of " + result.model_name]);
+    const box = document.getElementById("metrics");
+    box.innerHTML = "";
+    for (const [k, v, model] of items) {
+      const span = document.createElement("span");
+      span.className = "metric";
+      span.dataset.metric = k;
+      span.title = model ? `model: ${model}` : "";
+      span.innerHTML = `${k}: <b></b>`;
+      span.querySelector("b").textContent = v;
+      if (v.startsWith("meaningless")) span.classList.add("muted");
+      box.appendChild(span);
     }
-    if (lo === hi) { lo -= 1; hi += 1; }
-    const pad = 0.06 * (hi - lo);
-    return [lo - pad, hi + pad];
   }
 
-  function pathOf(xs, ys, sx, sy, logX, logY) {
-    let d = "", pen = false;
-    for (let i = 0; i < xs.length; i++) {
-      const x = xs[i], y = ys[i];
-      const bad = x === null || y === null || (logX && x <= 0) || (logY && y <= 0);
-      if (bad) { pen = false; continue; }
-      d += (pen ? "L" : "M") + sx(x).toFixed(1) + " " + sy(y).toFixed(1);
-      pen = true;
-    }
-    return d;
-  }
-
-  function drawPlot(svg, spec) {
-    while (svg.firstChild) svg.removeChild(svg.firstChild);
-    const W = 760, H = 300;
-    const secondary = spec.secondary;
-    const m = { l: 62, r: secondary ? 62 : 16, t: 38, b: 36 };
-    const x0 = m.l, x1 = W - m.r, y0 = H - m.b, y1 = m.t;
-    el("text", { x: m.l, y: 14, class: "title" }, svg).textContent = spec.title || "";
-    const xs = spec.x || [];
-    if (!xs.length) {
-      el("text", { x: W / 2, y: H / 2, "text-anchor": "middle" }, svg).textContent = "no data";
-      return;
-    }
-    const logX = !!spec.log_x, logY = !!spec.log_y;
-    let [xlo, xhi] = [Infinity, -Infinity];
-    for (const v of xs) {
-      if (v === null || (logX && v <= 0)) continue;
-      xlo = Math.min(xlo, v); xhi = Math.max(xhi, v);
-    }
-    const [ylo, yhi] = extent(spec.series.map((s) => s.values), logY);
-    const sx = scale(xlo, xhi, x0, x1, logX);
-    const sy = scale(ylo, yhi, y0, y1, logY);
-    const clip = `clip-${svg.id}`;
-    const defs = el("defs", {}, svg);
-    el("rect", { x: x0, y: y1, width: x1 - x0, height: y0 - y1 },
-       el("clipPath", { id: clip }, defs));
-
-    // grid and ticks
-    const xt = logX ? decades(xlo, xhi) : niceTicks(xlo, xhi, 8);
-    const yt = logY ? decades(ylo, yhi) : niceTicks(ylo, yhi, 6);
-    for (const t of xt) {
-      const X = sx(t);
-      el("line", { x1: X, x2: X, y1: y0, y2: y1, class: "grid" }, svg);
-      el("text", { x: X, y: y0 + 14, "text-anchor": "middle" }, svg).textContent = tickLabel(t);
-    }
-    for (const t of yt) {
-      const Y = sy(t);
-      el("line", { x1: x0, x2: x1, y1: Y, y2: Y, class: "grid" }, svg);
-      el("text", { x: x0 - 5, y: Y + 4, "text-anchor": "end" }, svg).textContent = tickLabel(t);
-    }
-    el("rect", { x: x0, y: y1, width: x1 - x0, height: y0 - y1, class: "axis" }, svg);
-    el("text", { x: (x0 + x1) / 2, y: H - 6, "text-anchor": "middle" }, svg).textContent =
-      spec.xlabel || "";
-    el("text", { x: 14, y: (y0 + y1) / 2, "text-anchor": "middle",
-                 transform: `rotate(-90 14 ${(y0 + y1) / 2})` }, svg).textContent =
-      spec.ylabel || "";
-
-    const plotArea = el("g", { "clip-path": `url(#${clip})` }, svg);
-    if (spec.band) {
-      const a = Math.max(spec.band[0], xlo), b = Math.min(spec.band[1], xhi);
-      if (b > a) {
-        el("rect", { x: sx(a), y: y1, width: sx(b) - sx(a), height: y0 - y1, class: "band" },
-           plotArea);
-      }
-    }
-    (spec.markers || []).forEach((mk, i) => {
-      if (!(mk.x >= xlo && mk.x <= xhi)) return;
-      const X = sx(mk.x);
-      el("line", { x1: X, x2: X, y1: y0, y2: y1, class: "marker" }, plotArea);
-      el("text", { x: X + 3, y: y1 + 12 + 12 * i }, plotArea).textContent = mk.label;
+  function renderComparison(comparison) {
+    const box = document.getElementById("comparison");
+    box.classList.toggle("hidden", !comparison);
+    if (!comparison) { box.innerHTML = ""; return; }
+    const rows = comparison.rows.map((r) =>
+      `<tr><th scope="row"></th><td></td><td></td></tr>`).join("");
+    box.innerHTML = `<h2>Two models, two numbers</h2><table><thead><tr><th scope="col">model` +
+      `</th><th scope="col">quantity</th><th scope="col">value</th></tr></thead>` +
+      `<tbody>${rows}</tbody></table><p class="why"></p>`;
+    box.querySelectorAll("tbody tr").forEach((tr, i) => {
+      const r = comparison.rows[i];
+      tr.children[0].textContent = r.model;
+      tr.children[1].textContent = r.quantity;
+      tr.children[2].textContent = r.reading;
     });
-    spec.series.forEach((s, i) => {
-      el("path", { d: pathOf(xs, s.values, sx, sy, logX, logY), class: "series",
-                   stroke: COLORS[i % COLORS.length], "data-name": s.name }, plotArea);
-    });
-    const legend = spec.series.map((s) => s.name);
-    if (secondary) {
-      const lim = secondary.limit || 0;
-      const [slo, shi] = extent([secondary.values, [lim * 1.05, -lim * 1.05]], false);
-      const sy2 = scale(slo, shi, y0, y1, false);
-      for (const t of niceTicks(slo, shi, 6)) {
-        el("text", { x: x1 + 5, y: sy2(t) + 4 }, svg).textContent = tickLabel(t);
-      }
-      el("text", { x: W - 10, y: (y0 + y1) / 2, "text-anchor": "middle",
-                   transform: `rotate(90 ${W - 10} ${(y0 + y1) / 2})` }, svg).textContent =
-        secondary.name;
-      const color = COLORS[spec.series.length % COLORS.length];
-      el("path", { d: pathOf(xs, secondary.values, sx, sy2, false, false), class: "series",
-                   stroke: color, "stroke-width": 1.1, opacity: 0.8,
-                   "data-name": secondary.name }, plotArea);
-      if (lim) {
-        for (const v of [lim, -lim]) {
-          el("line", { x1: x0, x2: x1, y1: sy2(v), y2: sy2(v), class: "limit" }, plotArea);
-        }
-      }
-      legend.push(secondary.name + (lim ? " (dashed: stroke ends)" : ""));
-    }
-    // legend: one row in the top margin, under the title
-    let lx = x0;
-    legend.forEach((name, i) => {
-      const color = COLORS[i % COLORS.length];
-      el("line", { x1: lx, x2: lx + 16, y1: 27, y2: 27, stroke: color, "stroke-width": 2.5 }, svg);
-      const label = el("text", { x: lx + 20, y: 31, class: "legend" }, svg);
-      label.textContent = name;
-      let width = 5.6 * name.length;
-      try { width = label.getComputedTextLength() || width; } catch (e) { /* detached */ }
-      lx += 30 + width;
-    });
+    box.querySelector(".why").textContent = comparison.sentence;
   }
 
-  function decades(lo, hi) {
-    const out = [];
-    for (let k = Math.ceil(Math.log10(lo) - 1e-9); k <= Math.floor(Math.log10(hi) + 1e-9); k++) {
-      out.push(Math.pow(10, k));
+  // The "Start from" menu shows the preset the form equals, or "custom design".
+  function syncPreset() {
+    const menu = document.getElementById("preset");
+    const values = collect();
+    let match = "";
+    for (const [name, preset] of Object.entries(state.presets || {})) {
+      const same = Object.entries(preset).every(([k, v]) => {
+        if (!(k in values)) return true;
+        const a = Number(values[k]), b = Number(v);
+        return String(values[k]).trim() === String(v) ||
+          (Number.isFinite(a) && Number.isFinite(b) && Math.abs(a - b) <= 1e-9 * Math.abs(b));
+      });
+      if (same) { match = name; break; }
     }
-    return out;
+    menu.value = match;
   }
 
   // ---------------------------------------------------------------- start
@@ -466,13 +347,19 @@
     const initial = await response.json();
     state.defaults = initial.defaults;
     setValues(state.defaults);
+    state.presets = initial.presets || {};
     const menu = document.getElementById("preset");
+    const custom = document.createElement("option");
+    custom.value = "";
+    custom.textContent = "custom design";
+    menu.appendChild(custom);
     for (const name of Object.keys(initial.presets || {})) {
       const option = document.createElement("option");
       option.value = option.textContent = name;
       menu.appendChild(option);
     }
     menu.addEventListener("change", () => {
+      if (!menu.value) return;
       setValues(initial.presets[menu.value]);
       schedule();
     });
