@@ -28,8 +28,8 @@ from webtension.export.plc._build import block_for
 from webtension.export.plc._model import FunctionBlock, render_st
 from webtension.export.plc.evaluate import load_st
 
-__all__ = ["Comparison", "compare", "parameter_values", "run_block", "run_kernel",
-           "signal_vectors"]
+__all__ = ["Comparison", "LineComparison", "compare", "compare_on_line", "parameter_values",
+           "run_block", "run_kernel", "signal_vectors"]
 
 
 
@@ -303,3 +303,97 @@ def compare(obj: Any, vectors: dict[str, FloatArray], real_type: str = "LREAL", 
     rel = diff / np.maximum(1.0, np.abs(np.nan_to_num(ref)))
     return Comparison(block.name, len(ref), float(diff.max()), float(rel.max()),
                       int(np.count_nonzero(our_flags != ref_flags)), real_type)
+
+
+@dataclass(frozen=True)
+class LineComparison:
+    """Result of :func:`compare_on_line`.
+
+    Attributes
+    ----------
+    block : str
+        Function block name.
+    samples : int
+        Controller samples run.
+    max_command_difference : float
+        Largest |block command − kernel command| over the run (command unit).
+    max_tension_difference : float
+        Largest difference of any span tension between the two runs, N.
+    status_mismatches : int
+        Samples whose status word differs.
+    time : ndarray
+        Line time at the end of each sample, s.
+    command : ndarray
+        The block's command each sample.
+    """
+
+    block: str
+    samples: int
+    max_command_difference: float
+    max_tension_difference: float
+    status_mismatches: int
+    time: FloatArray
+    command: FloatArray
+
+
+def compare_on_line(line: Any, obj: Any, *, duration: float, switch_on: float = 0.0,
+                    seed: int = 0) -> LineComparison:
+    """Close the line's ``[control]`` loop with the executed block, and with the kernel.
+
+    Two :class:`webtension.sim.stepper.LineStepper` s advance the nonlinear line one controller
+    sample at a time: one runs ``obj``'s compiled kernel inside the simulator; the other takes
+    its command from the generated Structured Text (executed by the evaluator) through the
+    stepper's external-command mode. The block reads what the kernel reads: the load cell's
+    filtered tension with the same seeded noise and resolution, the dancer position, the
+    line's tension reference, feedforward 0, ``Enable`` from ``switch_on``.
+
+    Parameters
+    ----------
+    line : webtension.sim.Line
+        A line with a ``[control]`` table whose sample period is ``obj``'s.
+    obj : Any
+        A controller (``pi``, ``pi-industrial``, ``imc``, ``dancer-trim``, ``load-cell-pi``;
+        not speed-proportional: the block's ``LineSpeed`` input is left at 0).
+    duration : float
+        Line time, s.
+    switch_on : float
+        Time the controller is enabled, s.
+    seed : int
+        Seed of the load-cell noise (both runs).
+    """
+    from webtension.sim.stepper import LineStepper, StepperOptions
+
+    spec = line.control
+    block = block_for(obj)
+    inst = _load_cached(render_st(block))[block.name].instance()
+    ref = LineStepper(line, obj, options=StepperOptions(seed=seed, enabled=False))
+    ext = LineStepper(line, obj, options=StepperOptions(seed=seed, external=True))
+    cell = next(c for c in line.load_cells if c.name == spec.sensor)
+    dancer = spec.dancer or (spec.actuator if line.element(spec.actuator).dancer else None)
+    rng = np.random.default_rng(seed)  # the stepper's draws: one per controller sample
+    ts = ref.dt * ref.ctrl_every
+    n = int(round(duration / ts))
+    time, ours, theirs = np.empty(n), np.empty(n), np.empty(n)
+    worst_t, mismatches = 0.0, 0
+    tension_names = [f"{s.name}.tension_N" for s in line.spans]
+    for k in range(n):
+        on = k * ts >= switch_on - 1e-12
+        meas = ext.value(f"{cell.name}.filtered_N") + cell.noise * float(
+            rng.standard_normal(1)[0])
+        if cell.resolution > 0.0:
+            meas = cell.resolution * float(np.floor(meas / cell.resolution + 0.5))
+        inputs: dict[str, Any] = {"Enable": on, "Feedforward": 0.0}
+        if "Measurement" in inst.definition.inputs:
+            inputs.update(Measurement=meas, TensionReference=float(spec.reference))
+        if "DancerPosition" in inst.definition.inputs and dancer is not None:
+            inputs["DancerPosition"] = ext.value(f"{dancer}.position_m")
+        result = inst(**inputs)
+        ext.external_command = float(result["Command"])
+        ref.enabled = on
+        ext.advance(ts)
+        ref.advance(ts)
+        time[k], ours[k], theirs[k] = ext.time, result["Command"], ref.command
+        mismatches += int(result["Status"]) != ref.flags
+        worst_t = max(worst_t, max(abs(ext.value(t) - ref.value(t)) for t in tension_names))
+    return LineComparison(block.name, n, float(np.max(np.abs(ours - theirs))), worst_t,
+                          mismatches, time, ours)
