@@ -36,6 +36,7 @@ __all__ = [
     "calibrated_osu_section",
     "fit_monotone",
     "fit_passive_damping",
+    "fit_simulator_active_kp",
     "fit_simulator_passive_damping",
     "osu_endless_runs",
     "run",
@@ -188,7 +189,19 @@ def fit_simulator_passive_damping(ctx: RunContext) -> tuple[float, float, int]:
     return fit_monotone(passive_reduction, target.value, (1000.0, 6000.0))
 
 
-def _simulator_calibrations(ctx: RunContext, result: ExperimentResult) -> None:
+def fit_simulator_active_kp(ctx: RunContext) -> tuple[float, float, int]:
+    """The OSU active dancer's PI gain Kp (Ki = 10 1/s · Kp) giving the paper's 75 % at 56 fpm.
+
+    Parameters
+    ----------
+    ctx : RunContext
+        Run settings.
+
+    Returns
+    -------
+    (float, float, int)
+        Kp (m/s per N), the reduction it gives at load cell A (%), the number of simulations.
+    """
     from webtension.experiments import simtools
 
     run56 = ENDLESS_RUNS[0]
@@ -199,6 +212,28 @@ def _simulator_calibrations(ctx: RunContext, result: ExperimentResult) -> None:
     locked = simtools.run_line(base.with_locked(), duration=duration, seed=seed)
     _, x0, fs = locked.signal(names.column("a"), start=start)
     a0 = simtools.amplitude(x0, fs, run56.fundamental_hz)
+    active_line = base.with_locked(names.passive)
+
+    def active_reduction(kp: float) -> float:
+        controller = PaperPI(kp=kp, ki=ACTIVE_KI_OVER_KP * kp, sample_period=1e-3)
+        run = simtools.run_line(active_line, controller, duration=duration, seed=seed)
+        if not run.ok:
+            return -math.inf
+        _, x, _ = run.signal(names.column("a"), start=start)
+        return 100.0 * (1.0 - simtools.amplitude(x, fs, run56.fundamental_hz) / a0)
+
+    target = paper_number(run56.key, "active reduction")
+    assert target.value is not None
+    return fit_monotone(active_reduction, target.value, (5e-4, 3e-3))
+
+
+def _simulator_calibrations(ctx: RunContext, result: ExperimentResult) -> None:
+    from webtension.experiments import simtools
+
+    run56 = ENDLESS_RUNS[0]
+    duration, start = osu_endless_runs(ctx)
+    base = simtools.load("osu").with_settings(speed=run56.speed)
+    names = simtools.endless_names(base)
     ctx.say("fitting the simulated passive dancer's damping")
     target_p = paper_number(run56.key, "passive reduction")
     assert target_p.value is not None
@@ -210,20 +245,10 @@ def _simulator_calibrations(ctx: RunContext, result: ExperimentResult) -> None:
         method=f"Brent's method on log10 b in [1000, 6000] N·s/m, {n_b} simulations of "
                f"{duration:g} s (webtension.sim)"))
     result.metrics["sim_passive_damping"] = b
-    active_line = base.with_locked(names.passive)
-
-    def active_reduction(kp: float) -> float:
-        controller = PaperPI(kp=kp, ki=ACTIVE_KI_OVER_KP * kp, sample_period=1e-3)
-        run = simtools.run_line(active_line, controller, duration=duration, seed=seed)
-        if not run.ok:
-            return -math.inf
-        _, x, _ = run.signal(names.column("a"), start=start)
-        return 100.0 * (1.0 - simtools.amplitude(x, fs, run56.fundamental_hz) / a0)
-
     ctx.say("fitting the simulated active dancer's PI gain")
     target_a = paper_number(run56.key, "active reduction")
     assert target_a.value is not None
-    kp, got_kp, n_kp = fit_monotone(active_reduction, target_a.value, (5e-4, 3e-3))
+    kp, got_kp, n_kp = fit_simulator_active_kp(ctx)
     result.calibrations.append(Calibration.fit(
         "simulator: osu active dancer PI gain Kp (Ki = 10 1/s · Kp)", kp, "m/s per N",
         target=target_a.value, achieved=got_kp, target_unit="%",

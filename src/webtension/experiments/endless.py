@@ -113,7 +113,9 @@ def _figure(spec: EndlessRun, data: dict[str, Any], number: int) -> FigureOutput
     fig, axes = new_figure(3, 2, width=8.5, height=7.2)
     traces, spectra = data["traces"], data["spectra"]
     t = traces["time_s"]
-    top = max(float(spectra[f"{c}_lcA_amplitude_N"].max()) for c in CONFIGURATIONS) * 1.15
+    shown = spectra["freq_hz"] >= 0.5 * data["fundamental_hz"]  # not the DC bin
+    top = max(float(spectra[f"{c}_lcA_amplitude_N"][shown].max())
+              for c in CONFIGURATIONS) * 1.15
     low = min(float(traces[f"{c}_lcA_N"].min()) for c in CONFIGURATIONS)
     high = max(float(traces[f"{c}_lcA_N"].max()) for c in CONFIGURATIONS)
     pad = 0.05 * (high - low) if high > low else 0.5
@@ -126,7 +128,8 @@ def _figure(spec: EndlessRun, data: dict[str, Any], number: int) -> FigureOutput
         ax_f.plot(spectra["freq_hz"], spectra[f"{config}_lcA_amplitude_N"], lw=0.9)
         ax_f.axvline(data["fundamental_hz"], color="0.6", lw=0.7, ls=":")
         ax_f.set_ylim(0.0, top)
-        ax_f.set_ylabel("FFT (N)")
+        ax_f.set_xlim(0.0, 5.0 * data["fundamental_hz"])  # the disturbance and 4 harmonics
+        ax_f.set_ylabel("amplitude (N)")
         if config != "locked":
             red = data["reduction"][config]["A"]
             verdict = data["assessment"][config]
@@ -144,7 +147,8 @@ def _figure(spec: EndlessRun, data: dict[str, Any], number: int) -> FigureOutput
         f"Fig. {number}: tension at load cell A and the FFT of its deviation, "
         f"{spec.speed_fpm:g} fpm",
         f"Simulated tension at load cell A (left) and the amplitude spectrum of its deviation "
-        f"from the mean (right) for the three configurations of the paper, {spec.speed:g} m/s. "
+        f"from the mean (right, zoomed to the fundamental and its first four harmonics) for "
+        f"the three configurations of the paper, {spec.speed:g} m/s. "
         f"The paper's fundamental: {spec.fundamental_hz:g} Hz; simulated: "
         f"{data['fundamental_hz']:.3f} Hz. CSV: the traces; the spectra are in "
         f"fig{number}_spectra.csv.", figure_png(fig), data["traces"])

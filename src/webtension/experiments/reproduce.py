@@ -59,6 +59,9 @@ EXPERIMENTS: tuple[tuple[str, str], ...] = (
     ("webtension.experiments.beyond:run_controllers", "Beyond the paper: better controllers"),
 )
 
+#: Tables longer than this go to their CSV file only; the report names the file.
+LONG_TABLE_ROWS = 40
+
 #: The experiments that need only each other (the Fife line): with ``parallel=True`` they run
 #: in a second process while the OSU experiments run in this one (2 cores, half the time).
 SECOND_PROCESS: frozenset[str] = frozenset({
@@ -297,7 +300,11 @@ def _page(summary: dict[str, Any], results: list[ExperimentResult],
                             pd.DataFrame(summary["assumptions"])))
     sections = [_lines_section()]
     for result in results:
-        sec_tables = [Table(name, frame) for name, frame in result.tables.items()]
+        sec_tables = [Table(name, frame) if len(frame) <= LONG_TABLE_ROWS else Table(
+            name, pd.DataFrame([{"file": f"{_slug(name)}.csv", "rows": len(frame),
+                                 "columns": ", ".join(map(str, frame.columns))}]),
+            caption="A long table: its data are in the CSV file named here.")
+            for name, frame in result.tables.items()]
         if result.assumptions:
             sec_tables.append(Table("Assumptions (not given in the paper)", pd.DataFrame(
                 [(a.parameter, a.value, a.reasoning) for a in result.assumptions],

@@ -44,6 +44,9 @@ figcaption { font-size: .9em; color: #333; margin-top: .3em; }
 .meta td:first-child { font-weight: 600; }
 code { background: #f4f4f4; padding: 0 .2em; }
 pre { background: #f6f6f6; padding: .6em; font-size: .8em; overflow-x: auto; }
+.scroll { overflow-x: auto; max-width: 100%; }
+@media (max-width: 700px) { body { margin: .5em auto; padding: 0 .5em; }
+  table { font-size: .75em; } h1 { font-size: 1.3em; } }
 """
 
 
@@ -171,7 +174,8 @@ def _cell(value: Any) -> tuple[str, bool]:
 def _table(table: Table) -> str:
     frame = table.frame
     out = [f"<h3>{_e(table.title)}</h3>\n"] if table.title else []
-    out.append("<table>\n<tr>" + "".join(f"<th>{_e(c)}</th>" for c in frame.columns) + "</tr>\n")
+    out.append("<div class='scroll'><table>\n<tr>"
+               + "".join(f"<th>{_e(c)}</th>" for c in frame.columns) + "</tr>\n")
     for row in frame.itertuples(index=False):
         values = list(row)
         css = ""
@@ -190,7 +194,7 @@ def _table(table: Table) -> str:
             attr = f" class='{' '.join(classes)}'" if classes else ""
             cells.append(f"<td{attr}>{_e(text)}</td>")
         out.append(f"<tr{css}>" + "".join(cells) + "</tr>\n")
-    out.append("</table>\n")
+    out.append("</table></div>\n")
     if table.caption:
         out.append(_paragraphs(table.caption))
     return "".join(out)
@@ -221,7 +225,8 @@ def build_html(page: ReportPage) -> str:
     str
         The HTML text (UTF-8, no external resources).
     """
-    out = ["<!DOCTYPE html>\n<html lang='en'>\n<head>\n<meta charset='utf-8'/>\n",
+    out = ["<!DOCTYPE html>\n<html lang='en'>\n<head>\n<meta charset='utf-8'/>\n"
+           "<meta name='viewport' content='width=device-width, initial-scale=1'/>\n",
            f"<title>{_e(page.title)}</title>\n<style>{_CSS}</style>\n</head>\n<body>\n",
            f"<h1>{_e(page.title)}</h1>\n", _paragraphs(page.intro)]
     if page.meta:
