@@ -213,12 +213,15 @@ def uniform_signal(log: Log, column: str, *, fs: float | None = None,
         t, values, lines = t[keep], values[keep], lines[keep]
     if t.size < 2:
         raise ParameterError(tkey, f"{t.size} time stamps", "at least 2", log.path)
-    big = np.flatnonzero(np.abs(t) > MAX_TIME_S)
+    # Reductions first, index searches only when they find something (10 M rows are common).
+    big = np.flatnonzero(np.abs(t) > MAX_TIME_S) if max(-t.min(), t.max()) > MAX_TIME_S \
+        else np.empty(0, dtype=np.int64)
     if big.size:
         raise ParameterError(tkey, float(t[big[0]]), f"a time stamp of at most {MAX_TIME_S:g} s",
                              f"{log.path}:{lines[big[0]]}")
     dt = np.diff(t)
-    bad = np.flatnonzero(dt <= 0)
+    low, high = float(dt.min()), float(dt.max())
+    bad = np.flatnonzero(dt <= 0) if low <= 0 else np.empty(0, dtype=np.int64)
     if bad.size:
         i = int(bad[0]) + 1
         what = "repeats" if dt[bad[0]] == 0 else "goes back in"
@@ -226,7 +229,8 @@ def uniform_signal(log: Log, column: str, *, fs: float | None = None,
                              f"(time {what} time)", f"{log.path}:{lines[i]}")
     step = float(np.median(dt))
     duration = float(t[-1] - t[0])
-    gaps = np.flatnonzero(dt > GAP_FACTOR * step)
+    gaps = np.flatnonzero(dt > GAP_FACTOR * step) if high > GAP_FACTOR * step else \
+        np.empty(0, dtype=np.int64)
     if gaps.size:
         longest = int(gaps[np.argmax(dt[gaps])])
         if dt[longest] - step > max(max_gap_fraction * duration, MAX_BRIDGED_SAMPLES * step):
@@ -239,7 +243,7 @@ def uniform_signal(log: Log, column: str, *, fs: float | None = None,
     if filled:
         notes.append(f"filled {filled} missing samples of {key!r} by linear interpolation")
     fs_value = 1.0 / step
-    uniform = bool(np.all(np.abs(dt - step) <= 1e-6 * step + 1e-12))
+    uniform = max(high - step, step - low) <= 1e-6 * step + 1e-12
     if gaps.size:
         first = int(gaps[0])
         notes.append(f"{gaps.size} gaps in the time stamps (first after line {lines[first]}, "
