@@ -73,14 +73,8 @@ SHARED_ALIASES = {"FloatArray": "webtension.core.types", "ComplexArray": "webten
 #: Known violations in files still being changed by their owners: (kind, importer, detail) -> owner.
 #: This list only shrinks: an entry that no longer occurs fails ``test_known_list_is_current``.
 KNOWN: dict[tuple[str, str, str], str] = {
-    ("private-name", "webtension.sim.physics", "webtension.sim.actuators._inline"): "speed",
-    ("private-name", "webtension.cli.simulate", "webtension.sim.engine._select"): "speed",
-    ("string-import", "webtension.sim", "importlib.import_module"): "speed",
-    ("string-import", "webtension.control", "importlib.import_module"): "speed",
     ("string-import", "webtension.model", "importlib.import_module"): "speed",
     ("string-import", "webtension.experiments.reproduce", "importlib.import_module"): "repro",
-    ("module-cycle", "webtension.sim.line", "webtension.sim.line <-> webtension.sim.schema"):
-        "robust (sim/schema.py split) / speed (sim/line.py)",
     ("module-cycle", "webtension.sweep.dask_runner",
      "webtension.sweep.dask_runner <-> webtension.sweep.runner"): "robust (sweep/**)",
 }

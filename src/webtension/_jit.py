@@ -8,8 +8,8 @@ Python that numba compiles, so both paths run the same code.
 from __future__ import annotations
 
 import os
-from collections.abc import Callable
-from typing import Any, TypeVar
+from collections.abc import Callable, Sequence
+from typing import Any, TypeVar, cast
 
 F = TypeVar("F", bound=Callable[..., Any])
 
@@ -51,3 +51,64 @@ def njit_specializing(func: F) -> F:
 def python_function(func: Callable[..., Any]) -> Callable[..., Any]:
     """The pure-Python version of a function returned by :func:`njit`."""
     return getattr(func, "py_func", func)
+
+
+def inline_always(func: F) -> F:
+    """Compile like :func:`njit`, inlined into the caller at numba-IR level.
+
+    The physics kernel calls the actuators once per evaluation; an ordinary call passes every
+    array as an exploded struct and costs more than the actuator's arithmetic. Without numba
+    (or with ``WEBTENSION_NO_NUMBA``) the Python function is returned unchanged.
+    """
+    if _numba is None:
+        return func
+    compiled: Any = _numba.njit(inline="always", cache=True, fastmath=False)(func)
+    return cast(F, compiled)
+
+
+def drop_stale_cache(func: Callable[..., Any], prefix: str, sources: Sequence[str | None]
+                     ) -> None:
+    """Forget numba's cached ``func`` when files it inlines (``sources``) have changed.
+
+    numba keys its on-disk cache on the timestamp of the function's own file only. A marker
+    named after the hash of ``sources`` sits next to the cache; when it is missing, the cache
+    entries ``<prefix>*`` are removed (the function compiles once more).
+
+    Parameters
+    ----------
+    func : callable
+        The Python function about to be compiled.
+    prefix : str
+        File-name prefix of its cache entries (``"<module>.<function>"``).
+    sources : sequence of str
+        Paths of the source files it inlines.
+    """
+    import hashlib
+    import inspect
+    from pathlib import Path
+
+    try:
+        from numba.core import caching
+
+        source = inspect.getfile(func)
+        locator: Any = None
+        classes: list[Any] = list(caching.FunctionCache._impl_class._locator_classes)
+        for cls in classes:
+            locator = cls.from_function(func, source)
+            if locator is not None:
+                break
+        if locator is None:
+            return
+        folder = Path(locator.get_cache_path())
+        digest = hashlib.sha256()
+        for path in sources:
+            digest.update(Path(str(path)).read_bytes())
+        marker = folder / f"{prefix}.deps-{digest.hexdigest()[:16]}"
+        if marker.exists():
+            return
+        for old in folder.glob(f"{prefix}[-.]*"):
+            old.unlink(missing_ok=True)
+        folder.mkdir(parents=True, exist_ok=True)
+        marker.touch()
+    except Exception:  # noqa: BLE001 - the cache is an optimisation; never fail on it
+        return

@@ -81,12 +81,12 @@ class _Sink:
         self.rows: list[int] = []
 
     def begin(self, columns: tuple[str, ...]) -> None:
-        from webtension.sim.engine import _select
+        from webtension.sim.engine import select_columns
         from webtension.sim.result_files import ResultWriter
 
         names = columns
         if self.chosen is not None:  # the file gets the chosen columns, not the extra tensions
-            names, self.rows = _select(columns, list(range(len(columns))), self.chosen)
+            names, self.rows = select_columns(columns, list(range(len(columns))), self.chosen)
         else:
             self.rows = list(range(len(columns)))
         self.tension_rows = [(i, c) for i, c in enumerate(columns) if c.endswith(".tension_N")]

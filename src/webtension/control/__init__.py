@@ -7,7 +7,7 @@ Names are imported on first use (``webtension.control.PaperPI`` loads only
 
 from __future__ import annotations
 
-import importlib
+from types import ModuleType
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
@@ -56,11 +56,50 @@ __all__ = [
 ]
 
 
+def _module(name: str) -> ModuleType:
+    """The submodule ``name``, imported now (plain imports: visible to readers and mypy)."""
+    if name == "cascade":
+        from webtension.control import cascade
+
+        return cascade
+    if name == "harmonic_imc":
+        from webtension.control import harmonic_imc
+
+        return harmonic_imc
+    if name == "imc":
+        from webtension.control import imc
+
+        return imc
+    if name == "industrial_pi":
+        from webtension.control import industrial_pi
+
+        return industrial_pi
+    if name == "pi":
+        from webtension.control import pi
+
+        return pi
+    if name == "registry":
+        from webtension.control import registry
+
+        return registry
+    if name == "repetitive":
+        from webtension.control import repetitive
+
+        return repetitive
+    if name == "robust":
+        from webtension.control import robust
+
+        return robust
+    from webtension.control import stc
+
+    return stc
+
+
 def __getattr__(name: str) -> Any:
     module = _LAZY.get(name)
     if module is None:
         raise AttributeError(f"module 'webtension.control' has no attribute {name!r}")
-    value = getattr(importlib.import_module(f"webtension.control.{module}"), name)
+    value = getattr(_module(module), name)
     globals()[name] = value  # later lookups skip this function
     return value
 

@@ -10,7 +10,7 @@ linearization, python-control or scipy.signal), so a command loads only what it 
 
 from __future__ import annotations
 
-import importlib
+from types import ModuleType
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
@@ -30,18 +30,13 @@ if TYPE_CHECKING:
         WebSpec,
     )
     from webtension.sim.engine import SimOptions, check_step, jacobian, simulate  # noqa: F401
-    from webtension.sim.line import (  # noqa: F401
-        CompiledLine,
-        Line,
-        builtin_line_path,
-        list_lines,
-        load_line,
-    )
+    from webtension.sim.line import CompiledLine, Line, builtin_line_path, list_lines  # noqa: F401
     from webtension.sim.linearize import (  # noqa: F401
         dancer_subsystem,
         linearize,
         linearize_line,
     )
+    from webtension.sim.loading import load_line  # noqa: F401
     from webtension.sim.lti import LoopOptions, LoopResult, simulate_loop  # noqa: F401
     from webtension.sim.result import SimEvent, SimResult, SimulationWarning  # noqa: F401
     from webtension.sim.schema import parse_line  # noqa: F401
@@ -52,8 +47,8 @@ _LAZY: dict[str, str] = {
                      "Element", "LineSettings", "LoadCell", "Roll", "Runout", "Span",
                      "WebSpec"], "elements"),
     **dict.fromkeys(["SimOptions", "check_step", "jacobian", "simulate"], "engine"),
-    **dict.fromkeys(["CompiledLine", "Line", "builtin_line_path", "list_lines", "load_line"],
-                    "line"),
+    **dict.fromkeys(["CompiledLine", "Line", "builtin_line_path", "list_lines"], "line"),
+    "load_line": "loading",
     **dict.fromkeys(["dancer_subsystem", "linearize", "linearize_line"], "linearize"),
     **dict.fromkeys(["LoopOptions", "LoopResult", "simulate_loop"], "lti"),
     **dict.fromkeys(["SimEvent", "SimResult", "SimulationWarning"], "result"),
@@ -99,11 +94,50 @@ __all__ = [
 ]
 
 
+def _module(name: str) -> ModuleType:
+    """The submodule ``name``, imported now (plain imports: visible to readers and mypy)."""
+    if name == "batch":
+        from webtension.sim import batch
+
+        return batch
+    if name == "elements":
+        from webtension.sim import elements
+
+        return elements
+    if name == "engine":
+        from webtension.sim import engine
+
+        return engine
+    if name == "line":
+        from webtension.sim import line
+
+        return line
+    if name == "loading":
+        from webtension.sim import loading
+
+        return loading
+    if name == "linearize":
+        from webtension.sim import linearize
+
+        return linearize
+    if name == "lti":
+        from webtension.sim import lti
+
+        return lti
+    if name == "result":
+        from webtension.sim import result
+
+        return result
+    from webtension.sim import schema
+
+    return schema
+
+
 def __getattr__(name: str) -> Any:
     module = _LAZY.get(name)
     if module is None:
         raise AttributeError(f"module 'webtension.sim' has no attribute {name!r}")
-    value = getattr(importlib.import_module(f"webtension.sim.{module}"), name)
+    value = getattr(_module(module), name)
     globals()[name] = value  # later lookups skip this function
     return value
 

@@ -27,78 +27,10 @@ Electro-hydraulic (servo valve and cylinder, Fig. 6; parameters at ``p[AEH_*]``)
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
-from typing import Any, TypeVar, cast
-
 import numpy as np
 
-from webtension._jit import HAVE_NUMBA
+from webtension._jit import inline_always
 from webtension.core.types import FloatArray
-
-_F = TypeVar("_F", bound=Callable[..., Any])
-
-
-def drop_stale_cache(func: Callable[..., Any], prefix: str, sources: Sequence[str | None]
-                     ) -> None:
-    """Forget numba's cached ``func`` when files it inlines (``sources``) have changed.
-
-    numba keys its on-disk cache on the timestamp of the function's own file only. A marker
-    named after the hash of ``sources`` sits next to the cache; when it is missing, the cache
-    entries ``<prefix>*`` are removed (the function compiles once more).
-
-    Parameters
-    ----------
-    func : callable
-        The Python function about to be compiled.
-    prefix : str
-        File-name prefix of its cache entries (``"<module>.<function>"``).
-    sources : sequence of str
-        Paths of the source files it inlines.
-    """
-    import hashlib
-    import inspect
-    from pathlib import Path
-
-    try:
-        from numba.core import caching
-
-        source = inspect.getfile(func)
-        locator: Any = None
-        classes: list[Any] = list(caching.FunctionCache._impl_class._locator_classes)
-        for cls in classes:
-            locator = cls.from_function(func, source)
-            if locator is not None:
-                break
-        if locator is None:
-            return
-        folder = Path(locator.get_cache_path())
-        digest = hashlib.sha256()
-        for path in sources:
-            digest.update(Path(str(path)).read_bytes())
-        marker = folder / f"{prefix}.deps-{digest.hexdigest()[:16]}"
-        if marker.exists():
-            return
-        for old in folder.glob(f"{prefix}[-.]*"):
-            old.unlink(missing_ok=True)
-        folder.mkdir(parents=True, exist_ok=True)
-        marker.touch()
-    except Exception:  # noqa: BLE001 - the cache is an optimisation; never fail on it
-        return
-
-
-def _inline(func: _F) -> _F:
-    """Compile like :func:`webtension._jit.njit`, inlined into the caller at numba-IR level.
-
-    The physics kernel calls the actuators once per evaluation; an ordinary call passes every
-    array as an exploded struct and costs more than the actuator's arithmetic. Without numba
-    (or with ``WEBTENSION_NO_NUMBA``) the Python function is returned unchanged.
-    """
-    if not HAVE_NUMBA:
-        return func
-    import numba
-
-    compiled: Any = numba.njit(inline="always", cache=True, fastmath=False)(func)
-    return cast(_F, compiled)
 
 # electro-mechanical parameter columns (relative to PE_ACT)
 AEM_OMEGA = 0  #: servo bandwidth (rad/s)
@@ -123,7 +55,7 @@ N_AEH_STATES = 4
 N_ACT_PARAMS = 12
 
 
-@_inline
+@inline_always
 def electro_mechanical_kernel(x: FloatArray, u: FloatArray, k0: int, k_input: int,
                               pe: np.ndarray, e: int, o: int, pos: float, vel: float,
                               dx: FloatArray) -> float:
@@ -162,7 +94,7 @@ def electro_mechanical_kernel(x: FloatArray, u: FloatArray, k0: int, k_input: in
     return force
 
 
-@_inline
+@inline_always
 def electro_hydraulic_kernel(x: FloatArray, u: FloatArray, k0: int, k_input: int,
                              pe: np.ndarray, e: int, o: int, pos: float, vel: float,
                              dx: FloatArray) -> float:

@@ -422,7 +422,7 @@ def line_plant(line: Any, *, lock_other_dancers: bool = True) -> LinePlant:
     -------
     LinePlant
     """
-    from webtension.sim.line import load_line
+    from webtension.sim.loading import load_line
 
     obj = line if hasattr(line, "compile") else load_line(line)
     spec = obj.control

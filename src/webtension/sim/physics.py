@@ -25,18 +25,14 @@ columns per element), ``IS_*``/``PS_*`` (spans), ``ILC_*``/``PLC_*`` (load cells
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 
-from webtension._jit import python_function
+from webtension._jit import drop_stale_cache, inline_always, python_function
 from webtension.core.types import FloatArray
 from webtension.sim import actuators
-from webtension.sim.actuators import (
-    _inline,
-    drop_stale_cache,
-    electro_hydraulic_kernel,
-    electro_mechanical_kernel,
-)
+from webtension.sim.actuators import electro_hydraulic_kernel, electro_mechanical_kernel
 
 # ---------------------------------------------------------------- element kinds
 KIND_IDLER = 0
@@ -134,12 +130,45 @@ G_VISC = 1  #: c = eta_v * A (N s)
 G_INV_EA = 2  #: 1 / EA
 N_G = 3
 
+
+
+class LineTables(NamedTuple):
+    """The compiled line as flat tables (``CompiledLine.tables``), laid out by the constants
+    above; a NamedTuple, so numba takes it as one struct and ``ie, pe, ... = tables`` unpacks.
+
+    Parameters
+    ----------
+    ie : ndarray
+        Int64 (elements, N_IE): IE_* columns.
+    pe : ndarray
+        Float (elements, N_PE): PE_* columns.
+    isp : ndarray
+        Int64 (spans, N_IS): IS_* columns.
+    psp : ndarray
+        Float (spans, N_PS): PS_* columns.
+    ilc : ndarray
+        Int64 (load cells, N_ILC): ILC_* columns.
+    plc : ndarray
+        Float (load cells, N_PLC): PLC_* columns.
+    g : ndarray
+        Float (N_G,): G_* entries of the whole line.
+    """
+
+    ie: np.ndarray  #: int64 (elements, N_IE): IE_* columns
+    pe: np.ndarray  #: float (elements, N_PE): PE_* columns
+    isp: np.ndarray  #: int64 (spans, N_IS): IS_* columns
+    psp: np.ndarray  #: float (spans, N_PS): PS_* columns
+    ilc: np.ndarray  #: int64 (load cells, N_ILC): ILC_* columns
+    plc: np.ndarray  #: float (load cells, N_PLC): PLC_* columns
+    g: np.ndarray  #: float (N_G,): G_* entries of the whole line
+
+
 # ---------------------------------------------------------------- auxiliary outputs
 # aux = [tension (n_spans), web speed (n_el), span length (n_spans), torque (n_el),
 #        actuator force (n_el)]
 
 
-@_inline
+@inline_always
 def line_rhs_kernel(t: float, x: FloatArray, u: FloatArray, ie: np.ndarray, pe: np.ndarray,
                     isp: np.ndarray, psp: np.ndarray, ilc: np.ndarray, plc: np.ndarray,
                     g: FloatArray, dx: FloatArray, aux: FloatArray, work: FloatArray) -> None:

@@ -4,7 +4,7 @@
 line, a hardware-in-the-loop rig) needs the same line advanced a few milliseconds at a time,
 with the line speed, the tension reference, the controller's enable, its gains or an external
 command changed between chunks. :class:`LineStepper` does that with the very same compiled
-loop (:func:`webtension.sim.engine.run_kernel`): the plant state, the inputs, the controller
+loop (:func:`webtension.sim.loop.run_kernel`): the plant state, the inputs, the controller
 state and the first-event times are arrays that persist between calls, and each call starts a
 fresh local step count at 0 (the plant's right-hand side does not depend on absolute time, and
 every chunk is a whole number of controller samples, so the sampling phase is kept). The
@@ -38,8 +38,16 @@ from webtension.core.contract import ControllerKernel, as_controller_kernel
 from webtension.core.types import FloatArray
 from webtension.errors import ParameterError, SimulationDivergedError
 from webtension.sim import engine as en
-from webtension.sim import physics as ph
 from webtension.sim.line import Line
+from webtension.sim.loop import (
+    METHODS,
+    ST_BAD_COMMAND,
+    ST_NAN,
+    ST_OK,
+    Recording,
+    new_state,
+    run_kernel,
+)
 
 __all__ = ["LineStepper", "StepperOptions"]
 
@@ -78,8 +86,8 @@ class StepperOptions:
     def __post_init__(self) -> None:
         if self.dt is not None and not (math.isfinite(self.dt) and self.dt > 0):
             raise ParameterError("dt", self.dt, "a finite step > 0 s")
-        if self.method not in en.METHODS:
-            raise ParameterError("method", self.method, f"one of {list(en.METHODS)}")
+        if self.method not in METHODS:
+            raise ParameterError("method", self.method, f"one of {list(METHODS)}")
         if not (math.isfinite(self.acceleration) and self.acceleration > 0):
             raise ParameterError("acceleration", self.acceleration, "a finite rate > 0 m/s^2")
 
@@ -129,51 +137,22 @@ class LineStepper:
             raise ParameterError("sample_period", period,
                                  f"a whole multiple of the plant step dt = {dt:g} s")
         self.kernel = kernel
-        cfg_i = np.full(en.N_CI, -1, dtype=np.int64)
-        cfg_f = np.zeros(en.N_CF)
-        cfg_i[en.CI_CTRL_EVERY] = self.ctrl_every
-        cfg_i[en.CI_REC_EVERY] = 1
-        cfg_i[en.CI_METHOD] = en.METHODS[opts.method]
-        cfg_i[en.CI_SWITCH_STEP] = 0 if opts.enabled else _NEVER
-        cfg_f[en.CF_DT] = dt
-        tensions = [line.span_tension(i) for i in range(len(line.spans))]
-        max_t = line.settings.max_tension
-        cfg_f[en.CF_MAX_TENSION] = max_t if math.isfinite(max_t) else 50.0 * max(tensions)
-        master = next(i for i, e in enumerate(line.elements) if e.drive and e.drive.master)
-        cfg_i[en.CI_SPEED_AUX] = len(line.spans) + master
-        ie, pe, isp, psp, ilc, plc, g = plant.tables
-        self.command_input = -1
-        if spec is not None:
-            lc = plant.load_cell_names.index(spec.sensor)
-            cfg_i[en.CI_SENSOR_STATE] = int(ilc[lc, ph.ILC_STATE])
-            cfg_f[en.CF_NOISE] = plc[lc, ph.PLC_NOISE]
-            cfg_f[en.CF_RESOLUTION] = plc[lc, ph.PLC_RES]
-            cfg_f[en.CF_REFERENCE] = spec.reference
-            elem = line.element(spec.actuator)
-            if elem.dancer is not None:
-                cfg_i[en.CI_INPUT] = plant.input_index(f"{spec.actuator}.velocity_cmd_m_s")
-                cfg_i[en.CI_POS_STATE] = plant.index(f"{spec.actuator}.position_m")
-            else:
-                cfg_i[en.CI_INPUT] = plant.input_index(f"{spec.actuator}.speed_trim_m_s")
-            if spec.dancer is not None:
-                cfg_i[en.CI_POS_STATE] = plant.index(f"{spec.dancer}.position_m")
-            self.command_input = int(cfg_i[en.CI_INPUT])
-        cfg_f[en.CF_LINE_SPEED] = line.settings.speed
-        cfg_i[en.CI_PROFILE_INPUT] = plant.input_index(
-            f"{line.elements[master].name}.speed_trim_m_s")
-        self._cfg_i, self._cfg_f = cfg_i, cfg_f
-        self._rng = np.random.default_rng(opts.seed)
-        self.x = plant.x0.copy()
-        self.u = plant.u0.copy()
-        self.c_state = np.array(kernel.initial_state, dtype=float)
-        self.c_params = np.ascontiguousarray(kernel.params, dtype=float).copy()
         if en.HAVE_NUMBA and not hasattr(kernel.step, "py_func"):
             raise ParameterError("controller", getattr(kernel.step, "__name__", kernel.step),
                                  "a step function compiled with webtension._jit.njit")
-        self.first_event = np.full(len(plant.span_names) + len(plant.element_names), np.nan)
-        self._status = np.zeros(3, dtype=np.int64)
-        self._rec = np.zeros((1, 0))  # no record slots (rows: signals, columns: records)
-        self._keep = np.zeros(1, dtype=np.int64)
+        master = next(i for i, e in enumerate(line.elements) if e.drive and e.drive.master)
+        cfg = en.loop_config(line, plant, en.SimOptions(dt=dt, method=opts.method), 1)
+        self._cfg = cfg._replace(
+            ctrl_every=self.ctrl_every, rec_every=1, switch_step=0 if opts.enabled else _NEVER,
+            profile_input=plant.input_index(f"{line.elements[master].name}.speed_trim_m_s"))
+        self.command_input = self._cfg.command_input
+        self._rng = np.random.default_rng(opts.seed)
+        self._state = new_state(plant.tables, plant.x0, plant.u0, kernel.initial_state,
+                                kernel.params, np.zeros(1), np.zeros((1, 2)))
+        self.x, self.u = self._state.x, self._state.u
+        self.c_state, self.c_params = self._state.c_state, self._state.c_params
+        self.first_event = self._state.first_event
+        self._recording = Recording(rec=np.zeros((1, 0)), keep=np.zeros(1, dtype=np.int64))
         self.steps = 0
         #: line-speed ramp: (t_start, v_start, t_end, v_end), line time s and m/s
         v0 = line.settings.speed
@@ -193,20 +172,20 @@ class LineStepper:
     @property
     def reference(self) -> float:
         """Tension reference of the controller, N."""
-        return float(self._cfg_f[en.CF_REFERENCE])
+        return self._cfg.reference
 
     @reference.setter
     def reference(self, value: float) -> None:
-        self._cfg_f[en.CF_REFERENCE] = float(value)
+        self._cfg = self._cfg._replace(reference=float(value))
 
     @property
     def enabled(self) -> bool:
         """Whether the controller is switched on (switching on is bumpless)."""
-        return bool(self._cfg_i[en.CI_SWITCH_STEP] == 0)
+        return self._cfg.switch_step == 0
 
     @enabled.setter
     def enabled(self, value: bool) -> None:
-        self._cfg_i[en.CI_SWITCH_STEP] = 0 if value else _NEVER
+        self._cfg = self._cfg._replace(switch_step=0 if value else _NEVER)
 
     def line_speed_at(self, t: float) -> float:
         """Line-speed setpoint (after the ramp) at line time ``t``, m/s.
@@ -278,29 +257,26 @@ class LineStepper:
         if samples == 0:
             return
         count = samples * self.ctrl_every
-        ie, pe, isp, psp, ilc, plc, g = self.plant.tables
         t_now = self.time
         t0, v0, t1, v1 = self._ramp
         if t1 > t_now and t1 > t0:
             profile = np.array([[t0 - t_now, v0], [t1 - t_now, v1]])
         else:
             profile = np.array([[0.0, v1]])
-        self._cfg_f[en.CF_FEEDFORWARD] = (self.external_command if self.options.external
-                                          and self.enabled else 0.0)
-        noise = self._rng.standard_normal(samples)
-        status = self._status
+        cfg = self._cfg._replace(feedforward=self.external_command if self.options.external
+                                 and self.enabled else 0.0)
+        state = self._state._replace(noise=self._rng.standard_normal(samples), profile=profile)
+        status = state.status
         unseen = np.isnan(self.first_event)
-        en.run_kernel(self.x, self.u, 0, count, ie, pe, isp, psp, ilc, plc, g,
-                      self.kernel.step, self.c_state, self.c_params, self._cfg_i, self._cfg_f,
-                      noise, profile, self._rec, self._keep, 0, self.first_event, status)
+        run_kernel(self.plant.tables, cfg, state, self.kernel.step, self._recording, 0, count, 0)
         self._aux = None
         self.first_event[unseen] += t_now  # the kernel wrote local times
-        if status[0] != en.ST_OK:
+        if status[0] != ST_OK:
             at = t_now + float(status[1]) * self.dt
             self.steps += int(status[1])
-            if status[0] == en.ST_NAN:
+            if status[0] == ST_NAN:
                 msg = f"state {self.plant.state_names[int(status[2])]} is not finite"
-            elif status[0] == en.ST_BAD_COMMAND:
+            elif status[0] == ST_BAD_COMMAND:
                 msg = "the controller's command is not finite (NaN or inf)"
             else:
                 msg = f"{self.plant.span_names[int(status[2])]}: tension above the runaway limit"
