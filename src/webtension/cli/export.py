@@ -36,7 +36,7 @@ def plc_command(
         "--out", help="Directory for the .st files and the PLCopen XML project.")] = None,
     from_line: Annotated[str | None, typer.Option(
         "--from-line", help="A line TOML file (or built-in name): export the blocks it "
-        "configures (its [control] loop with --controller, a diameter calculation per "
+        "configures (the law of its control loop with --controller, a diameter calculation per "
         "wound roll).")] = None,
     real: Annotated[bool, typer.Option(
         "--real", help="Write REAL (single precision) instead of LREAL.")] = False,

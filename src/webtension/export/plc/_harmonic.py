@@ -44,7 +44,8 @@ def harmonic_imc_block(ctrl: Any, unit: str = "m/s") -> FunctionBlock:
     inputs = (
         enable_input(),
         Var("Measurement", "LREAL", "measured tension (load cell), N; NaN on dropout"),
-        Var("TensionReference", "LREAL", "reference tension, N (REFERENCE is a CODESYS/TwinCAT keyword)"),
+        Var("TensionReference", "LREAL",
+        "reference tension, N (REFERENCE is a CODESYS/TwinCAT keyword)"),
         Var("Feedforward", "LREAL", f"feedforward added to the command, {unit}"),
         Var("LineSpeed", "LREAL", "measured line speed, m/s (sets the harmonics' frequencies)"),
         Var("Kp", "LREAL", f"proportional gain, {unit} per N", real_literal(ctrl.kp)),

@@ -32,7 +32,8 @@ __all__ = ["industrial_pi_block", "imc_block", "paper_pi_block", "trim_block"]
 
 _TENSION_IN = (
     Var("Measurement", "LREAL", "measured tension (load cell), N; NaN on dropout"),
-    Var("TensionReference", "LREAL", "reference tension, N (REFERENCE is a CODESYS/TwinCAT keyword)"),
+    Var("TensionReference", "LREAL",
+        "reference tension, N (REFERENCE is a CODESYS/TwinCAT keyword)"),
 )
 
 
