@@ -47,12 +47,16 @@ def signal_vectors(n: int = 2000, seed: int = 0, *,
     Parameters
     ----------
     n : int
-        Number of samples (>= 200).
+        Number of samples (>= 100: the events sit at fixed fractions of ``n``).
     seed : int
         Seed of the noise.
     reference : float
         Reference tension, N.
     """
+    if not (isinstance(n, int) and n >= 100):
+        from webtension.errors import ParameterError
+
+        raise ParameterError("n", n, "an integer >= 100 samples")
     rng = np.random.default_rng(seed)
     k = np.arange(n)
     meas = reference + rng.normal(0.0, 0.5, n)
