@@ -328,3 +328,23 @@ def test_text_round_trip(values: list[float], style: tuple[str, str], encoding: 
     assert ("status" in log.text_columns) == status
     if units_row:
         assert log.units["tension"] == "N"
+
+
+def test_time_of_day_stamps_with_a_missing_one(tmp_path: Path) -> None:
+    rows = [f"10:00:{i // 10:02d}.{i % 10}00\t{i}" if i != 7 else f"\t{i}" for i in range(50)]
+    log = read_log(_write(tmp_path / "tod.tsv", "Uhrzeit\tx\n" + "\n".join(rows) + "\n"))
+    stamps = log.column("Uhrzeit")
+    assert np.isnan(stamps[7]) and stamps[49] == pytest.approx(4.9)
+    signal = uniform_signal(log, "x", time_column="Uhrzeit")
+    assert signal.fs == pytest.approx(10.0)
+    assert any("dropped 1 rows" in note for note in signal.notes)
+
+
+@pytest.mark.parametrize("bad", ["2026-13-45T10:00:00", "yesterday", "14.12.2026 25:99:00"])
+def test_a_bad_date_time_names_its_line(tmp_path: Path, bad: str) -> None:
+    rows = [f"2026-12-14T10:00:{i:02d},{i}" for i in range(30)]
+    rows[20] = f"{bad},20"
+    path = _write(tmp_path / "bad.csv", "stamp,x\n" + "\n".join(rows) + "\n")
+    with pytest.raises(ParameterError, match="date-time") as info:
+        read_log(path)
+    assert f"{path}:22" in str(info.value)

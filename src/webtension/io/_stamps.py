@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import re
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -97,6 +98,74 @@ def to_seconds(values: Sequence[str] | NDArray[np.object_], style: str, column: 
     seconds = (ns - first).astype(np.float64) * 1e-9
     seconds[missing.to_numpy()] = np.nan
     return seconds, str(stamps.iloc[int(ok[0])])
+
+
+def arrow_seconds(column: Any, style: str) -> tuple[FloatArray, str] | None:
+    """Like :func:`to_seconds` on an Arrow string column, parsed in Arrow (C++); ``None`` when
+    Arrow refuses a value (then :func:`to_seconds` finds and reports it) or is not at hand."""
+    try:
+        import pyarrow as pa
+        import pyarrow.compute as pc
+    except ImportError:
+        return None
+    if not isinstance(column, pa.ChunkedArray | pa.Array):
+        return None
+    def normalised() -> Any:
+        text = pc.utf8_trim_whitespace(column)
+        if style.startswith("locale"):
+            text = pc.replace_substring_regex(
+                text, pattern=r"^(\d{2})\.(\d{2})\.(\d{4})[T ]", replacement=r"\3-\2-\1 ")
+        elif style == "time of day":
+            text = pc.binary_join_element_wise("1970-01-01 ", text, "")
+        else:
+            text = pc.replace_substring(text, pattern="/", replacement="-")
+        return pc.replace_substring(text, pattern=",", replacement=".")
+
+    stamps = None
+    # Plain ISO 8601 casts as it is; only other spellings pay for the string rewriting.
+    for text in ([column] if style == "ISO 8601" else []) + [None]:
+        source = normalised() if text is None else text
+        for kind in (pa.timestamp("ns"), pa.timestamp("ns", tz="UTC")):
+            try:
+                stamps = source.cast(kind)
+                break
+            except (pa.ArrowInvalid, pa.ArrowNotImplementedError):
+                continue
+        if stamps is not None:
+            break
+    if stamps is None:
+        return None
+    as_int = stamps.cast(pa.int64())
+    valid = _valid(as_int)
+    ns = _int64(as_int)  # null slots hold anything: masked below (fill_null imports pandas)
+    ok = np.flatnonzero(valid)
+    if ok.size == 0:
+        return np.full(ns.size, np.nan), ""
+    first = ns[ok[0]]
+    seconds = (ns - first).astype(np.float64) * 1e-9
+    seconds[~valid] = np.nan
+    return seconds, str(np.datetime64(int(first), "ns"))
+
+
+def _valid(column: Any) -> NDArray[np.bool_]:
+    """The validity (not null) of an Arrow column as NumPy booleans, from its bitmaps."""
+    chunks = column.chunks if hasattr(column, "chunks") else [column]
+    parts = []
+    for c in chunks:
+        if c.null_count == 0:
+            parts.append(np.ones(len(c), dtype=bool))
+        else:
+            bits = np.unpackbits(np.frombuffer(c.buffers()[0], dtype=np.uint8), bitorder="little")
+            parts.append(bits[c.offset:c.offset + len(c)].astype(bool))
+    return np.concatenate(parts) if parts else np.empty(0, dtype=bool)
+
+
+def _int64(column: Any) -> NDArray[np.int64]:
+    """An Arrow int64 column as NumPy from its buffers (no pandas import); nulls undefined."""
+    chunks = column.chunks if hasattr(column, "chunks") else [column]
+    parts = [np.frombuffer(c.buffers()[1], dtype=np.int64)[c.offset:c.offset + len(c)]
+             for c in chunks if len(c)]
+    return np.concatenate(parts) if parts else np.empty(0, dtype=np.int64)
 
 
 def excel_days_to_seconds(days: FloatArray) -> FloatArray:

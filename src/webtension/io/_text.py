@@ -204,7 +204,12 @@ def _read(source: Source, wanted: Sequence[str | int] | None) -> Log:
         column = raw[col]
         if kinds[col].startswith("datetime"):
             style = kinds[col].split(":", 1)[1]
-            values[key], start = _stamps.to_seconds(column, style, key, line_numbers, name)
+            fast = _stamps.arrow_seconds(column, style)
+            if fast is None:
+                if hasattr(column, "to_numpy"):
+                    column = column.to_numpy(zero_copy_only=False)
+                fast = _stamps.to_seconds(column, style, key, line_numbers, name)
+            values[key], start = fast
             units[col] = "s"
             notes.append(f"column {key!r}: {style} date-times as seconds from {start}")
         else:
@@ -328,8 +333,9 @@ def _bulk_arrow(data: bytes | memoryview, name: str, delimiter: str, decimal: st
                 for i, s in strings.items()}
     if not read:
         return {0: np.empty(table.num_rows)}
+    # Date-time columns stay Arrow arrays: _stamps parses them in Arrow when it can.
     return {i: _float64(table.column(labels[i])) if kinds[i] == "number" else
-            table.column(labels[i]).to_numpy(zero_copy_only=False) for i in read}
+            table.column(labels[i]) for i in read}
 
 
 def _float64(column: Any) -> FloatArray:
