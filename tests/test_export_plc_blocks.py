@@ -9,6 +9,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from webtension.errors import ParameterError
 from webtension.export.plc import PLC_BLOCKS, make_exported, st_source
 from webtension.export.plc.verify import compare, run_kernel, signal_vectors
 
@@ -97,6 +98,17 @@ def test_linear_taper_and_unwinder_diameter() -> None:
                            sample_period=0.001)
     report = compare(unwind, signal_vectors(n=800, seed=2))
     assert report.max_difference <= TOL
+
+
+def test_profile_taper_interpolates_like_numpy() -> None:
+    taper = make_exported("taper", {"kind": "profile",
+                                    "profile": "0.1:50,0.12:48,0.14:45,0.3:40,0.6:40"})
+    text = st_source(taper)
+    assert "ProfileDiameter : ARRAY[0..4] OF LREAL := [0.1, 0.12, 0.14, 0.3, 0.6];" in text
+    report = compare(taper, signal_vectors(n=500, seed=2))
+    assert report.max_difference <= TOL
+    with pytest.raises(ParameterError, match="DIAMETER:TENSION"):
+        make_exported("taper", {"kind": "profile", "profile": "0.1-50,0.3-40"})
 
 
 def test_taper_holds_on_a_bad_diameter() -> None:
@@ -263,7 +275,7 @@ def test_parameters_are_named_after_the_python_arguments(name: str) -> None:
                                                                    "output_limits"}
     if name in ("taper", "diameter"):
         arguments |= {"sample_period", "initial"} if name == "diameter" else set()
-        arguments -= {"profile"}  # the profile table is not exported (docs)
+        arguments -= {"profile"}  # only the profile law has a table (its own test)
     else:
         arguments |= set(SAFEGUARD_KEYS) if name != "pi" else {"output_min", "output_max"}
     mapped = {RENAMED.get(p, _snake(p)) for p in params}

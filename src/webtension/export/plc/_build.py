@@ -143,6 +143,20 @@ def _list_option(key: str, value: Any, integer: bool) -> tuple[Any, ...]:
     return tuple(numbers)
 
 
+def _profile_option(value: Any) -> tuple[tuple[float, float], ...]:
+    points = []
+    for item in str(value).split(","):
+        d, sep, t = item.partition(":")
+        try:
+            points.append((float(d), float(t)))
+        except ValueError:
+            raise ParameterError("profile", value, "DIAMETER:TENSION pairs separated by "
+                                 "commas, e.g. 0.1:50,0.3:40 (m:N)") from None
+        if not sep:
+            raise ParameterError("profile", value, "DIAMETER:TENSION pairs, e.g. 0.1:50,0.3:40")
+    return tuple(points)
+
+
 _INT_KEYS = {"stale_samples", "divergence_windows", "direction"}
 _LIST_KEYS = {"harmonics": True, "gains": False, "table_freq": False, "table_phase": False,
               "table_gain": False}
@@ -175,6 +189,8 @@ def make_exported(name: str, options: dict[str, Any], *,
             opts[key] = _bool_option(key, opts[key])
         elif key in _LIST_KEYS and name == "harmonic-imc":
             opts[key] = _list_option(key, opts[key], _LIST_KEYS[key])
+        elif key == "profile" and name == "taper":
+            opts[key] = _profile_option(opts[key])
     low = opts.pop("output_min", -math.inf)
     high = opts.pop("output_max", math.inf)
     for key, value in (("output_min", low), ("output_max", high)):

@@ -14,18 +14,15 @@ _MAX = FLAG_CONSTANTS[-1]
 
 
 def taper_block(spec: Any) -> FunctionBlock:
-    """Taper tension set point from the roll diameter (linear or hyperbolic).
+    """Taper tension set point from the roll diameter (linear, hyperbolic or a profile).
 
     Parameters
     ----------
     spec : webtension.control.taper.TaperSpec
-        The law (``kind`` ``"linear"`` or ``"hyperbolic"``).
+        The law.
     """
-    from webtension.errors import ParameterError
-
-    if spec.kind not in ("linear", "hyperbolic"):
-        raise ParameterError("kind", spec.kind, "linear or hyperbolic (a profile table is not "
-                             "exported)")
+    if spec.kind == "profile":
+        return _profile_block(spec)
     linear = spec.kind == "linear"
     inputs = [
         Var("Enable", "BOOL", "TRUE: taper on; FALSE: TensionSetpoint = CoreTension (constant "
@@ -72,6 +69,65 @@ END_IF;
                          (Var("TensionSetpoint", "LREAL", "tension set point, N"),
                           Var("Status", "WORD", "1: diameter not usable, set point held")),
                          internals, (_MAX,), body)
+
+
+def _profile_block(spec: Any) -> FunctionBlock:
+    points = [(float(d), float(t)) for d, t in spec.profile]
+    n = len(points)
+    arr = f"ARRAY[0..{n - 1}] OF LREAL"
+
+    def values(i: int) -> str:
+        return "[" + ", ".join(real_literal(p[i]) for p in points) + "]"
+
+    inputs = (
+        Var("Enable", "BOOL", "TRUE: taper on; FALSE: TensionSetpoint = ProfileTension[0]"),
+        Var("Diameter", "LREAL", "roll diameter, m (from WT_DiameterCalc)"),
+        Var("ProfileDiameter", arr, "diameters of the table, m (increasing)", values(0)),
+        Var("ProfileTension", arr, "tension set points at ProfileDiameter, N", values(1)),
+    )
+    internals = (
+        Var("J", "DINT", "table index"),
+        Var("Lo", "DINT", "table segment"),
+        Var("Slope", "LREAL", "tension per diameter on the segment, N/m"),
+    )
+    consts = (_MAX, Var("NP", "DINT", "points of the table", str(n)))
+    body = """
+IF NOT Enable THEN
+    TensionSetpoint := ProfileTension[0];
+    RETURN;
+END_IF;
+(* A diameter that is not a finite number > 0 keeps the last set point. *)
+IF NOT (ABS(Diameter) <= MAX_VALUE) OR Diameter <= 0.0 THEN
+    Status := 16#0001;
+    RETURN;
+END_IF;
+Status := 0;
+(* Linear interpolation in the table, held beyond its ends (numpy.interp). *)
+IF Diameter <= ProfileDiameter[0] THEN
+    TensionSetpoint := ProfileTension[0];
+ELSIF Diameter >= ProfileDiameter[NP - 1] THEN
+    TensionSetpoint := ProfileTension[NP - 1];
+ELSE
+    Lo := 0;
+    FOR J := 0 TO NP - 2 DO
+        IF ProfileDiameter[J] <= Diameter THEN
+            Lo := J;
+        END_IF;
+    END_FOR;
+    Slope := (ProfileTension[Lo + 1] - ProfileTension[Lo])
+             / (ProfileDiameter[Lo + 1] - ProfileDiameter[Lo]);
+    TensionSetpoint := Slope * (Diameter - ProfileDiameter[Lo]) + ProfileTension[Lo];
+END_IF;
+"""
+    header = (
+        "WT_TaperTension - taper of the winding tension set point from a table of",
+        "(diameter, tension) points, interpolated linearly and held beyond its ends.",
+        "Transcribes webtension.control.taper.taper_tension (kind = profile).",
+    )
+    return FunctionBlock("WT_TaperTension", "taper", header, inputs,
+                         (Var("TensionSetpoint", "LREAL", "tension set point, N"),
+                          Var("Status", "WORD", "1: diameter not usable, set point held")),
+                         internals, consts, body)
 
 
 def diameter_block(options: Any, sample_period: float | None,

@@ -105,8 +105,9 @@ def run_kernel(obj: Any, vectors: dict[str, FloatArray], *,
     name = getattr(obj, "name", None)
     if name == "taper":
         on = vectors["enabled"] > 0.5
-        out = np.where(on, taper_tension(vectors["diameter"], obj.spec),
-                       float(obj.spec.reference))
+        off = float(obj.spec.profile[0][1]) if obj.spec.kind == "profile" \
+            else float(obj.spec.reference)
+        out = np.where(on, taper_tension(vectors["diameter"], obj.spec), off)
         return out, np.zeros(n)
     if name == "diameter":
         from webtension.export.plc._roll import diameter_block
