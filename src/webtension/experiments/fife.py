@@ -42,6 +42,7 @@ from webtension.report.figures import figure_png, new_figure
 
 __all__ = [
     "SAMPLE_PERIOD",
+    "SECOND_SOURCE",
     "SWITCH_ON_S",
     "Point",
     "fife_line",
@@ -66,7 +67,7 @@ LIGHT_DAMPING = 300.0
 _MODEL = "simulator"
 
 
-def fife_line(*, speed: float, tension: float) -> Any:
+def fife_line(*, speed: float, tension: float, fundamental_hz: float | None = None) -> Any:
     """The built-in Fife line at a speed and reference tension.
 
     The tension is set everywhere it appears: the line's operating tension, the unwind
@@ -78,6 +79,10 @@ def fife_line(*, speed: float, tension: float) -> Any:
         Web speed, m/s.
     tension : float
         Reference tension, N.
+    fundamental_hz : float, optional
+        Make the out-of-round roller one whose circumference gives this fundamental at
+        ``speed`` (its relative runout kept): the *second disturbance source* of the 700 fpm
+        runs (:data:`SECOND_SOURCE`). Default: the line's own roller (0.276 m).
 
     Returns
     -------
@@ -93,7 +98,22 @@ def fife_line(*, speed: float, tension: float) -> Any:
     if line.control is not None:
         line = dataclasses.replace(line, control=dataclasses.replace(line.control,
                                                                      reference=float(tension)))
+    if fundamental_hz is not None:
+        ecc = next(e for e in line.elements if e.runout is not None)
+        radius = float(speed) / (2.0 * math.pi * float(fundamental_hz))
+        runout = dataclasses.replace(ecc.runout, harmonics=tuple(
+            (n, a * radius / ecc.radius, phase) for n, a, phase in ecc.runout.harmonics))
+        line = simtools.replace_element(line, ecc.name, radius=radius, runout=runout)
     return line
+
+
+#: The documented assumption behind the 700 fpm runs: the paper's 7.5 Hz at 700 fpm cannot come
+#: from the roller that gives 5.5 Hz at 300 fpm (it gives 12.7 Hz there), so at 700 fpm the
+#: dominant disturbance is taken to be a second out-of-round roller whose circumference gives
+#: the paper's frequency (3.5 m/s / 7.5 Hz = 0.467 m, the same relative runout). The
+#: single-roller result is kept beside it as a note.
+SECOND_SOURCE = ("a second out-of-round roller at 700 fpm, circumference 0.467 m (3.5 m/s / "
+                 "7.5 Hz), the same relative runout as the 0.276 m infeed roll")
 
 
 @dataclass
@@ -305,11 +325,34 @@ def run(ctx: RunContext, done: dict[str, ExperimentResult]) -> ExperimentResult:
         "the Ms-bounded P gain), STC (A_m pole at the PI's crossover, first-order process, "
         "λ = 0.995, b0 from the linear model)",
         "the paper gives no gains; one robustness bound for every configuration"))
+    result.assumptions.append(Assumption(
+        "second disturbance source at 700 fpm", SECOND_SOURCE,
+        "the paper reports 5.5 Hz at 300 fpm and 7.5 Hz at about 700 fpm; one roller gives "
+        "12.7 Hz at 700 fpm (or 7.5 Hz at 408 fpm), so Fig. 14 is compared at the paper's "
+        "frequency with a second source; the single-roller run is kept as a note"))
     for spec in FIFE_RUNS:
         number = int(spec.figure.removeprefix("Fig. "))
-        line = fife_line(speed=spec.speed, tension=spec.tension)
+        single = fife_line(speed=spec.speed, tension=spec.tension)
+        second = abs(spec.speed / simtools.disturbance_circumference(single)
+                     - spec.fundamental_hz) > 0.5
+        line = (fife_line(speed=spec.speed, tension=spec.tension,
+                          fundamental_hz=spec.fundamental_hz) if second else single)
         ctx.say(f"{spec.speed_fpm:g} fpm, {spec.tension_lbf:g} lbf: design and runs")
         point = run_point(ctx, line, stream=spec.key)
+        if second and number == 14:
+            ctx.say(f"{spec.speed_fpm:g} fpm, single roller (note)")
+            alone = run_point(ctx, single, stream=spec.key)
+            for name in FIFE_CONTROLLERS:
+                ok = alone.working(name)
+                result.comparisons.append(Comparison(
+                    spec.key, f"{name.upper()} reduction, single roller "
+                    f"({alone.true_hz:.1f} Hz)", None,
+                    alone.reduction[name] if ok else None, "%", False if not ok else None,
+                    "none: a note (the paper's frequency is not reached with one roller)",
+                    _MODEL, f"Section 5.2, {spec.figure}", alone.designs[name].describe()
+                    + ("" if ok else "; not a working loop: "
+                       + "; ".join(alone.events(name)[:2])),
+                    working=ok, events=tuple(alone.events(name)) if not ok else ()))
         result.metrics[f"{spec.key}.estimate_hz"] = point.estimate_hz
         traces: dict[str, Any] = {}
         for name in FIFE_CONTROLLERS:
@@ -341,10 +384,11 @@ def run(ctx: RunContext, done: dict[str, ExperimentResult]) -> ExperimentResult:
                     frame[f"{name}_tension_N"] = math.nan
             result.figures.append(_figure(spec, frame, point, number))
             result.comparisons.append(Comparison.against(
-                paper_number(spec.key, "fundamental frequency"), point.true_hz, model=_MODEL,
-                role="input" if number == 13 else "prediction",
-                note="an input by construction: the out-of-round roller's circumference "
-                     "(0.276 m) was chosen for 5.5 Hz at 300 fpm" if number == 13 else
-                     "speed / the same roller's circumference: one roller cannot also give "
-                     "the paper's 7.5 Hz at 700 fpm"))
+                paper_number(spec.key, "fundamental frequency"), point.estimate_hz,
+                model=_MODEL, role="input",
+                note="an input by construction, read back by the FFT: the out-of-round "
+                     "roller's circumference (0.276 m) was chosen for 5.5 Hz at 300 fpm"
+                     if number == 13 else f"an input by construction: {SECOND_SOURCE}; the "
+                     "0.276 m roller alone gives 12.7 Hz at 700 fpm (see the single-roller "
+                     "rows)"))
     return result

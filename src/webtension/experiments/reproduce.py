@@ -52,6 +52,7 @@ __all__ = [
 EXPERIMENTS: tuple[tuple[str, str], ...] = (
     ("webtension.experiments.calibration", "Calibration of the parameters the paper does not give"),
     ("webtension.experiments.endless", "Endless platform (OSU): Figs. 11 and 12"),
+    ("webtension.experiments.passive_physics", "The passive dancer, physically"),
     ("webtension.experiments.frequency_maps", "Passive dancer r(ω) and the L2/L1 constraint"),
     ("webtension.experiments.fife", "Fife line: Figs. 13 and 14"),
     ("webtension.experiments.fig15", "Fife line: Fig. 15 sweep"),
