@@ -118,7 +118,7 @@ def study(ctx: RunContext) -> pd.DataFrame:
     webs = (0.0,) if ctx.quick else (0.0, 30.0)
     if ctx.quick:
         springs = {k: v for k, v in springs.items() if k != "air, 1 L reservoir"}
-    locked: dict[float, tuple[Any, float]] = {}
+    locked: dict[tuple[float, float], tuple[Any, float]] = {}
     seed = ctx.stream_seed("passive-physics")
     rows = []
     for web_c in webs:
