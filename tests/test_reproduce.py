@@ -346,3 +346,47 @@ def test_names_and_settings_are_read_from_the_built_in_lines() -> None:
     setpoints = [e.drive.tension for e in fife.elements
                  if e.drive is not None and e.drive.tension is not None]
     assert setpoints and all(t == 89.0 for t in setpoints)
+
+
+# ----------------------------------------------------------------------------- pinned verdicts
+
+def test_quick_run_verdicts_and_prediction_ranges_are_pinned(quick_run: tuple[Path, dict, str]
+                                                             ) -> None:
+    """The quick run's verdicts, and the ranges its predictions fall in (not fitted values):
+    a change in the physics or the standard that flips a verdict fails here, loudly."""
+    out, summary, _ = quick_run
+    holds = {v["key"]: v["holds"] for v in summary["conclusions"]}
+    assert holds == {"passive-low-frequency": True, "active-wider-band": True,
+                     "span-constraint": False, "actuator-bandwidth": False,
+                     "load-cell": True}, holds
+    rows = {(r["experiment"], r["quantity"], r["model"]): r for r in summary["comparisons"]}
+    passive_200 = rows[("endless-200fpm", "passive reduction", "simulator, cell A")]
+    assert passive_200["role"] == "prediction" and 0.0 <= passive_200["simulated"] < 10.0
+    active_200 = rows[("endless-200fpm", "active reduction", "simulator, cell A")]
+    assert active_200["simulated"] < 30.0  # "much less than at 0.74 Hz"
+    pi_300 = rows[("fife-300fpm-15lbf", "PI reduction", "simulator")]
+    assert pi_300["working"] and 20.0 <= pi_300["simulated"] <= 60.0
+    imc_300 = rows[("fife-300fpm-15lbf", "IMC reduction", "simulator")]
+    assert imc_300["working"] and imc_300["simulated"] > 90.0
+    # The IMC is given an estimate of the frequency, never the exact value.
+    est = rows[("fife-300fpm-15lbf", "IMC internal-model frequency (estimated from the log)",
+                "simulator")]
+    assert abs(est["simulated"] - 5.507) < 0.05
+    # Fig. 14 is compared at the paper's 7.5 Hz (second source); the single roller is a note.
+    f14 = rows[("fife-700fpm-15lbf", "fundamental frequency", "simulator")]
+    assert f14["role"] == "input" and abs(f14["simulated"] - 7.5) < 0.1
+    assert any("single roller" in r["quantity"] for r in summary["comparisons"])
+    # The hardware table has the contract columns; failed loops carry no reduction.
+    import pandas as pd
+
+    table = pd.read_csv(out / "actuator_bandwidth.csv")
+    assert {"bandwidth_hz", "force_limit_N", "disturbance", "controller", "reduction_percent",
+            "tension_p2p_percent", "working"} <= set(table.columns)
+    assert table.loc[~table["working"], "reduction_percent"].isna().all()
+    assert table["bandwidth_hz"].nunique() >= 3 and table["force_limit_N"].nunique() == 2
+    # Captions say what is drawn (the quick run's Fig. 15: three frequencies, one tension).
+    raw = (out / "report.html").read_text()
+    html = html_lib.unescape(raw)
+    assert "3 of the paper's frequencies (3.5, 7.5, 15.5 Hz" in html
+    assert "and 1 reference tension," in html
+    assert "<meta name='viewport'" in raw
