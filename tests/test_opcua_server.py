@@ -328,3 +328,31 @@ def test_a_client_closes_a_loop_through_the_external_command() -> None:
     # the loop brought it there (P control of an integrating actuator: no offset)
     assert np.max(np.abs(errors[-30:])) < 3e-4
     assert server.stepper.events() == [] and not server.diverged  # no slack, no end stop
+
+
+def test_a_failing_step_is_reported_and_the_server_keeps_publishing() -> None:
+    server = _fife_server(speedup=5.0, rate=50.0)
+
+    def broken(duration: float) -> None:
+        raise RuntimeError("simulated bug")
+
+    async def scenario() -> tuple[int, int, str]:
+        await server.start()
+        try:
+            server.stepper.advance = broken  # type: ignore[method-assign]
+            await asyncio.sleep(0.3)
+            cycles = server.stats.cycles
+            async with Client(server.url) as client:
+                status = await _node(client, server, "Status", "Diverged").read_value()
+            await _wait_for(lambda: _true_after(server, cycles), timeout=30.0)
+            return cycles, server.stats.cycles, status
+        finally:
+            await server.stop()
+
+    before, after, status = _run(scenario())
+    assert "internal error RuntimeError: simulated bug" in status
+    assert after > before  # the publishing cycles go on
+
+
+async def _true_after(server: LineServer, cycles: int) -> bool:
+    return server.stats.cycles > cycles + 5

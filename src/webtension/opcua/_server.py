@@ -13,7 +13,8 @@ setpoint's value must be of its type (Double, or a string with a unit such as
 ``"300 fpm"``, or Boolean), finite and inside its EURange, or the write is answered with
 ``BadTypeMismatch`` / ``BadOutOfRange`` and nothing changes; the line runs on either way.
 A diverged line (runaway tension) stops advancing, says why in ``Status/Diverged``, and the
-server keeps answering.
+server keeps answering; so does a line whose step raised an unexpected error (a bug), which
+``Status/Diverged`` then names instead of the task dying silently.
 """
 
 from __future__ import annotations
@@ -370,7 +371,13 @@ class LineServer:
                 except SimulationDivergedError as exc:
                     self.diverged = str(exc)
                     _log.error("the line diverged: %s", exc)
-            await self._publish()
+                except Exception as exc:  # noqa: BLE001 - a bug must not silently stop the line
+                    self.diverged = f"internal error {type(exc).__name__}: {exc}"
+                    _log.exception("the line stopped")
+            try:
+                await self._publish()
+            except Exception:  # noqa: BLE001 - keep cycling; the next cycle publishes again
+                _log.exception("publishing failed")
             k += due
             done = loop.time()
             st.cycles += 1
