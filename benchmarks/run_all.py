@@ -1,6 +1,7 @@
 """Run every benchmark and print one report with the issue's targets.
 
-``python benchmarks/run_all.py`` (about a minute; ``--quick`` for a seconds-long smoke run).
+``python benchmarks/run_all.py`` (a few minutes: it ends with the user's-edge benchmark,
+``bench_user_edge.py``, which runs the command line; ``--quick`` for a smoke run).
 Numba compile time is excluded everywhere (each benchmark warms up first). Single-threaded
 comparisons use CPU time (``time.process_time``), so that other work on a shared machine does
 not distort the ratios; the batch reports set-steps per CPU-second (summed over its threads:
@@ -20,6 +21,7 @@ import _single_thread  # noqa: F401  (before numpy: single-threaded BLAS)
 import bench_batch
 import bench_closed_loop
 import bench_line
+import bench_user_edge
 import numba
 import numpy as np
 
@@ -48,10 +50,12 @@ def run(quick: bool = False) -> dict[str, Any]:
         closed = bench_closed_loop.run(0.5, pc_duration=0.2, repeat=1)
         line = bench_line.run(0.2, repeat=1)
         batch = bench_batch.run(20, 0.2, repeat=1)
+        edge = bench_user_edge.run(tiny=True)
     else:
         closed = bench_closed_loop.run(60.0, pc_duration=5.0, repeat=5)
         line = bench_line.run(30.0, repeat=3)
         batch = bench_batch.run(1000, 10.0, repeat=3)
+        edge = bench_user_edge.run()
     rows = {name: (seconds, ratio, diff) for name, seconds, ratio, diff, _ in closed["rows"]}
     ratio_pc = rows["python-control input_output_response"][1]
     ratio_np = rows["plain numpy loop"][1]
@@ -63,7 +67,7 @@ def run(quick: bool = False) -> dict[str, Any]:
         "fife_realtime": line["pi"]["realtime_loop_cpu"] >= TARGETS["fife_realtime"],
         "batch_rate": batch["cpu_rate"] >= TARGETS["batch_rate"],
     }
-    return {"closed": closed, "line": line, "batch": batch, "verdicts": verdicts,
+    return {"closed": closed, "line": line, "batch": batch, "edge": edge, "verdicts": verdicts,
             "ratio_pc": ratio_pc, "ratio_np": ratio_np, "max_diff": max_diff}
 
 
@@ -99,6 +103,8 @@ def format_report(report: dict[str, Any]) -> str:
         f"  batch >= 10 M set-steps/s:           {report['batch']['cpu_rate'] / 1e6:.1f} M per "
         f"CPU-second, i.e. on one core ({_verdict(v['batch_rate'])}); "
         f"{report['batch']['rate'] / 1e6:.1f} M/s of wall time on this machine",
+        "",
+        bench_user_edge.format_report(report["edge"]),
     ])
 
 

@@ -51,5 +51,14 @@ def test_batch_and_line_benchmarks_and_run_all() -> None:
     report = run_all.run(quick=True)
     text = run_all.format_report(report)
     assert "Targets:" in text and "M set-steps/s" in text
+    # the user's edge, tiny: every figure printed with its target and baseline (no timing
+    # is asserted)
+    assert "User's-edge benchmark" in text and "target" in text and "baseline" in text
+    edge = report["edge"]
+    assert set(edge["files"]["formats"]) == {"default", "csv"}
+    assert edge["files"]["formats"]["default"]["file"] == "result.parquet"
+    formats = edge["files"]["formats"]
+    assert formats["csv"]["shape"][1] == formats["default"]["shape"][1]
+    assert edge["logs"]["read_log_s"] > 0 and edge["startup"]
     assert report["batch"]["diverged"] == 0
     assert report["line"]["pi"]["realtime"] > 0

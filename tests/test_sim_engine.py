@@ -215,7 +215,7 @@ def test_result_frame_files_and_plot(tmp_path: object) -> None:
     assert summary["span6.tension_N mean"] == pytest.approx(36.5, abs=0.1)
 
 
-def test_fife_runs_much_faster_than_real_time() -> None:
+def test_fife_pi_on_the_dancer_takes_out_the_variation() -> None:
     line = load_line("fife")
     opts = SimOptions(record_every=10, switch_on_time=2.0)
     free = simulate(line, duration=10.0, options=opts)  # (also compiles or loads the cache)
@@ -223,9 +223,9 @@ def test_fife_runs_much_faster_than_real_time() -> None:
         warnings.simplefilter("error")
         result = simulate(line, PaperPI(kp=3e-3, ki=3e-2, sample_period=1e-3), duration=10.0,
                           options=opts)
-    # the target is 500x on an idle core; a loose bound here keeps the test robust on a
-    # loaded CI machine (the benchmark measures the real figure)
-    assert result.realtime_factor > 100
+    # its speed is a benchmark figure (benchmarks/bench_line.py, bench_user_edge.py), not a
+    # test: only that the loop was timed
+    assert result.wall_time > 0 and result.simulated_time == pytest.approx(10.0)
     late = result.time > 5.0
     assert result["span11.tension_N"][late].mean() == pytest.approx(66.7, abs=0.05)
     # the dancer, switched on at 2 s, takes out more than a third of the 5.5 Hz variation
