@@ -163,3 +163,31 @@ def test_memory_follows_the_columns_read(tmp_path: Path) -> None:
 
 if sys.platform == "win32":  # pragma: no cover
     pytestmark = pytest.mark.skip("POSIX special files")
+
+
+def test_gaps_longest_analyses_the_longest_part(tmp_path: Path,
+                                                capsys: pytest.CaptureFixture[str]) -> None:
+    # 2 s, a 6 s hole, then 10 s: the longest part is the last 10 s.
+    t = np.arange(0, 18, 0.01)
+    t = t[(t < 2) | (t >= 8)]
+    path = _csv(tmp_path / "gap.csv", t, 36.5 + 2 * np.sin(2 * np.pi * 0.74 * t))
+    code, out, _ = _run(["fft", str(path), "--column", "tension", "--time-column", "time",
+                         "--gaps", "longest", "--json"], capsys)
+    assert code == 0
+    data = json.loads(out)
+    assert data["fundamental_hz"] == pytest.approx(0.74, rel=1e-3)
+    assert data["harmonics"][0]["amplitude"] == pytest.approx(2.0, rel=0.01)
+    assert data["samples"] == 1000
+    assert any("longest part" in note and "lines 202-1201" in note for note in data["notes"])
+
+
+def test_gaps_longest_with_a_nan_run_and_a_sample_rate(tmp_path: Path) -> None:
+    t = np.arange(3000) * 0.01
+    x = 36.5 + np.sin(2 * np.pi * 1.3 * t)
+    x[1000:1400] = np.nan  # 4 s of 30 s
+    log = read_log(_csv(tmp_path / "nan.csv", t, x))
+    signal = uniform_signal(log, "tension", fs=100.0, on_gap="longest")
+    assert signal.values.size == 1600 and signal.t0 == pytest.approx(14.0)
+    assert np.all(np.isfinite(signal.values))
+    with pytest.raises(ParameterError, match="--gaps"):
+        uniform_signal(log, "tension", fs=100.0, on_gap="bridge")

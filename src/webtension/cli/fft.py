@@ -15,12 +15,14 @@ from webtension.errors import ParameterError
 MAX_HARMONICS = 100
 
 
-def _signal(path: Path, column: str, fs: float | None, time_column: str | None) -> Any:
+def _signal(path: Path, column: str, fs: float | None, time_column: str | None,
+            gaps: str = "error") -> Any:
     from webtension.io.logs import read_log, uniform_signal
 
     # Only the columns analysed are converted: memory follows them, not the file's width.
     wanted = [column] + ([time_column] if time_column is not None else [])
-    return uniform_signal(read_log(path, columns=wanted), column, fs=fs, time_column=time_column)
+    return uniform_signal(read_log(path, columns=wanted), column, fs=fs, time_column=time_column,
+                          on_gap=gaps)
 
 
 def _finite(out: dict[str, Any], source: str) -> None:
@@ -51,6 +53,9 @@ def fft_command(
         "--fundamental", help="Known fundamental, Hz (refined within one bin).")] = None,
     fmin: Annotated[float | None, typer.Option("--fmin", help="Search band low end, Hz.")] = None,
     fmax: Annotated[float | None, typer.Option("--fmax", help="Search band high end, Hz.")] = None,
+    gaps: Annotated[str, typer.Option(
+        "--gaps", help="A gap too long to bridge (> 2 % of the record): 'error', or 'longest' "
+                       "to analyse the longest part between such gaps.")] = "error",
     plot: Annotated[Path | None, typer.Option("--plot", help="Save a spectrum plot.")] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
 ) -> None:
@@ -71,7 +76,9 @@ def fft_command(
         raise ParameterError("--fundamental", fundamental, "> 0 Hz")
     if settle < 0:
         raise ParameterError("--settle", settle, ">= 0 s")
-    signal = _signal(log, column, fs, time_column)
+    if gaps not in ("error", "longest"):
+        raise ParameterError("--gaps", gaps, "'error' or 'longest'")
+    signal = _signal(log, column, fs, time_column, gaps)
     values = signal.values
     before = values
     notes = list(signal.notes)
@@ -104,7 +111,7 @@ def fft_command(
     after = None
     fs_after = signal.fs
     if compare is not None:
-        second = _signal(compare, column, fs, time_column)
+        second = _signal(compare, column, fs, time_column, gaps)
         notes.extend(f"{compare.name}: {n}" for n in second.notes)
         after, fs_after = second.values, second.fs
     elif switch_on is not None:

@@ -143,7 +143,8 @@ def _fill_nans(values: FloatArray, source: str, column: str,
 
 def uniform_signal(log: Log, column: str, *, fs: float | None = None,
                    time_column: str | None = None,
-                   max_gap_fraction: float = MAX_GAP_FRACTION) -> UniformSignal:
+                   max_gap_fraction: float = MAX_GAP_FRACTION,
+                   on_gap: str = "error") -> UniformSignal:
     """Column ``column`` of ``log`` on a uniform time grid, NaN gaps filled.
 
     Give exactly one of ``fs`` (the samples are uniform at ``fs`` Hz) or ``time_column``.
@@ -167,6 +168,9 @@ def uniform_signal(log: Log, column: str, *, fs: float | None = None,
         Column of time stamps, s (or in the unit its header gives: ms, min, h).
     max_gap_fraction : float
         Longest gap bridged, as a fraction of the record's duration.
+    on_gap : {"error", "longest"}
+        What a longer gap does: an error naming its line, or the analysis of the longest part
+        of the record between such gaps (said in ``notes``).
 
     Examples
     --------
@@ -179,6 +183,8 @@ def uniform_signal(log: Log, column: str, *, fs: float | None = None,
     """
     if (fs is None) == (time_column is None):
         raise ParameterError("--fs/--time-column", None, "exactly one of them", log.path)
+    if on_gap not in ("error", "longest"):
+        raise ParameterError("--gaps", on_gap, "'error' or 'longest'", log.path)
     key = log.resolve(column)
     unit = log.units.get(key, "") or _suffix_unit(key)
     values = log.columns[key]
@@ -187,6 +193,10 @@ def uniform_signal(log: Log, column: str, *, fs: float | None = None,
         fs_value = float(fs)
         if not (math.isfinite(fs_value) and 1e-9 < fs_value < 1e12):
             raise ParameterError("--fs", fs, "between 1e-9 and 1e12 Hz", log.path)
+        if on_gap == "longest":
+            part = _longest_part(np.arange(values.size) / fs_value, values, max_gap_fraction)
+            if part is not None:
+                return _part_signal(log, key, None, fs_value, part, max_gap_fraction)
         filled_values, filled = _fill_nans(values, log.path, key, max_gap_fraction)
         if filled:
             notes.append(f"filled {filled} missing samples of {key!r} by linear interpolation")
@@ -229,6 +239,14 @@ def uniform_signal(log: Log, column: str, *, fs: float | None = None,
                              f"(time {what} time)", f"{log.path}:{lines[i]}")
     step = float(np.median(dt))
     duration = float(t[-1] - t[0])
+    if on_gap == "longest":
+        part = _longest_part(t, values, max_gap_fraction, step)
+        if part is not None:
+            sub = Log(log.path, log.names, log.units, {key: values, tkey: t / factor},
+                      lines, log.delimiter, log.decimal, log.text_columns, log.format,
+                      log.notes)
+            return _part_signal(sub, key, tkey, None, part, max_gap_fraction,
+                                [n for n in notes if "converted" not in n])
     gaps = np.flatnonzero(dt > GAP_FACTOR * step) if high > GAP_FACTOR * step else \
         np.empty(0, dtype=np.int64)
     if gaps.size:
@@ -257,6 +275,59 @@ def uniform_signal(log: Log, column: str, *, fs: float | None = None,
     notes.append(f"non-uniform time stamps resampled to {fs_value:g} Hz (median interval) "
                  f"by linear interpolation")
     return UniformSignal(resampled, fs_value, float(t[0]), unit, filled, True, tuple(notes))
+
+
+def _longest_part(t: FloatArray, values: FloatArray, max_gap: float,
+                  step: float | None = None) -> tuple[int, int, float] | None:
+    """``(start, stop, left_out_s)`` of the longest part between gaps too long to bridge (time
+    gaps, or runs of NaN samples), or ``None`` when there are none."""
+    n = values.size
+    if n < 2:
+        return None
+    step = float(t[1] - t[0]) if step is None else step
+    duration = float(t[-1] - t[0])
+    limit = max(max_gap * duration, MAX_BRIDGED_SAMPLES * step)
+    keep = np.isfinite(values)
+    cut = np.zeros(n, dtype=bool)  # a cut before sample i
+    cut[1:] = np.diff(t) - step > limit
+    good = np.flatnonzero(keep)
+    if good.size >= 2:
+        span = np.diff(t[good]) - step
+        for j in np.flatnonzero((np.diff(good) > 1) & (span > limit)):
+            cut[good[j] + 1:good[j + 1] + 1] = True
+            keep[good[j] + 1:good[j + 1]] = False
+    if not cut.any():
+        return None
+    starts = np.flatnonzero(cut | np.r_[True, np.zeros(n - 1, dtype=bool)])
+    stops = np.r_[starts[1:], n]
+    best, best_len = None, -1.0
+    for a, b in zip(starts, stops, strict=True):
+        idx = np.flatnonzero(keep[a:b])
+        if idx.size < 2:
+            continue
+        length = float(t[a + idx[-1]] - t[a + idx[0]])
+        if length > best_len:
+            best, best_len = (int(a + idx[0]), int(a + idx[-1] + 1)), length
+    if best is None:
+        return None
+    return best[0], best[1], duration - best_len
+
+
+def _part_signal(log: Log, key: str, tkey: str | None, fs: float | None,
+                 part: tuple[int, int, float], max_gap: float,
+                 notes: list[str] | None = None) -> UniformSignal:
+    start, stop, left_out = part
+    columns = {k: v[start:stop] for k, v in log.columns.items() if k in (key, tkey)}
+    lines = log.line_numbers[start:stop]
+    sub = Log(log.path, log.names, log.units, columns, lines, log.delimiter, log.decimal,
+              log.text_columns, log.format, log.notes)
+    inner = uniform_signal(sub, key, fs=fs, time_column=tkey, max_gap_fraction=max_gap,
+                           on_gap="longest")
+    said = f"gaps too long to bridge: analysed the longest part, lines {lines[0]}-{lines[-1]} " \
+           f"({left_out:g} s of the record left out)"
+    t0 = inner.t0 if fs is None else start / fs
+    return UniformSignal(inner.values, inner.fs, t0, inner.unit, inner.filled,
+                         inner.resampled, (*(notes or []), said, *inner.notes))
 
 
 def _fill_nans_in_time(t: FloatArray, values: FloatArray, source: str, column: str,
