@@ -15,6 +15,7 @@ import control
 import numpy as np
 from numpy.typing import ArrayLike
 
+from webtension.core.results import ResultProtocol, SignalTable
 from webtension.core.types import ComplexArray, FloatArray
 from webtension.errors import ParameterError
 
@@ -48,9 +49,13 @@ def reduction_percent(sensitivity: ArrayLike) -> FloatArray:
     return np.asarray(100.0 * (1.0 - np.abs(np.asarray(sensitivity, dtype=float))), dtype=float)
 
 
-@dataclass(frozen=True, eq=False)
-class LoopAnalysis:
+@dataclass(frozen=True, eq=False, repr=False)
+class LoopAnalysis(ResultProtocol):
     """The result of :func:`analyze_loop`.
+
+    Follows the result protocol (:class:`webtension.core.results.ResultProtocol`): over
+    ``frequency`` (Hz), ``outputs["sensitivity"]``, ``"complementary"``, ``"reduction"`` (%),
+    ``"loop_gain_abs"`` and ``"loop_phase"`` (degree); ``to_xarray()``; margins in ``attrs``.
 
     Attributes
     ----------
@@ -118,9 +123,37 @@ class LoopAnalysis:
         """True when a hidden mode lies on or outside the unit circle (an uncorrected drift)."""
         return bool(self.hidden_modes.size and np.max(np.abs(self.hidden_modes)) >= 1 - 1e-9)
 
+    def signal_table(self) -> SignalTable:
+        """The tables at the requested frequencies as named signals with units.
+
+        Returns
+        -------
+        SignalTable
+        """
+        with np.errstate(invalid="ignore"):
+            phase = np.degrees(np.angle(self.loop_gain))
+        values = np.column_stack([self.sensitivity, self.complementary, self.reduction_percent,
+                                  np.abs(self.loop_gain), phase])
+        return SignalTable("frequency", "Hz", self.freq_hz,
+                           ("sensitivity", "complementary", "reduction", "loop_gain_abs",
+                            "loop_phase"), ("1", "1", "%", "1", "degree"), values,
+                           attrs=self.summary(), title=self.plant or "sampled tension loop")
+
+    def _summary(self) -> list[tuple[str, Any]]:
+        return [("stable", self.stable), ("Ms", self.peak_sensitivity),
+                ("gain_margin_db", self.gain_margin_db),
+                ("phase_margin_deg", self.phase_margin_deg),
+                ("sample_period_s", self.sample_period), ("plant", self.plant or "-")]
+
     def to_pandas(self) -> pd.DataFrame:
         """One row per frequency: ``freq_hz, sensitivity, complementary, reduction_percent,
-        loop_gain_abs, loop_phase_deg``; margins and stability in ``DataFrame.attrs``."""
+        loop_gain_abs, loop_phase_deg``; margins and stability in ``DataFrame.attrs``, the units
+        in ``attrs["units"]``.
+
+        Returns
+        -------
+        pandas.DataFrame
+        """
         import pandas as pd
 
         with np.errstate(invalid="ignore"):
@@ -134,6 +167,9 @@ class LoopAnalysis:
             "loop_phase_deg": phase,
         })
         df.attrs.update(self.summary())
+        df.attrs["units"] = {"freq_hz": "Hz", "sensitivity": "1", "complementary": "1",
+                             "reduction_percent": "%", "loop_gain_abs": "1",
+                             "loop_phase_deg": "degree"}
         return df
 
     def summary(self) -> dict[str, float | bool | str]:
@@ -151,8 +187,18 @@ class LoopAnalysis:
             "plant": self.plant,
         }
 
-    def plot(self, ax: Axes | None = None) -> Axes:
-        """Plot ``|S|`` and ``|T|`` (dB) against frequency (Hz, log axis); returns the axes."""
+    def plot(self, ax: Axes | None = None) -> Axes:  # type: ignore[override]
+        """Plot ``|S|`` (dB) against frequency (Hz, log axis); returns the axes.
+
+        Parameters
+        ----------
+        ax : matplotlib Axes, optional
+            Where to draw (default: a new figure).
+
+        Returns
+        -------
+        matplotlib.axes.Axes
+        """
         import matplotlib.pyplot as plt
 
         if ax is None:

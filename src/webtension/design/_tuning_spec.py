@@ -5,9 +5,11 @@ Private; the public names are re-exported by :mod:`webtension.design.tuning`.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import warnings
 from dataclasses import dataclass
+from typing import Any
 
 import control
 import numpy as np
@@ -18,6 +20,7 @@ from webtension.analysis.closed_loop import (
     imc_transfer_function,
     pi_transfer_function,
 )
+from webtension.core.results import ResultProtocol, SignalTable
 from webtension.errors import ParameterError
 
 
@@ -97,9 +100,13 @@ class MarginSpec:
         return ", ".join(parts)
 
 
-@dataclass(frozen=True, eq=False)
-class TuningResult:
+@dataclass(frozen=True, eq=False, repr=False)
+class TuningResult(ResultProtocol):
     """Gains found by :func:`tune_pi` or :func:`tune_imc` and the loop they give.
+
+    Follows the result protocol (:class:`webtension.core.results.ResultProtocol`): its signals
+    are those of the tuned loop's :attr:`analysis` (``outputs["sensitivity"]`` over
+    ``frequency``, Hz), its ``attrs`` add the gains, the margin asked for and the method.
 
     Attributes
     ----------
@@ -145,6 +152,51 @@ class TuningResult:
         if self.controller == "pi":
             return pi_transfer_function(self.kp, self.ki, self.sample_period)
         return imc_transfer_function(self.kp, self.kimc, self.frequency_hz, self.sample_period)
+
+    def signal_table(self) -> SignalTable:
+        """The tuned loop's table (:meth:`LoopAnalysis.signal_table`) with the gains in attrs.
+
+        Returns
+        -------
+        SignalTable
+        """
+        table = self.analysis.signal_table()
+        attrs = {**table.attrs, "controller": self.controller, **self.gains(),
+                 "margins": self.margins.describe(), "method": self.method}
+        return dataclasses.replace(table, attrs=attrs,
+                                   title=f"{self.controller} tuned for {self.margins.describe()}")
+
+    def _summary(self) -> list[tuple[str, Any]]:
+        gains = [(k, v) for k, v in self.gains().items() if k != "sample_period"]
+        return [("controller", self.controller), *gains,
+                ("Ms", self.analysis.peak_sensitivity), ("stable", self.analysis.stable),
+                ("margins", self.margins.describe())]
+
+    def to_pandas(self) -> Any:
+        """The tuned loop's :meth:`LoopAnalysis.to_pandas`, with the gains in ``attrs``.
+
+        Returns
+        -------
+        pandas.DataFrame
+        """
+        frame = self.analysis.to_pandas()
+        frame.attrs.update({"controller": self.controller, **self.gains(),
+                            "margins": self.margins.describe(), "method": self.method})
+        return frame
+
+    def plot(self, ax: Any = None) -> Any:  # type: ignore[override]
+        """The tuned loop's sensitivity plot (:meth:`LoopAnalysis.plot`).
+
+        Parameters
+        ----------
+        ax : matplotlib Axes, optional
+            Where to draw (default: a new figure).
+
+        Returns
+        -------
+        matplotlib.axes.Axes
+        """
+        return self.analysis.plot(ax)
 
 
 def rhp_zeros_hz(plant: LTI) -> list[float]:

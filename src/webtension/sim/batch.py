@@ -44,6 +44,7 @@ from webtension.core.contract import (
     as_controller_kernel,
 )
 from webtension.core.discretize import zoh_discretize
+from webtension.core.results import ResultProtocol, SignalTable
 from webtension.core.types import FloatArray
 from webtension.errors import ParameterError
 from webtension.sim.lti import (
@@ -130,9 +131,14 @@ class BatchOptions:
             raise ParameterError("divergence_limit", self.divergence_limit, "> 0")
 
 
-@dataclass(frozen=True)
-class BatchResult:
+@dataclass(frozen=True, repr=False)
+class BatchResult(ResultProtocol):
     """Per-set summary of a batch run.
+
+    Follows the result protocol (:class:`webtension.core.results.ResultProtocol`): over
+    ``set`` (the parameter-set index), ``outputs["rms_error"]``, ``"peak_error"`` and
+    ``"diverged_time"`` (s); ``to_xarray()`` adds the recorded ``measurement`` over
+    ``(set, time)`` and the ``final_state`` over ``(set, state)``.
 
     Parameters
     ----------
@@ -164,6 +170,44 @@ class BatchResult:
     def n_sets(self) -> int:
         """Number of parameter sets."""
         return int(self.rms_error.size)
+
+    def signal_table(self) -> SignalTable:
+        """The per-set statistics as named signals over the set index.
+
+        Returns
+        -------
+        SignalTable
+        """
+        extra: dict[str, tuple[tuple[str, ...], Any, str]] = {
+            "final_state": (("set", "state"), self.final_state, "1")}
+        if self.time.size:
+            extra["measurement"] = (("set", "time"), self.measurement, "1")
+        values = np.column_stack([self.rms_error, self.peak_error, self.diverged_time])
+        return SignalTable("set", "1", np.arange(self.n_sets, dtype=np.float64),
+                           ("rms_error", "peak_error", "diverged_time"), ("1", "1", "s"),
+                           values, attrs={"n_steps": self.n_steps},
+                           title="batch of sampled-data LTI loops", extra=extra)
+
+    def _summary(self) -> list[tuple[str, Any]]:
+        diverged = int(np.sum(~np.isnan(self.diverged_time)))
+        return [("sets", self.n_sets), ("steps_per_set", self.n_steps), ("diverged", diverged),
+                ("rms_error_max", float(np.nanmax(self.rms_error)) if self.n_sets else math.nan)]
+
+    def plot(self, signals: Any = None, ax: Any = None) -> Any:
+        """Plot per-set statistics against the set index (default: ``rms_error``).
+
+        Parameters
+        ----------
+        signals : iterable of str, optional
+            Any of ``rms_error``, ``peak_error``, ``diverged_time``.
+        ax : matplotlib Axes, optional
+            Where to draw (default: a new figure).
+
+        Returns
+        -------
+        matplotlib.axes.Axes
+        """
+        return super().plot(["rms_error"] if signals is None else signals, ax)
 
 
 def stack_plants(plants: Sequence[Any]) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:

@@ -15,7 +15,8 @@ Divergence policy
   runaway limit (``[line] max_tension``, default 50 x the largest operating tension). With
   ``on_divergence="raise"`` (default) :class:`~webtension.errors.SimulationDivergedError` is
   raised with the time and the element; with ``"warn"`` a :class:`SimulationWarning` is
-  issued and the result, truncated at that time, has ``result.diverged`` set.
+  issued and the result, truncated at that time, has ``result.diverged`` set; with ``"flag"``
+  the same result comes back without the warning.
 - *Reported* (physical, the run continues): a slack span (tension clamped at 0) and a dancer on
   an end stop. They become ``result.events`` (first time per element), flag columns
   (``<span>.slack``, ``<dancer>.end_stop``) and one :class:`SimulationWarning`; with
@@ -41,6 +42,7 @@ import numpy as np
 
 from webtension._jit import HAVE_NUMBA
 from webtension.core.contract import ControllerKernel, ControllerLike, as_controller_kernel
+from webtension.core.results import check_on_divergence
 from webtension.core.types import FloatArray
 from webtension.errors import ParameterError, SimulationDivergedError
 from webtension.sim import physics as ph
@@ -87,8 +89,9 @@ class SimOptions:
         Show a progress bar (rich) when the run is expected to last more than a second.
     reference : float or None
         Reference tension, N (None: the line's ``[control] reference``).
-    on_divergence : str
-        ``"raise"`` or ``"warn"`` (see the module's divergence policy).
+    on_divergence : {"raise", "warn", "flag"}
+        Raise, warn and return the truncated result, or return it silently (see the module's
+        divergence policy; :data:`webtension.core.results.ON_DIVERGENCE`).
     strict : bool
         Slack spans and end-stop contacts are fatal too.
     speed_profile : tuple of (float, float), optional
@@ -136,8 +139,7 @@ class SimOptions:
             raise ParameterError("record_every", self.record_every, "an integer >= 1")
         if not math.isfinite(self.switch_on_time) or self.switch_on_time < 0:
             raise ParameterError("switch_on_time", self.switch_on_time, ">= 0 s")
-        if self.on_divergence not in ("raise", "warn"):
-            raise ParameterError("on_divergence", self.on_divergence, "'raise' or 'warn'")
+        check_on_divergence(self.on_divergence)
 
 
 def simulate(line: Line, controller: ControllerLike | None = None, *, duration: float,
@@ -326,8 +328,9 @@ def _divergence(plant: CompiledLine, line: Line, cfg: LoopConfig, status: np.nda
         event = SimEvent(t_fail, who, "runaway_tension", msg)
     if opts.on_divergence == "raise":
         raise SimulationDivergedError(msg, time=t_fail, element=who)
-    warnings.warn(f"t = {t_fail:.6g} s, {who}: {msg}; result truncated",
-                  SimulationWarning, stacklevel=3)
+    if opts.on_divergence == "warn":
+        warnings.warn(f"t = {t_fail:.6g} s, {who}: {msg}; result truncated",
+                      SimulationWarning, stacklevel=3)
     return event
 
 

@@ -40,6 +40,7 @@ integral controller reaches the reference:
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any, Literal
@@ -61,6 +62,12 @@ from webtension.core.contract import (
     as_controller_kernel,
 )
 from webtension.core.discretize import balanced_expm, zoh_discretize
+from webtension.core.results import (
+    NamedSignal,
+    ResultProtocol,
+    SignalTable,
+    check_on_divergence,
+)
 from webtension.core.types import FloatArray
 from webtension.errors import ParameterError, SimulationDivergedError
 from webtension.sim._lti_inputs import (
@@ -71,6 +78,7 @@ from webtension.sim._lti_inputs import (
     per_sample,
     signal_index,
 )
+from webtension.sim.result import SimulationWarning
 
 __all__ = [
     "LinearPlant",
@@ -132,9 +140,11 @@ class LoopOptions:
         Seed of the noise generator (a run is deterministic for a given seed).
     divergence_limit : float
         A state whose magnitude exceeds this (or is not finite) stops the run.
-    on_divergence : {"raise", "flag"}
+    on_divergence : {"raise", "warn", "flag"}
         Raise :class:`~webtension.errors.SimulationDivergedError`, or return a truncated result
-        with ``diverged_time`` and ``diverged_element`` set.
+        with ``diverged_time`` and ``diverged_element`` set, with a
+        :class:`~webtension.sim.result.SimulationWarning` (``"warn"``) or silently (``"flag"``);
+        :data:`webtension.core.results.ON_DIVERGENCE`.
     record_states : bool
         Also record the plant state at each sample.
     compiled : bool
@@ -156,7 +166,7 @@ class LoopOptions:
     measurement_noise: float = 0.0
     seed: int = 0
     divergence_limit: float = 1e12
-    on_divergence: Literal["raise", "flag"] = "raise"
+    on_divergence: Literal["raise", "warn", "flag"] = "raise"
     record_states: bool = False
     compiled: bool = True
 
@@ -176,13 +186,17 @@ class LoopOptions:
             raise ParameterError("measurement_noise", self.measurement_noise, "a finite value >= 0")
         if not self.divergence_limit > 0:
             raise ParameterError("divergence_limit", self.divergence_limit, "> 0")
-        if self.on_divergence not in ("raise", "flag"):
-            raise ParameterError("on_divergence", self.on_divergence, "'raise' or 'flag'")
+        check_on_divergence(self.on_divergence)
 
 
-@dataclass(frozen=True)
-class LoopResult:
+@dataclass(frozen=True, repr=False)
+class LoopResult(ResultProtocol):
     """Samples of a closed-loop run, one row per controller sample ``t_k = k T_s``.
+
+    Follows the result protocol (:class:`webtension.core.results.ResultProtocol`):
+    ``outputs["y0"]`` selects a plant output by name (``outputs`` is still the
+    ``(n_samples, p)`` array); the signals ``measurement``, ``command``, ``flags`` and every
+    output and recorded state are in ``to_xarray()`` and ``plot()``.
 
     Parameters
     ----------
@@ -209,7 +223,8 @@ class LoopResult:
     """
 
     time: FloatArray
-    outputs: FloatArray
+    # field(): the inherited ``outputs`` descriptor is not a default. A NamedSignal once built.
+    outputs: FloatArray = field()  # type: ignore[assignment]
     measurement: FloatArray
     command: FloatArray
     flags: NDArray[np.int64]
@@ -220,8 +235,60 @@ class LoopResult:
     diverged_element: str | None = None
     extra: dict[str, Any] = field(default_factory=dict)
 
+    def __post_init__(self) -> None:
+        if not isinstance(self.outputs, NamedSignal):
+            object.__setattr__(self, "outputs", NamedSignal(self.outputs, self.output_names))
+
+    def signal_table(self) -> SignalTable:
+        """Outputs, ``measurement``, ``command``, ``flags`` and ``state.<name>`` by name.
+
+        The plant's signals carry no units (an LTI plant is given as matrices): ``"1"``.
+
+        Returns
+        -------
+        SignalTable
+        """
+        names = [*self.output_names, "measurement", "command", "flags"]
+        cols = [np.asarray(self.outputs), self.measurement[:, None], self.command[:, None],
+                self.flags[:, None].astype(np.float64)]
+        if self.states is not None:
+            names += [f"state.{n}" for n in self.state_names]
+            cols.append(self.states)
+        attrs = {**self.extra, "diverged_time_s": self.diverged_time,
+                 "diverged_element": self.diverged_element}
+        return SignalTable("time", "s", self.time, tuple(names), ("1",) * len(names),
+                           np.hstack(cols), attrs=attrs, title="sampled-data LTI loop")
+
+    def _summary(self) -> list[tuple[str, Any]]:
+        n = len(self.time)
+        span = f"{self.time[0]:.4g}–{self.time[-1]:.4g} s" if n else "empty"
+        return [("time", f"{n} samples, {span}"), ("outputs", len(self.output_names)),
+                ("diverged", "no" if self.diverged_time is None
+                 else f"at {self.diverged_time:.4g} s ({self.diverged_element})")]
+
+    def plot(self, signals: Any = None, ax: Any = None) -> Any:
+        """Plot signals against time (default: ``measurement`` and ``command``).
+
+        Parameters
+        ----------
+        signals : iterable of str, optional
+            Signal names of :meth:`signal_table`.
+        ax : matplotlib Axes, optional
+            Where to draw (default: a new figure).
+
+        Returns
+        -------
+        matplotlib.axes.Axes
+        """
+        return super().plot(["measurement", "command"] if signals is None else signals, ax)
+
     def to_pandas(self) -> Any:
-        """A DataFrame indexed by time (s): outputs, ``measurement``, ``command``, ``flags``."""
+        """A DataFrame indexed by time (s): outputs, ``measurement``, ``command``, ``flags``.
+
+        Returns
+        -------
+        pandas.DataFrame
+        """
         import pandas as pd
 
         frame = pd.DataFrame(self.outputs, columns=list(self.output_names),
@@ -232,6 +299,7 @@ class LoopResult:
         if self.states is not None:
             for i, name in enumerate(self.state_names):
                 frame[f"state.{name}"] = self.states[:, i]
+        frame.attrs["units"] = {str(c): "1" for c in frame.columns}
         return frame
 
 
@@ -449,10 +517,12 @@ def simulate_loop(plant: Any, controller: ControllerLike, *, duration: float,
     if bad_step >= 0:
         diverged_time = float((bad_step + 1) * h)  # end of the plant step that diverged
         element = f"plant state {lin.state_names[bad_state]}"
+        message = f"state left |x| <= {options.divergence_limit:g} (or became NaN)"
         if options.on_divergence == "raise":
-            raise SimulationDivergedError(
-                f"state left |x| <= {options.divergence_limit:g} (or became NaN)",
-                time=diverged_time, element=element)
+            raise SimulationDivergedError(message, time=diverged_time, element=element)
+        if options.on_divergence == "warn":
+            warnings.warn(f"t = {diverged_time:.6g} s, {element}: {message}; result truncated",
+                          SimulationWarning, stacklevel=2)
         end = bad_step // substeps + 1
     return LoopResult(
         time=times[:end], outputs=out_y[:end], measurement=out_meas[:end], command=out_u[:end],

@@ -13,6 +13,10 @@ Columns of :meth:`SimResult.to_pandas` (index ``time_s``):
   ``control.flags`` (its status word);
 - ``<span>.slack`` (1 while the span is slack) and ``<dancer>.end_stop`` (+1/-1 while on
   the upper/lower stop, else 0).
+
+The same signals are available without the unit suffix, with the unit as metadata, through the
+result protocol (:mod:`webtension.core.results`): ``result.outputs["span6.tension"]``,
+``result.units["span6.tension"] == "N"``, ``result.to_xarray()`` (CF ``units`` attributes).
 """
 
 from __future__ import annotations
@@ -24,6 +28,7 @@ from typing import Any
 
 import numpy as np
 
+from webtension.core.results import ResultProtocol, SignalTable, axis_label, split_unit
 from webtension.core.types import FloatArray
 from webtension.errors import ParameterError
 
@@ -56,9 +61,13 @@ class SimEvent:
     message: str
 
 
-@dataclass(frozen=True)
-class SimResult:
+@dataclass(frozen=True, repr=False)
+class SimResult(ResultProtocol):
     """Recorded trajectories of a simulation.
+
+    Follows the result protocol (:class:`webtension.core.results.ResultProtocol`):
+    ``outputs["span6.tension"]`` by name, ``units``, ``to_pandas()``, ``to_xarray()``,
+    ``plot()``.
 
     Parameters
     ----------
@@ -122,12 +131,45 @@ class SimResult:
             span = float(self.time[-1] - self.time[0]) + self.dt if len(self.time) else 0.0
         return span / self.wall_time if self.wall_time > 0 else float("inf")
 
+    def signal_table(self) -> SignalTable:
+        """The recorded columns as named signals with units (names without unit suffixes).
+
+        Returns
+        -------
+        SignalTable
+        """
+        names, units = zip(*(split_unit(c) for c in self.columns), strict=True) \
+            if self.columns else ((), ())
+        values = self.data if self.data.shape == (len(self.time), len(self.columns)) \
+            else self.data.T
+        attrs: dict[str, Any] = {"line": self.line_name, "dt_s": self.dt,
+                                 "wall_time_s": self.wall_time,
+                                 "diverged": self.diverged.message if self.diverged else "",
+                                 "events": len(self.events)}
+        return SignalTable("time", "s", self.time, tuple(names), tuple(units), values,
+                           attrs=attrs, title=f"{self.line_name} line")
+
+    def _summary(self) -> list[tuple[str, Any]]:
+        n = len(self.time)
+        span = f"{self.time[0]:.4g}–{self.time[-1]:.4g} s" if n else "empty"
+        return [("line", self.line_name), ("time", f"{n} samples, {span}"),
+                ("signals", len(self.columns)), ("events", len(self.events)),
+                ("diverged", self.diverged.message if self.diverged else "no")]
+
     def to_pandas(self) -> Any:
-        """A :class:`pandas.DataFrame` with index ``time_s`` and the named columns."""
+        """A :class:`pandas.DataFrame` with index ``time_s`` and the named columns.
+
+        The columns keep the CSV names (unit suffix); ``attrs["units"]`` maps each to its unit.
+
+        Returns
+        -------
+        pandas.DataFrame
+        """
         import pandas as pd
 
         frame = pd.DataFrame(self.data, columns=list(self.columns))
         frame.index = pd.Index(self.time, name="time_s")
+        frame.attrs["units"] = {c: split_unit(c)[1] for c in self.columns}
         return frame
 
     def summary(self) -> dict[str, float]:
@@ -147,24 +189,35 @@ class SimResult:
                 out[f"{c} p2p"] = float(np.ptp(v))
         return out
 
-    def plot(self, columns: list[str] | None = None, ax: Any = None) -> Any:
+    def plot(self, columns: Any = None, ax: Any = None) -> Any:
         """Plot columns against time (default: every span tension); returns the axes.
 
         Parameters
         ----------
         columns : list of str, optional
-            Columns to plot (default: all ``*.tension_N``).
+            Columns to plot, by CSV name (``"span6.tension_N"``) or signal name
+            (``"span6.tension"``); default: every span tension.
         ax : matplotlib Axes, optional
             Where to draw (default: a new figure).
+
+        Returns
+        -------
+        matplotlib.axes.Axes
+            With the time axis and the quantity and unit labelled.
         """
         import matplotlib.pyplot as plt
 
         if ax is None:
             _, ax = plt.subplots(figsize=(8, 4))
-        names = columns or [c for c in self.columns if c.endswith(".tension_N")]
+        by_signal = {split_unit(c)[0]: c for c in self.columns}
+        names = ([by_signal.get(c, c) for c in columns] if columns is not None
+                 else [c for c in self.columns if c.endswith(".tension_N")])
         for c in names:
             ax.plot(self.time, self[c], label=c)
         ax.set_xlabel("time (s)")
+        if names:
+            split = [split_unit(c) for c in names]
+            ax.set_ylabel(axis_label([n for n, _ in split], [u for _, u in split]))
         ax.set_title(self.line_name)
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize="small")

@@ -53,15 +53,18 @@ from typing import Any
 
 import numpy as np
 
+from webtension.core.results import ResultProtocol, SignalTable
 from webtension.core.types import FloatArray
 from webtension.errors import ParameterError
 from webtension.model.params import Actuator, DancerSection, PassiveDancer, Roller, Web
-from webtension.sweep.spec import SweepSpec
+from webtension.sweep.spec import PARAMETERS, SweepSpec
+from webtension.units import SI_UNITS
 
 __all__ = [
     "PASSIVE_METRICS",
     "ACTIVE_METRICS",
     "LINEAR_METRICS",
+    "METRIC_UNITS",
     "SweepResult",
     "build_section",
     "disturbance_frequency",
@@ -78,9 +81,14 @@ ACTIVE_METRICS = ("rms_error", "peak_error", "open_loop_amplitude", "reduction_p
 LINEAR_METRICS = ("loop_stable", "predicted_reduction_percent")
 
 
-@dataclass(frozen=True)
-class SweepResult:
+@dataclass(frozen=True, repr=False)
+class SweepResult(ResultProtocol):
     """What :func:`run_sweep` returns.
+
+    Follows the result protocol (:class:`webtension.core.results.ResultProtocol`):
+    ``outputs["rms_error"]`` is the metric over the grid (an array of the grid's shape),
+    ``units`` its unit (:data:`METRIC_UNITS`), ``to_xarray()`` the dataset with CF ``units``
+    on every metric and axis, ``to_pandas()`` one row per grid point.
 
     Attributes
     ----------
@@ -108,6 +116,90 @@ class SweepResult:
     n_chunks: int
     scheduler: str
     warmup_s: float = 0.0
+
+    def signal_table(self) -> SignalTable:
+        """The metrics as named signals over the grid points (flattened in grid order).
+
+        Returns
+        -------
+        SignalTable
+        """
+        names = tuple(str(n) for n in self.dataset.data_vars)
+        n = int(np.prod([self.dataset.sizes[d] for d in self.dataset.dims])) \
+            if self.dataset.dims else 1
+        values = np.column_stack([np.asarray(self.dataset[v].values, dtype=np.float64)
+                                  .reshape(-1) for v in names]) if names else np.zeros((n, 0))
+        return SignalTable("point", "1", np.arange(n, dtype=np.float64), names,
+                           tuple(METRIC_UNITS.get(v, "1") for v in names), values,
+                           attrs=dict(self.dataset.attrs),
+                           title=str(self.dataset.attrs.get("name", "sweep")))
+
+    @property
+    def outputs(self) -> dict[str, Any]:  # type: ignore[override]
+        """Metric name -> its values over the grid (an array of the grid's shape)."""
+        return {str(v): np.asarray(self.dataset[v].values) for v in self.dataset.data_vars}
+
+    def _summary(self) -> list[tuple[str, Any]]:
+        grid = " x ".join(f"{d}={self.dataset.sizes[d]}" for d in self.dataset.dims)
+        return [("grid", grid or "1 point"), ("metrics", len(self.dataset.data_vars)),
+                ("elapsed_s", self.elapsed_s), ("points_per_s", self.points_per_s)]
+
+    def to_xarray(self) -> Any:
+        """The dataset, with CF ``units``/``long_name`` attributes on metrics and axes.
+
+        Returns
+        -------
+        xarray.Dataset
+        """
+        ds = self.dataset.copy()
+        for v in ds.data_vars:
+            if str(v) in METRIC_UNITS:
+                ds[v].attrs.setdefault("units", METRIC_UNITS[str(v)])
+            ds[v].attrs.setdefault("long_name", str(v))
+        for c in ds.coords:
+            dim = PARAMETERS.get(str(c))
+            if dim is not None:
+                ds[c].attrs.setdefault("units", udunits(SI_UNITS[dim]))
+            ds[c].attrs.setdefault("long_name", str(c))
+        return ds
+
+    def to_pandas(self) -> Any:
+        """One row per grid point (a MultiIndex over the axes), one column per metric.
+
+        Returns
+        -------
+        pandas.DataFrame
+        """
+        frame = self.dataset.to_dataframe()
+        frame.attrs.update(self.dataset.attrs)
+        frame.attrs["units"] = {str(v): METRIC_UNITS.get(str(v), "1")
+                                for v in self.dataset.data_vars}
+        return frame
+
+
+#: Units of the sweep metrics (UDUNITS; ``"1"``: a ratio or a flag).
+METRIC_UNITS: dict[str, str] = {
+    "attenuation_ratio": "1", "reduction_percent": "%", "resonance_hz": "Hz",
+    "equilibrium_tension_sum": "N", "frequency_hz": "Hz", "rms_error": "N", "peak_error": "N",
+    "open_loop_amplitude": "N", "stable": "1", "constraint_ok": "1", "loop_stable": "1",
+    "predicted_reduction_percent": "%", "amplitude": "N", "baseline_amplitude": "N",
+    "fundamental_hz": "Hz", "rms_deviation": "N", "events": "1",
+}
+
+
+def udunits(pint_unit: str) -> str:
+    """A pint unit string (``"kg*m**2"``) as UDUNITS writes it (``"kg m2"``).
+
+    Parameters
+    ----------
+    pint_unit : str
+        As in :data:`webtension.units.SI_UNITS`.
+
+    Returns
+    -------
+    str
+    """
+    return pint_unit.replace("**", "").replace("*", " ") or "1"
 
 
 def build_section(spec: SweepSpec, values: dict[str, Any]) -> DancerSection:
