@@ -15,6 +15,7 @@ import signal
 import sys
 import traceback
 from types import FrameType
+from typing import Any
 
 #: Signals received while this module imports the commands (Ctrl-C right after start): recorded
 #: here and answered by :func:`run` with exit code 130/143, instead of a KeyboardInterrupt
@@ -39,6 +40,7 @@ def _swap_handlers(handler: object) -> dict[int, object]:
 _IMPORT_HANDLERS = _swap_handlers(_record)
 
 import typer  # noqa: E402 - after the import-time signal guard
+from typer.core import TyperGroup  # noqa: E402
 
 from webtension.errors import WebtensionError  # noqa: E402
 
@@ -82,7 +84,38 @@ COMMAND_MODULES = [
     "webtension.cli.opcua",
 ]
 
+class _LazyGroup(TyperGroup):
+    """The top-level group: a command's module is imported when that command is looked up.
+
+    ``webtension simulate ...`` imports :mod:`webtension.cli.simulate` only (not the OPC UA,
+    sweep or report commands and what they import); ``webtension --help`` looks every command
+    up, so it imports them all. The command of module ``webtension.cli.X`` is named ``X``.
+    """
+
+    def list_commands(self, ctx: Any) -> list[str]:
+        eager = list(super().list_commands(ctx))
+        return eager + [name for name in _LAZY_COMMANDS if name not in eager]
+
+    def get_command(self, ctx: Any, cmd_name: str) -> Any:
+        if cmd_name not in self.commands and cmd_name in _LAZY_COMMANDS:
+            self.add_command(_load_command(cmd_name), cmd_name)
+        return super().get_command(ctx, cmd_name)
+
+
+def _load_command(name: str) -> Any:
+    """The click command (or group) that ``webtension.cli.<name>.register`` defines."""
+    holder = typer.Typer(add_completion=False, pretty_exceptions_enable=False)
+    importlib.import_module(_LAZY_COMMANDS[name]).register(holder)
+    built = typer.main.get_command(holder)
+    commands = getattr(built, "commands", None)  # a group holding it, or the command itself
+    return commands[name] if commands is not None and name in commands else built
+
+
+#: Command name -> module, in ``--help`` order (``webtension.cli.X`` registers command ``X``).
+_LAZY_COMMANDS = {module.rsplit(".", 1)[1]: module for module in COMMAND_MODULES}
+
 app = typer.Typer(
+    cls=_LazyGroup,
     name="webtension",
     help="Web-tension control for roll-to-roll lines: dancer models, simulation, control, "
     "design. Plain numbers are SI; strings with units ('56 fpm', '8.2 lbf') are converted.",
@@ -91,8 +124,13 @@ app = typer.Typer(
     pretty_exceptions_enable=False,
 )
 
-for _name in COMMAND_MODULES:
-    importlib.import_module(_name).register(app)
+
+@app.callback()
+def _top_level() -> None:
+    # the callback makes typer build a group before any command is registered (they load
+    # lazily); its help is the Typer's
+    return None
+
 
 for _sig, _handler in _IMPORT_HANDLERS.items():
     signal.signal(_sig, _handler)  # type: ignore[arg-type]
