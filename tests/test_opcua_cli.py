@@ -190,3 +190,47 @@ def test_without_asyncua_the_command_says_how_to_install(
                 "--duration", "1", "--out", "x.csv"])
     err = capsys.readouterr().err
     assert code == 2 and 'pip install "webtension[plant]"' in err
+
+
+def test_trust_directory_admits_only_its_client_certificates(tmp_path: Path) -> None:
+    password = "correct horse battery"
+    trusted_dir, other_dir = tmp_path / "trusted", tmp_path / "other"
+    trusted_dir.mkdir()
+    other_dir.mkdir()
+
+    async def scenario() -> tuple[Any, Any]:
+        cert, key = await _client_certificate(trusted_dir)
+        other_cert, other_key = await _client_certificate(other_dir)
+        trust = tmp_path / "trust"
+        trust.mkdir()
+        (trust / "client_cert.der").write_bytes(cert.read_bytes())
+        security = SecurityOptions(user="operator", password=password,
+                                   pki_dir=tmp_path / "pki", trust_dir=trust)
+        stepper = LineStepper(load_line("osu"))
+        server = LineServer(stepper, build_nodes(stepper),
+                            ServeOptions(host="127.0.0.1", port=0, security=security))
+        await server.start()
+
+        async def attempt(c: Path, k: Path) -> Any:
+            client = Client(server.url, timeout=5)
+            client.application_uri = "urn:webtension:test:client"  # as in its certificate
+            await client.set_security_string(f"Basic256Sha256,SignAndEncrypt,{c},{k}")
+            client.set_user("operator")
+            client.set_password(password)
+            try:
+                await client.connect()
+            except Exception as exc:  # noqa: BLE001 - a refusal is what we look for
+                return exc
+            try:
+                return await client.get_node(server.node_ids[("SimulatedTime",)]).read_value()
+            finally:
+                await client.disconnect()
+
+        try:
+            return await attempt(cert, key), await attempt(other_cert, other_key)
+        finally:
+            await server.stop()
+
+    trusted, untrusted = asyncio.run(asyncio.wait_for(scenario(), 90))
+    assert isinstance(trusted, float)
+    assert type(untrusted).__name__ == "BadCertificateUntrusted"
