@@ -21,6 +21,9 @@ CASES: dict[str, dict[str, Any]] = {
     "pi": {"kp": 0.01, "ki": 0.5, "output_min": -0.02, "output_max": 0.02},
     "pi-industrial": {"kp": 0.01, "ki": 0.5, **LIMITS},
     "imc": {"kp": 0.005, "kimc": 0.02, "frequency": 2.7, **LIMITS},
+    "repetitive": {"kp": 0.005, "ki": 0.05, "gain": 0.3, "period_samples": 60, "lead": 2,
+                   "q_taps": "0.1,0.2,0.4,0.2,0.1", "learning_b": "0.001",
+                   "learning_a": "1,-0.99", **LIMITS},
     "dancer-trim": {"kp": 2.0, "ki": 5.0, "kd": 0.05, "derivative_filter": 0.01,
                     "centre": 0.0, "speed_proportional": 1.0, "trim_limit": 0.05,
                     "output_max": 2.1, "stale_samples": 3},
@@ -51,8 +54,8 @@ def test_block_runs_like_its_kernel(name: str) -> None:
     assert report.status_mismatches == 0
 
 
-@pytest.mark.parametrize("name", ["pi", "pi-industrial", "imc", "harmonic-imc", "dancer-trim",
-                                  "load-cell-pi"])
+@pytest.mark.parametrize("name", ["pi", "pi-industrial", "imc", "harmonic-imc", "repetitive",
+                                  "dancer-trim", "load-cell-pi"])
 def test_block_runs_like_the_compiled_kernel(name: str) -> None:
     """The simulator's compiled kernel (numba when installed) gives the same run."""
     from webtension.export.plc.verify import run_block
@@ -71,8 +74,8 @@ def block_name(obj: Any) -> str:
     return block_for(obj).name
 
 
-@pytest.mark.parametrize("name", ["pi-industrial", "imc", "harmonic-imc", "dancer-trim",
-                                  "load-cell-pi"])
+@pytest.mark.parametrize("name", ["pi-industrial", "imc", "harmonic-imc", "repetitive",
+                                  "dancer-trim", "load-cell-pi"])
 def test_vectors_exercise_limits_dropout_and_tracking(name: str) -> None:
     obj = _obj(name)
     vectors = signal_vectors(n=2000, seed=7)
@@ -251,7 +254,11 @@ RENAMED = {
     "TableFrequency": "table_freq",
     "CoreTension": "reference",  # REFERENCE is an IEC 61131-3 keyword
     "InitialDiameter": "initial",
+    "LearningB": "learning_filter",  # L = b/a, one argument in Python
+    "LearningA": "learning_filter",
 }
+#: Arguments fixed at export (array sizes) or folded into another input.
+FIXED = {"repetitive": {"period_samples", "q_side"}}  # N sizes the rings; q_side -> QTaps
 
 
 def _snake(name: str) -> str:
@@ -283,4 +290,31 @@ def test_parameters_are_named_after_the_python_arguments(name: str) -> None:
     if name == "taper":
         # The law (kind) is chosen at export; the hyperbolic law has no full-roll diameter.
         arguments -= {"kind", "max_diameter"}
+    arguments -= FIXED.get(name, set())
     assert arguments <= mapped, sorted(arguments - mapped)
+
+
+def test_repetitive_vectors_exercise_the_learning_path() -> None:
+    vectors = signal_vectors(n=2000, seed=7)
+    learning, _ = run_kernel(_obj("repetitive"), vectors)
+    plain, _ = run_kernel(_obj("repetitive", gain=0.0), vectors)
+    assert np.max(np.abs(learning - plain)) > 1e-3  # the rings are read back and matter
+
+
+_TEXT["repetitive"] = st_source(_obj("repetitive"))
+
+
+@settings(max_examples=6, deadline=None)
+@given(kp=st.floats(-0.02, 0.02), ki=st.floats(-0.2, 0.2), gain=st.floats(0.0, 1.0),
+       lead=st.integers(0, 57), q1=st.floats(0.0, 0.25), pole=st.floats(0.0, 0.999),
+       seed=st.integers(0, 10_000))
+def test_repetitive_random(kp: float, ki: float, gain: float, lead: int, q1: float,
+                           pole: float, seed: int) -> None:
+    q2 = (1.0 - 2.0 * q1) / 3.0  # five symmetric taps summing to 1
+    taps = f"{q1 / 2!r},{q2 + q1 / 2!r},{q2!r},{q2 + q1 / 2!r},{q1 / 2!r}"
+    opts = CASES["repetitive"] | {"kp": kp, "ki": ki, "gain": gain, "lead": lead,
+                                  "q_taps": taps, "learning_b": f"{1.0 - pole!r}",
+                                  "learning_a": f"1,{-pole!r}"}
+    obj = make_exported("repetitive", opts, sample_period=0.001)
+    report = compare(obj, signal_vectors(n=300, seed=seed), source=_TEXT["repetitive"])
+    assert report.max_difference <= TOL and report.status_mismatches == 0

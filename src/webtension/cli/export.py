@@ -26,7 +26,7 @@ def _real_type(real: bool, type_name: str | None) -> str:
 def plc_command(
     controller: Annotated[str | None, typer.Option(
         "--controller", help="Block to export: pi, pi-industrial, imc, harmonic-imc, "
-        "dancer-trim, load-cell-pi, taper, diameter.")] = None,
+        "repetitive, dancer-trim, load-cell-pi, taper, diameter.")] = None,
     param: Annotated[list[str] | None, typer.Option(
         "--param", help="Parameter KEY=VALUE (repeatable), as for simulate; limits as "
         "output_min, output_max, rate_limit, ...")] = None,

@@ -6,18 +6,19 @@ bumpless switch-on. :mod:`webtension.export.plc.evaluate` executes the generated
 blark's IEC 61131-3 parse tree, and :mod:`webtension.export.plc.verify` compares the run with
 the kernel's.
 
-=================  ==========================  ================================================
-export name        block                       transcribes
-=================  ==========================  ================================================
-``pi``             ``WT_PaperPI``              ``control.pi.pi_step`` (eq. 24)
-``pi-industrial``  ``WT_IndustrialPI``         ``control.industrial_pi.industrial_pi_step``
-``imc``            ``WT_PaperIMC``             ``control.imc.imc_step`` (eqs. 26-27)
-``harmonic-imc``   ``WT_HarmonicIMC``          ``control.harmonic_imc.harmonic_imc_step``
-``dancer-trim``    ``WT_DancerPositionTrim``   ``control.dancer_control.trim_step``
-``load-cell-pi``   ``WT_LoadCellTensionPI``    ``control.dancer_control.trim_step``
-``taper``          ``WT_TaperTension``         ``control.taper.taper_tension``
-``diameter``       ``WT_DiameterCalc``         ``control.diameter.estimate_diameter_kernel``
-=================  ==========================  ================================================
+=================  ===========================  =============================================
+export name        block                        transcribes
+=================  ===========================  =============================================
+``pi``             ``WT_PaperPI``               ``control.pi.pi_step`` (eq. 24)
+``pi-industrial``  ``WT_IndustrialPI``          ``control.industrial_pi.industrial_pi_step``
+``imc``            ``WT_PaperIMC``              ``control.imc.imc_step`` (eqs. 26-27)
+``harmonic-imc``   ``WT_HarmonicIMC``           ``control.harmonic_imc.harmonic_imc_step``
+``repetitive``     ``WT_RepetitiveController``  ``control.repetitive.repetitive_step``
+``dancer-trim``    ``WT_DancerPositionTrim``    ``control.dancer_control.trim_step``
+``load-cell-pi``   ``WT_LoadCellTensionPI``     ``control.dancer_control.trim_step``
+``taper``          ``WT_TaperTension``          ``control.taper.taper_tension``
+``diameter``       ``WT_DiameterCalc``          ``control.diameter.estimate_diameter_kernel``
+=================  ===========================  =============================================
 
 Examples
 --------

@@ -70,6 +70,11 @@ def _load_cell_pi() -> type:
     return LoadCellTensionPI
 
 
+def _repetitive() -> type:
+    from webtension.control.repetitive import RepetitiveController
+    return RepetitiveController
+
+
 def _taper() -> type:
     from webtension.control.taper import TaperSpec
     return TaperSpec
@@ -89,6 +94,8 @@ _SPECS = (
               "the paper's IMC at a fixed frequency, eqs. (26)-(27)", True),
     BlockSpec("harmonic-imc", _harmonic_imc,
               "IMC whose internal models follow the line speed", True),
+    BlockSpec("repetitive", _repetitive,
+              "plug-in repetitive controller on a velocity-form PI base", True),
     BlockSpec("dancer-trim", _dancer_trim,
               "dancer-position PID trim of a driven roller's speed", True),
     BlockSpec("load-cell-pi", _load_cell_pi,
@@ -157,7 +164,7 @@ def _profile_option(value: Any) -> tuple[tuple[float, float], ...]:
     return tuple(points)
 
 
-_INT_KEYS = {"stale_samples", "divergence_windows", "direction"}
+_INT_KEYS = {"stale_samples", "divergence_windows", "direction", "period_samples", "lead"}
 _LIST_KEYS = {"harmonics": True, "gains": False, "table_freq": False, "table_phase": False,
               "table_gain": False}
 _BOOL_KEYS = {"speed_proportional", "winding"}
@@ -189,8 +196,12 @@ def make_exported(name: str, options: dict[str, Any], *,
             opts[key] = _bool_option(key, opts[key])
         elif key in _LIST_KEYS and name == "harmonic-imc":
             opts[key] = _list_option(key, opts[key], _LIST_KEYS[key])
+        elif key in ("q_taps", "learning_b", "learning_a") and name == "repetitive":
+            opts[key] = _list_option(key, opts[key], False)
         elif key == "profile" and name == "taper":
             opts[key] = _profile_option(opts[key])
+    if name == "repetitive" and ("learning_b" in opts or "learning_a" in opts):
+        opts["learning_filter"] = (opts.pop("learning_b", (1.0,)), opts.pop("learning_a", (1.0,)))
     low = opts.pop("output_min", -math.inf)
     high = opts.pop("output_max", math.inf)
     for key, value in (("output_min", low), ("output_max", high)):
@@ -261,6 +272,12 @@ def block_for(obj: Any) -> FunctionBlock:
         from webtension.export.plc._harmonic import harmonic_imc_block
 
         return harmonic_imc_block(obj)
+    from webtension.control.repetitive import RepetitiveController
+
+    if isinstance(obj, RepetitiveController):
+        from webtension.export.plc._repetitive import repetitive_block
+
+        return repetitive_block(obj)
     if isinstance(obj, _RollCalc):
         from webtension.export.plc import _roll
 

@@ -7,7 +7,8 @@ into Python closures, node by node, for exactly the subset :mod:`webtension.expo
   sections of ``BOOL``, ``WORD``, ``DINT``, ``LREAL``, ``REAL`` and one-dimensional ``ARRAY``
   of those, with literal initial values;
 - assignments, ``IF``/``ELSIF``/``ELSE``, ``FOR`` (integer control variable), ``RETURN``;
-- ``+ - * /``, comparisons, ``AND OR XOR NOT``, unary minus, parentheses, literals (real,
+- ``+ - * /``, ``MOD`` of non-negative integers, comparisons, ``AND OR XOR NOT``, unary
+  minus, parentheses, literals (real,
   integer, ``16#`` hex, ``TRUE``/``FALSE``), array subscripts, and the functions ``ABS SQRT
   SIN COS EXP TRUNC DINT_TO_LREAL DINT_TO_REAL``.
 
@@ -224,6 +225,15 @@ class _Compiler:
                                     f"{type(y).__name__}){_line(node)}")
             return kx
 
+        if op == "MOD":
+            def mod(env: Env) -> int:
+                x, y = a(env), b(env)
+                if kinds(x, y) != "i" or x < 0 or y <= 0:
+                    # Compilers differ on MOD of negative numbers: the subset has none.
+                    raise UnsupportedST(f"MOD needs integers x >= 0, y > 0 (got {x!r}, {y!r})"
+                                        f"{_line(node)}")
+                return int(x % y)
+            return mod
         if op in ("+", "-", "*", "/"):
             def arith(env: Env) -> Any:
                 x, y = a(env), b(env)

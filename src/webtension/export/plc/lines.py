@@ -22,7 +22,7 @@ from webtension.export.plc._model import FunctionBlock, real_literal, render_st
 __all__ = ["Exported", "blocks_from_line", "write_plc"]
 
 #: Laws that fit each kind of ``[control] actuator``.
-_DANCER_LAWS = ("pi", "pi-industrial", "imc", "harmonic-imc")
+_DANCER_LAWS = ("pi", "pi-industrial", "imc", "harmonic-imc", "repetitive")
 _ROLLER_LAWS = ("dancer-trim", "load-cell-pi")
 
 
