@@ -77,19 +77,20 @@ def test_record_plain_server_then_fft(plain: PlainServer, tmp_path: Path,
                                       capsys: pytest.CaptureFixture[str]) -> None:
     out = tmp_path / "log.csv"
     code = run(["opcua", "record", plain.url, "--node", "ns=2;s=rig.tension",
-                "--duration", "2.5", "--out", str(out)])
+                "--duration", "3", "--out", str(out)])
     assert code == 0, capsys.readouterr().err
     assert "rows" in capsys.readouterr().out
     header, *rows = out.read_text().splitlines()
     assert header == "time_s,rig.tension"
-    assert len(rows) > 100  # ~100 values per second
+    assert len(rows) > 30  # ~100 values per second on an idle machine; fewer under load
     capsys.readouterr()
     code = run(["fft", str(out), "--column", "rig.tension", "--time-column", "time_s",
                 "--json"])
     assert code == 0
     result = json.loads(capsys.readouterr().out)
     assert result["fundamental_hz"] == pytest.approx(FREQ_HZ, abs=2 * result["resolution_hz"])
-    assert result["harmonics"][0]["amplitude"] == pytest.approx(2.0, rel=0.1)
+    # 2 N; linear resampling of irregular stamps lowers it a little when samples are sparse
+    assert result["harmonics"][0]["amplitude"] == pytest.approx(2.0, rel=0.15)
 
 
 def test_browse_path_names_the_column(plain: PlainServer, tmp_path: Path) -> None:

@@ -128,7 +128,7 @@ class _Collector:
 async def record(url: str, nodes: list[str], duration: float, *, interval: float = 0.01,
                  time_node: str | None = None, user: str | None = None,
                  password: str | None = None, security: str | None = None,
-                 timeout: float = 10.0) -> Recording:
+                 timeout: float = 30.0) -> Recording:
     """Subscribe to ``nodes`` on the server at ``url`` for ``duration`` seconds.
 
     Parameters
