@@ -6,7 +6,7 @@ The model functions are imported lazily (``webtension.model.active_state_space``
 
 from __future__ import annotations
 
-import importlib
+from types import ModuleType
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
@@ -51,7 +51,26 @@ _LAZY: dict[str, str] = {
 }
 
 
+def _module(name: str) -> ModuleType:
+    """The submodule ``name``, imported now (plain imports: visible to readers and mypy)."""
+    if name == "webtension.model.paper_active":
+        from webtension.model import paper_active
+
+        return paper_active
+    if name == "webtension.model.paper_passive":
+        from webtension.model import paper_passive
+
+        return paper_passive
+    if name == "webtension.model.presets":
+        from webtension.model import presets
+
+        return presets
+    from webtension.model import simplified_passive
+
+    return simplified_passive
+
+
 def __getattr__(name: str) -> Any:
     if name in _LAZY:
-        return getattr(importlib.import_module(_LAZY[name]), name)
+        return getattr(_module(_LAZY[name]), name)
     raise AttributeError(f"module 'webtension.model' has no attribute {name!r}")
