@@ -87,7 +87,9 @@ def test_fife_follows_speed_setpoint_and_the_recorded_tension_has_its_runout(
     recording = _run(scenario())
     assert recording.columns == ("fife.Spans.span11.Tension [N]", "fife.Rollers.r11.Speed [m/s]")
     assert np.all(np.diff(recording.time) > 0)
-    assert recording.time[-1] - recording.time[0] > 4.0  # 4 s of wall time at speedup 2
+    # 8 s of line time if the line keeps time; 3 s are enough for fft's 2-bin tolerance
+    # (0.67 Hz) to tell the new runout (6.52 Hz) from the old one (5.51 Hz)
+    assert recording.time[-1] - recording.time[0] > 3.0
     np.testing.assert_allclose(recording.values[:, 1], v_new, atol=0.02)
     log = write_log(recording, tmp_path / "log.csv")
     assert log.read_text().splitlines()[0].startswith("time_s,")
