@@ -6,6 +6,7 @@ of active and passive dancers: A comparative study*, Control Engineering Practic
 and design tools. All quantities are SI unless a name says otherwise.
 """
 
+from webtension.core.version import __version__
 from webtension.errors import ParameterError, SimulationDivergedError, WebtensionError
 from webtension.model.params import (
     Actuator,
@@ -15,8 +16,6 @@ from webtension.model.params import (
     Roller,
     Web,
 )
-
-__version__ = "0.1.0"
 
 __all__ = [
     "Actuator",

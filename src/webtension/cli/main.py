@@ -125,11 +125,27 @@ app = typer.Typer(
 )
 
 
+def _show_version(value: bool) -> None:
+    if value:
+        from webtension.core.version import __version__
+
+        typer.echo(f"webtension {__version__}")
+        raise typer.Exit()
+
+
+# The callback makes typer build a group before any command is registered (they load
+# lazily); its help is the Typer's. It also holds the options of ``webtension`` itself.
 @app.callback()
-def _top_level() -> None:
-    # the callback makes typer build a group before any command is registered (they load
-    # lazily); its help is the Typer's
-    return None
+def _root(
+    version: bool = typer.Option(False, "--version", is_eager=True, callback=_show_version,
+                                 help="Print the version and exit."),
+    verbose: bool = typer.Option(False, "--verbose", "-v",
+                                 help="Log progress: kernel compiles, sweep chunks, server "
+                                 "requests (stderr)."),
+) -> None:
+    from webtension.core.log import configure_cli_logging
+
+    configure_cli_logging(verbose)
 
 
 for _sig, _handler in _IMPORT_HANDLERS.items():

@@ -18,6 +18,7 @@ Jacobians and equilibria), so a first run compiles the line's physics once, not 
 from __future__ import annotations
 
 import math
+import time
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -33,6 +34,7 @@ from webtension.core.contract import (
     REFERENCE,
     TIME,
 )
+from webtension.core.log import get_logger
 from webtension.core.types import FloatArray
 from webtension.sim import physics as ph
 
@@ -238,7 +240,11 @@ def _compiled_loop(func: Any) -> Any:
     step_type = nt.FunctionType(nt.float64(f1, f1, f1))
     signature = nt.int64(tables, config, state, step_type, recording, nt.int64, nt.int64,
                          nt.int64)
-    return numba.njit(signature, cache=True, fastmath=False, error_model="numpy")(func)
+    start = time.perf_counter()
+    compiled = numba.njit(signature, cache=True, fastmath=False, error_model="numpy")(func)
+    get_logger("sim").info("line kernel compiled (or loaded from numba's cache) in %.2f s",
+                           time.perf_counter() - start)
+    return compiled
 
 
 @_compiled_loop

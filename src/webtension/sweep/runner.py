@@ -53,6 +53,7 @@ from typing import Any
 
 import numpy as np
 
+from webtension.core.log import get_logger
 from webtension.core.results import ResultProtocol, SignalTable
 from webtension.core.types import FloatArray
 from webtension.errors import ParameterError
@@ -176,6 +177,8 @@ class SweepResult(ResultProtocol):
                                 for v in self.dataset.data_vars}
         return frame
 
+
+_log = get_logger("sweep")
 
 #: Units of the sweep metrics (UDUNITS; ``"1"``: a ratio or a flag).
 METRIC_UNITS: dict[str, str] = {
@@ -485,10 +488,12 @@ def run_sweep(spec: SweepSpec, *, scheduler: Any = None, chunk_size: int | None 
     if scheduler is None and spec.model in ("active", "passive"):
         # Import the models and compile the kernel on a one-point, 10-sample run first, so the
         # throughput measures the sweep itself; the warm-up time is reported separately.
+        _log.info("sweep %s: warm-up run (imports the models, compiles the kernels)", spec.name)
         t_warm = time.perf_counter()
         evaluate_chunk(dataclasses.replace(spec, duration=10 * spec.sample_period,
                                            settle_time=0.0), [0])
         warmup = time.perf_counter() - t_warm
+    _log.info("sweep %s: %d points of model %r", spec.name, n, spec.model)
     t_start = time.perf_counter()
     address = "local"
     if scheduler is None:
@@ -498,6 +503,7 @@ def run_sweep(spec: SweepSpec, *, scheduler: Any = None, chunk_size: int | None 
             for name, values in evaluate_chunk(spec, chunk).items():
                 out[name][chunk] = values
             done += len(chunk)
+            _log.debug("sweep %s: %d / %d points", spec.name, done, n)
             if progress is not None:
                 progress(done, n)
     else:
@@ -505,6 +511,8 @@ def run_sweep(spec: SweepSpec, *, scheduler: Any = None, chunk_size: int | None 
 
         chunks, address = run_on_dask(spec, scheduler, out, size, progress)
     elapsed = time.perf_counter() - t_start
+    _log.info("sweep %s: %d points in %.3g s (%d chunks, scheduler %s)", spec.name, n, elapsed,
+              len(chunks), address)
     dims = spec.axis_names
     shape = spec.shape
     coords = {name: list(values) for name, values in spec.axes.items()}
