@@ -657,3 +657,162 @@ def test_disconnecting_clients_are_logged_quietly(caplog: pytest.LogCaptureFixtu
         assert "Traceback" not in err and "BrokenPipe" not in err
     finally:
         srv.stop()
+
+
+# ------------------------------------------------------------------------------ the line drawn
+
+
+@pytest.mark.parametrize("name", ["osu", "fife"])
+def test_builtin_lines_are_described_as_their_web_path(server: DesignerServer, name: str) -> None:
+    from webtension.sim import load_line
+
+    status, view = _post(server, "api/line", {"builtin": name})
+    assert status == 200 and view["ok"]
+    line = load_line(name)
+    assert [e["name"] for e in view["elements"]] == [e.name for e in line.elements]
+    assert [e["kind"] for e in view["elements"]] == [e.kind for e in line.elements]
+    assert [s["length_m"] for s in view["spans"]] == pytest.approx(
+        [s.length for s in line.spans])
+    assert [c["name"] for c in view["load_cells"]] == [c.name for c in line.load_cells]
+    n = len(line.elements)
+    for i, span in enumerate(view["spans"]):  # span i runs from element i to i + 1
+        assert span["from"] == line.elements[i].name
+        assert span["to"] == line.elements[(i + 1) % n].name
+
+
+def test_the_designs_line_is_drawn(server: DesignerServer) -> None:
+    status, view = _post(server, "api/line", {"design": {**compute.DEFAULTS, "L1": "1.3"}})
+    assert status == 200
+    spans = {s["name"]: s["length_m"] for s in view["spans"]}
+    assert spans["L1"] == pytest.approx(1.3)
+    assert any(e["kind"] == "dancer" and e["dancer"] == "passive" for e in view["elements"])
+
+
+def test_edits_round_trip_through_the_schema(server: DesignerServer, tmp_path: Path) -> None:
+    from webtension.sim import load_line
+
+    status, view = _post(server, "api/line", {"builtin": "osu", "edit": {
+        "table": "element", "name": "passive", "key": "dancer.mass", "value": "4.5 kg"}})
+    assert status == 200
+    text = view["text"]
+    assert 'mass = "4.5 kg"' in text and "# 8.2 lbf reference tension" in text  # comments kept
+    (tmp_path / "osu.toml").write_text(text)
+    edited = load_line(str(tmp_path / "osu.toml"))
+    assert edited.element("passive").dancer.mass == pytest.approx(4.5)
+    # Only that value changed.
+    original = load_line("osu")
+    assert [s.length for s in edited.spans] == [s.length for s in original.spans]
+    # A span length, on the edited text.
+    status, again = _post(server, "api/line", {"text": text, "filename": "osu.toml", "edit": {
+        "table": "span", "name": original.spans[2].name, "key": "length", "value": "2.5"}})
+    assert status == 200
+    assert again["spans"][2]["length_m"] == pytest.approx(2.5)
+
+
+@pytest.mark.parametrize(("edit", "words"), [
+    ({"table": "element", "name": "passive", "key": "dancer.mass", "value": "-3 kg"},
+     "osu.toml:66 [element 'passive'.dancer] mass"),
+    ({"table": "element", "name": "passive", "key": "dancer.mass", "value": "3 m"}, "mass"),
+    ({"table": "element", "name": "nope", "key": "radius", "value": "1"}, "nope"),
+    ({"table": "element", "name": "passive", "key": "nope.x", "value": "1"}, "nope"),
+    ({"table": "bogus", "name": "x", "key": "y", "value": "1"}, "bogus"),
+    ({"table": "span", "name": "x", "key": "a b", "value": "1"}, "key"),
+])
+def test_bad_edits_give_the_schemas_error(server: DesignerServer, edit: dict[str, str],
+                                          words: str) -> None:
+    status, body = _post(server, "api/line", {"builtin": "osu", "edit": edit})
+    assert status == 400 and words in body["error"]["message"], body
+
+
+def test_a_broken_line_file_names_file_and_line(server: DesignerServer) -> None:
+    from webtension.app.line_view import builtin_text
+
+    text = builtin_text("osu").replace('name = "master"', 'name = "master"\nbogus_key = 1', 1)
+    status, body = _post(server, "api/line", {"text": text, "filename": "mine.toml"})
+    assert status == 400 and "mine.toml:" in body["error"]["message"]
+    assert "bogus_key" in body["error"]["message"]
+    status, body = _post(server, "api/line", {"text": "[line", "filename": "x.toml"})
+    assert status == 400 and "x.toml" in body["error"]["message"]
+
+
+# ------------------------------------------------------------------------------ simulate on the line
+
+
+def _wait_job(server: DesignerServer, job_id: str, timeout: float = 240.0) -> dict[str, Any]:
+    import time
+
+    end = time.monotonic() + timeout
+    seen = []
+    while time.monotonic() < end:
+        _, kind, raw = _get(server, f"api/jobs/{job_id}")
+        job = json.loads(raw)
+        seen.append(job["progress"])
+        if job["state"] not in ("queued", "running"):
+            job["seen_progress"] = seen
+            return job
+        time.sleep(0.1)
+    raise AssertionError(f"job {job_id} still running after {timeout} s")
+
+
+def test_a_run_on_the_line_in_the_background(server: DesignerServer) -> None:
+    """The nonlinear simulator runs the design's saved line, dancer working and locked; the
+    reduction is recomputed here from the downloaded CSV."""
+    from webtension.analysis.spectrum import amplitude_at
+
+    design = {**compute.DEFAULTS, "disturbance": "frequency", "freq_hz": "2"}
+    status, job = _post(server, "api/jobs", {"design": design, "duration": "30"})
+    assert status == 202 and job["state"] in ("queued", "running")
+    # The server answers other requests while the job runs.
+    assert _get(server, "api/defaults")[0] == 200
+    job = _wait_job(server, job["id"])
+    assert job["state"] == "done", job["message"]
+    assert job["progress"] == 1.0 and job["seen_progress"] == sorted(job["seen_progress"])
+    result = job["result"]
+    assert set(job["files"]) == {"run.csv", "summary.json", "design.toml"}
+    _, kind, raw = _get(server, f"api/jobs/{job['id']}/files/run.csv")
+    rows = np.loadtxt(raw.decode().splitlines()[1:], delimiter=",")
+    t, lc, locked = rows[:, 0], rows[:, 1], rows[:, 3]
+    assert t[-1] == pytest.approx(30.0, abs=0.01)
+    steady = t >= 0.5 * t[-1]
+    fs = 1 / np.median(np.diff(t))
+    a = amplitude_at(lc[steady] - lc[steady].mean(), fs, 2.0)
+    b = amplitude_at(locked[steady] - locked[steady].mean(), fs, 2.0)
+    assert result["reduction_percent"] == pytest.approx(100 * (1 - a / b), abs=0.5)
+    _, _, summary = _get(server, f"api/jobs/{job['id']}/files/summary.json")
+    assert json.loads(summary)["reduction_percent"] == pytest.approx(result["reduction_percent"])
+    assert result["linear_reduction_percent"] is not None
+    assert len(result["comparison"]["rows"]) == 2
+
+
+def test_jobs_are_bounded_and_cancellable(server: DesignerServer) -> None:
+    from webtension.app.jobs import MAX_RUNNING
+
+    design = {**compute.DEFAULTS, "disturbance": "frequency", "freq_hz": "2"}
+    ids = []
+    for _ in range(MAX_RUNNING):
+        status, job = _post(server, "api/jobs", {"design": design, "duration": "600"})
+        assert status == 202
+        ids.append(job["id"])
+    status, body = _post(server, "api/jobs", {"design": design, "duration": "600"})
+    assert status == 429 and "running" in body["error"]["message"]
+    for job_id in ids:
+        status, _ = _post(server, f"api/jobs/{job_id}/cancel", {})
+        assert status == 200
+    for job_id in ids:
+        job = _wait_job(server, job_id, timeout=120)
+        assert job["state"] == "cancelled" and job["progress"] < 1.0
+
+
+@pytest.mark.parametrize(("body", "field"), [
+    ({"design": {**compute.DEFAULTS}, "duration": "1e300"}, "sim_duration"),
+    ({"design": {**compute.DEFAULTS}, "duration": "0.5"}, "sim_duration"),
+    ({"design": {**compute.DEFAULTS}, "duration": True}, "sim_duration"),
+    ({"design": {**compute.DEFAULTS, "L1": "-1"}, "duration": "30"}, "L1"),
+])
+def test_bad_job_requests_name_the_field(server: DesignerServer, body: dict[str, Any],
+                                         field: str) -> None:
+    status, answer = _post(server, "api/jobs", body)
+    assert status == 400 and answer["error"]["field"] == field
+    with pytest.raises(urllib.error.HTTPError) as info:
+        _get(server, "api/jobs/job999")
+    assert info.value.code == 404

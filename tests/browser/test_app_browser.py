@@ -290,6 +290,8 @@ def test_layout_fits_the_screen(browser: Any, server: DesignerServer, width: int
         _wait_render(page, n)
         layout = page.evaluate(_LAYOUT)
         assert layout["scroll"] <= width and min(layout["plots"]) >= 300, layout
+        page.wait_for_function("window.webtensionApp.line.draws > 0")
+        page.wait_for_timeout(300)
         shot = tmp_path / f"app-{width}.png"
         page.screenshot(path=str(shot), full_page=True)
         target = os.environ.get("WEBTENSION_SCREENSHOT_DIR")
@@ -471,5 +473,108 @@ def test_accessible_basics(browser: Any, server: DesignerServer) -> None:
         page.keyboard.press("End")
         _wait_render(page, n)
         assert "Fife" in page.input_value("#preset")
+    finally:
+        page.close()
+
+
+# ------------------------------------------------------------------ the line drawn, a run on it
+
+
+@pytest.mark.parametrize("width", [390, 1280])
+def test_line_is_drawn_and_edited(browser: Any, server: DesignerServer, width: int,
+                                  tmp_path: Path) -> None:
+    from webtension.sim import load_line
+
+    page = _open(browser, server, width)
+    try:
+        page.wait_for_function("window.webtensionApp.line.draws > 0", timeout=30_000)
+        # The design's own line: its dancer between spans L1 and L2.
+        design = page.evaluate("window.webtensionApp.line.view")
+        assert {s["name"] for s in design["spans"]} >= {"L1", "L2"}
+        # A built-in line: every element, span and load cell drawn and clickable.
+        draws = page.evaluate("window.webtensionApp.line.draws")
+        page.select_option("#line-source", "builtin:fife")
+        page.wait_for_function(f"window.webtensionApp.line.draws > {draws}")
+        fife = load_line("fife")
+        n_el = page.locator("#line-drawing g.el[data-table=element]").count()
+        n_sp = page.locator("#line-drawing g.el[data-table=span]").count()
+        n_lc = page.locator("#line-drawing g.el[data-table=load_cell]").count()
+        assert (n_el, n_sp, n_lc) == (len(fife.elements), len(fife.spans), len(fife.load_cells))
+        assert page.locator("#line-drawing circle").count() >= len(fife.elements)
+        svg = page.eval_on_selector("#line-drawing svg", "s => s.getBoundingClientRect()")
+        assert svg["right"] <= width and svg["width"] >= 300
+        assert page.evaluate("document.documentElement.scrollWidth") <= width
+        # Click the dancer: its parameters, grouped by table.
+        page.click("#line-drawing g.el[data-name='dancer']")
+        assert "dancer" in (page.text_content("#line-editor h3") or "")
+        mass = page.locator("#line-editor input[data-key='dancer.mass']")
+        assert mass.input_value() == "5 kg"
+        # A bad value: the schema's error with file:line [table] key; the drawing stays.
+        draws = page.evaluate("window.webtensionApp.line.draws")
+        mass.fill("-5 kg")
+        page.click("#line-apply")
+        page.wait_for_function("document.getElementById('line-error').textContent !== ''")
+        error = page.text_content("#line-error") or ""
+        assert "fife.toml:" in error and "[element 'dancer'.dancer] mass" in error, error
+        assert page.evaluate("window.webtensionApp.line.draws") == draws
+        # A good value: redrawn, and the text round-trips through the schema.
+        mass.fill("6.5 kg")
+        page.click("#line-apply")
+        page.wait_for_function(f"window.webtensionApp.line.draws > {draws}")
+        assert (page.text_content("#line-error") or "") == ""
+        with page.expect_download() as info:
+            page.click("#line-save")
+        saved = tmp_path / "fife.toml"
+        info.value.save_as(str(saved))
+        assert load_line(str(saved)).element("dancer").dancer.mass == pytest.approx(6.5)
+        # Keyboard: a span is reachable with Tab and opens with Enter.
+        page.focus("#line-drawing g.el[data-table=span]")
+        page.keyboard.press("Enter")
+        assert "span" in (page.text_content("#line-editor h3") or "")
+        assert page.locator("#line-editor input[data-key='length']").count() == 1
+    finally:
+        page.close()
+
+
+@pytest.mark.parametrize("width", [390, 1280])
+def test_simulate_on_the_line(browser: Any, server: DesignerServer, width: int,
+                              tmp_path: Path) -> None:
+    page = _open(browser, server, width)
+    try:
+        # A long run is cancelled; the page keeps working while it runs.
+        page.fill("#sim-duration", "600")
+        page.click("#sim-start")
+        page.wait_for_function("window.webtensionApp.sim.job")
+        assert page.is_enabled("#sim-cancel")
+        n = _renders(page)
+        page.fill("#f-L2", "1.1")
+        _wait_render(page, n)  # the designer still answers
+        done = page.evaluate("window.webtensionApp.sim.done")
+        page.click("#sim-cancel")
+        page.wait_for_function(f"window.webtensionApp.sim.done > {done}", timeout=60_000)
+        assert page.evaluate("window.webtensionApp.sim.last.state") == "cancelled"
+        assert "cancelled" in (page.text_content("#sim-status") or "")
+        # A short run to the end: progress, plots, the comparison and the files.
+        page.fill("#sim-duration", "20")
+        done = page.evaluate("window.webtensionApp.sim.done")
+        page.click("#sim-start")
+        page.wait_for_function(f"window.webtensionApp.sim.done > {done}", timeout=180_000)
+        job = page.evaluate("window.webtensionApp.sim.last")
+        assert job["state"] == "done", job["message"]
+        assert page.evaluate("document.getElementById('sim-progress').value") == 1
+        assert "reduction at f0 on the line" in (page.text_content("#sim-status") or "")
+        assert _n_traces(page, "simtime") >= 3 and _n_traces(page, "simspectrum") == 2
+        assert "linear model" in (page.text_content("#sim-comparison") or "")
+        widths = page.eval_on_selector_all("#sim-panel .chart-holder canvas",
+                                           "cs => cs.map(c => c.getBoundingClientRect().width)")
+        assert len(widths) == 2 and min(widths) >= 300
+        assert page.evaluate("document.documentElement.scrollWidth") <= width
+        with page.expect_download() as info:
+            page.click("#sim-files a:has-text('run.csv')")
+        csv = tmp_path / "run.csv"
+        info.value.save_as(str(csv))
+        lines = csv.read_text().splitlines()
+        assert lines[0] == "time_s,lc.filtered_N,dancer.position_m,locked.lc.filtered_N"
+        assert len(lines) > 1000
     finally:
         page.close()

@@ -43,11 +43,13 @@ from typing import Any
 
 import numpy as np
 
-from webtension.app import compute
+from webtension.app import compute, line_view
 from webtension.app._http import HOST, BadRequest, JsonRequestHandler, LocalHTTPServer
+from webtension.app.jobs import JobManager, JobsBusy
 from webtension.errors import ParameterError, WebtensionError
 
-__all__ = ["HOST", "DesignerServer", "handle_compute", "handle_toml", "handle_tune"]
+__all__ = ["HOST", "DesignerServer", "handle_compute", "handle_line", "handle_toml",
+           "handle_tune"]
 
 _CONTENT_TYPES = {
     ".html": "text/html; charset=utf-8",
@@ -154,9 +156,90 @@ _POST_ROUTES = {"/api/compute": handle_compute, "/api/tune": handle_tune,
                 "/api/toml": handle_toml}
 
 
+def _text_of(body: dict[str, Any]) -> tuple[str, str]:
+    """The line TOML a request names: a built-in line, the form's design, or a text."""
+    if "builtin" in body:
+        name = str(body["builtin"])
+        return line_view.builtin_text(name), f"{name}.toml"
+    if "design" in body:
+        values = body["design"]
+        if not isinstance(values, dict):
+            raise ParameterError("design", type(values).__name__, "an object of field values")
+        return compute.design_to_toml(compute.parse_design(values)), "design.toml"
+    return body.get("text", ""), str(body.get("filename") or "line.toml")
+
+
+def handle_line(body: dict[str, Any]) -> tuple[int, dict[str, Any]]:
+    """Answer of ``POST /api/line``: a line TOML drawn as its web path.
+
+    Parameters
+    ----------
+    body : dict
+        ``{"builtin": "osu"}``, ``{"design": {field: value}}`` or ``{"text": TOML,
+        "filename": "my.toml"}``; with ``"edit": {"table", "name", "key", "value"}`` the value
+        is changed first (through the schema, whose error names ``file.toml:LINE [table] key``).
+    """
+    try:
+        text, filename = _text_of(body)
+        edit = body.get("edit")
+        if edit is not None:
+            if not isinstance(edit, dict):
+                raise ParameterError("edit", type(edit).__name__, "an object")
+            text = line_view.edit_line(text, filename, str(edit.get("table", "")),
+                                       str(edit.get("name", "")), str(edit.get("key", "")),
+                                       edit.get("value", ""))
+        return int(HTTPStatus.OK), line_view.describe_line(text, filename)
+    except WebtensionError as exc:
+        return int(HTTPStatus.BAD_REQUEST), _error(exc)
+
+
 class _Handler(JsonRequestHandler):
+    jobs: JobManager
+
+    def _job_route(self, method: str, path: str, body: Any) -> tuple[int, Any, str | None,
+                                                                     dict[str, str] | None]:
+        """``POST /api/jobs`` starts, ``GET /api/jobs/ID`` reports, ``POST /api/jobs/ID/cancel``
+        cancels, ``GET /api/jobs/ID/files/NAME`` downloads."""
+        parts = path.strip("/").split("/")
+        if method == "POST" and parts == ["api", "jobs"]:
+            if not isinstance(body, dict) or not isinstance(body.get("design"), dict):
+                raise BadRequest(HTTPStatus.BAD_REQUEST,
+                                 'bad request: {"design": {field: value}, "duration": ...}')
+            try:
+                started = self.jobs.start(body["design"], body.get("duration", "60"))
+            except JobsBusy as exc:
+                return HTTPStatus.TOO_MANY_REQUESTS, {"ok": False, "error": {
+                    "field": None, "message": str(exc)}}, None, None
+            except WebtensionError as exc:
+                return HTTPStatus.BAD_REQUEST, _error(exc), None, None
+            return HTTPStatus.ACCEPTED, {"ok": True, **started.status()}, None, None
+        job = self.jobs.get(parts[2]) if len(parts) >= 3 else None
+        if job is None:
+            raise BadRequest(HTTPStatus.NOT_FOUND, "no such job")
+        if method == "POST" and parts[3:] == ["cancel"]:
+            self.jobs.cancel(job.id)
+            return HTTPStatus.OK, {"ok": True, **job.status()}, None, None
+        if method == "GET" and len(parts) == 3:
+            return HTTPStatus.OK, {"ok": True, **job.status()}, None, None
+        if method == "GET" and len(parts) == 5 and parts[3] == "files" \
+                and parts[4] in job.files and job.folder is not None:
+            kind = {"csv": "text/csv; charset=utf-8", "json": "application/json",
+                    "toml": "text/plain; charset=utf-8"}[parts[4].rsplit(".", 1)[1]]
+            return HTTPStatus.OK, (job.folder / parts[4]).read_bytes(), kind, {
+                "Content-Disposition": f'attachment; filename="{parts[4]}"'}
+        raise BadRequest(HTTPStatus.NOT_FOUND, "not found")
+
     def route(self, method: str, path: str, body: Any) -> tuple[int, Any, str | None,
                                                                  dict[str, str] | None]:
+        if path == "/api/jobs" or path.startswith("/api/jobs/"):
+            return self._job_route(method, path, body)
+        if method == "GET" and path == "/api/lines":
+            return HTTPStatus.OK, {"lines": line_view.list_lines()}, None, None
+        if method == "POST" and path == "/api/line":
+            if not isinstance(body, dict):
+                raise BadRequest(HTTPStatus.BAD_REQUEST, "bad request: a JSON object")
+            status, drawn = handle_line(body)
+            return status, drawn, None, None
         if method == "GET":
             if path == "/favicon.ico":
                 return HTTPStatus.NO_CONTENT, b"", "image/x-icon", None
@@ -198,7 +281,8 @@ class DesignerServer:
                  body_timeout: float = 10.0) -> None:
         if not (isinstance(port, int) and 0 <= port <= 65535):
             raise ParameterError("port", port, "an integer from 0 to 65535")
-        handler = type("Handler", (_Handler,), {"quiet": quiet})
+        self.jobs = JobManager()
+        handler = type("Handler", (_Handler,), {"quiet": quiet, "jobs": self.jobs})
         try:
             self._httpd = LocalHTTPServer(port, handler, body_timeout=body_timeout)
         except OSError as exc:
@@ -244,3 +328,4 @@ class DesignerServer:
             self._thread.join(timeout=5)
             self._thread = None
         self._httpd.server_close()
+        self.jobs.close()

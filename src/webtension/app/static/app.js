@@ -22,7 +22,7 @@
   // Exposed for the browser test and for curious users (read-only use).
   const app = window.webtensionApp = {
     renders: 0, errors: 0, lastRedrawMs: null, lastServerMs: null, lastResult: null,
-    busy: false,
+    busy: false, collect: () => collect(), renderComparison: (box, c) => renderComparison(c, box),
   };
 
   // ---------------------------------------------------------------- fields
@@ -257,6 +257,7 @@
       `Model: ${result.model_name}; ${result.kind} dancer.`;
     renderMetrics(result);
     renderComparison(result.comparison);
+    if (app.onRender) app.onRender(result);
     const models = result.models || {};
     const plots = window.webtensionPlots;
     plots.draw("frequency", result.frequency, { logX: true, model: models.frequency });
@@ -305,13 +306,13 @@
     }
   }
 
-  function renderComparison(comparison) {
-    const box = document.getElementById("comparison");
+  function renderComparison(comparison, target) {
+    const box = target || document.getElementById("comparison");
     box.classList.toggle("hidden", !comparison);
     if (!comparison) { box.innerHTML = ""; return; }
     const rows = comparison.rows.map((r) =>
       `<tr><th scope="row"></th><td></td><td></td></tr>`).join("");
-    box.innerHTML = `<h2>Two models, two numbers</h2><table><thead><tr><th scope="col">model` +
+    box.innerHTML = `<h2>${comparison.title || "Two models, two numbers"}</h2><table><thead><tr><th scope="col">model` +
       `</th><th scope="col">quantity</th><th scope="col">value</th></tr></thead>` +
       `<tbody>${rows}</tbody></table><p class="why"></p>`;
     box.querySelectorAll("tbody tr").forEach((tr, i) => {
