@@ -31,7 +31,8 @@ from pathlib import Path
 from typing import Any
 
 from webtension.errors import ParameterError
-from webtension.sim.line import builtin_line_path, list_lines, load_line
+from webtension.sim.line import builtin_line_path, list_lines
+from webtension.sim.loading import load_line
 
 __all__ = ["ARRAY_TABLES", "builtin_text", "describe_line", "edit_line", "list_lines",
            "load_text"]
