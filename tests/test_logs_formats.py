@@ -348,3 +348,11 @@ def test_a_bad_date_time_names_its_line(tmp_path: Path, bad: str) -> None:
     with pytest.raises(ParameterError, match="date-time") as info:
         read_log(path)
     assert f"{path}:22" in str(info.value)
+
+
+def test_a_long_metadata_block_before_the_header(tmp_path: Path) -> None:
+    meta = "\n".join(f"Parameter {i}: value {i}" for i in range(1500))  # > 16 KiB
+    rows = "\n".join(f"{i * 0.1:.1f};{i}" for i in range(80))
+    log = read_log(_write(tmp_path / "m.csv", meta + "\nZeit [s];Kraft [N]\n" + rows + "\n"))
+    assert log.names == ("Zeit", "Kraft") and log.line_numbers[0] == 1502
+    assert log.column("Kraft")[-1] == 79.0

@@ -28,6 +28,8 @@ _UNIT_ONLY = re.compile(r"^[\[(]?\s*[A-Za-z°%µ][A-Za-z0-9°%µ/*^.·\- ]*\s*[\
 LOOKAHEAD = 8
 #: Data lines examined to fix the decimal mark and what each column holds.
 SAMPLE_ROWS = 50
+#: Bytes examined first for the header (then :data:`HEAD_BYTES` if the data starts later).
+SHORT_HEAD_BYTES = 1 << 14
 #: First bytes of a blank, indented or comment line inside the data.
 _ODD_STARTS = np.frombuffer(b"\n\r# \t", dtype=np.uint8)
 
@@ -49,9 +51,9 @@ def read_text(path: str, columns: Sequence[str | int] | None = None) -> Log:
         source.close()
 
 
-def _head(source: Source) -> list[tuple[int, int, str]]:
+def _head(source: Source, size: int = HEAD_BYTES) -> list[tuple[int, int, str]]:
     """(line number, byte offset, text) of the first lines that are not blank or comments."""
-    raw = bytes(source.data[source.start:source.start + HEAD_BYTES])
+    raw = bytes(source.data[source.start:source.start + size])
     complete = source.start + len(raw) >= len(source.data)
     pieces = raw.split(b"\n")
     if not complete and len(pieces) > 1:
@@ -148,10 +150,15 @@ def _select(names: list[str], wanted: Sequence[str | int] | None) -> list[int] |
 
 def _read(source: Source, wanted: Sequence[str | int] | None) -> Log:
     name = source.name
-    lines = _head(source)
+    # A short head first (most headers are a few lines); the long one only when it must be.
+    lines = _head(source, SHORT_HEAD_BYTES)
+    found = _find_data(lines)
+    complete = source.start + SHORT_HEAD_BYTES >= len(source.data)
+    if not complete and (found is None or found[0] + SAMPLE_ROWS + LOOKAHEAD > len(lines)):
+        lines = _head(source)
+        found = _find_data(lines)
     if not lines:
         raise ParameterError("log", name, "a file with a header and data lines")
-    found = _find_data(lines)
     if found is None:
         raise ParameterError("log", name, "a file with numeric data lines (a header, then rows "
                              "with at least one number or date-time column)")
