@@ -60,7 +60,16 @@ def _env(extra: dict[str, str] | None = None) -> dict[str, str]:
     return env
 
 
-def run_child(args: Sequence[str], env: dict[str, str] | None = None) -> dict[str, float]:
+#: Runs a command and prints its peak RSS (KB): ``ru_maxrss`` survives ``exec``, so a child
+#: forked from this (large) process would report this process's size; a small wrapper's
+#: child reports its own.
+_RSS_WRAPPER = ("import resource, subprocess, sys; code = subprocess.call(sys.argv[1:], "
+                "stdout=subprocess.DEVNULL); sys.stderr.write('maxrss=%d\\n' % "
+                "resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss); sys.exit(code)")
+
+
+def run_child(args: Sequence[str], env: dict[str, str] | None = None, rss: bool = False
+              ) -> dict[str, float]:
     """Run a command; returns wall and CPU seconds, peak RSS (MB) and the exit code.
 
     Parameters
@@ -69,9 +78,13 @@ def run_child(args: Sequence[str], env: dict[str, str] | None = None) -> dict[st
         The command.
     env : dict, optional
         Its environment (default: this one with ``src`` on ``PYTHONPATH``).
+    rss : bool
+        Measure the command's own peak RSS (through a small wrapper process, whose start-up
+        then counts in the wall time: use it where a difference of two runs is taken).
     """
+    command = [sys.executable, "-c", _RSS_WRAPPER, *args] if rss else list(args)
     t0 = time.perf_counter()
-    proc = subprocess.Popen(list(args), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+    proc = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
                             env=env or _env())
     _, status, usage = os.wait4(proc.pid, 0)
     wall = time.perf_counter() - t0
@@ -81,12 +94,15 @@ def run_child(args: Sequence[str], env: dict[str, str] | None = None) -> dict[st
         proc.stderr.close()
     if proc.returncode != 0:
         raise RuntimeError(f"{' '.join(args)} exited {proc.returncode}: {err.strip()[-300:]}")
+    peak_kb = float(usage.ru_maxrss)
+    if rss:
+        peak_kb = float(err.rsplit("maxrss=", 1)[1].split()[0])
     return {"wall": wall, "cpu": usage.ru_utime + usage.ru_stime,
-            "rss_mb": usage.ru_maxrss / 1024.0, "code": float(proc.returncode)}
+            "rss_mb": peak_kb / 1024.0, "code": float(proc.returncode)}
 
 
-def best_of(args: Sequence[str], repeat: int, env: dict[str, str] | None = None
-            ) -> dict[str, float]:
+def best_of(args: Sequence[str], repeat: int, env: dict[str, str] | None = None,
+            rss: bool = False) -> dict[str, float]:
     """The fastest of ``repeat`` runs (wall and CPU minimized separately).
 
     Parameters
@@ -97,8 +113,10 @@ def best_of(args: Sequence[str], repeat: int, env: dict[str, str] | None = None
         How many runs.
     env : dict, optional
         Environment.
+    rss : bool
+        Measure peak RSS (see :func:`run_child`).
     """
-    runs = [run_child(args, env) for _ in range(repeat)]
+    runs = [run_child(args, env, rss) for _ in range(repeat)]
     return {"wall": min(r["wall"] for r in runs), "cpu": min(r["cpu"] for r in runs),
             "rss_mb": max(r["rss_mb"] for r in runs)}
 
@@ -139,7 +157,7 @@ def bench_files(durations: tuple[float, float], repeat: int, hour: bool) -> dict
             for d in (short, long_):
                 folder = Path(tmp) / f"{label}-{d:g}"
                 rows[d] = best_of([*WT, "simulate", "fife", "--duration", f"{d:g}", "--out",
-                                   str(folder), "--no-progress", *extra], repeat)
+                                   str(folder), "--no-progress", *extra], repeat, rss=True)
             written = next(p for p in (Path(tmp) / f"{label}-{long_:g}").iterdir()
                            if p.name.startswith("result."))
             t0 = time.perf_counter()
@@ -157,7 +175,7 @@ def bench_files(durations: tuple[float, float], repeat: int, hour: bool) -> dict
                 "wall": {d: r["wall"] for d, r in rows.items()}}
         if hour:
             r = run_child([*WT, "simulate", "fife", "--duration", "3600", "--out",
-                           str(Path(tmp) / "hour"), "--no-progress"])
+                           str(Path(tmp) / "hour"), "--no-progress"], rss=True)
             out["hour"] = {"wall": r["wall"], "rss_mb": r["rss_mb"]}
     return out
 
@@ -276,9 +294,9 @@ def format_report(report: dict[str, Any]) -> str:
         r = f["formats"][label]
         lines.append(
             f"  {label:8s} {r['file']:15s} {r['mb']:7.1f} MB  {r['marginal_x']:6.0f}x real time "
-            f"(CPU {r['marginal_cpu_x']:.0f}x; target >= {target:.0f}x: "
-            f"{_verdict(r['marginal_x'] >= target)}); peak RSS {r['rss_mb']:.0f} MB; pandas "
-            f"reads it in {r['pandas_read_s']:.2f} s")
+            f"(CPU {r['marginal_cpu_x']:.0f}x) target >= {target:.0f}x: wall "
+            f"{_verdict(r['marginal_x'] >= target)}, CPU {_verdict(r['marginal_cpu_x'] >= target)}"
+            f"; peak RSS {r['rss_mb']:.0f} MB; pandas reads it in {r['pandas_read_s']:.2f} s")
     if "hour" in f:
         lines.append(f"  an hour of line time: {f['hour']['wall']:.1f} s, peak RSS "
                      f"{f['hour']['rss_mb']:.0f} MB (bounded: vs "
