@@ -326,7 +326,6 @@ def test_full_default_run_within_budget(tmp_path: Path) -> None:
 # ----------------------------------------------------------------------------- line helpers
 
 def test_names_and_settings_are_read_from_the_built_in_lines() -> None:
-    pytest.importorskip("webtension.sim")
     from webtension.experiments import simtools
     from webtension.experiments.fife import fife_line
 

@@ -109,8 +109,9 @@ def beyond_controllers(ctx: RunContext) -> pd.DataFrame:
             tuned.setdefault(name, best[2])
             rows.append({"experiment": key, "freq_hz": frequency, "controller": name,
                          "gain": best[2],
-                         "reduction_percent": best[1] if best[1] > -1e9 else math.nan,
-                         "events": best[3]})
+                         # a run that is not a working loop yields no reduction
+                         "reduction_percent": best[1] if best[0] else math.nan,
+                         "working": bool(best[0]), "events": best[3]})
     return pd.DataFrame(rows)
 
 
@@ -149,10 +150,12 @@ def _controllers_figure(frame: pd.DataFrame, paper: pd.DataFrame | None) -> Figu
     ax.grid(True, axis="y", alpha=0.3)
     return FigureOutput(
         "beyond_controllers_fig15", "Beyond the paper: Fig. 15 with two more controllers",
-        "Reduction at the Fig. 15 frequencies (15 lbf): the paper's PI, IMC and STC (from the "
-        "Fig. 15 runs) beside the speed-following harmonic IMC (fundamental and two harmonics) "
-        "and the repetitive controller, each with one gain tuned at 300 fpm and kept. Clipped "
-        "to ±100 %; 0 where a run diverged (see the CSV).", figure_png(fig), pd.DataFrame(rows))
+        "Reduction at the Fig. 15 frequencies (15 lbf): the paper's PI, IMC and STC and the two "
+        "passive dancers (from the Fig. 15 runs, each designed per point) beside the "
+        "speed-following harmonic IMC (fundamental and two harmonics) and the repetitive "
+        "controller, each with one gain tuned at 300 fpm and kept (not retuned per point: no "
+        "verdict rests on them). Clipped to ±100 %; no bar where a run is not a working loop "
+        "(see the CSV).", figure_png(fig), pd.DataFrame(rows))
 
 
 def run_controllers(ctx: RunContext, done: dict[str, ExperimentResult]) -> ExperimentResult:
