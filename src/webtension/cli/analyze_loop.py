@@ -99,6 +99,9 @@ def loop_command(
     from webtension.analysis.closed_loop import ActuatorLag, analyze_loop
     from webtension.design.tuning import MarginSpec
 
+    _check_options(kp=kp, ki=ki, kimc=kimc, imc_freq=imc_freq, sample_period=sample_period,
+                   actuator_bandwidth=actuator_bandwidth, actuator_order=actuator_order,
+                   max_sensitivity=max_sensitivity)
     if controller not in LINEAR_CONTROLLERS:
         hint = (" (the STC has no fixed linear part: simulate it instead)"
                 if controller == "stc" else "")
@@ -189,10 +192,34 @@ def loop_command(
     typer.echo(f"{'freq [Hz]':>10} {'|S|':>10} {'reduction %':>12}")
     for f, s, r in zip(loop.freq_hz, loop.sensitivity, loop.reduction_percent, strict=True):
         typer.echo(f"{f:10.3g} {s:10.4f} {r:12.1f}")
-    gm = "inf" if math.isinf(loop.gain_margin_db) else f"{loop.gain_margin_db:.2f} dB"
-    pm = "inf" if math.isinf(loop.phase_margin_deg) else f"{loop.phase_margin_deg:.1f} deg"
+    # An infinite margin is a loop whose |L| or phase never crosses its limit: said in words.
+    gm = ("none (no phase crossover)" if not math.isfinite(loop.gain_margin_db)
+          else f"{loop.gain_margin_db:.2f} dB")
+    pm = ("none (no gain crossover)" if not math.isfinite(loop.phase_margin_deg)
+          else f"{loop.phase_margin_deg:.1f} deg")
     typer.echo(f"gain margin {gm}, phase margin {pm}, max|S| {loop.peak_sensitivity:.3f} at "
                f"{loop.peak_sensitivity_hz:.3g} Hz, {'stable' if loop.stable else 'UNSTABLE'}")
+
+
+def _check_options(*, kp: float | None, ki: float | None, kimc: float | None,
+                   imc_freq: float | None, sample_period: float | None,
+                   actuator_bandwidth: float | None, actuator_order: int,
+                   max_sensitivity: float) -> None:
+    """Every number of the command in its finite range, before anything is computed."""
+    from webtension.model.params import in_range
+
+    for opt, value, hi in (("--kp", kp, 1e3), ("--ki", ki, 1e6), ("--kimc", kimc, 1e6)):
+        if value is not None:
+            in_range(opt, value, "dimensionless", lo=0.0, hi=hi)
+    if imc_freq is not None:
+        in_range("--imc-freq", imc_freq, "frequency", lo=1e-3, hi=1e4)
+    if sample_period is not None:
+        in_range("--sample-period", sample_period, "time", lo=1e-6, hi=1.0)
+    if actuator_bandwidth is not None:
+        in_range("--actuator-bandwidth", actuator_bandwidth, "frequency", lo=1e-3, hi=1e5)
+    if actuator_order not in (1, 2):
+        raise ParameterError("--actuator-order", actuator_order, "1 or 2")
+    in_range("--max-sensitivity", max_sensitivity, "dimensionless", lo=1.0 + 1e-6, hi=100.0)
 
 
 def _controller(name: str, plant: Any, ts: float, actuator: Any, margins: Any, *,

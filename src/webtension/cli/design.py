@@ -3,13 +3,60 @@
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 from typing import Annotated, Any
 
 import numpy as np
 import typer
 
+from webtension.cli._options import option_names
 from webtension.errors import ParameterError
+
+#: Library field -> option of ``design passive``/``design active`` (errors name the option).
+_DESIGN_NAMES = {
+    "mass_range": "--mass-min/--mass-max", "spring_range": "--spring-max",
+    "band_hz": "--band", "spectrum": "--spectrum/--line", "amplitude": "--amplitude",
+    "resonance_margin": "--resonance-margin", "min_damping_ratio": "--min-damping-ratio",
+    "stroke": "--stroke", "max_pressure": "--max-pressure", "tolerance": "--tolerance",
+    "sample_period": "--sample-period", "max_sensitivity": "--max-sensitivity",
+    "frequency_tolerance": "--frequency-tolerance", "moving_mass": "--moving-mass",
+    "safety_factor": "--safety-factor", "bandwidth_factor": "--bandwidth-factor",
+}
+#: Library field -> option of ``design loading``.
+_LOADING_NAMES = {
+    "bore": "--bore", "cylinders": "--cylinders", "cylinder_arm": "--cylinder-arm",
+    "roll_arm": "--roll-arm", "wrap_angle_deg": "--wrap-angle", "dancer_weight":
+    "--dancer-weight", "arm_angle_deg": "--arm-angle", "tension": "--tension",
+    "pressure": "--pressure",
+}
+
+
+def _check_cylinders(cylinders: int, wrap_angle: float) -> None:
+    if not 1 <= cylinders <= 100:
+        raise ParameterError("--cylinders", cylinders, "an integer in [1, 100]")
+    if not (math.isfinite(wrap_angle) and 0 < wrap_angle <= 360):
+        raise ParameterError("--wrap-angle", wrap_angle, "an angle in (0, 360] degrees")
+
+
+def _loading(bore: str, cylinders: int, cylinder_arm: str | None, roll_arm: str | None,
+             wrap_angle: float, dancer_weight: str | None = None, arm_angle: float = 0.0,
+             weight_opposes: bool = False) -> Any:
+    """A :class:`DancerLoading` from the options, every length and force in its range."""
+    from webtension.design.loading import DancerLoading
+    from webtension.model.params import in_range
+
+    def length(option: str, text: str | None) -> float | None:
+        return None if text is None else in_range(option, _num(text), "length")
+
+    weight = 0.0 if dancer_weight is None else in_range("--dancer-weight", _num(dancer_weight),
+                                                        "force", lo=0.0)
+    bore_m = in_range("--bore", _num(bore), "length")
+    return DancerLoading(bore=bore_m, cylinders=cylinders,
+                         cylinder_arm=length("--cylinder-arm", cylinder_arm),
+                         roll_arm=length("--roll-arm", roll_arm), wrap_angle_deg=wrap_angle,
+                         dancer_weight=weight, arm_angle_deg=arm_angle,
+                         weight_sense="opposes" if weight_opposes else "adds")
 
 design_app = typer.Typer(help="Size dancers: air pressure vs tension, passive and active design.",
                          no_args_is_help=True)
@@ -48,25 +95,24 @@ def loading_command(
 ) -> None:
     """Air pressure for a tension, or the tension a pressure gives."""
     from webtension.design.loading import (
-        DancerLoading,
         pressure_for_tension,
         tension_for_pressure,
     )
 
     if (pressure is None) == (tension is None):
         raise ParameterError("--pressure/--tension", None, "exactly one of --pressure or --tension")
-    loading = DancerLoading(bore=_num(bore), cylinders=cylinders,
-                            cylinder_arm=None if cylinder_arm is None else _num(cylinder_arm),
-                            roll_arm=None if roll_arm is None else _num(roll_arm),
-                            wrap_angle_deg=wrap_angle, dancer_weight=_num(dancer_weight),
-                            arm_angle_deg=arm_angle,
-                            weight_sense="opposes" if weight_opposes else "adds")
-    if tension is not None:
-        tension_n = _tension(tension)
-        pressure_pa = pressure_for_tension(loading, tension_n)
-    else:
-        pressure_pa = _pressure(pressure)
-        tension_n = tension_for_pressure(loading, pressure_pa)
+    _check_cylinders(cylinders, wrap_angle)
+    if not (math.isfinite(arm_angle) and -90.0 <= arm_angle <= 90.0):
+        raise ParameterError("--arm-angle", arm_angle, "an angle in [-90, 90] degrees")
+    with option_names(_LOADING_NAMES):
+        loading = _loading(bore, cylinders, cylinder_arm, roll_arm, wrap_angle, dancer_weight,
+                           arm_angle, weight_opposes)
+        if tension is not None:
+            tension_n = _tension(tension)
+            pressure_pa = pressure_for_tension(loading, tension_n)
+        else:
+            pressure_pa = _pressure(pressure)
+            tension_n = tension_for_pressure(loading, pressure_pa)
     data = {
         "tension_N": tension_n,
         "pressure_Pa": pressure_pa,
@@ -95,12 +141,14 @@ def _section(preset: str, ea: str | None, l1: str | None, l2: str | None,
         raise ParameterError("--preset", preset, "'osu' or 'fife'")
     base = presets.osu_section() if preset == "osu" else presets.fife_section()
     changes: dict[str, Any] = {}
-    if ea is not None:
-        changes["web"] = Web(ea=_num(ea))
-    for key, value in (("L1", l1), ("L2", l2), ("tension", tension), ("speed", speed)):
-        if value is not None:
-            changes[key] = _num(value)
-    return base.replace(**changes) if changes else base
+    with option_names({"ea": "--ea", "L1": "--L1", "L2": "--L2", "tension": "--tension",
+                       "speed": "--speed"}):
+        if ea is not None:
+            changes["web"] = Web(ea=_num(ea))
+        for key, value in (("L1", l1), ("L2", l2), ("tension", tension), ("speed", speed)):
+            if value is not None:
+                changes[key] = _num(value)
+        return base.replace(**changes) if changes else base
 
 
 def _spectrum(path: Path | None, lines: list[str] | None) -> list[tuple[float, float]] | None:
@@ -139,6 +187,12 @@ def _spectrum(path: Path | None, lines: list[str] | None) -> list[tuple[float, f
             pairs.append((float(f), float(a)))
         except ValueError:
             raise ParameterError("--line", item, "FREQ_HZ:AMPLITUDE, e.g. 0.74:2.0") from None
+    from webtension.model.params import in_range
+
+    where = "--spectrum" if path is not None else "--line"
+    for freq_hz, amplitude in pairs:
+        in_range(where, freq_hz, "frequency")
+        in_range(where, amplitude, "force")
     return pairs or None
 
 
@@ -183,25 +237,33 @@ def passive_command(
     as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
 ) -> None:
     """M, k, b and air pressure of a passive dancer for a disturbance band or spectrum."""
-    from webtension.design.loading import DancerLoading
     from webtension.design.passive import PassiveDesignOptions, design_passive, plot_tradeoff
-    from webtension.units import to_si
+    from webtension.model.params import in_range
 
+    in_range("--amplitude", amplitude, "force")
+    in_range("--resonance-margin", resonance_margin, "dimensionless", lo=1.0, hi=1e3)
+    in_range("--min-damping-ratio", min_damping_ratio, "dimensionless", lo=0.0, hi=10.0)
+    in_range("--mass-min", mass_min, "mass")
+    in_range("--mass-max", mass_max, "mass", lo=mass_min)
+    in_range("--spring-max", spring_max, "stiffness")
+    if band is not None:
+        in_range("--band", band[0], "frequency")
+        in_range("--band", band[1], "frequency", lo=band[0])
+    _check_cylinders(cylinders, wrap_angle)
     section = _section(preset, ea, l1, l2, tension, speed)
     lines = _spectrum(spectrum, line)
     loading = None
     if bore is not None:
-        loading = DancerLoading(bore=_num(bore), cylinders=cylinders,
-                                cylinder_arm=None if cylinder_arm is None else _num(cylinder_arm),
-                                roll_arm=None if roll_arm is None else _num(roll_arm),
-                                wrap_angle_deg=wrap_angle)
-    options = PassiveDesignOptions(
-        resonance_margin=resonance_margin, min_damping_ratio=min_damping_ratio,
-        mass_range=(mass_min, mass_max), spring_range=(0.0, spring_max),
-        stroke=to_si(_num(stroke), "length", "--stroke"), loading=loading,
-        max_pressure=to_si(_num(max_pressure), "pressure", "--max-pressure"))
-    design = design_passive(section, band_hz=band, spectrum=lines, amplitude=amplitude,
-                            options=options)
+        with option_names(_LOADING_NAMES):
+            loading = _loading(bore, cylinders, cylinder_arm, roll_arm, wrap_angle)
+    with option_names(_DESIGN_NAMES):
+        options = PassiveDesignOptions(
+            resonance_margin=resonance_margin, min_damping_ratio=min_damping_ratio,
+            mass_range=(mass_min, mass_max), spring_range=(0.0, spring_max),
+            stroke=in_range("--stroke", _num(stroke), "length"), loading=loading,
+            max_pressure=in_range("--max-pressure", _num(max_pressure), "pressure"))
+        design = design_passive(section, band_hz=band, spectrum=lines, amplitude=amplitude,
+                                options=options)
     data = design.as_dict()
     if plot is not None:
         plot_tradeoff(design, plot)
@@ -240,18 +302,27 @@ def active_command(
 ) -> None:
     """Actuator bandwidth, stroke, velocity, force and a tuned controller for an active dancer."""
     from webtension.design.active import ActiveDesignOptions, design_active
-    from webtension.units import to_si
+    from webtension.model.params import in_range
 
+    in_range("--sample-period", sample_period, "time", lo=1e-6, hi=1.0)
+    in_range("--max-sensitivity", max_sensitivity, "dimensionless", lo=1.0 + 1e-6, hi=100.0)
+    in_range("--frequency-tolerance", frequency_tolerance, "dimensionless", lo=0.0, hi=0.9)
+    if moving_mass is not None:
+        in_range("--moving-mass", moving_mass, "mass")
+    in_range("--safety-factor", safety_factor, "dimensionless", lo=1.0, hi=100.0)
+    in_range("--bandwidth-factor", bandwidth_factor, "dimensionless", lo=1.0, hi=1e3)
+    tolerance_n = in_range("--tolerance", _num(tolerance), "force")
     section = _section(preset, ea, l1, l2, tension, speed)
     lines = _spectrum(spectrum, line)
     if lines is None:
         raise ParameterError("--spectrum/--line", None, "the disturbance lines (one is enough)")
-    options = ActiveDesignOptions(sample_period=sample_period, max_sensitivity=max_sensitivity,
-                                  frequency_tolerance=frequency_tolerance,
-                                  moving_mass=moving_mass, safety_factor=safety_factor,
-                                  bandwidth_factor=bandwidth_factor)
-    design = design_active(section, tolerance=to_si(_num(tolerance), "force", "--tolerance"),
-                           spectrum=lines, options=options)
+    with option_names(_DESIGN_NAMES):
+        options = ActiveDesignOptions(sample_period=sample_period,
+                                      max_sensitivity=max_sensitivity,
+                                      frequency_tolerance=frequency_tolerance,
+                                      moving_mass=moving_mass, safety_factor=safety_factor,
+                                      bandwidth_factor=bandwidth_factor)
+        design = design_active(section, tolerance=tolerance_n, spectrum=lines, options=options)
     data = design.as_dict()
     bw = "none found" if data["bandwidth_hz"] is None else f"{design.bandwidth_hz:.3g} Hz"
     _emit(data, as_json, [

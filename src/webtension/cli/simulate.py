@@ -56,6 +56,22 @@ def _parse_signals(text: str) -> tuple[str, ...]:
     return names
 
 
+def _check_options(*, dt: float | None, seed: int, record_every: int | None,
+                   switch_on: float) -> None:
+    """The numeric options in their finite ranges, before the line is even read."""
+    from webtension.model.params import in_range
+    from webtension.sim.engine import MAX_DT, MAX_DURATION, MAX_STEPS, MIN_DT
+
+    if dt is not None:
+        in_range("--dt", dt, "time", lo=MIN_DT, hi=MAX_DT)
+    if not 0 <= seed < 2**63:
+        raise ParameterError("--seed", seed, f"an integer in [0, {2**63 - 1}]")
+    if record_every is not None and not 1 <= record_every <= MAX_STEPS:
+        raise ParameterError("--record-every", record_every, f"an integer in [1, {MAX_STEPS}]")
+    if not (math.isfinite(switch_on) and 0 <= switch_on <= MAX_DURATION):
+        raise ParameterError("--switch-on", switch_on, f"a time in [0, {MAX_DURATION:g}] s")
+
+
 def _staging(out: Path | None) -> Any:
     """``atomic_directory(out)``, or a context that yields None when there is no ``--out``."""
     import contextlib
@@ -166,10 +182,10 @@ def simulate_command(
 ) -> None:
     """Simulate a line and print a summary of its tensions (N)."""
     from webtension.sim import SimOptions, load_line, simulate
-    from webtension.units import to_si
+    from webtension.sim.engine import MAX_DURATION
 
-    if not (math.isfinite(duration) and duration > 0):
-        raise ParameterError("--duration", duration, "a time > 0 s")
+    if not (math.isfinite(duration) and 0 < duration <= MAX_DURATION):
+        raise ParameterError("--duration", duration, f"a time in (0, {MAX_DURATION:g}] s")
     from webtension.sim.result_files import default_format
 
     fmt = fmt or default_format()
@@ -180,13 +196,19 @@ def simulate_command(
         from webtension.io.atomic import check_output_directory
 
         check_output_directory(out)
+    _check_options(dt=dt, seed=seed, record_every=record_every, switch_on=switch_on)
     the_line = load_line(line)
     if lock_all:
         the_line = the_line.with_locked()
     elif lock:
-        the_line = the_line.with_locked(*lock)
+        try:
+            the_line = the_line.with_locked(*lock)
+        except ParameterError as exc:
+            raise ParameterError("--lock", exc.value, exc.allowed) from None
     if speed is not None:
-        the_line = the_line.with_settings(speed=to_si(speed, "speed", "--speed"))
+        from webtension.model.params import in_range
+
+        the_line = the_line.with_settings(speed=in_range("--speed", speed, "speed"))
     ctrl = None
     if controller is not None:
         from webtension.control.registry import make_controller

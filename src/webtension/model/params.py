@@ -35,9 +35,96 @@ __all__ = [
     "PassiveDancer",
     "Actuator",
     "DancerSection",
+    "PHYSICAL_RANGES",
+    "in_range",
     "positive",
     "non_negative",
 ]
+
+#: The finite range every value of a dimension must lie in, SI: wide enough for any roll-to-roll
+#: line (a 1 µm film to a 10 km web path, 1 mm/s to 100 m/s ≈ 20 000 fpm, forces and EA from
+#: 1 mN to 10 GN), narrow
+#: enough that the models' products and quotients stay far from overflow and underflow.
+#: ``(lo, hi)``: ``positive`` values must lie in ``[lo, hi]``; ``non_negative`` ones in
+#: ``[0, hi]`` (a tiny spring or damping is harmless; an absent one is 0).
+PHYSICAL_RANGES: dict[str, tuple[float, float]] = {
+    "length": (1e-6, 1e4),
+    "speed": (1e-3, 100.0),
+    "force": (1e-3, 1e10),
+    "tension": (1e-3, 1e10),
+    "mass": (1e-4, 1e5),
+    "inertia": (1e-9, 1e5),
+    "stiffness": (1e-3, 1e15),  # up to a "rigid" spring (a fixed roller in the limit)
+    "damping": (1e-6, 1e8),
+    "rotary_damping": (1e-9, 1e6),
+    "pressure": (1e-3, 1e9),
+    "modulus": (1e3, 1e13),
+    "area": (1e-12, 1e2),
+    "frequency": (1e-4, 1e6),
+    "time": (1e-7, 1e7),
+    "angle": (1e-6, 10.0),
+    "force_per_width": (1e-3, 1e7),
+    "dimensionless": (1e-12, 1e12),
+}
+
+
+def _unit(dimension: str) -> str:
+    from webtension.units import SI_UNITS
+
+    return SI_UNITS.get(dimension, "") or "(no unit)"
+
+
+def in_range(name: str, value: Any, dimension: str, source: str | None = None, *,
+             lo: float | None = None, hi: float | None = None, zero: bool = False) -> float:
+    """Convert ``value`` to SI and check it lies in a finite physical range.
+
+    Parameters
+    ----------
+    name : str
+        Field name for the error message.
+    value : float or str
+        Plain number (SI) or a string with a unit.
+    dimension : str
+        A key of :data:`webtension.units.SI_UNITS`; its :data:`PHYSICAL_RANGES` entry is the
+        default range.
+    source : str, optional
+        Where the value came from (file and line).
+    lo, hi : float, optional
+        A narrower (or different) range for this field, SI.
+    zero : bool
+        Whether exactly 0 is allowed too (a spring or a damping that may be absent).
+
+    Returns
+    -------
+    float
+        The value in SI.
+
+    Raises
+    ------
+    webtension.errors.ParameterError
+        Naming the field, the value and the range with its unit.
+
+    Examples
+    --------
+    >>> in_range("speed", "200 fpm", "speed")
+    1.016
+    >>> in_range("speed", 1e300, "speed")
+    Traceback (most recent call last):
+    ...
+    webtension.errors.ParameterError: speed = 1e+300 is not allowed: must be in [0.001, 100] m/s
+    """
+    number = to_si(value, dimension, name, source)
+    low, high = PHYSICAL_RANGES.get(dimension, (0.0, math.inf))
+    low = low if lo is None else lo
+    high = high if hi is None else hi
+    if zero and number == 0:
+        return 0.0
+    if not low <= number <= high:
+        allowed = f"in [{low:g}, {high:g}] {_unit(dimension)}"
+        if zero:
+            allowed = f"0 or {allowed}"
+        raise ParameterError(name, value, allowed, source)
+    return number
 
 
 def positive(name: str, value: Any, dimension: str, source: str | None = None) -> float:
@@ -54,6 +141,11 @@ def positive(name: str, value: Any, dimension: str, source: str | None = None) -
     source : str, optional
         Where the value came from (file and line).
 
+    Returns
+    -------
+    float
+        The value in SI, also checked against :data:`PHYSICAL_RANGES`.
+
     Examples
     --------
     >>> positive("L1", "36 in", "length")
@@ -62,7 +154,7 @@ def positive(name: str, value: Any, dimension: str, source: str | None = None) -
     number = to_si(value, dimension, name, source)
     if not number > 0:
         raise ParameterError(name, value, f"> 0 (a {dimension} in SI or with a unit)", source)
-    return number
+    return in_range(name, number, dimension, source)
 
 
 def non_negative(name: str, value: Any, dimension: str, source: str | None = None) -> float:
@@ -78,11 +170,16 @@ def non_negative(name: str, value: Any, dimension: str, source: str | None = Non
         A key of :data:`webtension.units.SI_UNITS`.
     source : str, optional
         Where the value came from (file and line).
+
+    Returns
+    -------
+    float
+        The value in SI, 0 or within :data:`PHYSICAL_RANGES`.
     """
     number = to_si(value, dimension, name, source)
     if number < 0:
         raise ParameterError(name, value, f">= 0 (a {dimension} in SI or with a unit)", source)
-    return number
+    return in_range(name, number, dimension, source, lo=0.0)
 
 
 def _set(obj: Any, name: str, value: float) -> None:
@@ -256,7 +353,8 @@ class Actuator:
         for name, dim in (("max_velocity", "speed"), ("max_force", "force")):
             value = getattr(self, name)
             if not (isinstance(value, float) and value == math.inf):
-                _set(self, name, positive(name, value, dim))
+                # a limit far above any need is allowed (1e15): "practically unlimited"
+                _set(self, name, in_range(name, value, dim, hi=1e15))
 
 
 @dataclass(frozen=True)

@@ -67,6 +67,12 @@ __all__ = ["MAX_DEFAULT_RECORDS", "RecordSink", "SimOptions", "amplification", "
 
 #: The default recording keeps at most this many samples (every 1 ms, coarser for long runs).
 MAX_DEFAULT_RECORDS = 200_000
+#: Limits of a run, checked before anything is allocated: the plant step (s), the simulated
+#: time (s), the number of plant steps and the memory for records and noise (bytes).
+MIN_DT, MAX_DT = 1e-7, 1.0
+MAX_DURATION = 1e7
+MAX_STEPS = 10**10
+MAX_BYTES = 4e9
 
 @dataclass(frozen=True)
 class SimOptions:
@@ -130,15 +136,20 @@ class SimOptions:
                 raise ParameterError("speed_profile", self.speed_profile,
                                      "(time s, speed m/s) pairs with increasing times and "
                                      "speeds > 0")
-        if self.dt is not None and not (math.isfinite(self.dt) and self.dt > 0):
-            raise ParameterError("dt", self.dt, "a finite step > 0 s")
+        if self.dt is not None and not (isinstance(self.dt, int | float)
+                                        and MIN_DT <= self.dt <= MAX_DT):
+            raise ParameterError("dt", self.dt, f"a step in [{MIN_DT:g}, {MAX_DT:g}] s")
         if self.method not in METHODS:
             raise ParameterError("method", self.method, f"one of {list(METHODS)}")
-        if self.record_every is not None and (not isinstance(self.record_every, int)
-                                              or self.record_every < 1):
-            raise ParameterError("record_every", self.record_every, "an integer >= 1")
-        if not math.isfinite(self.switch_on_time) or self.switch_on_time < 0:
-            raise ParameterError("switch_on_time", self.switch_on_time, ">= 0 s")
+        if self.record_every is not None and (
+                not isinstance(self.record_every, int) or isinstance(self.record_every, bool)
+                or not 1 <= self.record_every <= MAX_STEPS):
+            raise ParameterError("record_every", self.record_every,
+                                 f"an integer in [1, {MAX_STEPS:.0e}]")
+        if not (isinstance(self.switch_on_time, int | float)
+                and 0 <= self.switch_on_time <= MAX_DURATION):
+            raise ParameterError("switch_on_time", self.switch_on_time,
+                                 f"in [0, {MAX_DURATION:g}] s")
         check_on_divergence(self.on_divergence)
 
 
@@ -170,14 +181,17 @@ def simulate(line: Line, controller: ControllerLike | None = None, *, duration: 
         Recorded trajectories, events and timing.
     """
     opts = options or SimOptions()
-    if not (isinstance(duration, int | float) and math.isfinite(duration) and duration > 0):
-        raise ParameterError("duration", duration, "a finite time > 0 s")
+    if not (isinstance(duration, int | float) and 0 < duration <= MAX_DURATION):
+        raise ParameterError("duration", duration, f"a time in (0, {MAX_DURATION:g}] s")
     plant = line.compile()
     dt = opts.dt if opts.dt is not None else line.settings.dt
     check_step(plant, dt, opts.method)
     n_steps = int(round(duration / dt))
     if n_steps < 1:
         raise ParameterError("duration", duration, f">= one step ({dt:g} s)")
+    if n_steps > MAX_STEPS:
+        raise ParameterError("duration", duration, f"at most {MAX_STEPS:.0e} plant steps of "
+                             f"dt = {dt:g} s, i.e. <= {MAX_STEPS * dt:g} s")
     kernel = _kernel_of(controller)
     if controller is not None and line.control is None:
         raise ParameterError("controller", type(controller).__name__,
@@ -187,13 +201,20 @@ def simulate(line: Line, controller: ControllerLike | None = None, *, duration: 
                              "a step function compiled with webtension._jit.njit")
     cfg = loop_config(line, plant, opts, n_steps,
                       kernel.sample_period if controller is not None else None)
+    columns, keep = select_columns(*_columns(plant, line), opts.signals)
+    chunk = cfg.rec_every * max(1, 20000 // cfg.rec_every)
+    capacity = (n_steps - 1) // cfg.rec_every + 1 if sink is None else chunk // cfg.rec_every
+    needed = 8.0 * (n_steps // cfg.ctrl_every + 2 + capacity * (1 + len(keep)))
+    if needed > MAX_BYTES:  # refuse before allocating, naming what to change
+        raise ParameterError("record_every" if opts.record_every else "duration",
+                             opts.record_every or duration,
+                             f"a run that fits in {MAX_BYTES / 1e9:g} GB of records "
+                             f"(this one needs {needed / 1e9:.3g} GB): record less often or "
+                             "simulate less time")
     noise = np.random.default_rng(opts.seed).standard_normal(n_steps // cfg.ctrl_every + 2)
     profile = np.zeros((0, 2)) if opts.speed_profile is None else np.asarray(opts.speed_profile)
     state = new_state(plant.tables, plant.x0, plant.u0, kernel.initial_state, kernel.params,
                       noise, profile)
-    columns, keep = select_columns(*_columns(plant, line), opts.signals)
-    chunk = cfg.rec_every * max(1, 20000 // cfg.rec_every)
-    capacity = (n_steps - 1) // cfg.rec_every + 1 if sink is None else chunk // cfg.rec_every
     recording = Recording(rec=np.full((1 + len(keep), capacity), np.nan),
                           keep=np.array([0, *keep], dtype=np.int64))
     if sink is not None:
@@ -275,7 +296,8 @@ def loop_config(line: Line, plant: CompiledLine, opts: SimOptions, n_steps: int,
     return LoopConfig(
         sensor_state=int(wiring["sensor_state"]), command_input=int(wiring["command_input"]),
         position_state=int(wiring["position_state"]), master=master,
-        switch_step=int(math.ceil(opts.switch_on_time / dt - 1e-9)), ctrl_every=ctrl_every,
+        switch_step=min(n_steps + 1, int(math.ceil(opts.switch_on_time / dt - 1e-9))),
+        ctrl_every=ctrl_every,
         rec_every=record_every, method=METHODS[opts.method], profile_input=profile_input,
         t0=0.0, dt=float(dt), reference=float(wiring["reference"]), feedforward=0.0,
         noise_rms=float(wiring["noise_rms"]), resolution=float(wiring["resolution"]),
