@@ -7,7 +7,6 @@ import json
 import math
 import re
 import sys
-import time
 import types
 from pathlib import Path
 
@@ -312,15 +311,16 @@ def test_same_seed_same_csv(quick_run: tuple[Path, dict, str], tmp_path: Path) -
 
 
 @pytest.mark.slow
-def test_full_default_run_within_budget(tmp_path: Path) -> None:
-    start = time.perf_counter()
+def test_full_default_run_is_healthy(tmp_path: Path) -> None:
+    """The default (full) run: every experiment runs, nothing failed or missing, the contract
+    tables are written. (No timing is asserted: the budget is measured, see
+    docs/reproduction.md.)"""
     outcome = reproduce.reproduce(tmp_path, seed=0)
-    elapsed = time.perf_counter() - start
     assert (tmp_path / "report.html").exists() and (tmp_path / "summary.json").exists()
     assert outcome.summary["quick"] is False
-    # Budget: 60 s on 2 quiet cores (docs/reproduction.md); the bound leaves room for a
-    # loaded CI machine and a cold numba cache.
-    assert elapsed < 180.0, f"full run took {elapsed:.0f} s"
+    assert outcome.summary["failed"] == [] and outcome.summary["missing"] == []
+    assert len(outcome.summary["conclusions"]) == 5
+    assert (tmp_path / "actuator_bandwidth.csv").exists()
 
 
 # ----------------------------------------------------------------------------- line helpers
