@@ -30,7 +30,7 @@ EA = float(compute.DEFAULTS["ea"])
 
 @pytest.fixture(scope="module")
 def server() -> Iterator[DesignerServer]:
-    srv = DesignerServer(port=0)
+    srv = DesignerServer(port=0, calibrate=False)
     srv.start()
     yield srv
     srv.stop()
@@ -637,7 +637,7 @@ def test_disconnecting_clients_are_logged_quietly(caplog: pytest.LogCaptureFixtu
     import logging
     import time
 
-    srv = DesignerServer(port=0)
+    srv = DesignerServer(port=0, calibrate=False)
     srv.start()
     try:
         with caplog.at_level(logging.DEBUG, logger="webtension.app"):
@@ -816,3 +816,52 @@ def test_bad_job_requests_name_the_field(server: DesignerServer, body: dict[str,
     with pytest.raises(urllib.error.HTTPError) as info:
         _get(server, "api/jobs/job999")
     assert info.value.code == 404
+
+
+# ------------------------------------------------------------------------------ calibrated presets
+
+
+def _fake_calibration(monkeypatch: pytest.MonkeyPatch) -> Any:
+    """The real fits take tens of seconds; the wiring is tested with known numbers."""
+    from webtension.experiments import presets
+
+    fake = presets.CalibratedParameters(eq22_damping=1234.5, sim_damping=678.9,
+                                        active_kp=0.0012, active_ki=0.012, seed=0)
+    monkeypatch.setattr(presets, "calibrated_parameters", lambda seed=0, quick=False: fake)
+    return fake
+
+
+def test_experiment_presets_carry_the_calibrated_parameters(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    import time
+
+    from webtension.experiments.presets import PRESETS, preset_parameters
+
+    fake = _fake_calibration(monkeypatch)
+    srv = DesignerServer(port=0)
+    srv.start()
+    try:
+        for _ in range(100):
+            _, _, raw = _get(srv, "api/experiments")
+            answer = json.loads(raw)
+            if answer["state"] != "calibrating":
+                break
+            time.sleep(0.1)
+        assert answer["state"] == "ready", answer
+        osu = {k: p for k, p in PRESETS.items() if p.line == "osu"}
+        assert len(answer["presets"]) == len(osu)
+        for key, preset in osu.items():
+            title = next(t for t in answer["presets"] if t.startswith(preset.title + " —"))
+            values = answer["presets"][title]
+            params = preset_parameters(key)
+            assert float(values["speed"]) == pytest.approx(params["speed_m_s"], rel=1e-5)
+            if preset.dancer == "passive":
+                assert float(values["damping"]) == pytest.approx(fake.eq22_damping)
+                assert "1234" in answer["notes"][title] and "678.9" in answer["notes"][title]
+            else:
+                assert (float(values["kp"]), float(values["ki"])) == pytest.approx(
+                    (fake.active_kp, fake.active_ki))
+            status, body = _post(srv, "api/compute", values)
+            assert status == 200, body
+    finally:
+        srv.stop()

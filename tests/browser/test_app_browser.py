@@ -51,7 +51,7 @@ def _require_browser() -> Any:
 
 @pytest.fixture(scope="module")
 def server() -> Iterator[DesignerServer]:
-    srv = DesignerServer(port=0)
+    srv = DesignerServer(port=0, calibrate=False)
     srv.warm_up()  # compile the kernels before timing anything
     srv.start()
     yield srv
@@ -74,8 +74,8 @@ def browser(server: DesignerServer, tmp_path_factory: pytest.TempPathFactory
 
         def guard(route: Any) -> None:
             # Everything must come from the local server: no CDN, no fonts, no telemetry.
-            if route.request.url.startswith(server.url) or route.request.url.startswith(
-                    ("data:", "blob:")):
+            # (servers of this test module only listen on 127.0.0.1)
+            if route.request.url.startswith(("http://127.0.0.1:", "data:", "blob:")):
                 route.continue_()
             else:
                 foreign.append(route.request.url)
@@ -578,3 +578,31 @@ def test_simulate_on_the_line(browser: Any, server: DesignerServer, width: int,
         assert len(lines) > 1000
     finally:
         page.close()
+
+
+def test_calibrated_experiment_presets_in_the_menu(browser: Any,
+                                                   monkeypatch: pytest.MonkeyPatch) -> None:
+    """The menu gains the paper's experiments once the server's calibration is ready (here
+    with known numbers: the real fits take tens of seconds); choosing one sets its gains and
+    says where they come from."""
+    from webtension.experiments import presets
+
+    fake = presets.CalibratedParameters(eq22_damping=1234.5, sim_damping=678.9,
+                                        active_kp=0.0012, active_ki=0.012, seed=0)
+    monkeypatch.setattr(presets, "calibrated_parameters", lambda seed=0, quick=False: fake)
+    srv = DesignerServer(port=0)
+    srv.start()
+    try:
+        page = _open(browser, srv, 1280)
+        page.wait_for_function("window.webtensionApp.experimentsReady === true",
+                               timeout=30_000)
+        label = "OSU platform, active dancer (PI), 56 fpm — the paper's experiment, calibrated"
+        n = _renders(page)
+        page.select_option("#preset", label=label)
+        _wait_render(page, n)
+        assert float(page.input_value("#f-kp")) == pytest.approx(0.0012)
+        assert "75 %" in (page.text_content("#preset-note") or "")
+        assert page.input_value("#preset") == label
+        page.close()
+    finally:
+        srv.stop()

@@ -45,6 +45,7 @@ import numpy as np
 
 from webtension.app import compute, line_view
 from webtension.app._http import HOST, BadRequest, JsonRequestHandler, LocalHTTPServer
+from webtension.app.experiments import ExperimentPresets
 from webtension.app.jobs import JobManager, JobsBusy
 from webtension.errors import ParameterError, WebtensionError
 
@@ -195,6 +196,7 @@ def handle_line(body: dict[str, Any]) -> tuple[int, dict[str, Any]]:
 
 class _Handler(JsonRequestHandler):
     jobs: JobManager
+    experiments: ExperimentPresets
 
     def _job_route(self, method: str, path: str, body: Any) -> tuple[int, Any, str | None,
                                                                      dict[str, str] | None]:
@@ -233,6 +235,8 @@ class _Handler(JsonRequestHandler):
                                                                  dict[str, str] | None]:
         if path == "/api/jobs" or path.startswith("/api/jobs/"):
             return self._job_route(method, path, body)
+        if method == "GET" and path == "/api/experiments":
+            return HTTPStatus.OK, self.experiments.status(), None, None
         if method == "GET" and path == "/api/lines":
             return HTTPStatus.OK, {"lines": line_view.list_lines()}, None, None
         if method == "POST" and path == "/api/line":
@@ -275,14 +279,19 @@ class DesignerServer:
         Do not log each request (logger ``webtension.app``).
     body_timeout : float
         Seconds a client has to send its request; a slower or shorter body gets 408.
+    calibrate : bool
+        Compute the paper's experiments' calibrated presets in the background
+        (``GET /api/experiments``; tens of seconds of one core, once).
     """
 
     def __init__(self, port: int = 8050, *, quiet: bool = True,
-                 body_timeout: float = 10.0) -> None:
+                 body_timeout: float = 10.0, calibrate: bool = True) -> None:
         if not (isinstance(port, int) and 0 <= port <= 65535):
             raise ParameterError("port", port, "an integer from 0 to 65535")
         self.jobs = JobManager()
-        handler = type("Handler", (_Handler,), {"quiet": quiet, "jobs": self.jobs})
+        self.experiments = ExperimentPresets(enabled=calibrate)
+        handler = type("Handler", (_Handler,), {"quiet": quiet, "jobs": self.jobs,
+                                                "experiments": self.experiments})
         try:
             self._httpd = LocalHTTPServer(port, handler, body_timeout=body_timeout)
         except OSError as exc:

@@ -22,6 +22,7 @@ def app_command(
     server = DesignerServer(port=port, quiet=not verbose)
     typer.echo("preparing the models (compiling the simulation kernels)...")
     server.warm_up()
+    server.experiments.start()  # the paper's experiments' calibrated presets, in the background
     typer.echo(f"webtension designer on {server.url}  (Ctrl-C to stop)")
     if not no_browser:
         threading.Timer(0.5, webbrowser.open, args=(server.url,)).start()

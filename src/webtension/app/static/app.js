@@ -341,6 +341,39 @@
     menu.value = match;
   }
 
+  // The paper's experiments with the calibrated parameters (webtension.experiments.presets):
+  // computed once by the server in the background; added to the menu when ready.
+  async function loadExperiments(menu, attempt) {
+    let answer;
+    try {
+      answer = await (await fetch("/api/experiments")).json();
+    } catch (e) { return; }
+    const note = document.getElementById("preset-note");
+    if (answer.state === "calibrating") {
+      if (!note.textContent) note.textContent = "calibrating the paper's experiments…";
+      if (attempt < 200) setTimeout(() => loadExperiments(menu, attempt + 1), 2000);
+      return;
+    }
+    if (note.textContent.startsWith("calibrating")) note.textContent = "";
+    if (answer.state === "disabled") return;
+    if (answer.state !== "ready") {
+      note.textContent = `calibrated presets unavailable: ${answer.error}`;
+      return;
+    }
+    const group = document.createElement("optgroup");
+    group.label = "The paper's experiments (calibrated)";
+    for (const [name, values] of Object.entries(answer.presets)) {
+      const option = document.createElement("option");
+      option.value = option.textContent = name;
+      group.appendChild(option);
+      state.presets[name] = values;
+    }
+    state.notes = answer.notes;
+    menu.appendChild(group);
+    app.experimentsReady = true;
+    syncPreset();
+  }
+
   // ---------------------------------------------------------------- start
   async function start() {
     buildFields();
@@ -364,6 +397,11 @@
       setValues(initial.presets[menu.value]);
       schedule();
     });
+    menu.addEventListener("change", () => {
+      const note = (state.notes || {})[menu.value];
+      document.getElementById("preset-note").textContent = note || "";
+    });
+    loadExperiments(menu, 0);
     document.getElementById("save-toml").addEventListener("click", saveToml);
     document.getElementById("tune").addEventListener("click", tune);
     document.getElementById("reset").addEventListener("click", () => {
