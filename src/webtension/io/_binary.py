@@ -23,7 +23,7 @@ import numpy as np
 from webtension.errors import ParameterError
 
 from ._stamps import EXCEL_DAY_UNITS, excel_days_to_seconds
-from ._types import FloatArray, Log, printable, split_unit
+from ._types import FloatArray, Log, is_units_row, printable, split_unit
 
 #: Header rows and leading rows of an Excel sheet examined to find the data.
 XLSX_HEAD_ROWS = 200
@@ -313,10 +313,8 @@ def _xlsx_first_data(head: list[tuple[Any, ...]]) -> int | None:
 def _xlsx_header(header: list[tuple[Any, ...]], width: int) -> tuple[list[str], list[str]]:
     if not header:
         return [f"column{i + 1}" for i in range(width)], [""] * width
-    from ._text import _is_units_row
-
     cells = [["" if v is None else str(v) for v in r] for r in header]
-    with_units = len(header) == 2 and _is_units_row(cells[1])
+    with_units = len(header) == 2 and is_units_row(cells[1])
     first = header[0] if with_units else header[-1]
     split = [split_unit("" if v is None else str(v)) for v in list(first) + [None] * width]
     names = [n or f"column{i + 1}" for i, (n, _) in enumerate(split[:width])]

@@ -9,7 +9,6 @@ runs only to find *where*: the first bad row is located and reported as ``file:l
 
 from __future__ import annotations
 
-import re
 from collections.abc import Sequence
 from typing import Any
 
@@ -20,9 +19,8 @@ from webtension.errors import ParameterError
 
 from . import _stamps
 from ._source import HEAD_BYTES, Source, open_text
-from ._types import FloatArray, Log, printable, split_unit
+from ._types import FloatArray, Log, is_units_row, printable, split_unit
 
-_UNIT_ONLY = re.compile(r"^[\[(]?\s*[A-Za-z°%µ][A-Za-z0-9°%µ/*^.·\- ]*\s*[\])]?$")
 #: Content lines after a candidate first data line that must agree with it (field count and
 #: which fields are numbers): a few ``key;value`` metadata lines are not mistaken for data.
 LOOKAHEAD = 8
@@ -76,12 +74,6 @@ def _delimiter(line: str) -> str:
     return ","
 
 
-def _is_units_row(fields: list[str]) -> bool:
-    tokens = [_stamps.clean(f) for f in fields]
-    return any(tokens) and all(not t or _UNIT_ONLY.match(t) for t in tokens) and all(
-        len(t) <= 12 for t in tokens)
-
-
 def _pattern(fields: list[str], decimal: str) -> tuple[str, ...]:
     kinds = [_stamps.kind(f, decimal) for f in fields]
     return tuple("n" if k == "number" else "d" if k.startswith("datetime") else
@@ -118,7 +110,7 @@ def _header(lines: list[tuple[int, int, str]], first: int, delimiter: str,
             width: int) -> tuple[list[str], list[str], int | None]:
     before = [(n, ln.split(delimiter)) for n, _, ln in lines[max(first - 2, 0):first]]
     before = [(n, f) for n, f in before if len(f) == width]
-    if len(before) == 2 and _is_units_row(before[1][1]):
+    if len(before) == 2 and is_units_row(before[1][1]):
         (number, fields), units_row = before[0], before[1][1]
     elif before:
         (number, fields), units_row = before[-1], None

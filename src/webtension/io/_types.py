@@ -11,6 +11,9 @@ from numpy.typing import NDArray
 from webtension.core.types import FloatArray
 from webtension.errors import ParameterError
 
+__all__ = ["FloatArray", "Log", "UniformSignal", "is_units_row", "printable", "split_unit"]
+
+_UNIT_ONLY = re.compile(r"^[\[(]?\s*[A-Za-z°%µ][A-Za-z0-9°%µ/*^.·\- ]*\s*[\])]?$")
 _UNIT_PATTERNS = (
     re.compile(r"^(?P<name>.*?)\s*\[(?P<unit>[^\]]*)\]$"),
     re.compile(r"^(?P<name>.*?)\s*\((?P<unit>[^)]*)\)$"),
@@ -27,6 +30,13 @@ def split_unit(header: str) -> tuple[str, str]:
         if match and match.group("name").strip():
             return match.group("name").strip(), match.group("unit").strip()
     return text, ""
+
+
+def is_units_row(fields: list[str]) -> bool:
+    """Whether a header row holds only units (``s;N``, ``[s];[N]``, empty cells allowed)."""
+    tokens = [f.strip().strip('"').strip() for f in fields]
+    return any(tokens) and all(not t or _UNIT_ONLY.match(t) for t in tokens) and all(
+        len(t) <= 12 for t in tokens)
 
 
 def printable(value: object, limit: int = 60) -> str:
