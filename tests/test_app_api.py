@@ -262,10 +262,10 @@ def test_stroke_and_actuator_warnings(server: DesignerServer) -> None:
     peak = body["metrics"]["peak_displacement_m"]
     _, roomy = _compute(server, stroke=f"{4 * peak:.6g}")
     assert "stroke" not in _codes(roomy)
-    _, active = _compute(server, dancer="active", controller="imc", max_velocity="1e-4",
-                         bandwidth_hz="0.5")
-    assert {"velocity", "bandwidth"} <= set(_codes(active))
-    assert active["metrics"]["peak_velocity_m_s"] > 1e-4
+    _, active = _compute(server, dancer="active", controller="imc", max_velocity="2e-3",
+                         bandwidth_hz="0.5", amplitude="50")
+    assert {"velocity", "bandwidth"} <= set(_codes(active)), active
+    assert active["metrics"]["peak_velocity_m_s"] > 2e-3
 
 
 def test_unstable_gains_are_reported(server: DesignerServer) -> None:
@@ -640,7 +640,9 @@ def test_disconnecting_clients_are_logged_quietly(caplog: pytest.LogCaptureFixtu
     srv = DesignerServer(port=0, calibrate=False)
     srv.start()
     try:
-        with caplog.at_level(logging.DEBUG, logger="webtension.app"):
+        # (WARNING, not DEBUG: the quiet debug records are not what is tested, and a handler
+        # another test left on the "webtension" logger may point at a closed stream)
+        with caplog.at_level(logging.WARNING, logger="webtension.app"):
             design = json.dumps(compute.DEFAULTS).encode()
             for _ in range(10):
                 sock = socket.create_connection((HOST, srv.port), timeout=10)

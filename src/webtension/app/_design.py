@@ -216,7 +216,7 @@ FIELD_RANGES: dict[str, tuple[str, float, float]] = {
     "damping": ("damping", 0.0, 1e6),
     "bandwidth_hz": ("frequency", 0.01, 1e3),
     "stroke": ("length", 1e-5, 10.0),
-    "max_velocity": ("speed", 1e-5, 100.0),
+    "max_velocity": ("speed", 1e-3, 100.0),
     "circumference": ("length", 1e-3, 100.0),
     "freq_hz": ("frequency", 1e-3, 1e4),
     "amplitude": ("force", 1e-6, 1e6),
