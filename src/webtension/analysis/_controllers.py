@@ -31,6 +31,21 @@ def pi_transfer_function(kp: float, ki: float, sample_period: float) -> control.
     sample_period : float
         T_s, s.
 
+    Raises
+    ------
+    ParameterError
+        For a non-finite gain or a sample period that is not > 0.
+
+    See Also
+    --------
+    webtension.control.pi.PaperPI : the controller, with the same law.
+    controller_tf : any controller's linear part.
+
+    References
+    ----------
+    .. [1] Dwivedula, Zhu & Pagilla, "Characteristics of active and passive dancers: A
+       comparative study", Control Eng. Practice 14 (2006) 409-423, eq. (24).
+
     Examples
     --------
     >>> c = pi_transfer_function(2.0, 10.0, 0.01)
@@ -57,6 +72,20 @@ def imc_transfer_function(kp: float, kimc: float, frequency_hz: float,
         ϖ/2π, Hz (below the Nyquist frequency).
     sample_period : float
         T_s, s.
+
+    Raises
+    ------
+    ParameterError
+        For a non-finite gain, or a frequency outside (0, Nyquist).
+
+    See Also
+    --------
+    webtension.control.imc.PaperIMC : the controller, with the same law.
+
+    References
+    ----------
+    .. [1] Dwivedula, Zhu & Pagilla, "Characteristics of active and passive dancers: A
+       comparative study", Control Eng. Practice 14 (2006) 409-423, eqs. (26)-(27).
 
     Examples
     --------
@@ -111,6 +140,10 @@ def controller_tf(controller: Any, *, line_speed: float | None = None
     ------
     ParameterError
         For anything else, or a continuous-time system.
+
+    See Also
+    --------
+    analyze_loop : the loop analysis that uses it.
     """
     if isinstance(controller, control.StateSpace | control.TransferFunction):
         dt = controller.dt

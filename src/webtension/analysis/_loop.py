@@ -253,6 +253,24 @@ def analyze_loop(controller: Any, plant: LTI, *, freq_hz: Sequence[float] | Arra
     Returns
     -------
     LoopAnalysis
+
+    Raises
+    ------
+    ParameterError
+        For a controller :func:`controller_tf` does not accept, a plant that is not SISO or
+        not continuous, or a negative delay.
+
+    See Also
+    --------
+    webtension.design.tuning.tune_pi : gains that meet a stated margin.
+    webtension.sim.lti.simulate_loop : the same loop in the time domain.
+    webtension.sim.linearize.line_plant : the plant of a simulator line.
+
+    References
+    ----------
+    .. [1] Dwivedula, Zhu & Pagilla, "Characteristics of active and passive dancers: A
+       comparative study", Control Eng. Practice 14 (2006) 409-423, Fig. 6 (the loop) and
+       Fig. 15 (the reduction ``100 (1 − |S|)``).
     """
     ctf = controller_tf(controller, line_speed=line_speed)
     ts = float(ctf.dt)

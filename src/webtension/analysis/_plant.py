@@ -86,6 +86,10 @@ def discretize_plant(plant: LTI, sample_period: float, *, actuator: ActuatorLag 
     -------
     control.StateSpace
         Discrete plant with ``dt = sample_period``.
+
+    See Also
+    --------
+    webtension.core.discretize.zoh_discretize : the exact ZOH used.
     """
     ts = sample_period_of(sample_period)
     if not isinstance(delay_samples, int | np.integer) or delay_samples < 0:

@@ -113,6 +113,22 @@ class PaperIMC(KernelController):
         Output and rate limits, stale-sample and divergence detectors (default: none active
         except the divergence detector, which only flags).
 
+    Raises
+    ------
+    ParameterError
+        For a non-finite gain, a sample period that is not > 0, or a frequency outside
+        (0, Nyquist).
+
+    See Also
+    --------
+    webtension.control.harmonic_imc.HarmonicIMC : several harmonics, following the speed.
+    webtension.design.tuning.tune_imc : gains for a stated margin.
+
+    References
+    ----------
+    .. [1] Dwivedula, Zhu & Pagilla, "Characteristics of active and passive dancers: A
+       comparative study", Control Eng. Practice 14 (2006) 409-423, eqs. (26)-(27).
+
     Examples
     --------
     The transfer function is eq. (26):

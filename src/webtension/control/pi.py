@@ -85,6 +85,16 @@ class PaperPI(KernelController):
     output_limits : (float, float)
         Command clipped to this range; default unlimited (eq. 24 exactly).
 
+    See Also
+    --------
+    webtension.control.industrial_pi.IndustrialPI : velocity form, rate limits, detectors.
+    webtension.analysis.closed_loop.pi_transfer_function : the law as C(z).
+
+    References
+    ----------
+    .. [1] Dwivedula, Zhu & Pagilla, "Characteristics of active and passive dancers: A
+       comparative study", Control Eng. Practice 14 (2006) 409-423, eq. (24).
+
     Examples
     --------
     Integral action: a constant error of 1 N grows the output by Ki·T_s each sample.

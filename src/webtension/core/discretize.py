@@ -89,6 +89,11 @@ def zoh_discretize(a: ArrayLike, b: ArrayLike, h: float) -> tuple[FloatArray, Fl
     balanced_expm : the matrix exponential used.
     webtension.sim.lti.simulate_loop : the loop simulator that steps ``ad, bd``.
 
+    References
+    ----------
+    .. [1] C. F. Van Loan, "Computing integrals involving the matrix exponential", IEEE Trans.
+       Automatic Control 23 (1978) 395-404.
+
     Examples
     --------
     Two first-order plants at once:

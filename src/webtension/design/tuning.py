@@ -104,6 +104,17 @@ def tune_pi(plant: LTI, *, sample_period: float, margins: MarginSpec = MarginSpe
     UnstableDesignError
         When no gains meet the margins (the message names the reason, e.g. a right-half-plane
         zero), or the attenuation band is narrower than ``min_bandwidth_hz``.
+
+    See Also
+    --------
+    tune_imc : the same for the paper's IMC.
+    webtension.analysis.closed_loop.analyze_loop : the analysis of the tuned loop.
+
+    References
+    ----------
+    .. [1] Dwivedula, Zhu & Pagilla, "Characteristics of active and passive dancers: A
+       comparative study", Control Eng. Practice 14 (2006) 409-423, eq. (24).
+    .. [2] K. J. Åström and T. Hägglund, *Advanced PID Control*, ISA, 2006, ch. 7 (MIGO).
     """
     return tune(plant, kind="pi", sample_period=sample_period, frequency_hz=math.nan,
                  margins=margins, actuator=actuator, delay_samples=delay_samples, kp=None,
@@ -143,6 +154,15 @@ def tune_imc(plant: LTI, *, sample_period: float, frequency_hz: float,
     ------
     UnstableDesignError
         When no gains meet the margins; the message says why.
+
+    See Also
+    --------
+    tune_pi : the same for the paper's PI.
+
+    References
+    ----------
+    .. [1] Dwivedula, Zhu & Pagilla, "Characteristics of active and passive dancers: A
+       comparative study", Control Eng. Practice 14 (2006) 409-423, eqs. (26)-(27).
     """
     ts = check_sample_period(sample_period)
     if not (isinstance(frequency_hz, int | float) and 0 < frequency_hz < 0.5 / ts):

@@ -381,6 +381,16 @@ def simulate_batch(plants: Any, controllers: ControllerLike | Sequence[Controlle
     -------
     BatchResult
         Per-set error statistics, final states and divergence times.
+
+    Raises
+    ------
+    ParameterError
+        For plants of different dimensions, an input or output that does not exist, or
+        controllers of different kernels or sample periods.
+
+    See Also
+    --------
+    webtension.sim.lti.simulate_loop : one set, with the full time series.
     """
     if isinstance(plants, tuple) and len(plants) == 4 and np.ndim(plants[0]) == 3:
         a, b, c, d = (np.ascontiguousarray(np.asarray(m, dtype=np.float64)) for m in plants)

@@ -273,6 +273,11 @@ def dancer_subsystem(line: Any, dancer: str, *, rel_step: float = 1e-6) -> Dance
     DancerSubsystem
         A (6, 6) and B (6, 3) in the paper's layout, and the matching ``DancerSection``.
 
+    References
+    ----------
+    .. [1] Dwivedula, Zhu & Pagilla, "Characteristics of active and passive dancers: A
+       comparative study", Control Eng. Practice 14 (2006) 409-423, eqs. (1)-(6).
+
     Examples
     --------
     >>> from webtension.sim import load_line
@@ -421,6 +426,16 @@ def line_plant(line: Any, *, lock_other_dancers: bool = True) -> LinePlant:
     Returns
     -------
     LinePlant
+
+    Raises
+    ------
+    ParameterError
+        When the line has no ``[control]`` table, or its actuator or sensor is not in the line.
+
+    See Also
+    --------
+    linearize_line : the full linearization.
+    webtension.analysis.closed_loop.analyze_loop : analyse the loop on this plant.
     """
     from webtension.sim.loading import load_line
 

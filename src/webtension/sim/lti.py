@@ -461,6 +461,12 @@ def simulate_loop(plant: Any, controller: ControllerLike, *, duration: float,
     SimulationDivergedError
         When a state becomes non-finite or exceeds ``options.divergence_limit`` (unless
         ``on_divergence="flag"``).
+
+    See Also
+    --------
+    webtension.sim.batch.simulate_batch : many parameter sets at once.
+    webtension.analysis.closed_loop.analyze_loop : the same loop in the frequency domain.
+    webtension.sim.simulate : the nonlinear line.
     """
     lin = as_linear_plant(plant)
     kernel = as_controller_kernel(controller)
