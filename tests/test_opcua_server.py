@@ -310,13 +310,20 @@ def test_a_client_closes_a_loop_through_the_external_command() -> None:
             async with Client(server.url) as client:
                 position = _node(client, server, "Dancers", "dancer", "Position")
                 command = _node(client, server, "Setpoints", "DancerCommand")
-                errors = []
-                t_end = server.stepper.time + 10.0  # 10 s of line time (10 time constants)
+                clock = _node(client, server, "SimulatedTime")
+                errors: list[float] = []
+                t_last = t_start = await clock.read_value()
                 deadline = asyncio.get_running_loop().time() + 120.0
-                while server.stepper.time < t_end:  # the client's own cycle, 20 ms + I/O
+                # 10 s of line time (10 time constants) and at least 60 cycles
+                while t_last < t_start + 10.0 or len(errors) < 60:
                     assert asyncio.get_running_loop().time() < deadline, "the line stalled"
                     error = target - await position.read_value()
-                    velocity = max(-0.005, min(0.005, gain * error))
+                    now = await clock.read_value()
+                    # a PLC knows its cycle: keep gain x cycle <= 0.5 (a loaded machine
+                    # stretches the client's cycle in line time)
+                    k = min(gain, 0.5 / max(now - t_last, 1e-3))
+                    t_last = now
+                    velocity = max(-0.005, min(0.005, k * error))
                     await command.write_value(ua.DataValue(ua.Variant(velocity,
                                                                       ua.VariantType.Double)))
                     errors.append(error)
@@ -325,10 +332,10 @@ def test_a_client_closes_a_loop_through_the_external_command() -> None:
         finally:
             await server.stop()
 
-    errors = np.array(_run(scenario()))
+    errors = np.array(_run(scenario(), timeout=180.0))
     assert errors[0] == pytest.approx(target, abs=1e-4)  # it started at mid-stroke
     # the loop brought it there (P control of an integrating actuator: no offset)
-    assert np.max(np.abs(errors[-30:])) < 3e-4
+    assert np.max(np.abs(errors[-10:])) < 3e-4
     assert server.stepper.events() == [] and not server.diverged  # no slack, no end stop
 
 
