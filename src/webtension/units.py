@@ -163,7 +163,10 @@ def to_si(value: Any, dimension: str, field: str, source: str | None = None) -> 
     if isinstance(value, bool):
         raise ParameterError(field, value, f"a number or a quantity in {_hint(dimension)}", source)
     if isinstance(value, int | float):
-        result = float(value)
+        try:
+            result = float(value)
+        except OverflowError:  # a JSON integer such as 10**400
+            raise ParameterError(field, value, "a finite number", source) from None
     elif isinstance(value, str):
         result = _parse(value, dimension, field, source)
     else:
@@ -182,6 +185,8 @@ def _parse(text: str, dimension: str, field: str, source: str | None) -> float:
     fast = _fast(text, SI_UNITS[dimension]) if SI_UNITS[dimension] else None
     if fast is not None:
         return fast
+    import tokenize
+
     import pint
 
     ureg = registry()
@@ -190,15 +195,18 @@ def _parse(text: str, dimension: str, field: str, source: str | None) -> float:
     try:
         quantity = ureg.Quantity(text_si)
     except (pint.errors.UndefinedUnitError, pint.errors.DefinitionSyntaxError, ValueError,
-            AttributeError, TypeError, SyntaxError, AssertionError) as exc:
+            AttributeError, TypeError, SyntaxError, AssertionError, ArithmeticError,
+            tokenize.TokenError) as exc:  # ')' or '(' reach pint's tokenizer unbalanced
         raise ParameterError(field, text, f"a number or a quantity in {_hint(dimension)}"
                              f" ({exc})", source) from None
     target = SI_UNITS[dimension]
-    if not isinstance(quantity, ureg.Quantity):  # a bare number in a string
-        return float(quantity)
-    if quantity.unitless:  # "3" with no unit: SI already
-        return float(quantity.magnitude)
     try:
+        if not isinstance(quantity, ureg.Quantity):  # a bare number in a string
+            return float(quantity)
+        if quantity.unitless:  # "3" with no unit: SI already
+            return float(quantity.magnitude)
         return float(quantity.to(target or "dimensionless").magnitude)
     except pint.errors.DimensionalityError:
         raise ParameterError(field, text, f"a quantity in {_hint(dimension)}", source) from None
+    except (OverflowError, TypeError, ValueError):  # "10**400": an integer beyond float
+        raise ParameterError(field, text, "a finite number", source) from None
