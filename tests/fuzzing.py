@@ -233,3 +233,71 @@ def finite_json(text: str) -> bool:
         return True
 
     return walk(json.loads(text))
+
+
+def _count_cli(per_command: dict[str, int]) -> Counter[str]:
+    import warnings
+
+    from hypothesis import HealthCheck, given, settings
+
+    from fuzz_cli_cases import COMMANDS, argument_sets
+
+    counts: Counter[str] = Counter()
+    for command, n in per_command.items():
+        options = (*COMMANDS[command][1], *(a for a in COMMANDS[command][0] if a[:2] == "--"))
+        outcomes: list[Outcome] = []
+
+        @settings(max_examples=n, deadline=None, database=None,
+                  suppress_health_check=list(HealthCheck))
+        @given(argv=argument_sets(command))
+        def case(argv: list[str]) -> None:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                outcomes.append(run_case(argv, options=options))  # noqa: B023
+
+        case()
+        counts.update(summarize(outcomes))
+        for o in outcomes:
+            if o.problems:
+                print(f"  {command}: {o.argv} -> {o.problems[0][:200]}")
+    return counts
+
+
+def _count_lines(n: int) -> Counter[str]:
+    from hypothesis import HealthCheck, given, settings
+
+    from fuzz_line_cases import mutated_lines
+    from test_fuzz_lines import check_line_text
+
+    counts: Counter[str] = Counter()
+
+    @settings(max_examples=n, deadline=None, database=None,
+              suppress_health_check=list(HealthCheck))
+    @given(case=mutated_lines())
+    def case(case: tuple[str, list[str]]) -> None:
+        counts["cases"] += 1
+        try:
+            counts[check_line_text(*case)] += 1
+        except AssertionError as exc:
+            counts["wrong"] += 1
+            print(f"  line: {exc}"[:300])
+        except Exception as exc:  # noqa: BLE001 - a traceback of the parser or simulator
+            counts["traceback"] += 1
+            print(f"  line: {case[1]} -> {type(exc).__name__}: {exc}"[:300])
+
+    case()
+    return counts
+
+
+if __name__ == "__main__":
+    import sys
+
+    sys.path.insert(0, str(Path(__file__).parent))
+    scale = float(sys.argv[1]) if len(sys.argv) > 1 else 1.0
+    from test_fuzz_cli import EXAMPLES
+    from test_fuzz_lines import PER_SHARD, SHARDS
+
+    cli = _count_cli({k: max(1, int(v * scale)) for k, v in EXAMPLES.items()})
+    print("argument sets:", dict(sorted(cli.items())))
+    lines = _count_lines(max(1, int(SHARDS * PER_SHARD * scale)))
+    print("line files:", dict(sorted(lines.items())))

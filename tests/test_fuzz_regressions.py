@@ -67,3 +67,68 @@ def test_infinite_margins_are_said_in_words(tmp_path: Path) -> None:
     assert outcome.code == 0, outcome.err
     assert not outcome.problems, outcome.problems
     assert "none (no" in outcome.out
+
+
+# ------------------------------------------------------------------ sweep specs and lines
+
+SPEC_CASES = [
+    ('sweep = 3\n[axes]\n"dancer.mass" = [1.0]\n', "sweep"),
+    ('base = 3\n[sweep]\nmodel = "passive"\n[axes]\n"dancer.mass" = [1.0]\n', "base"),
+    ('controller = 3\n[sweep]\nmodel = "active"\n[axes]\n"section.L1" = [1.0]\n',
+     "controller"),
+    ('axes = [1, 2]\n[sweep]\nmodel = "passive"\n', "axes"),
+    ('[sweep]\nmodel = "passive"\nx_terms = "no"\n[axes]\n"dancer.mass" = [1.0]\n',
+     "sweep.x_terms"),
+    ('[sweep]\nmodel = "passive"\n[axes]\n"dancer.mass" = {start = 1, stop = 2, '
+     'num = 1000000000000}\n', "axes.dancer.mass.num"),
+    ('[sweep]\nmodel = "active"\nsample_period = 1.5\n[controller]\nname = "pi"\n'
+     'kp = 1e-3\nki = 1e-2\n[axes]\n"section.L1" = [1.0]\n', "sweep.sample_period"),
+    ('[sweep]\nmodel = "passive"\n[axes]\n"dancer.mass" = [1e300]\n', "dancer.mass"),
+]
+
+
+@pytest.mark.parametrize(("text", "field"), SPEC_CASES, ids=[c[1] for c in SPEC_CASES])
+def test_bad_sweep_specs_name_the_key(text: str, field: str) -> None:
+    import tomllib
+
+    from webtension.errors import ParameterError
+    from webtension.sweep.spec import parse_spec
+
+    with pytest.raises(ParameterError) as excinfo:
+        parse_spec(tomllib.loads(text), source="spec.toml")
+    assert excinfo.value.field == field, str(excinfo.value)
+    assert "spec.toml" in str(excinfo.value)
+
+
+def test_unknown_controller_option_is_one_line(tmp_path: Path) -> None:
+    spec = tmp_path / "s.toml"
+    spec.write_text('[sweep]\nmodel = "active"\nduration = 2\nsettle_time = 1\n'
+                    '[controller]\nname = "pi"\nkp = 1e-3\nki = 1e-2\nbogus = 1\n'
+                    '[axes]\n"section.L1" = [1.0]\n')
+    outcome = run_case(["sweep", str(spec), "--no-progress", "--csv", str(tmp_path / "o.csv")])
+    assert outcome.code == 2 and not outcome.problems, (outcome.err, outcome.problems)
+    assert "controller" in outcome.err and "bogus" in outcome.err
+
+
+def test_duplicate_element_name_blames_the_name_not_a_span() -> None:
+    from webtension.errors import ParameterError
+    from webtension.sim import builtin_line_path
+    from webtension.sim.schema import parse_line
+
+    text = builtin_line_path("osu").read_text().replace('name = "idler1"', 'name = "ecc"')
+    with pytest.raises(ParameterError) as excinfo:
+        parse_line(text, filename="dup.toml")
+    assert excinfo.value.field == "name" and "element 'ecc'" in str(excinfo.value)
+
+
+def test_deleting_tension_blames_tension() -> None:
+    import re
+
+    from webtension.errors import ParameterError
+    from webtension.sim import builtin_line_path
+    from webtension.sim.schema import parse_line
+
+    text = re.sub(r"(?m)^tension = .*$", "", builtin_line_path("osu").read_text(), count=1)
+    with pytest.raises(ParameterError) as excinfo:
+        parse_line(text, filename="t.toml")
+    assert excinfo.value.field == "tension", str(excinfo.value)

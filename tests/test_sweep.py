@@ -221,7 +221,7 @@ def test_the_documented_spec_parses_and_runs() -> None:
 
 
 def test_passive_parameters_are_validated_on_the_grid() -> None:
-    spec = parse_spec({"sweep": {"model": "passive"},
-                       "axes": {"dancer.mass": [1.0, -2.0]}})
+    # Refused at the edge now (parse_spec checks every axis value's range), still by name.
     with pytest.raises(ParameterError, match="dancer.mass"):
-        run_sweep(spec)
+        run_sweep(parse_spec({"sweep": {"model": "passive"},
+                              "axes": {"dancer.mass": [1.0, -2.0]}}))

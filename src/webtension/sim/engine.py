@@ -185,7 +185,14 @@ def simulate(line: Line, controller: ControllerLike | None = None, *, duration: 
         raise ParameterError("duration", duration, f"a time in (0, {MAX_DURATION:g}] s")
     plant = line.compile()
     dt = opts.dt if opts.dt is not None else line.settings.dt
-    check_step(plant, dt, opts.method)
+    try:
+        check_step(plant, dt, opts.method)
+    except ParameterError as exc:
+        if opts.dt is not None:
+            raise
+        # The step came from the line file: blame its [line] dt key, not an anonymous "dt".
+        raise ParameterError("dt", exc.value, exc.allowed,
+                             f"{line.path or line.settings.name} [line] dt") from None
     n_steps = int(round(duration / dt))
     if n_steps < 1:
         raise ParameterError("duration", duration, f">= one step ({dt:g} s)")
@@ -388,8 +395,9 @@ def _columns(plant: CompiledLine, line: Line) -> tuple[tuple[str, ...], list[int
         names.append(name)
         keep.append(1 + i)
     base = 1 + nx + n_aux
-    names += ["control.measurement_N", "control.command_m_s", "control.flags"]
-    keep += [base, base + 1, base + 2]
+    if line.control is not None:  # no loop, no measurement: no all-NaN columns in the file
+        names += ["control.measurement_N", "control.command_m_s", "control.flags"]
+        keep += [base, base + 1, base + 2]
     for i, s in enumerate(plant.span_names):
         names.append(f"{s}.slack")
         keep.append(base + 3 + i)

@@ -8,9 +8,9 @@ Columns of :meth:`SimResult.to_pandas` (index ``time_s``):
 - ``<dancer>.actuator_force_N`` for active dancers;
 - every state, by its name (``<dancer>.position_m``, ``<roller>.omega_rad_s``,
   ``<load cell>.filtered_N``, ...), except span elastic tensions (the tension column says it);
-- ``control.measurement_N`` (the sampled, noisy, quantized load-cell reading the controller
-  saw), ``control.command_m_s`` (its output: dancer velocity or speed trim, m/s),
-  ``control.flags`` (its status word);
+- when the line has a ``[control]`` table: ``control.measurement_N`` (the sampled, noisy,
+  quantized load-cell reading the controller saw), ``control.command_m_s`` (its output:
+  dancer velocity or speed trim, m/s), ``control.flags`` (its status word);
 - ``<span>.slack`` (1 while the span is slack) and ``<dancer>.end_stop`` (+1/-1 while on
   the upper/lower stop, else 0).
 

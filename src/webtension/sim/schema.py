@@ -22,13 +22,13 @@ demo.toml:6 [line] tension: tension = '-5 N' is not allowed: must be > 0 (force)
 
 from __future__ import annotations
 
-import difflib
 import math
 import re
 import tomllib
 from typing import Any
 
 from webtension.errors import ParameterError
+from webtension.sim._schema_table import GRAVITY, SourceMap, Table
 from webtension.sim.elements import (
     ELEMENT_KINDS,
     ControlSpec,
@@ -44,307 +44,8 @@ from webtension.sim.elements import (
     Span,
     WebSpec,
 )
-from webtension.units import to_si
 
 __all__ = ["SourceMap", "Table", "parse_line"]
-
-_REQUIRED: Any = object()
-GRAVITY = 9.80665
-
-_HEADER = re.compile(r"^\s*(\[\[?)\s*([^\]]+?)\s*\]\]?")
-_KEY = re.compile(r"""^\s*("[^"]*"|'[^']*'|[A-Za-z0-9_\-\.]+)\s*=""")
-
-
-class SourceMap:
-    """Line numbers of the tables and keys of a TOML text.
-
-    Parameters
-    ----------
-    text : str
-        The TOML text.
-
-    Examples
-    --------
-    >>> m = SourceMap('[a]\\nx = 1\\n[[b]]\\ny = 2\\n[[b]]\\ny = 3\\n[b.c]\\nz = 4\\n')
-    >>> m.line(("a",), "x"), m.line(("b", 1), "y"), m.line(("b", 1, "c"), "z")
-    (2, 6, 8)
-    """
-
-    def __init__(self, text: str) -> None:
-        self._keys: dict[tuple[tuple[Any, ...], str], int] = {}
-        self._tables: dict[tuple[Any, ...], int] = {}
-        counts: dict[tuple[str, ...], int] = {}
-        current: tuple[Any, ...] = ()
-        for number, raw in enumerate(text.splitlines(), start=1):
-            line = raw.split("#", 1)[0] if '"' not in raw and "'" not in raw else raw
-            header = _HEADER.match(line)
-            if header and "=" not in line.split("]", 1)[0]:
-                names = tuple(part.strip().strip('"\'') for part in header.group(2).split("."))
-                if header.group(1) == "[[":
-                    counts[names] = counts.get(names, -1) + 1
-                current = self._resolve(names, counts)
-                self._tables.setdefault(current, number)
-                continue
-            key = _KEY.match(line)
-            if key:
-                self._keys.setdefault((current, key.group(1).strip('"\'')), number)
-
-    @staticmethod
-    def _resolve(names: tuple[str, ...], counts: dict[tuple[str, ...], int]) -> tuple[Any, ...]:
-        path: list[Any] = []
-        for i, name in enumerate(names):
-            path.append(name)
-            prefix = names[: i + 1]
-            if prefix in counts:
-                path.append(counts[prefix])
-        return tuple(path)
-
-    def line(self, table: tuple[Any, ...], key: str | None = None) -> int | None:
-        """Line number of ``key`` in ``table`` (or of the table's header), if found.
-
-        Parameters
-        ----------
-        table : tuple
-            Path of the table: names, with the index after an array of tables.
-        key : str, optional
-            Key inside the table; None for the header.
-        """
-        if key is not None and (table, key) in self._keys:
-            return self._keys[(table, key)]
-        return self._tables.get(table)
-
-
-class Table:
-    """A TOML table being read: typed getters that convert units and name the source.
-
-    Parameters
-    ----------
-    data : dict
-        The table's content from ``tomllib``.
-    path : tuple
-        Its path for :class:`SourceMap`.
-    label : str
-        How errors name it (``"element 'master'.drive"``).
-    filename : str
-        File name used in errors.
-    source_map : SourceMap
-        Line numbers of the file.
-    """
-
-    def __init__(self, data: dict[str, Any], path: tuple[Any, ...], label: str,
-                 filename: str, source_map: SourceMap) -> None:
-        if not isinstance(data, dict):
-            raise ParameterError(label, data, "a table", f"{filename}")
-        self.data = data
-        self.path = path
-        self.label = label
-        self.filename = filename
-        self.map = source_map
-        self.used: set[str] = set()
-
-    def where(self, key: str | None = None) -> str:
-        """Source string ``"file:line [table] key"`` of ``key``.
-
-        Parameters
-        ----------
-        key : str, optional
-            The key; None for the table itself.
-        """
-        number = self.map.line(self.path, key)
-        loc = f"{self.filename}:{number}" if number is not None else self.filename
-        return f"{loc} [{self.label}]" + (f" {key}" if key else "")
-
-    def error(self, key: str, value: Any, allowed: str) -> ParameterError:
-        """A :class:`ParameterError` for ``key`` of this table.
-
-        Parameters
-        ----------
-        key : str
-            The key.
-        value : object
-            Its value.
-        allowed : str
-            What is allowed.
-        """
-        return ParameterError(key, value, allowed, self.where(key))
-
-    def has(self, key: str) -> bool:
-        """Whether the table has ``key``.
-
-        Parameters
-        ----------
-        key : str
-            The key.
-        """
-        return key in self.data
-
-    def raw(self, key: str, default: Any = _REQUIRED) -> Any:
-        """The value of ``key`` as parsed, or ``default``; missing and required is an error.
-
-        Parameters
-        ----------
-        key : str
-            The key.
-        default : object, optional
-            Returned when the key is absent; absent and no default is an error.
-        """
-        self.used.add(key)
-        if key in self.data:
-            return self.data[key]
-        if default is _REQUIRED:
-            unused = [k for k in self.data if k not in self.used]
-            close = difflib.get_close_matches(key, unused, n=1)
-            if close:  # a typo of a required key: name the line of the typo
-                raise self.error(close[0], self.data[close[0]],
-                                 f"a known key of [{self.label}] (did you mean '{key}'?)")
-            raise ParameterError(key, None, "given (this key is required)", self.where())
-        return default
-
-    def quantity(self, key: str, dimension: str, default: Any = _REQUIRED, *,
-                 minimum: float | None = None, strict: bool = False) -> float:
-        """A quantity in SI (``"1.2 m"`` or a plain SI number), checked against ``minimum``.
-
-        Parameters
-        ----------
-        key : str
-            The key.
-        dimension : str
-            A dimension of :data:`webtension.units.SI_UNITS`.
-        default : float, optional
-            Value when absent (SI); absent and no default is an error.
-        minimum : float, optional
-            Lower bound.
-        strict : bool
-            The bound is exclusive (``> minimum``).
-        """
-        value = self.raw(key, default)
-        if value is default and key not in self.data:
-            return float(value)
-        number = to_si(value, dimension, key, self.where(key))
-        if minimum is not None and (number < minimum or (strict and number == minimum)):
-            op = ">" if strict else ">="
-            bound = "0" if minimum == 0 else f"{minimum:g}"
-            raise self.error(key, value, f"{op} {bound} ({dimension})")
-        return number
-
-    def unit_quantity(self, key: str, unit: str, default: Any = _REQUIRED, *,
-                      minimum: float | None = None, strict: bool = False) -> float:
-        """A quantity in ``unit`` (a pint unit string; a plain number is taken as SI).
-
-        Parameters
-        ----------
-        key : str
-            The key.
-        unit : str
-            The SI unit, as pint spells it (``"kg/m**3"``, ``"N*m"``, ``"m**3/s"``).
-        default : float, optional
-            Value when absent (SI).
-        minimum : float, optional
-            Lower bound.
-        strict : bool
-            The bound is exclusive.
-        """
-        from webtension.units import convert
-
-        value = self.raw(key, default)
-        if key not in self.data:
-            return float(value)
-        if isinstance(value, bool) or not isinstance(value, int | float | str):
-            raise self.error(key, value, f"a number (SI, {unit}) or a quantity in {unit}")
-        if isinstance(value, str):
-            try:
-                number = convert(value, unit)
-            except Exception:  # noqa: BLE001 - any pint failure is a bad value
-                raise self.error(key, value, f"a quantity in {unit}") from None
-        else:
-            number = float(value)
-        if not math.isfinite(number) and not (number == math.inf and default == math.inf):
-            raise self.error(key, value, "a finite number")
-        if minimum is not None and (number < minimum or (strict and number == minimum)):
-            op = ">" if strict else ">="
-            raise self.error(key, value, f"{op} {minimum:g} ({unit})")
-        return number
-
-    def optional_quantity(self, key: str, dimension: str, *, minimum: float | None = None,
-                          strict: bool = False) -> float | None:
-        """Like :meth:`quantity`, None when the key is absent.
-
-        Parameters
-        ----------
-        key : str
-            The key.
-        dimension : str
-            Dimension name.
-        minimum : float, optional
-            Lower bound.
-        strict : bool
-            The bound is exclusive.
-        """
-        if key not in self.data:
-            self.used.add(key)
-            return None
-        return self.quantity(key, dimension, minimum=minimum, strict=strict)
-
-    def string(self, key: str, default: Any = _REQUIRED,
-               choices: tuple[str, ...] | None = None) -> str:
-        """A string, optionally one of ``choices``.
-
-        Parameters
-        ----------
-        key : str
-            The key.
-        default : str, optional
-            Value when absent.
-        choices : tuple of str, optional
-            Allowed values.
-        """
-        value = self.raw(key, default)
-        if not isinstance(value, str):
-            raise self.error(key, value, "a string")
-        if choices is not None and value not in choices:
-            raise self.error(key, value, f"one of {list(choices)}")
-        return value
-
-    def boolean(self, key: str, default: bool) -> bool:
-        """A boolean (``true``/``false``).
-
-        Parameters
-        ----------
-        key : str
-            The key.
-        default : bool
-            Value when absent.
-        """
-        value = self.raw(key, default)
-        if not isinstance(value, bool):
-            raise self.error(key, value, "true or false")
-        return value
-
-    def sub(self, key: str, label: str | None = None) -> Table | None:
-        """The sub-table ``key``, or None.
-
-        Parameters
-        ----------
-        key : str
-            The key of the sub-table.
-        label : str, optional
-            How errors name it (default ``"<this label>.<key>"``).
-        """
-        value = self.raw(key, None)
-        if value is None:
-            return None
-        if not isinstance(value, dict):
-            raise self.error(key, value, "a table")
-        return Table(value, (*self.path, key), label or f"{self.label}.{key}", self.filename,
-                     self.map)
-
-    def finish(self) -> None:
-        """Reject keys this table does not know (a typo must not pass silently)."""
-        for key in self.data:
-            if key not in self.used:
-                known = sorted(self.used)
-                raise self.error(key, self.data[key], f"a known key of [{self.label}]: {known}")
-
 
 def parse_line(text: str, *, filename: str = "<line>", path: str = "") -> Any:
     """Parse a TOML line description into a validated :class:`~webtension.sim.line.Line`.
@@ -377,6 +78,9 @@ def parse_line(text: str, *, filename: str = "<line>", path: str = "") -> Any:
     settings_t = root.sub("line", "line")
     if settings_t is None:
         raise ParameterError("line", None, "a [line] table", filename)
+    # Deleting "tension" must blame "tension", not suggest that max_tension is its typo.
+    settings_t.known = frozenset({"name", "description", "topology", "speed", "tension", "dt",
+                                  "max_tension"})
     settings = LineSettings(
         name=settings_t.string("name"),
         description=settings_t.string("description", ""),
@@ -388,6 +92,7 @@ def parse_line(text: str, *, filename: str = "<line>", path: str = "") -> Any:
                                         strict=True),
     )
     settings_t.finish()
+    _check_settings(settings, settings_t)
 
     web = _parse_web(root.sub("web", "web"), filename)
     elements_raw = root.raw("element", [])
@@ -399,6 +104,7 @@ def parse_line(text: str, *, filename: str = "<line>", path: str = "") -> Any:
         name = item.get("name", f"#{i + 1}") if isinstance(item, dict) else f"#{i + 1}"
         t = Table(item, ("element", i), f"element '{name}'", filename, smap)
         elements.append(_parse_element(t, web))
+    _check_unique(elements, smap, filename)  # before the spans that refer to the names
     _check_topology(settings, elements, smap, filename)
     spans_raw = root.raw("span", [])
     if not isinstance(spans_raw, list):
@@ -417,12 +123,16 @@ def parse_line(text: str, *, filename: str = "<line>", path: str = "") -> Any:
                              f"{settings.topology} line", filename)
     cells = []
     cells_raw = root.raw("load_cell", [])
+    if not isinstance(cells_raw, list):
+        raise ParameterError("load_cell", cells_raw, "[[load_cell]] tables", filename)
     for i, item in enumerate(cells_raw):
         name = item.get("name", f"#{i + 1}") if isinstance(item, dict) else f"#{i + 1}"
         t = Table(item, ("load_cell", i), f"load_cell '{name}'", filename, smap)
         cells.append(_parse_load_cell(t, [s.name for s in spans], element_names))
     control_t = root.sub("control", "control")
     control = _parse_control(control_t, elements, cells) if control_t else None
+    if control is not None and control_t is not None:
+        _check_control(control, settings, control_t)
     root.finish()
     _check_line(root, settings, elements, spans, cells, smap, filename)
     return Line(settings=settings, web=web, elements=tuple(elements), spans=tuple(spans),
@@ -750,6 +460,37 @@ def _parse_control(t: Table, elements: list[Element], cells: list[LoadCell]) -> 
                        dancer=dancer)
     t.finish()
     return spec
+
+
+#: The plant step a line file may ask for, s (the same limits as sim.engine.MIN_DT/MAX_DT).
+DT_RANGE = (1e-7, 1.0)
+
+
+def _check_settings(settings: LineSettings, t: Table) -> None:
+    """[line] values that are each valid but not together, or outside a finite range."""
+    if not DT_RANGE[0] <= settings.dt <= DT_RANGE[1]:
+        raise t.error("dt", t.data.get("dt"), f"a step in [{DT_RANGE[0]:g}, {DT_RANGE[1]:g}] s")
+    if settings.max_tension <= settings.tension:
+        raise t.error("max_tension", t.data.get("max_tension"),
+                      f"above the operating tension {settings.tension:g} N (the runaway limit)")
+
+
+def _check_control(control: ControlSpec, settings: LineSettings, t: Table) -> None:
+    if not settings.dt <= control.sample_period <= 1.0:
+        raise t.error("sample_period", t.data.get("sample_period"),
+                      f"a period in [dt = {settings.dt:g} s, 1 s]")
+
+
+def _check_unique(elements: list[Element], smap: SourceMap, filename: str) -> None:
+    """A duplicate element name is blamed on the second ``name`` key, not on a span."""
+    seen: set[str] = set()
+    for i, e in enumerate(elements):
+        if e.name in seen:
+            number = smap.line(("element", i), "name")
+            where = (f"{filename}:{number} [element '{e.name}'] name" if number
+                     else f"{filename} [element '{e.name}']")
+            raise ParameterError("name", e.name, "unique (already used by an element)", where)
+        seen.add(e.name)
 
 
 def _check_topology(settings: LineSettings, elements: list[Element], smap: SourceMap,

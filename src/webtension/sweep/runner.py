@@ -361,7 +361,11 @@ def _active(spec: SweepSpec, points: list[dict[str, Any]]) -> dict[str, FloatArr
         if name in ("imc", "harmonic-imc") and "frequency" not in options:
             options["frequency"] = freq
         options["sample_period"] = spec.sample_period
-        controller = make_controller(name, **options)
+        try:
+            controller = make_controller(name, **options)
+        except TypeError as exc:  # a missing or unknown option: name the table, not Python
+            raise ParameterError("controller", name, f"the options of {name!r} ({exc})",
+                                 spec.source) from None
         plant = _active_plant(section, spec.x_terms)
         vmax = section.actuator.max_velocity if section.actuator is not None else math.inf
         prepared.append((plant, controller, freq, amp))

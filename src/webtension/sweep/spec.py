@@ -176,6 +176,34 @@ class SweepSpec:
         return out
 
 
+_MAY_BE_ZERO = frozenset({"dancer.spring", "dancer.damping", "roller.bearing_friction"})
+
+#: Most grid points a sweep may have (a 1e12-point grid is refused before any allocation).
+MAX_POINTS = 10_000_000
+
+
+def _table(data: dict[str, Any], key: str, source: str) -> dict[str, Any]:
+    """The table ``[key]`` (empty when absent); anything but a table is bad input."""
+    value = data.get(key, {})
+    if not isinstance(value, dict):
+        raise ParameterError(key, value, f"a [{key}] table of key = value lines", source)
+    return dict(value)
+
+
+def _flag(sweep: dict[str, Any], key: str, default: bool, source: str) -> bool:
+    value = sweep.get(key, default)
+    if not isinstance(value, bool):  # "no" is not false: refuse instead of guessing
+        raise ParameterError(f"sweep.{key}", value, "true or false", source)
+    return value
+
+
+def _text(sweep: dict[str, Any], key: str, default: str, source: str) -> str:
+    value = sweep.get(key, default)
+    if not isinstance(value, str):
+        raise ParameterError(f"sweep.{key}", value, "a string", source)
+    return value
+
+
 def _check_name(name: str, source: str) -> str:
     if name in PARAMETERS or (name.startswith("controller.") and len(name) > 11):
         return name
@@ -193,8 +221,15 @@ def _value(name: str, value: Any, source: str) -> Any:
     if name.startswith("controller."):
         if isinstance(value, str):
             return value
+        if isinstance(value, bool) or not isinstance(value, int | float) \
+                or not math.isfinite(value):
+            raise ParameterError(name, value, "a finite number or a string", source)
         return float(value)
-    return to_si(value, PARAMETERS[name], name, source)
+    from webtension.model.params import in_range
+
+    # Every number in its finite physical range (model.params.PHYSICAL_RANGES); a spring, a
+    # damping or a bearing friction may also be absent (0).
+    return in_range(name, value, PARAMETERS[name], source, zero=name in _MAY_BE_ZERO)
 
 
 def _axis(name: str, raw: Any, source: str) -> tuple[Any, ...]:
@@ -204,8 +239,9 @@ def _axis(name: str, raw: Any, source: str) -> tuple[Any, ...]:
             raise ParameterError(f"axes.{name}", raw, "{start, stop, num[, log]} or a list",
                                  source)
         num = raw["num"]
-        if not isinstance(num, int) or isinstance(num, bool) or num < 1:
-            raise ParameterError(f"axes.{name}.num", num, "an integer >= 1", source)
+        if not isinstance(num, int) or isinstance(num, bool) or not 1 <= num <= MAX_POINTS:
+            raise ParameterError(f"axes.{name}.num", num, f"an integer in [1, {MAX_POINTS}]",
+                                 source)
         start, stop = _value(name, raw["start"], source), _value(name, raw["stop"], source)
         if raw.get("log", False):
             if not (start > 0 and stop > 0):
@@ -216,8 +252,9 @@ def _axis(name: str, raw: Any, source: str) -> tuple[Any, ...]:
             values = np.linspace(start, stop, num)
         return tuple(float(v) for v in values)
     if isinstance(raw, list | tuple):
-        if not raw:
-            raise ParameterError(f"axes.{name}", raw, "a non-empty list", source)
+        if not raw or len(raw) > MAX_POINTS:
+            raise ParameterError(f"axes.{name}", raw, f"a list of 1 to {MAX_POINTS} values",
+                                 source)
         return tuple(_value(name, v, source) for v in raw)
     raise ParameterError(f"axes.{name}", raw, "a list of values or {start, stop, num}", source)
 
@@ -240,7 +277,7 @@ def parse_spec(data: dict[str, Any], *, source: str = "<spec>") -> SweepSpec:
     if unknown_tables:
         raise ParameterError("table", sorted(unknown_tables)[0],
                              "one of [sweep], [base], [controller], [axes]", source)
-    sweep = dict(data.get("sweep", {}))
+    sweep = _table(data, "sweep", source)
     bad = set(sweep) - _SWEEP_KEYS
     if bad:
         raise ParameterError("sweep." + sorted(bad)[0], sweep[sorted(bad)[0]],
@@ -252,12 +289,15 @@ def parse_spec(data: dict[str, Any], *, source: str = "<spec>") -> SweepSpec:
     if preset not in ("osu", "fife"):
         raise ParameterError("sweep.preset", preset, "'osu' or 'fife'", source)
     base = {_check_name(k, source): _value(k, v, source)
-            for k, v in dict(data.get("base", {})).items()}
-    axes_raw = dict(data.get("axes", {}))
+            for k, v in _table(data, "base", source).items()}
+    axes_raw = _table(data, "axes", source)
     if not axes_raw:
         raise ParameterError("axes", None, "at least one axis in [axes]", source)
     axes = {_check_name(k, source): _axis(k, v, source) for k, v in axes_raw.items()}
-    controller = dict(data.get("controller", {}))
+    if math.prod(len(v) for v in axes.values()) > MAX_POINTS:
+        raise ParameterError("axes", {k: len(v) for k, v in axes.items()},
+                             f"at most {MAX_POINTS} grid points in all", source)
+    controller = _table(data, "controller", source)
     baseline = sweep.get("baseline", "locked")
     if baseline not in ("locked", "none"):
         raise ParameterError("sweep.baseline", baseline, "'locked' or 'none'", source)
@@ -267,22 +307,29 @@ def parse_spec(data: dict[str, Any], *, source: str = "<spec>") -> SweepSpec:
         raise ParameterError("controller.name", None,
                              "a registered controller name (e.g. 'pi', 'imc')", source)
     timing = {}
+    limits = {"duration": (1e-3, 1e5), "settle_time": (0.0, 1e5), "sample_period": (1e-6, 0.1)}
     for key, default in (("duration", 12.0), ("settle_time", 8.0), ("sample_period", 1e-3)):
         timing[key] = to_si(sweep.get(key, default), "time", f"sweep.{key}", source)
-        if timing[key] < 0 or (key != "settle_time" and timing[key] == 0):
-            raise ParameterError(f"sweep.{key}", sweep.get(key), "> 0 s", source)
+        lo, hi = limits[key]
+        if not lo <= timing[key] <= hi or (key != "settle_time" and timing[key] == 0):
+            raise ParameterError(f"sweep.{key}", sweep.get(key), f"in [{lo:g}, {hi:g}] s",
+                                 source)
     if timing["settle_time"] >= timing["duration"]:
         raise ParameterError("sweep.settle_time", timing["settle_time"],
                              f"< duration ({timing['duration']:g} s)", source)
     chunk = sweep.get("chunk_size", 0)
-    if not isinstance(chunk, int) or chunk < 0:
-        raise ParameterError("sweep.chunk_size", chunk, "an integer >= 0", source)
+    if not isinstance(chunk, int) or isinstance(chunk, bool) or not 0 <= chunk <= MAX_POINTS:
+        raise ParameterError("sweep.chunk_size", chunk, f"an integer in [0, {MAX_POINTS}]",
+                             source)
     return SweepSpec(model=str(model), preset=str(preset), base=base, axes=axes,
-                     controller=controller, metric=str(sweep.get("metric", "reduction_percent")),
-                     name=str(sweep.get("name", "sweep")), x_terms=bool(sweep.get("x_terms", True)),
-                     chunk_size=chunk, compiled=bool(sweep.get("compiled", True)),
-                     linear=bool(sweep.get("linear", False)),
-                     line=str(sweep.get("line", "osu")), measure=str(sweep.get("measure", "")),
+                     controller=controller,
+                     metric=_text(sweep, "metric", "reduction_percent", source),
+                     name=_text(sweep, "name", "sweep", source),
+                     x_terms=_flag(sweep, "x_terms", True, source),
+                     chunk_size=chunk, compiled=_flag(sweep, "compiled", True, source),
+                     linear=_flag(sweep, "linear", False, source),
+                     line=_text(sweep, "line", "osu", source),
+                     measure=_text(sweep, "measure", "", source),
                      baseline=str(baseline),
                      source=source, **timing)
 
