@@ -6,6 +6,7 @@ from pathlib import Path
 
 from webtension.errors import ParameterError
 from webtension.sim.line import Line, builtin_line_path, list_lines
+from webtension.sim.guards import check_dancer_strokes
 from webtension.sim.schema import parse_line
 
 __all__ = ["load_line"]
@@ -23,6 +24,12 @@ def load_line(name_or_path: str | Path) -> Line:
     -------
     Line
         The validated line.
+
+    Raises
+    ------
+    ParameterError
+        The file is missing or invalid, or a dancer's stroke would shorten a span to zero
+        (:func:`webtension.sim.guards.check_dancer_strokes`).
     """
     text_name = str(name_or_path)
     path = Path(text_name)
@@ -31,4 +38,5 @@ def load_line(name_or_path: str | Path) -> Line:
     if not path.exists():
         raise ParameterError("line", text_name, f"an existing TOML file or one of the built-in "
                              f"lines {list_lines()}")
-    return parse_line(path.read_text(encoding="utf-8"), filename=path.name, path=str(path))
+    line = parse_line(path.read_text(encoding="utf-8"), filename=path.name, path=str(path))
+    return check_dancer_strokes(line)  # spans stay positive over every dancer's stroke

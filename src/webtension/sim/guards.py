@@ -1,0 +1,143 @@
+"""Physical guards checked when a line is loaded and compiled: spans stay longer than
+:data:`MIN_SPAN_LENGTH_M` over the whole travel of every dancer.
+
+A dancer at position ``x`` lengthens each adjacent span by ``w x`` (``w`` its wrap factor, see
+:class:`~webtension.sim.elements.Dancer`). The kernel divides by the span length, so a stroke
+that would shorten a span to zero or below is refused here, with the file and line of the
+stroke key and of the span, instead of a division by zero (or a silent wrong answer) in the
+middle of a run.
+
+Rules (one standard for every line):
+
+* a dancer with a finite stroke: each adjacent span's length is evaluated at both ends of the
+  stroke (``stroke_min`` and ``stroke_max``; a span between two dancers takes the worst
+  combination) and must exceed :data:`MIN_SPAN_LENGTH_M`;
+* a dancer with an infinite (undefined) stroke end has no travel to check: the spans are checked
+  at its initial position only, and the largest travel towards that end that keeps them longer
+  than the minimum is part of the error text of a line that fails.
+
+>>> from webtension.sim import load_line
+>>> line = load_line("fife")
+>>> check_dancer_strokes(line) is line
+True
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from webtension.errors import ParameterError
+from webtension.model.params import PHYSICAL_RANGES
+
+if TYPE_CHECKING:
+    from webtension.sim.line import Line
+
+__all__ = ["MIN_SPAN_LENGTH_M", "check_dancer_strokes"]
+
+#: Shortest span length a dancer may leave, m: the smallest length the schema accepts for a
+#: span (:data:`webtension.model.params.PHYSICAL_RANGES` ``"length"``).
+MIN_SPAN_LENGTH_M: float = float(PHYSICAL_RANGES["length"][0])
+
+
+def _where(line: Line, table: tuple[object, ...], key: str | None, label: str) -> str:
+    """``"file:line [label] key"`` of ``key`` in the line's TOML (the schema's format)."""
+    filename = Path(line.path).name if line.path else "<line>"
+    number = None
+    if line.source:
+        from webtension.sim.schema import SourceMap
+
+        number = SourceMap(line.source).line(table, key)
+    loc = f"{filename}:{number}" if number is not None else filename
+    return f"{loc} [{label}]" + (f" {key}" if key else "")
+
+
+def check_dancer_strokes(line: Line, *, minimum: float = MIN_SPAN_LENGTH_M) -> Line:
+    """Refuse a line on which a dancer's travel would shorten a span to ``minimum`` or less.
+
+    Parameters
+    ----------
+    line : Line
+        The line (its ``source`` and ``path``, when read from a file, locate the keys).
+    minimum : float
+        Shortest allowed span length, m (default :data:`MIN_SPAN_LENGTH_M`).
+
+    Returns
+    -------
+    Line
+        ``line`` itself, when it passes.
+
+    Raises
+    ------
+    ParameterError
+        One line naming the dancer's stroke key (``stroke``, or ``stroke_min`` /
+        ``stroke_max``) with its file and line, the span, its length and the length the
+        stroke end would leave.
+
+    Notes
+    -----
+    Span ``i`` runs from element ``i`` to element ``i + 1`` (endless lines: the last span
+    returns to the first element). Its length at dancer positions ``x_up``, ``x_dn`` of its end
+    rollers is ``L + w_up x_up + w_dn x_dn`` (the kernel's moving-length law). The runout of an
+    out-of-round roller and the compliance of the end stops (a few mm past the stroke end at
+    most) are not part of this check.
+
+    Examples
+    --------
+    >>> import dataclasses
+    >>> from webtension.sim import load_line
+    >>> line = load_line("osu")
+    >>> spans = list(line.spans)
+    >>> spans[2] = dataclasses.replace(spans[2], length=0.01)
+    >>> check_dancer_strokes(dataclasses.replace(line, spans=tuple(spans)))
+    Traceback (most recent call last):
+    ...
+    webtension.errors.ParameterError: osu.toml:70 [element 'passive'.dancer] stroke: stroke = '4.57 cm' ...
+    """
+    elements = line.elements
+    n_el = len(elements)
+    for s_idx, span in enumerate(line.spans):
+        ends = (s_idx, (s_idx + 1) % n_el)
+        lo = span.length  # shortest length over the travel of its end dancers
+        worst: list[tuple[int, str, float]] = []  # (element, stroke end, its contribution)
+        for e_idx in ends:
+            dancer = elements[e_idx].dancer
+            if dancer is None:
+                continue
+            ext = []
+            for key, x in (("stroke_min", dancer.stroke_min), ("stroke_max", dancer.stroke_max)):
+                if math.isfinite(x):
+                    ext.append((key, dancer.wrap * x))
+                else:  # no end on this side: the stated check is at the initial position
+                    ext.append((key + "@initial_position", dancer.wrap * dancer.initial_position))
+            key, low = min(ext, key=lambda kv: kv[1])
+            lo += low
+            worst.append((e_idx, key, low))
+        if not worst or lo > minimum:
+            continue
+        e_idx, key, _ = min(worst, key=lambda t: t[2])
+        el = elements[e_idx]
+        dancer = el.dancer
+        assert dancer is not None
+        at_initial = key.endswith("@initial_position")
+        key = "initial_position" if at_initial else key
+        x_end = dancer.initial_position if at_initial else float(getattr(dancer, key))
+        table = ("element", e_idx, "dancer")
+        label = f"element '{el.name}'.dancer"
+        value: float | str = x_end
+        if not at_initial and line.source:  # the file names `stroke` or `stroke_min`/`_max`
+            from webtension.sim.schema import SourceMap
+
+            if SourceMap(line.source).line(table, "stroke") != SourceMap(line.source).line(table):
+                key = "stroke"
+                value = f"{100 * (dancer.stroke_max - dancer.stroke_min):g} cm"
+        span_at = _where(line, ("span", s_idx), "length", f"span '{span.name}'")
+        end = ("its initial position (no stroke end on that side)" if at_initial
+               else "the stroke end")
+        raise ParameterError(
+            key, value,
+            f"a travel that keeps span '{span.name}' ({span_at}, {span.length:g} m) longer than "
+            f"{minimum:g} m: at {end} x = {x_end:g} m (wrap factor {dancer.wrap:g}) it is "
+            f"{lo:g} m", _where(line, table, key, label))
+    return line
