@@ -5,8 +5,8 @@ from __future__ import annotations
 from pathlib import Path
 
 from webtension.errors import ParameterError
-from webtension.sim.line import Line, builtin_line_path, list_lines
 from webtension.sim.guards import check_dancer_strokes
+from webtension.sim.line import Line, builtin_line_path, list_lines
 from webtension.sim.schema import parse_line
 
 __all__ = ["load_line"]
