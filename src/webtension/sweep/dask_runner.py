@@ -5,6 +5,11 @@ Each chunk of grid points becomes one task running
 are collected as they complete (so the progress bar moves), and written into the full arrays by
 the chunk's indices, so the result does not depend on the order tasks finish in. Workers need
 webtension installed (same version); nothing else is shipped.
+
+Before the map, every worker runs :func:`warm_up` once (``client.run``): a one-point,
+ten-sample evaluation that imports the models and compiles the batch kernel, so that each
+worker compiles once rather than the first task on each worker paying for it inside the timed
+sweep. Its wall time is the sweep's ``warmup_s``.
 """
 
 from __future__ import annotations
@@ -28,6 +33,31 @@ def _evaluate(spec: SweepSpec, indices: list[int]) -> tuple[list[int], dict[str,
     return indices, evaluate_chunk(spec, indices)
 
 
+def warm_up(spec: SweepSpec) -> float:
+    """Import the models and compile the kernels for ``spec`` here; returns seconds taken.
+
+    Parameters
+    ----------
+    spec : SweepSpec
+        The sweep; a one-point, ten-sample version of it is evaluated.
+
+    Returns
+    -------
+    float
+        Seconds the warm-up took on this process.
+    """
+    import dataclasses
+    import time
+
+    from webtension.sweep.runner import evaluate_chunk
+
+    start = time.perf_counter()
+    if spec.model in ("active", "passive"):
+        evaluate_chunk(dataclasses.replace(spec, duration=10 * spec.sample_period,
+                                           settle_time=0.0), [0])
+    return time.perf_counter() - start
+
+
 def _check_reachable(address: str) -> None:
     """Fail fast (one line, no 10 s wait) when a tcp:// scheduler refuses connections."""
     import socket
@@ -47,7 +77,7 @@ def _check_reachable(address: str) -> None:
 
 def run_on_dask(spec: SweepSpec, scheduler: Any, out: dict[str, NDArray[np.float64]],
                 chunk_size: int | None, progress: Callable[[int, int], None] | None
-                ) -> tuple[list[list[int]], str]:
+                ) -> tuple[list[list[int]], str, float]:
     """Evaluate ``spec`` on the cluster at ``scheduler``, filling ``out`` in place.
 
     Parameters
@@ -69,12 +99,16 @@ def run_on_dask(spec: SweepSpec, scheduler: Any, out: dict[str, NDArray[np.float
         The chunks that were run.
     address : str
         The scheduler's address.
+    warmup_s : float
+        Wall time of :func:`warm_up` on every worker at once (``client.run``), s.
     """
     try:
         from distributed import Client, as_completed
     except ImportError:
         raise ParameterError("--scheduler", scheduler,
                              "used with Dask installed: pip install 'webtension[sweep]'") from None
+
+    import time
 
     from webtension.sweep.runner import chunk_indices
 
@@ -91,6 +125,9 @@ def run_on_dask(spec: SweepSpec, scheduler: Any, out: dict[str, NDArray[np.float
         threads = max(1, sum(client.nthreads().values()))
         size = chunk_size or max(1, math.ceil(n / (4 * threads)))
         chunks = chunk_indices(n, size)
+        t_warm = time.perf_counter()
+        client.run(warm_up, spec)  # once per worker, in parallel; raises what a worker raised
+        warmup = time.perf_counter() - t_warm
         [spec_future] = client.scatter([spec], broadcast=True)
         futures = client.map(_evaluate, [spec_future] * len(chunks), chunks, pure=False)
         done = 0
@@ -105,4 +142,4 @@ def run_on_dask(spec: SweepSpec, scheduler: Any, out: dict[str, NDArray[np.float
     finally:
         if own:
             client.close()
-    return chunks, address
+    return chunks, address, warmup

@@ -107,7 +107,8 @@ class SweepResult(ResultProtocol):
         ``"local"`` or the Dask scheduler's address.
     warmup_s : float
         Time of the untimed warm-up run that imports the models and compiles the simulator's
-        kernel (local passive and active sweeps; 0 otherwise), s.
+        kernel (local passive and active sweeps; on a Dask cluster, ``client.run`` of the same
+        warm-up once on every worker before the map; 0 otherwise), s.
     """
 
     dataset: Any
@@ -513,8 +514,9 @@ def run_sweep(spec: SweepSpec, *, scheduler: Any = None, chunk_size: int | None 
     else:
         from webtension.sweep.dask_runner import run_on_dask
 
-        chunks, address = run_on_dask(spec, scheduler, out, size, progress)
-    elapsed = time.perf_counter() - t_start
+        # Each worker warms up once (client.run) before the map; the sweep reports that time.
+        chunks, address, warmup = run_on_dask(spec, scheduler, out, size, progress)
+    elapsed = time.perf_counter() - t_start - (warmup if scheduler is not None else 0.0)
     _log.info("sweep %s: %d points in %.3g s (%d chunks, scheduler %s)", spec.name, n, elapsed,
               len(chunks), address)
     dims = spec.axis_names
