@@ -63,7 +63,6 @@ from webtension.control.robust import (
     Safeguards,
     accept_measurement,
     check_finite,
-    common_state,
     finish_sample,
     hold_command,
     limit_command,
@@ -180,10 +179,7 @@ class _SpeedTrim(KernelController):
         own = np.array([self.kp, self.ki, self.kd, alpha, float(self.direction),
                         1.0 if self.speed_proportional else 0.0, limit, self._source,
                         self.centre])
-        params = np.concatenate([self.safeguards.common_params(ts), own])
-        state = np.concatenate([common_state(), np.zeros(5)])
-        return ControllerKernel(step=trim_step, params=params, initial_state=state,
-                                sample_period=ts)
+        return self.safeguards.kernel(trim_step, ts, own, 5)
 
 
 class DancerPositionTrim(_SpeedTrim):

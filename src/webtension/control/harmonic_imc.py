@@ -70,7 +70,6 @@ from webtension.control.robust import (
     Safeguards,
     accept_measurement,
     check_finite,
-    common_state,
     finish_sample,
     hold_command,
     limit_command,
@@ -310,12 +309,10 @@ class HarmonicIMC(KernelController):
     def kernel(self) -> ControllerKernel:
         own = np.array([self.kp, self.circumference, len(self.harmonics), self.leakage,
                         self.table_freq.size])
-        params = np.concatenate([self.safeguards.common_params(self.sample_period), own,
-                                 np.array(self.harmonics, dtype=float), self.gains,
+        params = np.concatenate([own, np.array(self.harmonics, dtype=float), self.gains,
                                  self.table_freq, self.table_phase, self.table_gain])
-        state = np.concatenate([common_state(), np.zeros(3 + 2 * len(self.harmonics))])
-        return ControllerKernel(step=harmonic_imc_step, params=params, initial_state=state,
-                                sample_period=self.sample_period)
+        return self.safeguards.kernel(harmonic_imc_step, self.sample_period, params,
+                                      3 + 2 * len(self.harmonics))
 
     def transfer_function(self, line_speed: float) -> Any:
         """The equivalent linear controller at a constant ``line_speed`` (no leakage, unclipped).

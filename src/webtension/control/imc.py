@@ -44,7 +44,6 @@ from webtension.control.robust import (
     Safeguards,
     accept_measurement,
     check_finite,
-    common_state,
     finish_sample,
     hold_command,
     limit_command,
@@ -166,10 +165,7 @@ class PaperIMC(KernelController):
     def kernel(self) -> ControllerKernel:
         omega_ts = self.omega * self.sample_period
         own = np.array([self.kp, self.kimc * math.sin(omega_ts), math.cos(omega_ts)])
-        params = np.concatenate([self.safeguards.common_params(self.sample_period), own])
-        state = np.concatenate([common_state(), np.zeros(4)])
-        return ControllerKernel(step=imc_step, params=params, initial_state=state,
-                                sample_period=self.sample_period)
+        return self.safeguards.kernel(imc_step, self.sample_period, own, 4)
 
     def transfer_coefficients(self) -> tuple[list[float], list[float]]:
         """Numerator and denominator of eq. (26) in powers of z⁻¹ (for ``scipy.signal.lfilter``).

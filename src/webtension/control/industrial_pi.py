@@ -44,7 +44,6 @@ from webtension.control.robust import (
     Safeguards,
     accept_measurement,
     check_finite,
-    common_state,
     finish_sample,
     hold_command,
     limit_command,
@@ -117,11 +116,8 @@ class IndustrialPI(KernelController):
         super().__init__()
 
     def kernel(self) -> ControllerKernel:
-        params = np.concatenate([self.safeguards.common_params(self.sample_period),
-                                 np.array([self.kp, self.ki])])
-        state = np.concatenate([common_state(), np.zeros(2)])
-        return ControllerKernel(step=industrial_pi_step, params=params, initial_state=state,
-                                sample_period=self.sample_period)
+        return self.safeguards.kernel(industrial_pi_step, self.sample_period,
+                                      np.array([self.kp, self.ki]), 2)
 
     def transfer_coefficients(self) -> tuple[list[float], list[float]]:
         """Unsaturated law in powers of z⁻¹: (Kp + Ki T_s − Kp z⁻¹) / (1 − z⁻¹)."""

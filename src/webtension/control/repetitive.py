@@ -55,7 +55,6 @@ from webtension.control.robust import (
     Safeguards,
     accept_measurement,
     check_finite,
-    common_state,
     finish_sample,
     hold_command,
     limit_command,
@@ -289,11 +288,9 @@ class RepetitiveController(KernelController):
                                half, off_q, size, self.learning_b.size,
                                self.learning_a.size], self.learning_b, self.learning_a,
                               self.q_taps])
-        params = np.concatenate([self.safeguards.common_params(self.sample_period), own])
         filter_size = self.learning_b.size + self.learning_a.size
-        state = np.concatenate([common_state(), np.zeros(3 + 2 * size + filter_size)])
-        return ControllerKernel(step=repetitive_step, params=params, initial_state=state,
-                                sample_period=self.sample_period)
+        return self.safeguards.kernel(repetitive_step, self.sample_period, own,
+                                      3 + 2 * size + filter_size)
 
     def frequency_response(self, freq_hz: ArrayLike) -> np.ndarray:
         """The unsaturated controller C(e^{jωT_s}) at ``freq_hz`` (complex array).

@@ -40,7 +40,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from webtension._jit import njit
-from webtension.control.base import FLAG_DROPOUT, FLAG_SATURATED, FLAG_UNSTABLE, FloatArray
+from webtension.control.base import (
+    FLAG_DROPOUT,
+    FLAG_SATURATED,
+    FLAG_UNSTABLE,
+    ControllerKernel,
+    FloatArray,
+    KernelStep,
+)
 from webtension.errors import ParameterError
 
 P_TS = 0
@@ -134,6 +141,35 @@ class Safeguards:
                          self.rate_limit, float(self.stale_samples), float(window),
                          self.divergence_ratio, float(self.divergence_windows),
                          self.divergence_floor, self.error_limit])
+
+
+    def kernel(self, step: KernelStep, sample_period: float, own_params: FloatArray,
+               n_own_state: int) -> ControllerKernel:
+        """A controller's kernel with the common block in front of its own params and state.
+
+        The one place where every safeguarded controller packs its arrays (the layout in the
+        module's docstring).
+
+        Parameters
+        ----------
+        step : callable
+            The controller's kernel step.
+        sample_period : float
+            T_s, s.
+        own_params : ndarray
+            The controller's own parameters (after the common block).
+        n_own_state : int
+            Size of the controller's own state (after the common block; zero at reset).
+
+        Returns
+        -------
+        ControllerKernel
+        """
+        params = np.concatenate([self.common_params(sample_period),
+                                 np.asarray(own_params, dtype=np.float64)])
+        state = np.concatenate([common_state(), np.zeros(n_own_state)])
+        return ControllerKernel(step=step, params=params, initial_state=state,
+                                sample_period=sample_period)
 
 
 def common_state() -> FloatArray:
