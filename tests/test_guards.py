@@ -3,8 +3,13 @@
 from __future__ import annotations
 
 import dataclasses
+import json
+import os
 import re
+import subprocess
+import sys
 
+import numpy as np
 import pytest
 
 from webtension.errors import ParameterError
@@ -98,3 +103,84 @@ def test_cli_refuses_with_exit_2(tmp_path):
 
     path, _ = _mutated(tmp_path, "osu", 'stroke = "4.57 cm"', 'stroke = "400 cm"')
     assert run(["simulate", str(path), "--duration", "0.01"]) == 2
+
+
+# --------------------------------------------------------------- WEBTENSION_NO_NUMBA
+def _python(code: str, value: str | None, timeout: float = 600.0):
+    env = dict(os.environ)
+    env.pop("WEBTENSION_NO_NUMBA", None)
+    if value is not None:
+        env["WEBTENSION_NO_NUMBA"] = value
+    return subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
+                          timeout=timeout)
+
+
+@pytest.mark.parametrize(("value", "fallback"), [(None, False), ("", False), ("0", False),
+                                                 ("1", True)])
+def test_no_numba_documented_values(value, fallback):
+    out = _python("import webtension._jit as j; print(j.NO_NUMBA, j.HAVE_NUMBA)", value)
+    assert out.returncode == 0, out.stderr
+    no_numba, have = out.stdout.split()
+    assert no_numba == str(fallback)
+    if fallback:
+        assert have == "False"
+
+
+@pytest.mark.parametrize("value", ["yes", "true", "2", "no", " off"])
+def test_no_numba_other_values_are_one_line_errors(value):
+    out = _python("import webtension._jit", value)
+    assert out.returncode != 0
+    last = out.stderr.strip().splitlines()[-1]
+    assert "WEBTENSION_NO_NUMBA" in last and repr(value) in last and "'1'" in last
+
+
+def test_no_numba_bad_value_cli_exit_2():
+    code = "import sys; from webtension.cli.main import run; sys.exit(run(['lines']))"
+    out = _python(code, "yes")
+    assert out.returncode == 2, (out.stdout, out.stderr)
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and "WEBTENSION_NO_NUMBA = 'yes'" in lines[0], out.stderr
+
+
+# --------------------------------------------------- numba == Python fallback on Fife
+_FIFE_2S = """
+import json
+import numpy as np
+import webtension._jit as j
+from webtension.control.registry import make_controller
+from webtension.sim import SimOptions, load_line, simulate
+line = load_line("fife")
+ctrl = make_controller("pi", kp=3e-3, ki=3e-2, sample_period=line.control.sample_period)
+r = simulate(line, ctrl, duration=2.0, options=SimOptions(seed=3))
+print(json.dumps({"numba": j.HAVE_NUMBA, "columns": list(r.columns),
+                  "data": np.asarray(r.data).tolist()}))
+"""
+
+#: Agreement required between the numba and the Python runs (relative, per signal; absolute
+#: floor 1e-9 of the signal's largest magnitude): both run the same source in IEEE double, so
+#: only the order of floating-point operations (fused by LLVM or not) may differ.
+FALLBACK_RTOL = 1e-9
+
+
+def test_numba_and_python_fallback_agree_on_fife_with_pi_for_2_s():
+    pytest.importorskip("numba")
+    runs = {}
+    for value in ("0", "1"):
+        out = _python(_FIFE_2S, value)
+        assert out.returncode == 0, out.stderr[-2000:]
+        runs[value] = json.loads(out.stdout)
+    assert runs["0"]["numba"] is True and runs["1"]["numba"] is False
+    assert runs["0"]["columns"] == runs["1"]["columns"]
+    columns = runs["0"]["columns"]
+    fast = np.array(runs["0"]["data"], dtype=float)
+    slow = np.array(runs["1"]["data"], dtype=float)
+    assert fast.shape == slow.shape and fast.shape[0] > 1000
+    assert np.all(np.isfinite(fast))
+    # the controller acts: the dancer's command moves during the 2 s
+    cmd = [i for i, c in enumerate(columns) if "velocity_cmd" in c or "command" in c]
+    assert cmd, columns
+    assert np.ptp(fast[:, cmd[0]]) > 0.0
+    scale = np.max(np.abs(fast), axis=0)
+    err = np.abs(fast - slow) / np.maximum(np.abs(fast), np.maximum(scale, 1e-300))
+    worst = int(np.argmax(np.max(err, axis=0)))
+    assert np.max(err) <= FALLBACK_RTOL, (columns[worst], float(np.max(err)))

@@ -1,8 +1,15 @@
 """Optional compilation with numba, behind a plain-numpy fallback that gives the same results.
 
-``njit`` compiles with numba when it is installed and ``WEBTENSION_NO_NUMBA`` is not set;
-otherwise it returns the Python function unchanged. Kernels are written once, in the subset of
-Python that numba compiles, so both paths run the same code.
+``njit`` compiles with numba when it is installed and ``WEBTENSION_NO_NUMBA`` does not ask for
+the fallback; otherwise it returns the Python function unchanged.
+
+``WEBTENSION_NO_NUMBA`` takes only the values of :data:`NO_NUMBA_VALUES`: unset, ``""`` or
+``"0"`` compile with numba (when installed); ``"1"`` runs the Python fallback. Any other value
+stops the import with a one-line :class:`~webtension.errors.ParameterError` naming the variable
+and the allowed values (a typo such as ``"yes"`` or ``"false"`` must not silently pick a path).
+
+Kernels are written once, in the subset of Python that numba compiles, so both paths run the
+same code.
 """
 
 from __future__ import annotations
@@ -13,10 +20,30 @@ from typing import Any, TypeVar, cast
 
 F = TypeVar("F", bound=Callable[..., Any])
 
+__all__ = ["HAVE_NUMBA", "NO_NUMBA", "NO_NUMBA_VALUES", "drop_stale_cache", "inline_always",
+           "njit", "njit_specializing", "python_function"]
+
+#: Allowed values of ``WEBTENSION_NO_NUMBA`` -> whether the Python fallback is used.
+NO_NUMBA_VALUES: dict[str, bool] = {"": False, "0": False, "1": True}
+
+
+def _fallback_requested() -> bool:
+    """Whether ``WEBTENSION_NO_NUMBA`` asks for the Python fallback (refusing other values)."""
+    raw = os.environ.get("WEBTENSION_NO_NUMBA", "")
+    if raw.strip() not in NO_NUMBA_VALUES:
+        from webtension.errors import ParameterError
+
+        raise ParameterError("WEBTENSION_NO_NUMBA", raw, "unset, '' or '0' (compile with numba) "
+                             "or '1' (pure-Python fallback)", "environment")
+    return NO_NUMBA_VALUES[raw.strip()]
+
+
+NO_NUMBA = _fallback_requested()
+
 _numba: Any
 try:  # pragma: no cover - depends on the environment
-    if os.environ.get("WEBTENSION_NO_NUMBA"):
-        raise ImportError("disabled by WEBTENSION_NO_NUMBA")
+    if NO_NUMBA:
+        raise ImportError("disabled by WEBTENSION_NO_NUMBA=1")
     import numba as _numba
 
     HAVE_NUMBA = True
