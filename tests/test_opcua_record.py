@@ -89,8 +89,11 @@ def test_record_plain_server_then_fft(plain: PlainServer, tmp_path: Path,
     assert code == 0
     result = json.loads(capsys.readouterr().out)
     assert result["fundamental_hz"] == pytest.approx(FREQ_HZ, abs=2 * result["resolution_hz"])
-    # 2 N; linear resampling of irregular stamps lowers it a little when samples are sparse
-    assert result["harmonics"][0]["amplitude"] == pytest.approx(2.0, rel=0.15)
+    # 2 N; linear resampling of irregular stamps lowers it when a loaded machine spaces the
+    # samples out, so the recorded values themselves are checked too: 20 +- 2 N
+    assert result["harmonics"][0]["amplitude"] == pytest.approx(2.0, rel=0.25)
+    values = [float(r.split(",")[1]) for r in rows]
+    assert 17.99 < min(values) < 19.0 and 21.0 < max(values) < 22.01
 
 
 def test_browse_path_names_the_column(plain: PlainServer, tmp_path: Path) -> None:
