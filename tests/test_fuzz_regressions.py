@@ -132,3 +132,9 @@ def test_deleting_tension_blames_tension() -> None:
     with pytest.raises(ParameterError) as excinfo:
         parse_line(text, filename="t.toml")
     assert excinfo.value.field == "tension", str(excinfo.value)
+
+
+def test_huge_frequency_is_refused_not_printed_as_inf() -> None:
+    # Found by the fuzzer: the response at 1e300 Hz printed as inf / -inf with exit 0.
+    outcome = run_case(["analyze", "passive", "--freq", "1e300"])
+    assert outcome.code == 2 and "--freq" in outcome.err and not outcome.problems

@@ -85,7 +85,11 @@ def _frequencies(raw: Sequence[str] | None) -> NDArray[np.float64]:
 
     if not raw:
         return default_frequency_grid()
-    return np.asarray([_number(v, 0.0, "frequency", "--freq") for v in raw], dtype=float)
+    from webtension.model.params import in_range
+
+    # Each frequency in the finite physical range: 1e300 Hz would print inf as a response.
+    return np.asarray([in_range("--freq", _number(v, 0.0, "frequency", "--freq"), "frequency")
+                       for v in raw], dtype=float)
 
 
 def build_section(*, ea: str | None = None, L1: str | None = None, L2: str | None = None,
