@@ -233,8 +233,10 @@ def design_active(section: DancerSection, *, tolerance: float, spectrum: Any,
     constraint_ok = section.L2 < 2.0 * section.L1
     rhp = rhp_zeros_hz(plant)
     if not constraint_ok:
+        # At L2 = 2 L1 exactly the zero sits at the origin-or-infinity boundary: no number.
+        zero = f"at {rhp[0]:.3g} Hz" if rhp else "on the stability boundary (L2 = 2 L1)"
         notes.append(f"L2 = {section.L2:g} m >= 2 L1 = {2 * section.L1:g} m: U -> T2 has a "
-                     f"right-half-plane zero at {rhp[0] if rhp else float('nan'):.3g} Hz, which "
+                     f"right-half-plane zero {zero}, which "
                      "limits any controller (the paper's constraint: an active dancer needs "
                      "L2 < 2 L1; move the dancer or the load cell)")
 
