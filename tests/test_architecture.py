@@ -74,8 +74,6 @@ SHARED_ALIASES = {"FloatArray": "webtension.core.types", "ComplexArray": "webten
 #: This list only shrinks: an entry that no longer occurs fails ``test_known_list_is_current``.
 KNOWN: dict[tuple[str, str, str], str] = {
     ("string-import", "webtension.experiments.reproduce", "importlib.import_module"): "repro",
-    ("module-cycle", "webtension.sweep.dask_runner",
-     "webtension.sweep.dask_runner <-> webtension.sweep.runner"): "robust (sweep/**)",
 }
 
 

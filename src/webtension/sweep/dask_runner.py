@@ -27,19 +27,27 @@ from webtension.sweep.spec import SweepSpec
 __all__ = ["run_on_dask"]
 
 
-def _evaluate(spec: SweepSpec, indices: list[int]) -> tuple[list[int], dict[str, Any]]:
-    from webtension.sweep.runner import evaluate_chunk
+#: What a worker runs on one chunk: ``evaluate(spec, indices) -> {metric: values}``. The runner
+#: passes its ``evaluate_chunk`` in, so this module needs no import of the runner (which
+#: imports this one): the two stay one-way.
+Evaluate = Callable[[SweepSpec, list[int]], dict[str, Any]]
 
-    return indices, evaluate_chunk(spec, indices)
+
+def _evaluate(spec: SweepSpec, indices: list[int], evaluate: Evaluate
+              ) -> tuple[list[int], dict[str, Any]]:
+    return indices, evaluate(spec, indices)
 
 
-def warm_up(spec: SweepSpec) -> float:
+def warm_up(spec: SweepSpec, evaluate: Evaluate) -> float:
     """Import the models and compile the kernels for ``spec`` here; returns seconds taken.
 
     Parameters
     ----------
     spec : SweepSpec
         The sweep; a one-point, ten-sample version of it is evaluated.
+    evaluate : callable
+        ``evaluate(spec, indices)``, the chunk evaluation
+        (:func:`webtension.sweep.runner.evaluate_chunk`).
 
     Returns
     -------
@@ -49,11 +57,9 @@ def warm_up(spec: SweepSpec) -> float:
     import dataclasses
     import time
 
-    from webtension.sweep.runner import evaluate_chunk
-
     start = time.perf_counter()
     if spec.model in ("active", "passive"):
-        evaluate_chunk(dataclasses.replace(spec, duration=10 * spec.sample_period,
+        evaluate(dataclasses.replace(spec, duration=10 * spec.sample_period,
                                            settle_time=0.0), [0])
     return time.perf_counter() - start
 
@@ -76,8 +82,8 @@ def _check_reachable(address: str) -> None:
 
 
 def run_on_dask(spec: SweepSpec, scheduler: Any, out: dict[str, NDArray[np.float64]],
-                chunk_size: int | None, progress: Callable[[int, int], None] | None
-                ) -> tuple[list[list[int]], str, float]:
+                chunk_size: int | None, progress: Callable[[int, int], None] | None,
+                *, evaluate: Evaluate) -> tuple[list[list[int]], str, float]:
     """Evaluate ``spec`` on the cluster at ``scheduler``, filling ``out`` in place.
 
     Parameters
@@ -92,6 +98,9 @@ def run_on_dask(spec: SweepSpec, scheduler: Any, out: dict[str, NDArray[np.float
         Points per task (default: about four tasks per worker thread).
     progress : callable, optional
         ``progress(done_points, total_points)`` after each finished task.
+    evaluate : callable
+        ``evaluate(spec, indices) -> {metric: values}`` run by the workers on each chunk
+        (:func:`webtension.sweep.runner.evaluate_chunk`).
 
     Returns
     -------
@@ -110,7 +119,7 @@ def run_on_dask(spec: SweepSpec, scheduler: Any, out: dict[str, NDArray[np.float
 
     import time
 
-    from webtension.sweep.runner import chunk_indices
+    from webtension.sweep.spec import chunk_indices
 
     own = not isinstance(scheduler, Client)
     if own:
@@ -126,10 +135,12 @@ def run_on_dask(spec: SweepSpec, scheduler: Any, out: dict[str, NDArray[np.float
         size = chunk_size or max(1, math.ceil(n / (4 * threads)))
         chunks = chunk_indices(n, size)
         t_warm = time.perf_counter()
-        client.run(warm_up, spec)  # once per worker, in parallel; raises what a worker raised
+        # Once per worker, in parallel; raises what a worker raised.
+        client.run(warm_up, spec, evaluate)
         warmup = time.perf_counter() - t_warm
         [spec_future] = client.scatter([spec], broadcast=True)
-        futures = client.map(_evaluate, [spec_future] * len(chunks), chunks, pure=False)
+        futures = client.map(_evaluate, [spec_future] * len(chunks), chunks, evaluate=evaluate,
+                             pure=False)
         done = 0
         for future in as_completed(futures):
             indices, values = future.result()

@@ -58,7 +58,7 @@ from webtension.core.results import ResultProtocol, SignalTable
 from webtension.core.types import FloatArray
 from webtension.errors import ParameterError
 from webtension.model.params import Actuator, DancerSection, PassiveDancer, Roller, Web
-from webtension.sweep.spec import PARAMETERS, SweepSpec
+from webtension.sweep.spec import PARAMETERS, SweepSpec, chunk_indices
 from webtension.units import SI_UNITS
 
 __all__ = [
@@ -439,20 +439,6 @@ def evaluate_chunk(spec: SweepSpec, indices: list[int] | FloatArray) -> dict[str
     return _active(spec, points)
 
 
-def chunk_indices(n_points: int, chunk_size: int) -> list[list[int]]:
-    """Split ``range(n_points)`` into consecutive chunks of at most ``chunk_size``.
-
-    Parameters
-    ----------
-    n_points : int
-        Number of grid points.
-    chunk_size : int
-        Largest chunk (>= 1).
-    """
-    size = max(1, int(chunk_size))
-    return [list(range(s, min(s + size, n_points))) for s in range(0, n_points, size)]
-
-
 def _metrics(spec: SweepSpec) -> tuple[str, ...]:
     if spec.model == "passive":
         return PASSIVE_METRICS
@@ -515,7 +501,8 @@ def run_sweep(spec: SweepSpec, *, scheduler: Any = None, chunk_size: int | None 
         from webtension.sweep.dask_runner import run_on_dask
 
         # Each worker warms up once (client.run) before the map; the sweep reports that time.
-        chunks, address, warmup = run_on_dask(spec, scheduler, out, size, progress)
+        chunks, address, warmup = run_on_dask(spec, scheduler, out, size, progress,
+                                              evaluate=evaluate_chunk)
     elapsed = time.perf_counter() - t_start - (warmup if scheduler is not None else 0.0)
     _log.info("sweep %s: %d points in %.3g s (%d chunks, scheduler %s)", spec.name, n, elapsed,
               len(chunks), address)

@@ -51,7 +51,7 @@ import numpy as np
 from webtension.errors import ParameterError
 from webtension.units import to_si
 
-__all__ = ["MODELS", "PARAMETERS", "SweepSpec", "parse_spec", "load_spec"]
+__all__ = ["MODELS", "PARAMETERS", "SweepSpec", "parse_spec", "load_spec", "chunk_indices"]
 
 #: Models a sweep can evaluate.
 MODELS = ("active", "passive", "line")
@@ -354,3 +354,17 @@ def load_spec(path: str | Path) -> SweepSpec:
     except tomllib.TOMLDecodeError as exc:
         raise ParameterError("spec", str(path), f"valid TOML ({exc})") from None
     return parse_spec(data, source=str(path))
+
+
+def chunk_indices(n_points: int, chunk_size: int) -> list[list[int]]:
+    """Split ``range(n_points)`` into consecutive chunks of at most ``chunk_size``.
+
+    Parameters
+    ----------
+    n_points : int
+        Number of grid points.
+    chunk_size : int
+        Largest chunk (>= 1).
+    """
+    size = max(1, int(chunk_size))
+    return [list(range(s, min(s + size, n_points))) for s in range(0, n_points, size)]
