@@ -73,7 +73,6 @@ SHARED_ALIASES = {"FloatArray": "webtension.core.types", "ComplexArray": "webten
 #: Known violations in files still being changed by their owners: (kind, importer, detail) -> owner.
 #: This list only shrinks: an entry that no longer occurs fails ``test_known_list_is_current``.
 KNOWN: dict[tuple[str, str, str], str] = {
-    ("string-import", "webtension.experiments.reproduce", "importlib.import_module"): "repro",
 }
 
 

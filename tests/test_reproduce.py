@@ -6,8 +6,6 @@ import html as html_lib
 import json
 import math
 import re
-import sys
-import types
 from pathlib import Path
 
 import pytest
@@ -113,22 +111,13 @@ def test_missing_numbers_mean_not_holding() -> None:
 def test_a_failing_experiment_is_loud(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
     """An experiment that raises is named in summary["failed"], the others still run, and the
     CLI exits with code 1."""
-    failing = types.ModuleType("webtension_fake_failing")
-
     def run_failing(ctx: RunContext, done: dict) -> ExperimentResult:
         raise RuntimeError("boom")
-
-    fine = types.ModuleType("webtension_fake_fine")
 
     def run_fine(ctx: RunContext, done: dict) -> ExperimentResult:
         return ExperimentResult("fine", "A")
 
-    failing.run = run_failing  # type: ignore[attr-defined]
-    fine.run = run_fine  # type: ignore[attr-defined]
-    monkeypatch.setitem(sys.modules, "webtension_fake_failing", failing)
-    monkeypatch.setitem(sys.modules, "webtension_fake_fine", fine)
-    monkeypatch.setattr(reproduce, "EXPERIMENTS", (("webtension_fake_fine", "A"),
-                                                   ("webtension_fake_failing", "B")))
+    monkeypatch.setattr(reproduce, "EXPERIMENTS", ((run_fine, "A"), (run_failing, "B")))
     monkeypatch.setattr(reproduce, "SECOND_PROCESS", frozenset())
     results = reproduce.run_experiments(RunContext())
     assert results[0].failed == "" and "RuntimeError: boom" in results[1].failed

@@ -20,7 +20,6 @@ reproduce`` exits with code 1. Nothing is invented to fill the gap. On a healthy
 
 from __future__ import annotations
 
-import importlib
 import platform
 import time
 from collections.abc import Callable
@@ -31,6 +30,16 @@ from typing import Any
 import pandas as pd
 
 import webtension
+from webtension.experiments import (
+    beyond,
+    calibration,
+    endless,
+    fife,
+    fig15,
+    frequency_maps,
+    hardware,
+    passive_physics,
+)
 from webtension.experiments.conclusions import evaluate_conclusions
 from webtension.experiments.context import RunContext
 from webtension.experiments.definitions import PAPER
@@ -47,17 +56,21 @@ __all__ = [
     "run_experiments",
 ]
 
-#: (experiment, title) in report order. An experiment is ``"module"`` (its ``run(ctx, done)``)
-#: or ``"module:function"``.
-EXPERIMENTS: tuple[tuple[str, str], ...] = (
-    ("webtension.experiments.calibration", "Calibration of the parameters the paper does not give"),
-    ("webtension.experiments.endless", "Endless platform (OSU): Figs. 11 and 12"),
-    ("webtension.experiments.passive_physics", "The passive dancer, physically"),
-    ("webtension.experiments.frequency_maps", "Passive dancer r(ω) and the L2/L1 constraint"),
-    ("webtension.experiments.fife", "Fife line: Figs. 13 and 14"),
-    ("webtension.experiments.fig15", "Fife line: Fig. 15 sweep"),
-    ("webtension.experiments.hardware", "Actuator and load cell (conclusions 4 and 5)"),
-    ("webtension.experiments.beyond:run_controllers", "Beyond the paper: better controllers"),
+#: An experiment: ``run(ctx, done) -> ExperimentResult``, ``done`` holding the results so far.
+Experiment = Callable[[RunContext, dict[str, ExperimentResult]], ExperimentResult]
+
+#: (experiment, title) in report order. Each is a function (plain references, so the import
+#: graph, mypy and readers see every edge); its key is its module's name, with the function's
+#: name after it when that is not ``run`` (``beyond_controllers``).
+EXPERIMENTS: tuple[tuple[Experiment, str], ...] = (
+    (calibration.run, "Calibration of the parameters the paper does not give"),
+    (endless.run, "Endless platform (OSU): Figs. 11 and 12"),
+    (passive_physics.run, "The passive dancer, physically"),
+    (frequency_maps.run, "Passive dancer r(ω) and the L2/L1 constraint"),
+    (fife.run, "Fife line: Figs. 13 and 14"),
+    (fig15.run, "Fife line: Fig. 15 sweep"),
+    (hardware.run, "Actuator and load cell (conclusions 4 and 5)"),
+    (beyond.run_controllers, "Beyond the paper: better controllers"),
 )
 
 #: Tables longer than this go to their CSV file only; the report names the file.
@@ -65,11 +78,7 @@ LONG_TABLE_ROWS = 40
 
 #: The experiments that need only each other (the Fife line): with ``parallel=True`` they run
 #: in a second process while the OSU experiments run in this one (2 cores, half the time).
-SECOND_PROCESS: frozenset[str] = frozenset({
-    "webtension.experiments.fife",
-    "webtension.experiments.fig15",
-    "webtension.experiments.beyond:run_controllers",
-})
+SECOND_PROCESS: frozenset[Experiment] = frozenset({fife.run, fig15.run, beyond.run_controllers})
 
 
 @dataclass
@@ -97,12 +106,9 @@ class ReproduceOutcome:
     elapsed_s: float = 0.0
 
 
-def _run_one(spec: str, title: str, ctx: RunContext,
+def _run_one(run: Experiment, title: str, ctx: RunContext,
              results: dict[str, ExperimentResult]) -> ExperimentResult:
-    module_name, _, function = spec.partition(":")
-    key = _key_of(spec)
-    module = importlib.import_module(module_name)  # a project module: an ImportError is a bug
-    run: Callable[..., ExperimentResult] = getattr(module, function or "run")
+    key = _key_of(run)
     try:
         result = run(ctx, results)
     except Exception as exc:  # noqa: BLE001 - reported loudly: summary["failed"], exit code 1
@@ -132,14 +138,14 @@ def run_experiments(ctx: RunContext, *, on_done: Callable[[str], None] | None = 
     return _run_chain(EXPERIMENTS, ctx, on_done=on_done)
 
 
-def _run_chain(experiments: tuple[tuple[str, str], ...] | list[tuple[str, str]],
+def _run_chain(experiments: tuple[tuple[Experiment, str], ...] | list[tuple[Experiment, str]],
                ctx: RunContext, *, on_done: Callable[[str], None] | None = None
                ) -> list[ExperimentResult]:
     done: dict[str, ExperimentResult] = {}
-    for spec, title in experiments:
+    for run, title in experiments:
         ctx.say(title)
         start = time.perf_counter()
-        result = _run_one(spec, title, ctx, done)
+        result = _run_one(run, title, ctx, done)
         result.elapsed_s = time.perf_counter() - start
         done[result.key] = result
         if on_done is not None:
@@ -147,7 +153,7 @@ def _run_chain(experiments: tuple[tuple[str, str], ...] | list[tuple[str, str]],
     return list(done.values())
 
 
-def _worker_chain(experiments: list[tuple[str, str]], seed: int, quick: bool
+def _worker_chain(experiments: list[tuple[Experiment, str]], seed: int, quick: bool
                   ) -> list[ExperimentResult]:
     """Run a chain of experiments in a worker process (no progress display there)."""
     return _run_chain(experiments, RunContext(seed=seed, quick=quick))
@@ -194,13 +200,13 @@ def _run_parallel(ctx: RunContext) -> list[ExperimentResult]:
     for _, title in second:
         ctx.say(title)
     order = {key: i for i, key in enumerate(
-        _key_of(spec) for spec, _ in EXPERIMENTS)}
+        _key_of(run) for run, _ in EXPERIMENTS)}
     return sorted(results, key=lambda r: order.get(r.key, len(order)))
 
 
-def _key_of(spec: str) -> str:
-    module_name, _, function = spec.partition(":")
-    function = function or "run"
+def _key_of(run: Experiment) -> str:
+    module_name = getattr(run, "__module__", None) or "experiment"
+    function = getattr(run, "__name__", "run")
     return module_name.rsplit(".", 1)[-1] + (
         "" if function == "run" else "_" + function.removeprefix("run_"))
 
