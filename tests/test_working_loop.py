@@ -81,3 +81,18 @@ def test_simulator_runs_are_judged_by_the_same_definition() -> None:
                         options=SimOptions(seed=0, on_divergence="warn"))
     verdict = assess_loop(wild, limits=actuator_limits(line))
     assert not verdict.working and verdict.events
+
+
+def test_an_envelope_growing_by_less_than_two_per_quarter_is_still_growing() -> None:
+    # 1.6x per quarter (5 s here): the last quarter is 1.6x the previous one, 2.6x the one
+    # before. Under a "previous quarter only" rule this unstable loop passed (the Fife STC at
+    # 700 fpm in the quick run's Fig. 14 did, titled "reduction 68 %" while it grew).
+    rate = np.log(1.6) / 5.0
+    growing = assess_loop(_traces(50.0 + 0.5 * np.exp(rate * T) * np.sin(40 * T)),
+                          reference_N=50.0)
+    assert not growing.working and "oscillation growing" in growing.summary()
+    # A steady and a decaying oscillation of the same size are not growing.
+    steady = assess_loop(_traces(50.0 + 2.0 * np.sin(40 * T)), reference_N=50.0)
+    decaying = assess_loop(_traces(50.0 + 2.0 * np.exp(-rate * T) * np.sin(40 * T)),
+                           reference_N=50.0)
+    assert steady.working and decaying.working

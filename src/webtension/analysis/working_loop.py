@@ -16,9 +16,11 @@ The criteria, in order (each failed one adds an event in words, e.g.
 4. **tension within a safe band**: from the switch-on on, every span's tension stays within
    ``reference × (1 ± band_fraction)`` (default ±50 %: below half the reference a web wanders
    and wrinkles, above 1.5 × it is stretched beyond what a tension setpoint allows);
-5. **no growing oscillation**: the peak-to-peak tension of the last quarter of the record is
-   not more than ``growth_ratio`` (2) × that of the quarter before it (and above 2 % of the
-   reference, so noise cannot trigger it) — a loop on its way to divergence;
+5. **no growing oscillation**: the peak-to-peak tension of the last quarter of the record
+   (from the switch-on on) is not more than ``growth_ratio`` (2) × the smaller of the two
+   quarters before it (and above 2 % of the reference, so noise cannot trigger it) — a loop on
+   its way to divergence. The smaller of two, not just the previous quarter: an envelope that
+   grows by 1.6× per quarter is as unstable as one that doubles, and it shows over two;
 6. **actuator not pinned**: after the switch-on transient (``settle_s``, 2 s), no actuator
    signal with a known limit spends more than ``pinned_fraction`` (10 %) of the samples at
    ``limit_fraction`` (98 %) of that limit or beyond.
@@ -78,8 +80,8 @@ class WorkingLoopThresholds:
     limit_fraction : float
         A sample is "at the limit" when ``|signal| >= limit_fraction × limit``; default 0.98.
     growth_ratio : float
-        Largest ratio of the last quarter's peak-to-peak tension to the previous quarter's;
-        default 2.
+        Largest ratio of the last quarter's peak-to-peak tension to the smaller of the two
+        quarters before it; default 2.
     growth_floor : float
         Growth is only judged when the last quarter's peak-to-peak exceeds this fraction of
         the reference (noise is not an oscillation); default 0.02.
@@ -109,7 +111,7 @@ class WorkingLoopThresholds:
         return (f"no divergence, no slack span, no end stop; every span within "
                 f"±{100 * self.band_fraction:g} % of its reference tension from the switch-on "
                 f"on; the last quarter's peak-to-peak tension at most {self.growth_ratio:g} × "
-                f"the previous quarter's; no actuator signal at >= "
+                f"the smaller of the two quarters before it; no actuator signal at >= "
                 f"{100 * self.limit_fraction:g} % of its limit for more than "
                 f"{100 * self.pinned_fraction:g} % of the time after a {self.settle_s:g} s "
                 "transient")
@@ -285,12 +287,14 @@ def assess_loop(source: Any, *, reference_N: float | Mapping[str, float] | None 
                                 f"(range {np.nanmin(part):.3g}-{np.nanmax(part):.3g} N)"))
         quarter = len(part) // 4
         if quarter >= 8:
-            last, before = np.ptp(part[-quarter:]), np.ptp(part[-2 * quarter:-quarter])
+            last = np.ptp(part[-quarter:])
+            before = min(np.ptp(part[-2 * quarter:-quarter]),
+                         np.ptp(part[-3 * quarter:-2 * quarter]))
             if (last > thresholds.growth_floor * ref
                     and last > thresholds.growth_ratio * max(before, 1e-12)):
                 found.append((3, float(t_part[-quarter]),
                               f"{span} oscillation growing (peak-to-peak {before:.3g} -> "
-                              f"{last:.3g} N over the last half of the record)"))
+                              f"{last:.3g} N over the last three quarters of the record)"))
     settled = time >= switch_on_s + thresholds.settle_s
     for column, limit in (limits or {}).items():
         if column not in columns or not np.any(settled) or not limit > 0.0:
