@@ -76,8 +76,7 @@ DESIGN_PASSIVE_OPTIONS: dict[str, list[str]] = {
 }
 DESIGN_ACTIVE_OPTIONS: dict[str, list[str]] = {
     "--tolerance": ["1", "0.5", "1 lbf", *EXTREME], "--preset": ["osu", "fife", "bogus"],
-    # --L1/--L2 left out: OPEN FINDING (robust.md) -- at L2 >= 2 L1 (e.g. --L1 0.5 on osu) the
-    # tuner takes > 20 s of CPU; bad lengths are covered by design passive and analyze.
+    "--L1": LENGTH, "--L2": LENGTH,
     "--ea": PASSIVE_OPTIONS["--EA"], "--tension": TENSION,
     "--speed": SPEED, "--line": DESIGN_PASSIVE_OPTIONS["--line"],
     "--sample-period": ["1e-3", "1e-4", *EXTREME], "--max-sensitivity": ["1.6", "2", *EXTREME],

@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 
 import pytest
-from hypothesis import given
+from hypothesis import example, given
 from hypothesis import strategies as st
 
 from webtension.design.loading import DancerLoading, pressure_for_tension, tension_for_pressure
@@ -60,6 +60,9 @@ def test_arm_angle_scales_the_weight_moment() -> None:
     assert tilted.weight_at_roll == pytest.approx(20.0)
 
 
+# CI found it: a 5 mm bore at a 0.1 lever ratio needs 1.0009e9 Pa for 1015 N.
+@example(bore=0.005, cylinders=1, wrap=151.0, weight=0.0, angle=0.0, ratio=0.1, tension=1015.0,
+         opposes=False)
 @given(bore=st.floats(0.005, 0.3), cylinders=st.integers(1, 4), wrap=st.floats(10.0, 350.0),
        weight=st.floats(0.0, 100.0), angle=st.floats(-80.0, 80.0), ratio=st.floats(0.1, 5.0),
        tension=st.floats(1.0, 5000.0), opposes=st.booleans())
@@ -71,9 +74,12 @@ def test_round_trip_both_directions(bore: float, cylinders: int, wrap: float, we
                             weight_sense="opposes" if opposes else "adds")
     try:
         p = pressure_for_tension(loading, tension)
-    except ParameterError:
-        assert not opposes and weight * math.cos(math.radians(angle)) > tension * \
-            loading.wrap_factor - 1e-9
+    except ParameterError as exc:
+        weight_overloads = not opposes and weight * math.cos(math.radians(angle)) > \
+            tension * loading.wrap_factor - 1e-9
+        needed = (tension * loading.wrap_factor - (-1 if opposes else 1) * weight
+                  * math.cos(math.radians(angle))) / loading.newtons_per_pascal
+        assert weight_overloads or (needed > 1e9 and "1e+09 Pa" in str(exc)), exc
         return
     if p == 0.0:
         return

@@ -288,18 +288,11 @@ def analyze_loop(controller: Any, plant: LTI, *, freq_hz: Sequence[float] | Arra
     if n_grid < 10:
         raise ParameterError("n_grid", n_grid, "an integer >= 10")
     plant_d = discretize_plant(plant, ts, actuator=actuator, delay_samples=delay_samples)
-    poles = closed_loop_poles(ctf, plant_d)
-    moved, hidden = split_hidden_modes(poles, hidden_plant_modes(plant_d))
-    moved, drift = slow_drift_modes(moved, plant_d)
-    hidden = np.concatenate([hidden, drift])
-    radius = float(np.max(np.abs(moved))) if moved.size else 0.0
-    stable = bool(radius < 1.0 - 1e-9)
+    stable, radius, hidden = loop_stability(ctf, plant_d)
 
     lg = _loop_response(ctf, plant_d, freqs)
     s_abs, t_abs = _sensitivities(lg)
-    grid = frequency_grid(ctf, plant_d, n_grid=int(n_grid))
-    lg_grid = _loop_response(ctf, plant_d, grid)
-    s_grid, _ = _sensitivities(lg_grid)
+    grid, lg_grid, s_grid = grid_sensitivity(ctf, plant_d, n_grid=int(n_grid))
     i_peak = int(np.argmax(s_grid))
     gm_db, pm_deg, wpc_hz, wgc_hz = _margins(ctf, plant_d, grid, lg_grid)
     return LoopAnalysis(
@@ -310,6 +303,76 @@ def analyze_loop(controller: Any, plant: LTI, *, freq_hz: Sequence[float] | Arra
         stable=stable, spectral_radius=radius, sample_period=ts, plant=plant_label,
         hidden_modes=hidden,
         grid_hz=grid, grid_sensitivity=s_grid)
+
+
+def loop_stability(ctf: control.TransferFunction,
+                   plant_d: control.StateSpace) -> tuple[bool, float, ComplexArray]:
+    """Closed-loop stability as :func:`analyze_loop` decides it.
+
+    The plant's uncontrollable/unobservable modes and its slow drift modes are set aside (see
+    :func:`webtension.analysis.closed_loop.split_hidden_modes`); the rest must lie strictly
+    inside the unit circle.
+
+    Parameters
+    ----------
+    ctf : control.TransferFunction
+        Discrete controller.
+    plant_d : control.StateSpace
+        Discrete plant (same ``dt``).
+
+    Returns
+    -------
+    stable : bool
+        Every moved pole has ``|z| < 1 − 1e-9``.
+    radius : float
+        Spectral radius of the moved poles.
+    hidden : ndarray
+        The poles set aside.
+    """
+    poles = closed_loop_poles(ctf, plant_d)
+    moved, hidden = split_hidden_modes(poles, hidden_plant_modes(plant_d))
+    moved, drift = slow_drift_modes(moved, plant_d)
+    radius = float(np.max(np.abs(moved))) if moved.size else 0.0
+    return bool(radius < 1.0 - 1e-9), radius, np.concatenate([hidden, drift])
+
+
+def grid_sensitivity(ctf: control.TransferFunction, plant_d: control.StateSpace, *,
+                     n_grid: int = 2000, plant_response: dict[bytes, ComplexArray] | None = None
+                     ) -> tuple[FloatArray, ComplexArray, FloatArray]:
+    """The loop gain and ``|S|`` on :func:`frequency_grid`'s dense grid.
+
+    Parameters
+    ----------
+    ctf : control.TransferFunction
+        Discrete controller.
+    plant_d : control.StateSpace
+        Discrete plant (same ``dt``).
+    n_grid : int
+        Points of the base log grid.
+    plant_response : dict, optional
+        A cache of the plant's response per grid (keyed by the grid's bytes): a search that
+        only changes the controller's gains evaluates the plant once.
+
+    Returns
+    -------
+    grid : ndarray
+        Frequencies, Hz.
+    loop_gain : ndarray
+        ``L`` on the grid.
+    sensitivity : ndarray
+        ``|S|`` on the grid.
+    """
+    grid = frequency_grid(ctf, plant_d, n_grid=n_grid)
+    if plant_response is None:
+        lg_grid = _loop_response(ctf, plant_d, grid)
+    else:
+        key = grid.tobytes()
+        if key not in plant_response:
+            plant_response[key] = loop_frequency_response(plant_d, grid)
+        lg_grid = _controller_times_plant(loop_frequency_response(ctf, grid),
+                                          plant_response[key])
+    s_grid, _ = _sensitivities(lg_grid)
+    return grid, lg_grid, s_grid
 
 
 def frequency_grid(controller: LTI, plant_d: control.StateSpace, *,
@@ -355,8 +418,11 @@ def frequency_grid(controller: LTI, plant_d: control.StateSpace, *,
 
 def _loop_response(ctf: control.TransferFunction, plant_d: control.StateSpace,
                    freqs: FloatArray) -> ComplexArray:
-    c = loop_frequency_response(ctf, freqs)
-    p = loop_frequency_response(plant_d, freqs)
+    return _controller_times_plant(loop_frequency_response(ctf, freqs),
+                                   loop_frequency_response(plant_d, freqs))
+
+
+def _controller_times_plant(c: ComplexArray, p: ComplexArray) -> ComplexArray:
     with np.errstate(invalid="ignore"):
         out = c * p
     # inf * 0 (internal model at a plant zero) -> leave as nan; inf * finite -> inf.

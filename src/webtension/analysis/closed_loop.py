@@ -44,7 +44,14 @@ from webtension.analysis._controllers import (
     imc_transfer_function,
     pi_transfer_function,
 )
-from webtension.analysis._loop import LoopAnalysis, analyze_loop, frequency_grid, reduction_percent
+from webtension.analysis._loop import (
+    LoopAnalysis,
+    analyze_loop,
+    frequency_grid,
+    grid_sensitivity,
+    loop_stability,
+    reduction_percent,
+)
 from webtension.analysis._modes import (
     closed_loop_matrix,
     closed_loop_poles,
@@ -67,6 +74,8 @@ __all__ = [
     "controller_tf",
     "discretize_plant",
     "frequency_grid",
+    "grid_sensitivity",
+    "loop_stability",
     "hidden_plant_modes",
     "imc_transfer_function",
     "line_plant",

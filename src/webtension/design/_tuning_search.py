@@ -18,11 +18,14 @@ from webtension.analysis.closed_loop import (
     LoopAnalysis,
     analyze_loop,
     closed_loop_matrix,
+    controller_tf,
     discretize_plant,
     frequency_grid,
+    grid_sensitivity,
     hidden_plant_modes,
     imc_transfer_function,
     loop_frequency_response,
+    loop_stability,
     pi_transfer_function,
     slow_drift_modes,
     split_hidden_modes,
@@ -209,11 +212,16 @@ def tune(plant: LTI, *, kind: str, sample_period: float, frequency_hz: float,
                                                   frequency_hz))
     kp_best, k2_best = best
     # Independent check with control.stability_margins; shrink the gains until it passes.
+    # The full check costs ~0.1 s (python-control's margins); a gain set that fails the
+    # stability or max|S| part of it, decided exactly as analyze_loop decides them but with the
+    # plant evaluated once, is skipped without it.
+    precheck = ShrinkPrecheck(plant, ts, actuator, delay_samples, margins)
     for _ in range(60):
-        result = tuning_result(kind, kp_best, k2_best, frequency_hz, ts, margins, plant, actuator,
-                         delay_samples)
-        if margins.met_by(result.analysis, tolerance=1e-6):
-            break
+        if precheck.may_pass(kind, kp_best, k2_best, frequency_hz):
+            result = tuning_result(kind, kp_best, k2_best, frequency_hz, ts, margins, plant,
+                                   actuator, delay_samples)
+            if margins.met_by(result.analysis, tolerance=1e-6):
+                break
         k2_best *= 0.97
         kp_best *= 0.99
     else:  # pragma: no cover - defensive
@@ -230,6 +238,32 @@ def tune(plant: LTI, *, kind: str, sample_period: float, frequency_hz: float,
                 f"the best {kind.upper()} design meeting {margins.describe()} attenuates only "
                 f"below {bw:.3g} Hz, less than the required {min_bandwidth_hz:g} Hz{why}")
     return result
+
+
+class ShrinkPrecheck:
+    """The stability and ``max|S|`` parts of :meth:`MarginSpec.met_by`, with a cached plant.
+
+    Necessary conditions only: a gain set that passes still gets the full
+    :func:`analyze_loop` check, so the shrink search returns what it returned without this.
+    """
+
+    def __init__(self, plant: LTI, ts: float, actuator: ActuatorLag | None, delay: int,
+                 margins: MarginSpec) -> None:
+        self.plant_d = discretize_plant(plant, ts, actuator=actuator, delay_samples=delay)
+        self.margins = margins
+        self.ts = ts
+        self.cache: dict[bytes, ComplexArray] = {}
+
+    def may_pass(self, kind: str, kp: float, k2: float, frequency_hz: float) -> bool:
+        ctf = controller_tf(pi_transfer_function(kp, k2, self.ts) if kind == "pi" else
+                            imc_transfer_function(kp, k2, frequency_hz, self.ts))
+        stable, _, _ = loop_stability(ctf, self.plant_d)
+        if not stable:
+            return False
+        if self.margins.max_sensitivity is None:
+            return True
+        _, _, s_grid = grid_sensitivity(ctf, self.plant_d, plant_response=self.cache)
+        return not float(np.max(s_grid)) > self.margins.max_sensitivity * (1 + 1e-6)
 
 
 def tuning_result(kind: str, kp: float, k2: float, frequency_hz: float, ts: float,

@@ -47,7 +47,7 @@ from dataclasses import dataclass
 from typing import Any, Literal
 
 from webtension.errors import ParameterError
-from webtension.model.params import non_negative, positive
+from webtension.model.params import PHYSICAL_RANGES, non_negative, positive
 from webtension.units import to_si
 
 __all__ = ["DancerLoading", "tension_for_pressure", "pressure_for_tension"]
@@ -198,4 +198,13 @@ def pressure_for_tension(loading: DancerLoading, tension: Any) -> float:
                              f">= {loading.weight_at_roll / loading.wrap_factor:.6g} N: below "
                              f"that the dancer's weight alone over-loads the web (a counter-"
                              f"weight or the 'opposes' arrangement is needed)")
+    p_max = PHYSICAL_RANGES["pressure"][1]
+    if p > p_max:
+        # The inverse (tension_for_pressure) refuses such a pressure: so must this direction.
+        t_max = (p_max * loading.newtons_per_pascal + loading.weight_at_roll) / \
+            loading.wrap_factor
+        raise ParameterError("tension", tension,
+                             f"<= {t_max:.6g} N for this dancer: above that it needs more than "
+                             f"{p_max:g} Pa (a larger bore, more cylinders or a longer "
+                             f"cylinder arm)")
     return p

@@ -166,6 +166,26 @@ def _worker_ignores_ctrl_c() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
+def _submit_with_ctrl_c_blocked(pool: Any, second: list[Any], ctx: RunContext) -> Any:
+    """Start the worker with SIGINT blocked in this thread while it is spawned.
+
+    The initializer ignores Ctrl-C only once the worker has imported everything; a Ctrl-C
+    during its start-up would print a KeyboardInterrupt traceback from the child. A blocked
+    signal mask survives fork and exec, so the child never sees SIGINT, and a Ctrl-C that
+    arrives here meanwhile stays pending and is delivered when the mask is restored.
+    """
+    import signal
+
+    block = getattr(signal, "pthread_sigmask", None)
+    if block is None:  # pragma: no cover - Windows: no signal masks
+        return pool.submit(_worker_chain, second, ctx.seed, ctx.quick)
+    previous = block(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        return pool.submit(_worker_chain, second, ctx.seed, ctx.quick)
+    finally:
+        block(signal.SIG_SETMASK, previous)
+
+
 def _run_parallel(ctx: RunContext) -> list[ExperimentResult]:
     """The OSU chain here, the Fife chain in a second process; serial if that fails."""
     import concurrent.futures
@@ -182,7 +202,7 @@ def _run_parallel(ctx: RunContext) -> list[ExperimentResult]:
     except (OSError, ValueError):  # no processes allowed here: run everything in this one
         return run_experiments(ctx)
     try:
-        future = pool.submit(_worker_chain, second, ctx.seed, ctx.quick)
+        future = _submit_with_ctrl_c_blocked(pool, second, ctx)
         results = _run_chain(first, ctx)
         ctx.say("Fife line (second process)")
         try:
