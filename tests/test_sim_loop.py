@@ -2,10 +2,14 @@
 
 from __future__ import annotations
 
+import platform
+import sys
 import warnings
 
 import numpy as np
+import pytest
 
+from webtension._jit import HAVE_NUMBA
 from webtension.control.pi import PaperPI
 from webtension.sim import SimOptions, load_line, simulate
 from webtension.sim import physics as ph
@@ -39,3 +43,55 @@ def test_held_measurement_is_recorded_across_chunk_boundaries() -> None:
     assert np.all(meas > 60.0)
     for k in (20000, 40000):  # held from the samples at 19998 and 39999
         assert meas[k] == meas[k - 2 if k == 20000 else k - 1]
+
+
+def _digest(*arrays: np.ndarray) -> str:
+    import hashlib
+
+    h = hashlib.sha256()
+    for a in arrays:
+        h.update(np.ascontiguousarray(a, dtype=float).tobytes())
+    return h.hexdigest()[:16]
+
+
+def _pinned_runs() -> dict[str, str]:
+    from webtension.control.registry import make_controller
+    from webtension.sim.stability import jacobian
+
+    fife, osu = load_line("fife"), load_line("osu")
+    pi = make_controller("pi", kp=0.002, ki=0.02, sample_period=1e-3)
+    out = {}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        r = simulate(fife, duration=1.0)
+        out["fife"] = _digest(r.time, r.data)
+        r = simulate(osu, pi, duration=2.0, options=SimOptions(switch_on_time=0.5, seed=4))
+        out["osu_pi"] = _digest(r.time, r.data)
+        r = simulate(osu, duration=1.0, options=SimOptions(
+            speed_profile=((0.2, 0.28), (0.6, 1.0)), seed=2))
+        out["osu_profile"] = _digest(r.time, r.data)
+        r = simulate(fife, duration=0.02, options=SimOptions(method="euler", dt=1e-5,
+                                                             record_every=7))
+        out["fife_euler"] = _digest(r.time, r.data)
+    plant = fife.compile()
+    out["fife_rhs_jacobian"] = _digest(*plant.rhs(0.1, plant.x0, plant.u0), jacobian(plant))
+    return out
+
+
+#: sha256 (first 16 hex digits) of the float64 bytes of each run's records, as computed by
+#: numba on x86-64 Linux. They pin the engine's results bit for bit: a change meant only to
+#: speed up or restructure the loop must leave them as they are. A change of the physics or
+#: of the loop's arithmetic changes them on purpose: then update them, saying so.
+PINNED = {
+    "fife": "a1119648781bc955",
+    "osu_pi": "ed8852fbf63c3237",
+    "osu_profile": "f02cd52364f9c746",
+    "fife_euler": "b72c66b3fb8f88cc",
+    "fife_rhs_jacobian": "298928958bebbbe7",
+}
+
+
+def test_engine_results_are_pinned_bit_for_bit() -> None:
+    if not (HAVE_NUMBA and sys.platform == "linux" and platform.machine() == "x86_64"):
+        pytest.skip("digests pinned for numba on x86-64 Linux (libm and code generation vary)")
+    assert _pinned_runs() == PINNED

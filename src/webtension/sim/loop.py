@@ -433,8 +433,13 @@ def run_kernel(tables: ph.LineTables, cfg: LoopConfig, s: LoopState, ctrl_step: 
                 x[i] += dt / 6.0 * acc_k[i]
     _flush(rec, block, n_block, k_rec - n_block)
     if cfg.method == METHOD_RHS:  # one Euler stage at (t0, x): kk and aux are the rhs there
-        s.dx[:] = kk
-        s.aux[:] = aux
+        # element by element: a slice assignment compiles numba's shape-mismatch error
+        # message (string formatting), about a third of the loop's compile time
+        s_dx, s_aux = s.dx, s.aux
+        for i in range(nx):
+            s_dx[i] = kk[i]
+        for i in range(n_aux):
+            s_aux[i] = aux[i]
     return k_rec
 
 
