@@ -11,7 +11,7 @@ import warnings
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, given, seed, settings
 
 from fuzz_line_cases import BASES, dumps, mutated_lines
 from webtension.errors import ParameterError, WebtensionError
@@ -59,4 +59,8 @@ def test_mutated_lines_parse_or_name_the_key(shard: int) -> None:
         text, mutations = case
         check_line_text(text, mutations)
 
+    if settings.default.derandomize:
+        # Derandomized (CI), the seed comes from the function's source, the same in every
+        # shard (all four drew the same 250 files): one seed per shard.
+        case = seed(11_100 + shard)(case)
     case()

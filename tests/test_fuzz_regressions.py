@@ -84,6 +84,15 @@ SPEC_CASES = [
     ('[sweep]\nmodel = "active"\nsample_period = 1.5\n[controller]\nname = "pi"\n'
      'kp = 1e-3\nki = 1e-2\n[axes]\n"section.L1" = [1.0]\n', "sweep.sample_period"),
     ('[sweep]\nmodel = "passive"\n[axes]\n"dancer.mass" = [1e300]\n', "dancer.mass"),
+    # Found by the sweep-spec fuzzer (tests/test_fuzz_sweeps.py):
+    # an unknown controller was refused after the warm-up run, without the file or the key;
+    ('[sweep]\nmodel = "active"\n[controller]\nname = "nowhere"\n[axes]\n'
+     '"controller.kp" = [1e-3]\n', "controller.name"),
+    ('[sweep]\nmodel = "active"\n[controller]\nname = "pi"\n[axes]\n'
+     '"controller.name" = ["pi", "nowhere"]\n', "axes.controller.name"),
+    # a {start, stop, num} axis of a controller option given as a string: DTypePromotionError.
+    ('[sweep]\nmodel = "active"\n[controller]\nname = "pi"\n[axes]\n'
+     '"controller.ki" = {start = "no", stop = 0.05, num = 3}\n', "axes.controller.ki.start"),
 ]
 
 
@@ -138,3 +147,47 @@ def test_huge_frequency_is_refused_not_printed_as_inf() -> None:
     # Found by the fuzzer: the response at 1e300 Hz printed as inf / -inf with exit 0.
     outcome = run_case(["analyze", "passive", "--freq", "1e300"])
     assert outcome.code == 2 and "--freq" in outcome.err and not outcome.problems
+
+
+# Found by the sweep-spec fuzzer: refused only when a point was evaluated, with no file (a
+# line model's bad path or missing line, a controller option's value), blaming a key the
+# spec does not have (``fundamental_hz``, ``--metric``), or not refused at all: a line value
+# outside the range a line file allows ran and reported a result (EA = -5 N: "reduction
+# -437 %"), a negative span length was blamed on the line file's ``dt``.
+EVALUATION_CASES = [
+    ('[sweep]\nmodel = "line"\nline = "nowhere"\n[axes]\n"line.web.ea" = [4e5]\n',
+     "sweep.line"),
+    ('[sweep]\nmodel = "line"\n[axes]\n"line.element.nowhere.dancer.mass" = [1.0]\n',
+     "parameter"),
+    ('[sweep]\nmodel = "line"\n[axes]\n"line.element.active.nowhere" = [1.0]\n',
+     "line.element.active.nowhere"),
+    ('[sweep]\nmodel = "line"\nduration = 2.0\nsettle_time = 1.0\n[axes]\n'
+     '"line.web.ea" = [-5.0]\n', "line.web.ea"),
+    ('[sweep]\nmodel = "line"\nduration = 2.0\nsettle_time = 1.0\n[axes]\n'
+     '"line.span.span4.length" = [-1.0]\n', "line.span.span4.length"),
+    ('[sweep]\nmodel = "line"\nduration = 2.0\nsettle_time = 1.0\n[axes]\n'
+     '"line.element.passive.dancer.mass" = [1e300]\n', "line.element.passive.dancer.mass"),
+    ('[sweep]\nmodel = "line"\nduration = 2.0\nsettle_time = 1.0\n[axes]\n'
+     '"line.settings.max_tension" = [1.0]\n', "line.settings.max_tension"),
+    ('[sweep]\nmodel = "line"\nduration = 2.0\nsettle_time = 1.0\n'
+     '[axes]\n"line.web.ea" = [4e5]\n', "sweep.settle_time"),
+    ('[sweep]\nmodel = "active"\nduration = 0.1\nsettle_time = 0.05\n[controller]\n'
+     'name = "imc"\nkimc = 1e-3\nfrequency = "-5 N"\n[axes]\n"controller.kp" = [0.0]\n',
+     "controller.frequency"),
+    ('[sweep]\nmodel = "passive"\nmetric = "nowhere"\n[axes]\n"dancer.mass" = [1.0]\n',
+     "sweep.metric"),
+]
+
+
+@pytest.mark.parametrize(("text", "field"), EVALUATION_CASES,
+                         ids=[c[1] for c in EVALUATION_CASES])
+def test_sweep_points_name_the_key_and_the_file(text: str, field: str, tmp_path: Path) -> None:
+    from webtension.errors import ParameterError
+    from webtension.sweep import load_spec, run_sweep
+
+    path = tmp_path / "spec.toml"
+    path.write_text(text)
+    with pytest.raises(ParameterError) as excinfo:
+        run_sweep(load_spec(path))
+    assert excinfo.value.field == field, str(excinfo.value)
+    assert "spec.toml" in str(excinfo.value) and "\n" not in str(excinfo.value)

@@ -46,6 +46,72 @@ LINE_METRICS = ("amplitude", "baseline_amplitude", "reduction_percent", "fundame
 _COLLECTIONS = {"element": "elements", "span": "spans", "load_cell": "load_cells"}
 
 
+#: The physical dimension of the line's numeric fields, by field name (the schema's, see
+#: :mod:`webtension.sim.schema`): a value a sweep sets is checked against the same finite
+#: range (:data:`webtension.model.params.PHYSICAL_RANGES`) a line file's value is.
+_DIMENSIONS = {
+    "mass": "mass", "length": "length", "radius": "length", "core_radius": "length",
+    "backlash": "length", "width": "length", "thickness": "length", "inertia": "inertia",
+    "core_inertia": "inertia", "stiffness": "stiffness", "stop_stiffness": "stiffness",
+    "damping": "damping", "stop_damping": "damping", "bandwidth": "frequency",
+    "sensor_bandwidth": "frequency", "speed": "speed", "max_velocity": "speed",
+    "tension": "force", "max_tension": "force", "ea": "force", "max_force": "force",
+    "coulomb": "force", "sample_period": "time", "friction": "rotary_damping",
+    "area": "area", "bulk_modulus": "pressure", "supply_pressure": "pressure",
+    "wrap": "dimensionless",
+}
+#: Fields for which 0 means "absent" (no spring, no friction...), as in a line file.
+_MAY_BE_ZERO = frozenset({"stiffness", "damping", "friction", "coulomb", "backlash", "width",
+                          "thickness", "sensor_bandwidth", "stop_damping"})
+#: Largest magnitude of a field without a listed dimension (the widest physical range's top).
+_MAX_MAGNITUDE = 1e15
+
+
+def _checked(attr: str, old: Any, value: float, name: str) -> float:
+    """``value`` for the line's field ``attr`` (now ``old``), in the range a line file allows.
+
+    A field of a known dimension takes that dimension's physical range (``dt`` the schema's
+    step range); any other keeps the sign the line gives it (a positive field stays
+    positive, a non-negative one non-negative) and a finite magnitude. Without this a sweep
+    could set what a line file may not -- a negative EA ran and reported a reduction.
+    """
+    from webtension.model.params import in_range
+    from webtension.sim.schema import DT_RANGE
+
+    number = float(value)
+    if attr == "dt":
+        return in_range(name, number, "time", lo=DT_RANGE[0], hi=DT_RANGE[1])
+    if attr in _DIMENSIONS:
+        return in_range(name, number, _DIMENSIONS[attr],
+                        zero=attr in _MAY_BE_ZERO or old == 0)
+    if abs(number) > _MAX_MAGNITUDE:
+        raise ParameterError(name, value, f"a magnitude <= {_MAX_MAGNITUDE:g} (SI)")
+    if old is not None and old > 0 and number <= 0:
+        raise ParameterError(name, value, "> 0 (the line's value is positive)")
+    if old is not None and old >= 0 and number < 0:
+        raise ParameterError(name, value, ">= 0 (the line's value is not negative)")
+    return number
+
+
+def _check_point_line(line: Any, names: list[str]) -> Any:
+    """The settings that must hold together, and the spans over the dancers' strokes."""
+    from webtension.sim.guards import check_dancer_strokes
+
+    what = ", ".join(names) or "the line"
+    settings = line.settings
+    if settings.max_tension <= settings.tension:
+        raise ParameterError("line.settings.max_tension", settings.max_tension,
+                             f"above the operating tension {settings.tension:g} N "
+                             f"(with {what})")
+    if line.control is not None and not settings.dt <= line.control.sample_period <= 1.0:
+        raise ParameterError("line.control.sample_period", line.control.sample_period,
+                             f"a period in [dt = {settings.dt:g} s, 1 s] (with {what})")
+    try:
+        return check_dancer_strokes(line)
+    except ParameterError as exc:  # the line file's keys, but this point's values broke it
+        raise ParameterError(what, exc.value, f"{exc.allowed} ({exc.source})") from None
+
+
 def _replace_path(obj: Any, attrs: list[str], value: Any, name: str) -> Any:
     if not dataclasses.is_dataclass(obj) or isinstance(obj, type):
         raise ParameterError(name, value, f"a path to a field (no table at {attrs[0]!r})")
@@ -63,7 +129,7 @@ def _replace_path(obj: Any, attrs: list[str], value: Any, name: str) -> Any:
             raise ParameterError(name, value, "a numeric field")
         if not (isinstance(value, int | float) and math.isfinite(value)):
             raise ParameterError(name, value, "a finite number (SI)")
-        return dataclasses.replace(obj, **{attrs[0]: float(value)})
+        return dataclasses.replace(obj, **{attrs[0]: _checked(attrs[0], old, value, name)})
     sub = getattr(obj, attrs[0])
     if sub is None:
         raise ParameterError(name, value, f"a path through an existing table ({attrs[0]} is "
@@ -134,11 +200,38 @@ def evaluate_line_points(spec: SweepSpec, points: list[dict[str, Any]]) -> dict[
     points : list of dict
         The points' parameters.
     """
+    from webtension.sim import load_line
+
+    try:
+        base_line = load_line(spec.line)
+    except ParameterError as exc:
+        if exc.field != "line":  # the line file itself is bad: its own file and line
+            raise
+        raise ParameterError("sweep.line", spec.line, exc.allowed, spec.source) from None
+    try:
+        return _evaluate(spec, base_line, points)
+    except ParameterError as exc:
+        if exc.source:
+            raise
+        # Raised by the line or the controller without a file: this spec's keys set the
+        # value, so name the spec (the field is the spec's dotted parameter name).
+        raise ParameterError(exc.field, exc.value, exc.allowed, spec.source) from None
+
+
+def _spectrum_error(exc: ParameterError, spec: SweepSpec) -> ParameterError:
+    """A spectrum refused the record: blame the spec's timing keys, not ``fundamental_hz``."""
+    record = spec.duration - spec.settle_time
+    return ParameterError("sweep.settle_time", spec.settle_time,
+                          f"a record after it (duration - settle_time = {record:g} s) long "
+                          f"enough for the spectrum ({exc.allowed})", spec.source)
+
+
+def _evaluate(spec: SweepSpec, base_line: Any,
+              points: list[dict[str, Any]]) -> dict[str, FloatArray]:
     from webtension.analysis import spectrum as sp
     from webtension.control.registry import make_controller
-    from webtension.sim import SimOptions, SimulationWarning, load_line, simulate
+    from webtension.sim import SimOptions, SimulationWarning, simulate
 
-    base_line = load_line(spec.line)
     n = len(points)
     out = {name: np.full(n, np.nan) for name in LINE_METRICS}
     options = SimOptions(on_divergence="raise")
@@ -150,6 +243,7 @@ def evaluate_line_points(spec: SweepSpec, points: list[dict[str, Any]]) -> dict[
                 line = apply_line_parameter(line, name, value)
             elif name.startswith("controller.") and name != "controller.name":
                 controller_options[name.split(".", 1)[1]] = value
+        line = _check_point_line(line, [k for k in values if k.startswith("line.")])
         controller = None
         cname = values.get("controller.name", spec.controller.get("name"))
         if cname:
@@ -160,7 +254,16 @@ def evaluate_line_points(spec: SweepSpec, points: list[dict[str, Any]]) -> dict[
             if cname in ("imc", "harmonic-imc") and "frequency" not in controller_options:
                 controller_options["frequency"] = float(values.get(
                     "disturbance.frequency_hz", line.settings.speed / 0.38))
-            controller = make_controller(str(cname), **controller_options)
+            try:
+                controller = make_controller(str(cname), **controller_options)
+            except TypeError as exc:  # a missing or unknown option: name the table
+                raise ParameterError("controller", cname, f"the options of {cname!r} ({exc})",
+                                     spec.source) from None
+            except ParameterError as exc:  # an option's value: name its key and this spec
+                if exc.source:
+                    raise
+                raise ParameterError(f"controller.{exc.field}", exc.value, exc.allowed,
+                                     spec.source) from None
         column = _measure_column(line, spec)
         try:
             with warnings.catch_warnings():
@@ -176,20 +279,28 @@ def evaluate_line_points(spec: SweepSpec, points: list[dict[str, Any]]) -> dict[
         out["events"][i] = float(len(run.events))
         out["rms_deviation"][i] = float(np.std(x))
         f0 = values.get("disturbance.frequency_hz")
-        if spec.baseline == "locked":
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore", SimulationWarning)
-                ref = simulate(line.with_locked(), None, duration=spec.duration,
-                               options=options)
-            xb, fsb = _segment(ref, column, spec.settle_time)
-            first = sp.analyze(xb, fsb, n_harmonics=1, fundamental_hz=f0)
-            out["baseline_amplitude"][i] = first.fundamental_amplitude
-            out["fundamental_hz"][i] = first.fundamental_hz
-            out["amplitude"][i] = sp.amplitude_at(x, fs, first.fundamental_hz)
-            out["reduction_percent"][i] = 100.0 * (1.0 - out["amplitude"][i]
-                                                   / first.fundamental_amplitude)
-        else:
-            own = sp.analyze(x, fs, n_harmonics=1, fundamental_hz=f0)
-            out["fundamental_hz"][i] = own.fundamental_hz
-            out["amplitude"][i] = own.fundamental_amplitude
+        try:
+            if spec.baseline == "locked":
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore", SimulationWarning)
+                    ref = simulate(line.with_locked(), None, duration=spec.duration,
+                                   options=options)
+                xb, fsb = _segment(ref, column, spec.settle_time)
+                first = sp.analyze(xb, fsb, n_harmonics=1, fundamental_hz=f0)
+                out["baseline_amplitude"][i] = first.fundamental_amplitude
+                out["fundamental_hz"][i] = first.fundamental_hz
+                out["amplitude"][i] = sp.amplitude_at(x, fs, first.fundamental_hz)
+                out["reduction_percent"][i] = 100.0 * (1.0 - out["amplitude"][i]
+                                                       / first.fundamental_amplitude)
+            else:
+                own = sp.analyze(x, fs, n_harmonics=1, fundamental_hz=f0)
+                out["fundamental_hz"][i] = own.fundamental_hz
+                out["amplitude"][i] = own.fundamental_amplitude
+        except ParameterError as exc:
+            if exc.field != "fundamental_hz":
+                raise
+            if f0 is not None:
+                raise ParameterError("disturbance.frequency_hz", f0, exc.allowed,
+                                     spec.source) from None
+            raise _spectrum_error(exc, spec) from None
     return out

@@ -367,6 +367,11 @@ def _active(spec: SweepSpec, points: list[dict[str, Any]]) -> dict[str, FloatArr
         except TypeError as exc:  # a missing or unknown option: name the table, not Python
             raise ParameterError("controller", name, f"the options of {name!r} ({exc})",
                                  spec.source) from None
+        except ParameterError as exc:  # an option's value: name its key and this spec
+            if exc.source:
+                raise
+            raise ParameterError(f"controller.{exc.field}", exc.value, exc.allowed,
+                                 spec.source) from None
         plant = _active_plant(section, spec.x_terms)
         vmax = section.actuator.max_velocity if section.actuator is not None else math.inf
         prepared.append((plant, controller, freq, amp))
@@ -473,7 +478,12 @@ def run_sweep(spec: SweepSpec, *, scheduler: Any = None, chunk_size: int | None 
     import xarray as xr
 
     n = spec.n_points
-    out = {name: np.full(n, np.nan) for name in _metrics(spec)}
+    metrics = _metrics(spec)
+    if spec.metric not in metrics:  # before the run, naming the spec's key (not --metric)
+        raise ParameterError("sweep.metric", spec.metric,
+                             f"a metric of the {spec.model} model: one of " + ", ".join(metrics),
+                             spec.source)
+    out = {name: np.full(n, np.nan) for name in metrics}
     size = chunk_size or spec.chunk_size
     warmup = 0.0
     if scheduler is None and spec.model in ("active", "passive"):

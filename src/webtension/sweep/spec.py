@@ -243,6 +243,11 @@ def _axis(name: str, raw: Any, source: str) -> tuple[Any, ...]:
             raise ParameterError(f"axes.{name}.num", num, f"an integer in [1, {MAX_POINTS}]",
                                  source)
         start, stop = _value(name, raw["start"], source), _value(name, raw["stop"], source)
+        for key, end in (("start", start), ("stop", stop)):
+            if isinstance(end, str):  # a controller option may be a string, a range not
+                raise ParameterError(f"axes.{name}.{key}", end,
+                                     "a number (a {start, stop, num} axis spans numbers)",
+                                     source)
         if raw.get("log", False):
             if not (start > 0 and stop > 0):
                 raise ParameterError(f"axes.{name}", raw, "start, stop > 0 for a log axis",
@@ -257,6 +262,21 @@ def _axis(name: str, raw: Any, source: str) -> tuple[Any, ...]:
                                  source)
         return tuple(_value(name, v, source) for v in raw)
     raise ParameterError(f"axes.{name}", raw, "a list of values or {start, stop, num}", source)
+
+
+def _check_controller_names(controller: dict[str, Any], axes: dict[str, tuple[Any, ...]],
+                            source: str) -> None:
+    """Every controller name the spec gives (``[controller] name``, a ``controller.name``
+    axis) is a registered controller: refused here, naming the key and the file, instead of
+    after the warm-up run without either."""
+    from webtension.control.registry import CONTROLLER_NAMES
+
+    allowed = "a registered controller: one of " + ", ".join(CONTROLLER_NAMES)
+    if "name" in controller and controller["name"] not in CONTROLLER_NAMES:
+        raise ParameterError("controller.name", controller["name"], allowed, source)
+    for name in axes.get("controller.name", ()):
+        if name not in CONTROLLER_NAMES:
+            raise ParameterError("axes.controller.name", name, allowed, source)
 
 
 def parse_spec(data: dict[str, Any], *, source: str = "<spec>") -> SweepSpec:
@@ -306,6 +326,7 @@ def parse_spec(data: dict[str, Any], *, source: str = "<spec>") -> SweepSpec:
     if model == "active" and "name" not in controller:
         raise ParameterError("controller.name", None,
                              "a registered controller name (e.g. 'pi', 'imc')", source)
+    _check_controller_names(controller, axes, source)
     timing = {}
     limits = {"duration": (1e-3, 1e5), "settle_time": (0.0, 1e5), "sample_period": (1e-6, 0.1)}
     for key, default in (("duration", 12.0), ("settle_time", 8.0), ("sample_period", 1e-3)):
