@@ -96,3 +96,43 @@ def test_an_envelope_growing_by_less_than_two_per_quarter_is_still_growing() -> 
     decaying = assess_loop(_traces(50.0 + 2.0 * np.exp(-rate * T) * np.sin(40 * T)),
                            reference_N=50.0)
     assert steady.working and decaying.working
+
+
+def test_a_bounded_limit_cycle_after_the_switch_on_is_not_a_working_loop() -> None:
+    # Open loop: a 1 N tone at 5.5 Hz. After the switch-on at 10 s the tone is cancelled, but
+    # a bounded 3 N oscillation at 40 Hz appears and saturates: no growth in the last three
+    # quarters, well inside the +-50 % band -- only criterion 7 can see it.
+    tone = np.sin(2 * np.pi * 5.5 * T)
+    cycle = 3.0 * np.sin(2 * np.pi * 40.0 * T) * np.clip((T - 10.5) / 0.5, 0.0, 1.0)
+    measured = np.where(T < 10.0, 50.0 + tone, 50.0 + cycle)
+    traces = _traces(measured, **{"lc1.filtered_N": measured})
+    excited = assess_loop(traces, reference_N=50.0, switch_on_s=10.0, measured="lc1.filtered_N")
+    assert not excited.working
+    assert excited.events[0].startswith("lc1 self-excited oscillation")
+    assert "3.00 x > 1.76 x" in excited.events[0]  # 3/sqrt(2) N over 1/sqrt(2) N
+    # Not named: criteria 1-6 pass it (the gap this criterion closes).
+    assert assess_loop(traces, reference_N=50.0, switch_on_s=10.0).working
+
+
+def test_a_linear_amplification_within_the_design_bound_works() -> None:
+    # |S| = 1.57 at the tone (an Ms <= 1.6 loop amplifying): what linear theory allows.
+    tone = np.sin(2 * np.pi * 2.7 * T)
+    measured = 50.0 + np.where(T < 10.0, tone, 1.57 * tone)
+    traces = _traces(measured, **{"lc1.filtered_N": measured})
+    assert assess_loop(traces, reference_N=50.0, switch_on_s=10.0,
+                       measured="lc1.filtered_N").working
+    louder = 50.0 + np.where(T < 10.0, tone, 1.9 * tone)
+    verdict = assess_loop(_traces(louder, **{"lc1.filtered_N": louder}), reference_N=50.0,
+                          switch_on_s=10.0, measured="lc1.filtered_N")
+    assert not verdict.working and "1.90 x" in verdict.events[0]
+
+
+def test_the_excitation_test_needs_an_open_loop_part_and_a_real_column() -> None:
+    measured = 50.0 + 3.0 * np.sin(2 * np.pi * 40.0 * T)
+    traces = _traces(measured, **{"lc1.filtered_N": measured})
+    # On from the start: no open-loop reference, the criterion is skipped.
+    assert assess_loop(traces, reference_N=50.0, measured="lc1.filtered_N").working
+    with pytest.raises(ParameterError, match="measured"):
+        assess_loop(traces, reference_N=50.0, switch_on_s=10.0, measured="lc9.filtered_N")
+    with pytest.raises(ParameterError, match="excitation_ratio"):
+        WorkingLoopThresholds(excitation_ratio=0.5)

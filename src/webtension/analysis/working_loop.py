@@ -23,7 +23,19 @@ The criteria, in order (each failed one adds an event in words, e.g.
    grows by 1.6× per quarter is as unstable as one that doubles, and it shows over two;
 6. **actuator not pinned**: after the switch-on transient (``settle_s``, 2 s), no actuator
    signal with a known limit spends more than ``pinned_fraction`` (10 %) of the samples at
-   ``limit_fraction`` (98 %) of that limit or beyond.
+   ``limit_fraction`` (98 %) of that limit or beyond;
+7. **no self-excited oscillation**: when the measured signal (the load cell the loop feeds
+   back) is named and the record has an open-loop part under the same disturbance, the RMS
+   deviation of that signal over the last quarter of the closed-loop record is at most
+   ``excitation_ratio`` (1.76) × its RMS deviation over the second half of the open-loop part.
+   Why this bound: for a linear loop in steady state, Parseval gives
+   ``RMS_closed ≤ max|S| · RMS_open`` for a disturbance entering at the output, and every
+   controller is tuned to ``max|S| ≤ 1.6`` (the project's standard); 1.76 = 1.1 × 1.6 leaves
+   room for noise and the finite record. A loop beyond it is not the loop its design
+   describes: a limit cycle, a self-tuner wandering, an actuator nonlinearity — whatever the
+   FFT line at the disturbance frequency says (a bounded limit cycle away from that line is
+   invisible to criteria 1-6). Runs whose disturbance changes at the switch-on (a speed ramp)
+   name no measured signal and skip it.
 
 Events of a simulator run before the switch-on (``switch_on_s``) belong to the open-loop line,
 not to the loop, and are ignored by criteria 2-4; a run whose open-loop part is already slack
@@ -85,6 +97,10 @@ class WorkingLoopThresholds:
     growth_floor : float
         Growth is only judged when the last quarter's peak-to-peak exceeds this fraction of
         the reference (noise is not an oscillation); default 0.02.
+    excitation_ratio : float
+        Largest ratio of the measured signal's RMS deviation, last quarter of the closed-loop
+        record over the second half of the open-loop part; default 1.76 (1.1 × the standard's
+        ``max|S| ≤ 1.6``, which bounds that ratio for a linear loop).
     """
 
     band_fraction: float = 0.5
@@ -93,6 +109,7 @@ class WorkingLoopThresholds:
     limit_fraction: float = 0.98
     growth_ratio: float = 2.0
     growth_floor: float = 0.02
+    excitation_ratio: float = 1.76
 
     def __post_init__(self) -> None:
         checks = (("band_fraction", self.band_fraction, 0.0, 1.0),
@@ -100,7 +117,8 @@ class WorkingLoopThresholds:
                   ("pinned_fraction", self.pinned_fraction, 0.0, 1.0),
                   ("limit_fraction", self.limit_fraction, 0.0, 1.0),
                   ("growth_ratio", self.growth_ratio, 1.0, math.inf),
-                  ("growth_floor", self.growth_floor, 0.0, 1.0))
+                  ("growth_floor", self.growth_floor, 0.0, 1.0),
+                  ("excitation_ratio", self.excitation_ratio, 1.0, math.inf))
         for name, value, low, high in checks:
             if not (isinstance(value, int | float) and math.isfinite(value)
                     and low <= value <= high):
@@ -114,7 +132,8 @@ class WorkingLoopThresholds:
                 f"the smaller of the two quarters before it; no actuator signal at >= "
                 f"{100 * self.limit_fraction:g} % of its limit for more than "
                 f"{100 * self.pinned_fraction:g} % of the time after a {self.settle_s:g} s "
-                "transient")
+                f"transient; the measured tension's RMS deviation at the end at most "
+                f"{self.excitation_ratio:g} × the open loop's")
 
 
 #: The standard thresholds.
@@ -220,7 +239,7 @@ def _recorded_events(source: Any, extra: Iterable[Any]) -> list[tuple[str, str, 
 
 def assess_loop(source: Any, *, reference_N: float | Mapping[str, float] | None = None,
                 switch_on_s: float = 0.0, limits: Mapping[str, float] | None = None,
-                events: Iterable[Any] = (),
+                events: Iterable[Any] = (), measured: str | None = None,
                 thresholds: WorkingLoopThresholds = DEFAULT_THRESHOLDS) -> LoopAssessment:
     """Decide whether a closed-loop run is a working loop (module docstring: the criteria).
 
@@ -240,6 +259,9 @@ def assess_loop(source: Any, *, reference_N: float | Mapping[str, float] | None 
     events : iterable
         More events: :class:`webtension.sim.SimEvent` objects or ``(element, kind, time_s)``
         tuples (``kind``: ``"slack"``, ``"end_stop"``, ``"nan"``, ``"runaway_tension"``).
+    measured : str, optional
+        The column the loop feeds back (e.g. ``"lc1.filtered_N"``), for criterion 7; None
+        (default) skips it.
     thresholds : WorkingLoopThresholds
         The thresholds (default :data:`DEFAULT_THRESHOLDS`).
 
@@ -305,6 +327,37 @@ def assess_loop(source: Any, *, reference_N: float | Mapping[str, float] | None 
             first = float(time[settled][np.argmax(at_limit)])
             found.append((4, first, f"{column} pinned at its limit {limit:.4g} "
                                  f"({100 * share:.0f} % of the time after the transient)"))
+    excited = _self_excitation(time, columns, measured, switch_on_s, thresholds)
+    if excited is not None:
+        found.append((5, *excited))
     found.sort(key=lambda item: item[:2])  # the gravest first (divergence, slack, end stop)
     messages = list(dict.fromkeys(text for _, _, text in found))
     return LoopAssessment(not messages, messages)
+
+
+def _self_excitation(time: np.ndarray, columns: Mapping[str, np.ndarray], measured: str | None,
+                     switch_on_s: float, thresholds: WorkingLoopThresholds
+                     ) -> tuple[float, str] | None:
+    """Criterion 7: ``(time, event)`` when the loop excites more than its design allows."""
+    if measured is None:
+        return None
+    if measured not in columns:
+        raise ParameterError("measured", measured, f"one of the recorded columns "
+                             f"({', '.join(sorted(columns)[:6])}, ...)")
+    values = columns[measured]
+    open_part = values[(time >= 0.5 * switch_on_s) & (time < switch_on_s)]
+    closed = values[time >= switch_on_s]
+    quarter = len(closed) // 4
+    if switch_on_s <= 0.0 or len(open_part) < 32 or quarter < 32:
+        return None  # no open-loop reference under the same disturbance, or too short
+    last = closed[-quarter:]
+    if not (np.all(np.isfinite(last)) and np.all(np.isfinite(open_part))):
+        return None  # a diverged run: criterion 1 already says so
+    rms_open = float(np.std(open_part))
+    rms_last = float(np.std(last))
+    if rms_last <= thresholds.excitation_ratio * max(rms_open, 1e-12):
+        return None
+    start = float(time[time >= switch_on_s][-quarter])
+    return start, (f"{measured.split('.')[0]} self-excited oscillation: RMS deviation "
+                   f"{rms_last:.3g} N over the last quarter vs {rms_open:.3g} N open loop "
+                   f"({rms_last / max(rms_open, 1e-12):.2f} x > {thresholds.excitation_ratio:g} x)")

@@ -183,85 +183,9 @@ def evaluate(design: Design) -> dict[str, Any]:
     t, locked_out, _ = _run(active, _controller(loop, locked=True), "U_cmd", loop, dist)
     t2_locked = locked_out["T2"]
 
-    if design.kind == "passive":
-        assert s.dancer is not None
-        # No actuator: the force input F of eq. (14) is held at zero.
-        _, outputs, diverged = _run(passive_state_space(s, x_terms=design.x_terms),
-                                    _controller(loop, locked=True), "F", loop, dist)
-        r = attenuation_ratio(freq, s)
-        full = np.abs(np.ravel(passive_transfer_functions(s, x_terms=design.x_terms)
-                               ["T0_to_T2"](2j * np.pi * freq)))
-        resonance = resonance_hz(s)
-        metrics.update(
-            resonance_hz=resonance,
-            low_frequency_ratio=low_frequency_ratio(s),
-            r_at_fundamental=float(attenuation_ratio([f0], s)[0]),
-        )
-        comparison_rows = _passive_comparison(design, f0)
-        frequency: dict[str, Any] = {
-            "title": "Passive dancer: attenuation r(ω) = |G_passive(jω)| (eq. 22)",
-            "ylabel": "magnitude", "log_y": True,
-            "series": [
-                {"name": "r(ω), simplified model (eq. 22)", "values": _sig(r)},
-                {"name": "|T2/T0| with the dancer (eqs. 1–6, 14)", "values": _sig(full)},
-                {"name": "|T2/T0|, dancer locked", "values": _sig(locked_mag)},
-            ],
-            "markers": [{"x": resonance, "label": f"resonance {resonance:.3g} Hz"}],
-        }
-        band = dist.band_hz
-        if band[0] <= resonance <= band[1]:
-            warnings_out.append({
-                "code": "resonance_in_band", "field": "spring",
-                "message": f"The dancer's resonance {resonance:.3g} Hz lies inside the "
-                           f"disturbance band {band[0]:.3g}–{band[1]:.3g} Hz: it amplifies "
-                           "instead of attenuating; change M or k."})
-    else:
-        controller = _controller(loop)
-        analysis = analyze_loop(
-            controller, active_transfer_functions(s, x_terms=design.x_terms)["U_to_T2"],
-            freq_hz=freq, actuator=ActuatorLag(s.actuator.bandwidth_hz), n_grid=500)
-        # Margins of an unstable loop are numbers without a meaning: not shown.
-        metrics.update(stable=analysis.stable,
-                       gain_margin_db=analysis.gain_margin_db if analysis.stable else None,
-                       phase_margin_deg=analysis.phase_margin_deg if analysis.stable else None,
-                       peak_sensitivity=analysis.peak_sensitivity)
-        comparison_rows = None
-        _, outputs, diverged = _run(active, controller, "U_cmd", loop, dist)
-        frequency = {
-            "title": f"Active dancer, {loop.controller.upper()} loop: sensitivity |S(jω)|",
-            "ylabel": "magnitude", "log_y": True,
-            "series": [
-                {"name": "|S|, closed-loop sensitivity", "values": _sig(analysis.sensitivity)},
-                {"name": "|T2/T0|, closed loop",
-                 "values": _sig(analysis.sensitivity * locked_mag)},
-                {"name": "|T2/T0|, dancer locked", "values": _sig(locked_mag)},
-            ],
-            "markers": [{"x": s.actuator.bandwidth_hz,
-                         "label": f"actuator {s.actuator.bandwidth_hz:.3g} Hz"}],
-        }
-        if not analysis.stable:
-            marginal = analysis.spectral_radius <= 1.0 + 1e-9
-            warnings_out.append({
-                "code": "unstable", "field": "kp",
-                "message": ("The closed loop is only marginally stable: a closed-loop pole on "
-                            "the unit circle (e.g. the PI's integrator cancelling the zero of "
-                            "U→T2 at s = 0 of the model without X terms: the dancer drifts)."
-                            if marginal else
-                            "The closed loop is unstable: lower the gains.")})
-        if dist.harmonics * f0 > s.actuator.bandwidth_hz:
-            warnings_out.append({
-                "code": "bandwidth", "field": "bandwidth_hz",
-                "message": f"The disturbance reaches {dist.harmonics * f0:.3g} Hz, above the "
-                           f"actuator bandwidth {s.actuator.bandwidth_hz:.3g} Hz: the dancer "
-                           "cannot follow it."})
-        peak_u = float(np.max(np.abs(outputs["U"]))) if outputs["U"].size else 0.0
-        metrics["peak_velocity_m_s"] = peak_u
-        if peak_u > s.actuator.max_velocity:
-            warnings_out.append({
-                "code": "velocity", "field": "max_velocity",
-                "message": f"The dancer needs {peak_u:.3g} m/s, above the actuator's velocity "
-                           f"limit {s.actuator.max_velocity:.3g} m/s."})
-
+    part = _passive_part if design.kind == "passive" else _active_part
+    frequency, outputs, diverged, comparison_rows = part(design, freq, locked_mag, active,
+                                                         metrics, warnings_out)
     frequency["markers"].append({"x": f0, "label": f"disturbance {f0:.3g} Hz"})
     frequency["x"] = _sig(freq, 8)
     frequency["xlabel"] = "frequency (Hz)"
@@ -271,6 +195,141 @@ def evaluate(design: Design) -> dict[str, Any]:
     t2 = np.full(t.size, np.nan)
     x = np.full(t.size, np.nan)
     t2[:n], x[:n] = outputs["T2"], outputs["X"]
+    _response_warnings(design, outputs, diverged, constraint.satisfied,
+                       constraint.explanation, metrics, warnings_out)
+    spectrum = _spectrum_plot(design, t, t2, t2_locked, diverged, metrics)
+    cut = _decimate(t.size)
+    half_stroke = 0.5 * s.actuator.stroke
+    time = {
+        "title": "Span-2 tension deviation T2(t) and dancer displacement X(t)",
+        "x": _sig(t[cut]), "xlabel": "time (s)", "ylabel": "T2 deviation (N)", "log_y": False,
+        "series": [{"name": "T2 with the dancer", "values": _sig(t2[cut])},
+                   {"name": "T2, dancer locked", "values": _sig(t2_locked[cut])}],
+        "secondary": {"name": "X (mm)", "values": _sig(1e3 * x[cut]),
+                      "limit": half_stroke * 1e3},
+        "markers": [],
+    }
+    comparison = None
+    if comparison_rows is not None and "reduction_percent" in metrics:
+        comparison = _explain_passive(comparison_rows, metrics["reduction_percent"])
+    return {
+        "kind": design.kind,
+        "model": "paper" if design.x_terms else "physical",
+        **_model_names(design),
+        "comparison": comparison,
+        "frequency": frequency,
+        "time": time,
+        "spectrum": spectrum,
+        "metrics": {k: (v if not isinstance(v, float) or math.isfinite(v) else None)
+                    for k, v in metrics.items()},
+        "warnings": warnings_out,
+    }
+
+
+# The parts of evaluate(): each fills the plot it owns and adds to ``metrics`` and ``warnings``.
+
+def _passive_part(design: Design, freq: FloatArray, locked_mag: FloatArray,
+                  active: control.StateSpace, metrics: dict[str, Any],
+                  warnings_out: list[dict[str, str]]) -> tuple[dict[str, Any], dict[str, Any],
+                                                               float | None, Any]:
+    """The passive dancer: r(ω) beside the full model, its run with the force input held."""
+    s, dist, loop = design.section, design.disturbance, design.loop
+    assert s.dancer is not None
+    # No actuator: the force input F of eq. (14) is held at zero.
+    _, outputs, diverged = _run(passive_state_space(s, x_terms=design.x_terms),
+                                _controller(loop, locked=True), "F", loop, dist)
+    f0 = dist.fundamental_hz
+    r = attenuation_ratio(freq, s)
+    full = np.abs(np.ravel(passive_transfer_functions(s, x_terms=design.x_terms)
+                           ["T0_to_T2"](2j * np.pi * freq)))
+    resonance = resonance_hz(s)
+    metrics.update(
+        resonance_hz=resonance,
+        low_frequency_ratio=low_frequency_ratio(s),
+        r_at_fundamental=float(attenuation_ratio([f0], s)[0]),
+    )
+    frequency: dict[str, Any] = {
+        "title": "Passive dancer: attenuation r(ω) = |G_passive(jω)| (eq. 22)",
+        "ylabel": "magnitude", "log_y": True,
+        "series": [
+            {"name": "r(ω), simplified model (eq. 22)", "values": _sig(r)},
+            {"name": "|T2/T0| with the dancer (eqs. 1–6, 14)", "values": _sig(full)},
+            {"name": "|T2/T0|, dancer locked", "values": _sig(locked_mag)},
+        ],
+        "markers": [{"x": resonance, "label": f"resonance {resonance:.3g} Hz"}],
+    }
+    band = dist.band_hz
+    if band[0] <= resonance <= band[1]:
+        warnings_out.append({
+            "code": "resonance_in_band", "field": "spring",
+            "message": f"The dancer's resonance {resonance:.3g} Hz lies inside the "
+                       f"disturbance band {band[0]:.3g}–{band[1]:.3g} Hz: it amplifies "
+                       "instead of attenuating; change M or k."})
+    return frequency, outputs, diverged, _passive_comparison(design, f0)
+
+
+def _active_part(design: Design, freq: FloatArray, locked_mag: FloatArray,
+                 active: control.StateSpace, metrics: dict[str, Any],
+                 warnings_out: list[dict[str, str]]) -> tuple[dict[str, Any], dict[str, Any],
+                                                              float | None, Any]:
+    """The active dancer: the sampled loop's sensitivity, margins and its run."""
+    s, dist, loop = design.section, design.disturbance, design.loop
+    assert s.actuator is not None
+    f0 = dist.fundamental_hz
+    controller = _controller(loop)
+    analysis = analyze_loop(
+        controller, active_transfer_functions(s, x_terms=design.x_terms)["U_to_T2"],
+        freq_hz=freq, actuator=ActuatorLag(s.actuator.bandwidth_hz), n_grid=500)
+    # Margins of an unstable loop are numbers without a meaning: not shown.
+    metrics.update(stable=analysis.stable,
+                   gain_margin_db=analysis.gain_margin_db if analysis.stable else None,
+                   phase_margin_deg=analysis.phase_margin_deg if analysis.stable else None,
+                   peak_sensitivity=analysis.peak_sensitivity)
+    _, outputs, diverged = _run(active, controller, "U_cmd", loop, dist)
+    frequency = {
+        "title": f"Active dancer, {loop.controller.upper()} loop: sensitivity |S(jω)|",
+        "ylabel": "magnitude", "log_y": True,
+        "series": [
+            {"name": "|S|, closed-loop sensitivity", "values": _sig(analysis.sensitivity)},
+            {"name": "|T2/T0|, closed loop",
+             "values": _sig(analysis.sensitivity * locked_mag)},
+            {"name": "|T2/T0|, dancer locked", "values": _sig(locked_mag)},
+        ],
+        "markers": [{"x": s.actuator.bandwidth_hz,
+                     "label": f"actuator {s.actuator.bandwidth_hz:.3g} Hz"}],
+    }
+    if not analysis.stable:
+        marginal = analysis.spectral_radius <= 1.0 + 1e-9
+        warnings_out.append({
+            "code": "unstable", "field": "kp",
+            "message": ("The closed loop is only marginally stable: a closed-loop pole on "
+                        "the unit circle (e.g. the PI's integrator cancelling the zero of "
+                        "U→T2 at s = 0 of the model without X terms: the dancer drifts)."
+                        if marginal else
+                        "The closed loop is unstable: lower the gains.")})
+    if dist.harmonics * f0 > s.actuator.bandwidth_hz:
+        warnings_out.append({
+            "code": "bandwidth", "field": "bandwidth_hz",
+            "message": f"The disturbance reaches {dist.harmonics * f0:.3g} Hz, above the "
+                       f"actuator bandwidth {s.actuator.bandwidth_hz:.3g} Hz: the dancer "
+                       "cannot follow it."})
+    peak_u = float(np.max(np.abs(outputs["U"]))) if outputs["U"].size else 0.0
+    metrics["peak_velocity_m_s"] = peak_u
+    if peak_u > s.actuator.max_velocity:
+        warnings_out.append({
+            "code": "velocity", "field": "max_velocity",
+            "message": f"The dancer needs {peak_u:.3g} m/s, above the actuator's velocity "
+                       f"limit {s.actuator.max_velocity:.3g} m/s."})
+    return frequency, outputs, diverged, None
+
+
+def _response_warnings(design: Design, outputs: dict[str, Any], diverged: float | None,
+                       constraint_ok: bool, explanation: str, metrics: dict[str, Any],
+                       warnings_out: list[dict[str, str]]) -> None:
+    """Divergence, end stops and the span-ratio constraint, from the run of either dancer."""
+    s = design.section
+    assert s.actuator is not None
+    n = outputs["T2"].size
     half_stroke = 0.5 * s.actuator.stroke
     peak_x = float(np.max(np.abs(outputs["X"]))) if n else 0.0
     metrics["peak_displacement_m"] = peak_x
@@ -282,53 +341,46 @@ def evaluate(design: Design) -> dict[str, Any]:
             "code": "stroke", "field": "stroke",
             "message": f"The dancer moves ±{peak_x * 1e3:.3g} mm, beyond its stroke "
                        f"±{half_stroke * 1e3:.3g} mm: it hits its end stops."})
-    if not constraint.satisfied:
+    if not constraint_ok:
         warnings_out.insert(0, {"code": "span_ratio", "field": "L2",
                                 "message": ("L2 > 2·L1: " if design.kind == "active" else
                                             "L2 > 2·L1 (matters for an active dancer): ")
-                                + constraint.explanation})
+                                + explanation})
 
+
+def _spectrum_plot(design: Design, t: FloatArray, t2: FloatArray, t2_locked: FloatArray,
+                   diverged: float | None, metrics: dict[str, Any]) -> dict[str, Any]:
+    """The FFT of the steady half of the record, and the reduction at the fundamental."""
+    dist, fs = design.disturbance, 1.0 / design.loop.sample_period
+    f0 = dist.fundamental_hz
+    if diverged is not None:
+        return {"title": "FFT: none, the response diverged", "x": [], "series": [],
+                "xlabel": "frequency (Hz)", "ylabel": "amplitude (N)", "markers": []}
     steady = t >= 0.5 * t[-1]
-    if diverged is None:
-        a_locked = float(amplitude_at(t2_locked[steady], fs, f0))
-        a_dancer = float(amplitude_at(t2[steady], fs, f0))
-        metrics["amplitude_locked_N"] = a_locked
-        metrics["amplitude_dancer_N"] = a_dancer
-        metrics["reduction_percent"] = 100.0 * (1.0 - a_dancer / a_locked)
-        sp_dancer = amplitude_spectrum(t2[steady], fs)
-        sp_locked = amplitude_spectrum(t2_locked[steady], fs)
-        keep = (sp_dancer.freq_hz > 0) & (
-            sp_dancer.freq_hz <= min(0.5 * fs, max(4.0 * dist.harmonics * f0, 5.0)))
-        spectrum: dict[str, Any] = {
-            "title": "FFT of the T2 deviation (steady half of the record)",
-            "x": _sig(sp_dancer.freq_hz[keep]), "xlabel": "frequency (Hz)",
-            "ylabel": "amplitude (N)", "log_y": False,
-            "series": [{"name": "with the dancer", "values": _sig(sp_dancer.amplitude[keep])},
-                       {"name": "dancer locked", "values": _sig(sp_locked.amplitude[keep])}],
-            "markers": [{"x": f0, "label": f"{f0:.3g} Hz"}],
-        }
-    else:
-        spectrum = {"title": "FFT: none, the response diverged", "x": [], "series": [],
-                    "xlabel": "frequency (Hz)", "ylabel": "amplitude (N)", "markers": []}
-
-    cut = _decimate(t.size)
-    time = {
-        "title": "Span-2 tension deviation T2(t) and dancer displacement X(t)",
-        "x": _sig(t[cut]), "xlabel": "time (s)", "ylabel": "T2 deviation (N)", "log_y": False,
-        "series": [{"name": "T2 with the dancer", "values": _sig(t2[cut])},
-                   {"name": "T2, dancer locked", "values": _sig(t2_locked[cut])}],
-        "secondary": {"name": "X (mm)", "values": _sig(1e3 * x[cut]),
-                      "limit": half_stroke * 1e3},
-        "markers": [],
+    a_locked = float(amplitude_at(t2_locked[steady], fs, f0))
+    a_dancer = float(amplitude_at(t2[steady], fs, f0))
+    metrics["amplitude_locked_N"] = a_locked
+    metrics["amplitude_dancer_N"] = a_dancer
+    metrics["reduction_percent"] = 100.0 * (1.0 - a_dancer / a_locked)
+    sp_dancer = amplitude_spectrum(t2[steady], fs)
+    sp_locked = amplitude_spectrum(t2_locked[steady], fs)
+    keep = (sp_dancer.freq_hz > 0) & (
+        sp_dancer.freq_hz <= min(0.5 * fs, max(4.0 * dist.harmonics * f0, 5.0)))
+    return {
+        "title": "FFT of the T2 deviation (steady half of the record)",
+        "x": _sig(sp_dancer.freq_hz[keep]), "xlabel": "frequency (Hz)",
+        "ylabel": "amplitude (N)", "log_y": False,
+        "series": [{"name": "with the dancer", "values": _sig(sp_dancer.amplitude[keep])},
+                   {"name": "dancer locked", "values": _sig(sp_locked.amplitude[keep])}],
+        "markers": [{"x": f0, "label": f"{f0:.3g} Hz"}],
     }
+
+
+def _model_names(design: Design) -> dict[str, Any]:
+    """Which model produced each plot and metric (the page shows it beside the number)."""
     model_name = ("the paper's model (eqs. 1–6 with the X terms)" if design.x_terms else
                   "the model without X terms (eqs. 1–6)")
-    comparison = None
-    if comparison_rows is not None and "reduction_percent" in metrics:
-        comparison = _explain_passive(comparison_rows, metrics["reduction_percent"])
     return {
-        "kind": design.kind,
-        "model": "paper" if design.x_terms else "physical",
         "model_name": model_name,
         "models": {
             "frequency": ("eq. 22 (spans as springs) and " if design.kind == "passive" else
@@ -341,13 +393,6 @@ def evaluate(design: Design) -> dict[str, Any]:
             "reduction_percent": "time simulation, " + model_name,
             "stable": "sampled closed loop, " + model_name,
         },
-        "comparison": comparison,
-        "frequency": frequency,
-        "time": time,
-        "spectrum": spectrum,
-        "metrics": {k: (v if not isinstance(v, float) or math.isfinite(v) else None)
-                    for k, v in metrics.items()},
-        "warnings": warnings_out,
     }
 
 

@@ -214,10 +214,7 @@ def design_active(section: DancerSection, *, tolerance: float, spectrum: Any,
     -------
     ActiveDesign
     """
-    import control
-
-    from webtension.analysis.closed_loop import ActuatorLag, analyze_loop
-    from webtension.design.tuning import MarginSpec, rhp_zeros_hz, tune_imc, tune_pi
+    from webtension.design.tuning import rhp_zeros_hz
     from webtension.model.paper_active import active_transfer_functions
 
     if not (isinstance(tolerance, int | float) and math.isfinite(tolerance) and tolerance > 0):
@@ -240,57 +237,16 @@ def design_active(section: DancerSection, *, tolerance: float, spectrum: Any,
                      "limits any controller (the paper's constraint: an active dancer needs "
                      "L2 < 2 L1; move the dancer or the load cell)")
 
-    # Kinematics of full cancellation.
-    w = 2.0 * math.pi * freq
-    gain = np.array([abs(complex(control.evalfr(plant, 1j * wi))) for wi in w])
-    u_amp = amp / gain
-    sf = options.safety_factor
-    mass = options.moving_mass if options.moving_mass is not None else (
-        section.dancer.mass if section.dancer is not None else 3.0)
-    wrap = 2.0 * math.sin(math.radians(options.wrap_angle_deg) / 2.0)
-    stroke = sf * 2.0 * float((u_amp / w).sum())
-    velocity = sf * float(u_amp.sum())
-    acceleration = sf * float((w * u_amp).sum())
-    force = sf * (mass * float((w * u_amp).sum()) + wrap * (section.tension + tolerance))
-
+    stroke, velocity, acceleration, force = _cancellation_kinematics(
+        section, plant, freq, amp, tolerance, options)
     rule = options.bandwidth_factor * float(freq.max())
     if rho >= 1.0:
         notes.append(f"the disturbance ({total:.3g} N) is already within the tolerance "
                      f"({tolerance:g} N): no active dancer is needed")
-    check = np.concatenate([freq * (1 - options.frequency_tolerance), freq,
-                            freq * (1 + options.frequency_tolerance)])
     dominant = int(np.argmax(amp))
     one_line = amp[dominant] >= 0.8 * total
-    order = ["imc", "pi"] if one_line else ["pi", "imc"]
-    margins = MarginSpec(max_sensitivity=options.max_sensitivity)
-    chosen: tuple[str, dict[str, float], FloatArray, float] | None = None
-    loop_bw = math.nan
-    best_attempt: tuple[str, dict[str, float], FloatArray, float] | None = None
-    for bw in options.bandwidths_hz:
-        lag = ActuatorLag(bandwidth_hz=bw)
-        for name in order:
-            try:
-                if name == "imc":
-                    tuned = tune_imc(plant, sample_period=options.sample_period,
-                                     frequency_hz=float(freq[dominant]), margins=margins,
-                                     actuator=lag, n_grid=200)
-                else:
-                    tuned = tune_pi(plant, sample_period=options.sample_period,
-                                    margins=margins, actuator=lag, n_grid=200)
-            except UnstableDesignError as exc:
-                notes.append(f"{name} at {bw:g} Hz: {exc}")
-                continue
-            analysis = analyze_loop(tuned, plant, freq_hz=check, actuator=lag, n_grid=200)
-            sens = np.asarray(analysis.sensitivity).reshape(3, -1).max(axis=0)
-            attempt = (name, tuned.gains(), sens, float(analysis.peak_sensitivity))
-            if best_attempt is None or sens.max() < best_attempt[2].max():
-                best_attempt = attempt
-            if analysis.stable and np.all(sens <= rho + 1e-12):
-                chosen = attempt
-                loop_bw = bw
-                break
-        if chosen is not None:
-            break
+    chosen, best_attempt, loop_bw = _first_bandwidth_meeting(
+        plant, freq, amp, rho, ["imc", "pi"] if one_line else ["pi", "imc"], options, notes)
     if chosen is None:
         notes.append(f"no candidate bandwidth up to {options.bandwidths_hz[-1]:g} Hz reaches "
                      f"|S| <= {rho:.3g} at every line with max|S| <= {options.max_sensitivity:g}"
@@ -315,3 +271,71 @@ def design_active(section: DancerSection, *, tolerance: float, spectrum: Any,
         loop_bandwidth_hz=loop_bw, rule_bandwidth_hz=rule, controller=name,
         gains={k: float(v) for k, v in gains.items()}, achieved_ratio=np.asarray(achieved),
         peak_sensitivity=peak, meets_tolerance=chosen is not None, notes=notes)
+
+
+_Attempt = tuple[str, dict[str, float], FloatArray, float]
+
+
+def _cancellation_kinematics(section: DancerSection, plant: Any, freq: FloatArray,
+                             amp: FloatArray, tolerance: float, options: ActiveDesignOptions
+                             ) -> tuple[float, float, float, float]:
+    """Stroke (p-p), velocity, acceleration and force for full cancellation of every line.
+
+    The command amplitude that cancels a line of amplitude ``a`` at ``ω`` is ``a/|P(jω)|``;
+    the lines are summed in phase (the worst case), times the safety factor.
+    """
+    import control
+
+    w = 2.0 * math.pi * freq
+    gain = np.array([abs(complex(control.evalfr(plant, 1j * wi))) for wi in w])
+    u_amp = amp / gain
+    sf = options.safety_factor
+    mass = options.moving_mass if options.moving_mass is not None else (
+        section.dancer.mass if section.dancer is not None else 3.0)
+    wrap = 2.0 * math.sin(math.radians(options.wrap_angle_deg) / 2.0)
+    stroke = sf * 2.0 * float((u_amp / w).sum())
+    velocity = sf * float(u_amp.sum())
+    acceleration = sf * float((w * u_amp).sum())
+    force = sf * (mass * float((w * u_amp).sum()) + wrap * (section.tension + tolerance))
+    return stroke, velocity, acceleration, force
+
+
+def _first_bandwidth_meeting(plant: Any, freq: FloatArray, amp: FloatArray, rho: float,
+                             order: list[str], options: ActiveDesignOptions, notes: list[str]
+                             ) -> tuple[_Attempt | None, _Attempt | None, float]:
+    """The slowest candidate actuator whose tuned loop meets ``|S| <= rho`` at every line.
+
+    Returns ``(chosen, best attempt, loop bandwidth Hz)``; ``chosen`` is None (and the
+    bandwidth NaN) when no candidate meets it, the best attempt then being the loop with the
+    smallest worst-line ``|S|``. Failed tunings are explained in ``notes``.
+    """
+    from webtension.analysis.closed_loop import ActuatorLag, analyze_loop
+    from webtension.design.tuning import MarginSpec, tune_imc, tune_pi
+
+    check = np.concatenate([freq * (1 - options.frequency_tolerance), freq,
+                            freq * (1 + options.frequency_tolerance)])
+    dominant = int(np.argmax(amp))
+    margins = MarginSpec(max_sensitivity=options.max_sensitivity)
+    best_attempt: _Attempt | None = None
+    for bw in options.bandwidths_hz:
+        lag = ActuatorLag(bandwidth_hz=bw)
+        for name in order:
+            try:
+                if name == "imc":
+                    tuned = tune_imc(plant, sample_period=options.sample_period,
+                                     frequency_hz=float(freq[dominant]), margins=margins,
+                                     actuator=lag, n_grid=200)
+                else:
+                    tuned = tune_pi(plant, sample_period=options.sample_period,
+                                    margins=margins, actuator=lag, n_grid=200)
+            except UnstableDesignError as exc:
+                notes.append(f"{name} at {bw:g} Hz: {exc}")
+                continue
+            analysis = analyze_loop(tuned, plant, freq_hz=check, actuator=lag, n_grid=200)
+            sens = np.asarray(analysis.sensitivity).reshape(3, -1).max(axis=0)
+            attempt = (name, tuned.gains(), sens, float(analysis.peak_sensitivity))
+            if best_attempt is None or sens.max() < best_attempt[2].max():
+                best_attempt = attempt
+            if analysis.stable and np.all(sens <= rho + 1e-12):
+                return attempt, best_attempt, bw
+    return None, best_attempt, math.nan

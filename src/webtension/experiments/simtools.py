@@ -336,8 +336,14 @@ def run_line(line: Any, controller: Any = None, *, duration: float, seed: int = 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", SimulationWarning)
         result = simulate(line, controller, duration=duration, options=options)
+    control = getattr(line, "control", None)
+    sensor = getattr(control, "sensor", None)
+    # Criterion 7 compares the load cell before and after the switch-on: only meaningful when
+    # the disturbance stays the same (no speed ramp) and a loop was switched on.
+    measured = (f"{sensor}.filtered_N" if sensor and controller is not None
+                and speed_profile is None else None)
     assessment = assess_loop(result, switch_on_s=switch_on if controller is not None else 0.0,
-                             limits=actuator_limits(line))
+                             limits=actuator_limits(line), measured=measured)
     return Run(result, assessment)
 
 
