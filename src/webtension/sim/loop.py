@@ -346,22 +346,25 @@ def run_kernel(tables: ph.LineTables, cfg: LoopConfig, s: LoopState, ctrl_step: 
                 if ie[e, ph.IE_DRIVE] == ph.DRIVE_SPEED and k_trim >= 0:
                     u[k_trim] = pe[e, ph.PE_VREF] * (ratio - 1.0) + (
                         held if k_in == k_trim else 0.0)
-        # --- Runge-Kutta stages, one call site (the kernel is inlined once)
+        # --- Runge-Kutta stages, one call site (the kernel is inlined once); the line's
+        # right-hand side does not depend on time (the runout turns with the roller's angle)
         for stage in range(n_stages):
             if stage == 0:
-                tt = t
                 for i in range(nx):
                     xt[i] = x[i]
             elif stage < 3:
-                tt = t + 0.5 * dt
                 for i in range(nx):
                     xt[i] = x[i] + 0.5 * dt * kk[i]
             else:
-                tt = t + dt
                 for i in range(nx):
                     xt[i] = x[i] + dt * kk[i]
-            ph.line_rhs_kernel(tt, xt, u, ie, pe, isp, psp, ilc, plc, g, kk,
-                               aux if stage == 0 else aux_t, work)
+            # the four parts of ph.line_rhs_kernel, inlined one by one (physics.py: the whole
+            # kernel inlined at once costs about a second more to compile)
+            out = aux if stage == 0 else aux_t
+            ph.web_speed_kernel(xt, ie, pe, isp, g, kk, out, work)
+            ph.span_kernel(xt, ie, pe, isp, psp, g, kk, out, work)
+            ph.load_cell_kernel(xt, ilc, plc, kk, out)
+            ph.roller_kernel(xt, u, ie, pe, isp, ilc, kk, out, work)
             if stage == 0:
                 for i in range(nx):
                     acc_k[i] = kk[i]

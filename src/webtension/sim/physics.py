@@ -29,7 +29,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from webtension._jit import drop_stale_cache, inline_always, python_function
+from webtension._jit import drop_stale_cache, inline_always, njit, python_function
 from webtension.core.types import FloatArray
 from webtension.sim import actuators
 from webtension.sim.actuators import electro_hydraulic_kernel, electro_mechanical_kernel
@@ -168,30 +168,27 @@ class LineTables(NamedTuple):
 #        actuator force (n_el)]
 
 
-@inline_always
-def line_rhs_kernel(t: float, x: FloatArray, u: FloatArray, ie: np.ndarray, pe: np.ndarray,
-                    isp: np.ndarray, psp: np.ndarray, ilc: np.ndarray, plc: np.ndarray,
-                    g: FloatArray, dx: FloatArray, aux: FloatArray, work: FloatArray) -> None:
-    """Fill ``dx`` with dx/dt of the line at ``(t, x, u)`` and ``aux`` with its outputs.
+# The right-hand side in four parts, inlined one after the other (in this order) by
+# line_rhs_kernel and by the compiled loop: numba copies an inlined function's IR block by
+# block, each copy carrying the function's whole variable scope, so one large kernel costs
+# far more to inline (seconds of a first run's compile time) than its parts.
 
-    ``work`` is scratch space of at least ``4 n_elements`` floats.
-    """
+
+@inline_always
+def web_speed_kernel(x: FloatArray, ie: np.ndarray, pe: np.ndarray, isp: np.ndarray,
+                     g: FloatArray, dx: FloatArray, aux: FloatArray, work: FloatArray) -> None:
+    """Web speed and mass flow (v / (1 + strain on the roller)) of every element: the speeds
+    into ``aux``, radius, runout, runout rate and mass flow into ``work``, the angle rates of
+    out-of-round rollers into ``dx``."""
     n_el = ie.shape[0]
     n_sp = isp.shape[0]
-    ea = g[G_EA]
     inv_ea = g[G_INV_EA]
-    visc = g[G_VISC]
     o_speed = n_sp
-    o_len = n_sp + n_el
-    o_torque = 2 * n_sp + n_el
-    o_force = 2 * n_sp + 2 * n_el
     # scratch: work[e] radius, work[n_el + e] runout, work[2 n_el + e] its rate,
     # work[3 n_el + e] mass flow leaving element e (no slices: they cost reference counting)
     o_ro = n_el
     o_rr = 2 * n_el
     o_fl = 3 * n_el
-
-    # --- web speed and mass flow (v / (1 + strain on the roller)) of every element
     for e in range(n_el):
         omega = x[ie[e, IE_OMEGA]]
         s_in = ie[e, IE_SPAN_IN]
@@ -224,7 +221,23 @@ def line_rhs_kernel(t: float, x: FloatArray, u: FloatArray, ie: np.ndarray, pe: 
         aux[o_speed + e] = v
         work[o_fl + e] = v / (1.0 + strain_on)
 
-    # --- spans: conservation of mass with a moving length
+
+@inline_always
+def span_kernel(x: FloatArray, ie: np.ndarray, pe: np.ndarray, isp: np.ndarray,
+                psp: np.ndarray, g: FloatArray, dx: FloatArray, aux: FloatArray,
+                work: FloatArray) -> None:
+    """Spans: conservation of mass with a moving length; tensions and lengths into ``aux``
+    (after :func:`web_speed_kernel`)."""
+    n_el = ie.shape[0]
+    n_sp = isp.shape[0]
+    ea = g[G_EA]
+    inv_ea = g[G_INV_EA]
+    visc = g[G_VISC]
+    o_speed = n_sp
+    o_len = n_sp + n_el
+    o_ro = n_el
+    o_rr = 2 * n_el
+    o_fl = 3 * n_el
     for i in range(n_sp):
         up = isp[i, IS_UP]
         dn = isp[i, IS_DN]
@@ -253,12 +266,26 @@ def line_rhs_kernel(t: float, x: FloatArray, u: FloatArray, ie: np.ndarray, pe: 
         aux[i] = tension
         aux[o_len + i] = length
 
-    # --- load cells: first-order filters of their span's tension
+
+@inline_always
+def load_cell_kernel(x: FloatArray, ilc: np.ndarray, plc: np.ndarray, dx: FloatArray,
+                     aux: FloatArray) -> None:
+    """Load cells: first-order filters of their span's tension (after :func:`span_kernel`)."""
     for c in range(ilc.shape[0]):
         k = ilc[c, ILC_STATE]
         dx[k] = plc[c, PLC_OMEGA] * (aux[ilc[c, ILC_SPAN]] - x[k])
 
-    # --- rollers, drives, rolls, dancers
+
+@inline_always
+def roller_kernel(x: FloatArray, u: FloatArray, ie: np.ndarray, pe: np.ndarray,
+                  isp: np.ndarray, ilc: np.ndarray, dx: FloatArray, aux: FloatArray,
+                  work: FloatArray) -> None:
+    """Rollers, drives, rolls and dancers: torques and actuator forces into ``aux`` (after
+    :func:`span_kernel`)."""
+    n_el = ie.shape[0]
+    n_sp = isp.shape[0]
+    o_torque = 2 * n_sp + n_el
+    o_force = 2 * n_sp + 2 * n_el
     for e in range(n_el):
         kw = ie[e, IE_OMEGA]
         omega = x[kw]
@@ -366,6 +393,21 @@ def line_rhs_kernel(t: float, x: FloatArray, u: FloatArray, ie: np.ndarray, pe: 
                     force += stop
             dx[kx] = vel
             dx[kv] = force / pe[e, PE_M]
+
+
+@njit
+def line_rhs_kernel(t: float, x: FloatArray, u: FloatArray, ie: np.ndarray, pe: np.ndarray,
+                    isp: np.ndarray, psp: np.ndarray, ilc: np.ndarray, plc: np.ndarray,
+                    g: FloatArray, dx: FloatArray, aux: FloatArray, work: FloatArray) -> None:
+    """Fill ``dx`` with dx/dt of the line at ``(t, x, u)`` and ``aux`` with its outputs.
+
+    ``work`` is scratch space of at least ``4 n_elements`` floats. (The compiled loop calls
+    the four parts itself, see above.)
+    """
+    web_speed_kernel(x, ie, pe, isp, g, dx, aux, work)
+    span_kernel(x, ie, pe, isp, psp, g, dx, aux, work)
+    load_cell_kernel(x, ilc, plc, dx, aux)
+    roller_kernel(x, u, ie, pe, isp, ilc, dx, aux, work)
 
 
 # numba caches this kernel keyed on this file only; it inlines the actuators' kernels
