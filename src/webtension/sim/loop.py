@@ -358,13 +358,14 @@ def run_kernel(tables: ph.LineTables, cfg: LoopConfig, s: LoopState, ctrl_step: 
             else:
                 for i in range(nx):
                     xt[i] = x[i] + dt * kk[i]
-            # the four parts of ph.line_rhs_kernel, inlined one by one (physics.py: the whole
+            # the five parts of ph.line_rhs_kernel, inlined one by one (physics.py: the whole
             # kernel inlined at once costs about a second more to compile)
             out = aux if stage == 0 else aux_t
             ph.web_speed_kernel(xt, ie, pe, isp, g, kk, out, work)
             ph.span_kernel(xt, ie, pe, isp, psp, g, kk, out, work)
             ph.load_cell_kernel(xt, ilc, plc, kk, out)
             ph.roller_kernel(xt, u, ie, pe, isp, ilc, kk, out, work)
+            ph.dancer_kernel(xt, u, ie, pe, isp, kk, out)
             if stage == 0:
                 for i in range(nx):
                     acc_k[i] = kk[i]

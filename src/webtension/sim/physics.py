@@ -168,10 +168,12 @@ class LineTables(NamedTuple):
 #        actuator force (n_el)]
 
 
-# The right-hand side in four parts, inlined one after the other (in this order) by
+# The right-hand side in five parts, inlined one after the other (in this order) by
 # line_rhs_kernel and by the compiled loop: numba copies an inlined function's IR block by
-# block, each copy carrying the function's whole variable scope, so one large kernel costs
-# far more to inline (seconds of a first run's compile time) than its parts.
+# block, each copy carrying the function's whole variable scope, so the cost of inlining grows
+# with the square of the function's size: inlined whole, the kernel cost ~1.5 s of a first
+# run's compile, its parts ~0.4 s. Each part reads what the parts before it wrote to aux and
+# work; each element's and span's derivatives are written by exactly one part.
 
 
 @inline_always
@@ -280,7 +282,7 @@ def load_cell_kernel(x: FloatArray, ilc: np.ndarray, plc: np.ndarray, dx: FloatA
 def roller_kernel(x: FloatArray, u: FloatArray, ie: np.ndarray, pe: np.ndarray,
                   isp: np.ndarray, ilc: np.ndarray, dx: FloatArray, aux: FloatArray,
                   work: FloatArray) -> None:
-    """Rollers, drives, rolls and dancers: torques and actuator forces into ``aux`` (after
+    """Rollers, drives and rolls: torques into ``aux``, every actuator force zeroed (after
     :func:`span_kernel`)."""
     n_el = ie.shape[0]
     n_sp = isp.shape[0]
@@ -357,42 +359,57 @@ def roller_kernel(x: FloatArray, u: FloatArray, ie: np.ndarray, pe: np.ndarray,
         aux[o_torque + e] = torque
         dx[kw] = (r_eff * (t_out - t_in) + torque - pe[e, PE_B] * omega) * inv_j
 
-        # dancer translation
         aux[o_force + e] = 0.0
+
+
+@inline_always
+def dancer_kernel(x: FloatArray, u: FloatArray, ie: np.ndarray, pe: np.ndarray,
+                  isp: np.ndarray, dx: FloatArray, aux: FloatArray) -> None:
+    """Dancers: translation and actuators; their forces into ``aux`` (after
+    :func:`roller_kernel`, which zeroes every element's)."""
+    n_el = ie.shape[0]
+    n_sp = isp.shape[0]
+    o_force = 2 * n_sp + 2 * n_el
+    for e in range(n_el):
         kx = ie[e, IE_X]
-        if kx >= 0:
-            kv = ie[e, IE_V]
-            pos = x[kx]
-            vel = x[kv]
-            force_act = 0.0
-            act = ie[e, IE_ACT]
-            if act == ACT_ELECTRO_MECHANICAL:
-                force_act = electro_mechanical_kernel(x, u, ie[e, IE_ACT_STATE],
-                                                      ie[e, IE_ACT_INPUT], pe, e,
-                                                      PE_ACT, pos, vel, dx)
-            elif act == ACT_ELECTRO_HYDRAULIC:
-                force_act = electro_hydraulic_kernel(x, u, ie[e, IE_ACT_STATE],
-                                                     ie[e, IE_ACT_INPUT], pe, e,
-                                                     PE_ACT, pos, vel, dx)
-            aux[o_force + e] = force_act
-            if ie[e, IE_LOCKED] == 1:
-                dx[kx] = 0.0
-                dx[kv] = 0.0
-                continue
-            force = (force_act + pe[e, PE_FAIR] + pe[e, PE_FG] - pe[e, PE_K] * pos
-                     - pe[e, PE_BD] * vel - pe[e, PE_WRAP] * (t_in + t_out))
-            if pe[e, PE_FCOUL] > 0.0:
-                force -= pe[e, PE_FCOUL] * math.tanh(vel / pe[e, PE_VEPS])
-            if pos > pe[e, PE_XMAX]:
-                stop = -pe[e, PE_KSTOP] * (pos - pe[e, PE_XMAX]) - pe[e, PE_BSTOP] * vel
-                if stop < 0.0:
-                    force += stop
-            elif pos < pe[e, PE_XMIN]:
-                stop = -pe[e, PE_KSTOP] * (pos - pe[e, PE_XMIN]) - pe[e, PE_BSTOP] * vel
-                if stop > 0.0:
-                    force += stop
-            dx[kx] = vel
-            dx[kv] = force / pe[e, PE_M]
+        if kx < 0:
+            continue
+        s_in = ie[e, IE_SPAN_IN]
+        s_out = ie[e, IE_SPAN_OUT]
+        t_in = aux[s_in] if s_in >= 0 else 0.0
+        t_out = aux[s_out] if s_out >= 0 else 0.0
+        kv = ie[e, IE_V]
+        pos = x[kx]
+        vel = x[kv]
+        force_act = 0.0
+        act = ie[e, IE_ACT]
+        if act == ACT_ELECTRO_MECHANICAL:
+            force_act = electro_mechanical_kernel(x, u, ie[e, IE_ACT_STATE],
+                                                  ie[e, IE_ACT_INPUT], pe, e,
+                                                  PE_ACT, pos, vel, dx)
+        elif act == ACT_ELECTRO_HYDRAULIC:
+            force_act = electro_hydraulic_kernel(x, u, ie[e, IE_ACT_STATE],
+                                                 ie[e, IE_ACT_INPUT], pe, e,
+                                                 PE_ACT, pos, vel, dx)
+        aux[o_force + e] = force_act
+        if ie[e, IE_LOCKED] == 1:
+            dx[kx] = 0.0
+            dx[kv] = 0.0
+            continue
+        force = (force_act + pe[e, PE_FAIR] + pe[e, PE_FG] - pe[e, PE_K] * pos
+                 - pe[e, PE_BD] * vel - pe[e, PE_WRAP] * (t_in + t_out))
+        if pe[e, PE_FCOUL] > 0.0:
+            force -= pe[e, PE_FCOUL] * math.tanh(vel / pe[e, PE_VEPS])
+        if pos > pe[e, PE_XMAX]:
+            stop = -pe[e, PE_KSTOP] * (pos - pe[e, PE_XMAX]) - pe[e, PE_BSTOP] * vel
+            if stop < 0.0:
+                force += stop
+        elif pos < pe[e, PE_XMIN]:
+            stop = -pe[e, PE_KSTOP] * (pos - pe[e, PE_XMIN]) - pe[e, PE_BSTOP] * vel
+            if stop > 0.0:
+                force += stop
+        dx[kx] = vel
+        dx[kv] = force / pe[e, PE_M]
 
 
 @njit
@@ -402,12 +419,13 @@ def line_rhs_kernel(t: float, x: FloatArray, u: FloatArray, ie: np.ndarray, pe: 
     """Fill ``dx`` with dx/dt of the line at ``(t, x, u)`` and ``aux`` with its outputs.
 
     ``work`` is scratch space of at least ``4 n_elements`` floats. (The compiled loop calls
-    the four parts itself, see above.)
+    the five parts itself, see above.)
     """
     web_speed_kernel(x, ie, pe, isp, g, dx, aux, work)
     span_kernel(x, ie, pe, isp, psp, g, dx, aux, work)
     load_cell_kernel(x, ilc, plc, dx, aux)
     roller_kernel(x, u, ie, pe, isp, ilc, dx, aux, work)
+    dancer_kernel(x, u, ie, pe, isp, dx, aux)
 
 
 # numba caches this kernel keyed on this file only; it inlines the actuators' kernels
