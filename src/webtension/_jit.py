@@ -14,14 +14,16 @@ same code.
 
 from __future__ import annotations
 
+import contextlib
+import gc
 import os
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from typing import Any, TypeVar, cast
 
 F = TypeVar("F", bound=Callable[..., Any])
 
-__all__ = ["HAVE_NUMBA", "NO_NUMBA", "NO_NUMBA_VALUES", "drop_stale_cache", "inline_always",
-           "njit", "njit_specializing", "python_function"]
+__all__ = ["HAVE_NUMBA", "NO_NUMBA", "NO_NUMBA_VALUES", "drop_stale_cache", "gc_paused",
+           "inline_always", "njit", "njit_specializing", "python_function"]
 
 #: Allowed values of ``WEBTENSION_NO_NUMBA`` -> whether the Python fallback is used.
 NO_NUMBA_VALUES: dict[str, bool] = {"": False, "0": False, "1": True}
@@ -91,6 +93,24 @@ def inline_always(func: F) -> F:
         return func
     compiled: Any = _numba.njit(inline="always", cache=True, fastmath=False)(func)
     return cast(F, compiled)
+
+
+@contextlib.contextmanager
+def gc_paused() -> Iterator[None]:
+    """Pause CPython's cyclic garbage collector for the block (restored as it was after).
+
+    For a large numba compilation: it allocates about a million short-lived IR and typing
+    objects, which trigger full collections over the whole heap, ~12 % of the line kernel's
+    compile time. Memory peaks ~35 MB higher meanwhile; reference counting still frees
+    everything that is not in a cycle.
+    """
+    was_enabled = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if was_enabled:
+            gc.enable()
 
 
 def drop_stale_cache(func: Callable[..., Any], prefix: str, sources: Sequence[str | None]

@@ -23,7 +23,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from webtension._jit import HAVE_NUMBA, drop_stale_cache, inline_always, njit
+from webtension._jit import HAVE_NUMBA, drop_stale_cache, gc_paused, inline_always, njit
 from webtension.core.contract import (
     DANCER_POSITION,
     ENABLED,
@@ -241,7 +241,8 @@ def _compiled_loop(func: Any) -> Any:
     signature = nt.int64(tables, config, state, step_type, recording, nt.int64, nt.int64,
                          nt.int64)
     start = time.perf_counter()
-    compiled = numba.njit(signature, cache=True, fastmath=False, error_model="numpy")(func)
+    with gc_paused():
+        compiled = numba.njit(signature, cache=True, fastmath=False, error_model="numpy")(func)
     get_logger("sim").info("line kernel compiled (or loaded from numba's cache) in %.2f s",
                            time.perf_counter() - start)
     return compiled
