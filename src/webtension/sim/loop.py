@@ -208,11 +208,12 @@ def hold_step(state: FloatArray, params: FloatArray, signals: FloatArray) -> flo
 
 
 @inline_always
-def _flush(rec: FloatArray, block: FloatArray, n: int, k0: int) -> None:
-    """Copy the ``n`` records of ``block`` into columns ``k0 ...`` of ``rec``."""
-    for i in range(block.shape[1]):
+def _flush(rec: FloatArray, block: FloatArray, width: int, n: int, k0: int) -> None:
+    """Copy the ``n`` records of ``block`` (``width`` values each, record after record) into
+    columns ``k0 ...`` of ``rec``."""
+    for i in range(width):
         for r in range(n):
-            rec[i, k0 + r] = block[r, i]
+            rec[i, k0 + r] = block[r * width + i]
 
 
 def _compiled_loop(func: Any) -> Any:
@@ -287,9 +288,12 @@ def run_kernel(tables: ph.LineTables, cfg: LoopConfig, s: LoopState, ctrl_step: 
     aux = np.empty(n_aux)
     aux_t = np.empty(n_aux)
     work = np.empty(4 * n_el)
-    events = np.zeros(n_sp + n_el)
+    events = np.empty(n_sp + n_el)  # every entry set by the checks before a record reads it
     full = np.empty(4 + nx + n_aux + n_sp + n_el)
-    block = np.empty((REC_BLOCK, keep.shape[0]))  # records row by row, flushed by columns
+    # records row by row, flushed by columns; every buffer one-dimensional and np.empty:
+    # np.zeros and a 2-d np.empty would compile implementations of their own (~0.3 s)
+    width = keep.shape[0]
+    block = np.empty(REC_BLOCK * width)
     n_block = 0
     k_rec = k_rec0
     n_stages = 1 if cfg.method != 0 else 4
@@ -322,7 +326,7 @@ def run_kernel(tables: ph.LineTables, cfg: LoopConfig, s: LoopState, ctrl_step: 
                 status[0] = ST_BAD_COMMAND
                 status[1] = step
                 status[2] = k_in
-                _flush(rec, block, n_block, k_rec - n_block)
+                _flush(rec, block, width, n_block, k_rec - n_block)
                 return k_rec
             if k_in >= 0:
                 u[k_in] = command
@@ -386,7 +390,7 @@ def run_kernel(tables: ph.LineTables, cfg: LoopConfig, s: LoopState, ctrl_step: 
                     status[0] = ST_NAN
                     status[1] = step
                     status[2] = i
-                    _flush(rec, block, n_block, k_rec - n_block)
+                    _flush(rec, block, width, n_block, k_rec - n_block)
                 return k_rec
         for i in range(n_sp):
             events[i] = 0.0
@@ -394,7 +398,7 @@ def run_kernel(tables: ph.LineTables, cfg: LoopConfig, s: LoopState, ctrl_step: 
                 status[0] = ST_RUNAWAY
                 status[1] = step
                 status[2] = i
-                _flush(rec, block, n_block, k_rec - n_block)
+                _flush(rec, block, width, n_block, k_rec - n_block)
                 return k_rec
             if x[i] <= 0.0:
                 events[i] = 1.0
@@ -422,12 +426,12 @@ def run_kernel(tables: ph.LineTables, cfg: LoopConfig, s: LoopState, ctrl_step: 
             full[3 + nx + n_aux] = c_state[0]
             for i in range(n_sp + n_el):
                 full[4 + nx + n_aux + i] = events[i]
-            for i in range(keep.shape[0]):
-                block[n_block, i] = full[keep[i]]
+            for i in range(width):
+                block[n_block * width + i] = full[keep[i]]
             n_block += 1
             k_rec += 1
             if n_block == REC_BLOCK:
-                _flush(rec, block, n_block, k_rec - n_block)
+                _flush(rec, block, width, n_block, k_rec - n_block)
                 n_block = 0
         # --- advance
         if n_stages == 1:
@@ -436,7 +440,7 @@ def run_kernel(tables: ph.LineTables, cfg: LoopConfig, s: LoopState, ctrl_step: 
         else:
             for i in range(nx):
                 x[i] += dt / 6.0 * acc_k[i]
-    _flush(rec, block, n_block, k_rec - n_block)
+    _flush(rec, block, width, n_block, k_rec - n_block)
     if cfg.method == METHOD_RHS:  # one Euler stage at (t0, x): kk and aux are the rhs there
         # element by element: a slice assignment compiles numba's shape-mismatch error
         # message (string formatting), about a third of the loop's compile time
