@@ -83,15 +83,21 @@ def python_function(func: Callable[..., Any]) -> Callable[..., Any]:
 
 
 def inline_always(func: F) -> F:
-    """Compile like :func:`njit`, inlined into the caller at numba-IR level.
+    """Compile like :func:`njit`, to be inlined into its callers by LLVM.
 
-    The physics kernel calls the actuators once per evaluation; an ordinary call passes every
-    array as an exploded struct and costs more than the actuator's arithmetic. Without numba
-    (or with ``WEBTENSION_NO_NUMBA``) the Python function is returned unchanged.
+    The physics kernel calls the actuators once per evaluation, and the loop the physics'
+    parts once per stage; an ordinary call passes every array as an exploded struct and costs
+    more than the callee's arithmetic. The function is compiled on its own (``forceinline``
+    marks it always-inline for LLVM) and without numba's reference counting (``_nrt=False``):
+    it must not allocate arrays, and its array arguments then cost no atomic increments and
+    decrements. numba's own IR-level inlining (``inline="always"``) gave the same machine code
+    with reference counting, and cost more to compile: it copies the callee's IR block by
+    block, each copy carrying the callee's whole scope (seconds for the physics kernel).
+    Without numba (or with ``WEBTENSION_NO_NUMBA``) the Python function is returned unchanged.
     """
     if _numba is None:
         return func
-    compiled: Any = _numba.njit(inline="always", cache=True, fastmath=False)(func)
+    compiled: Any = _numba.njit(forceinline=True, _nrt=False, cache=True, fastmath=False)(func)
     return cast(F, compiled)
 
 

@@ -363,8 +363,7 @@ def run_kernel(tables: ph.LineTables, cfg: LoopConfig, s: LoopState, ctrl_step: 
             else:
                 for i in range(nx):
                     xt[i] = x[i] + dt * kk[i]
-            # the five parts of ph.line_rhs_kernel, inlined one by one (physics.py: the whole
-            # kernel inlined at once costs about a second more to compile)
+            # the five parts of ph.line_rhs_kernel, each inlined by LLVM (physics.py)
             out = aux if stage == 0 else aux_t
             ph.web_speed_kernel(xt, ie, pe, isp, g, kk, out, work)
             ph.span_kernel(xt, ie, pe, isp, psp, g, kk, out, work)

@@ -168,12 +168,11 @@ class LineTables(NamedTuple):
 #        actuator force (n_el)]
 
 
-# The right-hand side in five parts, inlined one after the other (in this order) by
-# line_rhs_kernel and by the compiled loop: numba copies an inlined function's IR block by
-# block, each copy carrying the function's whole variable scope, so the cost of inlining grows
-# with the square of the function's size: inlined whole, the kernel cost ~1.5 s of a first
-# run's compile, its parts ~0.4 s. Each part reads what the parts before it wrote to aux and
-# work; each element's and span's derivatives are written by exactly one part.
+# The right-hand side in five parts, called one after the other (in this order) by
+# line_rhs_kernel and by the compiled loop, each compiled on its own and inlined by LLVM
+# (webtension._jit.inline_always): numba's compile passes grow faster than the size of a
+# function. Each part reads what the parts before it wrote to aux and work; each element's
+# and span's derivatives are written by exactly one part.
 
 
 @inline_always
@@ -428,9 +427,9 @@ def line_rhs_kernel(t: float, x: FloatArray, u: FloatArray, ie: np.ndarray, pe: 
     dancer_kernel(x, u, ie, pe, isp, dx, aux)
 
 
-# numba caches this kernel keyed on this file only; it inlines the actuators' kernels
-drop_stale_cache(python_function(line_rhs_kernel), "physics.line_rhs_kernel",
-                 (actuators.__file__,))
+# numba caches these kernels keyed on this file only; they inline the actuators' kernels
+for _kernel, _name in ((line_rhs_kernel, "line_rhs_kernel"), (dancer_kernel, "dancer_kernel")):
+    drop_stale_cache(python_function(_kernel), f"physics.{_name}", (actuators.__file__,))
 
 
 def line_rhs_python(t: float, x: FloatArray, u: FloatArray, tables: tuple[np.ndarray, ...]
