@@ -149,5 +149,5 @@ def test_full_disk_is_one_line_and_leaves_nothing(tmp_path: Path,
                             "--plot", str(out / "grid.png")], capsys)
     assert code == 2, err
     assert err.startswith("error: ") and err.strip().count("\n") == 0, err
-    assert "No space left on device" in err and "grid.csv" in err, err
+    assert "cannot write " in err and "grid.csv: no space left on device" in err, err
     assert sorted(p.name for p in out.iterdir()) == []  # no temporary or partial file left

@@ -181,6 +181,18 @@ def _one_line(exc: BaseException) -> str:
     return (str(exc).strip().splitlines() or [""])[0]
 
 
+def _os_error(exc: OSError) -> str:
+    """An :class:`OSError` no writer named, in words: the path and the cause."""
+    from webtension.io.atomic import WRITE_ERRNOS, output_error
+
+    if exc.filename is None:
+        return f"{type(exc).__name__}: {_one_line(exc)}"
+    if exc.errno in WRITE_ERRNOS:
+        return str(output_error(exc, os.fsdecode(exc.filename)))
+    reason = str(output_error(exc, "")).split(": ", 1)[1]  # the same words as a write's
+    return f"cannot access {os.fsdecode(exc.filename)}: {reason}"
+
+
 def run(argv: list[str] | None = None) -> int:
     """Run the CLI and return its exit code (see :data:`EXIT_CODES`) instead of exiting.
 
@@ -224,7 +236,10 @@ def _run(argv: list[str] | None) -> int:
     except WebtensionError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    except (ValueError, OSError, ImportError) as exc:
+    except OSError as exc:
+        print(f"error: {_os_error(exc)}", file=sys.stderr)
+        return 2
+    except (ValueError, ImportError) as exc:
         # A library error we did not anticipate: still one line, never a traceback.
         print(f"error: {type(exc).__name__}: {_one_line(exc)}", file=sys.stderr)
         return 2

@@ -94,12 +94,11 @@ def reproduce_command(
     from rich.progress import BarColumn, Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
 
     from webtension.experiments.reproduce import EXPERIMENTS, reproduce
-    from webtension.io.atomic import atomic_directory
+    from webtension.io.atomic import atomic_directory, check_output_directory
 
     if seed < 0:
         raise ParameterError("--seed", seed, "an integer >= 0")
-    if out.exists() and not out.is_dir():
-        raise ParameterError("--out", str(out), "a directory (it is an existing file)")
+    check_output_directory(out)  # an existing file, or a folder that cannot be written
     err = Console(stderr=True)
     with Progress(SpinnerColumn(), TextColumn("{task.description}"), BarColumn(),
                   TextColumn("{task.completed}/{task.total}"), TimeElapsedColumn(),

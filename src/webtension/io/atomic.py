@@ -28,6 +28,7 @@ Examples
 
 from __future__ import annotations
 
+import errno
 import os
 import shutil
 import signal
@@ -40,6 +41,8 @@ from typing import Any
 
 __all__ = [
     "MARKER",
+    "OutputError",
+    "output_error",
     "atomic_directory",
     "atomic_files",
     "atomic_path",
@@ -55,6 +58,102 @@ __all__ = [
 #: Name of the file :func:`atomic_directory` leaves in every output directory it writes: the
 #: names that run wrote, so that the next run removes the stale ones and keeps a user's files.
 MARKER = ".webtension-output"
+
+
+#: What an :class:`OSError` of a write means, in the words of the one-line error.
+_REASONS: dict[int, str] = {
+    errno.EACCES: "permission denied",
+    errno.EPERM: "permission denied",
+    errno.ENOSPC: "no space left on device",
+    errno.EDQUOT: "disk quota exceeded",
+    errno.EROFS: "read-only file system",
+    errno.ENOTDIR: "a part of the path is a file, not a folder",
+    errno.EISDIR: "it is a folder",
+    errno.ENAMETOOLONG: "file name too long",
+    errno.EFBIG: "file too large",
+}
+#: Errors that only a write can give: named as a write wherever they come from.
+WRITE_ERRNOS = frozenset({errno.ENOSPC, errno.EDQUOT, errno.EROFS, errno.EFBIG})
+
+
+def _output_error_class() -> type[Exception]:
+    from webtension.errors import WebtensionError
+
+    class OutputError(WebtensionError):
+        """An output could not be written: ``cannot write <path>: <cause in words>``.
+
+        Parameters
+        ----------
+        path : str
+            The output the user asked for (never the temporary sibling).
+        reason : str
+            The cause in words (``permission denied``, ``no space left on device``).
+        """
+
+        def __init__(self, path: str, reason: str) -> None:
+            self.path = path
+            self.reason = reason
+            super().__init__(f"cannot write {path}: {reason}")
+
+    return OutputError
+
+
+OutputError = _output_error_class()
+
+
+def output_error(exc: OSError, path: str | os.PathLike[str]) -> Exception:
+    """The :class:`OutputError` that says, in words, why writing ``path`` failed.
+
+    Parameters
+    ----------
+    exc : OSError
+        What the file system raised.
+    path : path-like
+        The output the user asked for.
+
+    Returns
+    -------
+    OutputError
+    """
+    reason = _REASONS.get(exc.errno or 0) or (exc.strerror or str(exc) or type(exc).__name__)
+    return OutputError(str(path), reason.lower())
+
+
+@contextmanager
+def _naming(target: Path, *roots: Path, folder: Path | None = None) -> Iterator[None]:
+    """Turn an :class:`OSError` of writing ``target`` into an :class:`OutputError`.
+
+    An error whose file is one of ``roots`` or lies below one (or of a kind only writes give,
+    a full disk) is this output's; any other (a file the block reads) propagates unchanged.
+    With ``folder`` (the temporary directory standing for the output directory ``target``)
+    a file below it is named by its place in ``target``.
+    """
+    try:
+        yield
+    except OutputError as exc:  # type: ignore[misc]
+        # A file written (atomically) inside the temporary folder: name its final place.
+        inner = Path(exc.path)
+        if folder is not None and _inside(inner, folder):
+            where = target / inner.absolute().relative_to(folder.absolute())
+            raise OutputError(str(where), exc.reason) from None
+        raise
+    except OSError as exc:
+        name = Path(os.fsdecode(exc.filename)) if exc.filename is not None else None
+        if not ((name is not None and any(_inside(name, r) for r in roots))
+                or exc.errno in WRITE_ERRNOS):
+            raise
+        where = target
+        if name is not None and folder is not None and _inside(name, folder):
+            where = target / name.absolute().relative_to(folder.absolute())
+        raise output_error(exc, where) from None
+
+
+def _inside(path: Path, root: Path) -> bool:
+    try:
+        path.absolute().relative_to(root.absolute())
+    except ValueError:
+        return False
+    return True
 
 
 def current_umask() -> int:
@@ -126,15 +225,17 @@ def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
     """
     target = Path(path)
     directory = target.parent if str(target.parent) else Path(".")
-    directory.mkdir(parents=True, exist_ok=True)
-    fd, tmp_name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=directory)
+    with _naming(target, directory):
+        directory.mkdir(parents=True, exist_ok=True)
+        fd, tmp_name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=directory)
     os.close(fd)
     tmp = Path(tmp_name)
     try:
-        yield tmp
-        os.chmod(tmp, _file_mode())
-        with signals_deferred():
-            os.replace(tmp, target)
+        with _naming(target, tmp, target):
+            yield tmp
+            os.chmod(tmp, _file_mode())
+            with signals_deferred():
+                os.replace(tmp, target)
     finally:
         if tmp.exists():
             tmp.unlink()
@@ -235,7 +336,8 @@ def _manifest(directory: Path) -> list[str]:
 
 
 def check_output_directory(path: str | os.PathLike[str], field: str = "--out") -> Path:
-    """Refuse an output directory that is an existing file; return it as an absolute path.
+    """Refuse an output directory that is an existing file or cannot be written; return it
+    as an absolute path.
 
     Parameters
     ----------
@@ -252,12 +354,21 @@ def check_output_directory(path: str | os.PathLike[str], field: str = "--out") -
     ------
     webtension.errors.ParameterError
         If ``path`` exists and is not a directory.
+    OutputError
+        If the folder it would be made in cannot be written (named with the cause).
     """
     from webtension.errors import ParameterError
 
     target = Path(path).expanduser().absolute()
     if target.exists() and not target.is_dir():
         raise ParameterError(field, str(path), "a directory (it is an existing file)")
+    # Try the nearest existing folder for real (root passes os.access everywhere): a folder
+    # that cannot be written is said before a run, not after it.
+    existing = target.parent
+    while not existing.exists() and existing != existing.parent:
+        existing = existing.parent
+    with _naming(target, existing):
+        os.rmdir(tempfile.mkdtemp(prefix=f".{target.name}.probe-", dir=existing))
     return target
 
 
@@ -295,30 +406,34 @@ def atomic_directory(path: str | os.PathLike[str], field: str = "--out") -> Iter
     (:func:`signals_deferred`), so only a crash of the machine can land between two of them.
     """
     target = check_output_directory(path, field)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.new-", dir=target.parent))
+    with _naming(target, target.parent):
+        target.parent.mkdir(parents=True, exist_ok=True)
+        tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.new-", dir=target.parent))
     trash: Path | None = None
     try:
-        os.chmod(tmp, _dir_mode())
-        yield tmp
-        names = sorted(entry.name for entry in tmp.iterdir() if entry.name != MARKER)
-        marker = tmp / MARKER
-        marker.write_text("".join(f"{name}\n" for name in names), encoding="utf-8")
-        os.chmod(marker, _file_mode())
-        with signals_deferred():
-            if not target.exists():
-                os.replace(tmp, target)
-            else:
-                trash = Path(tempfile.mkdtemp(prefix=f".{target.name}.old-", dir=target.parent))
-                stale = set(_manifest(target)) - set(names)
-                for name in [*stale, *names]:
-                    old = target / name
-                    if old.is_dir() and not old.is_symlink():
-                        os.replace(old, trash / name)
-                    elif name in stale and (old.exists() or old.is_symlink()):
-                        os.replace(old, trash / name)
-                for name in [*names, MARKER]:
-                    os.replace(tmp / name, target / name)
+        with _naming(target, tmp, folder=tmp):
+            os.chmod(tmp, _dir_mode())
+            yield tmp
+        with _naming(target, tmp, target, folder=tmp):
+            names = sorted(entry.name for entry in tmp.iterdir() if entry.name != MARKER)
+            marker = tmp / MARKER
+            marker.write_text("".join(f"{name}\n" for name in names), encoding="utf-8")
+            os.chmod(marker, _file_mode())
+            with signals_deferred():
+                if not target.exists():
+                    os.replace(tmp, target)
+                else:
+                    trash = Path(tempfile.mkdtemp(prefix=f".{target.name}.old-",
+                                                  dir=target.parent))
+                    stale = set(_manifest(target)) - set(names)
+                    for name in [*stale, *names]:
+                        old = target / name
+                        if old.is_dir() and not old.is_symlink():
+                            os.replace(old, trash / name)
+                        elif name in stale and (old.exists() or old.is_symlink()):
+                            os.replace(old, trash / name)
+                    for name in [*names, MARKER]:
+                        os.replace(tmp / name, target / name)
     finally:
         if tmp.exists():
             shutil.rmtree(tmp, ignore_errors=True)
@@ -348,9 +463,10 @@ class _Staging:
         if final in self.staged:
             return self.staged[final]
         directory = final.parent if str(final.parent) else Path(".")
-        directory.mkdir(parents=True, exist_ok=True)
-        fd, name = tempfile.mkstemp(prefix=f".{final.name}.", suffix=f".tmp{final.suffix}",
-                                    dir=directory)
+        with _naming(final, directory):
+            directory.mkdir(parents=True, exist_ok=True)
+            fd, name = tempfile.mkstemp(prefix=f".{final.name}.", suffix=f".tmp{final.suffix}",
+                                        dir=directory)
         os.close(fd)
         self.staged[final] = Path(name)
         return self.staged[final]
@@ -377,13 +493,28 @@ def atomic_files() -> Iterator[_Staging]:
     """
     staging = _Staging()
     try:
-        yield staging
-        mode = _file_mode()
-        for tmp in staging.staged.values():
-            os.chmod(tmp, mode)
-        with signals_deferred():
+        try:
+            yield staging
+            mode = _file_mode()
+            for tmp in staging.staged.values():
+                os.chmod(tmp, mode)
+            with signals_deferred():
+                for final, tmp in staging.staged.items():
+                    os.replace(tmp, final)
+        except OutputError as exc:  # type: ignore[misc]
+            # A staged file written atomically itself: name the output, not the staging file.
             for final, tmp in staging.staged.items():
-                os.replace(tmp, final)
+                if _inside(Path(exc.path), tmp):
+                    raise OutputError(str(final), exc.reason) from None
+            raise
+        except OSError as exc:  # name the output the user asked for, not its staging file
+            name = Path(os.fsdecode(exc.filename)) if exc.filename is not None else None
+            for final, tmp in staging.staged.items():
+                if name is not None and (_inside(name, tmp) or _inside(name, final)):
+                    raise output_error(exc, final) from None
+            if exc.errno in WRITE_ERRNOS and staging.staged:
+                raise output_error(exc, next(iter(staging.staged))) from None
+            raise
     finally:
         for tmp in staging.staged.values():
             if tmp.exists():
