@@ -106,3 +106,12 @@ def test_an_error_reading_a_file_is_not_called_a_write(tmp_path: Path) -> None:
         == "cannot access in.csv: permission denied"
     assert _os_error(OSError(errno.ENOSPC, "No space left on device", "o.csv")) \
         == "cannot write o.csv: no space left on device"
+
+
+def test_missing_folders_under_an_unwritable_one_name_the_output(tmp_path: Path) -> None:
+    folder = unwritable_folder(tmp_path)
+    argv, _ = commands(folder, tmp_path)["sweep"]
+    target = folder / "a" / "b" / "grid.csv"
+    outcome = run_case([*argv[:-1], str(target)])
+    assert outcome.code == 2 and not outcome.problems, (outcome.err, outcome.problems)
+    assert outcome.err.strip() == f"error: cannot write {target}: permission denied"

@@ -125,8 +125,9 @@ def _naming(target: Path, *roots: Path, folder: Path | None = None) -> Iterator[
 
     An error whose file is one of ``roots`` or lies below one (or of a kind only writes give,
     a full disk) is this output's; any other (a file the block reads) propagates unchanged.
-    With ``folder`` (the temporary directory standing for the output directory ``target``)
-    a file below it is named by its place in ``target``.
+    With no ``roots`` every error is this output's (the block only makes its folders and its
+    temporary file). With ``folder`` (the temporary directory standing for the output
+    directory ``target``) a file below it is named by its place in ``target``.
     """
     try:
         yield
@@ -139,8 +140,8 @@ def _naming(target: Path, *roots: Path, folder: Path | None = None) -> Iterator[
         raise
     except OSError as exc:
         name = Path(os.fsdecode(exc.filename)) if exc.filename is not None else None
-        if not ((name is not None and any(_inside(name, r) for r in roots))
-                or exc.errno in WRITE_ERRNOS):
+        if roots and not ((name is not None and any(_inside(name, r) for r in roots))
+                          or exc.errno in WRITE_ERRNOS):
             raise
         where = target
         if name is not None and folder is not None and _inside(name, folder):
@@ -225,7 +226,7 @@ def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
     """
     target = Path(path)
     directory = target.parent if str(target.parent) else Path(".")
-    with _naming(target, directory):
+    with _naming(target):  # making the folders and the temporary file: all this output's
         directory.mkdir(parents=True, exist_ok=True)
         fd, tmp_name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=directory)
     os.close(fd)
@@ -367,7 +368,7 @@ def check_output_directory(path: str | os.PathLike[str], field: str = "--out") -
     existing = target.parent
     while not existing.exists() and existing != existing.parent:
         existing = existing.parent
-    with _naming(target, existing):
+    with _naming(target):
         os.rmdir(tempfile.mkdtemp(prefix=f".{target.name}.probe-", dir=existing))
     return target
 
@@ -406,7 +407,7 @@ def atomic_directory(path: str | os.PathLike[str], field: str = "--out") -> Iter
     (:func:`signals_deferred`), so only a crash of the machine can land between two of them.
     """
     target = check_output_directory(path, field)
-    with _naming(target, target.parent):
+    with _naming(target):
         target.parent.mkdir(parents=True, exist_ok=True)
         tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.new-", dir=target.parent))
     trash: Path | None = None
@@ -463,7 +464,7 @@ class _Staging:
         if final in self.staged:
             return self.staged[final]
         directory = final.parent if str(final.parent) else Path(".")
-        with _naming(final, directory):
+        with _naming(final):
             directory.mkdir(parents=True, exist_ok=True)
             fd, name = tempfile.mkstemp(prefix=f".{final.name}.", suffix=f".tmp{final.suffix}",
                                         dir=directory)
