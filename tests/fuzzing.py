@@ -8,8 +8,9 @@ a time limit. Its outcome is judged by the contract of the guide and issue 11:
   the case set, never a traceback;
 - never exit 70 (internal error), never a traceback, never past the time limit (a hang).
 
-``python tests/fuzzing.py`` runs the fuzz suites and prints the counts per category (the
-numbers in ``/work/notes/robust.md`` came from it).
+``python tests/fuzzing.py [scale]`` runs the fuzz suites (argument sets, line files, sweep
+specs) and prints the counts per category (the numbers in ``/work/notes/robust.md`` came
+from it).
 """
 
 from __future__ import annotations
@@ -289,6 +290,38 @@ def _count_lines(n: int) -> Counter[str]:
     return counts
 
 
+def _count_sweeps(n: int) -> Counter[str]:
+    import tempfile
+
+    from hypothesis import HealthCheck, given, settings
+
+    from fuzz_sweep_cases import mutated_specs
+    from test_fuzz_sweeps import check_spec_text
+
+    counts: Counter[str] = Counter()
+    folder = Path(tempfile.mkdtemp(prefix="webtension-fuzz-"))
+
+    @settings(max_examples=n, deadline=None, database=None,
+              suppress_health_check=list(HealthCheck))
+    @given(case=mutated_specs())
+    def case(case: tuple[str, list[str], float]) -> None:
+        counts["cases"] += 1
+        try:
+            counts[check_spec_text(*case, folder=folder)] += 1
+        except AssertionError as exc:
+            counts["wrong"] += 1
+            print(f"  sweep: {exc}"[:300])
+        except Hang:
+            counts["hang"] += 1
+            print(f"  sweep: {case[1]} -> hang")
+        except Exception as exc:  # noqa: BLE001 - a traceback of the spec reader or a model
+            counts["traceback"] += 1
+            print(f"  sweep: {case[1]} -> {type(exc).__name__}: {exc}"[:300])
+
+    case()
+    return counts
+
+
 if __name__ == "__main__":
     import sys
 
@@ -301,3 +334,8 @@ if __name__ == "__main__":
     print("argument sets:", dict(sorted(cli.items())))
     lines = _count_lines(max(1, int(SHARDS * PER_SHARD * scale)))
     print("line files:", dict(sorted(lines.items())))
+    from test_fuzz_sweeps import PER_SHARD as SPEC_PER_SHARD
+    from test_fuzz_sweeps import SHARDS as SPEC_SHARDS
+
+    specs = _count_sweeps(max(1, int(SPEC_SHARDS * SPEC_PER_SHARD * scale)))
+    print("sweep specs:", dict(sorted(specs.items())))
