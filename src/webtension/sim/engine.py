@@ -46,6 +46,7 @@ from webtension.core.results import check_on_divergence
 from webtension.core.types import FloatArray
 from webtension.errors import ParameterError, SimulationDivergedError
 from webtension.sim import physics as ph
+from webtension.sim.guards import SpanWatch
 from webtension.sim.line import CompiledLine, Line
 from webtension.sim.loop import (
     METHODS,
@@ -226,10 +227,12 @@ def simulate(line: Line, controller: ControllerLike | None = None, *, duration: 
                           keep=np.array([0, *keep], dtype=np.int64))
     if sink is not None:
         sink.begin(columns)
-    k_rec, n_records, loop_time = _run_chunks(plant, cfg, state, kernel, recording, n_steps,
-                                              chunk, sink, _Progress(opts.progress, n_steps,
-                                                                     duration))
-    diverged = _divergence(plant, line, cfg, state.status, opts)
+    watch = SpanWatch(line, plant, recording.keep)  # spans watched at run time (guards)
+    k_rec, n_records, loop_time, short = _run_chunks(
+        plant, cfg, state, kernel, recording, n_steps, chunk, sink,
+        _Progress(opts.progress, n_steps, duration), watch)
+    diverged = (_divergence(plant, line, cfg, state.status, opts) if short is None
+                else watch.event(short, opts.on_divergence))
     events = _events(plant, state.first_event)
     if events:
         text = "; ".join(e.message for e in events[:4])
@@ -241,6 +244,8 @@ def simulate(line: Line, controller: ControllerLike | None = None, *, duration: 
                       stacklevel=2)
     status = state.status
     simulated = (float(status[1]) if status[0] != ST_OK else float(n_steps)) * cfg.dt
+    if short is not None:  # stopped by the span watch: simulated up to its first short record
+        simulated = short[0]
     return SimResult(line_name=line.name, time=recording.rec[0, :k_rec], columns=columns,
                      data=recording.rec[1:, :k_rec].T,  # (records, columns), columns contiguous
                      events=tuple(events), diverged=diverged, wall_time=loop_time, dt=cfg.dt,
@@ -314,26 +319,36 @@ def loop_config(line: Line, plant: CompiledLine, opts: SimOptions, n_steps: int,
 
 def _run_chunks(plant: CompiledLine, cfg: LoopConfig, state: LoopState,
                 kernel: ControllerKernel, recording: Recording, n_steps: int, chunk: int,
-                sink: RecordSink | None, progress: _Progress) -> tuple[int, int, float]:
-    """Run the compiled loop chunk by chunk; returns (records held, records made, loop s)."""
+                sink: RecordSink | None, progress: _Progress, watch: SpanWatch
+                ) -> tuple[int, int, float, tuple[float, str, float, int] | None]:
+    """Run the compiled loop chunk by chunk; returns (records held, records made, loop s,
+    the span the watch stopped the run on or None)."""
     k_rec = n_records = 0
     step = 0
     t_start = _time.perf_counter()
     loop_time = 0.0
-    while step < n_steps and state.status[0] == ST_OK:
+    short = None
+    while step < n_steps and state.status[0] == ST_OK and short is None:
         count = min(chunk, n_steps - step)
         t0 = _time.perf_counter()
+        k_first = k_rec
         k_rec = run_kernel(plant.tables, cfg, state, kernel.step, recording, step, count,
                            k_rec)
         loop_time += _time.perf_counter() - t0
         step += count
+        # Per-chunk guard (sim.guards.SpanWatch): a span at or below its minimum length
+        # stops the run as diverged; the records from that moment on are dropped.
+        t_end = (state.status[1] if state.status[0] != ST_OK else step) * cfg.dt
+        short = watch.check(state.x, recording.rec, k_first, k_rec, float(t_end))
+        if short is not None:
+            k_rec = short[3]
         if sink is not None:
             sink.write(recording.rec[0, :k_rec], recording.rec[1:, :k_rec])
             n_records += k_rec
             k_rec = 0
         progress.advance(count, _time.perf_counter() - t_start)
     progress.close()
-    return k_rec, n_records + k_rec, loop_time
+    return k_rec, n_records + k_rec, loop_time, short
 
 
 def _divergence(plant: CompiledLine, line: Line, cfg: LoopConfig, status: np.ndarray,

@@ -1,5 +1,6 @@
-"""Physical guards checked when a line is loaded and compiled: spans stay longer than
-:data:`MIN_SPAN_LENGTH_M` over the whole travel of every dancer.
+"""Physical guards: spans stay longer than :data:`MIN_SPAN_LENGTH_M` over the whole travel of
+every dancer -- checked when a line is loaded (:func:`check_dancer_strokes`) and watched while
+it runs (:class:`SpanWatch`).
 
 A dancer at position ``x`` lengthens each adjacent span by ``w x`` (``w`` its wrap factor, see
 :class:`~webtension.sim.elements.Dancer`). The kernel divides by the span length, so a stroke
@@ -32,9 +33,11 @@ from webtension.errors import ParameterError
 from webtension.model.params import PHYSICAL_RANGES
 
 if TYPE_CHECKING:
-    from webtension.sim.line import Line
+    import numpy as np
 
-__all__ = ["MIN_SPAN_LENGTH_M", "check_dancer_strokes"]
+    from webtension.sim.line import CompiledLine, Line
+
+__all__ = ["MIN_SPAN_LENGTH_M", "SpanWatch", "check_dancer_strokes"]
 
 #: Shortest span length a dancer may leave, m: the smallest length the schema accepts for a
 #: span (:data:`webtension.model.params.PHYSICAL_RANGES` ``"length"``).
@@ -141,3 +144,119 @@ def check_dancer_strokes(line: Line, *, minimum: float = MIN_SPAN_LENGTH_M) -> L
             f"{minimum:g} m: at {end} x = {x_end:g} m (wrap factor {dancer.wrap:g}) it is "
             f"{lo:g} m", _where(line, table, key, label))
     return line
+
+
+class SpanWatch:
+    """The run-time half of the span guard: a span that gets :data:`MIN_SPAN_LENGTH_M` long
+    or shorter during a run stops it as diverged.
+
+    The load-time check covers every dancer's stroke; what it cannot see is a dancer with no
+    stroke end on a side (checked at its initial position only) travelling on, or one pressed
+    past its end stop. The engine calls :meth:`check` after every chunk of steps (the
+    compiled loop itself is not changed): from the recorded span lengths when they are
+    recorded (the first record at or below the minimum: its time), else from the dancer
+    positions at the end of the chunk (``L + w_up x_up + w_dn x_dn``, the runout left out).
+
+    Parameters
+    ----------
+    line : Line
+        The line.
+    plant : CompiledLine
+        Its compiled form.
+    keep : ndarray
+        The recording's indices into the full record row (``[t, x, aux, ...]``).
+    minimum : float
+        Shortest allowed span length, m.
+    """
+
+    def __init__(self, line: Line, plant: CompiledLine, keep: np.ndarray, *,
+                 minimum: float = MIN_SPAN_LENGTH_M) -> None:
+        self.minimum = minimum
+        n_el, n_sp = len(line.elements), len(line.spans)
+        o_len = 1 + plant.n_states + n_sp + n_el  # the span lengths in the full record row
+        rows = {int(k): r for r, k in enumerate(keep)}
+        #: (span name, record row of its length or -1, base length, [(state, wrap)...])
+        self.spans: list[tuple[str, int, float, list[tuple[int, float]]]] = []
+        for s_idx, span in enumerate(line.spans):
+            ends = []
+            for e_idx in (s_idx, (s_idx + 1) % n_el):
+                dancer = line.elements[e_idx].dancer
+                if dancer is not None:
+                    name = f"{line.elements[e_idx].name}.position_m"
+                    ends.append((plant.index(name), float(dancer.wrap)))
+            if ends:
+                self.spans.append((span.name, rows.get(o_len + s_idx, -1), float(span.length),
+                                   ends))
+
+    def check(self, x: np.ndarray, rec: np.ndarray, first: int, last: int,
+              t_end: float) -> tuple[float, str, float, int] | None:
+        """The first span too short in this chunk: (time, span, length, record index).
+
+        Parameters
+        ----------
+        x : ndarray
+            The plant state at the end of the chunk.
+        rec : ndarray
+            The recording (row 0: time).
+        first, last : int
+            The chunk's records are ``rec[:, first:last]``.
+        t_end : float
+            Time at the end of the chunk, s.
+
+        Returns
+        -------
+        tuple or None
+            ``(time s, span name, length m, index of the first record to drop)``; None when
+            every span is longer than the minimum.
+        """
+        import numpy as np
+
+        found: tuple[float, str, float, int] | None = None
+        for name, row, base, ends in self.spans:
+            if row >= 0 and last > first:
+                lengths = rec[row, first:last]
+                short = np.flatnonzero(lengths <= self.minimum)
+                if short.size:
+                    k = first + int(short[0])
+                    hit = (float(rec[0, k]), name, float(rec[row, k]), k)
+                    found = hit if found is None or hit[0] < found[0] else found
+                continue
+            length = base + sum(w * float(x[i]) for i, w in ends)
+            if length <= self.minimum and (found is None or t_end < found[0]):
+                found = (t_end, name, length, last)
+        return found
+
+    def event(self, hit: tuple[float, str, float, int], on_divergence: str) -> object:
+        """The divergence event of ``hit`` (:meth:`check`), raised or warned as the others.
+
+        Parameters
+        ----------
+        hit : tuple
+            What :meth:`check` returned.
+        on_divergence : str
+            ``"raise"``, ``"warn"`` or ``"ignore"`` (:class:`~webtension.sim.SimOptions`).
+
+        Returns
+        -------
+        SimEvent
+            Kind ``"short_span"``, naming the span and the time.
+
+        Raises
+        ------
+        SimulationDivergedError
+            When ``on_divergence`` is ``"raise"``.
+        """
+        import warnings
+
+        from webtension.errors import SimulationDivergedError
+        from webtension.sim.result import SimEvent, SimulationWarning
+
+        t_fail, span, length, _ = hit
+        msg = (f"span length {length:.3g} m, at or below the minimum {self.minimum:g} m "
+               "(the dancers moved its rollers together)")
+        if on_divergence == "raise":
+            raise SimulationDivergedError(msg, time=t_fail, element=span)
+        if on_divergence == "warn":
+            warnings.warn(f"t = {t_fail:.6g} s, {span}: {msg}; result truncated",
+                          SimulationWarning, stacklevel=4)
+        return SimEvent(t_fail, span, "short_span", msg)

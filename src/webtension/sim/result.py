@@ -50,7 +50,7 @@ class SimEvent:
     element : str
         Span, element or state it concerns.
     kind : str
-        ``"slack"``, ``"end_stop"``, ``"nan"`` or ``"runaway_tension"``.
+        ``"slack"``, ``"end_stop"``, ``"nan"``, ``"runaway_tension"`` or ``"short_span"``.
     message : str
         One line for a person.
     """
