@@ -26,10 +26,13 @@ def test_rhs_mode_equals_the_standalone_kernel() -> None:
         dx_ref, aux_ref = ph.line_rhs_python(0.37, x, u, plant.tables)
         assert np.array_equal(dx, dx_ref) and np.array_equal(aux, aux_ref)
         assert np.array_equal(plant.rhs(0.37, x, u)[0], dx_ref)
-    bad = plant.x0.copy()
-    bad[0] = np.nan  # the loop stops on a non-finite state: the reference path answers
-    got, ref = plant.rhs(0.0, bad, plant.u0), ph.line_rhs_python(0.0, bad, plant.u0, plant.tables)
-    assert all(np.array_equal(a, b, equal_nan=True) for a, b in zip(got, ref, strict=True))
+    for k in (0, 5, plant.n_states - 1):  # the loop stops on a non-finite state (any of them:
+        bad = plant.x0.copy()  # it once looked at the first only): the reference path answers
+        bad[k] = np.nan
+        got = plant.rhs(0.0, bad, plant.u0)
+        ref = ph.line_rhs_python(0.0, bad, plant.u0, plant.tables)
+        assert np.isnan(got[0]).any()
+        assert all(np.array_equal(a, b, equal_nan=True) for a, b in zip(got, ref, strict=True))
 
 
 def test_held_measurement_is_recorded_across_chunk_boundaries() -> None:

@@ -390,7 +390,7 @@ def run_kernel(tables: ph.LineTables, cfg: LoopConfig, s: LoopState, ctrl_step: 
                     status[1] = step
                     status[2] = i
                     _flush(rec, block, width, n_block, k_rec - n_block)
-                return k_rec
+                    return k_rec
         for i in range(n_sp):
             events[i] = 0.0
             if aux[i] > cfg.max_tension:
