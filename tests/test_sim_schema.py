@@ -217,3 +217,21 @@ def test_parsed_values_reach_the_compiled_tables(lengths: list[float], tension: 
     _, _, _, psp, _, _, _ = plant.tables
     assert list(psp[:, 0]) == pytest.approx(lengths)
     assert plant.x0[:3] == pytest.approx([tension] * 3)
+
+
+@pytest.mark.parametrize(("find", "replace", "key", "allowed"), [
+    # Found by the line-file fuzz: > 0 passed, EA ~ 1e-306 N, a non-finite Jacobian.
+    (re.compile(r'^modulus = .*$', re.M), "modulus = 1e-300", "modulus", "[1000, 1e+13] Pa"),
+    (re.compile(r'^modulus = .*$', re.M), 'modulus = "1e300 Pa"', "modulus", "[1000, 1e+13] Pa"),
+    (re.compile(r'^length = "0.8 m"$', re.M), 'length = "1e300 m"', "length",
+     "[1e-06, 10000] m"),
+])
+def test_values_outside_the_physical_range_name_the_key(find: re.Pattern[str], replace: str,
+                                                        key: str, allowed: str) -> None:
+    text = builtin_line_path("fife").read_text()
+    changed = find.sub(replace, text, count=1)
+    assert changed != text
+    with pytest.raises(ParameterError) as info:
+        parse_line(changed, filename="fife.toml")
+    message = str(info.value)
+    assert f"] {key}:" in message and allowed in message and "fife.toml:" in message, message

@@ -13,7 +13,8 @@ import re
 from typing import Any
 
 from webtension.errors import ParameterError
-from webtension.units import to_si
+from webtension.model.params import PHYSICAL_RANGES
+from webtension.units import SI_UNITS, to_si
 
 __all__ = ["GRAVITY", "SourceMap", "Table"]
 
@@ -196,6 +197,25 @@ class Table:
             op = ">" if strict else ">="
             bound = "0" if minimum == 0 else f"{minimum:g}"
             raise self.error(key, value, f"{op} {bound} ({dimension})")
+        return self._physical(key, value, number, dimension, strict)
+
+    def _physical(self, key: str, value: Any, number: float, dimension: str,
+                  strict: bool) -> float:
+        """``number`` inside the dimension's finite physical range (model.params).
+
+        A strictly positive quantity must lie in ``[lo, hi]`` (a web modulus of 1e-300 Pa
+        passed ``> 0`` and made the Jacobian non-finite); any other one (a damping or friction
+        that may be 0, a signed offset) only in ``|x| <= hi``: tiny values are harmless there.
+        """
+        bounds = PHYSICAL_RANGES.get(dimension)
+        if bounds is None:
+            return number
+        lo, hi = bounds
+        unit = SI_UNITS.get(dimension, "") or "(no unit)"
+        if strict and not lo <= number <= hi:
+            raise self.error(key, value, f"in [{lo:g}, {hi:g}] {unit}")
+        if not abs(number) <= hi:
+            raise self.error(key, value, f"at most {hi:g} {unit} in magnitude")
         return number
 
     def unit_quantity(self, key: str, unit: str, default: Any = _REQUIRED, *,
