@@ -103,12 +103,24 @@ class _LazyGroup(TyperGroup):
 
 
 def _load_command(name: str) -> Any:
-    """The click command (or group) that ``webtension.cli.<name>.register`` defines."""
-    holder = typer.Typer(add_completion=False, pretty_exceptions_enable=False)
-    importlib.import_module(_LAZY_COMMANDS[name]).register(holder)
-    built = typer.main.get_command(holder)
-    commands = getattr(built, "commands", None)  # a group holding it, or the command itself
-    return commands[name] if commands is not None and name in commands else built
+    """The click command (or group) that ``webtension.cli.<name>.register`` defines.
+
+    Built once per process and reused by later runs (``run`` called again in process: the
+    fuzz tests, a notebook): ``register`` adds its subcommands to module-level Typer apps,
+    so calling it again would append them once more, and each run would convert every copy
+    (a run took 0.04 s, after 120 runs 0.8 s).
+    """
+    if name not in _BUILT:
+        holder = typer.Typer(add_completion=False, pretty_exceptions_enable=False)
+        importlib.import_module(_LAZY_COMMANDS[name]).register(holder)
+        built = typer.main.get_command(holder)
+        commands = getattr(built, "commands", None)  # a group holding it, or the command
+        _BUILT[name] = commands[name] if commands is not None and name in commands else built
+    return _BUILT[name]
+
+
+#: Command name -> its built click command (see :func:`_load_command`).
+_BUILT: dict[str, Any] = {}
 
 
 #: Command name -> module, in ``--help`` order (``webtension.cli.X`` registers command ``X``).
