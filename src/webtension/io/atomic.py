@@ -133,10 +133,10 @@ def _naming(target: Path, *roots: Path, folder: Path | None = None) -> Iterator[
         yield
     except OutputError as exc:  # type: ignore[misc]
         # A file written (atomically) inside the temporary folder: name its final place.
-        inner = Path(exc.path)
+        inner = Path(exc.path)  # type: ignore[attr-defined]
         if folder is not None and _inside(inner, folder):
             where = target / inner.absolute().relative_to(folder.absolute())
-            raise OutputError(str(where), exc.reason) from None
+            raise OutputError(str(where), exc.reason) from None  # type: ignore[attr-defined]
         raise
     except OSError as exc:
         name = Path(os.fsdecode(exc.filename)) if exc.filename is not None else None
@@ -505,8 +505,8 @@ def atomic_files() -> Iterator[_Staging]:
         except OutputError as exc:  # type: ignore[misc]
             # A staged file written atomically itself: name the output, not the staging file.
             for final, tmp in staging.staged.items():
-                if _inside(Path(exc.path), tmp):
-                    raise OutputError(str(final), exc.reason) from None
+                if _inside(Path(exc.path), tmp):  # type: ignore[attr-defined]
+                    raise OutputError(str(final), exc.reason) from None  # type: ignore[attr-defined]
             raise
         except OSError as exc:  # name the output the user asked for, not its staging file
             name = Path(os.fsdecode(exc.filename)) if exc.filename is not None else None

@@ -36,6 +36,7 @@ if TYPE_CHECKING:
     import numpy as np
 
     from webtension.sim.line import CompiledLine, Line
+    from webtension.sim.result import SimEvent
 
 __all__ = ["MIN_SPAN_LENGTH_M", "SpanWatch", "check_dancer_strokes"]
 
@@ -226,7 +227,7 @@ class SpanWatch:
                 found = (t_end, name, length, last)
         return found
 
-    def event(self, hit: tuple[float, str, float, int], on_divergence: str) -> object:
+    def event(self, hit: tuple[float, str, float, int], on_divergence: str) -> SimEvent:
         """The divergence event of ``hit`` (:meth:`check`), raised or warned as the others.
 
         Parameters

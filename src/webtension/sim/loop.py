@@ -294,7 +294,8 @@ def run_kernel(tables: ph.LineTables, cfg: LoopConfig, s: LoopState, ctrl_step: 
     # np.zeros and a 2-d np.empty would compile implementations of their own (~0.3 s)
     width = keep.shape[0]
     block = np.empty(REC_BLOCK * width)
-    n_block = np.int64(0)  # not the literal 0, which would compile a second _flush
+    # not the literal 0, which would compile a second _flush (Any: for mypy, numba types it)
+    n_block: Any = np.int64(0)
     k_rec = k_rec0
     n_stages = 1 if cfg.method != 0 else 4
     master = cfg.master

@@ -35,7 +35,7 @@ import numpy as np
 
 from webtension.core.types import FloatArray
 from webtension.errors import ParameterError, WebtensionError
-from webtension.sweep.spec import SweepSpec
+from webtension.sweep.spec import SweepSpec, make_spec_controller
 
 __all__ = ["LINE_METRICS", "apply_line_parameter", "evaluate_line_points"]
 
@@ -229,7 +229,6 @@ def _spectrum_error(exc: ParameterError, spec: SweepSpec) -> ParameterError:
 def _evaluate(spec: SweepSpec, base_line: Any,
               points: list[dict[str, Any]]) -> dict[str, FloatArray]:
     from webtension.analysis import spectrum as sp
-    from webtension.control.registry import make_controller
     from webtension.sim import SimOptions, SimulationWarning, simulate
 
     n = len(points)
@@ -254,16 +253,7 @@ def _evaluate(spec: SweepSpec, base_line: Any,
             if cname in ("imc", "harmonic-imc") and "frequency" not in controller_options:
                 controller_options["frequency"] = float(values.get(
                     "disturbance.frequency_hz", line.settings.speed / 0.38))
-            try:
-                controller = make_controller(str(cname), **controller_options)
-            except TypeError as exc:  # a missing or unknown option: name the table
-                raise ParameterError("controller", cname, f"the options of {cname!r} ({exc})",
-                                     spec.source) from None
-            except ParameterError as exc:  # an option's value: name its key and this spec
-                if exc.source:
-                    raise
-                raise ParameterError(f"controller.{exc.field}", exc.value, exc.allowed,
-                                     spec.source) from None
+            controller = make_spec_controller(str(cname), controller_options, spec.source)
         column = _measure_column(line, spec)
         try:
             with warnings.catch_warnings():

@@ -58,7 +58,7 @@ from webtension.core.results import ResultProtocol, SignalTable
 from webtension.core.types import FloatArray
 from webtension.errors import ParameterError
 from webtension.model.params import Actuator, DancerSection, PassiveDancer, Roller, Web
-from webtension.sweep.spec import PARAMETERS, SweepSpec, chunk_indices
+from webtension.sweep.spec import PARAMETERS, SweepSpec, chunk_indices, make_spec_controller
 from webtension.units import SI_UNITS
 
 __all__ = [
@@ -344,7 +344,6 @@ def _open_loop_amplitude(a: FloatArray, b: FloatArray, c: FloatArray, freq_hz: f
 
 
 def _active(spec: SweepSpec, points: list[dict[str, Any]]) -> dict[str, FloatArray]:
-    from webtension.control.registry import make_controller
     from webtension.sim.batch import BatchOptions, simulate_batch
 
     n = len(points)
@@ -362,16 +361,7 @@ def _active(spec: SweepSpec, points: list[dict[str, Any]]) -> dict[str, FloatArr
         if name in ("imc", "harmonic-imc") and "frequency" not in options:
             options["frequency"] = freq
         options["sample_period"] = spec.sample_period
-        try:
-            controller = make_controller(name, **options)
-        except TypeError as exc:  # a missing or unknown option: name the table, not Python
-            raise ParameterError("controller", name, f"the options of {name!r} ({exc})",
-                                 spec.source) from None
-        except ParameterError as exc:  # an option's value: name its key and this spec
-            if exc.source:
-                raise
-            raise ParameterError(f"controller.{exc.field}", exc.value, exc.allowed,
-                                 spec.source) from None
+        controller = make_spec_controller(name, options, spec.source)
         plant = _active_plant(section, spec.x_terms)
         vmax = section.actuator.max_velocity if section.actuator is not None else math.inf
         prepared.append((plant, controller, freq, amp))

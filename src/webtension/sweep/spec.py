@@ -51,7 +51,8 @@ import numpy as np
 from webtension.errors import ParameterError
 from webtension.units import to_si
 
-__all__ = ["MODELS", "PARAMETERS", "SweepSpec", "parse_spec", "load_spec", "chunk_indices"]
+__all__ = ["MODELS", "PARAMETERS", "SweepSpec", "chunk_indices", "load_spec",
+           "make_spec_controller", "parse_spec"]
 
 #: Models a sweep can evaluate.
 MODELS = ("active", "passive", "line")
@@ -389,3 +390,40 @@ def chunk_indices(n_points: int, chunk_size: int) -> list[list[int]]:
     """
     size = max(1, int(chunk_size))
     return [list(range(s, min(s + size, n_points))) for s in range(0, n_points, size)]
+
+
+def make_spec_controller(name: str, options: dict[str, Any], source: str | None) -> Any:
+    """The controller of one sweep point, its errors blamed on the spec's keys.
+
+    Parameters
+    ----------
+    name : str
+        Registry name (``controller.name``).
+    options : dict
+        Keyword options of the controller (``controller.<option>``).
+    source : str or None
+        The spec file, for the error.
+
+    Returns
+    -------
+    object
+        The controller.
+
+    Raises
+    ------
+    ParameterError
+        A missing or unknown option (blamed on ``controller``), or an option's value (on
+        ``controller.<option>``), naming the spec file.
+    """
+    from webtension.control.registry import make_controller
+
+    try:
+        return make_controller(name, **options)
+    except TypeError as exc:  # a missing or unknown option: name the table, not Python
+        raise ParameterError("controller", name, f"the options of {name!r} ({exc})",
+                             source) from None
+    except ParameterError as exc:  # an option's value: name its key and this spec
+        if exc.source:
+            raise
+        raise ParameterError(f"controller.{exc.field}", exc.value, exc.allowed,
+                             source) from None
