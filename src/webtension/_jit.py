@@ -93,14 +93,16 @@ def inline_always(func: F) -> F:
     decrements. numba's own IR-level inlining (``inline="always"``) gave the same machine code
     with reference counting, and cost more to compile: it copies the callee's IR block by
     block, each copy carrying the callee's whole scope (seconds for the physics kernel).
-    No C or CPython entry points are generated for it, as it runs inlined (a call from
-    Python still works, through its dispatcher). Without numba (or with
-    ``WEBTENSION_NO_NUMBA``) the Python function is returned unchanged.
+    No C entry point is generated for it, as it runs inlined. The CPython wrapper is kept:
+    without it a call from Python (the Python body of a kernel that calls these parts, as
+    ``tests/test_sim_physics.py`` does through ``py_func``) crashed the interpreter with a
+    segmentation fault. Without numba (or with ``WEBTENSION_NO_NUMBA``) the Python function is
+    returned unchanged.
     """
     if _numba is None:
         return func
     compiled: Any = _numba.njit(forceinline=True, _nrt=False, cache=True, fastmath=False,
-                                no_cpython_wrapper=True, no_cfunc_wrapper=True)(func)
+                                no_cfunc_wrapper=True)(func)
     return cast(F, compiled)
 
 
