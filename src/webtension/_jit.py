@@ -101,6 +101,9 @@ def inline_always(func: F) -> F:
     """
     if _numba is None:
         return func
+    from pathlib import Path
+
+    drop_stale_cache(func, f"{Path(func.__code__.co_filename).stem}.{func.__qualname__}", ())
     compiled: Any = _numba.njit(forceinline=True, _nrt=False, cache=True, fastmath=False,
                                 no_cfunc_wrapper=True)(func)
     return cast(F, compiled)
@@ -159,13 +162,18 @@ def drop_stale_cache(func: Callable[..., Any], prefix: str, sources: Sequence[st
             return
         folder = Path(locator.get_cache_path())
         digest = hashlib.sha256()
+        # This file holds the compile options (inline_always's flags): a change here makes
+        # every cached kernel stale too (a cached part compiled without its CPython wrapper
+        # crashed a later, wrapped build's Python calls).
+        digest.update(Path(__file__).read_bytes())
         for path in sources:
             digest.update(Path(str(path)).read_bytes())
         marker = folder / f"{prefix}.deps-{digest.hexdigest()[:16]}"
         if marker.exists():
             return
         for old in folder.glob(f"{prefix}[-.]*"):
-            old.unlink(missing_ok=True)
+            if ".deps-" not in old.name:  # cache entries only: other callers' markers stay
+                old.unlink(missing_ok=True)
         folder.mkdir(parents=True, exist_ok=True)
         marker.touch()
     except Exception:  # noqa: BLE001 - the cache is an optimisation; never fail on it
