@@ -241,8 +241,15 @@ def test_compiled_and_python_kernels_agree(seed: int) -> None:
     dx_c, aux_c = ph.line_rhs_python(0.3, x, u, tables)
     dx_p = np.zeros_like(x)
     aux_p = np.zeros_like(aux_c)
-    python_function(ph.line_rhs_kernel)(0.3, x, u, *tables, dx_p, aux_p,
-                                        np.zeros(4 * tables[0].shape[0]))
+    # The Python body of the kernel with the Python bodies of its five parts (and theirs of
+    # the actuators): nothing compiled on this side.
+    compiled = [name for name in dir(ph) if name.endswith("_kernel")
+                and hasattr(getattr(ph, name), "py_func")]
+    with pytest.MonkeyPatch.context() as patch:
+        for name in compiled:
+            patch.setattr(ph, name, python_function(getattr(ph, name)))
+        python_function(ph.line_rhs_kernel)(0.3, x, u, *tables, dx_p, aux_p,
+                                            np.zeros(4 * tables[0].shape[0]))
     assert dx_c == pytest.approx(dx_p, rel=1e-12, abs=1e-12)
     assert aux_c == pytest.approx(aux_p, rel=1e-12, abs=1e-12)
 
