@@ -176,6 +176,10 @@ EVALUATION_CASES = [
      "controller.frequency"),
     ('[sweep]\nmodel = "passive"\nmetric = "nowhere"\n[axes]\n"dancer.mass" = [1.0]\n',
      "sweep.metric"),
+    # Found by the CI run of the sweep fuzz: a 1 MHz actuator makes the OSU line too stiff for
+    # its 1 ms step; the step check blamed the line file's [line] dt, not this point.
+    ('[sweep]\nmodel = "line"\nduration = 2.0\nsettle_time = 1.0\n[axes]\n'
+     '"line.element.active.dancer.actuator.bandwidth" = [1e6]\n', "line.settings.dt"),
 ]
 
 

@@ -226,6 +226,22 @@ def _spectrum_error(exc: ParameterError, spec: SweepSpec) -> ParameterError:
                           f"enough for the spectrum ({exc.allowed})", spec.source)
 
 
+def _point_error(exc: ParameterError, spec: SweepSpec, values: dict[str, Any]
+                 ) -> ParameterError:
+    """A simulation's refusal of a point's line, blamed on this spec and the point's values.
+
+    The simulator names the line file's key (``osu.toml [line] dt`` when an actuator
+    bandwidth of 1 MHz makes the line too stiff for its step), but the line file is fine:
+    this point's values broke it.
+    """
+    if exc.source == spec.source:
+        return exc
+    what = ", ".join(f"{k} = {v:g}" if isinstance(v, float) else f"{k} = {v}"
+                     for k, v in values.items() if k.startswith("line.")) or "the line"
+    field = "line.settings.dt" if exc.field == "dt" else exc.field
+    return ParameterError(field, exc.value, f"{exc.allowed} (with {what})", spec.source)
+
+
 def _evaluate(spec: SweepSpec, base_line: Any,
               points: list[dict[str, Any]]) -> dict[str, FloatArray]:
     from webtension.analysis import spectrum as sp
@@ -261,7 +277,7 @@ def _evaluate(spec: SweepSpec, base_line: Any,
                 run = simulate(line, controller, duration=spec.duration, options=options)
         except WebtensionError as exc:
             if isinstance(exc, ParameterError):
-                raise
+                raise _point_error(exc, spec, values) from None
             out["stable"][i] = 0.0
             continue
         x, fs = _segment(run, column, spec.settle_time)
