@@ -39,6 +39,8 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
+from webtension.errors import WebtensionError
+
 __all__ = [
     "MARKER",
     "OutputError",
@@ -76,32 +78,24 @@ _REASONS: dict[int, str] = {
 WRITE_ERRNOS = frozenset({errno.ENOSPC, errno.EDQUOT, errno.EROFS, errno.EFBIG})
 
 
-def _output_error_class() -> type[Exception]:
-    from webtension.errors import WebtensionError
+class OutputError(WebtensionError):
+    """An output could not be written: ``cannot write <path>: <cause in words>``.
 
-    class OutputError(WebtensionError):
-        """An output could not be written: ``cannot write <path>: <cause in words>``.
+    Parameters
+    ----------
+    path : str
+        The output the user asked for (never the temporary sibling).
+    reason : str
+        The cause in words (``permission denied``, ``no space left on device``).
+    """
 
-        Parameters
-        ----------
-        path : str
-            The output the user asked for (never the temporary sibling).
-        reason : str
-            The cause in words (``permission denied``, ``no space left on device``).
-        """
-
-        def __init__(self, path: str, reason: str) -> None:
-            self.path = path
-            self.reason = reason
-            super().__init__(f"cannot write {path}: {reason}")
-
-    return OutputError
+    def __init__(self, path: str, reason: str) -> None:
+        self.path = path
+        self.reason = reason
+        super().__init__(f"cannot write {path}: {reason}")
 
 
-OutputError = _output_error_class()
-
-
-def output_error(exc: OSError, path: str | os.PathLike[str]) -> Exception:
+def output_error(exc: OSError, path: str | os.PathLike[str]) -> OutputError:
     """The :class:`OutputError` that says, in words, why writing ``path`` failed.
 
     Parameters
@@ -131,12 +125,12 @@ def _naming(target: Path, *roots: Path, folder: Path | None = None) -> Iterator[
     """
     try:
         yield
-    except OutputError as exc:  # type: ignore[misc]
+    except OutputError as exc:
         # A file written (atomically) inside the temporary folder: name its final place.
-        inner = Path(exc.path)  # type: ignore[attr-defined]
+        inner = Path(exc.path)
         if folder is not None and _inside(inner, folder):
             where = target / inner.absolute().relative_to(folder.absolute())
-            raise OutputError(str(where), exc.reason) from None  # type: ignore[attr-defined]
+            raise OutputError(str(where), exc.reason) from None
         raise
     except OSError as exc:
         name = Path(os.fsdecode(exc.filename)) if exc.filename is not None else None
@@ -502,11 +496,11 @@ def atomic_files() -> Iterator[_Staging]:
             with signals_deferred():
                 for final, tmp in staging.staged.items():
                     os.replace(tmp, final)
-        except OutputError as exc:  # type: ignore[misc]
+        except OutputError as exc:
             # A staged file written atomically itself: name the output, not the staging file.
             for final, tmp in staging.staged.items():
-                if _inside(Path(exc.path), tmp):  # type: ignore[attr-defined]
-                    raise OutputError(str(final), exc.reason) from None  # type: ignore[attr-defined]
+                if _inside(Path(exc.path), tmp):
+                    raise OutputError(str(final), exc.reason) from None
             raise
         except OSError as exc:  # name the output the user asked for, not its staging file
             name = Path(os.fsdecode(exc.filename)) if exc.filename is not None else None
