@@ -215,7 +215,7 @@ def tune(plant: LTI, *, kind: str, sample_period: float, frequency_hz: float,
     # The full check costs ~0.1 s (python-control's margins); a gain set that fails the
     # stability or max|S| part of it, decided exactly as analyze_loop decides them but with the
     # plant evaluated once, is skipped without it.
-    precheck = ShrinkPrecheck(plant, ts, actuator, delay_samples, margins)
+    precheck = ShrinkPrecheck(prob.plant_d, margins)
     for _ in range(60):
         if precheck.may_pass(kind, kp_best, k2_best, frequency_hz):
             result = tuning_result(kind, kp_best, k2_best, frequency_hz, ts, margins, plant,
@@ -247,11 +247,10 @@ class ShrinkPrecheck:
     :func:`analyze_loop` check, so the shrink search returns what it returned without this.
     """
 
-    def __init__(self, plant: LTI, ts: float, actuator: ActuatorLag | None, delay: int,
-                 margins: MarginSpec) -> None:
-        self.plant_d = discretize_plant(plant, ts, actuator=actuator, delay_samples=delay)
+    def __init__(self, plant_d: control.StateSpace, margins: MarginSpec) -> None:
+        self.plant_d = plant_d  # the search's own discretisation (plant, actuator, delay)
         self.margins = margins
-        self.ts = ts
+        self.ts = float(plant_d.dt)
         self.cache: dict[bytes, ComplexArray] = {}
 
     def may_pass(self, kind: str, kp: float, k2: float, frequency_hz: float) -> bool:
