@@ -13,7 +13,7 @@ import re
 from typing import Any
 
 from webtension.errors import ParameterError
-from webtension.model.params import PHYSICAL_RANGES
+from webtension.model.params import PHYSICAL_RANGES, in_range
 from webtension.units import SI_UNITS, to_si
 
 __all__ = ["GRAVITY", "SourceMap", "Table"]
@@ -207,14 +207,14 @@ class Table:
         passed ``> 0`` and made the Jacobian non-finite); any other one (a damping or friction
         that may be 0, a signed offset) only in ``|x| <= hi``: tiny values are harmless there.
         """
-        bounds = PHYSICAL_RANGES.get(dimension)
-        if bounds is None:
+        if dimension not in PHYSICAL_RANGES:
             return number
-        lo, hi = bounds
-        unit = SI_UNITS.get(dimension, "") or "(no unit)"
-        if strict and not lo <= number <= hi:
-            raise self.error(key, value, f"in [{lo:g}, {hi:g}] {unit}")
+        if strict:  # model.params' own check and message ("must be in [lo, hi] unit")
+            in_range(key, value, dimension, self.where(key))
+            return number
+        hi = PHYSICAL_RANGES[dimension][1]
         if not abs(number) <= hi:
+            unit = SI_UNITS.get(dimension, "") or "(no unit)"
             raise self.error(key, value, f"at most {hi:g} {unit} in magnitude")
         return number
 

@@ -87,10 +87,9 @@ def _eigenvalues(plant: CompiledLine) -> np.ndarray:
         if not np.all(np.isfinite(jac)):
             # Every value passed its own range yet their combination overflows (or divides by
             # ~0) at the operating point: say so instead of numpy's LinAlgError.
-            rows = sorted({plant.state_names[i] for i in np.nonzero(~np.isfinite(jac))[0]}
-                          if hasattr(plant, "state_names") else [])
-            where = f" (the derivatives of {', '.join(rows[:4])})" if rows else ""
-            raise ParameterError("line", getattr(plant, "name", "line"),
+            rows = sorted({plant.state_names[i] for i in np.nonzero(~np.isfinite(jac))[0]})
+            where = f" (the derivatives of {', '.join(rows[:4])})"
+            raise ParameterError("line", "its values",
                                  f"a line whose dynamics at its operating point are finite"
                                  f"{where}: check the web, roller and dancer values")
         _EIGENVALUES[key] = np.linalg.eigvals(jac)
