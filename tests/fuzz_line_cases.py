@@ -41,7 +41,8 @@ def paths(data: Any, prefix: tuple[Any, ...] = ()) -> list[tuple[Any, ...]]:
     return out
 
 
-def _parent(data: Any, path: tuple[Any, ...]) -> Any:
+def parent_of(data: Any, path: tuple[Any, ...]) -> Any:
+    """The container holding the last element of ``path`` (shared by the sweep-spec fuzz)."""
     for key in path[:-1]:
         data = data[key]
     return data
@@ -68,7 +69,7 @@ def mutated_lines(draw: st.DrawFn) -> tuple[str, list[str]]:
         if not candidates:
             break
         path = draw(st.sampled_from(candidates))
-        parent = _parent(data, path)
+        parent = parent_of(data, path)
         key = path[-1]
         value = parent[key]
         kind = draw(st.sampled_from(["delete", "retype", "extreme", "duplicate", "dangle"]))
@@ -88,16 +89,16 @@ def mutated_lines(draw: st.DrawFn) -> tuple[str, list[str]]:
             tables = [p for p in candidates if p[-1] == "name"]
             if len(tables) >= 2:
                 a, b = draw(st.sampled_from(tables)), draw(st.sampled_from(tables))
-                _parent(data, b)["name"] = _parent(data, a)["name"]
+                parent_of(data, b)["name"] = parent_of(data, a)["name"]
                 path = b
             else:
                 kind = "skip"
         else:  # dangle
             refs = [p for p in candidates if p[-1] in REFERENCE_KEYS
-                    and isinstance(_parent(data, p)[p[-1]], str)]
+                    and isinstance(parent_of(data, p)[p[-1]], str)]
             if refs:
                 path = draw(st.sampled_from(refs))
-                _parent(data, path)[path[-1]] = "nowhere"
+                parent_of(data, path)[path[-1]] = "nowhere"
             else:
                 kind = "skip"
         done.append(f"{kind} {'.'.join(map(str, path))}")

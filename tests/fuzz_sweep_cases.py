@@ -23,7 +23,7 @@ from typing import Any
 
 from hypothesis import strategies as st
 
-from fuzz_line_cases import dumps
+from fuzz_line_cases import dumps, parent_of
 
 #: The documented specs, as parsed TOML.
 BASES: dict[str, dict[str, Any]] = {
@@ -110,12 +110,6 @@ def paths(data: Any, prefix: tuple[Any, ...] = ()) -> list[tuple[Any, ...]]:
     return out
 
 
-def _parent(data: Any, path: tuple[Any, ...]) -> Any:
-    for key in path[:-1]:
-        data = data[key]
-    return data
-
-
 def _duplicate(draw: st.DrawFn, data: dict[str, Any]) -> str:
     """Put one parameter in two places; the mutation done (``skip`` when there is none)."""
     base, axes = data.get("base"), data.get("axes")
@@ -156,10 +150,10 @@ def _duplicate(draw: st.DrawFn, data: dict[str, Any]) -> str:
 def _dangle(draw: st.DrawFn, data: dict[str, Any], candidates: list[tuple[Any, ...]]) -> str:
     """Make a name point at nothing: a reference value, or a parameter's path."""
     refs = [p for p in candidates if len(p) == 2 and p[0] in ("sweep", "controller")
-            and p[-1] in REFERENCES and isinstance(_parent(data, p)[p[-1]], str)]
+            and p[-1] in REFERENCES and isinstance(parent_of(data, p)[p[-1]], str)]
     if refs and draw(st.booleans()):
         path = draw(st.sampled_from(refs))
-        _parent(data, path)[path[-1]] = REFERENCES[path[-1]]
+        parent_of(data, path)[path[-1]] = REFERENCES[path[-1]]
         return f"dangle {'.'.join(map(str, path))}"
     table = draw(st.sampled_from(["base", "axes"]))
     if not isinstance(data.get(table), dict):
@@ -192,7 +186,7 @@ def mutate(draw: st.DrawFn, data: dict[str, Any]) -> str:
     if not candidates:
         return "skip"
     path = draw(st.sampled_from(candidates))
-    parent, key = _parent(data, path), path[-1]
+    parent, key = parent_of(data, path), path[-1]
     value = parent[key]
     where = ".".join(map(str, path))
     if kind == "delete":
