@@ -261,10 +261,12 @@ def _run(argv: list[str] | None) -> int:
         print(f"error: internal error {type(exc).__name__}: {_one_line(exc)} (a bug in "
               "webtension; WEBTENSION_DEBUG=1 shows the traceback)", file=sys.stderr)
         return 70
+    if _received or code == 130:
+        # A signal that reached us, even one some library swallowed on its way up, is never
+        # an exit 0.
+        return _interrupted()
     if not isinstance(code, int) or isinstance(code, bool):
         return 0
-    if code == 130 or _received:
-        return _interrupted()
     return code
 
 
