@@ -101,7 +101,9 @@ def test_help_is_0() -> None:
 
 
 def _start_long_run(tmp_path: Path) -> subprocess.Popen[str]:
-    return subprocess.Popen([*script(), "simulate", "osu", "--duration", "3000", "--no-progress"],
+    # 30 000 s of line time: tens of seconds even with a fast engine (3 000 s took ~2.5 s and a
+    # run once ended before the signal at 1.5 s arrived, with exit 0).
+    return subprocess.Popen([*script(), "simulate", "osu", "--duration", "30000", "--no-progress"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env(),
                             cwd=tmp_path)
 
