@@ -130,6 +130,25 @@ def test_interrupt_is_130_or_143_with_aborted(tmp_path: Path, sig: int, code: in
     assert "Traceback" not in err
 
 
+@pytest.mark.parametrize(("sig", "code"), [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+def test_a_signal_inside_a_callback_still_stops_the_run(sig: int, code: int) -> None:
+    # CI once saw a SIGTERM land in the import system's weakref callback: Python swallowed the
+    # KeyboardInterrupt there ("Exception ignored in ...", a traceback) and the run went on to
+    # its end. A __del__ is the same kind of place; the signal is raised inside it.
+    source = ("import signal, sys, time\nimport webtension.cli.main as m\n"
+              "class Bomb:\n    def __del__(self):\n"
+              f"        signal.raise_signal({int(sig)})\n"
+              "def boom():\n    Bomb()\n    for _ in range(300):\n        time.sleep(0.01)\n"
+              "    print('not interrupted')\n"
+              "m.app.command('boom')(boom)\nsys.exit(m.run(['boom']))\n")
+    result = subprocess.run([sys.executable, "-c", source], capture_output=True, text=True,
+                            env=env(), timeout=120)
+    assert result.returncode == code, (result.returncode, result.stderr)
+    assert "not interrupted" not in result.stdout
+    assert "aborted" in result.stderr
+    assert "Traceback" not in result.stderr and "Exception ignored" not in result.stderr
+
+
 def test_internal_error_is_one_line() -> None:
     # The last resort: an exception no code path expects is one line and code 70, not a
     # traceback (the fuzz tests assert that no input reaches it).

@@ -9,10 +9,13 @@ printed), 70 an internal error (a bug: one line, the traceback only with ``WEBTE
 
 from __future__ import annotations
 
+import _thread
 import importlib
 import os
 import signal
 import sys
+import threading
+import time
 import traceback
 from types import FrameType
 from typing import Any
@@ -175,13 +178,52 @@ EXIT_CODES: dict[int, str] = {
 }
 
 
+#: Set while a swallowed KeyboardInterrupt is being delivered again (see :func:`_unraisable`).
+_redelivering: list[bool] = []
+
+
 def _on_signal(signum: int, _frame: FrameType | None) -> None:
     """First SIGINT/SIGTERM: unwind (cleanup runs, workers stop); a second one: leave now."""
+    if _redelivering:
+        if _frame is not None and _frame.f_code is _unraisable.__code__:
+            _deliver_later(signum)  # still in the hook, which cannot raise either
+            return
+        _redelivering.clear()
+        raise KeyboardInterrupt
     if _received:
         print("aborted", file=sys.stderr, flush=True)
         os._exit(128 + _received[0])
     _received.append(signum)
     raise KeyboardInterrupt
+
+
+def _unraisable(hook_args: Any) -> None:
+    """Deliver again a KeyboardInterrupt that Python swallowed; other errors as before.
+
+    A signal handler runs wherever the main thread is, also inside a weakref callback (the
+    import system's module locks have one) or a ``__del__``. Python cannot raise from there:
+    it prints "Exception ignored in ..." with a traceback and goes on, and the interrupted run
+    would finish before exiting 130/143 (seen in CI: a SIGTERM 0.25 s after start landed in
+    ``importlib._bootstrap``'s lock callback). Instead, say nothing and simulate the same
+    signal again from another thread, a moment later; the main thread raises it once it is back
+    in ordinary code (if it lands in such a callback again, this repeats).
+    """
+    if isinstance(hook_args.exc_value, KeyboardInterrupt) and _received:
+        _redelivering[:] = [True]
+        _deliver_later(_received[0])
+        return
+    _PREVIOUS_UNRAISABLE[0](hook_args)
+
+
+def _deliver_later(signum: int) -> None:
+    def later() -> None:
+        time.sleep(0.001)  # let the main thread leave the callback that swallowed the first
+        _thread.interrupt_main(signum)
+
+    threading.Thread(target=later, name="webtension-redeliver-signal", daemon=True).start()
+
+
+_PREVIOUS_UNRAISABLE = [sys.unraisablehook]
 
 
 def _interrupted() -> int:
@@ -224,12 +266,16 @@ def run(argv: list[str] | None = None) -> int:
         code = _interrupted()
         _received.clear()
         return code
+    _PREVIOUS_UNRAISABLE[0] = sys.unraisablehook
+    sys.unraisablehook = _unraisable
     try:
         return _run(argv)
     finally:
         for sig, handler in previous.items():
             signal.signal(sig, handler)  # type: ignore[arg-type]
+        sys.unraisablehook = _PREVIOUS_UNRAISABLE[0]
         _received.clear()
+        _redelivering.clear()
 
 
 def _run(argv: list[str] | None) -> int:
