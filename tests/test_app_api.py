@@ -111,7 +111,12 @@ def test_presets_compute_and_reject_nothing(server: DesignerServer) -> None:
         status, result = _post(server, "api/compute", values)
         assert status == 200, (name, result)
         if result["kind"] == "active":
-            assert result["metrics"]["stable"] is True, name
+            # Stable, or the page says why not: the paper's PI on eq. (9) leaves a mode of over
+            # an hour carrying nearly all of a step disturbance (the settling rule).
+            metrics = result["metrics"]
+            assert metrics["stable"] is True or (
+                "does not settle" in metrics["stability_note"] and "PI" in name), name
+            assert metrics["stable"] is True or metrics["gain_margin_db"] is None, name
     fife = next(v for k, v in presets.items() if k.startswith("Fife"))
     assert float(fife["L2"]) < 2 * float(fife["L1"])
 
@@ -212,6 +217,13 @@ def test_physical_model_has_no_rhp_zero(server: DesignerServer) -> None:
 def test_tuned_gains_meet_the_bound(server: DesignerServer, controller: str) -> None:
     values = {**compute.DEFAULTS, "dancer": "active", "controller": controller}
     status, tuned = _post(server, "api/tune", values)
+    if controller == "pi":
+        # On the paper's model no PI within the bound settles on the line's time scale: the
+        # page says so, with the best unit-circle design and the mode it leaves.
+        assert status == 400 and tuned["error"]["field"] == "kp", tuned
+        assert "settle within" in tuned["error"]["message"]
+        assert "carries" in tuned["error"]["message"]
+        return
     assert status == 200 and tuned["ok"], tuned
     assert set(tuned["values"]) == ({"kp", "ki"} if controller == "pi" else {"kp", "kimc"})
     status, body = _post(server, "api/compute", {**values, **tuned["values"]})
@@ -490,7 +502,8 @@ def test_cross_origin_posts_are_refused(server: DesignerServer, headers: dict[st
         else:
             sent[key] = value.format(port=server.port)
     got, body = _raw(server, _request("POST", "/api/tune", sent,
-                                      json.dumps({"dancer": "active"}).encode()))
+                                      json.dumps({"dancer": "active",
+                                                  "controller": "imc"}).encode()))
     assert got == status, body
     if status != 200:
         assert json.loads(body)["ok"] is False

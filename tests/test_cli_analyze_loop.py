@@ -36,9 +36,12 @@ def test_json_keys_and_values_match_library(capsys: pytest.CaptureFixture[str]) 
     sec = fife_section()
     plant = active_transfer_functions(sec)["U_to_T2"]
     ref = analyze_loop(pi_transfer_function(1e-4, 2e-3, 0.001), plant, freq_hz=[5.5, 7.5],
-                       actuator=ActuatorLag(sec.actuator.bandwidth_hz))
+                       actuator=ActuatorLag(sec.actuator.bandwidth_hz),
+                       time_scale_s=sec.time_scale_s)
     assert data["sensitivity"] == pytest.approx(ref.sensitivity.tolist())
     assert data["stable"] == ref.stable
+    assert data["time_scale_s"] == pytest.approx(sec.time_scale_s)
+    assert data["stability_note"] == ref.stability_note
     if math.isfinite(ref.gain_margin_db):
         assert data["gain_margin_db"] == pytest.approx(ref.gain_margin_db)
 

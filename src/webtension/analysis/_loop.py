@@ -15,6 +15,7 @@ import control
 import numpy as np
 from numpy.typing import ArrayLike
 
+from webtension.core.contract import check_time_scale
 from webtension.core.results import ResultProtocol, SignalTable
 from webtension.core.types import ComplexArray, FloatArray
 from webtension.errors import ParameterError
@@ -26,13 +27,10 @@ if TYPE_CHECKING:  # pragma: no cover
 from webtension.analysis._common import LTI, as_ss
 from webtension.analysis._controllers import controller_tf
 from webtension.analysis._modes import (
-    closed_loop_poles,
-    hidden_plant_modes,
     loop_frequency_response,
-    slow_drift_modes,
-    split_hidden_modes,
 )
 from webtension.analysis._plant import ActuatorLag, discretize_plant
+from webtension.analysis._settling import loop_settling
 
 
 def reduction_percent(sensitivity: ArrayLike) -> FloatArray:
@@ -81,7 +79,8 @@ class LoopAnalysis(ResultProtocol):
     peak_sensitivity_hz : float
         Where the peak is.
     stable : bool
-        All closed-loop poles strictly inside the unit circle.
+        All moved closed-loop poles strictly inside the unit circle and, when the line's time
+        scale is known, the loop settles on it (the settling rule, ``docs/closed-loop.md``).
     spectral_radius : float
         Largest magnitude of the closed-loop poles the loop moves (hidden modes excluded).
     sample_period : float
@@ -96,7 +95,12 @@ class LoopAnalysis(ResultProtocol):
         sensor, or coupled too weakly to matter above 0.05 Hz — a linearised line's roll angles
         and radii, the dancer position integrating a constant command). They do not enter
         ``stable``; one on or outside the unit circle means a slow drift the tension loop does
-        not correct (see :meth:`hidden_drift`).
+        not correct (see :meth:`hidden_drift`). Slow poles tolerated by the settling rule
+        (they carry under 2 % of a step disturbance) are listed here too.
+    time_scale_s : float or None
+        The line's time scale the settling rule used, s (None: the unit circle alone).
+    stability_note : str
+        Why the loop is not stable, in words (empty when it is).
     """
 
     freq_hz: FloatArray
@@ -118,6 +122,8 @@ class LoopAnalysis(ResultProtocol):
     grid_sensitivity: FloatArray = field(default_factory=lambda: np.zeros(0), repr=False)
     hidden_modes: ComplexArray = field(default_factory=lambda: np.zeros(0, dtype=complex),
                                        repr=False)
+    time_scale_s: float | None = None
+    stability_note: str = ""
 
     def hidden_drift(self) -> bool:
         """True when a hidden mode lies on or outside the unit circle (an uncorrected drift)."""
@@ -227,7 +233,8 @@ class LoopAnalysis(ResultProtocol):
 def analyze_loop(controller: Any, plant: LTI, *, freq_hz: Sequence[float] | ArrayLike | None = None,
                  actuator: ActuatorLag | None = None, delay_samples: int = 0,
                  n_grid: int = 2000, plant_label: str = "",
-                 line_speed: float | None = None) -> LoopAnalysis:
+                 line_speed: float | None = None,
+                 time_scale_s: float | None = None) -> LoopAnalysis:
     """Analyse the sampled loop of ``controller`` around ``plant``.
 
     Parameters
@@ -249,6 +256,10 @@ def analyze_loop(controller: Any, plant: LTI, *, freq_hz: Sequence[float] | Arra
         Stored in the result (e.g. ``"paper U_to_T2, osu preset"``).
     line_speed : float, optional
         Web speed, m/s, for speed-dependent controllers (see :func:`controller_tf`).
+    time_scale_s : float, optional
+        The line's transport time through its longest span, s
+        (:func:`webtension.sim.linearize.line_time_scale`, ``LinePlant.time_scale_s``): the
+        loop must settle within 100 of them (the settling rule). None: the unit circle alone.
 
     Returns
     -------
@@ -288,7 +299,9 @@ def analyze_loop(controller: Any, plant: LTI, *, freq_hz: Sequence[float] | Arra
     if n_grid < 10:
         raise ParameterError("n_grid", n_grid, "an integer >= 10")
     plant_d = discretize_plant(plant, ts, actuator=actuator, delay_samples=delay_samples)
-    stable, radius, hidden = loop_stability(ctf, plant_d)
+    time_scale_s = check_time_scale(time_scale_s)
+    verdict, hidden = loop_settling(ctf, plant_d, time_scale_s=time_scale_s)
+    stable, radius = verdict.stable, verdict.radius
 
     lg = _loop_response(ctf, plant_d, freqs)
     s_abs, t_abs = _sensitivities(lg)
@@ -301,17 +314,19 @@ def analyze_loop(controller: Any, plant: LTI, *, freq_hz: Sequence[float] | Arra
         phase_margin_deg=pm_deg, gain_crossover_hz=wgc_hz, phase_crossover_hz=wpc_hz,
         peak_sensitivity=float(s_grid[i_peak]), peak_sensitivity_hz=float(grid[i_peak]),
         stable=stable, spectral_radius=radius, sample_period=ts, plant=plant_label,
-        hidden_modes=hidden,
+        hidden_modes=hidden, time_scale_s=time_scale_s, stability_note=verdict.reason,
         grid_hz=grid, grid_sensitivity=s_grid)
 
 
-def loop_stability(ctf: control.TransferFunction,
-                   plant_d: control.StateSpace) -> tuple[bool, float, ComplexArray]:
+def loop_stability(ctf: control.TransferFunction, plant_d: control.StateSpace, *,
+                   time_scale_s: float | None = None, plant_hidden: ArrayLike | None = None
+                   ) -> tuple[bool, float, ComplexArray]:
     """Closed-loop stability as :func:`analyze_loop` decides it.
 
     The plant's uncontrollable/unobservable modes and its slow drift modes are set aside (see
     :func:`webtension.analysis.closed_loop.split_hidden_modes`); the rest must lie strictly
-    inside the unit circle.
+    inside the unit circle and, given the line's time scale, settle within the horizon of the
+    settling rule (:func:`webtension.analysis.closed_loop.settling`, ``docs/closed-loop.md``).
 
     Parameters
     ----------
@@ -319,21 +334,23 @@ def loop_stability(ctf: control.TransferFunction,
         Discrete controller.
     plant_d : control.StateSpace
         Discrete plant (same ``dt``).
+    time_scale_s : float, optional
+        The line's transport time through its longest span, s; None: the unit circle only.
+    plant_hidden : array_like of complex, optional
+        The plant's hidden modes (``hidden_plant_modes(plant_d)``) when already computed.
 
     Returns
     -------
     stable : bool
-        Every moved pole has ``|z| < 1 − 1e-9``.
+        Every moved pole has ``|z| < 1 − 1e-9`` and the loop settles.
     radius : float
         Spectral radius of the moved poles.
     hidden : ndarray
-        The poles set aside.
+        The poles set aside (hidden, drift, and slow poles tolerated by the settling rule).
     """
-    poles = closed_loop_poles(ctf, plant_d)
-    moved, hidden = split_hidden_modes(poles, hidden_plant_modes(plant_d))
-    moved, drift = slow_drift_modes(moved, plant_d)
-    radius = float(np.max(np.abs(moved))) if moved.size else 0.0
-    return bool(radius < 1.0 - 1e-9), radius, np.concatenate([hidden, drift])
+    verdict, hidden = loop_settling(ctf, plant_d, time_scale_s=time_scale_s,
+                                    plant_hidden=plant_hidden)
+    return verdict.stable, verdict.radius, hidden
 
 
 def grid_sensitivity(ctf: control.TransferFunction, plant_d: control.StateSpace, *,

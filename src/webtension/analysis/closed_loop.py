@@ -20,7 +20,10 @@ The plant and actuator are discretised together (exact ZOH at ``T_s``); an optio
 - complementary sensitivity ``T = L/(1 + L)``;
 - gain and phase margins of ``L`` (``control.stability_margins``) and the peak ``M_s = max |S|``
   (``1/M_s`` is the distance of the Nyquist curve from −1);
-- closed-loop stability: every pole of the closed loop strictly inside the unit circle.
+- closed-loop stability: every pole the loop moves strictly inside the unit circle and, given
+  the line's time scale ``τ_line`` (transport time of its longest span), settled within
+  ``100 τ_line`` unless the slower modes carry under 2 % of a step disturbance (the settling
+  rule, :func:`settling`).
 
 Examples
 --------
@@ -61,9 +64,25 @@ from webtension.analysis._modes import (
     split_hidden_modes,
 )
 from webtension.analysis._plant import ActuatorLag, discretize_plant
+from webtension.analysis._settling import (
+    SETTLE_BAND,
+    SETTLE_SPANS,
+    Settling,
+    disturbance_channel,
+    loop_settling,
+    settling,
+    slow_share,
+)
 from webtension.sim.linearize import LinePlant, line_plant
 
 __all__ = [
+    "SETTLE_BAND",
+    "SETTLE_SPANS",
+    "Settling",
+    "disturbance_channel",
+    "loop_settling",
+    "settling",
+    "slow_share",
     "LTI",
     "ActuatorLag",
     "LinePlant",

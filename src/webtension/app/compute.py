@@ -279,9 +279,10 @@ def _active_part(design: Design, freq: FloatArray, locked_mag: FloatArray,
     controller = _controller(loop)
     analysis = analyze_loop(
         controller, active_transfer_functions(s, x_terms=design.x_terms)["U_to_T2"],
-        freq_hz=freq, actuator=ActuatorLag(s.actuator.bandwidth_hz), n_grid=500)
+        freq_hz=freq, actuator=ActuatorLag(s.actuator.bandwidth_hz), n_grid=500,
+        time_scale_s=s.time_scale_s)
     # Margins of an unstable loop are numbers without a meaning: not shown.
-    metrics.update(stable=analysis.stable,
+    metrics.update(stable=analysis.stable, stability_note=analysis.stability_note,
                    gain_margin_db=analysis.gain_margin_db if analysis.stable else None,
                    phase_margin_deg=analysis.phase_margin_deg if analysis.stable else None,
                    peak_sensitivity=analysis.peak_sensitivity)
@@ -464,8 +465,9 @@ def tune_gains(design: Design, *, max_sensitivity: float = 1.6) -> dict[str, str
     margins = MarginSpec(max_sensitivity=max_sensitivity)
     lag = ActuatorLag(s.actuator.bandwidth_hz)
     if loop.controller == "pi":
-        pi = tune_pi(plant, sample_period=loop.sample_period, margins=margins, actuator=lag)
+        pi = tune_pi(plant, sample_period=loop.sample_period, margins=margins, actuator=lag,
+                     time_scale_s=s.time_scale_s)
         return {"kp": format_number(pi.kp), "ki": format_number(pi.ki)}
     imc = tune_imc(plant, sample_period=loop.sample_period, frequency_hz=loop.imc_freq_hz,
-                   margins=margins, actuator=lag)
+                   margins=margins, actuator=lag, time_scale_s=s.time_scale_s)
     return {"kp": format_number(imc.kp), "kimc": format_number(imc.kimc)}

@@ -119,6 +119,7 @@ def loop_command(
                                      "it; use --model paper to change it)")
         lp = line_plant(line)
         plant, label, line_speed = lp.system, lp.label, lp.speed
+        time_scale = lp.time_scale_s
         ts = sample_period if sample_period is not None else lp.sample_period
         actuator = None
         bw = None
@@ -130,6 +131,7 @@ def loop_command(
             section.actuator.bandwidth_hz if section.actuator is not None else None)
         actuator = ActuatorLag(bw, order=actuator_order) if bw is not None else None
         line_speed = section.speed
+        time_scale = section.time_scale_s
         circumference = CIRCUMFERENCE[line.lower()]
     if not ts > 0:
         raise ParameterError("--sample-period", ts, "> 0 s")
@@ -151,9 +153,9 @@ def loop_command(
     sample_period = ts
     ctrl, gains, tuned = _controller(controller, plant, sample_period, actuator, margins,
                                      kp=kp, ki=ki, kimc=kimc, f_imc=f_imc,
-                                     line_speed=line_speed)
+                                     line_speed=line_speed, time_scale_s=time_scale)
     loop = analyze_loop(ctrl, plant, freq_hz=freqs, actuator=actuator, plant_label=label,
-                        line_speed=line_speed)
+                        line_speed=line_speed, time_scale_s=time_scale)
     if plot is not None:
         import matplotlib
 
@@ -172,6 +174,8 @@ def loop_command(
             "gain_margin_db": _num(loop.gain_margin_db),
             "phase_margin_deg": _num(loop.phase_margin_deg),
             "stable": bool(loop.stable),
+            "stability_note": loop.stability_note,
+            "time_scale_s": time_scale,
             "reduction_percent": [float(r) for r in loop.reduction_percent],
             "peak_sensitivity": float(loop.peak_sensitivity),
             "controller": controller,
@@ -199,6 +203,8 @@ def loop_command(
           else f"{loop.phase_margin_deg:.1f} deg")
     typer.echo(f"gain margin {gm}, phase margin {pm}, max|S| {loop.peak_sensitivity:.3f} at "
                f"{loop.peak_sensitivity_hz:.3g} Hz, {'stable' if loop.stable else 'UNSTABLE'}")
+    if loop.stability_note:
+        typer.echo(f"not stable: {loop.stability_note}")
 
 
 def _check_options(*, kp: float | None, ki: float | None, kimc: float | None,
@@ -224,7 +230,8 @@ def _check_options(*, kp: float | None, ki: float | None, kimc: float | None,
 
 def _controller(name: str, plant: Any, ts: float, actuator: Any, margins: Any, *,
                 kp: float | None, ki: float | None, kimc: float | None, f_imc: float,
-                line_speed: float) -> tuple[Any, dict[str, float], bool]:
+                line_speed: float, time_scale_s: float | None = None
+                ) -> tuple[Any, dict[str, float], bool]:
     from webtension.control.registry import make_controller
     from webtension.design.tuning import tune_gain_scale, tune_imc, tune_pi
 
@@ -236,7 +243,8 @@ def _controller(name: str, plant: Any, ts: float, actuator: Any, margins: Any, *
             if kp is not None or ki is not None:
                 raise ParameterError("--kp/--ki", (kp, ki), "both given, or both left out "
                                      "(auto-tuned)")
-            res = tune_pi(plant, sample_period=ts, margins=margins, actuator=actuator)
+            res = tune_pi(plant, sample_period=ts, margins=margins, actuator=actuator,
+                          time_scale_s=time_scale_s)
             kp, ki = res.kp, res.ki
         assert kp is not None and ki is not None
         return (make_controller(name, kp=kp, ki=ki, sample_period=ts), {"kp": kp, "ki": ki},
@@ -247,7 +255,7 @@ def _controller(name: str, plant: Any, ts: float, actuator: Any, margins: Any, *
         tuned = kimc is None
         if tuned:
             res = tune_imc(plant, sample_period=ts, frequency_hz=f_imc, margins=margins,
-                           kp=kp, actuator=actuator)
+                           kp=kp, actuator=actuator, time_scale_s=time_scale_s)
             kp, kimc = res.kp, res.kimc
         kp = 0.0 if kp is None else kp
         assert kimc is not None
@@ -259,8 +267,8 @@ def _controller(name: str, plant: Any, ts: float, actuator: Any, margins: Any, *
                                  "(its adaptation gain is auto-tuned)")
         # Default proportional part: the Kp of the auto-tuned PI (a P-free resonator bank
         # cannot hold a line whose tension integrates the dancer velocity).
-        kp0 = tune_pi(plant, sample_period=ts, margins=margins, actuator=actuator).kp \
-            if kp is None else kp
+        kp0 = tune_pi(plant, sample_period=ts, margins=margins, actuator=actuator,
+                      time_scale_s=time_scale_s).kp if kp is None else kp
         harmonics = tuple(h for h in (1, 2, 3) if h * f_imc < 0.45 / ts)
         cls_kwargs: dict[str, Any] = {
             "kp": kp0, "circumference": line_speed / f_imc, "harmonics": harmonics,
@@ -276,7 +284,8 @@ def _controller(name: str, plant: Any, ts: float, actuator: Any, margins: Any, *
             return ctrl.transfer_function(line_speed=speed)
 
         g, _ = tune_gain_scale(build, plant, sample_period=ts, margins=margins,
-                               actuator=actuator, bounds=(1e-7, 1.0))
+                               actuator=actuator, bounds=(1e-7, 1.0),
+                               time_scale_s=time_scale_s)
         ctrl = HarmonicIMC.from_plant(_with_actuator(plant, actuator), gains=[g] * len(harmonics),
                                       **cls_kwargs)
         return ctrl, {"kp": kp0, "gain": g, "harmonics": len(harmonics),

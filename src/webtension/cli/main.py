@@ -185,8 +185,8 @@ _redelivering: list[bool] = []
 def _on_signal(signum: int, _frame: FrameType | None) -> None:
     """First SIGINT/SIGTERM: unwind (cleanup runs, workers stop); a second one: leave now."""
     if _redelivering:
-        if _frame is not None and _frame.f_code is _unraisable.__code__:
-            _deliver_later(signum)  # still in the hook, which cannot raise either
+        if _inside_hook(_frame):
+            _deliver_later(signum)  # still in the hook (or the thread start it waits on)
             return
         _redelivering.clear()
         raise KeyboardInterrupt
@@ -215,10 +215,19 @@ def _unraisable(hook_args: Any) -> None:
     _PREVIOUS_UNRAISABLE[0](hook_args)
 
 
+def _inside_hook(frame: FrameType | None) -> bool:
+    """Whether ``frame`` runs inside :func:`_unraisable` (which cannot raise either)."""
+    while frame is not None:
+        if frame.f_code is _unraisable.__code__:
+            return True
+        frame = frame.f_back
+    return False
+
+
 def _deliver_later(signum: int) -> None:
     def later() -> None:
         time.sleep(0.001)  # let the main thread leave the callback that swallowed the first
-        _thread.interrupt_main(signum)
+        _thread.interrupt_main(signal.Signals(signum))
 
     threading.Thread(target=later, name="webtension-redeliver-signal", daemon=True).start()
 

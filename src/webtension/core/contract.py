@@ -175,3 +175,28 @@ def check_sample_period(value: float) -> float:
     if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
         raise ParameterError("sample_period", value, "a finite number of seconds > 0")
     return float(value)
+
+
+def check_time_scale(value: float | None) -> float | None:
+    """Validate a line's time scale (the settling rule's ``τ_line``); None passes.
+
+    Parameters
+    ----------
+    value : float or None
+        Transport time through the longest span, s; finite and > 0, or None (unknown).
+
+    Returns
+    -------
+    float or None
+
+    Raises
+    ------
+    ParameterError
+        When ``value`` is neither None nor a finite number > 0.
+    """
+    if value is None:
+        return None
+    if not (isinstance(value, int | float) and not isinstance(value, bool)
+            and math.isfinite(value) and value > 0):
+        raise ParameterError("time_scale_s", value, "a finite number of seconds > 0, or None")
+    return float(value)

@@ -14,19 +14,23 @@ from scipy.optimize import minimize_scalar
 
 from webtension.analysis.closed_loop import (
     LTI,
+    SETTLE_SPANS,
     ActuatorLag,
     LoopAnalysis,
     analyze_loop,
     closed_loop_matrix,
     controller_tf,
     discretize_plant,
+    disturbance_channel,
     frequency_grid,
     grid_sensitivity,
     hidden_plant_modes,
     imc_transfer_function,
     loop_frequency_response,
+    loop_settling,
     loop_stability,
     pi_transfer_function,
+    settling,
     slow_drift_modes,
     split_hidden_modes,
 )
@@ -40,8 +44,10 @@ class TuningProblem:
     """The discretised plant on a grid, and fast feasibility tests for candidate gains."""
 
     def __init__(self, plant: LTI, ts: float, actuator: ActuatorLag | None, delay: int,
-                 margins: MarginSpec, kind: str, frequency_hz: float, n_grid: int) -> None:
+                 margins: MarginSpec, kind: str, frequency_hz: float, n_grid: int,
+                 time_scale_s: float | None = None) -> None:
         self.ts = ts
+        self.time_scale_s = time_scale_s
         self.margins = margins
         self.kind = kind
         self.frequency_hz = frequency_hz
@@ -80,12 +86,15 @@ class TuningProblem:
                 np.array([[k2 * self.s, 0.0]]), np.array([[kp]]))
 
     def stable(self, kp: float, k2: float) -> bool:
-        acl = closed_loop_matrix(self.pm, self.ctrl_matrices(kp, k2))
+        """:func:`loop_stability`'s verdict, with the plant's hidden modes computed once."""
+        ctrl = self.ctrl_matrices(kp, k2)
+        acl = closed_loop_matrix(self.pm, ctrl)
         if not np.all(np.isfinite(acl)):
             return False
         moved, _ = split_hidden_modes(np.linalg.eigvals(acl), self.open_poles)
         moved, _ = slow_drift_modes(moved, self.plant_d)
-        return bool(moved.size == 0 or np.max(np.abs(moved)) < 1.0 - 1e-9)
+        b, c = disturbance_channel(self.pm, ctrl)
+        return settling(acl, moved, b, c, self.ts, self.time_scale_s).stable
 
     def loop(self, kp: float, k2: float) -> ComplexArray:
         return np.asarray((kp + k2 * self.q) * self.p, dtype=complex)
@@ -165,9 +174,11 @@ def grid_margins(lg: ComplexArray) -> tuple[float, float]:
 
 def tune(plant: LTI, *, kind: str, sample_period: float, frequency_hz: float,
           margins: MarginSpec, actuator: ActuatorLag | None, delay_samples: int,
-          kp: float | None, n_grid: int, min_bandwidth_hz: float | None) -> TuningResult:
+          kp: float | None, n_grid: int, min_bandwidth_hz: float | None,
+          time_scale_s: float | None = None) -> TuningResult:
     ts = check_sample_period(sample_period)
-    prob = TuningProblem(plant, ts, actuator, delay_samples, margins, kind, frequency_hz, n_grid)
+    prob = TuningProblem(plant, ts, actuator, delay_samples, margins, kind, frequency_hz, n_grid,
+                         time_scale_s)
     g0 = prob.g0
     nyq = 0.5 / ts
     if kind == "pi":
@@ -208,6 +219,12 @@ def tune(plant: LTI, *, kind: str, sample_period: float, frequency_hz: float,
         if best is None or abs(sign_best[1]) > abs(best[1]):
             best = sign_best
     if best is None:
+        if time_scale_s is not None:
+            raise UnstableDesignError(why_unsettled(plant, kind, sample_period=ts,
+                                                    frequency_hz=frequency_hz, margins=margins,
+                                                    actuator=actuator, delay_samples=delay_samples,
+                                                    kp=kp, n_grid=n_grid,
+                                                    time_scale_s=time_scale_s))
         raise UnstableDesignError(why_impossible(plant, kind, margins, ts, actuator,
                                                   frequency_hz))
     kp_best, k2_best = best
@@ -215,11 +232,11 @@ def tune(plant: LTI, *, kind: str, sample_period: float, frequency_hz: float,
     # The full check costs ~0.1 s (python-control's margins); a gain set that fails the
     # stability or max|S| part of it, decided exactly as analyze_loop decides them but with the
     # plant evaluated once, is skipped without it.
-    precheck = ShrinkPrecheck(prob.plant_d, margins)
+    precheck = ShrinkPrecheck(prob.plant_d, margins, time_scale_s)
     for _ in range(60):
         if precheck.may_pass(kind, kp_best, k2_best, frequency_hz):
             result = tuning_result(kind, kp_best, k2_best, frequency_hz, ts, margins, plant,
-                                   actuator, delay_samples)
+                                   actuator, delay_samples, time_scale_s)
             if margins.met_by(result.analysis, tolerance=1e-6):
                 break
         k2_best *= 0.97
@@ -247,7 +264,9 @@ class ShrinkPrecheck:
     :func:`analyze_loop` check, so the shrink search returns what it returned without this.
     """
 
-    def __init__(self, plant_d: control.StateSpace, margins: MarginSpec) -> None:
+    def __init__(self, plant_d: control.StateSpace, margins: MarginSpec,
+                 time_scale_s: float | None = None) -> None:
+        self.time_scale_s = time_scale_s
         self.plant_d = plant_d  # the search's own discretisation (plant, actuator, delay)
         self.margins = margins
         self.ts = float(plant_d.dt)
@@ -256,7 +275,7 @@ class ShrinkPrecheck:
     def may_pass(self, kind: str, kp: float, k2: float, frequency_hz: float) -> bool:
         ctf = controller_tf(pi_transfer_function(kp, k2, self.ts) if kind == "pi" else
                             imc_transfer_function(kp, k2, frequency_hz, self.ts))
-        stable, _, _ = loop_stability(ctf, self.plant_d)
+        stable, _, _ = loop_stability(ctf, self.plant_d, time_scale_s=self.time_scale_s)
         if not stable:
             return False
         if self.margins.max_sensitivity is None:
@@ -267,21 +286,47 @@ class ShrinkPrecheck:
 
 def tuning_result(kind: str, kp: float, k2: float, frequency_hz: float, ts: float,
             margins: MarginSpec, plant: LTI, actuator: ActuatorLag | None,
-            delay_samples: int) -> TuningResult:
+            delay_samples: int, time_scale_s: float | None = None) -> TuningResult:
+    settle = ("" if time_scale_s is None else
+              f" (settled within 100 x {time_scale_s:.3g} s, the line's transport time)")
     if kind == "pi":
         ctf = pi_transfer_function(kp, k2, ts)
-        method = (f"maximise |Ki| subject to {margins.describe()} and closed-loop stability, "
-                  f"over a frequency grid (scan, bisection, scipy bounded refinement of Kp)")
+        method = (f"maximise |Ki| subject to {margins.describe()} and closed-loop "
+                  f"stability{settle}, over a frequency grid (scan, bisection, scipy bounded "
+                  f"refinement of Kp)")
     else:
         ctf = imc_transfer_function(kp, k2, frequency_hz, ts)
         method = (f"maximise |K_imc| at {frequency_hz:g} Hz subject to {margins.describe()} "
-                  f"and closed-loop stability, over a frequency grid")
+                  f"and closed-loop stability{settle}, over a frequency grid")
     analysis = analyze_loop(ctf, plant, freq_hz=[frequency_hz] if kind == "imc" else None,
-                            actuator=actuator, delay_samples=delay_samples)
+                            actuator=actuator, delay_samples=delay_samples,
+                            time_scale_s=time_scale_s)
     return TuningResult(controller=kind, kp=float(kp), ki=float(k2) if kind == "pi" else 0.0,
                         kimc=float(k2) if kind == "imc" else 0.0,
                         frequency_hz=frequency_hz if kind == "imc" else math.nan,
                         sample_period=ts, margins=margins, analysis=analysis, method=method)
+
+
+def why_unsettled(plant: LTI, kind: str, *, sample_period: float, frequency_hz: float,
+                  margins: MarginSpec, actuator: ActuatorLag | None, delay_samples: int,
+                  kp: float | None, n_grid: int, time_scale_s: float) -> str:
+    """Why no gains settle: the best design of the unit circle alone, and what it leaves."""
+    horizon = f"{SETTLE_SPANS * time_scale_s:.3g} s"
+    head = (f"no {kind.upper()} gains meet {margins.describe()} and settle within {horizon} "
+            f"({SETTLE_SPANS:g} transport times of the longest span, the settling rule)")
+    try:
+        loose = tune(plant, kind=kind, sample_period=sample_period, frequency_hz=frequency_hz,
+                     margins=margins, actuator=actuator, delay_samples=delay_samples, kp=kp,
+                     n_grid=n_grid, min_bandwidth_hz=None, time_scale_s=None)
+    except UnstableDesignError as exc:
+        return f"{head}; {exc}"
+    plant_d = discretize_plant(plant, sample_period, actuator=actuator,
+                               delay_samples=delay_samples)
+    verdict, _ = loop_settling(loose.transfer_function(), plant_d, time_scale_s=time_scale_s)
+    gains = {k: v for k, v in loose.gains().items() if k in ("kp", "ki", "kimc")}
+    return (f"{head}: the best design with its poles merely inside the unit circle "
+            f"({', '.join(f'{k} = {v:.3g}' for k, v in gains.items())}) "
+            f"{verdict.reason or 'settles only at the edge of the rule'}")
 
 
 def sensitivity_bandwidth_hz(analysis: LoopAnalysis) -> float:

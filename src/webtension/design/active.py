@@ -246,7 +246,8 @@ def design_active(section: DancerSection, *, tolerance: float, spectrum: Any,
     dominant = int(np.argmax(amp))
     one_line = amp[dominant] >= 0.8 * total
     chosen, best_attempt, loop_bw = _first_bandwidth_meeting(
-        plant, freq, amp, rho, ["imc", "pi"] if one_line else ["pi", "imc"], options, notes)
+        plant, freq, amp, rho, ["imc", "pi"] if one_line else ["pi", "imc"], options, notes,
+        section.time_scale_s)
     if chosen is None:
         notes.append(f"no candidate bandwidth up to {options.bandwidths_hz[-1]:g} Hz reaches "
                      f"|S| <= {rho:.3g} at every line with max|S| <= {options.max_sensitivity:g}"
@@ -301,7 +302,8 @@ def _cancellation_kinematics(section: DancerSection, plant: Any, freq: FloatArra
 
 
 def _first_bandwidth_meeting(plant: Any, freq: FloatArray, amp: FloatArray, rho: float,
-                             order: list[str], options: ActiveDesignOptions, notes: list[str]
+                             order: list[str], options: ActiveDesignOptions, notes: list[str],
+                             time_scale_s: float | None = None
                              ) -> tuple[_Attempt | None, _Attempt | None, float]:
     """The slowest candidate actuator whose tuned loop meets ``|S| <= rho`` at every line.
 
@@ -324,14 +326,16 @@ def _first_bandwidth_meeting(plant: Any, freq: FloatArray, amp: FloatArray, rho:
                 if name == "imc":
                     tuned = tune_imc(plant, sample_period=options.sample_period,
                                      frequency_hz=float(freq[dominant]), margins=margins,
-                                     actuator=lag, n_grid=200)
+                                     actuator=lag, n_grid=200, time_scale_s=time_scale_s)
                 else:
                     tuned = tune_pi(plant, sample_period=options.sample_period,
-                                    margins=margins, actuator=lag, n_grid=200)
+                                    margins=margins, actuator=lag, n_grid=200,
+                                    time_scale_s=time_scale_s)
             except UnstableDesignError as exc:
                 notes.append(f"{name} at {bw:g} Hz: {exc}")
                 continue
-            analysis = analyze_loop(tuned, plant, freq_hz=check, actuator=lag, n_grid=200)
+            analysis = analyze_loop(tuned, plant, freq_hz=check, actuator=lag, n_grid=200,
+                                    time_scale_s=time_scale_s)
             sens = np.asarray(analysis.sensitivity).reshape(3, -1).max(axis=0)
             attempt = (name, tuned.gains(), sens, float(analysis.peak_sensitivity))
             if best_attempt is None or sens.max() < best_attempt[2].max():

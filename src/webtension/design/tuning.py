@@ -49,15 +49,12 @@ from webtension.analysis.closed_loop import (
     ActuatorLag,
     LoopAnalysis,
     analyze_loop,
-    closed_loop_poles,
     discretize_plant,
     frequency_grid,
-    hidden_plant_modes,
     loop_frequency_response,
-    slow_drift_modes,
-    split_hidden_modes,
+    loop_stability,
 )
-from webtension.core.contract import check_sample_period
+from webtension.core.contract import check_sample_period, check_time_scale
 from webtension.design._tuning_search import grid_margins, tune
 from webtension.design._tuning_spec import MarginSpec, TuningResult, rhp_zeros_hz
 from webtension.errors import ParameterError, UnstableDesignError
@@ -74,7 +71,8 @@ __all__ = [
 
 def tune_pi(plant: LTI, *, sample_period: float, margins: MarginSpec = MarginSpec(),
             actuator: ActuatorLag | None = None, delay_samples: int = 0,
-            n_grid: int = 600, min_bandwidth_hz: float | None = None) -> TuningResult:
+            n_grid: int = 600, min_bandwidth_hz: float | None = None,
+            time_scale_s: float | None = None) -> TuningResult:
     """PI gains of eq. (24) with the largest ``|Ki|`` that meets ``margins``.
 
     Parameters
@@ -94,6 +92,10 @@ def tune_pi(plant: LTI, *, sample_period: float, margins: MarginSpec = MarginSpe
         Points of the base frequency grid.
     min_bandwidth_hz : float, optional
         Reject designs whose disturbance-attenuation band (``|S| < 1/√2``) ends below this.
+    time_scale_s : float, optional
+        The line's transport time through its longest span, s (``LinePlant.time_scale_s``):
+        candidates must settle within 100 of them (the settling rule of
+        :func:`~webtension.analysis.closed_loop.settling`). None: the unit circle alone.
 
     Returns
     -------
@@ -118,13 +120,14 @@ def tune_pi(plant: LTI, *, sample_period: float, margins: MarginSpec = MarginSpe
     """
     return tune(plant, kind="pi", sample_period=sample_period, frequency_hz=math.nan,
                  margins=margins, actuator=actuator, delay_samples=delay_samples, kp=None,
-                 n_grid=n_grid, min_bandwidth_hz=min_bandwidth_hz)
+                 n_grid=n_grid, min_bandwidth_hz=min_bandwidth_hz,
+                 time_scale_s=check_time_scale(time_scale_s))
 
 
 def tune_imc(plant: LTI, *, sample_period: float, frequency_hz: float,
              margins: MarginSpec = MarginSpec(), kp: float | None = None,
              actuator: ActuatorLag | None = None, delay_samples: int = 0,
-             n_grid: int = 600) -> TuningResult:
+             n_grid: int = 600, time_scale_s: float | None = None) -> TuningResult:
     """IMC gains of eq. (26) at ``frequency_hz`` with the largest ``|K_imc|`` meeting ``margins``.
 
     Parameters
@@ -145,6 +148,10 @@ def tune_imc(plant: LTI, *, sample_period: float, frequency_hz: float,
         Delay, samples.
     n_grid : int
         Points of the base frequency grid.
+    time_scale_s : float, optional
+        The line's transport time through its longest span, s (``LinePlant.time_scale_s``):
+        candidates must settle within 100 of them (the settling rule of
+        :func:`~webtension.analysis.closed_loop.settling`). None: the unit circle alone.
 
     Returns
     -------
@@ -172,14 +179,15 @@ def tune_imc(plant: LTI, *, sample_period: float, frequency_hz: float,
         raise ParameterError("kp", kp, "a finite number")
     return tune(plant, kind="imc", sample_period=ts, frequency_hz=float(frequency_hz),
                  margins=margins, actuator=actuator, delay_samples=delay_samples, kp=kp,
-                 n_grid=n_grid, min_bandwidth_hz=None)
+                 n_grid=n_grid, min_bandwidth_hz=None,
+                 time_scale_s=check_time_scale(time_scale_s))
 
 
 def tune_gain_scale(build: Callable[[float], control.TransferFunction], plant: LTI, *,
                     sample_period: float, margins: MarginSpec = MarginSpec(),
                     actuator: ActuatorLag | None = None, delay_samples: int = 0,
-                    bounds: tuple[float, float] = (1e-9, 1e3), n_grid: int = 600
-                    ) -> tuple[float, LoopAnalysis]:
+                    bounds: tuple[float, float] = (1e-9, 1e3), n_grid: int = 600,
+                    time_scale_s: float | None = None) -> tuple[float, LoopAnalysis]:
     """The largest scale ``g`` of a controller family ``build(g)`` that meets ``margins``.
 
     For controllers with one overall gain (a repetitive controller's learning gain, the
@@ -206,6 +214,10 @@ def tune_gain_scale(build: Callable[[float], control.TransferFunction], plant: L
         Range of ``g`` searched (both > 0).
     n_grid : int
         Points of the base frequency grid.
+    time_scale_s : float, optional
+        The line's transport time through its longest span, s (``LinePlant.time_scale_s``):
+        candidates must settle within 100 of them (the settling rule of
+        :func:`~webtension.analysis.closed_loop.settling`). None: the unit circle alone.
 
     Returns
     -------
@@ -229,10 +241,10 @@ def tune_gain_scale(build: Callable[[float], control.TransferFunction], plant: L
     lo_b, hi_b = bounds
     if not (0 < lo_b < hi_b and math.isfinite(hi_b)):
         raise ParameterError("bounds", bounds, "(low, high) with 0 < low < high")
+    time_scale_s = check_time_scale(time_scale_s)
     plant_d = discretize_plant(plant, ts, actuator=actuator, delay_samples=delay_samples)
     grid = frequency_grid(build(1.0), plant_d, n_grid=n_grid)
     p = loop_frequency_response(plant_d, grid)
-    open_poles = hidden_plant_modes(plant_d)
 
     def feasible(g: float) -> bool:
         ctf = build(g)
@@ -248,9 +260,7 @@ def tune_gain_scale(build: Callable[[float], control.TransferFunction], plant: L
                 return False
             if margins.gain_margin_db is not None and gm_db < margins.gain_margin_db:
                 return False
-        moved, _ = split_hidden_modes(closed_loop_poles(ctf, plant_d), open_poles)
-        moved, _ = slow_drift_modes(moved, plant_d)
-        return bool(moved.size == 0 or np.max(np.abs(moved)) < 1.0 - 1e-9)
+        return loop_stability(ctf, plant_d, time_scale_s=time_scale_s)[0]
 
     scan = np.geomspace(lo_b, hi_b, 61)
     ok = [feasible(float(g)) for g in scan]
@@ -273,7 +283,8 @@ def tune_gain_scale(build: Callable[[float], control.TransferFunction], plant: L
                 break
     g = lo
     for _ in range(60):
-        analysis = analyze_loop(build(g), plant, actuator=actuator, delay_samples=delay_samples)
+        analysis = analyze_loop(build(g), plant, actuator=actuator, delay_samples=delay_samples,
+                                time_scale_s=time_scale_s)
         if margins.met_by(analysis):
             return g, analysis
         g *= 0.97

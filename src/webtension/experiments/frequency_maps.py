@@ -115,7 +115,8 @@ def l2l1_map(ratios: np.ndarray, *, freq_hz: float = 0.74) -> tuple[pd.DataFrame
         for model, x_terms in (("paper", True), ("mass-balance", False)):
             plant = active_tf(section, x_terms=x_terms)["U_to_T2"]
             rad, tau = _zero(plant)
-            design = standard.LinearDesign(plant, sample_period=SAMPLE_PERIOD, actuator=lag)
+            design = standard.LinearDesign(plant, sample_period=SAMPLE_PERIOD, actuator=lag,
+                                           time_scale_s=section.time_scale_s)
             pi = design.tune_pi()
             reduction = design.reduction_percent(pi, freq_hz) if pi.feasible else math.nan
             rows.append({"L2_over_L1": float(ratio), "model": model,

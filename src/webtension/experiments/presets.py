@@ -291,8 +291,10 @@ def experiment_number(key: str, *, seed: int = 0, quick: bool = False) -> Experi
             from webtension.experiments import simtools
 
             line = simtools.load("osu").with_settings(speed=spec.speed)
+            plant = line_plant(line)
             loop = analyze_loop(pi_transfer_function(cal.active_kp, cal.active_ki, 1e-3),
-                                line_plant(line).system, freq_hz=[data["fundamental_hz"]])
+                                plant.system, freq_hz=[data["fundamental_hz"]],
+                                time_scale_s=plant.time_scale_s)
             linear = float(loop.reduction_percent[0])
             model = "linearized osu line, |S| at load cell B (webtension analyze loop)"
         return ExperimentNumber(key, simulated, linear, model, verdict.working,

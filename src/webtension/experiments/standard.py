@@ -36,15 +36,13 @@ import numpy as np
 
 from webtension.analysis.closed_loop import (
     ActuatorLag,
-    closed_loop_poles,
     discretize_plant,
     frequency_grid,
     hidden_plant_modes,
     imc_transfer_function,
     line_plant,
+    loop_stability,
     pi_transfer_function,
-    slow_drift_modes,
-    split_hidden_modes,
 )
 from webtension.analysis.spectrum import analyze
 from webtension.control.imc import PaperIMC
@@ -143,11 +141,16 @@ class LinearDesign:
         Actuator lag in front of the plant (when the plant does not contain it).
     n_grid : int
         Base points of the frequency grid (refined near lightly damped poles).
+    time_scale_s : float, optional
+        The line's transport time through its longest span, s: designs must settle within
+        100 of them (the settling rule, ``docs/closed-loop.md``).
     """
 
     def __init__(self, plant: Any, *, sample_period: float = SAMPLE_PERIOD,
-                 actuator: ActuatorLag | None = None, n_grid: int = 300) -> None:
+                 actuator: ActuatorLag | None = None, n_grid: int = 300,
+                 time_scale_s: float | None = None) -> None:
         self.ts = float(sample_period)
+        self.time_scale_s = time_scale_s
         self.plant_d = discretize_plant(plant, self.ts, actuator=actuator)
         self.grid = frequency_grid(pi_transfer_function(1.0, 1.0, self.ts), self.plant_d,
                                    n_grid=n_grid)
@@ -170,15 +173,15 @@ class LinearDesign:
         -------
         LinearDesign
         """
-        return cls(line_plant(line).system, sample_period=float(line.control.sample_period),
-                   **kwargs)
+        plant = line_plant(line)
+        kwargs.setdefault("time_scale_s", plant.time_scale_s)
+        return cls(plant.system, sample_period=float(line.control.sample_period), **kwargs)
 
     # -- evaluation ---------------------------------------------------------------------------
 
     def _stable(self, ctf: control.TransferFunction) -> bool:
-        moved, _ = split_hidden_modes(closed_loop_poles(ctf, self.plant_d), self.open_poles)
-        moved, _ = slow_drift_modes(moved, self.plant_d)
-        return bool(moved.size == 0 or np.max(np.abs(moved)) < 1.0 - 1e-9)
+        return loop_stability(ctf, self.plant_d, time_scale_s=self.time_scale_s,
+                              plant_hidden=self.open_poles)[0]
 
     def _ms(self, c: np.ndarray) -> float:
         with np.errstate(all="ignore"):

@@ -430,6 +430,11 @@ class DancerSection:
         return self.L2 / self.speed
 
     @property
+    def time_scale_s(self) -> float:
+        """The section's time scale for the settling rule: ``max(τ1, τ2)``, s."""
+        return max(self.L1, self.L2) / self.speed
+
+    @property
     def eta(self) -> float:
         """η = β / a, s."""
         return self.beta / self.a

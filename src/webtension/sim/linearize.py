@@ -53,6 +53,7 @@ __all__ = [
     "PAPER_INPUTS",
     "LinePlant",
     "line_plant",
+    "line_time_scale",
 ]
 
 
@@ -401,6 +402,9 @@ class LinePlant:
         The line's outer-loop sample period, s.
     label : str
         A description for reports.
+    time_scale_s : float or None
+        The line's transport time through its longest span, s (:func:`line_time_scale`): the
+        settling rule's ``τ_line``.
     """
 
     system: control.StateSpace
@@ -410,6 +414,37 @@ class LinePlant:
     speed: float
     sample_period: float
     label: str
+    time_scale_s: float | None = None
+
+
+def line_time_scale(line: Any) -> float | None:
+    """The web's transport time through the line's longest span, ``max L_i / v``, s.
+
+    The time scale of the settling rule (``docs/closed-loop.md``): a loop on this line must
+    forget a disturbance within 100 of them.
+
+    Parameters
+    ----------
+    line : Line
+        A loaded line.
+
+    Returns
+    -------
+    float or None
+        None for a line without spans or at standstill (no transport time).
+
+    Examples
+    --------
+    >>> from webtension.sim.loading import load_line
+    >>> round(line_time_scale(load_line("fife")), 4)  # 1.0 m at 1.52 m/s
+    0.6579
+    """
+    lengths = [float(span.length) for span in getattr(line, "spans", ())]
+    speed = float(getattr(getattr(line, "settings", None), "speed", math.nan))
+    if not lengths or not (math.isfinite(speed) and speed > 0):
+        return None
+    tau = max(lengths) / speed
+    return tau if math.isfinite(tau) and tau > 0 else None
 
 
 def line_plant(line: Any, *, lock_other_dancers: bool = True) -> LinePlant:
@@ -469,4 +504,5 @@ def line_plant(line: Any, *, lock_other_dancers: bool = True) -> LinePlant:
     label = (f"linearised {name} line (webtension.sim.linearize): {inputs[iu]} -> {sensor}"
              + (", other dancers locked" if lock_other_dancers else ""))
     return LinePlant(system=system, line=name, actuator_input=inputs[iu], sensor_state=sensor,
-                     speed=speed, sample_period=float(spec.sample_period), label=label)
+                     speed=speed, sample_period=float(spec.sample_period), label=label,
+                     time_scale_s=line_time_scale(obj))

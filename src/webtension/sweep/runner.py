@@ -408,7 +408,8 @@ def _linear_analysis(section: DancerSection, controller: Any, freq_hz: float,
     plant = active_transfer_functions(section, x_terms=x_terms)["U_to_T2"]
     assert section.actuator is not None
     analysis = analyze_loop(controller, plant, freq_hz=[freq_hz], n_grid=200,
-                            actuator=ActuatorLag(bandwidth_hz=section.actuator.bandwidth_hz))
+                            actuator=ActuatorLag(bandwidth_hz=section.actuator.bandwidth_hz),
+                            time_scale_s=section.time_scale_s)
     return float(analysis.stable), float(analysis.reduction_percent[0])
 
 

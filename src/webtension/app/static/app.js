@@ -286,6 +286,7 @@
                    ["phase margin", fmt(m.phase_margin_deg) + "°", models.stable]);
       } else {
         items.push(["margins", "meaningless (unstable loop)", models.stable]);
+        if (m.stability_note) items.push(["why", m.stability_note, "the settling rule"]);
       }
       items.push(["peak |U|", fmt(m.peak_velocity_m_s) + " m/s", models.reduction_percent]);
     }
