@@ -41,8 +41,9 @@ def env() -> dict[str, str]:
 def before_the_cli(returncode: int, err: str) -> bool:
     """Whether a signal landed before ``webtension.cli.main`` took over the signals.
 
-    That window (interpreter start-up, the ``site`` module, ``import webtension`` and its
-    numpy import) runs none of the command line's code: Python's default action applies (a
+    That window (interpreter start-up and the ``site`` module; ``import webtension`` itself
+    loads nothing heavy since its names became lazy, 58 ms -> 1 ms with ``-X importtime``) runs
+    none of the command line's code: Python's default action applies (a
     ``KeyboardInterrupt`` traceback, or death by SIGTERM). Nothing is written then. Once
     ``webtension/cli/main.py`` runs, no signal may produce a traceback.
     """

@@ -6,16 +6,37 @@ of active and passive dancers: A comparative study*, Control Engineering Practic
 and design tools. All quantities are SI unless a name says otherwise.
 """
 
-from webtension.core.version import __version__
-from webtension.errors import ParameterError, SimulationDivergedError, WebtensionError
-from webtension.model.params import (
-    Actuator,
-    DancerSection,
-    OperatingPoint,
-    PassiveDancer,
-    Roller,
-    Web,
-)
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+# The names are loaded on first use (PEP 562): the ``webtension`` console script imports this
+# package before its command line can take over Ctrl-C, and numpy (through the model) made
+# that window 60 ms longer; ``import webtension`` alone now loads nothing heavy.
+_LAZY = {
+    "__version__": "webtension.core.version",
+    "ParameterError": "webtension.errors",
+    "SimulationDivergedError": "webtension.errors",
+    "WebtensionError": "webtension.errors",
+    "Actuator": "webtension.model.params",
+    "DancerSection": "webtension.model.params",
+    "OperatingPoint": "webtension.model.params",
+    "PassiveDancer": "webtension.model.params",
+    "Roller": "webtension.model.params",
+    "Web": "webtension.model.params",
+}
+
+if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs
+    from webtension.core.version import __version__
+    from webtension.errors import ParameterError, SimulationDivergedError, WebtensionError
+    from webtension.model.params import (
+        Actuator,
+        DancerSection,
+        OperatingPoint,
+        PassiveDancer,
+        Roller,
+        Web,
+    )
 
 __all__ = [
     "Actuator",
@@ -29,3 +50,18 @@ __all__ = [
     "WebtensionError",
     "__version__",
 ]
+
+
+def __getattr__(name: str) -> Any:
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module 'webtension' has no attribute {name!r}")
+    import importlib
+
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value  # later look-ups skip this function
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))
