@@ -10,7 +10,8 @@ PID Control*, 2006, ch. 7, applied to the discrete loop):
 - **PI**: maximise the integral gain ``|Ki|`` (which minimises the integrated error after a
   load disturbance) subject to the stated robustness — ``M_s = max |S(e^{jωT_s})| ≤ M_s,max``,
   phase margin ≥ φ_min, gain margin ≥ g_min, whichever are given — and to closed-loop stability
-  (all poles strictly inside the unit circle, checked by eigenvalues, not by the grid);
+  (all poles strictly inside the unit circle, checked by eigenvalues, not by the grid, and,
+  given ``time_scale_s``, settled on the line's time scale: the settling rule);
 - **IMC**: with the internal model fixed at the disturbance frequency ϖ (so ``|S(ϖ)| = 0``
   whatever the gains), maximise ``|K_imc|`` — which widens the notch of ``|S|`` around ϖ and so
   tolerates a mis-estimated frequency — subject to the same constraints, over ``Kp``.
