@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import json
 import math
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -96,7 +97,7 @@ def loop_command(
     as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
 ) -> None:
     """Sensitivity |S|, margins and stability of a controller on a line's linear model."""
-    from webtension.analysis.closed_loop import ActuatorLag, analyze_loop
+    from webtension.analysis.closed_loop import analyze_loop
     from webtension.design.tuning import MarginSpec
 
     _check_options(kp=kp, ki=ki, kimc=kimc, imc_freq=imc_freq, sample_period=sample_period,
@@ -107,9 +108,73 @@ def loop_command(
                 if controller == "stc" else "")
         raise ParameterError("--controller", controller,
                              "one of " + ", ".join(LINEAR_CONTROLLERS) + hint)
+    setup = _setup(line, model=model, speed=speed, sample_period=sample_period,
+                   actuator_bandwidth=actuator_bandwidth, actuator_order=actuator_order)
+    ts = setup.sample_period
+    nyq = 0.5 / ts
+    freqs = list(freq) if freq else list(DEFAULT_FREQS)
+    for f in freqs:
+        if not (math.isfinite(f) and 0 <= f < nyq):
+            raise ParameterError("--freq", f, f"a frequency in [0, {nyq:g}) Hz")
+    margins = MarginSpec(max_sensitivity=max_sensitivity)
+    f_imc = _imc_frequency(controller, imc_freq, setup)
+    ctrl, gains, tuned = _controller(controller, setup.plant, ts, setup.actuator, margins,
+                                     kp=kp, ki=ki, kimc=kimc, f_imc=f_imc,
+                                     line_speed=setup.line_speed,
+                                     time_scale_s=setup.time_scale_s)
+    loop = analyze_loop(ctrl, setup.plant, freq_hz=freqs, actuator=setup.actuator,
+                        plant_label=setup.label, line_speed=setup.line_speed,
+                        time_scale_s=setup.time_scale_s)
+    if plot is not None:
+        _save_plot(loop, plot)
+    if as_json:
+        typer.echo(json.dumps({
+            "freq_hz": [float(f) for f in loop.freq_hz],
+            "sensitivity": [float(s) for s in loop.sensitivity],
+            "gain_margin_db": _num(loop.gain_margin_db),
+            "phase_margin_deg": _num(loop.phase_margin_deg),
+            "stable": bool(loop.stable),
+            "stability_note": loop.stability_note,
+            "time_scale_s": setup.time_scale_s,
+            "reduction_percent": [float(r) for r in loop.reduction_percent],
+            "peak_sensitivity": float(loop.peak_sensitivity),
+            "controller": controller,
+            "gains": gains,
+            "tuned": tuned,
+            "plant": setup.label,
+            "actuator_bandwidth_hz": setup.bandwidth_hz,
+            "sample_period": ts,
+        }))
+        return
+    act = (f"{setup.bandwidth_hz:g} Hz (order {actuator_order})"
+           if setup.bandwidth_hz is not None else
+           "part of the line model" if model == "line" else "none")
+    tuned_note = f" (auto-tuned, max|S| <= {max_sensitivity:g})" if tuned else ""
+    _print_loop(loop, header=[f"plant: {setup.label}",
+                              f"controller: {controller} {json.dumps(gains)}{tuned_note}; "
+                              f"T_s {ts:g} s; actuator {act}"])
+
+
+@dataclass(frozen=True)
+class _Setup:
+    """The linear model the command analyses, and what it knows of the line."""
+
+    plant: Any  # continuous SISO plant, command -> load cell
+    label: str  # where the plant comes from (printed, "plant" in the JSON)
+    line_speed: float  # web speed, m/s
+    time_scale_s: float | None  # the settling rule's transport time, s
+    sample_period: float  # controller T_s, s
+    actuator: Any  # ActuatorLag in front of the plant, or None (part of the line model)
+    bandwidth_hz: float | None  # that lag's bandwidth, Hz
+    circumference: float | None  # out-of-round roller, m (None: not known)
+
+
+def _setup(line: str, *, model: str, speed: str | None, sample_period: float | None,
+           actuator_bandwidth: float | None, actuator_order: int) -> _Setup:
+    from webtension.analysis.closed_loop import ActuatorLag
+
     if model not in ("line", "paper", "physical"):
         raise ParameterError("--model", model, "line, paper or physical")
-    circumference: float | None
     if model == "line":
         from webtension.analysis.closed_loop import line_plant
 
@@ -118,81 +183,50 @@ def loop_command(
                 raise ParameterError(opt, value, "left out with --model line (the line file sets "
                                      "it; use --model paper to change it)")
         lp = line_plant(line)
-        plant, label, line_speed = lp.system, lp.label, lp.speed
-        time_scale = lp.time_scale_s
         ts = sample_period if sample_period is not None else lp.sample_period
-        actuator = None
-        bw = None
-        circumference = CIRCUMFERENCE.get(lp.line.lower())
+        setup = _Setup(lp.system, lp.label, lp.speed, lp.time_scale_s, ts, None, None,
+                       CIRCUMFERENCE.get(lp.line.lower()))
     else:
         plant, section, label = preset_plant(line, model=model, speed=speed)
-        ts = sample_period if sample_period is not None else 0.001
         bw = actuator_bandwidth if actuator_bandwidth is not None else (
             section.actuator.bandwidth_hz if section.actuator is not None else None)
-        actuator = ActuatorLag(bw, order=actuator_order) if bw is not None else None
-        line_speed = section.speed
-        time_scale = section.time_scale_s
-        circumference = CIRCUMFERENCE[line.lower()]
-    if not ts > 0:
-        raise ParameterError("--sample-period", ts, "> 0 s")
-    freqs = list(freq) if freq else list(DEFAULT_FREQS)
-    nyq = 0.5 / ts
-    for f in freqs:
-        if not (math.isfinite(f) and 0 <= f < nyq):
-            raise ParameterError("--freq", f, f"a frequency in [0, {nyq:g}) Hz")
-    margins = MarginSpec(max_sensitivity=max_sensitivity)
+        setup = _Setup(plant, label, section.speed, section.time_scale_s,
+                       sample_period if sample_period is not None else 0.001,
+                       ActuatorLag(bw, order=actuator_order) if bw is not None else None, bw,
+                       CIRCUMFERENCE[line.lower()])
+    if not setup.sample_period > 0:
+        raise ParameterError("--sample-period", setup.sample_period, "> 0 s")
+    return setup
+
+
+def _imc_frequency(controller: str, imc_freq: float | None, setup: _Setup) -> float:
+    """``--imc-freq``, else the line's fundamental (speed / circumference), else NaN."""
     if imc_freq is not None:
-        f_imc = imc_freq
-    elif circumference is not None:
-        f_imc = line_speed / circumference
-    elif controller in ("imc", "harmonic-imc"):
+        return imc_freq
+    if setup.circumference is not None:
+        return setup.line_speed / setup.circumference
+    if controller in ("imc", "harmonic-imc"):
         raise ParameterError("--imc-freq", None, "the disturbance frequency, Hz (the line's "
                              "out-of-round roller is not known)")
-    else:
-        f_imc = math.nan
-    sample_period = ts
-    ctrl, gains, tuned = _controller(controller, plant, sample_period, actuator, margins,
-                                     kp=kp, ki=ki, kimc=kimc, f_imc=f_imc,
-                                     line_speed=line_speed, time_scale_s=time_scale)
-    loop = analyze_loop(ctrl, plant, freq_hz=freqs, actuator=actuator, plant_label=label,
-                        line_speed=line_speed, time_scale_s=time_scale)
-    if plot is not None:
-        import matplotlib
+    return math.nan
 
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
 
-        fig, ax = plt.subplots(figsize=(7, 4))
-        loop.plot(ax)
-        fig.tight_layout()
-        fig.savefig(plot, dpi=120)
-        plt.close(fig)
-    if as_json:
-        out = {
-            "freq_hz": [float(f) for f in loop.freq_hz],
-            "sensitivity": [float(s) for s in loop.sensitivity],
-            "gain_margin_db": _num(loop.gain_margin_db),
-            "phase_margin_deg": _num(loop.phase_margin_deg),
-            "stable": bool(loop.stable),
-            "stability_note": loop.stability_note,
-            "time_scale_s": time_scale,
-            "reduction_percent": [float(r) for r in loop.reduction_percent],
-            "peak_sensitivity": float(loop.peak_sensitivity),
-            "controller": controller,
-            "gains": gains,
-            "tuned": tuned,
-            "plant": label,
-            "actuator_bandwidth_hz": bw,
-            "sample_period": sample_period,
-        }
-        typer.echo(json.dumps(out))
-        return
-    typer.echo(f"plant: {label}")
-    act = (f"{bw:g} Hz (order {actuator_order})" if bw is not None else
-           "part of the line model" if model == "line" else "none")
-    typer.echo(f"controller: {controller} {json.dumps(gains)}"
-               f"{' (auto-tuned, max|S| <= ' + format(max_sensitivity, 'g') + ')' if tuned else ''}"
-               f"; T_s {sample_period:g} s; actuator {act}")
+def _save_plot(loop: Any, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7, 4))
+    loop.plot(ax)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def _print_loop(loop: Any, *, header: list[str]) -> None:
+    for text in header:
+        typer.echo(text)
     typer.echo(f"{'freq [Hz]':>10} {'|S|':>10} {'reduction %':>12}")
     for f, s, r in zip(loop.freq_hz, loop.sensitivity, loop.reduction_percent, strict=True):
         typer.echo(f"{f:10.3g} {s:10.4f} {r:12.1f}")
