@@ -275,24 +275,8 @@ def design_passive(section: DancerSection, *, band_hz: tuple[float, float] | Non
     """
     freq, amp, band = _lines(band_hz, spectrum, amplitude)
     f_max = float(freq.max())
-    n = options.grid
-    masses = np.geomspace(*options.mass_range, n) if options.mass_range[0] < \
-        options.mass_range[1] else np.array([options.mass_range[0]])
-    klo, khi = options.spring_range
-    springs = np.unique(np.r_[klo, np.geomspace(max(klo, 1.0), max(khi, 1.0), n - 1)]) \
-        if khi > klo else np.array([klo])
-    springs = springs[(springs >= klo) & (springs <= khi)]
-    zetas = np.linspace(options.min_damping_ratio, options.max_damping_ratio, max(4, n // 2))
-    if options.loading is None:
-        # Eq. (21) fixes M for each k: a weight-loaded dancer has no free mass.
-        wrap = 2.0
-        K = section.K1 + section.K2
-        M3 = np.broadcast_to((wrap * section.tension * (springs + K) / K / GRAVITY)[None, :, None],
-                             (1, springs.size, zetas.size)).copy()
-        k3 = np.broadcast_to(springs[None, :, None], M3.shape).copy()
-        z3 = np.broadcast_to(zetas[None, None, :], M3.shape).copy()
-    else:
-        M3, k3, z3 = np.meshgrid(masses, springs, zetas, indexing="ij")
+    K = section.K1 + section.K2
+    masses, M3, k3, z3 = _candidates(section, options)
     values = _evaluate(M3, k3, z3, section=section, freq=freq, amp=amp, band=band,
                        options=options)
     violation = _violation(values, z3, f_max, options)
@@ -301,55 +285,16 @@ def design_passive(section: DancerSection, *, band_hz: tuple[float, float] | Non
         raise UnstableDesignError(_why(values, violation, z3, f_max, options))
     score = np.where(feasible, values["objective"], np.inf)
     best = np.unravel_index(int(np.argmin(score)), score.shape)
-    m0, k0, z0 = float(M3[best]), float(k3[best]), float(z3[best])
-
-    def penalised(x: FloatArray) -> float:
-        m = np.array(math.exp(x[0]) if options.loading is not None else m0)
-        k = np.array(max(x[1], 0.0))
-        z = np.array(x[2])
-        if options.loading is None:
-            K = section.K1 + section.K2
-            m = np.array(2.0 * section.tension * (float(k) + K) / K / GRAVITY)
-        if not (options.mass_range[0] <= float(m) <= options.mass_range[1] or
-                options.loading is None) or not (klo <= float(k) <= khi) or not (
-                options.min_damping_ratio <= float(z) <= options.max_damping_ratio):
-            return math.inf
-        vals = _evaluate(m, k, z, section=section, freq=freq, amp=amp, band=band,
-                         options=options)
-        v = float(_violation(vals, z, f_max, options))
-        return math.inf if v > 1e-12 else float(vals["objective"])
-
-    x0 = np.array([math.log(m0), k0, z0])
-    polished = minimize(penalised, x0, method="Nelder-Mead",
-                        options={"xatol": 1e-6, "fatol": 1e-9, "maxiter": 400})
-    if np.isfinite(polished.fun) and polished.fun < float(score[best]):
-        m0 = math.exp(polished.x[0]) if options.loading is not None else m0
-        k0, z0 = max(float(polished.x[1]), 0.0), float(polished.x[2])
-        if options.loading is None:
-            K = section.K1 + section.K2
-            m0 = 2.0 * section.tension * (k0 + K) / K / GRAVITY
+    m0, k0, z0 = _polish(section, (float(M3[best]), float(k3[best]), float(z3[best])),
+                         float(score[best]), freq=freq, amp=amp, band=band, options=options)
     final = _evaluate(np.array(m0), np.array(k0), np.array(z0), section=section, freq=freq,
                       amp=amp, band=band, options=options)
     pressure = math.nan
     if options.loading is not None:
         loading = _with_weight(options.loading, m0)
         pressure = pressure_for_tension(loading, float(final["load"]) / loading.wrap_factor)
-    K = section.K1 + section.K2
     damping = float(final["damping"])
     ratio = attenuation_ratio_of(freq, mass=m0, spring=k0, damping=damping, stiffness=K)
-    # Trade-off: best objective per mass (weight-loaded: per spring, mass following eq. 21).
-    axis_score = score.reshape(score.shape[0], -1) if options.loading is not None else \
-        score.reshape(score.shape[1], -1)
-    axis_res = values["resonance"].reshape(axis_score.shape) if options.loading is not None \
-        else values["resonance"].reshape(axis_score.shape)
-    pick = np.argmin(axis_score, axis=1)
-    rows = np.arange(axis_score.shape[0])
-    curve_obj = axis_score[rows, pick]
-    tradeoff = {
-        "mass": masses if options.loading is not None else M3[0, :, 0],
-        "objective": np.where(np.isfinite(curve_obj), curve_obj, np.nan),
-        "resonance_hz": np.where(np.isfinite(curve_obj), axis_res[rows, pick], np.nan),
-    }
     constraints = {
         "resonance_hz": {"value": float(final["resonance"]),
                          "min": options.resonance_margin * f_max},
@@ -365,7 +310,84 @@ def design_passive(section: DancerSection, *, band_hz: tuple[float, float] | Non
                          resonance_hz=float(final["resonance"]), damping_ratio=z0,
                          travel_pp=float(final["travel"]), load_n=float(final["load"]),
                          feasible=True, span_stiffness=K, constraints=constraints,
-                         tradeoff=tradeoff)
+                         tradeoff=_tradeoff(score, values["resonance"], masses, M3, options))
+
+
+def _eq21_mass(section: DancerSection, spring: Any) -> Any:
+    """Eq. (21) for a weight-loaded dancer: the mass that holds the tension, ``2 t (k + K)/(K g)``
+    (wrap factor 2)."""
+    K = section.K1 + section.K2
+    return 2.0 * section.tension * (spring + K) / K / GRAVITY
+
+
+def _candidates(section: DancerSection, options: PassiveDesignOptions
+                ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    """The grid searched: masses and the (M, k, ζ) arrays of every candidate."""
+    n = options.grid
+    masses = np.geomspace(*options.mass_range, n) if options.mass_range[0] < \
+        options.mass_range[1] else np.array([options.mass_range[0]])
+    klo, khi = options.spring_range
+    springs = np.unique(np.r_[klo, np.geomspace(max(klo, 1.0), max(khi, 1.0), n - 1)]) \
+        if khi > klo else np.array([klo])
+    springs = springs[(springs >= klo) & (springs <= khi)]
+    zetas = np.linspace(options.min_damping_ratio, options.max_damping_ratio, max(4, n // 2))
+    if options.loading is not None:
+        M3, k3, z3 = np.meshgrid(masses, springs, zetas, indexing="ij")
+        return masses, M3, k3, z3
+    # Eq. (21) fixes M for each k: a weight-loaded dancer has no free mass.
+    M3 = np.broadcast_to(_eq21_mass(section, springs)[None, :, None],
+                         (1, springs.size, zetas.size)).copy()
+    k3 = np.broadcast_to(springs[None, :, None], M3.shape).copy()
+    z3 = np.broadcast_to(zetas[None, None, :], M3.shape).copy()
+    return masses, M3, k3, z3
+
+
+def _polish(section: DancerSection, start: tuple[float, float, float], start_score: float, *,
+            freq: FloatArray, amp: FloatArray, band: Any, options: PassiveDesignOptions
+            ) -> tuple[float, float, float]:
+    """The grid's best (M, k, ζ) refined by Nelder–Mead inside the bounds and constraints."""
+    m0, k0, z0 = start
+    klo, khi = options.spring_range
+    f_max = float(freq.max())
+
+    def penalised(x: FloatArray) -> float:
+        k = np.array(max(x[1], 0.0))
+        z = np.array(x[2])
+        m = (np.array(math.exp(x[0])) if options.loading is not None
+             else np.array(_eq21_mass(section, float(k))))
+        if not (options.mass_range[0] <= float(m) <= options.mass_range[1] or
+                options.loading is None) or not (klo <= float(k) <= khi) or not (
+                options.min_damping_ratio <= float(z) <= options.max_damping_ratio):
+            return math.inf
+        vals = _evaluate(m, k, z, section=section, freq=freq, amp=amp, band=band,
+                         options=options)
+        v = float(_violation(vals, z, f_max, options))
+        return math.inf if v > 1e-12 else float(vals["objective"])
+
+    polished = minimize(penalised, np.array([math.log(m0), k0, z0]), method="Nelder-Mead",
+                        options={"xatol": 1e-6, "fatol": 1e-9, "maxiter": 400})
+    if not (np.isfinite(polished.fun) and polished.fun < start_score):
+        return m0, k0, z0
+    k0, z0 = max(float(polished.x[1]), 0.0), float(polished.x[2])
+    m0 = math.exp(polished.x[0]) if options.loading is not None else float(
+        _eq21_mass(section, k0))
+    return m0, k0, z0
+
+
+def _tradeoff(score: FloatArray, resonance: FloatArray, masses: FloatArray, M3: FloatArray,
+              options: PassiveDesignOptions) -> dict[str, FloatArray]:
+    """Best objective per mass (weight-loaded: per spring, the mass following eq. 21)."""
+    axis_score = score.reshape(score.shape[0], -1) if options.loading is not None else \
+        score.reshape(score.shape[1], -1)
+    axis_res = resonance.reshape(axis_score.shape)
+    pick = np.argmin(axis_score, axis=1)
+    rows = np.arange(axis_score.shape[0])
+    curve_obj = axis_score[rows, pick]
+    return {
+        "mass": masses if options.loading is not None else M3[0, :, 0],
+        "objective": np.where(np.isfinite(curve_obj), curve_obj, np.nan),
+        "resonance_hz": np.where(np.isfinite(curve_obj), axis_res[rows, pick], np.nan),
+    }
 
 
 def _with_weight(loading: DancerLoading, mass: float) -> DancerLoading:
