@@ -287,6 +287,21 @@ def test_unstable_gains_are_reported(server: DesignerServer) -> None:
     assert "unstable" in _codes(body)
 
 
+def test_the_banner_says_which_kind_of_instability() -> None:
+    # Growing, on the unit circle, or inside it but not settling: three different messages.
+    assert "lower the gains" in compute._unstable_message(1.01)
+    assert "marginally stable" in compute._unstable_message(1.0)
+    assert "does not settle" in compute._unstable_message(0.9999998)
+
+
+def test_a_loop_that_does_not_settle_is_named_so(server: DesignerServer) -> None:
+    status, body = _compute(server, dancer="active", controller="pi", kp="5e-4", ki="2e-3")
+    assert status == 200 and body["metrics"]["stable"] is False
+    assert "does not settle" in body["metrics"]["stability_note"]
+    banner = next(w for w in body["warnings"] if w["code"] == "unstable")
+    assert "does not settle" in banner["message"]
+
+
 @settings(max_examples=8, deadline=None)
 @given(l1=st.floats(0.3, 3.0), l2=st.floats(0.3, 6.0), speed=st.floats(0.1, 5.0),
        kind=st.sampled_from(["passive", "active"]), model=st.sampled_from(["paper", "physical"]))

@@ -300,14 +300,8 @@ def _active_part(design: Design, freq: FloatArray, locked_mag: FloatArray,
                      "label": f"actuator {s.actuator.bandwidth_hz:.3g} Hz"}],
     }
     if not analysis.stable:
-        marginal = analysis.spectral_radius <= 1.0 + 1e-9
-        warnings_out.append({
-            "code": "unstable", "field": "kp",
-            "message": ("The closed loop is only marginally stable: a closed-loop pole on "
-                        "the unit circle (e.g. the PI's integrator cancelling the zero of "
-                        "U→T2 at s = 0 of the model without X terms: the dancer drifts)."
-                        if marginal else
-                        "The closed loop is unstable: lower the gains.")})
+        warnings_out.append({"code": "unstable", "field": "kp",
+                             "message": _unstable_message(analysis.spectral_radius)})
     if dist.harmonics * f0 > s.actuator.bandwidth_hz:
         warnings_out.append({
             "code": "bandwidth", "field": "bandwidth_hz",
@@ -322,6 +316,19 @@ def _active_part(design: Design, freq: FloatArray, locked_mag: FloatArray,
             "message": f"The dancer needs {peak_u:.3g} m/s, above the actuator's velocity "
                        f"limit {s.actuator.max_velocity:.3g} m/s."})
     return frequency, outputs, diverged, None
+
+
+def _unstable_message(radius: float) -> str:
+    """Why the loop is not stable, for the warning banner (the metrics say it exactly)."""
+    if radius < 1.0 - 1e-9:
+        return ("The closed loop does not settle on the line's time scale: a mode slower than "
+                "100 transport times of the longest span carries more than 2 % of a step "
+                "disturbance (the PI's integral action is too weak here; see 'why').")
+    if radius <= 1.0 + 1e-9:
+        return ("The closed loop is only marginally stable: a closed-loop pole on the unit "
+                "circle (e.g. the PI's integrator cancelling the zero of U→T2 at s = 0 of the "
+                "model without X terms: the dancer drifts).")
+    return "The closed loop is unstable: lower the gains."
 
 
 def _response_warnings(design: Design, outputs: dict[str, Any], diverged: float | None,
