@@ -23,7 +23,8 @@ chunk with the project's own engines and returns one array per metric:
   With ``linear = true`` each point's sampled loop is also analysed by
   :func:`webtension.analysis.closed_loop.analyze_loop`: ``loop_stable`` (closed-loop poles
   inside the unit circle and settled within 100 transport times of the section's longest span,
-  the settling rule of :func:`~webtension.analysis.closed_loop.settling`) and ``predicted_reduction_percent`` (100 (1 − |S|) at the frequency).
+  the settling rule of :func:`~webtension.analysis.closed_loop.settling`) and
+  ``predicted_reduction_percent`` (100 (1 − |S|) at the frequency).
 
 :func:`run_sweep` runs every chunk — one after the other here, or with ``scheduler`` (a Dask
 scheduler address or a ``distributed.Client``) spread over the cluster — shows a progress bar
