@@ -8,23 +8,14 @@ and design tools. All quantities are SI unless a name says otherwise.
 
 from __future__ import annotations
 
+from types import ModuleType
 from typing import TYPE_CHECKING, Any
 
 # The names are loaded on first use (PEP 562): the ``webtension`` console script imports this
 # package before its command line can take over Ctrl-C, and numpy (through the model) made
 # that window 60 ms longer; ``import webtension`` alone now loads nothing heavy.
-_LAZY = {
-    "__version__": "webtension.core.version",
-    "ParameterError": "webtension.errors",
-    "SimulationDivergedError": "webtension.errors",
-    "WebtensionError": "webtension.errors",
-    "Actuator": "webtension.model.params",
-    "DancerSection": "webtension.model.params",
-    "OperatingPoint": "webtension.model.params",
-    "PassiveDancer": "webtension.model.params",
-    "Roller": "webtension.model.params",
-    "Web": "webtension.model.params",
-}
+_ERRORS = ("ParameterError", "SimulationDivergedError", "WebtensionError")
+_MODEL = ("Actuator", "DancerSection", "OperatingPoint", "PassiveDancer", "Roller", "Web")
 
 if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs
     from webtension.core.version import __version__
@@ -53,12 +44,24 @@ __all__ = [
 
 
 def __getattr__(name: str) -> Any:
-    module = _LAZY.get(name)
-    if module is None:
-        raise AttributeError(f"module 'webtension' has no attribute {name!r}")
-    import importlib
+    # Plain import statements (not importlib): the edges stay visible to readers, IDEs, mypy
+    # and tests/test_architecture.py.
+    module: ModuleType
+    if name == "__version__":
+        from webtension.core import version
 
-    value = getattr(importlib.import_module(module), name)
+        module = version
+    elif name in _ERRORS:
+        from webtension import errors
+
+        module = errors
+    elif name in _MODEL:
+        from webtension.model import params
+
+        module = params
+    else:
+        raise AttributeError(f"module 'webtension' has no attribute {name!r}")
+    value = getattr(module, name)
     globals()[name] = value  # later look-ups skip this function
     return value
 
