@@ -116,7 +116,8 @@ def test_presets_compute_and_reject_nothing(server: DesignerServer) -> None:
             metrics = result["metrics"]
             assert metrics["stable"] is True or (
                 "does not settle" in metrics["stability_note"] and "PI" in name), name
-            assert metrics["stable"] is True or metrics["gain_margin_db"] is None, name
+            # Margins are shown unless a pole is on or outside the unit circle.
+            assert metrics["gain_margin_db"] is not None, name
     fife = next(v for k, v in presets.items() if k.startswith("Fife"))
     assert float(fife["L2"]) < 2 * float(fife["L1"])
 
@@ -300,6 +301,7 @@ def test_a_loop_that_does_not_settle_is_named_so(server: DesignerServer) -> None
     assert "does not settle" in body["metrics"]["stability_note"]
     banner = next(w for w in body["warnings"] if w["code"] == "unstable")
     assert "does not settle" in banner["message"]
+    assert body["metrics"]["gain_margin_db"] is not None  # inside the unit circle: true margins
 
 
 @settings(max_examples=8, deadline=None)

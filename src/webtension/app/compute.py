@@ -281,10 +281,12 @@ def _active_part(design: Design, freq: FloatArray, locked_mag: FloatArray,
         controller, active_transfer_functions(s, x_terms=design.x_terms)["U_to_T2"],
         freq_hz=freq, actuator=ActuatorLag(s.actuator.bandwidth_hz), n_grid=500,
         time_scale_s=s.time_scale_s)
-    # Margins of an unstable loop are numbers without a meaning: not shown.
+    # Margins of a loop with a pole on or outside the unit circle are numbers without a
+    # meaning: not shown. A loop inside it that does not settle keeps them (they are true).
+    inside = analysis.spectral_radius < 1.0 - 1e-9
     metrics.update(stable=analysis.stable, stability_note=analysis.stability_note,
-                   gain_margin_db=analysis.gain_margin_db if analysis.stable else None,
-                   phase_margin_deg=analysis.phase_margin_deg if analysis.stable else None,
+                   gain_margin_db=analysis.gain_margin_db if inside else None,
+                   phase_margin_deg=analysis.phase_margin_deg if inside else None,
                    peak_sensitivity=analysis.peak_sensitivity)
     _, outputs, diverged = _run(active, controller, "U_cmd", loop, dist)
     frequency = {

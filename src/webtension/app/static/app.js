@@ -281,12 +281,15 @@
                  ["r(f0)", fmt(m.r_at_fundamental), models.r_at_fundamental]);
     } else {
       items.push(["stable", fmt(m.stable), models.stable]);
-      if (m.stable) {
+      if (m.gain_margin_db !== null && m.gain_margin_db !== undefined) {
+        // Stable, or inside the unit circle but not settling: the margins are true numbers.
         items.push(["gain margin", fmt(m.gain_margin_db) + " dB", models.stable],
                    ["phase margin", fmt(m.phase_margin_deg) + "°", models.stable]);
       } else {
         items.push(["margins", "meaningless (unstable loop)", models.stable]);
-        if (m.stability_note) items.push(["why", m.stability_note, "the settling rule"]);
+      }
+      if (!m.stable && m.stability_note) {
+        items.push(["why", m.stability_note, "the settling rule"]);
       }
       items.push(["peak |U|", fmt(m.peak_velocity_m_s) + " m/s", models.reduction_percent]);
     }
