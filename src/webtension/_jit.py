@@ -18,7 +18,7 @@ import contextlib
 import gc
 import os
 from collections.abc import Callable, Iterator, Sequence
-from typing import Any, TypeVar, cast
+from typing import Any, TypeVar
 
 F = TypeVar("F", bound=Callable[..., Any])
 
@@ -83,30 +83,34 @@ def python_function(func: Callable[..., Any]) -> Callable[..., Any]:
 
 
 def inline_always(func: F) -> F:
-    """Compile like :func:`njit`, to be inlined into its callers by LLVM.
+    """Register ``func`` to be compiled inside the kernels that call it, inlined by LLVM.
 
     The physics kernel calls the actuators once per evaluation, and the loop the physics'
     parts once per stage; an ordinary call passes every array as an exploded struct and costs
-    more than the callee's arithmetic. The function is compiled on its own (``forceinline``
-    marks it always-inline for LLVM) and without numba's reference counting (``_nrt=False``):
-    it must not allocate arrays, and its array arguments then cost no atomic increments and
-    decrements. numba's own IR-level inlining (``inline="always"``) gave the same machine code
-    with reference counting, and cost more to compile: it copies the callee's IR block by
-    block, each copy carrying the callee's whole scope (seconds for the physics kernel).
-    No C entry point is generated for it, as it runs inlined. The CPython wrapper is kept:
-    without it a call from Python (the Python body of a kernel that calls these parts, as
-    ``tests/test_sim_physics.py`` does through ``py_func``) crashed the interpreter with a
-    segmentation fault. Without numba (or with ``WEBTENSION_NO_NUMBA``) the Python function is
-    returned unchanged.
+    more than the callee's arithmetic. The function is compiled on its own when a compiled
+    caller is typed (``forceinline`` marks it always-inline for LLVM) and without numba's
+    reference counting (``_nrt=False``): it must not allocate arrays, and its array arguments
+    then cost no atomic increments and decrements. numba's own IR-level inlining
+    (``inline="always"``) gave the same machine code with reference counting, and cost more to
+    compile: it copies the callee's IR block by block, each copy carrying the callee's whole
+    scope (seconds for the physics kernel).
+
+    It is registered as numba's ``register_jitable`` (an overload of itself): compiled code
+    gets a build without the CPython and C entry points, which only a call from Python uses
+    (and their code cost about 1 s of a first ``simulate fife``'s compile, ten functions
+    with up to nine array arguments each), while a call from Python runs the Python function
+    itself. A numba dispatcher compiled without its CPython entry point instead crashed the
+    interpreter when Python called it (the Python body of a kernel calling these parts, as
+    ``tests/test_sim_physics.py`` does). It is not cached on disk on its own: the compiled
+    kernels that inline it are. Without numba (or with ``WEBTENSION_NO_NUMBA``) the Python
+    function is returned unchanged, as it is with numba.
     """
     if _numba is None:
         return func
-    from pathlib import Path
+    from numba.extending import register_jitable
 
-    drop_stale_cache(func, f"{Path(func.__code__.co_filename).stem}.{func.__qualname__}", ())
-    compiled: Any = _numba.njit(forceinline=True, _nrt=False, cache=True, fastmath=False,
-                                no_cfunc_wrapper=True)(func)
-    return cast(F, compiled)
+    register_jitable(forceinline=True, _nrt=False, no_cfunc_wrapper=True)(func)
+    return func
 
 
 @contextlib.contextmanager

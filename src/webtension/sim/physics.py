@@ -427,9 +427,10 @@ def line_rhs_kernel(t: float, x: FloatArray, u: FloatArray, ie: np.ndarray, pe: 
     dancer_kernel(x, u, ie, pe, isp, dx, aux)
 
 
-# numba caches these kernels keyed on this file only; they inline the actuators' kernels
-for _kernel, _name in ((line_rhs_kernel, "line_rhs_kernel"), (dancer_kernel, "dancer_kernel")):
-    drop_stale_cache(python_function(_kernel), f"physics.{_name}", (actuators.__file__,))
+# numba caches this kernel keyed on this file only; it inlines the actuators' kernels (the
+# parts themselves are not cached on their own: webtension._jit.inline_always)
+drop_stale_cache(python_function(line_rhs_kernel), "physics.line_rhs_kernel",
+                 (actuators.__file__,))
 
 
 def line_rhs_python(t: float, x: FloatArray, u: FloatArray, tables: tuple[np.ndarray, ...]
