@@ -211,7 +211,11 @@ def simulate(line: Line, controller: ControllerLike | None = None, *, duration: 
                       kernel.sample_period if controller is not None else None)
     columns, keep = select_columns(*_columns(plant, line), opts.signals)
     chunk = cfg.rec_every * max(1, 20000 // cfg.rec_every)
-    capacity = (n_steps - 1) // cfg.rec_every + 1 if sink is None else chunk // cfg.rec_every
+    # a sink takes the records chunk by chunk: room for one chunk, or for the whole run when
+    # it is shorter (a 1 s run's buffer of a full chunk, ~30 MB, cost ~70 ms to fill)
+    capacity = (n_steps - 1) // cfg.rec_every + 1
+    if sink is not None:
+        capacity = min(capacity, chunk // cfg.rec_every)
     needed = 8.0 * (n_steps // cfg.ctrl_every + 2 + capacity * (1 + len(keep)))
     if needed > MAX_BYTES:  # refuse before allocating, naming what to change
         raise ParameterError("record_every" if opts.record_every else "duration",
