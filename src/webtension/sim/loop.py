@@ -301,6 +301,9 @@ def run_kernel(tables: ph.LineTables, cfg: LoopConfig, s: LoopState, ctrl_step: 
     master = cfg.master
     k_prof = cfg.profile_input
     held = u[k_in] if k_in >= 0 else 0.0
+    # a fatal condition sets status and leaves the loop to the one flush after it: each
+    # _flush call site is a copy of its loops for LLVM to optimize
+    fatal = False
     for j in range(n_steps):
         step = step0 + j
         t = cfg.t0 + step * dt
@@ -327,8 +330,8 @@ def run_kernel(tables: ph.LineTables, cfg: LoopConfig, s: LoopState, ctrl_step: 
                 status[0] = ST_BAD_COMMAND
                 status[1] = step
                 status[2] = k_in
-                _flush(rec, block, width, n_block, k_rec - n_block)
-                return k_rec
+                fatal = True
+                break
             if k_in >= 0:
                 u[k_in] = command
                 held = command
@@ -390,20 +393,24 @@ def run_kernel(tables: ph.LineTables, cfg: LoopConfig, s: LoopState, ctrl_step: 
                     status[0] = ST_NAN
                     status[1] = step
                     status[2] = i
-                    _flush(rec, block, width, n_block, k_rec - n_block)
-                    return k_rec
+                    fatal = True
+                    break
+            if fatal:
+                break
         for i in range(n_sp):
             events[i] = 0.0
             if aux[i] > cfg.max_tension:
                 status[0] = ST_RUNAWAY
                 status[1] = step
                 status[2] = i
-                _flush(rec, block, width, n_block, k_rec - n_block)
-                return k_rec
+                fatal = True
+                break
             if x[i] <= 0.0:
                 events[i] = 1.0
                 if math.isnan(first_event[i]):
                     first_event[i] = t
+        if fatal:
+            break
         for e in range(n_el):
             kx = ie[e, ph.IE_X]
             events[n_sp + e] = 0.0
@@ -441,7 +448,8 @@ def run_kernel(tables: ph.LineTables, cfg: LoopConfig, s: LoopState, ctrl_step: 
             for i in range(nx):
                 x[i] += dt / 6.0 * acc_k[i]
     _flush(rec, block, width, n_block, k_rec - n_block)
-    if cfg.method == METHOD_RHS:  # one Euler stage at (t0, x): kk and aux are the rhs there
+    if cfg.method == METHOD_RHS and not fatal:
+        # one Euler stage at (t0, x): kk and aux are the rhs there;
         # element by element: a slice assignment compiles numba's shape-mismatch error
         # message (string formatting), about a third of the loop's compile time
         s_dx, s_aux = s.dx, s.aux
