@@ -42,11 +42,66 @@ def _fallback_requested() -> bool:
 
 NO_NUMBA = _fallback_requested()
 
+
+
+def _import_numba() -> Any:
+    """``import numba``; in the ``webtension`` command, without two costs of its own.
+
+    The command line (``webtension.cli.main`` imported) runs no user code, so there two
+    process-wide choices numba makes at import can be made for the command's sake; a library
+    user's process keeps numba's own.
+
+    - numba checks for a BLAS by importing ``scipy.linalg`` (~0.1 s, a fifth of numba's
+      import and target set-up), only to choose how its compiled ``np.convolve`` and
+      ``np.correlate`` take inner products (BLAS or a plain loop); no webtension kernel calls
+      them, and the linear algebra numba compiles imports ``scipy.linalg`` itself when it is
+      compiled. ``scipy.linalg`` is marked missing while numba and the module that probes
+      (``numba.np.arraymath``, else imported at the first compile) import, and importable
+      again right after.
+    - With colorama installed, numba marks up the text of every typing failure it meets
+      while it resolves a call, even the thousands it discards (each markup wraps and unwraps
+      ``sys.stdout``): ~80 ms of a first ``simulate fife``'s compile.
+      ``NUMBA_DISABLE_ERROR_MESSAGE_HIGHLIGHTING``, which numba reads once at import, is set
+      during the import (unless given) and removed after, so child processes do not inherit
+      it.
+
+    Should numba fail to import that way, it is imported again, normally.
+    """
+    import sys
+
+    lean = "webtension.cli.main" in sys.modules and "numba" not in sys.modules
+    no_probe = lean and "scipy.linalg" not in sys.modules
+    plain = "NUMBA_DISABLE_ERROR_MESSAGE_HIGHLIGHTING"
+    set_plain = lean and plain not in os.environ
+    if no_probe:
+        sys.modules["scipy.linalg"] = None  # type: ignore[assignment]
+    if set_plain:
+        os.environ[plain] = "1"
+    try:
+        import numba
+        import numba.np.arraymath  # noqa: F401 - where the probe runs
+    except ImportError:
+        if not no_probe:
+            raise
+        for name in [n for n in sys.modules if n == "numba" or n.startswith("numba.")]:
+            del sys.modules[name]  # a half-imported numba: start again
+        no_probe = False
+        sys.modules.pop("scipy.linalg", None)
+        import numba
+        import numba.np.arraymath  # noqa: F401
+    finally:
+        if no_probe and sys.modules.get("scipy.linalg", 0) is None:
+            del sys.modules["scipy.linalg"]
+        if set_plain:
+            os.environ.pop(plain, None)
+    return numba
+
+
 _numba: Any
 try:  # pragma: no cover - depends on the environment
     if NO_NUMBA:
         raise ImportError("disabled by WEBTENSION_NO_NUMBA=1")
-    import numba as _numba
+    _numba = _import_numba()
 
     HAVE_NUMBA = True
 except ImportError:  # pragma: no cover
