@@ -1,6 +1,6 @@
-"""How webtension._jit imports numba: lean in the ``webtension`` command, numba's own elsewhere.
-
-Each case runs in a fresh interpreter (the choices are made once, when numba is imported).
+"""How webtension._jit imports numba (lean in the ``webtension`` command, numba's own elsewhere;
+each case in a fresh interpreter: the choices are made once, when numba is imported), and its
+faster hashing of numba's compile flags during the line kernel's compile.
 """
 
 from __future__ import annotations
@@ -59,3 +59,29 @@ def test_a_library_process_keeps_numbas_own_choices() -> None:
     assert blas == "True" and linalg_before == "True"
     assert plain_left == "False"
     assert float(dot) == 3.0
+
+
+def test_fast_flags_answer_as_numba_does_and_are_put_back() -> None:
+    from numba.core.compiler import Flags
+    from numba.core.targetconfig import TargetConfig
+
+    from webtension._jit import fast_flags
+
+    def some_flags() -> list[Flags]:
+        out = [Flags() for _ in range(4)]
+        out[1].nrt = True
+        out[2].nrt = True
+        out[2].forceinline = True
+        out[3].nrt = False  # set to its default: equal to an unset one
+        return out
+
+    def answers() -> tuple[list[int], list[bool]]:
+        flags = some_flags()
+        return ([hash(f) for f in flags], [a == b for a in flags for b in flags])
+
+    numba_hash, numba_eq = TargetConfig.__hash__, TargetConfig.__eq__
+    expected = answers()
+    with fast_flags():
+        assert TargetConfig.__hash__ is not numba_hash  # replaced (numba as expected)
+        assert answers() == expected
+    assert (TargetConfig.__hash__, TargetConfig.__eq__) == (numba_hash, numba_eq)

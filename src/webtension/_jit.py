@@ -22,8 +22,8 @@ from typing import Any, TypeVar
 
 F = TypeVar("F", bound=Callable[..., Any])
 
-__all__ = ["HAVE_NUMBA", "NO_NUMBA", "NO_NUMBA_VALUES", "drop_stale_cache", "gc_paused",
-           "inline_always", "njit", "njit_specializing", "python_function"]
+__all__ = ["HAVE_NUMBA", "NO_NUMBA", "NO_NUMBA_VALUES", "drop_stale_cache", "fast_flags",
+           "gc_paused", "inline_always", "njit", "njit_specializing", "python_function"]
 
 #: Allowed values of ``WEBTENSION_NO_NUMBA`` -> whether the Python fallback is used.
 NO_NUMBA_VALUES: dict[str, bool] = {"": False, "0": False, "1": True}
@@ -184,6 +184,87 @@ def gc_paused() -> Iterator[None]:
     finally:
         if was_enabled:
             gc.enable()
+
+
+@contextlib.contextmanager
+def fast_flags() -> Iterator[None]:
+    """Hash and compare numba's compile flags faster during the block (the same answers).
+
+    numba's overload templates look their compiled implementations up in a cache keyed on the
+    current compile flags (a ``TargetConfig``), whose ``__hash__`` and ``__eq__`` rebuild a
+    dict of every option through its property each time: the line kernel's first compile makes
+    ~14 000 such lookups, ~0.35 s. During the block they are replaced by equivalents that
+    read the option values directly: numba's hash is that of the sorted option *names*
+    (``sorted`` of a dict), one value per flags class, and equality compares the same values.
+    numba's own methods are put back after. Should numba's ``TargetConfig`` not be as this
+    expects (another numba version), nothing is replaced.
+    """
+    patch = _flag_methods()
+    if patch is None:
+        yield
+        return
+    cls, saved, fast = patch
+    for name, method in fast.items():
+        setattr(cls, name, method)
+    try:
+        yield
+    finally:
+        for name, method in saved.items():
+            setattr(cls, name, method)
+
+
+def _flag_methods() -> tuple[type, dict[str, Any], dict[str, Any]] | None:
+    """numba's ``TargetConfig``, its ``__hash__``/``__eq__`` and their fast equivalents, or
+    None when numba is missing or its flags are not built as :func:`fast_flags` expects."""
+    if _numba is None:
+        return None
+    try:
+        from numba.core.compiler import Flags
+        from numba.core.targetconfig import TargetConfig
+
+        classes, todo = [], [TargetConfig]
+        while todo:
+            cls = todo.pop()
+            classes.append(cls)
+            todo.extend(cls.__subclasses__())
+        for cls in classes:  # every option read by numba's generated property, nothing else
+            if any(vars(cls).get(k) is not None for k in ("__hash__", "__eq__", "values")
+                   if cls is not TargetConfig):
+                return None
+            for name in cls.options:
+                getter = getattr(cls, name).fget
+                if not getter.__qualname__.endswith("make_prop.<locals>.getter"):
+                    return None
+    except Exception:  # noqa: BLE001 - an optimisation only
+        return None
+    hashes: dict[type, int] = {}
+
+    def values(self: Any) -> dict[str, Any]:
+        get = self._values.get
+        return {k: get(k, option._default) for k, option in self.options.items()}
+
+    def fast_hash(self: Any) -> int:
+        cls = type(self)
+        if cls not in hashes:
+            hashes[cls] = hash(tuple(sorted(cls.options)))
+        return hashes[cls]
+
+    def fast_eq(self: Any, other: Any) -> Any:
+        if isinstance(other, TargetConfig):
+            # the same options set to the same values: the same values() (defaults alike)
+            if self is other or (self.options is other.options
+                                 and self._values == other._values):
+                return True
+            return values(self) == values(other)
+        return NotImplemented
+
+    probe, other = Flags(), Flags()
+    other.nrt = not probe.nrt
+    saved = {"__hash__": TargetConfig.__hash__, "__eq__": TargetConfig.__eq__}
+    if (fast_hash(probe) != saved["__hash__"](probe) or values(probe) != probe.values()
+            or fast_eq(probe, other) != saved["__eq__"](probe, other)):
+        return None
+    return TargetConfig, saved, {"__hash__": fast_hash, "__eq__": fast_eq}
 
 
 def drop_stale_cache(func: Callable[..., Any], prefix: str, sources: Sequence[str | None]

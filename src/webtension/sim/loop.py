@@ -23,7 +23,14 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from webtension._jit import HAVE_NUMBA, drop_stale_cache, gc_paused, inline_always, njit
+from webtension._jit import (
+    HAVE_NUMBA,
+    drop_stale_cache,
+    fast_flags,
+    gc_paused,
+    inline_always,
+    njit,
+)
 from webtension.core.contract import (
     DANCER_POSITION,
     ENABLED,
@@ -242,7 +249,7 @@ def _compiled_loop(func: Any) -> Any:
     signature = nt.int64(tables, config, state, step_type, recording, nt.int64, nt.int64,
                          nt.int64)
     start = time.perf_counter()
-    with gc_paused():
+    with gc_paused(), fast_flags():
         compiled = numba.njit(signature, cache=True, fastmath=False, error_model="numpy")(func)
     get_logger("sim").info("line kernel compiled (or loaded from numba's cache) in %.2f s",
                            time.perf_counter() - start)
