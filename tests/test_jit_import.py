@@ -8,6 +8,7 @@ from __future__ import annotations
 import os
 import subprocess
 import sys
+from typing import Any
 
 import pytest
 
@@ -62,13 +63,14 @@ def test_a_library_process_keeps_numbas_own_choices() -> None:
 
 
 def test_fast_flags_answer_as_numba_does_and_are_put_back() -> None:
-    from numba.core.compiler import Flags
-    from numba.core.targetconfig import TargetConfig
+    from numba.core import compiler, targetconfig
 
     from webtension._jit import fast_flags
 
-    def some_flags() -> list[Flags]:
-        out = [Flags() for _ in range(4)]
+    TargetConfig: Any = targetconfig.TargetConfig  # Any: numba's option descriptors
+
+    def some_flags() -> list[Any]:
+        out: list[Any] = [compiler.Flags() for _ in range(4)]
         out[1].nrt = True
         out[2].nrt = True
         out[2].forceinline = True

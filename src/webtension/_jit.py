@@ -219,8 +219,10 @@ def _flag_methods() -> tuple[type, dict[str, Any], dict[str, Any]] | None:
     if _numba is None:
         return None
     try:
-        from numba.core.compiler import Flags
-        from numba.core.targetconfig import TargetConfig
+        from numba.core import compiler, targetconfig
+
+        Flags: Any = compiler.Flags  # Any: numba's option descriptors confuse mypy
+        TargetConfig: Any = targetconfig.TargetConfig
 
         classes, todo = [], [TargetConfig]
         while todo:
@@ -260,7 +262,7 @@ def _flag_methods() -> tuple[type, dict[str, Any], dict[str, Any]] | None:
 
     probe, other = Flags(), Flags()
     other.nrt = not probe.nrt
-    saved = {"__hash__": TargetConfig.__hash__, "__eq__": TargetConfig.__eq__}
+    saved: dict[str, Any] = {"__hash__": TargetConfig.__hash__, "__eq__": TargetConfig.__eq__}
     if (fast_hash(probe) != saved["__hash__"](probe) or values(probe) != probe.values()
             or fast_eq(probe, other) != saved["__eq__"](probe, other)):
         return None
