@@ -227,7 +227,8 @@ def _inside_hook(frame: FrameType | None) -> bool:
 def _deliver_later(signum: int) -> None:
     def later() -> None:
         time.sleep(0.001)  # let the main thread leave the callback that swallowed the first
-        _thread.interrupt_main(signal.Signals(signum))
+        if _redelivering:  # run() has not returned meanwhile (it clears the flag)
+            _thread.interrupt_main(signal.Signals(signum))
 
     threading.Thread(target=later, name="webtension-redeliver-signal", daemon=True).start()
 
