@@ -87,3 +87,38 @@ def test_fast_flags_answer_as_numba_does_and_are_put_back() -> None:
         assert TargetConfig.__hash__ is not numba_hash  # replaced (numba as expected)
         assert answers() == expected
     assert (TargetConfig.__hash__, TargetConfig.__eq__) == (numba_hash, numba_eq)
+
+
+def test_fast_flags_nested_and_from_two_threads_put_numbas_methods_back() -> None:
+    # Thread A opens, then B; A closes first, then B (the order that, without counting, left
+    # A's replacement in place: B had saved it as numba's own).
+    import threading
+
+    from numba.core import targetconfig
+
+    from webtension._jit import fast_flags
+
+    cls: Any = targetconfig.TargetConfig
+    own = (cls.__hash__, cls.__eq__)
+    opened = {name: threading.Event() for name in "AB"}
+    leave = {name: threading.Event() for name in "AB"}
+
+    def compile_like(name: str) -> None:
+        with fast_flags():
+            opened[name].set()
+            leave[name].wait(30)
+
+    a = threading.Thread(target=compile_like, args=("A",))
+    b = threading.Thread(target=compile_like, args=("B",))
+    a.start()
+    assert opened["A"].wait(30)
+    b.start()
+    assert opened["B"].wait(30)
+    leave["A"].set()
+    a.join(30)
+    leave["B"].set()
+    b.join(30)
+    assert (cls.__hash__, cls.__eq__) == own
+    with fast_flags(), fast_flags():
+        assert cls.__hash__ is not own[0]
+    assert (cls.__hash__, cls.__eq__) == own

@@ -17,6 +17,7 @@ from __future__ import annotations
 import contextlib
 import gc
 import os
+import threading
 from collections.abc import Callable, Iterator, Sequence
 from typing import Any, TypeVar
 
@@ -199,18 +200,33 @@ def fast_flags() -> Iterator[None]:
     numba's own methods are put back after. Should numba's ``TargetConfig`` not be as this
     expects (another numba version), nothing is replaced.
     """
-    patch = _flag_methods()
-    if patch is None:
-        yield
-        return
-    cls, saved, fast = patch
-    for name, method in fast.items():
-        setattr(cls, name, method)
+    # Counted under a lock: two threads compiling at once (the page's jobs) must not save
+    # each other's replacement as "numba's own" and leave it in place.
+    with _FLAGS_LOCK:
+        if _FLAGS_STATE["depth"] == 0:
+            patch = _flag_methods()
+            if patch is not None:
+                cls, saved, fast = patch
+                for name, method in fast.items():
+                    setattr(cls, name, method)
+                _FLAGS_STATE["restore"] = (cls, saved)
+        _FLAGS_STATE["depth"] += 1
     try:
         yield
     finally:
-        for name, method in saved.items():
-            setattr(cls, name, method)
+        with _FLAGS_LOCK:
+            _FLAGS_STATE["depth"] -= 1
+            restore = _FLAGS_STATE.get("restore")
+            if _FLAGS_STATE["depth"] == 0 and restore is not None:
+                cls, saved = restore
+                for name, method in saved.items():
+                    setattr(cls, name, method)
+                _FLAGS_STATE["restore"] = None
+
+
+_FLAGS_LOCK = threading.Lock()
+#: ``depth``: blocks of :func:`fast_flags` open now; ``restore``: numba's class and methods.
+_FLAGS_STATE: dict[str, Any] = {"depth": 0, "restore": None}
 
 
 def _flag_methods() -> tuple[type, dict[str, Any], dict[str, Any]] | None:
