@@ -48,7 +48,7 @@ def test_share_of_a_first_order_loop_is_k_over_1_plus_k(a: float, k: float) -> N
     acl, b, c, pole = _first_order_loop(a, k)
     if not 0.0 < pole < 1.0:
         return
-    assert slow_share(acl, b, c, [pole], 1e-3) == pytest.approx(k / (1.0 + k), rel=1e-9)
+    assert slow_share(acl, b, c, [pole]) == pytest.approx(k / (1.0 + k), rel=1e-9)
 
 
 @settings(max_examples=25, deadline=None)
@@ -62,7 +62,7 @@ def test_share_of_every_pole_is_the_step_response_distance_to_its_end(seed: int,
     a = t @ np.diag(poles) @ np.linalg.inv(t)
     b = rng.normal(size=n)
     c = rng.normal(size=n)
-    share = slow_share(a, b, c, poles, 1e-3)
+    share = slow_share(a, b, c, poles)
     from scipy.signal import dlsim
 
     steps = 20 * int(1.0 / -math.log(poles.max())) + 50

@@ -101,8 +101,7 @@ def disturbance_channel(plant: tuple[FloatArray, ...], ctrl: tuple[FloatArray, .
     return b, c
 
 
-def slow_share(acl: FloatArray, b: FloatArray, c: FloatArray, slow: ArrayLike,
-               sample_period: float) -> float:
+def slow_share(acl: FloatArray, b: FloatArray, c: FloatArray, slow: ArrayLike) -> float:
     """The largest part of a unit step disturbance that the ``slow`` poles carry.
 
     ``max_k |Re Σ r_i p_i^k / (1 − p_i)|`` over the slow poles ``p_i`` with their modal
@@ -119,8 +118,6 @@ def slow_share(acl: FloatArray, b: FloatArray, c: FloatArray, slow: ArrayLike,
         The disturbance channel (:func:`disturbance_channel`).
     slow : array_like of complex
         The poles to account for (each matched once to an eigenvalue of ``acl``).
-    sample_period : float
-        T_s, s (only to size the time grid).
 
     Returns
     -------
@@ -156,7 +153,6 @@ def slow_share(acl: FloatArray, b: FloatArray, c: FloatArray, slow: ArrayLike,
         tail = np.real(np.exp(np.outer(k, np.log(z.astype(complex)))) @ amp)
     if not np.all(np.isfinite(tail)):
         return math.inf
-    del sample_period  # the grid is in samples; T_s only fixes what a sample is
     return float(np.max(np.abs(tail)))
 
 
@@ -208,7 +204,7 @@ def settling(acl: FloatArray, moved: ArrayLike, b: FloatArray, c: FloatArray,
     slow = poles[rates >= -1.0 / horizon]
     if slow.size == 0:
         return Settling(True, radius, horizon_s=horizon)
-    share = slow_share(acl, b, c, slow, sample_period)
+    share = slow_share(acl, b, c, slow)
     if share < SETTLE_BAND:
         return Settling(True, radius, slow=slow, share=share, horizon_s=horizon)
     tau = -sample_period / math.log(float(np.max(np.abs(slow))))
@@ -244,10 +240,34 @@ def loop_settling(ctf: LTI, plant_d: control.StateSpace, *, time_scale_s: float 
         The verdict and every pole not counted: hidden, drift and tolerated slow poles.
     """
     ctrl = as_ss(ctf, "controller")
-    plant_m = tuple(np.asarray(m, dtype=float) for m in (plant_d.A, plant_d.B, plant_d.C,
-                                                          plant_d.D))
     ctrl_m = tuple(np.asarray(m, dtype=float) for m in (ctrl.A, ctrl.B, ctrl.C, ctrl.D))
-    acl = closed_loop_matrix(plant_m, ctrl_m)
+    return matrix_settling(plant_d, ctrl_m, time_scale_s=time_scale_s, plant_hidden=plant_hidden)
+
+
+def matrix_settling(plant_d: control.StateSpace, ctrl: tuple[FloatArray, ...], *,
+                    time_scale_s: float | None = None, plant_hidden: ArrayLike | None = None,
+                    plant: tuple[FloatArray, ...] | None = None
+                    ) -> tuple[Settling, ComplexArray]:
+    """:func:`loop_settling` for a controller given as ``(A, B, C, D)`` (a gain search).
+
+    Parameters
+    ----------
+    plant_d : control.StateSpace
+        Discrete plant.
+    ctrl : tuple of ndarray
+        The controller's ``(A, B, C, D)``, SISO.
+    time_scale_s, plant_hidden
+        As in :func:`loop_settling`.
+    plant : tuple of ndarray, optional
+        ``plant_d``'s matrices as float arrays, when the caller has them already.
+
+    Returns
+    -------
+    (Settling, ndarray of complex)
+    """
+    plant_m = plant if plant is not None else tuple(
+        np.asarray(m, dtype=float) for m in (plant_d.A, plant_d.B, plant_d.C, plant_d.D))
+    acl = closed_loop_matrix(plant_m, ctrl)
     if not np.all(np.isfinite(acl)):
         return Settling(False, math.inf, reason="the closed-loop matrix is not finite"), \
             np.zeros(0, dtype=complex)
@@ -256,6 +276,6 @@ def loop_settling(ctf: LTI, plant_d: control.StateSpace, *, time_scale_s: float 
         plant_hidden = hidden_plant_modes(plant_d)
     moved, hidden = split_hidden_modes(poles, plant_hidden)
     moved, drift = slow_drift_modes(moved, plant_d)
-    b, c = disturbance_channel(plant_m, ctrl_m)
+    b, c = disturbance_channel(plant_m, ctrl)
     verdict = settling(acl, moved, b, c, float(plant_d.dt), time_scale_s)
     return verdict, np.concatenate([hidden, drift, verdict.slow]).astype(complex)

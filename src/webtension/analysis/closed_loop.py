@@ -70,6 +70,7 @@ from webtension.analysis._settling import (
     Settling,
     disturbance_channel,
     loop_settling,
+    matrix_settling,
     settling,
     slow_share,
 )
@@ -81,6 +82,7 @@ __all__ = [
     "Settling",
     "disturbance_channel",
     "loop_settling",
+    "matrix_settling",
     "settling",
     "slow_share",
     "LTI",

@@ -14,14 +14,11 @@ from scipy.optimize import minimize_scalar
 
 from webtension.analysis.closed_loop import (
     LTI,
-    SETTLE_SPANS,
     ActuatorLag,
     LoopAnalysis,
     analyze_loop,
-    closed_loop_matrix,
     controller_tf,
     discretize_plant,
-    disturbance_channel,
     frequency_grid,
     grid_sensitivity,
     hidden_plant_modes,
@@ -29,10 +26,8 @@ from webtension.analysis.closed_loop import (
     loop_frequency_response,
     loop_settling,
     loop_stability,
+    matrix_settling,
     pi_transfer_function,
-    settling,
-    slow_drift_modes,
-    split_hidden_modes,
 )
 from webtension.core.contract import check_sample_period
 from webtension.core.types import ComplexArray, FloatArray
@@ -87,14 +82,10 @@ class TuningProblem:
 
     def stable(self, kp: float, k2: float) -> bool:
         """:func:`loop_stability`'s verdict, with the plant's hidden modes computed once."""
-        ctrl = self.ctrl_matrices(kp, k2)
-        acl = closed_loop_matrix(self.pm, ctrl)
-        if not np.all(np.isfinite(acl)):
-            return False
-        moved, _ = split_hidden_modes(np.linalg.eigvals(acl), self.open_poles)
-        moved, _ = slow_drift_modes(moved, self.plant_d)
-        b, c = disturbance_channel(self.pm, ctrl)
-        return settling(acl, moved, b, c, self.ts, self.time_scale_s).stable
+        verdict, _ = matrix_settling(self.plant_d, self.ctrl_matrices(kp, k2),
+                                     time_scale_s=self.time_scale_s,
+                                     plant_hidden=self.open_poles, plant=self.pm)
+        return verdict.stable
 
     def loop(self, kp: float, k2: float) -> ComplexArray:
         return np.asarray((kp + k2 * self.q) * self.p, dtype=complex)
@@ -311,9 +302,8 @@ def why_unsettled(plant: LTI, kind: str, *, sample_period: float, frequency_hz: 
                   margins: MarginSpec, actuator: ActuatorLag | None, delay_samples: int,
                   kp: float | None, n_grid: int, time_scale_s: float) -> str:
     """Why no gains settle: the best design of the unit circle alone, and what it leaves."""
-    horizon = f"{SETTLE_SPANS * time_scale_s:.3g} s"
-    head = (f"no {kind.upper()} gains meet {margins.describe()} and settle within {horizon} "
-            f"({SETTLE_SPANS:g} transport times of the longest span, the settling rule)")
+    head = (f"no {kind.upper()} gains meet {margins.describe()} and settle on the line's time "
+            f"scale (the settling rule)")
     try:
         loose = tune(plant, kind=kind, sample_period=sample_period, frequency_hz=frequency_hz,
                      margins=margins, actuator=actuator, delay_samples=delay_samples, kp=kp,
