@@ -118,6 +118,7 @@ def loop_command(
             raise ParameterError("--freq", f, f"a frequency in [0, {nyq:g}) Hz")
     margins = MarginSpec(max_sensitivity=max_sensitivity)
     f_imc = _imc_frequency(controller, imc_freq, setup)
+    bandwidth_hz = setup.actuator.bandwidth_hz if setup.actuator is not None else None
     ctrl, gains, tuned = _controller(controller, setup.plant, ts, setup.actuator, margins,
                                      kp=kp, ki=ki, kimc=kimc, f_imc=f_imc,
                                      line_speed=setup.line_speed,
@@ -142,12 +143,12 @@ def loop_command(
             "gains": gains,
             "tuned": tuned,
             "plant": setup.label,
-            "actuator_bandwidth_hz": setup.bandwidth_hz,
+            "actuator_bandwidth_hz": bandwidth_hz,
             "sample_period": ts,
         }))
         return
-    act = (f"{setup.bandwidth_hz:g} Hz (order {actuator_order})"
-           if setup.bandwidth_hz is not None else
+    act = (f"{bandwidth_hz:g} Hz (order {actuator_order})"
+           if bandwidth_hz is not None else
            "part of the line model" if model == "line" else "none")
     tuned_note = f" (auto-tuned, max|S| <= {max_sensitivity:g})" if tuned else ""
     _print_loop(loop, header=[f"plant: {setup.label}",
@@ -165,7 +166,6 @@ class _Setup:
     time_scale_s: float | None  # the settling rule's transport time, s
     sample_period: float  # controller T_s, s
     actuator: Any  # ActuatorLag in front of the plant, or None (part of the line model)
-    bandwidth_hz: float | None  # that lag's bandwidth, Hz
     circumference: float | None  # out-of-round roller, m (None: not known)
 
 
@@ -184,7 +184,7 @@ def _setup(line: str, *, model: str, speed: str | None, sample_period: float | N
                                      "it; use --model paper to change it)")
         lp = line_plant(line)
         ts = sample_period if sample_period is not None else lp.sample_period
-        setup = _Setup(lp.system, lp.label, lp.speed, lp.time_scale_s, ts, None, None,
+        setup = _Setup(lp.system, lp.label, lp.speed, lp.time_scale_s, ts, None,
                        CIRCUMFERENCE.get(lp.line.lower()))
     else:
         plant, section, label = preset_plant(line, model=model, speed=speed)
@@ -192,7 +192,7 @@ def _setup(line: str, *, model: str, speed: str | None, sample_period: float | N
             section.actuator.bandwidth_hz if section.actuator is not None else None)
         setup = _Setup(plant, label, section.speed, section.time_scale_s,
                        sample_period if sample_period is not None else 0.001,
-                       ActuatorLag(bw, order=actuator_order) if bw is not None else None, bw,
+                       ActuatorLag(bw, order=actuator_order) if bw is not None else None,
                        CIRCUMFERENCE[line.lower()])
     if not setup.sample_period > 0:
         raise ParameterError("--sample-period", setup.sample_period, "> 0 s")
