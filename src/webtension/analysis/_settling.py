@@ -256,8 +256,10 @@ def matrix_settling(plant_d: control.StateSpace, ctrl: tuple[FloatArray, ...], *
         Discrete plant.
     ctrl : tuple of ndarray
         The controller's ``(A, B, C, D)``, SISO.
-    time_scale_s, plant_hidden
-        As in :func:`loop_settling`.
+    time_scale_s : float, optional
+        The line's time scale, s; None: only the unit circle decides.
+    plant_hidden : array_like of complex, optional
+        ``hidden_plant_modes(plant_d)``, when the caller has it already.
     plant : tuple of ndarray, optional
         ``plant_d``'s matrices as float arrays, when the caller has them already.
 
