@@ -212,6 +212,12 @@ def record_command(
     security: Annotated[str | None, typer.Option(
         "--security", help="asyncua security string, e.g. "
         "'Basic256Sha256,SignAndEncrypt,client_cert.der,client_key.pem'.")] = None,
+    application_uri: Annotated[str | None, typer.Option(
+        "--application-uri", help="This client's ApplicationUri (default: the URI in the "
+        "client certificate of --security).")] = None,
+    server_cert: Annotated[Path | None, typer.Option(
+        "--server-cert", help="Pin the server: refuse it unless it presents this certificate "
+        "(with --security).")] = None,
 ) -> None:
     """Record OPC UA variables into a log that ``webtension fft`` reads (time_s + columns)."""
     from webtension.opcua import PASSWORD_ENV, record, write_log
@@ -224,7 +230,8 @@ def record_command(
     password = os.environ.get(PASSWORD_ENV) if user else None
     recording = asyncio.run(record(url, list(node), duration, interval=interval,
                                    time_node=time_node, user=user, password=password,
-                                   security=security))
+                                   security=security, application_uri=application_uri,
+                                   server_certificate=str(server_cert) if server_cert else None))
     target = write_log(recording, out)
     span = recording.time[-1] - recording.time[0]
     typer.echo(f"wrote {target}: {len(recording.time)} rows over {span:.3f} s, "

@@ -103,6 +103,65 @@ async def _column_name(node: Any, text: str) -> str:
     return f"{name} [{unit}]" if unit else name
 
 
+async def _secure(client: Any, security: str, application_uri: str | None,
+                  server_certificate: str | None) -> None:
+    """Set the client's security from an asyncua security string, its ApplicationUri and an
+    optional pinned server certificate."""
+    parts = security.split(",")
+    if len(parts) < 4:
+        raise ParameterError("--security", security, "Policy,Mode,client_cert,client_key")
+    for name, path in (("--security", parts[2]), ("--security", parts[3].split("::")[0]),
+                       ("--server-cert", server_certificate)):
+        if path is not None and not Path(path).is_file():
+            raise ParameterError(name, path, "an existing certificate or key file")
+    client.application_uri = application_uri or _certificate_uri(Path(parts[2])) or \
+        client.application_uri
+    if server_certificate:
+        # a wrong pinned certificate would only show as a channel the server cannot decrypt
+        # (a timeout); compare it with what the server's endpoints present first
+        from asyncua import ua
+        from cryptography.hazmat.primitives.serialization import Encoding
+
+        pinned = _certificate(Path(server_certificate), "--server-cert").public_bytes(
+            Encoding.DER)
+        endpoints = await client.connect_and_get_server_endpoints()
+        presented = {bytes(e.ServerCertificate or b"")[:len(pinned)] for e in endpoints
+                     if e.SecurityMode != ua.MessageSecurityMode.None_}
+        if pinned not in presented:
+            raise ParameterError("--server-cert", server_certificate, f"the certificate the "
+                                 f"server at {client.server_url.geturl()} presents (it "
+                                 f"presents another)")
+        parts = [*parts[:4], server_certificate]
+    await client.set_security_string(",".join(parts))
+
+
+def _certificate(path: Path, option: str) -> Any:
+    """The X.509 certificate in a DER or PEM file."""
+    from cryptography import x509
+
+    data = path.read_bytes()
+    try:
+        return x509.load_der_x509_certificate(data)
+    except ValueError:
+        try:
+            return x509.load_pem_x509_certificate(data)
+        except ValueError:
+            raise ParameterError(option, str(path), "a DER or PEM certificate") from None
+
+
+def _certificate_uri(path: Path) -> str | None:
+    """The first URI in a certificate's SubjectAltName (an OPC UA ApplicationUri), or None."""
+    from cryptography import x509
+
+    cert = _certificate(path, "--security")
+    try:
+        san = cert.extensions.get_extension_for_class(x509.SubjectAlternativeName)
+    except x509.ExtensionNotFound:
+        return None
+    uris = san.value.get_values_for_type(x509.UniformResourceIdentifier)
+    return str(uris[0]) if uris else None
+
+
 class _Collector:
     def __init__(self) -> None:
         self.by_node: dict[Any, int] = {}
@@ -128,6 +187,7 @@ class _Collector:
 async def record(url: str, nodes: list[str], duration: float, *, interval: float = 0.01,
                  time_node: str | None = None, user: str | None = None,
                  password: str | None = None, security: str | None = None,
+                 application_uri: str | None = None, server_certificate: str | None = None,
                  timeout: float = 30.0) -> Recording:
     """Subscribe to ``nodes`` on the server at ``url`` for ``duration`` seconds.
 
@@ -147,6 +207,12 @@ async def record(url: str, nodes: list[str], duration: float, *, interval: float
         User identity.
     security : str, optional
         asyncua security string ``"Basic256Sha256,SignAndEncrypt,cert.der,key.pem"``.
+    application_uri : str, optional
+        The client's ApplicationUri (default: the URI in its certificate, which a server
+        checking certificates requires it to be).
+    server_certificate : str, optional
+        The server's certificate file: the session is refused unless the server presents
+        exactly this certificate (pinning; needs ``security``).
     timeout : float
         Seconds to wait for the server.
 
@@ -168,11 +234,18 @@ async def record(url: str, nodes: list[str], duration: float, *, interval: float
         client.set_user(user)
     if password:
         client.set_password(password)
-    if security:
-        await client.set_security_string(security)
+    if server_certificate and not security:
+        raise ParameterError("--server-cert", server_certificate, "given with --security")
     try:
+        if security:
+            await _secure(client, security, application_uri, server_certificate)
+        elif application_uri:
+            client.application_uri = application_uri
         await client.connect()
     except (TimeoutError, OSError, ua.UaError) as exc:
+        if server_certificate and "certificate mismatch" in str(exc).lower():
+            raise ParameterError("--server-cert", server_certificate, f"the certificate the "
+                                 f"server at {url} presents (it presents another)") from None
         raise ParameterError("URL", url, f"a reachable OPC UA server ({type(exc).__name__}: "
                              f"{exc})") from None
     collector = _Collector()

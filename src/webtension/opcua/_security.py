@@ -21,7 +21,8 @@ from typing import Any
 
 from webtension.errors import ParameterError
 
-__all__ = ["PASSWORD_ENV", "SecurityOptions", "apply_security"]
+__all__ = ["PASSWORD_ENV", "SecurityOptions", "apply_security", "apply_loopback",
+           "NoAdminRuleset"]
 
 #: Environment variable holding the password of ``--user``.
 PASSWORD_ENV = "WEBTENSION_OPCUA_PASSWORD"
@@ -90,6 +91,53 @@ class SecurityOptions:
                    **{k: v for k, v in paths.items() if v is not None})
 
 
+class NoAdminRuleset:
+    """asyncua permission ruleset: sessions read, write, browse, subscribe and call methods;
+    nobody manages nodes.
+
+    asyncua's own ruleset lets an ``Admin`` role add and delete nodes and references; this one
+    has no such role at all, so AddNodes, DeleteNodes, AddReferences, DeleteReferences and
+    RegisterServer are refused (``BadUserAccessDenied``) whoever asks. Anonymous sessions
+    get the same rights as a user where the server admits them (loopback); off loopback the
+    user manager admits no anonymous session in the first place.
+    """
+
+    def __init__(self) -> None:
+        from asyncua import ua
+        from asyncua.crypto.permission_rules import USER_TYPES, UserRole
+
+        self._allowed = {ua.NodeId(t) for t in USER_TYPES}
+        self._roles = {UserRole.User, UserRole.Anonymous}
+
+    def check_validity(self, user: Any, action_type_id: Any, body: Any) -> bool:
+        """Whether ``user`` may send a request of type ``action_type_id``.
+
+        Parameters
+        ----------
+        user : asyncua User
+            The session's user.
+        action_type_id : asyncua NodeId
+            The request's binary encoding id.
+        body : bytes
+            The request (unused).
+        """
+        return user is not None and user.role in self._roles and action_type_id in self._allowed
+
+
+class _AnonymousOnlyManager:
+    """asyncua user manager of the loopback server: anonymous sessions only, never an admin."""
+
+    def get_user(self, iserver: Any, username: str | None = None, password: str | None = None,
+                 certificate: Any = None) -> Any:
+        from asyncua.crypto.permission_rules import User, UserRole
+
+        # ``certificate`` is the secure channel's client certificate (a client may send one
+        # even over the None policy), not a user identity: only a user name is refused here.
+        if username is not None or password is not None:
+            return None
+        return User(role=UserRole.User, name="anonymous")
+
+
 class _OneUserManager:
     """asyncua user manager: one user and password, compared in constant time."""
 
@@ -108,15 +156,36 @@ class _OneUserManager:
         return User(role=UserRole.User, name=username) if ok_user and ok_password else None
 
 
-def user_manager(options: SecurityOptions) -> Any:
+def user_manager(options: SecurityOptions | None) -> Any:
     """The asyncua user manager of ``options`` (pass it to ``asyncua.Server``).
 
     Parameters
     ----------
-    options : SecurityOptions
-        The security settings.
+    options : SecurityOptions or None
+        The security settings (None: the loopback server, anonymous sessions only).
     """
+    if options is None:
+        return _AnonymousOnlyManager()
     return _OneUserManager(options.user, options.password)
+
+
+def apply_loopback(server: Any) -> None:
+    """Restrict a loopback ``server`` to the None policy, anonymous sessions, no node management.
+
+    No UserName token is offered: over the None policy a password would travel in plain
+    text, and there is no user to log in as anyway.
+
+    Parameters
+    ----------
+    server : asyncua.Server
+        An initialised server, not yet started, built with ``user_manager(None)``.
+    """
+    from asyncua import ua
+
+    server.set_security_policy([ua.SecurityPolicyType.NoSecurity],
+                               permission_ruleset=NoAdminRuleset())
+    server.set_identity_tokens([ua.AnonymousIdentityToken])
+    server.allow_remote_admin(False)
 
 
 async def apply_security(server: Any, options: SecurityOptions) -> None:
@@ -147,14 +216,47 @@ async def apply_security(server: Any, options: SecurityOptions) -> None:
     await server.set_application_uri(APPLICATION_URI)
     await server.load_certificate(str(cert))
     await server.load_private_key(str(key))
-    server.set_security_policy([ua.SecurityPolicyType.Basic256Sha256_SignAndEncrypt])
+    server.set_security_policy([ua.SecurityPolicyType.Basic256Sha256_SignAndEncrypt],
+                               permission_ruleset=NoAdminRuleset())
     server.set_identity_tokens([ua.UserNameIdentityToken])
+    server.allow_remote_admin(False)
     if options.trust_dir is not None:
+        server.set_certificate_validator(_TrustDirectory(options.trust_dir))
+
+
+class _TrustDirectory:
+    """Certificate validator of ``--trust DIR``, reloaded when the directory changes.
+
+    An empty directory trusts nobody (asyncua's TrustStore cannot be built from no
+    certificate, so this answers ``BadCertificateUntrusted`` itself); a certificate copied into
+    the directory while the server runs is trusted from the next connection on.
+    """
+
+    def __init__(self, folder: Path) -> None:
+        self._folder = folder
+        self._seen: tuple[tuple[str, float], ...] | None = None
+        self._validator: Any = None
+
+    async def __call__(self, cert: Any, app_description: Any) -> None:
+        from asyncua import ua
+        from asyncua.common.utils import ServiceError
         from asyncua.crypto.truststore import TrustStore
         from asyncua.crypto.validator import CertificateValidator, CertificateValidatorOptions
 
-        store = TrustStore([options.trust_dir], [])
-        await store.load()
-        server.set_certificate_validator(CertificateValidator(
-            CertificateValidatorOptions.TRUSTED_VALIDATION
-            | CertificateValidatorOptions.PEER_CLIENT, store))
+        listing = tuple(sorted((p.name, p.stat().st_mtime) for p in self._folder.iterdir()
+                               if p.is_file() and p.suffix.lower() in (".der", ".pem")))
+        if listing != self._seen:
+            self._seen, self._validator = listing, None
+            if listing:
+                store = TrustStore([self._folder], [])
+                try:
+                    await store.load()
+                except ValueError:  # no certificate could be read from the files
+                    store = None
+                if store is not None:
+                    self._validator = CertificateValidator(
+                        CertificateValidatorOptions.TRUSTED_VALIDATION
+                        | CertificateValidatorOptions.PEER_CLIENT, store)
+        if self._validator is None:
+            raise ServiceError(ua.StatusCodes.BadCertificateUntrusted)
+        await self._validator(cert, app_description)

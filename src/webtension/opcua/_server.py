@@ -20,7 +20,6 @@ server keeps answering; so does a line whose step raised an unexpected error (a 
 from __future__ import annotations
 
 import asyncio
-import dataclasses
 import logging
 import math
 from collections import deque
@@ -32,7 +31,13 @@ import numpy as np
 
 from webtension.errors import ParameterError, SimulationDivergedError
 from webtension.opcua._nodes import UNECE_CODES, NodeSpec
-from webtension.opcua._security import SecurityOptions, apply_security, user_manager
+from webtension.opcua._security import (
+    SecurityOptions,
+    apply_loopback,
+    apply_security,
+    user_manager,
+)
+from webtension.opcua._services import install_services, setpoint_check
 from webtension.sim.stepper import LineStepper
 
 __all__ = ["CycleStats", "LineServer", "ServeOptions", "NAMESPACE_URI"]
@@ -112,80 +117,6 @@ class CycleStats:
         return {f"p{v:g}": float(np.percentile(data, v)) for v in q}
 
 
-class _CheckedAttributeService:
-    """Factory of an asyncua AttributeService whose writes to setpoints are checked first."""
-
-    @staticmethod
-    def install(server: Any, checks: dict[Any, Any]) -> None:
-        ua = _ua()
-        from asyncua.server.address_space import AttributeService
-
-        class Checked(AttributeService):  # type: ignore[misc]
-            async def write(self, params: Any, user: Any = None) -> list[Any]:
-                results: list[Any] = [None] * len(params.NodesToWrite)
-                passed: list[tuple[int, Any]] = []
-                for i, wv in enumerate(params.NodesToWrite):
-                    check = checks.get(wv.NodeId) if wv.AttributeId == ua.AttributeIds.Value \
-                        else None
-                    if check is not None:
-                        code, value = check(wv.Value)
-                        if code is not None:
-                            results[i] = ua.StatusCode(code)
-                            continue
-                        wv = dataclasses.replace(wv, Value=value)
-                    passed.append((i, wv))
-                if passed:
-                    sub = ua.WriteParameters()
-                    sub.NodesToWrite = [wv for _, wv in passed]
-                    codes = await (super().write(sub) if user is None
-                                   else super().write(sub, user=user))
-                    for (i, _), c in zip(passed, codes, strict=True):
-                        results[i] = c
-                return results
-
-        server.iserver.attribute_service = Checked(server.iserver.aspace)
-
-
-def _check(spec: NodeSpec) -> Any:
-    """``check(DataValue) -> (bad status or None, DataValue to store)``; applies a good one."""
-    ua = _ua()
-
-    from webtension.units import to_si
-
-    def check(dv: Any) -> tuple[Any, Any]:
-        variant = dv.Value
-        if variant is None or variant.Value is None or variant.is_array or (
-                dv.StatusCode is not None and not dv.StatusCode.is_good()):
-            return ua.StatusCodes.BadTypeMismatch, None
-        vt = variant.VariantType
-        if spec.kind == "boolean":
-            if vt != ua.VariantType.Boolean:
-                return ua.StatusCodes.BadTypeMismatch, None
-            value: Any = bool(variant.Value)
-            out = ua.Variant(value, ua.VariantType.Boolean)
-        else:
-            if vt in (ua.VariantType.Double, ua.VariantType.Float):
-                value = float(variant.Value)
-            elif vt == ua.VariantType.String and spec.dimension is not None:
-                try:
-                    value = to_si(str(variant.Value), spec.dimension, "/".join(spec.path))
-                except ParameterError:
-                    return ua.StatusCodes.BadTypeMismatch, None
-            else:
-                return ua.StatusCodes.BadTypeMismatch, None
-            out = ua.Variant(value, ua.VariantType.Double)
-        assert spec.write is not None
-        try:
-            spec.write(value)
-        except ParameterError as exc:
-            _log.info("write refused: %s", exc)
-            return ua.StatusCodes.BadOutOfRange, None
-        now = datetime.now(UTC)
-        return None, ua.DataValue(out, SourceTimestamp=now, ServerTimestamp=now)
-
-    return check
-
-
 class LineServer:
     """A line served over OPC UA (see the module's description).
 
@@ -228,6 +159,8 @@ class LineServer:
         self.node_ids: dict[tuple[str, ...], Any] = {}
         self.diverged = ""
         self._wall0 = 0.0
+        #: index of :data:`NAMESPACE_URI` in the server's namespace array (after start)
+        self.namespace_index = 0
 
     def _status_nodes(self) -> list[NodeSpec]:
         st = self.stats
@@ -259,15 +192,15 @@ class LineServer:
         ua = _ua()
 
         sec = self.options.security
-        server = Server(user_manager=user_manager(sec) if sec is not None else None)
+        server = Server(user_manager=user_manager(sec))
         await server.init()
         server.set_endpoint(f"opc.tcp://{self.options.host}:{self.options.port}/webtension/")
         server.set_server_name(f"webtension line {self.stepper.line.name}")
         if sec is not None:
             await apply_security(server, sec)
         else:
-            server.set_security_policy([ua.SecurityPolicyType.NoSecurity])
-        idx = await server.register_namespace(NAMESPACE_URI)
+            apply_loopback(server)
+        idx = self.namespace_index = await server.register_namespace(NAMESPACE_URI)
         root = await server.nodes.objects.add_object(
             ua.NodeId(self.stepper.line.name, idx), ua.QualifiedName(self.stepper.line.name, idx))
         folders: dict[tuple[str, ...], Any] = {(): root}
@@ -278,10 +211,10 @@ class LineServer:
             self.node_ids[spec.path] = node.nodeid
             if spec.writable:
                 await node.set_writable(True)
-                checks[node.nodeid] = _check(spec)
+                checks[node.nodeid] = setpoint_check(spec)
             else:
                 self._published.append((node.nodeid, spec, _variant_type(spec.kind)))
-        _CheckedAttributeService.install(server, checks)
+        install_services(server, checks)
         await server.start()
         self.server = server
         self._task = asyncio.get_running_loop().create_task(self._run(), name="line")
