@@ -69,6 +69,9 @@ def serve_command(
     ] = False,
     accel: Annotated[float, typer.Option(
         "--accel", help="Ramp rate of line-speed setpoint changes, m/s^2.")] = 0.25,
+    tension_rate: Annotated[float | None, typer.Option(
+        "--tension-rate", help="Ramp rate of TensionReference changes, N/s (default: 0.15 x "
+        "the line's reference per second).")] = None,
     dt: Annotated[float | None, typer.Option("--dt", help="Plant step, s.")] = None,
     seed: Annotated[int, typer.Option("--seed", help="Seed of the load-cell noise.")] = 0,
     duration: Annotated[float | None, typer.Option(
@@ -106,8 +109,13 @@ def serve_command(
 
         name = controller or "pi"
         if name == "pi":
+            from webtension.opcua import command_limit
+
             options.setdefault("kp", 0.0)
             options.setdefault("ki", 0.0)
+            # clipped at what the actuator can do, so saturation reaches Control/Flags
+            c_max = command_limit(the_line)
+            options.setdefault("output_limits", (-c_max, c_max))
         options.setdefault("sample_period", the_line.control.sample_period)
         try:
             ctrl = make_controller(name, **options)
@@ -125,7 +133,7 @@ def serve_command(
     stepper = LineStepper(the_line, ctrl, options=StepperOptions(
         dt=dt, seed=seed, acceleration=accel, enabled=not disabled, external=external))
     nodes = build_nodes(stepper, name, {k: v for k, v in options.items()
-                                        if k != "sample_period"})
+                                        if k != "sample_period"}, tension_rate=tension_rate)
     server = LineServer(stepper, nodes, serve_opts)
     stopped_by = asyncio.run(_serve(server, duration, name, options))
     if stopped_by is not None:  # Ctrl-C / SIGTERM: a clean stop, exit code as the CLI's

@@ -18,7 +18,7 @@ Examples
 ['SimulatedTime', 'Spans.span1.Tension']
 """
 
-from webtension.opcua._nodes import NodeSpec, build_nodes
+from webtension.opcua._nodes import NodeSpec, build_nodes, command_limit, gain_range
 from webtension.opcua._record import Recording, record, write_log
 from webtension.opcua._security import PASSWORD_ENV, SecurityOptions
 from webtension.opcua._server import NAMESPACE_URI, CycleStats, LineServer, ServeOptions
@@ -33,6 +33,8 @@ __all__ = [
     "SecurityOptions",
     "ServeOptions",
     "build_nodes",
+    "command_limit",
+    "gain_range",
     "record",
     "write_log",
 ]

@@ -15,10 +15,13 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
+from webtension.core.contract import FLAG_UNSTABLE
 from webtension.errors import ParameterError
+from webtension.sim.line import Line
 from webtension.sim.stepper import LineStepper
 
-__all__ = ["NodeSpec", "build_nodes", "UNECE_CODES"]
+__all__ = ["NodeSpec", "build_nodes", "command_limit", "gain_range", "UNECE_CODES",
+           "GAIN_FACTOR", "TENSION_RATE"]
 
 #: UNECE Recommendation 20 common codes of the units the tree uses (OPC UA Part 8 EUInformation).
 UNECE_CODES: dict[str, str] = {"N": "NEW", "m/s": "MTS", "m": "MTR", "s": "SEC"}
@@ -29,6 +32,18 @@ _GAIN_UNITS: dict[str, str] = {"kp": "(m/s)/N", "ki": "(m/s)/(N*s)"}
 #: Allowed line speed and tension reference, as multiples of the line's operating values.
 SPEED_RANGE = (0.05, 3.0)
 REFERENCE_RANGE = (0.1, 3.0)
+
+#: A written controller parameter stays within this factor of its design value (the value the
+#: server started with): 4 is 12 dB of loop gain, beyond a tuned loop's usual gain margin.
+GAIN_FACTOR = 4.0
+
+#: Default ramp rate of the tension reference, in line references per second (Fife: 10 N/s;
+#: a 66.7 -> 80 N step taken at once slackens span11 and swings it 0-205 N).
+TENSION_RATE = 0.15
+
+#: Time over which an untuned (zero) integral gain may at most integrate a full-reference
+#: error into a full-scale command, s: the bound of ``ki`` when it starts at 0.
+_KI_HORIZON = 0.1
 
 
 @dataclass(frozen=True)
@@ -54,6 +69,11 @@ class NodeSpec:
     dimension : str or None
         For a setpoint with a unit: the :mod:`webtension.units` dimension a string value with a
         unit (``"300 fpm"``) is converted from.
+    tick : callable or None
+        ``tick(seconds)``: called before each cycle's advance with the line time it covers
+        (a ramp moves its setpoint on).
+    restart : callable or None
+        ``restart()``: put the setpoint back to its value at the start.
     """
 
     path: tuple[str, ...]
@@ -65,6 +85,8 @@ class NodeSpec:
     read: Callable[[], Any]
     write: Callable[[Any], None] | None = None
     dimension: str | None = None
+    tick: Callable[[float], None] | None = None
+    restart: Callable[[], None] | None = None
 
     @property
     def writable(self) -> bool:
@@ -79,7 +101,8 @@ def _in_range(name: str, value: float, low: float, high: float, unit: str) -> fl
 
 
 def build_nodes(stepper: LineStepper, controller_name: str | None = None,
-                controller_options: dict[str, Any] | None = None) -> list[NodeSpec]:
+                controller_options: dict[str, Any] | None = None, *,
+                tension_rate: float | None = None) -> list[NodeSpec]:
     """The variables of a served line, in browse order.
 
     Parameters
@@ -89,7 +112,10 @@ def build_nodes(stepper: LineStepper, controller_name: str | None = None,
     controller_name : str, optional
         Registered name of the built-in controller (its float parameters become writable gains).
     controller_options : dict, optional
-        The options it was built with.
+        The options it was built with (the design values the gains' ranges are set around).
+    tension_rate : float, optional
+        Ramp rate of ``TensionReference`` changes, N/s (default :data:`TENSION_RATE` x the
+        line's reference per second).
 
     Returns
     -------
@@ -102,7 +128,7 @@ def build_nodes(stepper: LineStepper, controller_name: str | None = None,
     if math.isfinite(line.settings.max_tension):
         t_max = line.settings.max_tension
     v_nom = line.settings.speed
-    nodes: list[NodeSpec] = [NodeSpec(("SimulatedTime",), "s", 0.0, math.inf, "double",
+    nodes: list[NodeSpec] = [NodeSpec(("SimulatedTime",), "s", math.nan, math.nan, "double",
                                       "line time simulated since the server started",
                                       lambda: stepper.time)]
     aux = plant.aux_names
@@ -134,20 +160,23 @@ def build_nodes(stepper: LineStepper, controller_name: str | None = None,
                               f"filtered reading of load cell {c}",
                               state_reader(plant.index(f"{c}.filtered_N"))))
     if line.control is not None:
+        c_max = command_limit(line)
         nodes += [
-            NodeSpec(("Control", "Command"), "m/s", -math.inf, math.inf, "double",
+            NodeSpec(("Control", "Command"), "m/s", -c_max, c_max, "double",
                      f"command held on {line.control.actuator} (velocity or speed trim)",
                      lambda: stepper.command),
-            NodeSpec(("Control", "Flags"), "", math.nan, math.nan, "uint32",
-                     "the controller's status word (1 dropout, 2 saturated, 4 unstable, "
-                     "8 web break)", lambda: stepper.flags),
+            NodeSpec(("Control", "Flags"), "", math.nan, math.nan, "uint16",
+                     "the controller's status word, the PLC block's Status (1 dropout, "
+                     "2 saturated, 4 unstable or line diverged, 8 web break)",
+                     lambda: (stepper.flags & 0xFFFF) | (FLAG_UNSTABLE if stepper.diverged
+                                                         else 0)),
         ]
-    nodes += _setpoints(stepper, controller_name, controller_options or {})
+    nodes += _setpoints(stepper, controller_name, controller_options or {}, tension_rate)
     return nodes
 
 
-def _setpoints(stepper: LineStepper, name: str | None,
-               options: dict[str, Any]) -> list[NodeSpec]:
+def _setpoints(stepper: LineStepper, name: str | None, options: dict[str, Any],
+               tension_rate: float | None) -> list[NodeSpec]:
     line = stepper.line
     v_nom = line.settings.speed
     v_lo, v_hi = SPEED_RANGE[0] * v_nom, SPEED_RANGE[1] * v_nom
@@ -155,54 +184,120 @@ def _setpoints(stepper: LineStepper, name: str | None,
     def set_speed(value: float) -> None:
         stepper.set_line_speed(_in_range("LineSpeedSetpoint", value, v_lo, v_hi, "m/s"))
 
+    def restart_speed() -> None:  # the plant is back at its initial speed: no ramp
+        stepper.set_line_speed(v_nom, acceleration=math.inf)
+
     out = [NodeSpec(("Setpoints", "LineSpeedSetpoint"), "m/s", v_lo, v_hi, "double",
                     "line speed setpoint (ramped at the server's acceleration)",
-                    lambda: stepper.speed_target, set_speed, "speed")]
+                    lambda: stepper.speed_target, set_speed, "speed", restart=restart_speed)]
     spec = line.control
     if spec is None:
         return out
     r_lo, r_hi = REFERENCE_RANGE[0] * spec.reference, REFERENCE_RANGE[1] * spec.reference
+    rate = TENSION_RATE * spec.reference if tension_rate is None else float(tension_rate)
+    if not (math.isfinite(rate) and rate > 0):
+        raise ParameterError("--tension-rate", tension_rate, "a finite rate > 0 N/s")
+    reference = {"target": stepper.reference, "start": stepper.reference}
+    enabled0 = stepper.enabled
 
     def set_reference(value: float) -> None:
-        stepper.reference = _in_range("TensionReference", value, r_lo, r_hi, "N")
+        reference["target"] = _in_range("TensionReference", value, r_lo, r_hi, "N")
+
+    def ramp_reference(seconds: float) -> None:
+        now, target = stepper.reference, reference["target"]
+        if now != target:
+            step = rate * seconds
+            stepper.reference = min(target, now + step) if target > now else max(target,
+                                                                                  now - step)
+
+    def restart_reference() -> None:
+        reference["target"] = stepper.reference = reference["start"]
+        stepper.enabled = enabled0
 
     def set_enable(value: bool) -> None:
         stepper.enabled = bool(value)
 
     out += [
         NodeSpec(("Setpoints", "TensionReference"), "N", r_lo, r_hi, "double",
-                 f"tension reference of the {spec.sensor} loop", lambda: stepper.reference,
-                 set_reference, "force"),
+                 f"tension reference of the {spec.sensor} loop (ramped at {rate:g} N/s)",
+                 lambda: reference["target"], set_reference, "force", ramp_reference,
+                 restart_reference),
         NodeSpec(("Setpoints", "DancerEnable"), "", math.nan, math.nan, "boolean",
                  f"{spec.actuator}'s controller on (bumpless) or off (command 0)",
                  lambda: stepper.enabled, set_enable),
     ]
     if stepper.options.external:
-        c_max = _command_limit(stepper)
+        c_max = command_limit(line)
 
         def set_command(value: float) -> None:
             stepper.external_command = _in_range("DancerCommand", value, -c_max, c_max, "m/s")
 
+        def restart_command() -> None:
+            stepper.external_command = 0.0
+
         out.append(NodeSpec(("Setpoints", "DancerCommand"), "m/s", -c_max, c_max, "double",
                             f"external controller's command to {spec.actuator} (velocity "
                             f"or speed trim)", lambda: stepper.external_command, set_command,
-                            "speed"))
+                            "speed", restart=restart_command))
     elif name is not None:
         out += _gain_nodes(stepper, name, options)
     return out
 
 
-def _command_limit(stepper: LineStepper) -> float:
-    """Largest external command: the actuator's velocity limit, or half the line speed."""
-    spec = stepper.line.control
+def command_limit(line: Line) -> float:
+    """Largest command on the line's controlled actuator: its velocity limit, or half the
+    line speed (a roller's speed trim).
+
+    Parameters
+    ----------
+    line : Line
+        A line with a ``[control]`` table.
+
+    Returns
+    -------
+    float
+        The limit, m/s.
+    """
+    spec = line.control
     assert spec is not None
-    elem = stepper.line.element(spec.actuator)
+    elem = line.element(spec.actuator)
     act = elem.dancer.actuator if elem.dancer is not None else None
     if act is not None and hasattr(act, "max_velocity"):
         return float(act.max_velocity)
     if act is not None and hasattr(act, "max_flow"):
         return float(act.max_flow / act.area)
-    return 0.5 * stepper.line.settings.speed
+    return 0.5 * line.settings.speed
+
+
+def gain_range(name: str, design: float, line: Line) -> tuple[float, float]:
+    """Allowed values of a written controller parameter.
+
+    Parameters
+    ----------
+    name : str
+        Parameter name (``kp``, ``ki``, ...).
+    design : float
+        Its design value (what the server started with).
+    line : Line
+        The served line (its reference and command limit scale an untuned gain).
+
+    Returns
+    -------
+    (float, float)
+        ``(low, high)``: 0 to :data:`GAIN_FACTOR` x the design value, on the design's side of
+        0 (never of the other sign). A gain that starts at 0 (untuned) may go up to the gain
+        that turns a full-reference error into the actuator's full command, at once (``kp``)
+        or within 0.1 s (``ki``); another parameter starting at 0 stays at 0.
+    """
+    if design > 0:
+        return 0.0, GAIN_FACTOR * design
+    if design < 0:
+        return GAIN_FACTOR * design, 0.0
+    spec = line.control
+    if spec is None or name not in _GAIN_UNITS or spec.reference <= 0:
+        return 0.0, 0.0
+    kp_full = command_limit(line) / spec.reference
+    return 0.0, kp_full if name == "kp" else kp_full / _KI_HORIZON
 
 
 def _gain_nodes(stepper: LineStepper, name: str, options: dict[str, Any]) -> list[NodeSpec]:
@@ -222,23 +317,34 @@ def _gain_nodes(stepper: LineStepper, name: str, options: dict[str, Any]) -> lis
             continue
         current[p_name] = float(value)
         gains.append(p_name)
+    ranges = {g: gain_range(g, current[g], stepper.line) for g in gains}
+    design = {g: current[g] for g in gains}
 
     def reader(key: str) -> Callable[[], float]:
         return lambda: float(current[key])
 
     def writer(key: str) -> Callable[[float], None]:
         def write(value: float) -> None:
-            if not math.isfinite(value):
-                raise ParameterError(key, value, "a finite number")
-            trial = {**current, **fixed, key: float(value)}
-            try:
-                kernel = make_controller(name, **trial).kernel()
-            except (TypeError, ValueError) as exc:
-                raise ParameterError(key, value, f"a value {name} accepts ({exc})") from None
-            stepper.set_controller_params(kernel.params)
-            current[key] = float(value)
+            low, high = ranges[key]
+            if not (math.isfinite(value) and low <= value <= high):
+                raise ParameterError(key, value, f"{low:g} to {high:g} (within "
+                                     f"{GAIN_FACTOR:g} x the design value {design[key]:g})")
+            apply(key, float(value))
         return write
 
-    return [NodeSpec(("Setpoints", "Controller", g), _GAIN_UNITS.get(g, ""), math.nan, math.nan,
-                     "double", f"{name} parameter {g} (state kept when changed)", reader(g),
-                     writer(g)) for g in gains]
+    def apply(key: str, value: float) -> None:
+        trial = {**current, **fixed, key: value}
+        try:
+            kernel = make_controller(name, **trial).kernel()
+        except (TypeError, ValueError) as exc:
+            raise ParameterError(key, value, f"a value {name} accepts ({exc})") from None
+        stepper.set_controller_params(kernel.params)
+        current[key] = value
+
+    def restarter(key: str) -> Callable[[], None]:
+        return lambda: apply(key, design[key])
+
+    return [NodeSpec(("Setpoints", "Controller", g), _GAIN_UNITS.get(g, ""), *ranges[g],
+                     "double", f"{name} parameter {g} (state kept when changed; "
+                     f"{ranges[g][0]:g} to {ranges[g][1]:g})", reader(g), writer(g),
+                     restart=restarter(g)) for g in gains]

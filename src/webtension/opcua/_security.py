@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import Any
 
 from webtension.errors import ParameterError
+from webtension.opcua._asyncua import ua_module
 
 __all__ = ["PASSWORD_ENV", "SecurityOptions", "apply_security", "apply_loopback",
            "NoAdminRuleset"]
@@ -103,7 +104,7 @@ class NoAdminRuleset:
     """
 
     def __init__(self) -> None:
-        from asyncua import ua
+        ua = ua_module()
         from asyncua.crypto.permission_rules import USER_TYPES, UserRole
 
         self._allowed = {ua.NodeId(t) for t in USER_TYPES}
@@ -180,7 +181,7 @@ def apply_loopback(server: Any) -> None:
     server : asyncua.Server
         An initialised server, not yet started, built with ``user_manager(None)``.
     """
-    from asyncua import ua
+    ua = ua_module()
 
     server.set_security_policy([ua.SecurityPolicyType.NoSecurity],
                                permission_ruleset=NoAdminRuleset())
@@ -198,7 +199,7 @@ async def apply_security(server: Any, options: SecurityOptions) -> None:
     options : SecurityOptions
         Certificates, user, trust.
     """
-    from asyncua import ua
+    ua = ua_module()
     from cryptography.x509.oid import ExtendedKeyUsageOID
 
     cert, key = options.certificate, options.private_key
@@ -238,7 +239,7 @@ class _TrustDirectory:
         self._validator: Any = None
 
     async def __call__(self, cert: Any, app_description: Any) -> None:
-        from asyncua import ua
+        ua = ua_module()
         from asyncua.common.utils import ServiceError
         from asyncua.crypto.truststore import TrustStore
         from asyncua.crypto.validator import CertificateValidator, CertificateValidatorOptions
@@ -248,9 +249,9 @@ class _TrustDirectory:
         if listing != self._seen:
             self._seen, self._validator = listing, None
             if listing:
-                store = TrustStore([self._folder], [])
+                store: TrustStore | None = TrustStore([self._folder], [])
                 try:
-                    await store.load()
+                    await store.load()  # type: ignore[union-attr]
                 except ValueError:  # no certificate could be read from the files
                     store = None
                 if store is not None:

@@ -30,7 +30,9 @@ from typing import Any
 import numpy as np
 
 from webtension.errors import ParameterError, SimulationDivergedError
+from webtension.opcua._asyncua import ua_module
 from webtension.opcua._nodes import UNECE_CODES, NodeSpec
+from webtension.opcua._publisher import Publisher, convert, variant_type
 from webtension.opcua._security import (
     SecurityOptions,
     apply_loopback,
@@ -155,10 +157,17 @@ class LineServer:
         self.nodes = list(nodes) + self._status_nodes()
         self.server: Any = None
         self._task: asyncio.Task[None] | None = None
-        self._published: list[tuple[Any, NodeSpec, Any]] = []
+        self._published: list[tuple[Any, NodeSpec]] = []
+        self._publisher: Publisher | None = None
         self.node_ids: dict[tuple[str, ...], Any] = {}
         self.diverged = ""
         self._wall0 = 0.0
+        self._initial = stepper.snapshot()
+        self._good = self._initial
+        self._rebase = False
+        self._ticking = [spec for spec in nodes if spec.tick is not None]
+        plant = stepper.plant
+        self._tensions = [plant.aux_names.index(f"{s}.tension_N") for s in plant.span_names]
         #: index of :data:`NAMESPACE_URI` in the server's namespace array (after start)
         self.namespace_index = 0
 
@@ -174,8 +183,45 @@ class LineServer:
                      "cycles of line time dropped to keep up with the wall clock",
                      lambda: st.slipped_cycles),
             NodeSpec(("Status", "Diverged"), "", nan, nan, "string",
-                     "why the line stopped ('' while it runs)", lambda: self.diverged),
+                     "why the line stopped ('' while it runs; Reset or Restart clears it)",
+                     lambda: self.diverged),
+            NodeSpec(("Status", "Slack"), "", nan, nan, "boolean",
+                     "a span of the line is slack (its values are published Uncertain)",
+                     lambda: self.health == "slack"),
         ]
+
+    @property
+    def health(self) -> str:
+        """``"diverged"``, ``"slack"`` (a span at zero tension) or ``"good"``."""
+        if self.diverged:
+            return "diverged"
+        aux = self.stepper.aux
+        if any(aux[i] <= 0.0 for i in self._tensions):
+            return "slack"
+        return "good"
+
+    def reset(self) -> None:
+        """Clear a fault: the controller back to its initial state (latched flags and
+        integral cleared); a diverged line also goes back to its last good state, with its
+        controller switched off (``DancerEnable`` false: the operator switches it on again,
+        bumplessly, once the cause is fixed). The line time runs on."""
+        stepper = self.stepper
+        if self.diverged or stepper.diverged:
+            stepper.restore(self._good)
+            stepper.enabled = False
+        stepper.c_state[:] = stepper.kernel.initial_state
+        self.diverged = ""
+        self._rebase = True
+
+    def restart(self) -> None:
+        """Put the line, its controller and every setpoint back to their initial state (the
+        line time runs on from where it is)."""
+        self.stepper.restore(self._initial)
+        for spec in self.nodes:
+            if spec.restart is not None:
+                spec.restart()
+        self.diverged = ""
+        self._rebase = True
 
     @property
     def url(self) -> str:
@@ -189,7 +235,7 @@ class LineServer:
         """Build the address space, start listening and start the line."""
         from asyncua import Server
 
-        ua = _ua()
+        ua = ua_module()
 
         sec = self.options.security
         server = Server(user_manager=user_manager(sec))
@@ -213,15 +259,48 @@ class LineServer:
                 await node.set_writable(True)
                 checks[node.nodeid] = setpoint_check(spec)
             else:
-                self._published.append((node.nodeid, spec, _variant_type(spec.kind)))
+                self._published.append((node.nodeid, spec))
+        await self._add_methods(root, idx)
         install_services(server, checks)
+        self._publisher = Publisher(server.iserver.aspace, self._published)
         await server.start()
         self.server = server
         self._task = asyncio.get_running_loop().create_task(self._run(), name="line")
 
+    async def _add_methods(self, root: Any, idx: int) -> None:
+        ua = ua_module()
+        name = self.stepper.line.name
+
+        def method(action: Any) -> Any:
+            async def call(parent: Any) -> list[Any]:
+                action()
+                await self._refresh_setpoints()  # the server changed them, not a client
+                return []
+            return call
+
+        for label, action, text in (
+                ("Reset", self.reset, "clear a fault: controller to its initial state; a "
+                 "diverged line back to its last good state, controller off"),
+                ("Restart", self.restart, "line, controller and setpoints back to their "
+                 "initial state")):
+            node = await root.add_method(ua.NodeId(f"{name}.{label}", idx),
+                                         ua.QualifiedName(label, idx), method(action), [], [])
+            await node.write_attribute(ua.AttributeIds.Description, ua.DataValue(
+                ua.Variant(ua.LocalizedText(text), ua.VariantType.LocalizedText)))
+
+    async def _refresh_setpoints(self) -> None:
+        ua = ua_module()
+        write = self.server.iserver.aspace.write_attribute_value
+        now = datetime.now(UTC)
+        for spec in self.nodes:
+            if spec.writable:
+                value = ua.Variant(convert(spec.kind, spec.read()), variant_type(spec.kind))
+                await write(self.node_ids[spec.path], ua.AttributeIds.Value,
+                            ua.DataValue(value, SourceTimestamp=now, ServerTimestamp=now))
+
     async def _folder(self, folders: dict[tuple[str, ...], Any], path: tuple[str, ...],
                       idx: int) -> Any:
-        ua = _ua()
+        ua = ua_module()
 
         if path in folders:
             return folders[path]
@@ -231,12 +310,12 @@ class LineServer:
         return folders[path]
 
     async def _add_variable(self, parent: Any, spec: NodeSpec, idx: int) -> Any:
-        ua = _ua()
+        ua = ua_module()
 
         node_id = ua.NodeId(".".join((self.stepper.line.name, *spec.path)), idx)
-        value = _convert(spec.kind, spec.read())
+        value = convert(spec.kind, spec.read())
         node = await parent.add_variable(node_id, ua.QualifiedName(spec.path[-1], idx),
-                                         ua.Variant(value, _variant_type(spec.kind)))
+                                         ua.Variant(value, variant_type(spec.kind)))
         await node.write_attribute(ua.AttributeIds.Description, ua.DataValue(
             ua.Variant(ua.LocalizedText(spec.description), ua.VariantType.LocalizedText)))
         if spec.unit:
@@ -267,14 +346,8 @@ class LineServer:
             await self.server.stop()
 
     async def _publish(self) -> None:
-        ua = _ua()
-
-        now = datetime.now(UTC)
-        write = self.server.iserver.aspace.write_attribute_value
-        for node_id, spec, vt in self._published:
-            dv = ua.DataValue(ua.Variant(_convert(spec.kind, spec.read()), vt),
-                              SourceTimestamp=now, ServerTimestamp=now)
-            await write(node_id, ua.AttributeIds.Value, dv)
+        assert self._publisher is not None
+        await self._publisher.publish(self.health)
 
     async def _run(self) -> None:
         loop = asyncio.get_running_loop()
@@ -297,10 +370,19 @@ class LineServer:
                 st.slipped_cycles += due - opts.max_catchup
                 k += due - opts.max_catchup
                 due = opts.max_catchup
+            if self._rebase:  # the line runs on from here after a reset or restart
+                t_line0 = self.stepper.time - k * line_per_cycle
+                self._rebase = False
             if not self.diverged:
                 try:
                     target = t_line0 + (k + due) * line_per_cycle
-                    self.stepper.advance(max(0.0, target - self.stepper.time))
+                    seconds = max(0.0, target - self.stepper.time)
+                    for spec in self._ticking:
+                        assert spec.tick is not None
+                        spec.tick(seconds)
+                    self.stepper.advance(seconds)
+                    if np.isfinite(self.stepper.x).all():  # the last good state, for Reset
+                        self._good = self.stepper.snapshot()
                 except SimulationDivergedError as exc:
                     self.diverged = str(exc)
                     _log.error("the line diverged: %s", exc)
@@ -319,34 +401,9 @@ class LineServer:
             st.late += (due - 1) + int(done > start + k * period)
 
 
-def _ua() -> Any:
-    """asyncua's ``ua`` module, imported on first use (untyped: its NewType aliases reject
-    plain str/int/datetime arguments that it accepts at run time)."""
-    from asyncua import ua
-
-    return ua
-
-
-def _variant_type(kind: str) -> Any:
-    ua = _ua()
-
-    return {"double": ua.VariantType.Double, "boolean": ua.VariantType.Boolean,
-            "uint32": ua.VariantType.UInt32, "string": ua.VariantType.String}[kind]
-
-
-def _convert(kind: str, value: Any) -> Any:
-    if kind == "boolean":
-        return bool(value)
-    if kind == "uint32":
-        return int(value)
-    if kind == "string":
-        return str(value)
-    return float(value)
-
-
 def _eu_information(unit: str) -> Any:
     """OPC UA EUInformation of ``unit`` (UNECE code when it has one, else UnitId -1)."""
-    ua = _ua()
+    ua = ua_module()
 
     code = UNECE_CODES.get(unit)
     unit_id = -1

@@ -15,6 +15,7 @@ from datetime import UTC, datetime
 from typing import Any
 
 from webtension.errors import ParameterError
+from webtension.opcua._asyncua import ua_module
 from webtension.opcua._nodes import NodeSpec
 
 __all__ = ["install_services", "setpoint_check"]
@@ -37,7 +38,7 @@ def install_services(server: Any, checks: dict[Any, Any]) -> None:
 
 
 def _install_view_service(server: Any) -> None:
-    from asyncua import ua
+    ua = ua_module()
     from asyncua.server.address_space import ViewService
 
     aspace = server.iserver.aspace
@@ -58,7 +59,7 @@ class _CheckedAttributeService:
 
     @staticmethod
     def install(server: Any, checks: dict[Any, Any]) -> None:
-        from asyncua import ua
+        ua = ua_module()
         from asyncua.server.address_space import AttributeService
 
         aspace = server.iserver.aspace
@@ -104,7 +105,7 @@ def setpoint_check(spec: NodeSpec) -> Any:
     callable
         ``check(DataValue) -> (bad status code or None, DataValue to store)``.
     """
-    from asyncua import ua
+    ua = ua_module()
 
     from webtension.units import to_si
 

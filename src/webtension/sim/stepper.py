@@ -284,6 +284,31 @@ class LineStepper:
             raise SimulationDivergedError(self.diverged, time=at, element="line")
         self.steps += count
 
+    def snapshot(self) -> dict[str, FloatArray]:
+        """Copies of the plant state, the inputs, the controller state and the first events.
+
+        Returns
+        -------
+        dict of ndarray
+            ``x``, ``u``, ``c_state``, ``first_event``; :meth:`restore` puts them back.
+        """
+        return {"x": self.x.copy(), "u": self.u.copy(), "c_state": self.c_state.copy(),
+                "first_event": self.first_event.copy()}
+
+    def restore(self, snapshot: dict[str, FloatArray]) -> None:
+        """Put a :meth:`snapshot` back and clear a divergence (the line time runs on).
+
+        Parameters
+        ----------
+        snapshot : dict of ndarray
+            What :meth:`snapshot` returned (of this stepper).
+        """
+        for name in ("x", "u", "c_state", "first_event"):
+            getattr(self, name)[:] = snapshot[name]
+        self._state.status[:] = ST_OK
+        self.diverged = None
+        self._aux = None
+
     # ------------------------------------------------------------------ reading
     @property
     def aux(self) -> FloatArray:
