@@ -31,6 +31,7 @@ import numpy as np
 
 from webtension.errors import ParameterError, SimulationDivergedError
 from webtension.opcua._asyncua import ua_module
+from webtension.opcua._metadata import describe_server, mark_two_state, update_diagnostics
 from webtension.opcua._nodes import UNECE_CODES, NodeSpec
 from webtension.opcua._publisher import Publisher, convert, variant_type
 from webtension.opcua._security import (
@@ -46,6 +47,10 @@ __all__ = ["CycleStats", "LineServer", "ServeOptions", "NAMESPACE_URI"]
 
 NAMESPACE_URI = "urn:webtension:line"
 _log = logging.getLogger("webtension.opcua")
+
+#: TrueState / FalseState of the Boolean variables (TwoStateDiscreteType).
+_TWO_STATES = {"DancerEnable": ("controller on", "controller off (command 0)"),
+               "Slack": ("a span is slack", "every span is taut")}
 
 
 @dataclass(frozen=True)
@@ -170,6 +175,8 @@ class LineServer:
         self._tensions = [plant.aux_names.index(f"{s}.tension_N") for s in plant.span_names]
         #: index of :data:`NAMESPACE_URI` in the server's namespace array (after start)
         self.namespace_index = 0
+        self._users: Any = None
+        self._types: dict[str, Any] = {}
 
     def _status_nodes(self) -> list[NodeSpec]:
         st = self.stats
@@ -238,7 +245,8 @@ class LineServer:
         ua = ua_module()
 
         sec = self.options.security
-        server = Server(user_manager=user_manager(sec))
+        self._users = user_manager(sec)
+        server = Server(user_manager=self._users)
         await server.init()
         server.set_endpoint(f"opc.tcp://{self.options.host}:{self.options.port}/webtension/")
         server.set_server_name(f"webtension line {self.stepper.line.name}")
@@ -247,6 +255,7 @@ class LineServer:
         else:
             apply_loopback(server)
         idx = self.namespace_index = await server.register_namespace(NAMESPACE_URI)
+        self._types = await describe_server(server, idx)
         root = await server.nodes.objects.add_object(
             ua.NodeId(self.stepper.line.name, idx), ua.QualifiedName(self.stepper.line.name, idx))
         folders: dict[tuple[str, ...], Any] = {(): root}
@@ -255,6 +264,12 @@ class LineServer:
             parent = await self._folder(folders, spec.path[:-1], idx)
             node = await self._add_variable(parent, spec, idx)
             self.node_ids[spec.path] = node.nodeid
+            # values change once per publishing cycle: sampling faster finds nothing new
+            await node.write_attribute(ua.AttributeIds.MinimumSamplingInterval, ua.DataValue(
+                ua.Variant(1e3 / self.options.publish_rate, ua.VariantType.Double)))
+            if spec.kind == "boolean":
+                await mark_two_state(node, idx, *_TWO_STATES.get(spec.path[-1],
+                                                                 ("TRUE", "FALSE")))
             if spec.writable:
                 await node.set_writable(True)
                 checks[node.nodeid] = setpoint_check(spec)
@@ -306,7 +321,12 @@ class LineServer:
             return folders[path]
         parent = await self._folder(folders, path[:-1], idx)
         node_id = ua.NodeId(".".join((self.stepper.line.name, *path)), idx)
-        folders[path] = await parent.add_folder(node_id, ua.QualifiedName(path[-1], idx))
+        name = ua.QualifiedName(path[-1], idx)
+        kind = self._types.get(path[0] if len(path) == 2 else path[-1])
+        if kind is not None and (len(path) == 2 or path == ("Control",)):
+            folders[path] = await parent.add_object(node_id, name, objecttype=kind)
+        else:
+            folders[path] = await parent.add_folder(node_id, name)
         return folders[path]
 
     async def _add_variable(self, parent: Any, spec: NodeSpec, idx: int) -> Any:
@@ -391,6 +411,9 @@ class LineServer:
                     _log.exception("the line stopped")
             try:
                 await self._publish()
+                if st.cycles % max(1, int(opts.publish_rate)) == 0:  # about once a second
+                    await update_diagnostics(self.server, self._users.admitted,
+                                             self._users.refused)
             except Exception:  # noqa: BLE001 - keep cycling; the next cycle publishes again
                 _log.exception("publishing failed")
             k += due
