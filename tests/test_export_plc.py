@@ -119,7 +119,8 @@ END_FUNCTION_BLOCK
 
 def test_cli_writes_the_block_atomically(tmp_path, capsys) -> None:
     code, out, err = run(["export", "plc", "--controller", "pi", "--param", "kp=0.002",
-                          "--param", "ki=0.02", "--sample-period", "1 ms",
+                          "--param", "ki=0.02", "--param", "output_min=-0.05", "--param",
+                          "output_max=0.05", "--sample-period", "1 ms",
                           "--out", str(tmp_path)], capsys)
     assert code == 0, err
     path = tmp_path / "WT_PaperPI.st"
@@ -179,7 +180,8 @@ def test_out_that_is_a_file_is_refused(tmp_path, capsys) -> None:
     target = tmp_path / "file"
     target.write_text("keep")
     code, _, err = run(["export", "plc", "--controller", "pi", "--param", "kp=1",
-                        "--param", "ki=1", "--sample-period", "1", "--out", str(target)], capsys)
+                        "--param", "ki=1", "--param", "output_min=-1", "--param", "output_max=1",
+                        "--sample-period", "1", "--out", str(target)], capsys)
     assert code == 2 and "--out" in err and target.read_text() == "keep"
 
 

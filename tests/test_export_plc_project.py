@@ -82,7 +82,8 @@ def test_st_rebuilt_from_the_xml_runs_like_the_kernel() -> None:
 
 def test_from_line_exports_the_loop_and_the_rolls(tmp_path, capsys) -> None:
     code, out, err = run(["export", "plc", "--from-line", "fife", "--controller", "pi",
-                          "--param", "kp=0.002", "--param", "ki=0.02",
+                          "--param", "kp=0.002", "--param", "ki=0.02", "--param",
+                          "output_min=-0.986", "--param", "output_max=0.986",
                           "--out", str(tmp_path)], capsys)
     assert code == 0, err
     files = sorted(p.name for p in tmp_path.iterdir())

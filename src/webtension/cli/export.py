@@ -3,11 +3,15 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any
 
 import typer
 
 from webtension.errors import ParameterError
+
+#: Largest difference an LREAL block may show against its kernel under ``--verify`` (the
+#: standard of tests/test_export_plc_blocks.py: the same IEEE operations in the same order).
+_VERIFY_TOLERANCE = 1e-9
 
 export_app = typer.Typer(help="Export controllers to the tools that run a real line.",
                          no_args_is_help=True)
@@ -42,11 +46,18 @@ def plc_command(
         "--real", help="Write REAL (single precision) instead of LREAL.")] = False,
     type_name: Annotated[str | None, typer.Option(
         "--type", help="Floating-point type: LREAL (default) or REAL.")] = None,
+    allow_unlimited: Annotated[bool, typer.Option(
+        "--allow-unlimited", help="Export blocks whose command has no finite limit (written "
+        "as the type's largest value).")] = False,
+    verify: Annotated[bool, typer.Option(
+        "--verify", help="Parse every written block with blark, execute it against its kernel "
+        "on the built-in test vectors and print the largest difference (exit 1 if an LREAL "
+        "block differs by more than 1e-9).")] = False,
 ) -> None:
     """Write IEC 61131-3 Structured Text function blocks and a PLCopen XML project."""
     from webtension.cli.simulate import parse_params
     from webtension.export.plc import block_for, make_exported
-    from webtension.export.plc.lines import Exported, blocks_from_line, write_plc
+    from webtension.export.plc.lines import Exported, blocks_from_line, check_limited, write_plc
     from webtension.export.plc.verify import compare, signal_vectors
     from webtension.units import to_si
 
@@ -69,6 +80,7 @@ def plc_command(
         obj = make_exported(controller, options, sample_period=ts)
         exported = [Exported(obj, block_for(obj), "from --param")]
         project = f"webtension_{controller.replace('-', '_')}"
+    check_limited(exported, allow_unlimited)
     paths = write_plc(exported, out, real_type=chosen, project=project)
     for item in exported:
         typer.echo(f"{item.block.name}: {item.note}")
@@ -83,6 +95,32 @@ def plc_command(
                        f"({check.samples} samples) it differs from the LREAL kernel by up to "
                        f"{check.max_difference:.3g} {unit} (relative {check.max_relative:.3g}); "
                        f"{check.status_mismatches} status words differ")
+    if verify:
+        _verify(exported, chosen)
+
+
+def _verify(exported: list[Any], chosen: str) -> None:
+    """Parse (blark) and execute each written block against its kernel; print the result."""
+    from webtension.export.plc import render_st
+    from webtension.export.plc.evaluate import parse_st
+    from webtension.export.plc.verify import compare, signal_vectors
+
+    worst = 0.0
+    units = {"taper": "N", "diameter": "m"}
+    for item in exported:
+        text = render_st(item.block.retyped(chosen))
+        parse_st(text)
+        check = compare(item.obj, signal_vectors(), chosen, source=text)
+        unit = units.get(item.block.kind, "m/s")
+        typer.echo(f"verified {item.block.name}: blark parses it; executed against its kernel "
+                   f"on {check.samples} samples the largest difference is "
+                   f"{check.max_difference:.3g} {unit}, {check.status_mismatches} status words "
+                   f"differ")
+        if chosen == "LREAL":
+            worst = max(worst, check.max_difference, float(check.status_mismatches))
+    if worst > _VERIFY_TOLERANCE:
+        typer.echo("verification failed: an LREAL block differs from its kernel", err=True)
+        raise typer.Exit(1)
 
 
 def register(app: typer.Typer) -> None:

@@ -41,7 +41,7 @@ def pi_step(state: FloatArray, params: FloatArray, signals: FloatArray) -> float
     u_max = params[4]
     measurement = signals[MEASUREMENT]
     feedforward = signals[FEEDFORWARD]
-    if math.isnan(measurement):
+    if not math.isfinite(measurement):  # NaN or +-inf: a dropout, as in every exported block
         state[0] = FLAG_DROPOUT
         return state[2]
     error = signals[REFERENCE] - measurement

@@ -249,11 +249,21 @@ class _RollCalc:
 def block_for(obj: Any) -> FunctionBlock:
     """The function block (LREAL) for an object built by :func:`make_exported`.
 
+    Every block has a ``Reset`` input and checks its retunable inputs every scan
+    (``webtension.export.plc._hmi``).
+
     Parameters
     ----------
     obj : Any
         A controller of ``webtension.control`` or a taper/diameter calculation.
     """
+    from webtension.export.plc._hmi import with_checked_inputs, with_reset
+
+    return with_checked_inputs(with_reset(_law_block(obj)))
+
+
+def _law_block(obj: Any) -> FunctionBlock:
+    """The block of the law itself (without the HMI safeguards)."""
     from webtension.control.dancer_control import DancerPositionTrim, LoadCellTensionPI
     from webtension.control.harmonic_imc import HarmonicIMC
     from webtension.control.imc import PaperIMC

@@ -19,11 +19,66 @@ from webtension.errors import ParameterError
 from webtension.export.plc._build import block_for, make_exported
 from webtension.export.plc._model import FunctionBlock, real_literal, render_st
 
-__all__ = ["Exported", "blocks_from_line", "write_plc"]
+__all__ = ["Exported", "blocks_from_line", "check_limited", "unlimited_outputs", "write_plc"]
 
 #: Laws that fit each kind of ``[control] actuator``.
 _DANCER_LAWS = ("pi", "pi-industrial", "imc", "harmonic-imc", "repetitive")
 _ROLLER_LAWS = ("dancer-trim", "load-cell-pi")
+
+
+def unlimited_outputs(block: FunctionBlock) -> list[str]:
+    """The command-limit inputs of ``block`` that are unlimited (an infinite Python limit,
+    written as the type's largest value); empty when its command is bounded.
+
+    A trim block whose ``TrimLimit`` is finite is bounded (its command is the feedforward plus
+    a clipped trim) even without ``OutputMin``/``OutputMax``.
+
+    Parameters
+    ----------
+    block : FunctionBlock
+        A generated block.
+
+    Returns
+    -------
+    list of str
+        Names of the unlimited inputs (``OutputMin``, ``OutputMax``, ``TrimLimit``).
+    """
+    unlimited = {real_literal(math.inf), real_literal(-math.inf)}
+    inputs = {v.name: v.init for v in block.inputs}
+    if "TrimLimit" in inputs and inputs["TrimLimit"] not in unlimited:
+        return []
+    return [name for name in ("OutputMin", "OutputMax", "TrimLimit")
+            if name in inputs and inputs[name] in unlimited]
+
+
+def check_limited(exported: list[Exported], allow_unlimited: bool = False) -> None:
+    """Refuse blocks whose command is unlimited, unless ``allow_unlimited``.
+
+    A PLC output with the type's largest value as its limit (1.8e308 m/s) drives the actuator
+    wherever the arithmetic goes; the line's actuator has a limit, and the block should have it.
+
+    Parameters
+    ----------
+    exported : list of Exported
+        The blocks about to be written.
+    allow_unlimited : bool
+        Accept them anyway (``--allow-unlimited``).
+
+    Raises
+    ------
+    ParameterError
+        Naming the block, the unlimited inputs and the ``--param`` keys that set them.
+    """
+    if allow_unlimited:
+        return
+    keys = {"OutputMin": "output_min", "OutputMax": "output_max", "TrimLimit": "trim_limit"}
+    for item in exported:
+        names = unlimited_outputs(item.block)
+        if names:
+            raise ParameterError(
+                "--param " + ", ".join(keys[n] for n in names), "unlimited",
+                f"finite command limits of {item.block.name} ({', '.join(names)} would be "
+                f"the type's largest value, 1.8e308), or --allow-unlimited")
 
 
 @dataclass(frozen=True)

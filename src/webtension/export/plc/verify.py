@@ -198,7 +198,8 @@ def run_block(source: str, name: str, vectors: dict[str, FloatArray],
     name : str
         The function block to run.
     vectors : dict
-        From :func:`signal_vectors`.
+        From :func:`signal_vectors`; an optional ``"reset"`` vector drives the ``Reset``
+        input (> 0.5: TRUE).
     parameters : dict, optional
         Parameter inputs set at every call (instead of the declared defaults).
     """
@@ -211,9 +212,12 @@ def run_block(source: str, name: str, vectors: dict[str, FloatArray],
     out = np.empty(n)
     flags = np.zeros(n)
     has_status = "Status" in definition.outputs
+    reset = vectors["reset"] > 0.5 if "reset" in vectors else np.zeros(n, dtype=bool)
     for i in range(n):
         inputs: dict[str, Any] = {st: float(values[i]) for st, values in feeds}
         inputs["Enable"] = bool(enabled[i])
+        if "Reset" in definition.inputs:
+            inputs["Reset"] = bool(reset[i])
         if parameters:
             inputs.update(parameters)
         result = inst(**inputs)
