@@ -2,7 +2,7 @@
 
 The built-in Fife line (``load_line("fife")``, RK4 with its internal step of 1 ms, a PaperPI on
 the dancer) is served by ``webtension.opcua.LineServer`` in real time (speedup 1) at each
-publishing rate (10, 50, 100 Hz by default) while a client in another process subscribes to
+publishing rate (50 and 100 Hz by default) while a client in another process subscribes to
 a span tension and the simulated time at the publishing period. Measured, after a warm-up:
 
 - **start lateness** of every cycle (how late the cycle began after its deadline), p50, p90,
@@ -11,9 +11,11 @@ a span tension and the simulated time at the publishing period. Measured, after 
   cycles merged into a late one), and the cycles of line time that slipped;
 - **work** per cycle (advance the line + write every variable), p50 and p99, and its share of
   the period;
-- **client-side jitter**: the deviation of the intervals between the server timestamps the
-  client received from the period, p50/p99 of its absolute value, and the gaps (intervals
-  longer than 1.5 periods: a sample missed or late).
+- **update jitter** (client side): the deviation of the intervals between the server
+  timestamps the client received from the period, p50/p99/max of its absolute value, and the
+  gaps (intervals longer than 1.5 periods: a sample missed or late);
+- the machine's **load average** (1 min) before and after each rate: the numbers are the
+  scheduler's under that load as much as the server's.
 
 A throwaway pass runs first (the first pass of a process showed a one-off stall, not the
 steady state). The baseline, measured in the same run
@@ -30,6 +32,7 @@ import argparse
 import asyncio
 import math
 import multiprocessing as mp
+import os
 import time
 from collections.abc import Sequence
 from typing import Any
@@ -142,7 +145,7 @@ async def _served(rate: float, duration: float, warmup: float) -> dict[str, Any]
     }
 
 
-def run(duration: float = 10.0, rates: Sequence[float] = (10.0, 50.0, 100.0),
+def run(duration: float = 10.0, rates: Sequence[float] = (50.0, 100.0),
         warmup: float = 1.0, throwaway: bool = True) -> dict[str, Any]:
     """Serve the Fife line at each rate for ``duration`` s, with the bare-loop baseline.
 
@@ -164,8 +167,10 @@ def run(duration: float = 10.0, rates: Sequence[float] = (10.0, 50.0, 100.0),
         asyncio.run(_served(rates[0], min(duration, 1.0), warmup))
     rows = []
     for rate in rates:
+        load_before = os.getloadavg()[0]
         served = asyncio.run(_served(rate, duration, warmup))
         served["bare"] = asyncio.run(_bare(rate, duration))
+        served["load"] = (load_before, os.getloadavg()[0])
         rows.append(served)
     return {"duration": duration, "rows": rows, "cpus": mp.cpu_count(),
             "when": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())}
@@ -200,11 +205,18 @@ def format_report(report: dict[str, Any]) -> str:
             lines.append(f"  diverged: {r['diverged']}")
         drift = r["line_time"] / r["wall"] if r["wall"] > 0 else math.nan
         lines.append(f"       line time / wall time {drift:.4f}")
+    lines.append("update jitter: |interval between received server timestamps - period|, ms")
+    for r in report["rows"]:
+        cj = r["client_jitter"]
+        lines.append(f"{r['rate']:>4.0f}Hz  p50 {cj['p50'] * 1e3:.2f}  p99 {cj['p99'] * 1e3:.2f}"
+                     f"  max {cj['p100'] * 1e3:.2f}  ({r['client_samples']} updates, "
+                     f"{r['client_gaps']} gaps; load average {r['load'][0]:.1f} before, "
+                     f"{r['load'][1]:.1f} after)")
     return "\n".join(lines)
 
 
 def main(argv: Sequence[str] | None = None) -> None:
-    """Command line: ``python benchmarks/bench_opcua.py [--duration S] [--rates 10,50,100]``.
+    """Command line: ``python benchmarks/bench_opcua.py [--duration S] [--rates 50,100]``.
 
     Parameters
     ----------
@@ -213,7 +225,7 @@ def main(argv: Sequence[str] | None = None) -> None:
     """
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--duration", type=float, default=10.0, help="seconds per rate")
-    parser.add_argument("--rates", default="10,50,100", help="publishing rates, Hz")
+    parser.add_argument("--rates", default="50,100", help="publishing rates, Hz")
     parser.add_argument("--quick", action="store_true", help="1.5 s per rate (smoke run)")
     args = parser.parse_args(argv)
     duration = 1.5 if args.quick else args.duration
