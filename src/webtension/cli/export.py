@@ -86,4 +86,7 @@ def plc_command(
 
 
 def register(app: typer.Typer) -> None:
+    from webtension.cli.export_fmu import register_fmu
+
+    register_fmu(export_app)
     app.add_typer(export_app, name="export")

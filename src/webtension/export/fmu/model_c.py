@@ -1,0 +1,156 @@
+"""The C model of one line: its tables, the translated physics and controller, the loop.
+
+:func:`model_source` fills ``templates/runtime.c`` (the sampled-data loop of
+:func:`webtension.sim.loop.run_kernel`: controller sample, line-speed input, RK4 stages,
+divergence checks) with
+
+- the line's tables (:class:`~webtension.sim.physics.LineTables`), operating point and
+  wiring (:class:`~webtension.sim.loop.LoopConfig`) as C arrays and macros, every table
+  column the loop reads taken from :mod:`webtension.sim.physics`'s own constants;
+- :func:`webtension.sim.physics.line_rhs_kernel` and the functions it calls, and the
+  controller's kernel step, translated by :class:`~webtension.export.fmu.ctranslate.CTranslator`
+  from their Python source;
+- the table of FMU variables (:mod:`webtension.export.fmu.variables`).
+"""
+
+from __future__ import annotations
+
+from importlib import resources
+from typing import Any
+
+import numpy as np
+
+from webtension.core import contract
+from webtension.export.fmu.ckinds import SCALAR_FLOAT, ArrayType, c_float
+from webtension.export.fmu.ctranslate import CTranslator
+from webtension.export.fmu.variables import FmuVariable
+from webtension.sim import loop
+from webtension.sim import physics as ph
+from webtension.sim.line import CompiledLine
+from webtension.sim.loop import LoopConfig
+
+__all__ = ["model_source", "template"]
+
+_F1, _F2, _I2 = ArrayType("f", 1), ArrayType("f", 2), ArrayType("i", 2)
+
+
+def template(name: str) -> str:
+    """The text of one file of ``webtension/export/fmu/templates``.
+
+    Parameters
+    ----------
+    name : str
+        File name (``runtime.c``, ``model.h``, ``fmi3.c``, ``fmi2.c``).
+
+    Returns
+    -------
+    str
+    """
+    return resources.files("webtension.export.fmu").joinpath("templates", name).read_text(
+        encoding="utf-8")
+
+
+def _array(ctype: str, name: str, values: Any) -> str:
+    flat = np.ravel(np.asarray(values))
+    if ctype == "double":
+        items = [c_float(float(v)) for v in flat]
+    else:
+        items = [f"{int(v)}LL" for v in flat]
+    body = ", ".join(items) if items else "0"
+    size = max(1, len(items))
+    return f"static const {ctype} {name}[{size}] = {{{body}}};"
+
+
+def _strings(name: str, values: tuple[str, ...]) -> str:
+    items = ", ".join('"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"' for v in values)
+    return f"static const char *{name}[] = {{{items or '0'}}};"
+
+
+def model_source(plant: CompiledLine, cfg: LoopConfig, step: Any, c_state: Any,
+                 c_params: Any, variables: list[FmuVariable], token: str) -> str:
+    """The C text of the model (``sources/model.c`` of the FMU).
+
+    Parameters
+    ----------
+    plant : CompiledLine
+        The compiled line.
+    cfg : LoopConfig
+        Wiring and step of the loop (:func:`webtension.sim.engine.loop_config`).
+    step : callable or None
+        The controller's kernel step to translate, or None: the command is the FMU's input
+        of the controlled actuator.
+    c_state, c_params : array_like
+        The controller's initial state and parameters.
+    variables : list of FmuVariable
+        The FMU's variables; value reference = position.
+    token : str
+        Instantiation token (GUID) the FMI functions check.
+
+    Returns
+    -------
+    str
+
+    Raises
+    ------
+    TranslationError
+        When a kernel uses a construct the translator does not support.
+    """
+    ie, pe, isp, psp, ilc, plc, g = plant.tables
+    nx, nu = plant.n_states, len(plant.u0)
+    n_el, n_sp, n_lc = ie.shape[0], isp.shape[0], ilc.shape[0]
+    n_aux = 2 * n_sp + 3 * n_el
+    cs, cp = np.atleast_1d(np.asarray(c_state, float)), np.atleast_1d(np.asarray(c_params, float))
+    sensor_lc = 0
+    if cfg.sensor_state >= 0:
+        sensor_lc = int(np.flatnonzero(ilc[:, ph.ILC_STATE] == cfg.sensor_state)[0])
+    ints = {"WT_NX": nx, "WT_NU": nu, "WT_NAUX": n_aux, "WT_NEL": n_el, "WT_NSP": n_sp,
+            "WT_NLC": n_lc, "WT_NCS": len(cs), "WT_NCP": len(cp),
+            "WT_NIE": ie.shape[1], "WT_NPE": pe.shape[1], "WT_NIS": isp.shape[1],
+            "WT_NPS": psp.shape[1], "WT_NILC": ilc.shape[1], "WT_NPLC": plc.shape[1],
+            "WT_NG": g.shape[0], "WT_NSIG": contract.N_SIGNALS, "WT_NVARS": len(variables),
+            "WT_CTRL_EVERY": cfg.ctrl_every, "WT_SENSOR": cfg.sensor_state,
+            "WT_SENSOR_LC": sensor_lc, "WT_COMMAND": cfg.command_input,
+            "WT_POSITION": cfg.position_state, "WT_MASTER": cfg.master,
+            "WT_ST_NAN": loop.ST_NAN, "WT_ST_RUNAWAY": loop.ST_RUNAWAY,
+            "WT_ST_BAD_COMMAND": loop.ST_BAD_COMMAND}
+    for name in ("IE_OMEGA", "IE_DRIVE", "IE_DRIVE_INPUT", "IE_X", "PE_R", "PE_VREF",
+                 "PE_XMAX", "PE_XMIN", "PLC_RES", "DRIVE_SPEED"):
+        ints[f"WT_{name}"] = getattr(ph, name)
+    for name in ("MEASUREMENT", "REFERENCE", "FEEDFORWARD", "TIME", "ENABLED",
+                 "DANCER_POSITION", "LINE_SPEED"):
+        ints[f"WT_SIG_{name}"] = getattr(contract, name)
+    lines = [f"#define {k} {int(v)}" for k, v in ints.items()]
+    for k in ("WT_NX", "WT_NU", "WT_NLC", "WT_NCS", "WT_NCP"):
+        lines.append(f"#define {k}_ {max(1, ints[k])}")
+    lines += [f"#define WT_DT {c_float(cfg.dt)}",
+              f"#define WT_LINE_SPEED {c_float(cfg.line_speed)}",
+              f"#define WT_REFERENCE {c_float(cfg.reference)}",
+              f"#define WT_MAX_TENSION {c_float(cfg.max_tension)}",
+              "const double WT_STEP_SIZE = WT_DT;", f'const char WT_TOKEN[] = "{token}";']
+    lines += [_array("double", "WT_X0", plant.x0), _array("double", "WT_U0", plant.u0),
+              _array("double", "WT_CS0", cs), _array("double", "WT_CP0", cp),
+              _array("int64_t", "WT_IE0", ie), _array("int64_t", "WT_ISP0", isp),
+              _array("int64_t", "WT_ILC0", ilc), _array("double", "WT_PE0", pe),
+              _array("double", "WT_PSP0", psp), _array("double", "WT_PLC0", plc),
+              _array("double", "WT_G0", g),
+              _strings("WT_STATE_NAMES", plant.state_names),
+              _strings("WT_SPAN_NAMES", plant.span_names)]
+    rows = [f"    {{{v.kind}, {v.index}, {v.inverse}, {int(v.variability == 'tunable')}}},"
+            f"  /* {vr}: {v.name} */" for vr, v in enumerate(variables)]
+    lines += ["static const wt_var WT_VARS[] = {", *rows, "};"]
+
+    translator = CTranslator()
+    rhs = translator.function(ph.line_rhs_kernel, (SCALAR_FLOAT, _F1, _F1, _I2, _F2, _I2, _F2,
+                                                   _I2, _F2, _F1, _F1, _F1, _F1))
+    if rhs != "wt_line_rhs_kernel":  # the runtime template calls it by this name
+        raise AssertionError(rhs)
+    if step is not None:
+        name = translator.function(step, (_F1, _F1, _F1))
+        glue = (f"    return {name}(WT_ARR1(cs, WT_NCS), WT_ARR1(m->cp, WT_NCP), "
+                "WT_ARR1(sig, WT_NSIG));")
+    else:
+        glue = ("    (void)sig; cs[0] = 0.0;\n"
+                "    return WT_COMMAND >= 0 ? m->in_u[WT_COMMAND >= 0 ? WT_COMMAND : 0] : 0.0;")
+    code = (translator.source() + "\nstatic double wt_controller(wt_model *m, double *cs, "
+            "double *sig) {\n" + glue + "\n}\n")
+    return template("runtime.c").replace("@DATA@", "\n".join(lines)).replace("@CODE@", code)
