@@ -109,6 +109,11 @@ def run(runner: Runner, columns: list[str], n: int, dt: float,
 
 def assert_close(got: np.ndarray, want: np.ndarray, columns: list[str], rel: float = 1e-6
                  ) -> None:
+    both = np.isfinite(got) & np.isfinite(want)
+    worst = np.max(np.where(both, np.abs(got - want) / np.maximum(np.abs(want), 1e-12), 0.0))
+    print(f"max relative difference {worst:.3g} over {got.shape[0]} samples x "
+          f"{got.shape[1]} outputs; {int(np.all(got == want, axis=0).sum())} outputs equal "
+          "bit for bit")
     bad = np.abs(got - want) > rel * np.maximum(np.abs(want), 1e-12)
     both_nan = np.isnan(got) & np.isnan(want)
     bad &= ~both_nan

@@ -270,3 +270,21 @@ def test_the_line_physics_translates_and_the_unit_is_self_contained(tmp_path: Pa
                  "dancer_kernel", "electro_mechanical_kernel", "electro_hydraulic_kernel"):
         assert f"wt_{part}(" in text
     _compile(t, f"void entry(void) {{ (void){name}; }}\n", tmp_path)
+
+
+def loop_with_friction(x, n_el):
+    work = np.empty(6 * n_el)  # noqa: F841 - its source is what is compared
+    for _ in range(n_el):
+        fr.stick_start_kernel(x)  # noqa: F821
+        ph.web_speed_kernel(x)  # noqa: F821
+
+
+def test_the_c_loop_refuses_a_run_kernel_it_does_not_mirror() -> None:
+    from webtension.export.fmu.model_c import check_loop_mirrored
+
+    check_loop_mirrored()  # the tree as it is: the template mirrors it
+    with pytest.raises(TranslationError) as info:
+        check_loop_mirrored(loop_with_friction)
+    message = str(info.value)
+    assert "fr.stick_start_kernel" in message and "work = np.empty(6 * n_el)" in message
+    assert "runtime.c" in message

@@ -15,13 +15,16 @@ divergence checks) with
 
 from __future__ import annotations
 
+import ast
+import inspect
 from importlib import resources
 from typing import Any
 
 import numpy as np
 
+from webtension._jit import python_function
 from webtension.core import contract
-from webtension.export.fmu.ckinds import SCALAR_FLOAT, ArrayType, c_float
+from webtension.export.fmu.ckinds import SCALAR_FLOAT, ArrayType, TranslationError, c_float
 from webtension.export.fmu.ctranslate import CTranslator
 from webtension.export.fmu.variables import FmuVariable
 from webtension.sim import loop
@@ -29,9 +32,76 @@ from webtension.sim import physics as ph
 from webtension.sim.line import CompiledLine
 from webtension.sim.loop import LoopConfig
 
-__all__ = ["model_source", "template"]
+__all__ = ["MIRRORED_LOOP", "check_loop_mirrored", "loop_fingerprint", "model_source",
+           "template"]
 
 _F1, _F2, _I2 = ArrayType("f", 1), ArrayType("f", 2), ArrayType("i", 2)
+
+#: What ``templates/runtime.c`` mirrors of :func:`webtension.sim.loop.run_kernel`: the
+#: functions it calls (in source order) and the buffers it allocates. The loop itself is a
+#: template (its recording has no place in an FMU), so an edit of run_kernel that calls
+#: another kernel or sizes the scratch differently must reach the template too: the export
+#: refuses until it does (:func:`check_loop_mirrored`).
+MIRRORED_LOOP = (
+    ("ctrl_step", "ph.web_speed_kernel", "ph.span_kernel", "ph.load_cell_kernel",
+     "ph.roller_kernel", "ph.dancer_kernel", "_flush", "_flush"),
+    ("kk = np.empty(nx)", "acc_k = np.empty(nx)", "xt = np.empty(nx)",
+     "aux = np.empty(n_aux)", "aux_t = np.empty(n_aux)", "work = np.empty(4 * n_el)",
+     "events = np.empty(n_sp + n_el)", "full = np.empty(4 + nx + n_aux + n_sp + n_el)",
+     "block = np.empty(REC_BLOCK * width)"),
+)
+_PLAIN_CALLS = ("range", "math.", "np.empty", "np.int64")
+
+
+def loop_fingerprint(func: Any) -> tuple[tuple[str, ...], tuple[str, ...]]:
+    """The calls (in source order) and the allocations of a loop function's source.
+
+    Parameters
+    ----------
+    func : callable
+        :func:`webtension.sim.loop.run_kernel` (or a function to compare with it).
+
+    Returns
+    -------
+    calls, allocations : tuple of str
+        Called names other than ``range``, ``math.*`` and ``np.empty``; the ``np.empty``
+        assignments.
+    """
+    tree = ast.parse(inspect.getsource(python_function(func)).lstrip())
+    nodes = sorted(ast.walk(tree), key=lambda n: (getattr(n, "lineno", 0),
+                                                  getattr(n, "col_offset", 0)))
+    calls = tuple(ast.unparse(n.func) for n in nodes if isinstance(n, ast.Call)
+                  and not ast.unparse(n.func).startswith(_PLAIN_CALLS))
+    allocations = tuple(ast.unparse(n) for n in nodes if isinstance(n, ast.Assign)
+                        and isinstance(n.value, ast.Call)
+                        and ast.unparse(n.value.func) == "np.empty")
+    return calls, allocations
+
+
+def check_loop_mirrored(func: Any = None) -> None:
+    """Refuse to export when run_kernel no longer matches what the C loop mirrors.
+
+    Parameters
+    ----------
+    func : callable, optional
+        The loop to check (default :func:`webtension.sim.loop.run_kernel`).
+
+    Raises
+    ------
+    TranslationError
+        Naming what changed.
+    """
+    found = loop_fingerprint(loop.run_kernel if func is None else func)
+    if found != MIRRORED_LOOP:
+        new = [c for part, old in zip(found, MIRRORED_LOOP, strict=True) for c in part
+               if c not in old]
+        gone = [c for part, now in zip(MIRRORED_LOOP, found, strict=True) for c in part
+                if c not in now]
+        raise TranslationError(
+            "webtension.sim.loop.run_kernel changed since the FMU's loop "
+            f"(export/fmu/templates/runtime.c) was written: new {new or 'order'}, gone "
+            f"{gone or 'none'}; update the template and MIRRORED_LOOP in "
+            "webtension.export.fmu.model_c")
 
 
 def template(name: str) -> str:
@@ -95,6 +165,7 @@ def model_source(plant: CompiledLine, cfg: LoopConfig, step: Any, c_state: Any,
     TranslationError
         When a kernel uses a construct the translator does not support.
     """
+    check_loop_mirrored()
     ie, pe, isp, psp, ilc, plc, g = plant.tables
     nx, nu = plant.n_states, len(plant.u0)
     n_el, n_sp, n_lc = ie.shape[0], isp.shape[0], ilc.shape[0]
