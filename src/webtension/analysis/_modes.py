@@ -60,14 +60,16 @@ def loop_frequency_response(system: LTI, freq_hz: ArrayLike) -> ComplexArray:
     eye = np.eye(a.shape[0])
     mats = z[:, None, None] * eye[None, :, :] - a[None, :, :]
     rhs = np.broadcast_to(b, (len(z), *b.shape))
-    out = np.empty(len(z), dtype=complex)
+    # Named apart from the transfer-function branch's ``out``: mypy types a name by its first
+    # assignment in the function, and that one is real.
+    values: ComplexArray = np.empty(len(z), dtype=np.complex128)
     for i in range(len(z)):
         try:
             x = np.linalg.solve(mats[i], rhs[i])
-            out[i] = (c @ x)[0, 0] + d
+            values[i] = (c @ x)[0, 0] + d
         except np.linalg.LinAlgError:
-            out[i] = complex(np.inf, 0.0)
-    return out
+            values[i] = complex(np.inf, 0.0)
+    return values
 
 
 def closed_loop_poles(controller: LTI, plant_d: control.StateSpace) -> ComplexArray:
