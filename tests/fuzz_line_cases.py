@@ -79,7 +79,10 @@ def mutated_lines(draw: st.DrawFn) -> tuple[str, list[str]]:
             else:
                 del parent[key]
         elif kind == "retype":
-            parent[key] = draw(st.sampled_from([r for r in RETYPES if type(r) is not type(value)]))
+            # A copy: RETYPES holds lists and tables, and a later mutation of this case must not
+            # change the module's list (hypothesis then replays a different strategy: flaky).
+            parent[key] = copy.deepcopy(
+                draw(st.sampled_from([r for r in RETYPES if type(r) is not type(value)])))
         elif kind == "extreme":
             if isinstance(value, int | float | str) and not isinstance(value, bool):
                 parent[key] = draw(st.sampled_from(EXTREMES))

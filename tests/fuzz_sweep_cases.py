@@ -192,7 +192,10 @@ def mutate(draw: st.DrawFn, data: dict[str, Any]) -> str:
     if kind == "delete":
         parent.pop(key) if isinstance(parent, list) else parent.pop(key)
     elif kind == "retype":
-        parent[key] = draw(st.sampled_from([r for r in RETYPES if type(r) is not type(value)]))
+        # A copy: RETYPES holds lists and tables, and a later mutation of this case must not
+        # change the module's list (hypothesis then replays a different strategy: flaky).
+        parent[key] = copy.deepcopy(
+            draw(st.sampled_from([r for r in RETYPES if type(r) is not type(value)])))
     elif isinstance(value, int | float | str) and not isinstance(value, bool):
         parent[key] = draw(st.sampled_from(EXTREMES))
     else:
