@@ -95,7 +95,7 @@ def test_repetitive_designed_on_the_linearized_line(osu_open_loop: float) -> Non
     learning filter and a 5 Hz zero-phase Q, the repetitive controller converges on the
     nonlinear line."""
     from webtension.control.repetitive import RepetitiveController, lowpass_q
-    from webtension.sim.linearize import linearize_line
+    from webtension.sim.linearization import linearize_line
 
     line = load_line("osu")
     span = next(c.span for c in line.load_cells if c.name == line.control.sensor)

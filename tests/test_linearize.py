@@ -19,7 +19,7 @@ from webtension.errors import ParameterError
 from webtension.model.paper_active import active_matrices, active_state_space
 from webtension.model.params import DancerSection, Roller, Web
 from webtension.sim import SimOptions, load_line, simulate
-from webtension.sim.linearize import (
+from webtension.sim.linearization import (
     compare_with_paper,
     dancer_subsystem,
     linearize,

@@ -22,7 +22,7 @@ from webtension.analysis.closed_loop import (
     slow_share,
 )
 from webtension.errors import ParameterError
-from webtension.sim.linearize import line_plant, line_time_scale
+from webtension.sim.linearization import line_plant, line_time_scale
 from webtension.sim.loading import load_line
 
 

@@ -9,7 +9,9 @@ and design tools. All quantities are SI unless a name says otherwise.
 from __future__ import annotations
 
 from types import ModuleType
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
+
+from webtension.core.lazy import attach
 
 # The names are loaded on first use (PEP 562): the ``webtension`` console script imports this
 # package before its command line can take over Ctrl-C, and numpy (through the model) made
@@ -43,28 +45,23 @@ __all__ = [
 ]
 
 
-def __getattr__(name: str) -> Any:
+def _module(name: str) -> ModuleType:
     # Plain import statements (not importlib): the edges stay visible to readers, IDEs, mypy
     # and tests/test_architecture.py.
-    module: ModuleType
-    if name == "__version__":
+    if name == "version":
         from webtension.core import version
 
-        module = version
-    elif name in _ERRORS:
+        return version
+    if name == "errors":
         from webtension import errors
 
-        module = errors
-    elif name in _MODEL:
-        from webtension.model import params
+        return errors
+    from webtension.model import params
 
-        module = params
-    else:
-        raise AttributeError(f"module 'webtension' has no attribute {name!r}")
-    value = getattr(module, name)
-    globals()[name] = value  # later look-ups skip this function
-    return value
+    return params
 
 
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(__all__))
+_LAZY: dict[str, str] = {"__version__": "version", **dict.fromkeys(_ERRORS, "errors"),
+                         **dict.fromkeys(_MODEL, "params")}
+
+__getattr__, __dir__ = attach(globals(), _LAZY, _module)

@@ -258,7 +258,7 @@ def analyze_loop(controller: Any, plant: LTI, *, freq_hz: Sequence[float] | Arra
         Web speed, m/s, for speed-dependent controllers (see :func:`controller_tf`).
     time_scale_s : float, optional
         The line's transport time through its longest span, s
-        (:func:`webtension.sim.linearize.line_time_scale`, ``LinePlant.time_scale_s``): the
+        (:func:`webtension.sim.linearization.line_time_scale`, ``LinePlant.time_scale_s``): the
         loop must settle within 100 of them (the settling rule). None: the unit circle alone.
 
     Returns
@@ -275,7 +275,7 @@ def analyze_loop(controller: Any, plant: LTI, *, freq_hz: Sequence[float] | Arra
     --------
     webtension.design.tuning.tune_pi : gains that meet a stated margin.
     webtension.sim.lti.simulate_loop : the same loop in the time domain.
-    webtension.sim.linearize.line_plant : the plant of a simulator line.
+    webtension.sim.linearization.line_plant : the plant of a simulator line.
 
     References
     ----------

@@ -229,7 +229,7 @@ def loop_settling(ctf: LTI, plant_d: control.StateSpace, *, time_scale_s: float 
     plant_d : control.StateSpace
         Discrete plant (same ``dt``).
     time_scale_s : float, optional
-        The line's time scale, s (:func:`webtension.sim.linearize.line_time_scale`); None:
+        The line's time scale, s (:func:`webtension.sim.linearization.line_time_scale`); None:
         only the unit circle decides.
     plant_hidden : array_like of complex, optional
         ``hidden_plant_modes(plant_d)``, when the caller has it already (a search).

@@ -74,7 +74,7 @@ from webtension.analysis._settling import (
     settling,
     slow_share,
 )
-from webtension.sim.linearize import LinePlant, line_plant
+from webtension.sim.linearization import LinePlant, line_plant
 
 __all__ = [
     "SETTLE_BAND",

@@ -8,7 +8,9 @@ Names are imported on first use (``webtension.control.PaperPI`` loads only
 from __future__ import annotations
 
 from types import ModuleType
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
+
+from webtension.core.lazy import attach
 
 if TYPE_CHECKING:
     from webtension.control.cascade import Cascade, compose_cascade  # noqa: F401
@@ -95,14 +97,4 @@ def _module(name: str) -> ModuleType:
     return stc
 
 
-def __getattr__(name: str) -> Any:
-    module = _LAZY.get(name)
-    if module is None:
-        raise AttributeError(f"module 'webtension.control' has no attribute {name!r}")
-    value = getattr(_module(module), name)
-    globals()[name] = value  # later lookups skip this function
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(__all__))
+__getattr__, __dir__ = attach(globals(), _LAZY, _module)

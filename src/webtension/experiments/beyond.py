@@ -5,7 +5,7 @@
 
 1. **Controllers beyond PI/IMC/STC** (webtension.control, H4) on the Fife line at the paper's
    two speeds: the speed-following multi-harmonic IMC (fundamental and two harmonics, its
-   response table from the simulator's own linearization, webtension.sim.linearize, H3) and the
+   response table from the simulator's own linearization, webtension.sim.linearization, H3) and the
    plug-in repetitive controller (period from the out-of-round roller). One free gain each,
    tuned in the simulator at 300 fpm like the paper's controllers.
 """
@@ -31,7 +31,7 @@ from webtension.experiments.fife import (
 )
 from webtension.experiments.results import Comparison, ExperimentResult, FigureOutput
 from webtension.report.figures import figure_png, new_figure
-from webtension.sim.linearize import linearize_line
+from webtension.sim.linearization import linearize_line
 
 __all__ = ["beyond_controllers", "run_controllers"]
 
@@ -63,7 +63,7 @@ def beyond_controllers(ctx: RunContext) -> pd.DataFrame:
     and 14, and at the Fig. 15 frequencies (speed = frequency × circumference).
 
     The free gain is tuned at 300 fpm (the first point) and kept; the harmonic IMC's response
-    table comes from the simulator's linearization at each speed (webtension.sim.linearize).
+    table comes from the simulator's linearization at each speed (webtension.sim.linearization).
 
     Parameters
     ----------

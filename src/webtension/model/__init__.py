@@ -7,7 +7,9 @@ The model functions are imported lazily (``webtension.model.active_state_space``
 from __future__ import annotations
 
 from types import ModuleType
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
+
+from webtension.core.lazy import attach
 
 if TYPE_CHECKING:
     from webtension.model.paper_active import (  # noqa: F401
@@ -40,28 +42,28 @@ if TYPE_CHECKING:
 _LAZY: dict[str, str] = {
     **dict.fromkeys(["ActivePolynomials", "active_g_functions", "active_io_polynomials",
                      "active_state_space", "active_transfer_functions",
-                     "active_transfer_polynomials"], "webtension.model.paper_active"),
+                     "active_transfer_polynomials"], "paper_active"),
     **dict.fromkeys(["PassivePolynomials", "passive_h_functions", "passive_io_polynomials",
                      "passive_state_space", "passive_transfer_functions",
-                     "passive_transfer_polynomials"], "webtension.model.paper_passive"),
-    **dict.fromkeys(["osu_section", "fife_section"], "webtension.model.presets"),
+                     "passive_transfer_polynomials"], "paper_passive"),
+    **dict.fromkeys(["osu_section", "fife_section"], "presets"),
     **dict.fromkeys(["attenuation_ratio", "equilibrium_tension_sum", "g_mass", "g_passive",
                      "inertia_compensated", "low_frequency_ratio", "resonance_hz"],
-                    "webtension.model.simplified_passive"),
+                    "simplified_passive"),
 }
 
 
 def _module(name: str) -> ModuleType:
     """The submodule ``name``, imported now (plain imports: visible to readers and mypy)."""
-    if name == "webtension.model.paper_active":
+    if name == "paper_active":
         from webtension.model import paper_active
 
         return paper_active
-    if name == "webtension.model.paper_passive":
+    if name == "paper_passive":
         from webtension.model import paper_passive
 
         return paper_passive
-    if name == "webtension.model.presets":
+    if name == "presets":
         from webtension.model import presets
 
         return presets
@@ -70,7 +72,4 @@ def _module(name: str) -> ModuleType:
     return simplified_passive
 
 
-def __getattr__(name: str) -> Any:
-    if name in _LAZY:
-        return getattr(_module(_LAZY[name]), name)
-    raise AttributeError(f"module 'webtension.model' has no attribute {name!r}")
+__getattr__, __dir__ = attach(globals(), _LAZY, _module)

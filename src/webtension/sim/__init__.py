@@ -11,7 +11,9 @@ linearization, python-control or scipy.signal), so a command loads only what it 
 from __future__ import annotations
 
 from types import ModuleType
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
+
+from webtension.core.lazy import attach
 
 if TYPE_CHECKING:
     from webtension.sim.batch import BatchOptions, BatchResult, simulate_batch  # noqa: F401
@@ -31,7 +33,7 @@ if TYPE_CHECKING:
     )
     from webtension.sim.engine import SimOptions, check_step, jacobian, simulate  # noqa: F401
     from webtension.sim.line import CompiledLine, Line, builtin_line_path, list_lines  # noqa: F401
-    from webtension.sim.linearize import (  # noqa: F401
+    from webtension.sim.linearization import (  # noqa: F401
         dancer_subsystem,
         linearize,
         linearize_line,
@@ -49,7 +51,7 @@ _LAZY: dict[str, str] = {
     **dict.fromkeys(["SimOptions", "check_step", "jacobian", "simulate"], "engine"),
     **dict.fromkeys(["CompiledLine", "Line", "builtin_line_path", "list_lines"], "line"),
     "load_line": "loading",
-    **dict.fromkeys(["dancer_subsystem", "linearize", "linearize_line"], "linearize"),
+    **dict.fromkeys(["dancer_subsystem", "linearize", "linearize_line"], "linearization"),
     **dict.fromkeys(["LoopOptions", "LoopResult", "simulate_loop"], "lti"),
     **dict.fromkeys(["SimEvent", "SimResult", "SimulationWarning"], "result"),
     "parse_line": "schema",
@@ -116,10 +118,10 @@ def _module(name: str) -> ModuleType:
         from webtension.sim import loading
 
         return loading
-    if name == "linearize":
-        from webtension.sim import linearize
+    if name == "linearization":
+        from webtension.sim import linearization
 
-        return linearize
+        return linearization
     if name == "lti":
         from webtension.sim import lti
 
@@ -133,14 +135,4 @@ def _module(name: str) -> ModuleType:
     return schema
 
 
-def __getattr__(name: str) -> Any:
-    module = _LAZY.get(name)
-    if module is None:
-        raise AttributeError(f"module 'webtension.sim' has no attribute {name!r}")
-    value = getattr(_module(module), name)
-    globals()[name] = value  # later lookups skip this function
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(__all__))
+__getattr__, __dir__ = attach(globals(), _LAZY, _module)

@@ -448,7 +448,7 @@ def line_time_scale(line: Any) -> float | None:
 
 
 def line_plant(line: Any, *, lock_other_dancers: bool = True) -> LinePlant:
-    """Linearise a simulator line (:func:`webtension.sim.linearize.linearize_line`) and cut out
+    """Linearise a simulator line (:func:`webtension.sim.linearization.linearize_line`) and cut out
     the loop of its ``[control]`` table: actuator command → filtered load-cell reading.
 
     Parameters
@@ -501,7 +501,7 @@ def line_plant(line: Any, *, lock_other_dancers: bool = True) -> LinePlant:
     speed = float(getattr(obj.settings, "speed", math.nan)) if hasattr(obj, "settings") \
         else math.nan
     name = str(getattr(obj, "name", line))
-    label = (f"linearised {name} line (webtension.sim.linearize): {inputs[iu]} -> {sensor}"
+    label = (f"linearised {name} line (webtension.sim.linearization): {inputs[iu]} -> {sensor}"
              + (", other dancers locked" if lock_other_dancers else ""))
     return LinePlant(system=system, line=name, actuator_input=inputs[iu], sensor_state=sensor,
                      speed=speed, sample_period=float(spec.sample_period), label=label,
