@@ -45,11 +45,29 @@ def before_the_cli(returncode: int, err: str) -> bool:
     loads nothing heavy since its names became lazy, 58 ms -> 1 ms with ``-X importtime``) runs
     none of the command line's code: Python's default action applies (a
     ``KeyboardInterrupt`` traceback, or death by SIGTERM). Nothing is written then. Once
-    ``webtension/cli/main.py`` runs, no signal may produce a traceback.
+    ``webtension/cli/main.py`` has installed its handlers (its first statements, before it
+    imports anything but ``signal``), no signal may produce a traceback.
     """
     if returncode not in (-signal.SIGINT, -signal.SIGTERM, 1):
         return False
     return "webtension/cli/" not in err and "aborted" not in err
+
+
+def cli_has_the_signals(pid: int) -> bool:
+    """Whether process ``pid`` catches SIGTERM: ``webtension.cli.main`` has taken over.
+
+    Python installs its own SIGINT handler at start-up, but nothing in the interpreter catches
+    SIGTERM; the CLI installs its handlers for SIGINT and then SIGTERM as its first statements.
+    Read from ``/proc/PID/status`` (``SigCgt``, a hexadecimal mask, bit ``signum - 1``).
+    """
+    try:
+        text = Path(f"/proc/{pid}/status").read_text()
+    except OSError:
+        return False
+    for line in text.splitlines():
+        if line.startswith("SigCgt:"):
+            return bool(int(line.split()[1], 16) >> (signal.SIGTERM - 1) & 1)
+    return False
 
 
 def run(*args: str, cwd: Path | None = None, timeout: float = 120) -> subprocess.CompletedProcess[str]:
@@ -110,25 +128,50 @@ def _start_long_run(tmp_path: Path) -> subprocess.Popen[str]:
 
 
 @pytest.mark.parametrize(("sig", "code"), [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
-@pytest.mark.parametrize("delay", [0.25, 1.5])
+@pytest.mark.parametrize("delay", [0.0, 0.25, 1.5])
 def test_interrupt_is_130_or_143_with_aborted(tmp_path: Path, sig: int, code: int,
                                               delay: float) -> None:
-    # 0.25 s lands while the commands are imported (or, on a slow machine, while Python
-    # itself starts); 1.5 s inside the simulation.
+    # 0 s lands at once (often before the CLI has its handlers), 0.25 s while the commands are
+    # imported (or, on a slow machine, while Python itself starts), 1.5 s inside the simulation.
+    # Whether the CLI had taken over is read from the process at the moment of sending, not
+    # guessed from its output: a signal before that gets Python's default action.
     proc = _start_long_run(tmp_path)
     time.sleep(delay)
+    ready = cli_has_the_signals(proc.pid)
     proc.send_signal(sig)
     try:
         out, err = proc.communicate(timeout=60)
     finally:
         if proc.poll() is None:  # pragma: no cover - only when the test fails
             proc.kill()
-    if before_the_cli(proc.returncode, err):
+    if not ready and proc.returncode in (-signal.SIGINT, -signal.SIGTERM, 1):
+        # Python's default action; the handlers may also have arrived between the read and
+        # the signal, and then the CLI's answer below holds.
         assert not out
         return
-    assert proc.returncode == code, (proc.returncode, err)
+    assert proc.returncode == code, (ready, proc.returncode, err)
     assert "aborted" in err
     assert "Traceback" not in err
+
+
+@pytest.mark.parametrize(("sig", "code"), [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+def test_a_signal_once_the_cli_is_ready_is_always_answered(tmp_path: Path, sig: int,
+                                                           code: int) -> None:
+    # The moment the handlers are in place, every signal is the CLI's to answer.
+    proc = _start_long_run(tmp_path)
+    deadline = time.monotonic() + 30
+    while not cli_has_the_signals(proc.pid) and time.monotonic() < deadline:
+        time.sleep(0.001)
+    assert cli_has_the_signals(proc.pid), "the CLI never installed its signal handlers"
+    proc.send_signal(sig)
+    try:
+        out, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:  # pragma: no cover - only when the test fails
+            proc.kill()
+    assert proc.returncode == code, (proc.returncode, err)
+    assert "aborted" in err and "Traceback" not in err
+    assert not out
 
 
 @pytest.mark.parametrize(("sig", "code"), [(signal.SIGINT, 130), (signal.SIGTERM, 143)])

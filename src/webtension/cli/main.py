@@ -9,16 +9,11 @@ printed), 70 an internal error (a bug: one line, the traceback only with ``WEBTE
 
 from __future__ import annotations
 
-import _thread
-import importlib
-import os
+# Only what the signal guard below needs is imported before it: ``traceback`` imports
+# ``linecache`` and ``tokenize``, and a Ctrl-C that landed there (CI saw it) gave Python's own
+# KeyboardInterrupt traceback from inside this module.
 import signal
-import sys
-import threading
-import time
-import traceback
 from types import FrameType
-from typing import Any
 
 #: Signals received while this module imports the commands (Ctrl-C right after start): recorded
 #: here and answered by :func:`run` with exit code 130/143, instead of a KeyboardInterrupt
@@ -42,7 +37,16 @@ def _swap_handlers(handler: object) -> dict[int, object]:
 
 _IMPORT_HANDLERS = _swap_handlers(_record)
 
-import typer  # noqa: E402 - after the import-time signal guard
+import _thread  # noqa: E402 - after the import-time signal guard
+import importlib  # noqa: E402
+import os  # noqa: E402
+import sys  # noqa: E402
+import threading  # noqa: E402
+import time  # noqa: E402
+import traceback  # noqa: E402
+from typing import Any  # noqa: E402
+
+import typer  # noqa: E402
 from typer.core import TyperGroup  # noqa: E402
 
 from webtension.errors import WebtensionError  # noqa: E402
