@@ -34,6 +34,7 @@ from webtension.sim import SimOptions, load_line, simulate  # noqa: E402
 pytestmark = pytest.mark.skipif(shutil.which("cc") is None, reason="needs a C compiler")
 
 PI = {"osu": {"kp": 0.002, "ki": 0.05}, "fife": {"kp": 1e-4, "ki": 2e-3}}
+IMC = {"kp": 0.002, "kimc": 0.0005, "frequency": 2.7}
 DURATION = 30.0
 SEED = 3
 
@@ -133,10 +134,12 @@ def fmus(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
         out[key] = export_fmu(load_line(line), folder / f"{key}.fmu", fmi_version=version,
                               controller="pi" if ctrl else None,
                               options=PI[line] if ctrl else None).path
+    out["imc3"] = export_fmu(load_line("osu"), folder / "imc3.fmu", controller="imc",
+                             options=IMC).path
     return out
 
 
-@pytest.mark.parametrize("key", ["osu3", "osu2", "open3"])
+@pytest.mark.parametrize("key", ["osu3", "osu2", "open3", "imc3"])
 def test_fmpy_validates_the_model_description(fmus: dict[str, Path], key: str) -> None:
     assert validate_fmu(str(fmus[key])) == []
 
@@ -373,3 +376,23 @@ def test_the_sources_alone_build_with_fmpy_compile_and_run_the_same(
         runner.close()
     assert np.ptp(runs[0][:, 0]) > 0.1
     assert_close(runs[1], runs[0], columns)
+
+
+def test_the_imc_with_its_safeguards_inside_matches_simulate(fmus: dict[str, Path]) -> None:
+    """imc_step calls the shared safeguards (control/robust.py): all translated."""
+    line = load_line("osu")
+    dt, n = line.settings.dt, 5000
+    ctrl = make_controller("imc", sample_period=1e-3, **IMC)
+    res = simulate(line, ctrl, duration=n * dt, options=SimOptions(dt=dt, seed=SEED))
+    lc = next(c for c in line.load_cells if c.name == line.control.sensor)
+    noise = lc.noise * np.random.default_rng(SEED).standard_normal(n + 2)
+    runner = Runner(fmus["imc3"])
+    columns = list(res.columns)
+    got = run(runner, columns, n, dt, lambda k, t: {"control__measurement_noise_N": noise[k]})
+    runner.close()
+    assert np.ptp(res["control.command_m_s"]) > 0
+    assert_close(got, res.data, columns)
+    md = read_model_description(str(fmus["imc3"]))
+    names = {v.name: v.variability for v in md.modelVariables if v.causality == "parameter"}
+    # kp is stored as given (tunable); kimc and frequency enter as K sin(wT), cos(wT): fixed
+    assert names["controller.kp"] == "tunable" and "controller.frequency" not in names

@@ -39,7 +39,7 @@ from webtension.export.fmu.ckinds import (
     unify,
 )
 
-__all__ = ["MISSING", "expression", "expression_type", "statement_lines"]
+__all__ = ["MISSING", "statement_lines", "typed_expression"]
 
 #: What a name that is not in the function's globals resolves to.
 MISSING = object()
@@ -90,8 +90,8 @@ def _resolved(body: Any, node: ast.expr) -> tuple[CType, str] | None:
     return None if value is MISSING else _constant(value)
 
 
-def expression_type(body: Any, node: ast.expr) -> CType:
-    """The type of expression ``node`` in ``body``.
+def typed_expression(body: Any, node: ast.expr) -> tuple[CType, str]:
+    """The type and the C text (fully parenthesized) of expression ``node`` in ``body``.
 
     Parameters
     ----------
@@ -102,30 +102,18 @@ def expression_type(body: Any, node: ast.expr) -> CType:
 
     Returns
     -------
-    CType
+    type : CType
+    text : str
 
     Raises
     ------
     UnknownName
         For a local name whose type is not inferred yet.
     """
-    return _typed(body, node)[0]
+    return _typed(body, node)
 
 
-def expression(body: Any, node: ast.expr) -> str:
-    """The C text of expression ``node`` (fully parenthesized).
-
-    Parameters
-    ----------
-    body : object
-        The translation of the function the expression is in.
-    node : ast.expr
-        The expression.
-
-    Returns
-    -------
-    str
-    """
+def _expression(body: Any, node: ast.expr) -> str:
     return _typed(body, node)[1]
 
 
@@ -378,7 +366,7 @@ def statement_lines(body: Any, stmt: ast.stmt, depth: int) -> list[str]:
         return [f"{pad}return ({c_type_name(ret)}){_scalar(body, stmt.value)[1]};"]
     if isinstance(stmt, ast.Expr):
         if isinstance(stmt.value, ast.Call):
-            return [f"{pad}(void){expression(body, stmt.value)};"]
+            return [f"{pad}(void){_expression(body, stmt.value)};"]
         if isinstance(stmt.value, ast.Constant) and isinstance(stmt.value.value, str):
             return []  # a string statement is a comment
     body.fail(stmt, f"the statement {type(stmt).__name__}")
@@ -393,12 +381,12 @@ def _load(target: ast.expr) -> ast.expr:
 def _assign(body: Any, target: ast.expr, value: ast.expr, pad: str) -> list[str]:
     if isinstance(target, ast.Name):
         t = body.env[target.id]
-        text = expression(body, value)
+        text = _expression(body, value)
         if isinstance(t, ScalarType) and t.kind == "f":
             text = f"(double){text}"
         return [f"{pad}{body.cname(target.id)} = {text};"]
     if isinstance(target, ast.Subscript):
-        place = expression(body, target)
+        place = _expression(body, target)
         return [f"{pad}{place} = {_scalar(body, value)[1]};"]
     if isinstance(target, ast.Tuple):
         names = [e.id for e in target.elts if isinstance(e, ast.Name)]
@@ -411,7 +399,7 @@ def _assign(body: Any, target: ast.expr, value: ast.expr, pad: str) -> list[str]
                 body.tmp += 1
                 tmp = f"wt_t{body.tmp}"
                 out.append(f"{pad}{c_type_name(_typed(body, v)[0])} {tmp} = "
-                           f"{expression(body, v)};")
+                           f"{_expression(body, v)};")
                 temps.append(tmp)
             out = [f"{pad}{{"] + ["    " + line for line in out]
             out += [f"{pad}    {body.cname(n)} = {tmp};" for n, tmp in

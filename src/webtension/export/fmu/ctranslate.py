@@ -45,7 +45,7 @@ from dataclasses import dataclass
 from typing import Any, NoReturn
 
 from webtension._jit import python_function
-from webtension.export.fmu.cexpr import MISSING, expression_type, statement_lines
+from webtension.export.fmu.cexpr import MISSING, statement_lines, typed_expression
 from webtension.export.fmu.ckinds import (
     SCALAR_BOOL,
     SCALAR_FLOAT,
@@ -348,7 +348,7 @@ class _FunctionBody:
 
     def type_of(self, node: ast.expr) -> CType:
         """The type of an expression (raises UnknownName for a name not yet typed)."""
-        return expression_type(self, node)
+        return typed_expression(self, node)[0]
 
     # ------------------------------------------------------------------ emission
     def block(self, stmts: list[ast.stmt], depth: int) -> list[str]:
