@@ -26,6 +26,7 @@ from webtension.export.fmu.ckinds import (
     TupleType,
 )
 from webtension.export.fmu.ctranslate import CTranslator
+from webtension.sim import physics as ph  # the fakes' ph (stage_calls resolves it here)
 
 pytestmark = pytest.mark.skipif(shutil.which("cc") is None, reason="needs a C compiler")
 
@@ -274,17 +275,38 @@ def test_the_line_physics_translates_and_the_unit_is_self_contained(tmp_path: Pa
 
 def loop_with_friction(x, n_el):
     work = np.empty(6 * n_el)  # noqa: F841 - its source is what is compared
-    for _ in range(n_el):
-        fr.stick_start_kernel(x)  # noqa: F821
-        ph.web_speed_kernel(x)  # noqa: F821
+    fr.stick_start_kernel(x)  # noqa: F821
+    for stage in range(4):  # noqa: B007
+        ph.web_speed_kernel(xt, ie, pe, isp, g, kk, out, work)  # noqa: F821
+        ph.span_kernel(t, xt, ie, pe, isp, psp, g, kk, out, work)  # noqa: F821
+
+
+def loop_with_unknown_argument(x, n_el):
+    work = np.empty(4 * n_el)  # noqa: F841
+    for stage in range(4):  # noqa: B007
+        ph.span_kernel(xt, v_before, kk)  # noqa: F821
 
 
 def test_the_c_loop_refuses_a_run_kernel_it_does_not_mirror() -> None:
-    from webtension.export.fmu.model_c import check_loop_mirrored
+    from webtension.export.fmu.loop_source import check_loop_mirrored
 
     check_loop_mirrored()  # the tree as it is: the template mirrors it
     with pytest.raises(TranslationError) as info:
         check_loop_mirrored(loop_with_friction)
     message = str(info.value)
-    assert "fr.stick_start_kernel" in message and "work = np.empty(6 * n_el)" in message
-    assert "runtime.c" in message
+    assert "fr.stick_start_kernel" in message and "runtime.c" in message
+
+
+def test_the_stage_calls_and_work_size_are_read_from_run_kernel() -> None:
+    from webtension.export.fmu.loop_source import stage_calls, work_size
+    from webtension.sim import physics
+
+    calls = stage_calls()
+    assert [name for name, _ in calls] == ["web_speed_kernel", "span_kernel",
+                                          "load_cell_kernel", "roller_kernel", "dancer_kernel"]
+    assert calls[0][1][0] is physics.web_speed_kernel
+    assert work_size(7) == 4 * 7
+    assert work_size(7, loop_with_friction) == 6 * 7
+    # an argument the C loop has no buffer for is refused, naming it
+    with pytest.raises(TranslationError, match="v_before"):
+        stage_calls(loop_with_unknown_argument)

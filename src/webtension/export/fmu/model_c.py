@@ -7,102 +7,38 @@ divergence checks) with
 - the line's tables (:class:`~webtension.sim.physics.LineTables`), operating point and
   wiring (:class:`~webtension.sim.loop.LoopConfig`) as C arrays and macros, every table
   column the loop reads taken from :mod:`webtension.sim.physics`'s own constants;
-- :func:`webtension.sim.physics.line_rhs_kernel` and the functions it calls, and the
-  controller's kernel step, translated by :class:`~webtension.export.fmu.ctranslate.CTranslator`
-  from their Python source;
+- the kernels run_kernel's Runge-Kutta stages call (``web_speed_kernel`` ... ``dancer_kernel``
+  of :mod:`webtension.sim.physics`, with what they call), read from run_kernel's source
+  (:mod:`webtension.export.fmu.loop_source`), and the controller's kernel step, translated
+  by :class:`~webtension.export.fmu.ctranslate.CTranslator` from their Python source;
 - the table of FMU variables (:mod:`webtension.export.fmu.variables`).
 """
 
 from __future__ import annotations
 
-import ast
-import inspect
 from importlib import resources
 from typing import Any
 
 import numpy as np
 
-from webtension._jit import python_function
 from webtension.core import contract
-from webtension.export.fmu.ckinds import SCALAR_FLOAT, ArrayType, TranslationError, c_float
+from webtension.export.fmu.ckinds import SCALAR_FLOAT, ArrayType, CType, c_float
 from webtension.export.fmu.ctranslate import CTranslator
+from webtension.export.fmu.loop_source import (
+    STAGE_ARGUMENTS,
+    check_loop_mirrored,
+    stage_calls,
+    work_size,
+)
 from webtension.export.fmu.variables import FmuVariable
 from webtension.sim import loop
 from webtension.sim import physics as ph
 from webtension.sim.line import CompiledLine
 from webtension.sim.loop import LoopConfig
 
-__all__ = ["MIRRORED_LOOP", "check_loop_mirrored", "loop_fingerprint", "model_source",
-           "template"]
+__all__ = ["model_source", "template"]
 
 _F1, _F2, _I2 = ArrayType("f", 1), ArrayType("f", 2), ArrayType("i", 2)
-
-#: What ``templates/runtime.c`` mirrors of :func:`webtension.sim.loop.run_kernel`: the
-#: functions it calls (in source order) and the buffers it allocates. The loop itself is a
-#: template (its recording has no place in an FMU), so an edit of run_kernel that calls
-#: another kernel or sizes the scratch differently must reach the template too: the export
-#: refuses until it does (:func:`check_loop_mirrored`).
-MIRRORED_LOOP = (
-    ("ctrl_step", "ph.web_speed_kernel", "ph.span_kernel", "ph.load_cell_kernel",
-     "ph.roller_kernel", "ph.dancer_kernel", "_flush", "_flush"),
-    ("kk = np.empty(nx)", "acc_k = np.empty(nx)", "xt = np.empty(nx)",
-     "aux = np.empty(n_aux)", "aux_t = np.empty(n_aux)", "work = np.empty(4 * n_el)",
-     "events = np.empty(n_sp + n_el)", "full = np.empty(4 + nx + n_aux + n_sp + n_el)",
-     "block = np.empty(REC_BLOCK * width)"),
-)
-_PLAIN_CALLS = ("range", "math.", "np.empty", "np.int64")
-
-
-def loop_fingerprint(func: Any) -> tuple[tuple[str, ...], tuple[str, ...]]:
-    """The calls (in source order) and the allocations of a loop function's source.
-
-    Parameters
-    ----------
-    func : callable
-        :func:`webtension.sim.loop.run_kernel` (or a function to compare with it).
-
-    Returns
-    -------
-    calls, allocations : tuple of str
-        Called names other than ``range``, ``math.*`` and ``np.empty``; the ``np.empty``
-        assignments.
-    """
-    tree = ast.parse(inspect.getsource(python_function(func)).lstrip())
-    nodes = sorted(ast.walk(tree), key=lambda n: (getattr(n, "lineno", 0),
-                                                  getattr(n, "col_offset", 0)))
-    calls = tuple(ast.unparse(n.func) for n in nodes if isinstance(n, ast.Call)
-                  and not ast.unparse(n.func).startswith(_PLAIN_CALLS))
-    allocations = tuple(ast.unparse(n) for n in nodes if isinstance(n, ast.Assign)
-                        and isinstance(n.value, ast.Call)
-                        and ast.unparse(n.value.func) == "np.empty")
-    return calls, allocations
-
-
-def check_loop_mirrored(func: Any = None) -> None:
-    """Refuse to export when run_kernel no longer matches what the C loop mirrors.
-
-    Parameters
-    ----------
-    func : callable, optional
-        The loop to check (default :func:`webtension.sim.loop.run_kernel`).
-
-    Raises
-    ------
-    TranslationError
-        Naming what changed.
-    """
-    found = loop_fingerprint(loop.run_kernel if func is None else func)
-    if found != MIRRORED_LOOP:
-        new = [c for part, old in zip(found, MIRRORED_LOOP, strict=True) for c in part
-               if c not in old]
-        gone = [c for part, now in zip(MIRRORED_LOOP, found, strict=True) for c in part
-                if c not in now]
-        raise TranslationError(
-            "webtension.sim.loop.run_kernel changed since the FMU's loop "
-            f"(export/fmu/templates/runtime.c) was written: new {new or 'order'}, gone "
-            f"{gone or 'none'}; update the template and MIRRORED_LOOP in "
-            "webtension.export.fmu.model_c")
-
 
 def template(name: str) -> str:
     """The text of one file of ``webtension/export/fmu/templates``.
@@ -183,7 +119,7 @@ def model_source(plant: CompiledLine, cfg: LoopConfig, step: Any, c_state: Any,
             "WT_SENSOR_LC": sensor_lc, "WT_COMMAND": cfg.command_input,
             "WT_POSITION": cfg.position_state, "WT_MASTER": cfg.master,
             "WT_ST_NAN": loop.ST_NAN, "WT_ST_RUNAWAY": loop.ST_RUNAWAY,
-            "WT_ST_BAD_COMMAND": loop.ST_BAD_COMMAND}
+            "WT_ST_BAD_COMMAND": loop.ST_BAD_COMMAND, "WT_NWORK": work_size(n_el)}
     for name in ("IE_OMEGA", "IE_DRIVE", "IE_DRIVE_INPUT", "IE_X", "PE_R", "PE_VREF",
                  "PE_XMAX", "PE_XMIN", "PLC_RES", "DRIVE_SPEED"):
         ints[f"WT_{name}"] = getattr(ph, name)
@@ -211,10 +147,13 @@ def model_source(plant: CompiledLine, cfg: LoopConfig, step: Any, c_state: Any,
     lines += ["static const wt_var WT_VARS[] = {", *rows, "};"]
 
     translator = CTranslator()
-    rhs = translator.function(ph.line_rhs_kernel, (SCALAR_FLOAT, _F1, _F1, _I2, _F2, _I2, _F2,
-                                                   _I2, _F2, _F1, _F1, _F1, _F1))
-    if rhs != "wt_line_rhs_kernel":  # the runtime template calls it by this name
-        raise AssertionError(rhs)
+    kinds: dict[str, CType] = {"t": SCALAR_FLOAT, "f1": _F1, "f2": _F2, "i2": _I2}
+    calls = []
+    for _, (func, names) in stage_calls():
+        c_name = translator.function(func, tuple(kinds[STAGE_ARGUMENTS[n][1]] for n in names))
+        calls.append(f"    {c_name}({', '.join(STAGE_ARGUMENTS[n][0] for n in names)});")
+    stages = ("static void wt_stage_rhs(wt_model *m, double t, double *xt, double *u, "
+              "double *dx, double *aux) {\n    (void)t;\n" + "\n".join(calls) + "\n}\n")
     if step is not None:
         name = translator.function(step, (_F1, _F1, _F1))
         glue = (f"    return {name}(WT_ARR1(cs, WT_NCS), WT_ARR1(m->cp, WT_NCP), "
@@ -222,6 +161,6 @@ def model_source(plant: CompiledLine, cfg: LoopConfig, step: Any, c_state: Any,
     else:
         glue = ("    (void)sig; cs[0] = 0.0;\n"
                 "    return WT_COMMAND >= 0 ? m->in_u[WT_COMMAND >= 0 ? WT_COMMAND : 0] : 0.0;")
-    code = (translator.source() + "\nstatic double wt_controller(wt_model *m, double *cs, "
+    code = (translator.source() + stages + "\nstatic double wt_controller(wt_model *m, double *cs, "
             "double *sig) {\n" + glue + "\n}\n")
     return template("runtime.c").replace("@DATA@", "\n".join(lines)).replace("@CODE@", code)

@@ -32,7 +32,7 @@ struct wt_model {
     int64_t step;
     int status;
     int64_t fail_step, fail_index;
-    double kk[WT_NX_], acc[WT_NX_], xt[WT_NX_], aux[WT_NAUX], aux_t[WT_NAUX], work[4 * WT_NEL];
+    double kk[WT_NX_], acc[WT_NX_], xt[WT_NX_], aux[WT_NAUX], aux_t[WT_NAUX], work[WT_NWORK];
     double o_aux[WT_NAUX], o_u[WT_NU_], o_cs[WT_NCS_], o_sig[WT_NSIG], o_kk[WT_NX_];
     int valid;
 };
@@ -40,12 +40,7 @@ struct wt_model {
 @CODE@
 
 static void wt_rhs(wt_model *m, double t, double *x, double *u, double *dx, double *aux) {
-    wt_line_rhs_kernel(t, WT_ARR1(x, WT_NX), WT_ARR1(u, WT_NU),
-                       WT_IARR2(m->ie, WT_NEL, WT_NIE), WT_FARR2(m->pe, WT_NEL, WT_NPE),
-                       WT_IARR2(m->isp, WT_NSP, WT_NIS), WT_FARR2(m->psp, WT_NSP, WT_NPS),
-                       WT_IARR2(m->ilc, WT_NLC, WT_NILC), WT_FARR2(m->plc, WT_NLC, WT_NPLC),
-                       WT_ARR1(m->g, WT_NG), WT_ARR1(dx, WT_NX), WT_ARR1(aux, WT_NAUX),
-                       WT_ARR1(m->work, 4 * WT_NEL));
+    wt_stage_rhs(m, t, x, u, dx, aux);  /* the stage calls of run_kernel, generated */
 }
 
 static double wt_time_of(const wt_model *m, int64_t step) { return m->t0 + step * WT_DT; }
