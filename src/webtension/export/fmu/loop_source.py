@@ -33,9 +33,10 @@ __all__ = ["MIRRORED_LOOP", "STAGE_ARGUMENTS", "check_loop_mirrored", "loop_fing
            "stage_calls", "work_size"]
 
 #: The loop variables a stage kernel may take, by name in run_kernel -> their C argument
-#: (inside ``wt_stage_rhs(m, t, xt, u, dx, aux)`` of the template) and translator type.
+#: (inside ``wt_stage_rhs(m, t, ts, xt, u, dx, aux)`` of the template: ``t`` the step's
+#: time, ``ts`` the stage's, t, t + dt/2, t + dt/2, t + dt) and translator type.
 STAGE_ARGUMENTS = {
-    "t": ("t", "t"), "xt": ("WT_ARR1(xt, WT_NX)", "f1"), "u": ("WT_ARR1(u, WT_NU)", "f1"),
+    "t": ("t", "t"), "ts": ("ts", "t"), "xt": ("WT_ARR1(xt, WT_NX)", "f1"), "u": ("WT_ARR1(u, WT_NU)", "f1"),
     "kk": ("WT_ARR1(dx, WT_NX)", "f1"), "out": ("WT_ARR1(aux, WT_NAUX)", "f1"),
     "work": ("WT_ARR1(m->work, WT_NWORK)", "f1"), "g": ("WT_ARR1(m->g, WT_NG)", "f1"),
     "ie": ("WT_IARR2(m->ie, WT_NEL, WT_NIE)", "i2"),

@@ -152,8 +152,9 @@ def model_source(plant: CompiledLine, cfg: LoopConfig, step: Any, c_state: Any,
     for _, (func, names) in stage_calls():
         c_name = translator.function(func, tuple(kinds[STAGE_ARGUMENTS[n][1]] for n in names))
         calls.append(f"    {c_name}({', '.join(STAGE_ARGUMENTS[n][0] for n in names)});")
-    stages = ("static void wt_stage_rhs(wt_model *m, double t, double *xt, double *u, "
-              "double *dx, double *aux) {\n    (void)t;\n" + "\n".join(calls) + "\n}\n")
+    stages = ("static void wt_stage_rhs(wt_model *m, double t, double ts, double *xt, "
+              "double *u, double *dx, double *aux) {\n    (void)t; (void)ts;\n"
+              + "\n".join(calls) + "\n}\n")
     if step is not None:
         name = translator.function(step, (_F1, _F1, _F1))
         glue = (f"    return {name}(WT_ARR1(cs, WT_NCS), WT_ARR1(m->cp, WT_NCP), "

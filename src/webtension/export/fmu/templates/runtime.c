@@ -1,7 +1,8 @@
 /* The sampled-data loop of webtension.sim.loop.run_kernel for one line, in C.
  *
- * The physics (wt_line_rhs_kernel and the parts it calls) and the controller's step above
- * were translated from their Python source by webtension.export.fmu.ctranslate; this part
+ * The physics (the kernels run_kernel's Runge-Kutta stages call, and what they call) and
+ * the controller's step above were translated from their Python source by
+ * webtension.export.fmu.ctranslate; this part
  * is the template webtension.export.fmu.model_c fills in: the zero-order-hold controller
  * sample, the line-speed input (the speed profile of `webtension simulate`), the classical
  * Runge-Kutta stages and the divergence checks, in the order run_kernel has them. */
@@ -39,8 +40,10 @@ struct wt_model {
 
 @CODE@
 
-static void wt_rhs(wt_model *m, double t, double *x, double *u, double *dx, double *aux) {
-    wt_stage_rhs(m, t, x, u, dx, aux);  /* the stage calls of run_kernel, generated */
+/* the stage calls of run_kernel (generated): t the step's time, ts the stage's */
+static void wt_rhs(wt_model *m, double t, double ts, double *x, double *u, double *dx,
+                   double *aux) {
+    wt_stage_rhs(m, t, ts, x, u, dx, aux);
 }
 
 static double wt_time_of(const wt_model *m, int64_t step) { return m->t0 + step * WT_DT; }
@@ -105,7 +108,8 @@ int wt_do_steps(wt_model *m, int64_t n) {
             for (i = 0; i < WT_NX; i++)
                 m->xt[i] = stage == 0 ? m->x[i] : stage < 3 ? m->x[i] + 0.5 * dt * m->kk[i]
                                                             : m->x[i] + dt * m->kk[i];
-            wt_rhs(m, t, m->xt, m->u, m->kk, stage == 0 ? m->aux : m->aux_t);
+            double ts = stage == 0 ? t : stage < 3 ? t + 0.5 * dt : t + dt;
+            wt_rhs(m, t, ts, m->xt, m->u, m->kk, stage == 0 ? m->aux : m->aux_t);
             for (i = 0; i < WT_NX; i++)
                 m->acc[i] = stage == 0 ? m->kk[i] : stage < 3 ? m->acc[i] + 2.0 * m->kk[i]
                                                               : m->acc[i] + m->kk[i];
@@ -133,7 +137,8 @@ static void wt_outputs(wt_model *m) {
     memcpy(m->o_cs, m->cs, sizeof m->o_cs);
     memcpy(m->o_sig, m->sig, sizeof m->o_sig);
     (void)wt_sample(m, m->step, m->o_u, m->o_cs, m->o_sig, &held);
-    wt_rhs(m, wt_time_of(m, m->step), m->x, m->o_u, m->o_kk, m->o_aux);
+    wt_rhs(m, wt_time_of(m, m->step), wt_time_of(m, m->step), m->x, m->o_u, m->o_kk,
+           m->o_aux);
     m->valid = 1;
 }
 
