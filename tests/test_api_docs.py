@@ -18,6 +18,11 @@ ROOT = Path(__file__).resolve().parents[1]
 API = ROOT / "docs" / "api"
 
 
+#: A check of the pinned docs toolchain: CI's run against the newest runtime releases leaves it
+#: out.
+pytestmark = pytest.mark.lint
+
+
 @pytest.mark.skipif(any(importlib.util.find_spec(m) is None
                         for m in ("sphinx", "numpydoc", "pydata_sphinx_theme")),
                     reason="the docs extra is not installed")
