@@ -73,7 +73,7 @@ def _pinned_runs() -> dict[str, str]:
         r = simulate(osu, duration=1.0, options=SimOptions(
             speed_profile=((0.2, 0.28), (0.6, 1.0)), seed=2))
         out["osu_profile"] = _digest(r.time, r.data)
-        r = simulate(fife, duration=0.02, options=SimOptions(method="euler", dt=1e-5,
+        r = simulate(fife, duration=0.02, options=SimOptions(method="euler", dt=2e-6,
                                                              record_every=7))
         out["fife_euler"] = _digest(r.time, r.data)
     plant = fife.compile()
@@ -86,11 +86,11 @@ def _pinned_runs() -> dict[str, str]:
 #: speed up or restructure the loop must leave them as they are. A change of the physics or
 #: of the loop's arithmetic changes them on purpose: then update them, saying so.
 PINNED = {
-    "fife": "a1119648781bc955",
+    "fife": "a2deda9f96deccf3",
     "osu_pi": "ed8852fbf63c3237",
     "osu_profile": "f02cd52364f9c746",
-    "fife_euler": "b72c66b3fb8f88cc",
-    "fife_rhs_jacobian": "298928958bebbbe7",
+    "fife_euler": "e20017db6b108214",
+    "fife_rhs_jacobian": "e8164dbf5b4515ff",
 }
 
 

@@ -249,7 +249,7 @@ def test_compiled_and_python_kernels_agree(seed: int) -> None:
         for name in compiled:
             patch.setattr(ph, name, python_function(getattr(ph, name)))
         python_function(ph.line_rhs_kernel)(0.3, x, u, *tables, dx_p, aux_p,
-                                            np.zeros(4 * tables[0].shape[0]))
+                                            np.zeros(ph.N_WORK * tables[0].shape[0]))
     assert dx_c == pytest.approx(dx_p, rel=1e-12, abs=1e-12)
     assert aux_c == pytest.approx(aux_p, rel=1e-12, abs=1e-12)
 

@@ -12,7 +12,7 @@
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -88,6 +88,43 @@ class CompiledLine:
         return evaluate_rhs(t, np.asarray(x, dtype=float), np.asarray(u, dtype=float),
                             self.tables)
 
+    def without_dancer_friction(self) -> CompiledLine:
+        """The line with the dancers' stick-slip friction left out, for Jacobians, linear
+        models and equilibria.
+
+        A dancer at rest under Coulomb friction is stuck: its small-signal response is
+        either none (inside the breakaway force) or that of a constant force (beyond it),
+        and a finite difference across ``v = 0`` would read the jump ``2 F_c`` as a
+        damper of ``F_c / h``. The linear models therefore describe the dancer without its
+        Coulomb friction (as the old ``tanh`` smoothing did at rest, without its 2 000
+        N·s/m of artificial damping). Bearing friction stays: rollers turn, where the
+        Coulomb torque is a constant drag.
+
+        Returns
+        -------
+        CompiledLine
+            A copy whose dancers carry no Coulomb friction (this one when none has).
+
+        Examples
+        --------
+        >>> from webtension.sim import load_line
+        >>> plant = load_line("fife").compile()
+        >>> from webtension.sim import physics as ph
+        >>> bool((plant.without_dancer_friction().tables.ie[:, ph.IE_STICK_V] >= 0).any())
+        False
+        """
+        tab = self.tables
+        if not (tab.ie[:, ph.IE_STICK_V] >= 0).any():
+            return self
+        ie2 = tab.ie.copy()
+        pe2 = tab.pe.copy()
+        ie2[:, ph.IE_STICK_V] = -1
+        pe2[:, ph.PE_FCOUL] = 0.0
+        pe2[:, ph.PE_FSTAT] = 0.0
+        g2 = tab.g.copy()
+        g2[ph.G_STICK] = float((ie2[:, ph.IE_STICK_W] >= 0).any())
+        return replace(self, tables=tab._replace(ie=ie2, pe=pe2, g=g2))
+
     def derivative(self) -> Callable[[float, FloatArray, FloatArray], FloatArray]:
         """``f(t, x, u) -> dx/dt`` for linearization and ``scipy.integrate.solve_ivp``."""
 
@@ -140,7 +177,7 @@ class CompiledLine:
                          if not n.endswith(("angle_rad", "radius_m"))])
         scale = np.maximum(np.abs(start[free]), 1e-3)
 
-        ie, pe, *rest = self.tables
+        ie, pe, *rest = self.without_dancer_friction().tables
         pe_round = pe.copy()  # the equilibrium of the line with round rollers
         for h in range(ph.N_HARM_MAX):
             pe_round[:, ph.PE_HARM + 3 * h + 1] = 0.0

@@ -216,7 +216,14 @@ class Dancer:
     gravity : float
         Component of M·g along +x, N.
     coulomb : float
-        Coulomb friction of the guide, N (smoothed with tanh(v / 1 mm/s)).
+        Kinetic Coulomb friction of guide, seals and actuator gearing, N (stick-slip:
+        :mod:`webtension.sim.friction`).
+    coulomb_static : float or None
+        Static (breakaway) friction level, N, ``>= coulomb`` (None: equal to ``coulomb``).
+    stribeck_velocity : float
+        Stribeck velocity, m/s (0: none; the level falls from static to kinetic over it).
+    stick_band : float
+        Stick-band tolerance of the stick-slip model, m/s (not a smoothing width).
     stop_stiffness, stop_damping : float
         End-stop contact stiffness (N/m) and damping (N·s/m).
     locked : bool
@@ -236,6 +243,9 @@ class Dancer:
     load: float = 0.0
     gravity: float = 0.0
     coulomb: float = 0.0
+    coulomb_static: float | None = None
+    stribeck_velocity: float = 0.0
+    stick_band: float = 1.0e-6
     stop_stiffness: float = 1.0e5
     stop_damping: float = 500.0
     locked: bool = False
@@ -259,6 +269,14 @@ class Element:
         Inertia, kg·m² (for rolls: see ``roll``).
     friction : float
         Bearing (viscous) friction B_f, N·m·s.
+    coulomb_torque : float
+        Kinetic Coulomb friction torque of the bearings, N·m (stick-slip).
+    coulomb_torque_static : float or None
+        Static (breakaway) bearing torque, N·m, ``>= coulomb_torque`` (None: equal to it).
+    stribeck_velocity : float
+        Stribeck velocity of the bearing friction at the roller's surface, m/s (0: none).
+    stick_band : float
+        Stick-band tolerance at the roller's surface, m/s (not a smoothing width).
     nip : bool
         A nip holds the web on this roller (no slip is assumed on every roller; the nip
         adds ``nip_inertia``).
@@ -277,6 +295,10 @@ class Element:
     radius: float
     inertia: float
     friction: float = 0.0
+    coulomb_torque: float = 0.0
+    coulomb_torque_static: float | None = None
+    stribeck_velocity: float = 0.0
+    stick_band: float = 1.0e-6
     nip: bool = False
     drive: Drive | None = None
     roll: Roll | None = None

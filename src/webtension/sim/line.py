@@ -195,7 +195,10 @@ class _Tables:
         self.psp = np.zeros((n_sp, ph.N_PS))
         self.ilc = np.zeros((n_lc, ph.N_ILC), dtype=np.int64)
         self.plc = np.zeros((n_lc, ph.N_PLC))
-        self.g = np.array([ea, line.web.damping, 1.0 / ea])
+        self.g = np.zeros(ph.N_G)
+        self.g[ph.G_EA] = ea
+        self.g[ph.G_VISC] = line.web.damping
+        self.g[ph.G_INV_EA] = 1.0 / ea
         self.state_names: list[str] = []
         self.owner: list[str] = []
         self.x0: list[float] = []
@@ -261,7 +264,15 @@ def _compile(line: Line) -> CompiledLine:
     for e_idx, e in enumerate(els):
         b.pe[e_idx, ph.PE_INVJ] = 1.0 / b.pe[e_idx, ph.PE_J]
         b.ie[e_idx, ph.IE_SIMPLE] = int(e.kind == "idler" and e.runout is None
-                                        and e.drive is None and e.dancer is None)
+                                        and e.drive is None and e.dancer is None
+                                        and e.coulomb_torque == 0.0)
+        if e.coulomb_torque > 0.0:
+            b.ie[e_idx, ph.IE_STICK_W] = b.ie[e_idx, ph.IE_OMEGA]
+        dn = e.dancer
+        if dn is not None and dn.coulomb > 0.0 and not dn.locked:
+            b.ie[e_idx, ph.IE_STICK_V] = b.ie[e_idx, ph.IE_V]
+    b.g[ph.G_STICK] = float(bool((b.ie[:, ph.IE_STICK_V] >= 0).any()
+                                 or (b.ie[:, ph.IE_STICK_W] >= 0).any()))
     for i in range(n_sp):
         ends = (int(b.isp[i, ph.IS_UP]), int(b.isp[i, ph.IS_DN]))
         b.isp[i, ph.IS_MOVING] = int(any(els[k].dancer is not None or els[k].runout is not None
@@ -302,6 +313,11 @@ def _roller(b: _Tables, e_idx: int, e: Element, flow: float) -> tuple[float, flo
     row[ph.PE_R] = e.roll.core_radius if e.roll is not None else e.radius
     row[ph.PE_J] = e.roll.core_inertia if e.roll is not None else e.inertia
     row[ph.PE_B] = e.friction
+    row[ph.PE_TCOUL] = e.coulomb_torque
+    row[ph.PE_TSTAT] = (e.coulomb_torque if e.coulomb_torque_static is None
+                        else e.coulomb_torque_static)
+    row[ph.PE_WSTRIB] = e.stribeck_velocity / e.radius
+    row[ph.PE_WSTICK] = e.stick_band / e.radius
     b.ie[e_idx, ph.IE_NHARM] = 0
     if e.runout is not None:
         b.ie[e_idx, ph.IE_THETA] = b.add_state("angle_rad", who, 0.0)
@@ -320,7 +336,9 @@ def _roller(b: _Tables, e_idx: int, e: Element, flow: float) -> tuple[float, flo
     t_in = b.tension_of(int(b.ie[e_idx, ph.IE_SPAN_IN]))
     t_out = b.tension_of(int(b.ie[e_idx, ph.IE_SPAN_OUT]))
     b.ie[e_idx, ph.IE_DRIVE] = ph.DRIVE_NONE
-    return web_speed, radius, -radius * (t_out - t_in) + e.friction * omega
+    # the bearings' kinetic Coulomb torque is part of the torque that keeps it turning
+    return web_speed, radius, (-radius * (t_out - t_in) + e.friction * omega
+                               + math.copysign(e.coulomb_torque, omega))
 
 
 def _drive(b: _Tables, e_idx: int, e: Element, web_speed: float, radius: float,
@@ -380,7 +398,9 @@ def _dancer(b: _Tables, e_idx: int, e: Element) -> None:
     row[ph.PE_KSTOP] = dn.stop_stiffness
     row[ph.PE_BSTOP] = dn.stop_damping
     row[ph.PE_FCOUL] = dn.coulomb
-    row[ph.PE_VEPS] = 1.0e-3
+    row[ph.PE_FSTAT] = dn.coulomb if dn.coulomb_static is None else dn.coulomb_static
+    row[ph.PE_VSTRIB] = dn.stribeck_velocity
+    row[ph.PE_VSTICK] = dn.stick_band
     b.ie[e_idx, ph.IE_LOCKED] = 1 if dn.locked else 0
     pos0 = dn.initial_position
     t_in = b.tension_of(int(b.ie[e_idx, ph.IE_SPAN_IN]))

@@ -196,7 +196,9 @@ def linearize_line(line: Any, *, outputs: Sequence[str] | None = None,
     >>> sys.output_labels, sys.input_labels[-1]
     (['span6_tension_N'], 'active_velocity_cmd_m_s')
     """
-    plant = _compiled(line)
+    # a dancer at rest under stick-slip friction has no small-signal slope (see
+    # CompiledLine.without_dancer_friction): the linear model leaves that friction out
+    plant = _compiled(line).without_dancer_friction()
     names = tuple(plant.aux_names)
     if outputs is None:
         outputs = [n for n in names if n.endswith(".tension_N")]

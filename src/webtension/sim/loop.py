@@ -43,6 +43,7 @@ from webtension.core.contract import (
 )
 from webtension.core.log import get_logger
 from webtension.core.types import FloatArray
+from webtension.sim import friction as fr
 from webtension.sim import physics as ph
 
 __all__ = ["METHODS", "LoopConfig", "LoopState", "Recording", "evaluate_rhs", "hold_step",
@@ -238,7 +239,7 @@ def _compiled_loop(func: Any) -> Any:
 
     from webtension.sim import actuators
 
-    drop_stale_cache(func, "loop.run_kernel", (ph.__file__, actuators.__file__))
+    drop_stale_cache(func, "loop.run_kernel", (ph.__file__, actuators.__file__, fr.__file__))
     f1, i1 = nt.float64[::1], nt.int64[::1]
     f2, i2 = nt.float64[:, ::1], nt.int64[:, ::1]
     tables = nt.NamedTuple([i2, f2, i2, f2, i2, f2, f1], ph.LineTables)
@@ -294,7 +295,9 @@ def run_kernel(tables: ph.LineTables, cfg: LoopConfig, s: LoopState, ctrl_step: 
     xt = np.empty(nx)
     aux = np.empty(n_aux)
     aux_t = np.empty(n_aux)
-    work = np.empty(4 * n_el)
+    work = np.empty(ph.N_WORK * n_el)
+    v_before = np.empty(2 * n_el)  # velocities under stick-slip friction, before the step
+    stick = g[ph.G_STICK] > 0.5
     events = np.empty(n_sp + n_el)  # every entry set by the checks before a record reads it
     full = np.empty(4 + nx + n_aux + n_sp + n_el)
     # records row by row, flushed by columns; every buffer one-dimensional and np.empty:
@@ -362,6 +365,10 @@ def run_kernel(tables: ph.LineTables, cfg: LoopConfig, s: LoopState, ctrl_step: 
                 if ie[e, ph.IE_DRIVE] == ph.DRIVE_SPEED and k_trim >= 0:
                     u[k_trim] = pe[e, ph.PE_VREF] * (ratio - 1.0) + (
                         held if k_in == k_trim else 0.0)
+        # --- the friction's mode, held through the step (friction.py)
+        if stick:
+            fr.stick_start_kernel(x, ie, pe, ph.IE_STICK_V, ph.PE_VSTICK, ph.PE_WSTICK,
+                                  v_before, work, 4 * n_el)
         # --- Runge-Kutta stages, one call site (the kernel is inlined once); the line's
         # right-hand side does not depend on time (the runout turns with the roller's angle)
         for stage in range(n_stages):
@@ -380,7 +387,7 @@ def run_kernel(tables: ph.LineTables, cfg: LoopConfig, s: LoopState, ctrl_step: 
             ph.span_kernel(xt, ie, pe, isp, psp, g, kk, out, work)
             ph.load_cell_kernel(xt, ilc, plc, kk, out)
             ph.roller_kernel(xt, u, ie, pe, isp, ilc, kk, out, work)
-            ph.dancer_kernel(xt, u, ie, pe, isp, kk, out)
+            ph.dancer_kernel(xt, u, ie, pe, isp, kk, out, work)
             if stage == 0:
                 for i in range(nx):
                     acc_k[i] = kk[i]
@@ -454,6 +461,10 @@ def run_kernel(tables: ph.LineTables, cfg: LoopConfig, s: LoopState, ctrl_step: 
         else:
             for i in range(nx):
                 x[i] += dt / 6.0 * acc_k[i]
+        if stick:
+            # a velocity under stick-slip friction that reached zero comes to rest exactly
+            fr.stick_capture_kernel(x, ie, pe, ph.IE_STICK_V, ph.PE_VSTICK, ph.PE_WSTICK,
+                                    v_before)
     _flush(rec, block, width, n_block, k_rec - n_block)
     if cfg.method == METHOD_RHS and not fatal:
         # one Euler stage at (t0, x): kk and aux are the rhs there;

@@ -12,9 +12,11 @@ lengths, drive torques, actuator forces). The derivation and every assumption ar
   moves with dancers and with the runout of an out-of-round roller. The state is the elastic
   tension ``s = EA e`` (N); the tension is ``t = max(0, s + c de/dt)`` (Kelvin-Voigt web,
   ``c = eta_v A``; a slack web carries no tension);
-- every roller: ``J dw/dt = R (t_out - t_in) + tau_drive - B_f w`` (no slip on any roller);
-- a dancer roller also translates: ``M x'' = F_act + F_air + F_g - k x - b x' - F_c tanh(x'/v_eps)
-  - w (t_in + t_out) + F_stop``, ``w`` the wrap factor (each adjacent span lengthens by ``w x``);
+- every roller: ``J dw/dt = R (t_out - t_in) + tau_drive - B_f w + tau_f`` (no slip on any
+  roller), ``tau_f`` the stick-slip bearing friction (:mod:`webtension.sim.friction`);
+- a dancer roller also translates: ``M x'' = F_act + F_air + F_g - k x - b x' - w (t_in + t_out)
+  + F_stop + F_f``, ``w`` the wrap factor (each adjacent span lengthens by ``w x``), ``F_f`` the
+  stick-slip (Karnopp) friction of guide, seals and gearing;
 - unwind/rewind rolls: ``dR/dt = -/+ h w / (2 pi)``, ``J = J_core + pi/2 rho W (R^4 - R_core^4)``.
 
 Table layouts are the module constants ``IE_*`` (integer columns per element), ``PE_*`` (float
@@ -31,8 +33,9 @@ import numpy as np
 
 from webtension._jit import drop_stale_cache, inline_always, njit, python_function
 from webtension.core.types import FloatArray
-from webtension.sim import actuators
+from webtension.sim import actuators, friction
 from webtension.sim.actuators import electro_hydraulic_kernel, electro_mechanical_kernel
+from webtension.sim.friction import karnopp_friction
 
 # ---------------------------------------------------------------- element kinds
 KIND_IDLER = 0
@@ -69,7 +72,9 @@ IE_ACT_STATE = 14  #: first actuator state index
 IE_ACT_INPUT = 15  #: input index of the actuator's velocity command, or -1
 IE_NHARM = 16  #: number of runout harmonics (0 = round roller)
 IE_SIMPLE = 17  #: 1 for a plain idler (round, undriven, fixed axis): the fast path
-N_IE = 18
+IE_STICK_V = 18  #: state index of a dancer velocity under stick-slip friction, or -1
+IE_STICK_W = 19  #: state index of a roller speed under stick-slip bearing friction, or -1
+N_IE = 20
 
 # ---------------------------------------------------------------- float element columns
 PE_R = 0  #: radius (m); for rolls the core radius
@@ -99,11 +104,17 @@ PE_XMIN = 34  #: stroke lower end (m)
 PE_XMAX = 35  #: stroke upper end (m)
 PE_KSTOP = 36  #: end-stop contact stiffness (N/m)
 PE_BSTOP = 37  #: end-stop contact damping (N s/m)
-PE_FCOUL = 38  #: Coulomb friction of the dancer guide (N)
-PE_VEPS = 39  #: velocity scale of the smoothed Coulomb friction (m/s)
+PE_FCOUL = 38  #: kinetic Coulomb friction of the dancer guide, seals and gearing (N)
+PE_VSTICK = 39  #: stick band of the dancer's friction (m/s), a tolerance (friction.py)
 PE_ACT = 40  #: actuator parameters from here (12 columns, see actuators.py)
 PE_INVJ = 52  #: 1 / J for a roller of constant inertia
-N_PE = 53
+PE_WSTICK = 53  #: stick band of the bearing friction (rad/s), a tolerance
+PE_FSTAT = 54  #: static friction level of the dancer (N), >= PE_FCOUL
+PE_VSTRIB = 55  #: Stribeck velocity of the dancer's friction (m/s), 0: none
+PE_TCOUL = 56  #: kinetic Coulomb torque of the bearings (N m)
+PE_TSTAT = 57  #: static friction torque of the bearings (N m), >= PE_TCOUL
+PE_WSTRIB = 58  #: Stribeck speed of the bearing friction (rad/s), 0: none
+N_PE = 59
 N_HARM_MAX = 4
 
 # ---------------------------------------------------------------- spans
@@ -128,7 +139,12 @@ N_PLC = 3
 G_EA = 0
 G_VISC = 1  #: c = eta_v * A (N s)
 G_INV_EA = 2  #: 1 / EA
-N_G = 3
+G_STICK = 3  #: 1 when some element has stick-slip friction (the loop's capture step runs)
+N_G = 4
+
+#: Scratch floats per element the kernels need (``work``): radius, runout, its rate, mass
+#: flow, and the two friction directions.
+N_WORK = 6
 
 
 
@@ -282,7 +298,8 @@ def roller_kernel(x: FloatArray, u: FloatArray, ie: np.ndarray, pe: np.ndarray,
                   isp: np.ndarray, ilc: np.ndarray, dx: FloatArray, aux: FloatArray,
                   work: FloatArray) -> None:
     """Rollers, drives and rolls: torques into ``aux``, every actuator force zeroed (after
-    :func:`span_kernel`)."""
+    :func:`span_kernel`). ``work[4 n_el + 2 e + 1]`` holds the direction of roller ``e``'s
+    stick-slip bearing friction."""
     n_el = ie.shape[0]
     n_sp = isp.shape[0]
     o_torque = 2 * n_sp + n_el
@@ -356,16 +373,22 @@ def roller_kernel(x: FloatArray, u: FloatArray, ie: np.ndarray, pe: np.ndarray,
             if torque * omega > 0.0:
                 torque = 0.0
         aux[o_torque + e] = torque
-        dx[kw] = (r_eff * (t_out - t_in) + torque - pe[e, PE_B] * omega) * inv_j
+        t_other = r_eff * (t_out - t_in) + torque - pe[e, PE_B] * omega
+        if ie[e, IE_STICK_W] >= 0:
+            t_other += karnopp_friction(t_other, omega, work[4 * n_el + 2 * e + 1],
+                                        pe[e, PE_TCOUL], pe[e, PE_TSTAT], pe[e, PE_WSTRIB],
+                                        pe[e, PE_WSTICK])
+        dx[kw] = t_other * inv_j
 
         aux[o_force + e] = 0.0
 
 
 @inline_always
 def dancer_kernel(x: FloatArray, u: FloatArray, ie: np.ndarray, pe: np.ndarray,
-                  isp: np.ndarray, dx: FloatArray, aux: FloatArray) -> None:
+                  isp: np.ndarray, dx: FloatArray, aux: FloatArray, work: FloatArray) -> None:
     """Dancers: translation and actuators; their forces into ``aux`` (after
-    :func:`roller_kernel`, which zeroes every element's)."""
+    :func:`roller_kernel`, which zeroes every element's). ``work[4 n_el + 2 e]`` holds the
+    direction of dancer ``e``'s stick-slip friction (:mod:`webtension.sim.friction`)."""
     n_el = ie.shape[0]
     n_sp = isp.shape[0]
     o_force = 2 * n_sp + 2 * n_el
@@ -397,8 +420,6 @@ def dancer_kernel(x: FloatArray, u: FloatArray, ie: np.ndarray, pe: np.ndarray,
             continue
         force = (force_act + pe[e, PE_FAIR] + pe[e, PE_FG] - pe[e, PE_K] * pos
                  - pe[e, PE_BD] * vel - pe[e, PE_WRAP] * (t_in + t_out))
-        if pe[e, PE_FCOUL] > 0.0:
-            force -= pe[e, PE_FCOUL] * math.tanh(vel / pe[e, PE_VEPS])
         if pos > pe[e, PE_XMAX]:
             stop = -pe[e, PE_KSTOP] * (pos - pe[e, PE_XMAX]) - pe[e, PE_BSTOP] * vel
             if stop < 0.0:
@@ -407,6 +428,10 @@ def dancer_kernel(x: FloatArray, u: FloatArray, ie: np.ndarray, pe: np.ndarray,
             stop = -pe[e, PE_KSTOP] * (pos - pe[e, PE_XMIN]) - pe[e, PE_BSTOP] * vel
             if stop > 0.0:
                 force += stop
+        if ie[e, IE_STICK_V] >= 0:
+            # the end stop is one of the forces friction balances while stuck
+            force += karnopp_friction(force, vel, work[4 * n_el + 2 * e], pe[e, PE_FCOUL],
+                                      pe[e, PE_FSTAT], pe[e, PE_VSTRIB], pe[e, PE_VSTICK])
         dx[kx] = vel
         dx[kv] = force / pe[e, PE_M]
 
@@ -417,20 +442,23 @@ def line_rhs_kernel(t: float, x: FloatArray, u: FloatArray, ie: np.ndarray, pe: 
                     g: FloatArray, dx: FloatArray, aux: FloatArray, work: FloatArray) -> None:
     """Fill ``dx`` with dx/dt of the line at ``(t, x, u)`` and ``aux`` with its outputs.
 
-    ``work`` is scratch space of at least ``4 n_elements`` floats. (The compiled loop calls
-    the five parts itself, see above.)
+    ``work`` is scratch space of at least ``N_WORK n_elements`` floats. (The compiled loop
+    calls the five parts itself, see above, and sets the friction directions once per step.)
     """
+    if g[G_STICK] > 0.5:
+        friction.slip_direction_kernel(x, ie, pe, IE_STICK_V, PE_VSTICK, PE_WSTICK, work,
+                                       4 * ie.shape[0])
     web_speed_kernel(x, ie, pe, isp, g, dx, aux, work)
     span_kernel(x, ie, pe, isp, psp, g, dx, aux, work)
     load_cell_kernel(x, ilc, plc, dx, aux)
     roller_kernel(x, u, ie, pe, isp, ilc, dx, aux, work)
-    dancer_kernel(x, u, ie, pe, isp, dx, aux)
+    dancer_kernel(x, u, ie, pe, isp, dx, aux, work)
 
 
 # numba caches this kernel keyed on this file only; it inlines the actuators' kernels (the
 # parts themselves are not cached on their own: webtension._jit.inline_always)
 drop_stale_cache(python_function(line_rhs_kernel), "physics.line_rhs_kernel",
-                 (actuators.__file__,))
+                 (actuators.__file__, friction.__file__))
 
 
 def line_rhs_python(t: float, x: FloatArray, u: FloatArray, tables: tuple[np.ndarray, ...]
@@ -451,6 +479,6 @@ def line_rhs_python(t: float, x: FloatArray, u: FloatArray, tables: tuple[np.nda
     ie, pe, isp, psp, ilc, plc, g = tables
     dx = np.zeros_like(x)
     aux = np.zeros(2 * isp.shape[0] + 3 * ie.shape[0])
-    work = np.zeros(4 * ie.shape[0])
+    work = np.zeros(N_WORK * ie.shape[0])
     line_rhs_kernel(t, x, u, ie, pe, isp, psp, ilc, plc, g, dx, aux, work)
     return dx, aux

@@ -44,6 +44,7 @@ from webtension.sim.elements import (
     Span,
     WebSpec,
 )
+from webtension.sim.schema_friction import parse_friction
 
 __all__ = ["SourceMap", "Table", "parse_line"]
 
@@ -200,6 +201,7 @@ def _parse_element(t: Table, web: WebSpec) -> Element:
         radius = t.quantity("radius", "length", minimum=0.0, strict=True)
         inertia = t.quantity("inertia", "inertia", minimum=0.0, strict=True)
     friction = t.quantity("friction", "rotary_damping", 0.0, minimum=0.0)
+    bearing = parse_friction(t, "coulomb_torque", torque=True)
     nip = t.boolean("nip", False)
     nip_inertia = t.quantity("nip_inertia", "inertia", 0.0, minimum=0.0)
     if nip_inertia > 0 and not nip:
@@ -232,6 +234,8 @@ def _parse_element(t: Table, web: WebSpec) -> Element:
                              (dnt or act_t).where())  # type: ignore[union-attr]
     t.finish()
     return Element(name=name, kind=kind, radius=radius, inertia=inertia, friction=friction,
+                   coulomb_torque=bearing.kinetic, coulomb_torque_static=bearing.static,
+                   stribeck_velocity=bearing.stribeck_velocity, stick_band=bearing.stick_band,
                    nip=nip, drive=drive, roll=roll, runout=runout, dancer=dancer)
 
 
@@ -354,14 +358,16 @@ def _parse_dancer(t: Table, act_t: Table | None) -> Dancer:
     if not lo <= x0 <= hi:
         raise t.error("initial_position", x0, f"inside the stroke [{lo:g}, {hi:g}] m")
     actuator: ElectroMechanical | ElectroHydraulic | None = None
-    coulomb = t.quantity("coulomb", "force", 0.0, minimum=0.0)
+    fr = parse_friction(t, "coulomb", torque=False)
     if act_t is not None:
-        # Coulomb friction of the actuator's gearing acts on the same motion as the guide's
-        coulomb += act_t.quantity("coulomb", "force", 0.0, minimum=0.0)
+        # the friction of the actuator's seals and gearing acts on the same motion as the
+        # guide's: the levels add
+        fr = parse_friction(act_t, "coulomb", torque=False, base=fr)
         actuator = _parse_actuator(act_t)
     dancer = Dancer(mass=mass, stiffness=stiffness, damping=damping, wrap=wrap,
                     stroke_min=lo, stroke_max=hi, load=load, gravity=gravity,
-                    coulomb=coulomb,
+                    coulomb=fr.kinetic, coulomb_static=fr.static,
+                    stribeck_velocity=fr.stribeck_velocity, stick_band=fr.stick_band,
                     stop_stiffness=t.quantity("stop_stiffness", "stiffness", 1.0e5,
                                               minimum=0.0, strict=True),
                     stop_damping=t.quantity("stop_damping", "damping", 500.0, minimum=0.0),

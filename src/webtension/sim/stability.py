@@ -35,6 +35,7 @@ def jacobian(plant: CompiledLine, x: FloatArray | None = None, u: FloatArray | N
     """
     x = plant.x0 if x is None else np.asarray(x, dtype=float)
     u = plant.u0 if u is None else np.asarray(u, dtype=float)
+    plant = plant.without_dancer_friction()  # at rest, stick-slip has no small-signal slope
     n = x.shape[0]
     jac = np.zeros((n, n))
     for i in range(n):
