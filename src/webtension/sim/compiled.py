@@ -181,7 +181,13 @@ class CompiledLine:
         pe_round = pe.copy()  # the equilibrium of the line with round rollers
         for h in range(ph.N_HARM_MAX):
             pe_round[:, ph.PE_HARM + 3 * h + 1] = 0.0
-        tables = ph.LineTables(ie, pe_round, *rest)
+        for h in range(ph.N_RIPPLE_MAX):  # and no ripple, drift or noise
+            pe_round[:, ph.PE_RIPPLE + 3 * h + 1] = 0.0
+        pe_round[:, ph.PE_DRIFT] = 0.0
+        isp, psp, *tail = rest
+        psp_quiet = psp.copy()
+        psp_quiet[:, ph.PS_NOISE] = 0.0
+        tables = ph.LineTables(ie, pe_round, isp, psp_quiet, *tail)
 
         def residual(z: FloatArray) -> FloatArray:
             x = start.copy()

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 __all__ = [
     "ControlSpec",
     "Dancer",
+    "Disturbance",
     "Drive",
     "Element",
     "ElectroHydraulic",
@@ -82,6 +83,13 @@ class Drive:
         The torque may only oppose the web's motion (a brake).
     master : bool
         This roller sets the line speed (the master speed roller).
+    ripple : tuple of (float, float, float)
+        Speed ripple of a speed drive: ``(frequency Hz, amplitude m/s, phase rad)`` terms
+        added to its web-speed reference (:mod:`webtension.sim.disturbances`).
+    drift : float
+        Rms of the random drift of its web-speed reference, m/s (0: none).
+    drift_time : float
+        Spacing of the drift's random knots, s.
     """
 
     mode: str
@@ -94,6 +102,9 @@ class Drive:
     load_cell: str | None = None
     brake: bool = False
     master: bool = False
+    ripple: tuple[tuple[float, float, float], ...] = ()
+    drift: float = 0.0
+    drift_time: float = 10.0
 
 
 @dataclass(frozen=True)
@@ -378,6 +389,29 @@ class ControlSpec:
     reference: float
     sample_period: float = 1.0e-3
     dancer: str | None = None
+
+
+@dataclass(frozen=True)
+class Disturbance:
+    """The line's random disturbances (``[disturbance]``; the drives' ripple and drift are
+    keys of their ``[element.drive]``).
+
+    Parameters
+    ----------
+    seed : int
+        Seed of every random disturbance of the line (drift, tension noise).
+    tension_noise : float
+        Rms of the broadband tension noise added to each listed span, N.
+    noise_bandwidth : float
+        Its bandwidth B, Hz (a new value every 1 / (2 B) s).
+    spans : tuple of str
+        The spans it acts on (every span when the file lists none).
+    """
+
+    seed: int = 0
+    tension_noise: float = 0.0
+    noise_bandwidth: float = 50.0
+    spans: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)

@@ -45,6 +45,7 @@ from webtension.sim.actuators import (
 from webtension.sim.compiled import CompiledLine
 from webtension.sim.elements import (
     ControlSpec,
+    Disturbance,
     ElectroHydraulic,
     ElectroMechanical,
     Element,
@@ -77,6 +78,8 @@ class Line:
         Load cells.
     control : ControlSpec or None
         Sensor and actuator of the outer controller.
+    disturbance : Disturbance
+        Seed and broadband tension noise (``[disturbance]``).
     source : str
         The TOML text the line was read from ("" when built in Python).
     path : str
@@ -89,6 +92,7 @@ class Line:
     spans: tuple[Span, ...]
     load_cells: tuple[LoadCell, ...] = ()
     control: ControlSpec | None = None
+    disturbance: Disturbance = field(default_factory=Disturbance)
     source: str = field(default="", repr=False, compare=False)
     path: str = ""
 
@@ -199,6 +203,7 @@ class _Tables:
         self.g[ph.G_EA] = ea
         self.g[ph.G_VISC] = line.web.damping
         self.g[ph.G_INV_EA] = 1.0 / ea
+        self.g[ph.G_SEED] = float(line.disturbance.seed)
         self.state_names: list[str] = []
         self.owner: list[str] = []
         self.x0: list[float] = []
@@ -241,6 +246,10 @@ def _compile(line: Line) -> CompiledLine:
         b.isp[i, ph.IS_DN] = (i + 1) % len(els)
         b.psp[i, ph.PS_L] = sp.length
         b.psp[i, ph.PS_INVL] = 1.0 / sp.length
+        dist = line.disturbance
+        if dist.tension_noise > 0.0 and (not dist.spans or sp.name in dist.spans):
+            b.psp[i, ph.PS_NOISE] = dist.tension_noise
+            b.psp[i, ph.PS_NOISE_HOLD] = 0.5 / dist.noise_bandwidth
     endless = line.settings.topology == "endless"
     for e_idx in range(len(els)):
         b.ie[e_idx, ph.IE_SPAN_IN] = e_idx - 1 if e_idx > 0 else (n_sp - 1 if endless else -1)
@@ -319,6 +328,7 @@ def _roller(b: _Tables, e_idx: int, e: Element, flow: float) -> tuple[float, flo
     row[ph.PE_WSTRIB] = e.stribeck_velocity / e.radius
     row[ph.PE_WSTICK] = e.stick_band / e.radius
     b.ie[e_idx, ph.IE_NHARM] = 0
+    b.ie[e_idx, ph.IE_NRIPPLE] = 0
     if e.runout is not None:
         b.ie[e_idx, ph.IE_THETA] = b.add_state("angle_rad", who, 0.0)
         b.ie[e_idx, ph.IE_NHARM] = len(e.runout.harmonics)
@@ -352,8 +362,15 @@ def _drive(b: _Tables, e_idx: int, e: Element, web_speed: float, radius: float,
     row[ph.PE_BRAKE] = 1.0 if d.brake else 0.0
     row[ph.PE_KP] = d.kp
     row[ph.PE_KI] = d.ki
+    b.ie[e_idx, ph.IE_NRIPPLE] = 0
     if d.mode == "speed":
         b.ie[e_idx, ph.IE_DRIVE] = ph.DRIVE_SPEED
+        b.ie[e_idx, ph.IE_NRIPPLE] = len(d.ripple)
+        for h, (freq, amp, phase) in enumerate(d.ripple):
+            c = ph.PE_RIPPLE + 3 * h
+            row[c:c + 3] = (2.0 * math.pi * freq, amp, phase)
+        row[ph.PE_DRIFT] = d.drift
+        row[ph.PE_DRIFT_T] = d.drift_time
         row[ph.PE_VREF] = web_speed if d.speed is None or d.master else d.speed
         if d.master:
             row[ph.PE_VREF] = b.line.settings.speed

@@ -43,6 +43,7 @@ from webtension.core.contract import (
 )
 from webtension.core.log import get_logger
 from webtension.core.types import FloatArray
+from webtension.sim import disturbances as dist
 from webtension.sim import friction as fr
 from webtension.sim import physics as ph
 
@@ -239,7 +240,8 @@ def _compiled_loop(func: Any) -> Any:
 
     from webtension.sim import actuators
 
-    drop_stale_cache(func, "loop.run_kernel", (ph.__file__, actuators.__file__, fr.__file__))
+    drop_stale_cache(func, "loop.run_kernel", (ph.__file__, actuators.__file__, fr.__file__,
+                                         dist.__file__))
     f1, i1 = nt.float64[::1], nt.int64[::1]
     f2, i2 = nt.float64[:, ::1], nt.int64[:, ::1]
     tables = nt.NamedTuple([i2, f2, i2, f2, i2, f2, f1], ph.LineTables)
@@ -369,24 +371,27 @@ def run_kernel(tables: ph.LineTables, cfg: LoopConfig, s: LoopState, ctrl_step: 
         if stick:
             fr.stick_start_kernel(x, ie, pe, ph.IE_STICK_V, ph.PE_VSTICK, ph.PE_WSTICK,
                                   v_before, work, 4 * n_el)
-        # --- Runge-Kutta stages, one call site (the kernel is inlined once); the line's
-        # right-hand side does not depend on time (the runout turns with the roller's angle)
+        # --- Runge-Kutta stages, one call site (the kernel is inlined once); time enters
+        # through the drives' ripple and drift and the spans' noise (disturbances.py)
         for stage in range(n_stages):
             if stage == 0:
+                ts = t
                 for i in range(nx):
                     xt[i] = x[i]
             elif stage < 3:
+                ts = t + 0.5 * dt
                 for i in range(nx):
                     xt[i] = x[i] + 0.5 * dt * kk[i]
             else:
+                ts = t + dt
                 for i in range(nx):
                     xt[i] = x[i] + dt * kk[i]
             # the five parts of ph.line_rhs_kernel, each inlined by LLVM (physics.py)
             out = aux if stage == 0 else aux_t
             ph.web_speed_kernel(xt, ie, pe, isp, g, kk, out, work)
-            ph.span_kernel(xt, ie, pe, isp, psp, g, kk, out, work)
+            ph.span_kernel(ts, xt, ie, pe, isp, psp, g, kk, out, work)
             ph.load_cell_kernel(xt, ilc, plc, kk, out)
-            ph.roller_kernel(xt, u, ie, pe, isp, ilc, kk, out, work)
+            ph.roller_kernel(ts, xt, u, ie, pe, isp, ilc, g, kk, out, work)
             ph.dancer_kernel(xt, u, ie, pe, isp, kk, out, work)
             if stage == 0:
                 for i in range(nx):

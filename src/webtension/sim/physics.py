@@ -33,8 +33,9 @@ import numpy as np
 
 from webtension._jit import drop_stale_cache, inline_always, njit, python_function
 from webtension.core.types import FloatArray
-from webtension.sim import actuators, friction
+from webtension.sim import actuators, disturbances, friction
 from webtension.sim.actuators import electro_hydraulic_kernel, electro_mechanical_kernel
+from webtension.sim.disturbances import drift_value, held_noise
 from webtension.sim.friction import karnopp_friction
 
 # ---------------------------------------------------------------- element kinds
@@ -74,7 +75,8 @@ IE_NHARM = 16  #: number of runout harmonics (0 = round roller)
 IE_SIMPLE = 17  #: 1 for a plain idler (round, undriven, fixed axis): the fast path
 IE_STICK_V = 18  #: state index of a dancer velocity under stick-slip friction, or -1
 IE_STICK_W = 19  #: state index of a roller speed under stick-slip bearing friction, or -1
-N_IE = 20
+IE_NRIPPLE = 20  #: number of speed-ripple terms of a speed drive (0: none)
+N_IE = 21
 
 # ---------------------------------------------------------------- float element columns
 PE_R = 0  #: radius (m); for rolls the core radius
@@ -114,7 +116,11 @@ PE_VSTRIB = 55  #: Stribeck velocity of the dancer's friction (m/s), 0: none
 PE_TCOUL = 56  #: kinetic Coulomb torque of the bearings (N m)
 PE_TSTAT = 57  #: static friction torque of the bearings (N m), >= PE_TCOUL
 PE_WSTRIB = 58  #: Stribeck speed of the bearing friction (rad/s), 0: none
-N_PE = 59
+PE_RIPPLE = 59  #: 4 x (angular frequency rad/s, amplitude m/s, phase rad) of a drive's ripple
+PE_DRIFT = 71  #: rms of a speed drive's random drift (m/s), 0: none
+PE_DRIFT_T = 72  #: spacing of the drift's knots (s)
+N_PE = 73
+N_RIPPLE_MAX = 4
 N_HARM_MAX = 4
 
 # ---------------------------------------------------------------- spans
@@ -124,7 +130,9 @@ IS_MOVING = 2  #: 1 when the span's length changes (dancer or runout at an end)
 N_IS = 3
 PS_L = 0
 PS_INVL = 1  #: 1 / L
-N_PS = 2
+PS_NOISE = 2  #: rms of the span's broadband tension noise (N), 0: none
+PS_NOISE_HOLD = 3  #: hold interval of that noise, 1 / (2 bandwidth) (s)
+N_PS = 4
 
 # ---------------------------------------------------------------- load cells
 ILC_SPAN = 0
@@ -140,7 +148,8 @@ G_EA = 0
 G_VISC = 1  #: c = eta_v * A (N s)
 G_INV_EA = 2  #: 1 / EA
 G_STICK = 3  #: 1 when some element has stick-slip friction (the loop's capture step runs)
-N_G = 4
+G_SEED = 4  #: seed of the line's random disturbances (drift, tension noise)
+N_G = 5
 
 #: Scratch floats per element the kernels need (``work``): radius, runout, its rate, mass
 #: flow, and the two friction directions.
@@ -240,11 +249,12 @@ def web_speed_kernel(x: FloatArray, ie: np.ndarray, pe: np.ndarray, isp: np.ndar
 
 
 @inline_always
-def span_kernel(x: FloatArray, ie: np.ndarray, pe: np.ndarray, isp: np.ndarray,
+def span_kernel(t: float, x: FloatArray, ie: np.ndarray, pe: np.ndarray, isp: np.ndarray,
                 psp: np.ndarray, g: FloatArray, dx: FloatArray, aux: FloatArray,
                 work: FloatArray) -> None:
-    """Spans: conservation of mass with a moving length; tensions and lengths into ``aux``
-    (after :func:`web_speed_kernel`)."""
+    """Spans: conservation of mass with a moving length; tensions (with their broadband
+    noise, :mod:`webtension.sim.disturbances`) and lengths into ``aux`` (after
+    :func:`web_speed_kernel`)."""
     n_el = ie.shape[0]
     n_sp = isp.shape[0]
     ea = g[G_EA]
@@ -278,6 +288,9 @@ def span_kernel(x: FloatArray, ie: np.ndarray, pe: np.ndarray, isp: np.ndarray,
         tension = 0.0
         if x[i] > 0.0:
             tension = x[i] + visc * dstrain
+            if psp[i, PS_NOISE] > 0.0:
+                tension += held_noise(t, psp[i, PS_NOISE], psp[i, PS_NOISE_HOLD],
+                                      int(g[G_SEED]), 1000 + i)
             if tension < 0.0:
                 tension = 0.0
         aux[i] = tension
@@ -294,12 +307,13 @@ def load_cell_kernel(x: FloatArray, ilc: np.ndarray, plc: np.ndarray, dx: FloatA
 
 
 @inline_always
-def roller_kernel(x: FloatArray, u: FloatArray, ie: np.ndarray, pe: np.ndarray,
-                  isp: np.ndarray, ilc: np.ndarray, dx: FloatArray, aux: FloatArray,
-                  work: FloatArray) -> None:
+def roller_kernel(t: float, x: FloatArray, u: FloatArray, ie: np.ndarray, pe: np.ndarray,
+                  isp: np.ndarray, ilc: np.ndarray, g: FloatArray, dx: FloatArray,
+                  aux: FloatArray, work: FloatArray) -> None:
     """Rollers, drives and rolls: torques into ``aux``, every actuator force zeroed (after
     :func:`span_kernel`). ``work[4 n_el + 2 e + 1]`` holds the direction of roller ``e``'s
-    stick-slip bearing friction."""
+    stick-slip bearing friction. A speed drive's reference carries its ripple and drift
+    (:mod:`webtension.sim.disturbances`)."""
     n_el = ie.shape[0]
     n_sp = isp.shape[0]
     o_torque = 2 * n_sp + n_el
@@ -337,6 +351,11 @@ def roller_kernel(x: FloatArray, u: FloatArray, ie: np.ndarray, pe: np.ndarray,
             v_ref = pe[e, PE_VREF]
             if ie[e, IE_DRIVE_INPUT] >= 0:
                 v_ref += u[ie[e, IE_DRIVE_INPUT]]
+            for h in range(ie[e, IE_NRIPPLE]):
+                c = PE_RIPPLE + 3 * h
+                v_ref += pe[e, c + 1] * math.sin(pe[e, c] * t + pe[e, c + 2])
+            if pe[e, PE_DRIFT] > 0.0:
+                v_ref += drift_value(t, pe[e, PE_DRIFT], pe[e, PE_DRIFT_T], int(g[G_SEED]), e)
             err = v_ref / r_eff - omega
             ki_ = ie[e, IE_DRIVE_INT]
             unclipped = pe[e, PE_KP] * err + x[ki_]
@@ -449,16 +468,16 @@ def line_rhs_kernel(t: float, x: FloatArray, u: FloatArray, ie: np.ndarray, pe: 
         friction.slip_direction_kernel(x, ie, pe, IE_STICK_V, PE_VSTICK, PE_WSTICK, work,
                                        4 * ie.shape[0])
     web_speed_kernel(x, ie, pe, isp, g, dx, aux, work)
-    span_kernel(x, ie, pe, isp, psp, g, dx, aux, work)
+    span_kernel(t, x, ie, pe, isp, psp, g, dx, aux, work)
     load_cell_kernel(x, ilc, plc, dx, aux)
-    roller_kernel(x, u, ie, pe, isp, ilc, dx, aux, work)
+    roller_kernel(t, x, u, ie, pe, isp, ilc, g, dx, aux, work)
     dancer_kernel(x, u, ie, pe, isp, dx, aux, work)
 
 
 # numba caches this kernel keyed on this file only; it inlines the actuators' kernels (the
 # parts themselves are not cached on their own: webtension._jit.inline_always)
 drop_stale_cache(python_function(line_rhs_kernel), "physics.line_rhs_kernel",
-                 (actuators.__file__, friction.__file__))
+                 (actuators.__file__, disturbances.__file__, friction.__file__))
 
 
 def line_rhs_python(t: float, x: FloatArray, u: FloatArray, tables: tuple[np.ndarray, ...]

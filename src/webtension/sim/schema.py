@@ -44,6 +44,7 @@ from webtension.sim.elements import (
     Span,
     WebSpec,
 )
+from webtension.sim.schema_disturbance import parse_disturbance, parse_drive_disturbance
 from webtension.sim.schema_friction import parse_friction
 
 __all__ = ["SourceMap", "Table", "parse_line"]
@@ -104,7 +105,7 @@ def parse_line(text: str, *, filename: str = "<line>", path: str = "") -> Any:
     for i, item in enumerate(elements_raw):
         name = item.get("name", f"#{i + 1}") if isinstance(item, dict) else f"#{i + 1}"
         t = Table(item, ("element", i), f"element '{name}'", filename, smap)
-        elements.append(_parse_element(t, web))
+        elements.append(_parse_element(t, web, settings))
     _check_unique(elements, smap, filename)  # before the spans that refer to the names
     _check_topology(settings, elements, smap, filename)
     spans_raw = root.raw("span", [])
@@ -130,6 +131,8 @@ def parse_line(text: str, *, filename: str = "<line>", path: str = "") -> Any:
         name = item.get("name", f"#{i + 1}") if isinstance(item, dict) else f"#{i + 1}"
         t = Table(item, ("load_cell", i), f"load_cell '{name}'", filename, smap)
         cells.append(_parse_load_cell(t, [s.name for s in spans], element_names))
+    disturbance = parse_disturbance(root.sub("disturbance", "disturbance"),
+                                    [s.name for s in spans], settings.dt)
     control_t = root.sub("control", "control")
     control = _parse_control(control_t, elements, cells) if control_t else None
     if control is not None and control_t is not None:
@@ -137,7 +140,8 @@ def parse_line(text: str, *, filename: str = "<line>", path: str = "") -> Any:
     root.finish()
     _check_line(root, settings, elements, spans, cells, smap, filename)
     return Line(settings=settings, web=web, elements=tuple(elements), spans=tuple(spans),
-                load_cells=tuple(cells), control=control, source=text, path=path)
+                load_cells=tuple(cells), control=control, disturbance=disturbance,
+                source=text, path=path)
 
 
 def _parse_web(t: Table | None, filename: str) -> WebSpec:
@@ -173,7 +177,7 @@ def _parse_web(t: Table | None, filename: str) -> WebSpec:
 
 
 
-def _parse_element(t: Table, web: WebSpec) -> Element:
+def _parse_element(t: Table, web: WebSpec, settings: LineSettings) -> Element:
     name = t.string("name")
     if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_\-]*", name):
         raise t.error("name", name, "a name of letters, digits, '_' or '-'")
@@ -214,7 +218,7 @@ def _parse_element(t: Table, web: WebSpec) -> Element:
         if kind in ("idler", "dancer"):
             raise ParameterError("drive", "...", f"absent on an {kind} (use type = "
                                  "'driven')", dt.where())
-        drive = _parse_drive(dt, inertia)
+        drive = _parse_drive(dt, inertia, settings)
     elif kind in ("driven",):
         raise ParameterError("drive", None, "an [element.drive] table for a driven roller",
                              t.where())
@@ -239,7 +243,7 @@ def _parse_element(t: Table, web: WebSpec) -> Element:
                    nip=nip, drive=drive, roll=roll, runout=runout, dancer=dancer)
 
 
-def _parse_drive(t: Table, inertia: float) -> Drive:
+def _parse_drive(t: Table, inertia: float, settings: LineSettings) -> Drive:
     mode = t.string("mode", choices=("speed", "torque", "tension"))
     master = t.boolean("master", False)
     if master and mode != "speed":
@@ -268,13 +272,15 @@ def _parse_drive(t: Table, inertia: float) -> Drive:
     torque = None
     if t.has("torque"):
         torque = t.unit_quantity("torque", "N*m")
+    ripple, drift, drift_time = parse_drive_disturbance(t, mode, settings.speed, settings.dt)
     drive = Drive(mode=mode, speed=t.optional_quantity("speed", "speed", minimum=0.0),
                   kp=kp, ki=ki,
                   torque_limit=t.unit_quantity("torque_limit", "N*m", math.inf,
                                                minimum=0.0, strict=True),
                   torque=torque, tension=tension,
                   load_cell=None if load_cell is None else str(load_cell),
-                  brake=t.boolean("brake", False), master=master)
+                  brake=t.boolean("brake", False), master=master, ripple=ripple,
+                  drift=drift, drift_time=drift_time)
     t.finish()
     return drive
 
