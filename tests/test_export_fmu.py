@@ -396,3 +396,34 @@ def test_the_imc_with_its_safeguards_inside_matches_simulate(fmus: dict[str, Pat
     names = {v.name: v.variability for v in md.modelVariables if v.causality == "parameter"}
     # kp is stored as given (tunable); kimc and frequency enter as K sin(wT), cos(wT): fixed
     assert names["controller.kp"] == "tunable" and "controller.frequency" not in names
+
+
+def test_the_disturbances_of_the_line_file_follow_into_the_fmu(
+        tmp_path: Path) -> None:
+    """Speed ripple, seeded drift and hashed tension noise (sim/disturbances.py) are read by
+    the stage kernels: translated with them, 10 s of OSU with them all match simulate."""
+    from webtension.sim.line import builtin_line_path
+
+    text = builtin_line_path("osu").read_text(encoding="utf-8")
+    text = text.replace('torque_limit = "20 N*m"\n', 'torque_limit = "20 N*m"\n'
+                        'drift = "2 mm/s"\ndrift_time = "5 s"\n[[element.drive.ripple]]\n'
+                        'frequency = "12 Hz"\namplitude = "0.5 mm/s"\n', 1)
+    text = text.replace("[control]", '[disturbance]\nseed = 11\ntension_noise = "0.2 N"\n\n'
+                        "[control]")
+    path = tmp_path / "disturbed.toml"
+    path.write_text(text, encoding="utf-8")
+    line = load_line(str(path))
+    dt, n = line.settings.dt, 10000
+    fmu = export_fmu(line, tmp_path / "disturbed.fmu", controller="pi", options=PI["osu"]).path
+    ctrl = make_controller("pi", sample_period=1e-3, **PI["osu"])
+    res = simulate(line, ctrl, duration=n * dt, options=SimOptions(dt=dt, seed=SEED))
+    plain = simulate(load_line("osu"), ctrl, duration=n * dt,
+                     options=SimOptions(dt=dt, seed=SEED))
+    assert np.max(np.abs(res["span1.tension_N"] - plain["span1.tension_N"])) > 0.05
+    lc = next(c for c in line.load_cells if c.name == line.control.sensor)
+    noise = lc.noise * np.random.default_rng(SEED).standard_normal(n + 2)
+    runner = Runner(fmu)
+    columns = list(res.columns)
+    got = run(runner, columns, n, dt, lambda k, t: {"control__measurement_noise_N": noise[k]})
+    runner.close()
+    assert_close(got, res.data, columns)

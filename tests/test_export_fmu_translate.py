@@ -273,9 +273,9 @@ def test_the_line_physics_translates_and_the_unit_is_self_contained(tmp_path: Pa
     _compile(t, f"void entry(void) {{ (void){name}; }}\n", tmp_path)
 
 
-def loop_with_friction(x, n_el):
+def loop_with_a_splice(x, n_el):
     work = np.empty(6 * n_el)  # noqa: F841 - its source is what is compared
-    fr.stick_start_kernel(x)  # noqa: F821
+    sp.splice_kernel(x)  # noqa: F821
     for stage in range(4):  # noqa: B007
         ph.web_speed_kernel(xt, ie, pe, isp, g, kk, out, work)  # noqa: F821
         ph.span_kernel(t, xt, ie, pe, isp, psp, g, kk, out, work)  # noqa: F821
@@ -292,9 +292,10 @@ def test_the_c_loop_refuses_a_run_kernel_it_does_not_mirror() -> None:
 
     check_loop_mirrored()  # the tree as it is: the template mirrors it
     with pytest.raises(TranslationError) as info:
-        check_loop_mirrored(loop_with_friction)
+        check_loop_mirrored(loop_with_a_splice)
     message = str(info.value)
-    assert "fr.stick_start_kernel" in message and "runtime.c" in message
+    assert "sp.splice_kernel" in message and "runtime.c" in message
+    assert "ctrl_step" in message  # and what the fake lost is named as gone
 
 
 def test_the_stage_calls_and_work_size_are_read_from_run_kernel() -> None:
@@ -305,8 +306,8 @@ def test_the_stage_calls_and_work_size_are_read_from_run_kernel() -> None:
     assert [name for name, _ in calls] == ["web_speed_kernel", "span_kernel",
                                           "load_cell_kernel", "roller_kernel", "dancer_kernel"]
     assert calls[0][1][0] is physics.web_speed_kernel
-    assert work_size(7) == 4 * 7
-    assert work_size(7, loop_with_friction) == 6 * 7
+    assert work_size(7) == physics.N_WORK * 7  # run_kernel: np.empty(ph.N_WORK * n_el)
+    assert work_size(7, loop_with_a_splice) == 6 * 7
     # an argument the C loop has no buffer for is refused, naming it
     with pytest.raises(TranslationError, match="v_before"):
         stage_calls(loop_with_unknown_argument)

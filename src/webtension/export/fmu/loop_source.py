@@ -36,7 +36,8 @@ __all__ = ["MIRRORED_LOOP", "STAGE_ARGUMENTS", "check_loop_mirrored", "loop_fing
 #: (inside ``wt_stage_rhs(m, t, ts, xt, u, dx, aux)`` of the template: ``t`` the step's
 #: time, ``ts`` the stage's, t, t + dt/2, t + dt/2, t + dt) and translator type.
 STAGE_ARGUMENTS = {
-    "t": ("t", "t"), "ts": ("ts", "t"), "xt": ("WT_ARR1(xt, WT_NX)", "f1"), "u": ("WT_ARR1(u, WT_NU)", "f1"),
+    "t": ("t", "t"), "ts": ("ts", "t"), "xt": ("WT_ARR1(xt, WT_NX)", "f1"),
+    "u": ("WT_ARR1(u, WT_NU)", "f1"),
     "kk": ("WT_ARR1(dx, WT_NX)", "f1"), "out": ("WT_ARR1(aux, WT_NAUX)", "f1"),
     "work": ("WT_ARR1(m->work, WT_NWORK)", "f1"), "g": ("WT_ARR1(m->g, WT_NG)", "f1"),
     "ie": ("WT_IARR2(m->ie, WT_NEL, WT_NIE)", "i2"),
@@ -50,9 +51,10 @@ STAGE_ARGUMENTS = {
 #: What ``templates/runtime.c`` mirrors of run_kernel outside the stage calls: the functions
 #: it calls (in source order) and the buffers it allocates (``work``: :func:`work_size`).
 MIRRORED_LOOP = (
-    ("ctrl_step", "_flush", "_flush"),
+    ("ctrl_step", "fr.stick_start_kernel", "_flush", "fr.stick_capture_kernel", "_flush"),
     ("kk = np.empty(nx)", "acc_k = np.empty(nx)", "xt = np.empty(nx)",
-     "aux = np.empty(n_aux)", "aux_t = np.empty(n_aux)", "events = np.empty(n_sp + n_el)",
+     "aux = np.empty(n_aux)", "aux_t = np.empty(n_aux)", "v_before = np.empty(2 * n_el)",
+     "events = np.empty(n_sp + n_el)",
      "full = np.empty(4 + nx + n_aux + n_sp + n_el)", "block = np.empty(REC_BLOCK * width)"),
 )
 _PLAIN_CALLS = ("range", "math.", "np.empty", "np.int64")

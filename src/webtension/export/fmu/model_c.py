@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 
 from webtension.core import contract
-from webtension.export.fmu.ckinds import SCALAR_FLOAT, ArrayType, CType, c_float
+from webtension.export.fmu.ckinds import SCALAR_FLOAT, SCALAR_INT, ArrayType, CType, c_float
 from webtension.export.fmu.ctranslate import CTranslator
 from webtension.export.fmu.loop_source import (
     STAGE_ARGUMENTS,
@@ -31,6 +31,7 @@ from webtension.export.fmu.loop_source import (
     work_size,
 )
 from webtension.export.fmu.variables import FmuVariable
+from webtension.sim import friction as fr
 from webtension.sim import loop
 from webtension.sim import physics as ph
 from webtension.sim.line import CompiledLine
@@ -121,7 +122,8 @@ def model_source(plant: CompiledLine, cfg: LoopConfig, step: Any, c_state: Any,
             "WT_ST_NAN": loop.ST_NAN, "WT_ST_RUNAWAY": loop.ST_RUNAWAY,
             "WT_ST_BAD_COMMAND": loop.ST_BAD_COMMAND, "WT_NWORK": work_size(n_el)}
     for name in ("IE_OMEGA", "IE_DRIVE", "IE_DRIVE_INPUT", "IE_X", "PE_R", "PE_VREF",
-                 "PE_XMAX", "PE_XMIN", "PLC_RES", "DRIVE_SPEED"):
+                 "PE_XMAX", "PE_XMIN", "PLC_RES", "DRIVE_SPEED", "G_STICK", "IE_STICK_V",
+                 "PE_VSTICK", "PE_WSTICK"):
         ints[f"WT_{name}"] = getattr(ph, name)
     for name in ("MEASUREMENT", "REFERENCE", "FEEDFORWARD", "TIME", "ENABLED",
                  "DANCER_POSITION", "LINE_SPEED"):
@@ -155,6 +157,17 @@ def model_source(plant: CompiledLine, cfg: LoopConfig, step: Any, c_state: Any,
     stages = ("static void wt_stage_rhs(wt_model *m, double t, double ts, double *xt, "
               "double *u, double *dx, double *aux) {\n    (void)t; (void)ts;\n"
               + "\n".join(calls) + "\n}\n")
+    start = translator.function(fr.stick_start_kernel, (_F1, _I2, _F2, SCALAR_INT, SCALAR_INT,
+                                                        SCALAR_INT, _F1, _F1, SCALAR_INT))
+    capture = translator.function(fr.stick_capture_kernel, (_F1, _I2, _F2, SCALAR_INT,
+                                                            SCALAR_INT, SCALAR_INT, _F1))
+    args = ("WT_ARR1(m->x, WT_NX), WT_IARR2(m->ie, WT_NEL, WT_NIE), "
+            "WT_FARR2(m->pe, WT_NEL, WT_NPE), WT_IE_STICK_V, WT_PE_VSTICK, WT_PE_WSTICK, "
+            "WT_ARR1(before, 2 * WT_NEL)")
+    stages += (f"static void wt_stick_start(wt_model *m, double *before) {{\n    {start}("
+               f"{args}, WT_ARR1(m->work, WT_NWORK), 4 * WT_NEL);\n}}\n"
+               f"static void wt_stick_capture(wt_model *m, double *before) {{\n    "
+               f"{capture}({args});\n}}\n")
     if step is not None:
         name = translator.function(step, (_F1, _F1, _F1))
         glue = (f"    return {name}(WT_ARR1(cs, WT_NCS), WT_ARR1(m->cp, WT_NCP), "
