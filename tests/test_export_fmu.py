@@ -427,3 +427,23 @@ def test_the_disturbances_of_the_line_file_follow_into_the_fmu(
     got = run(runner, columns, n, dt, lambda k, t: {"control__measurement_noise_N": noise[k]})
     runner.close()
     assert_close(got, res.data, columns)
+
+
+def test_a_plant_step_below_the_sample_period_holds_the_command(tmp_path: Path) -> None:
+    """--step 0.5 ms under the 1 ms controller: two plant steps per sample, as in simulate."""
+    line = load_line("osu")
+    dt, n, every = 5e-4, 2000, 2
+    fmu = export_fmu(line, tmp_path / "half.fmu", controller="pi", options=PI["osu"],
+                     step=dt).path
+    ctrl = make_controller("pi", sample_period=1e-3, **PI["osu"])
+    res = simulate(line, ctrl, duration=n * dt,
+                   options=SimOptions(dt=dt, seed=SEED, record_every=1))
+    lc = next(c for c in line.load_cells if c.name == line.control.sensor)
+    noise = lc.noise * np.random.default_rng(SEED).standard_normal(n // every + 2)
+    runner = Runner(fmu)
+    assert float(read_model_description(str(fmu)).defaultExperiment.stepSize) == dt
+    columns = list(res.columns)
+    got = run(runner, columns, n, dt,
+              lambda k, t: {"control__measurement_noise_N": noise[k // every]})
+    runner.close()
+    assert_close(got, res.data, columns)
