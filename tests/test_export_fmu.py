@@ -78,6 +78,12 @@ class Runner:
         shutil.rmtree(self.dir, ignore_errors=True)
 
 
+def sensor_noise(line: Any, count: int) -> np.ndarray:
+    """The control load cell's noise as simulate draws it (seed SEED), one per sample."""
+    lc = next(c for c in line.load_cells if c.name == line.control.sensor)
+    return lc.noise * np.random.default_rng(SEED).standard_normal(count)
+
+
 def speed_profile(v0: float, dt: float) -> tuple[tuple[float, float], ...]:
     return ((5.0, v0), (5.0 + dt, 1.05 * v0))
 
@@ -187,9 +193,8 @@ def _sim_and_noise(line_name: str, dt: float, n: int) -> tuple[Any, Any, float]:
     profile = speed_profile(line.settings.speed, dt)
     res = simulate(line, ctrl, duration=DURATION,
                    options=SimOptions(dt=dt, seed=SEED, speed_profile=profile))
-    lc = next(c for c in line.load_cells if c.name == line.control.sensor)
     every = int(round(line.control.sample_period / dt))
-    noise = lc.noise * np.random.default_rng(SEED).standard_normal(n // every + 2)
+    noise = sensor_noise(line, n // every + 2)
     return res, (profile, noise, every), line.settings.speed
 
 
@@ -230,8 +235,7 @@ def test_an_input_changed_mid_run_acts_as_in_simulate(fmus: dict[str, Path]) -> 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         res = simulate(line, kernel, duration=n * dt, options=SimOptions(dt=dt, seed=SEED))
-    lc = next(c for c in line.load_cells if c.name == line.control.sensor)
-    noise = lc.noise * np.random.default_rng(SEED).standard_normal(n + 2)
+    noise = sensor_noise(line, n + 2)
     runner = Runner(fmus["open3"])
     columns = list(res.columns)
     got = run(runner, columns, n, dt, lambda k, t: {
@@ -249,8 +253,7 @@ def test_parameters_fixed_before_start_and_tunable_during_the_run(fmus: dict[str
     kp = 2.5 * PI["osu"]["kp"]
     ctrl = make_controller("pi", sample_period=1e-3, kp=kp, ki=PI["osu"]["ki"])
     res = simulate(line, ctrl, duration=n * dt, options=SimOptions(dt=dt, seed=SEED))
-    lc = next(c for c in line.load_cells if c.name == line.control.sensor)
-    noise = lc.noise * np.random.default_rng(SEED).standard_normal(n + 202)
+    noise = sensor_noise(line, n + 202)
     columns = list(res.columns)
     runner = Runner(fmus["osu3"])
     runner.fmu.reset()
@@ -384,8 +387,7 @@ def test_the_imc_with_its_safeguards_inside_matches_simulate(fmus: dict[str, Pat
     dt, n = line.settings.dt, 5000
     ctrl = make_controller("imc", sample_period=1e-3, **IMC)
     res = simulate(line, ctrl, duration=n * dt, options=SimOptions(dt=dt, seed=SEED))
-    lc = next(c for c in line.load_cells if c.name == line.control.sensor)
-    noise = lc.noise * np.random.default_rng(SEED).standard_normal(n + 2)
+    noise = sensor_noise(line, n + 2)
     runner = Runner(fmus["imc3"])
     columns = list(res.columns)
     got = run(runner, columns, n, dt, lambda k, t: {"control__measurement_noise_N": noise[k]})
@@ -420,8 +422,7 @@ def test_the_disturbances_of_the_line_file_follow_into_the_fmu(
     plain = simulate(load_line("osu"), ctrl, duration=n * dt,
                      options=SimOptions(dt=dt, seed=SEED))
     assert np.max(np.abs(res["span1.tension_N"] - plain["span1.tension_N"])) > 0.05
-    lc = next(c for c in line.load_cells if c.name == line.control.sensor)
-    noise = lc.noise * np.random.default_rng(SEED).standard_normal(n + 2)
+    noise = sensor_noise(line, n + 2)
     runner = Runner(fmu)
     columns = list(res.columns)
     got = run(runner, columns, n, dt, lambda k, t: {"control__measurement_noise_N": noise[k]})
@@ -438,8 +439,7 @@ def test_a_plant_step_below_the_sample_period_holds_the_command(tmp_path: Path) 
     ctrl = make_controller("pi", sample_period=1e-3, **PI["osu"])
     res = simulate(line, ctrl, duration=n * dt,
                    options=SimOptions(dt=dt, seed=SEED, record_every=1))
-    lc = next(c for c in line.load_cells if c.name == line.control.sensor)
-    noise = lc.noise * np.random.default_rng(SEED).standard_normal(n // every + 2)
+    noise = sensor_noise(line, n // every + 2)
     runner = Runner(fmu)
     assert float(read_model_description(str(fmu)).defaultExperiment.stepSize) == dt
     columns = list(res.columns)
