@@ -447,3 +447,28 @@ def test_a_plant_step_below_the_sample_period_holds_the_command(tmp_path: Path) 
               lambda k, t: {"control__measurement_noise_N": noise[k // every]})
     runner.close()
     assert_close(got, res.data, columns)
+
+
+@pytest.mark.parametrize("key", ["osu3", "osu2"])
+def test_a_null_instance_is_an_error_not_a_crash(fmus: dict[str, Path], key: str,
+                                                 tmp_path: Path) -> None:
+    import ctypes
+    import zipfile
+
+    version = 3 if key.endswith("3") else 2
+    with zipfile.ZipFile(fmus[key]) as z:
+        z.extractall(tmp_path)
+    plat = "x86_64-linux" if version == 3 else "linux64"
+    lib = ctypes.CDLL(str(tmp_path / "binaries" / plat / "osu.so"))
+    prefix = f"fmi{version}"
+    for name in ("DoStep", "Reset", "Terminate", "ExitInitializationMode",
+                 "SetupExperiment" if version == 2 else "EnterStepMode"):
+        func = getattr(lib, prefix + name)
+        func.restype = ctypes.c_int
+        args: list[Any] = [None]
+        if name == "DoStep":
+            args += [ctypes.c_double(0.0), ctypes.c_double(1e-3), 0]
+            args += [None] * 4 if version == 3 else []
+        elif name == "SetupExperiment":
+            args += [0, ctypes.c_double(0.0), ctypes.c_double(0.0), 0, ctypes.c_double(1.0)]
+        assert func(*args) == 3, name  # fmi3Error / fmi2Error

@@ -58,24 +58,30 @@ void fmi2FreeInstance(fmi2Component c) {
 fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined,
                                fmi2Real tolerance, fmi2Real startTime,
                                fmi2Boolean stopTimeDefined, fmi2Real stopTime) {
+    if (!c) return fmi2Error;
     (void)toleranceDefined; (void)tolerance; (void)stopTimeDefined; (void)stopTime;
     wt_set_start(((wt_instance *)c)->m, startTime);
     return fmi2OK;
 }
 
 fmi2Status fmi2EnterInitializationMode(fmi2Component c) {
+    if (!c) return fmi2Error;
     ((wt_instance *)c)->initializing = 1;
     return fmi2OK;
 }
 
 fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
+    if (!c) return fmi2Error;
     ((wt_instance *)c)->initializing = 0;
     return fmi2OK;
 }
 
-fmi2Status fmi2Terminate(fmi2Component c) { (void)c; return fmi2OK; }
+fmi2Status fmi2Terminate(fmi2Component c) {
+    return c ? fmi2OK : fmi2Error;
+}
 
 fmi2Status fmi2Reset(fmi2Component c) {
+    if (!c) return fmi2Error;
     wt_reset(((wt_instance *)c)->m);
     ((wt_instance *)c)->initializing = 1;
     return fmi2OK;
@@ -83,6 +89,7 @@ fmi2Status fmi2Reset(fmi2Component c) {
 
 fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                        fmi2Real value[]) {
+    if (!c) return fmi2Error;
     wt_instance *w = (wt_instance *)c;
     size_t k;
     for (k = 0; k < nvr; k++)
@@ -95,6 +102,7 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
 
 fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                        const fmi2Real value[]) {
+    if (!c) return fmi2Error;
     wt_instance *w = (wt_instance *)c;
     size_t k;
     for (k = 0; k < nvr; k++) {
@@ -114,6 +122,7 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
 
 fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint,
                       fmi2Real communicationStepSize, fmi2Boolean noSetFMUStatePriorToCurrentPoint) {
+    if (!c) return fmi2Error;
     wt_instance *w = (wt_instance *)c;
     double now = wt_now(w->m), h = communicationStepSize;
     long long n = llround(h / WT_STEP_SIZE);

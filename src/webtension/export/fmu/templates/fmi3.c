@@ -65,6 +65,7 @@ void fmi3FreeInstance(fmi3Instance instance) {
 fmi3Status fmi3EnterInitializationMode(fmi3Instance instance, fmi3Boolean toleranceDefined,
                                        fmi3Float64 tolerance, fmi3Float64 startTime,
                                        fmi3Boolean stopTimeDefined, fmi3Float64 stopTime) {
+    if (!instance) return fmi3Error;
     wt_instance *c = (wt_instance *)instance;
     (void)toleranceDefined; (void)tolerance; (void)stopTimeDefined; (void)stopTime;
     c->initializing = 1;
@@ -73,15 +74,21 @@ fmi3Status fmi3EnterInitializationMode(fmi3Instance instance, fmi3Boolean tolera
 }
 
 fmi3Status fmi3ExitInitializationMode(fmi3Instance instance) {
+    if (!instance) return fmi3Error;
     ((wt_instance *)instance)->initializing = 0;
     return fmi3OK;
 }
 
-fmi3Status fmi3EnterStepMode(fmi3Instance instance) { (void)instance; return fmi3OK; }
+fmi3Status fmi3EnterStepMode(fmi3Instance instance) {
+    return instance ? fmi3OK : fmi3Error;
+}
 
-fmi3Status fmi3Terminate(fmi3Instance instance) { (void)instance; return fmi3OK; }
+fmi3Status fmi3Terminate(fmi3Instance instance) {
+    return instance ? fmi3OK : fmi3Error;
+}
 
 fmi3Status fmi3Reset(fmi3Instance instance) {
+    if (!instance) return fmi3Error;
     wt_instance *c = (wt_instance *)instance;
     wt_reset(c->m);
     c->initializing = 1;
@@ -90,6 +97,7 @@ fmi3Status fmi3Reset(fmi3Instance instance) {
 
 fmi3Status fmi3GetFloat64(fmi3Instance instance, const fmi3ValueReference valueReferences[],
                           size_t nValueReferences, fmi3Float64 values[], size_t nValues) {
+    if (!instance) return fmi3Error;
     wt_instance *c = (wt_instance *)instance;
     size_t k;
     if (nValues < nValueReferences) return fmi3Error;
@@ -104,6 +112,7 @@ fmi3Status fmi3GetFloat64(fmi3Instance instance, const fmi3ValueReference valueR
 
 fmi3Status fmi3SetFloat64(fmi3Instance instance, const fmi3ValueReference valueReferences[],
                           size_t nValueReferences, const fmi3Float64 values[], size_t nValues) {
+    if (!instance) return fmi3Error;
     wt_instance *c = (wt_instance *)instance;
     size_t k;
     static const char *why[] = {"", "no Float64 variable has value reference %u",
@@ -125,6 +134,7 @@ fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 currentCommunicationPoi
                       fmi3Boolean noSetFMUStatePriorToCurrentPoint,
                       fmi3Boolean *eventHandlingNeeded, fmi3Boolean *terminateSimulation,
                       fmi3Boolean *earlyReturn, fmi3Float64 *lastSuccessfulTime) {
+    if (!instance) return fmi3Error;
     wt_instance *c = (wt_instance *)instance;
     double now = wt_now(c->m), h = communicationStepSize;
     long long n = llround(h / WT_STEP_SIZE);
