@@ -124,4 +124,7 @@ def _verify(exported: list[Any], chosen: str) -> None:
 
 
 def register(app: typer.Typer) -> None:
+    from webtension.cli.export_fmu import register_fmu
+
+    register_fmu(export_app)
     app.add_typer(export_app, name="export")

@@ -196,7 +196,9 @@ def linearize_line(line: Any, *, outputs: Sequence[str] | None = None,
     >>> sys.output_labels, sys.input_labels[-1]
     (['span6_tension_N'], 'active_velocity_cmd_m_s')
     """
-    plant = _compiled(line)
+    # a dancer at rest under stick-slip friction has no small-signal slope (see
+    # CompiledLine.without_dancer_friction): the linear model leaves that friction out
+    plant = _compiled(line).without_dancer_friction()
     names = tuple(plant.aux_names)
     if outputs is None:
         outputs = [n for n in names if n.endswith(".tension_N")]
@@ -448,7 +450,7 @@ def line_time_scale(line: Any) -> float | None:
 
 
 def line_plant(line: Any, *, lock_other_dancers: bool = True) -> LinePlant:
-    """Linearise a simulator line (:func:`webtension.sim.linearize.linearize_line`) and cut out
+    """Linearise a simulator line (:func:`webtension.sim.linearization.linearize_line`) and cut out
     the loop of its ``[control]`` table: actuator command → filtered load-cell reading.
 
     Parameters
@@ -501,7 +503,7 @@ def line_plant(line: Any, *, lock_other_dancers: bool = True) -> LinePlant:
     speed = float(getattr(obj.settings, "speed", math.nan)) if hasattr(obj, "settings") \
         else math.nan
     name = str(getattr(obj, "name", line))
-    label = (f"linearised {name} line (webtension.sim.linearize): {inputs[iu]} -> {sensor}"
+    label = (f"linearised {name} line (webtension.sim.linearization): {inputs[iu]} -> {sensor}"
              + (", other dancers locked" if lock_other_dancers else ""))
     return LinePlant(system=system, line=name, actuator_input=inputs[iu], sensor_state=sensor,
                      speed=speed, sample_period=float(spec.sample_period), label=label,
