@@ -16,6 +16,8 @@ import pytest
 
 pytest.importorskip("blark")
 
+from plc_cases import CASES as ALL_CASES  # noqa: E402
+from plc_cases import TOL  # noqa: E402
 from webtension.cli.main import run  # noqa: E402
 from webtension.errors import ParameterError  # noqa: E402
 from webtension.export.plc import block_for, make_exported, render_st  # noqa: E402
@@ -28,23 +30,8 @@ from webtension.export.plc.verify import (  # noqa: E402
     signal_vectors,
 )
 
-TOL = 1e-9
-LIMITS = {"output_min": -0.03, "output_max": 0.03, "rate_limit": 20.0, "stale_samples": 4}
-CASES: dict[str, dict[str, Any]] = {
-    "pi": {"kp": 0.01, "ki": 0.5, "output_min": -0.02, "output_max": 0.02},
-    "pi-industrial": {"kp": 0.01, "ki": 0.5, **LIMITS},
-    "imc": {"kp": 0.005, "kimc": 0.02, "frequency": 2.7, **LIMITS},
-    "repetitive": {"kp": 0.005, "ki": 0.05, "gain": 0.3, "period_samples": 60, "lead": 2,
-                   "q_taps": "0.1,0.2,0.4,0.2,0.1", "learning_b": "0.001",
-                   "learning_a": "1,-0.99", **LIMITS},
-    "dancer-trim": {"kp": 2.0, "ki": 5.0, "kd": 0.05, "derivative_filter": 0.01,
-                    "centre": 0.0, "speed_proportional": 1.0, "trim_limit": 0.05,
-                    "output_max": 2.1, "stale_samples": 3},
-    "harmonic-imc": {"kp": 0.002, "circumference": 0.38, "harmonics": "1,2",
-                     "gains": "0.01,0.005", "table_freq": "0.5,2,4,6,8,12",
-                     "table_phase": "0.1,0.0,-0.3,-0.5,-0.8,-1.0",
-                     "table_gain": "1.0,1.2,1.5,2.0,2.5,3.0", "leakage": 1e-4, **LIMITS},
-}
+CASES = {name: ALL_CASES[name] for name in ("pi", "pi-industrial", "imc", "repetitive",
+                                            "dancer-trim", "harmonic-imc")}
 
 
 def _obj(name: str) -> Any:

@@ -10,7 +10,6 @@ certificate. Every server binds 127.0.0.1 on a free port; every wait is bounded.
 
 from __future__ import annotations
 
-import asyncio
 import socket
 from pathlib import Path
 from typing import Any
@@ -21,6 +20,7 @@ pytest.importorskip("asyncua")
 
 from asyncua import Client, ua  # noqa: E402
 
+from opcua_waits import run_bounded as _run  # noqa: E402
 from webtension.control.pi import PaperPI  # noqa: E402
 from webtension.errors import ParameterError  # noqa: E402
 from webtension.opcua import (  # noqa: E402
@@ -42,12 +42,6 @@ def _fife(security: SecurityOptions | None = None) -> LineServer:
     stepper = LineStepper(line, ctrl)
     return LineServer(stepper, build_nodes(stepper, "pi", {"kp": 3e-3, "ki": 3e-2}),
                       ServeOptions(port=0, speedup=2.0, security=security))
-
-
-def _run(coro: Any, timeout: float = 120.0) -> Any:
-    async def bounded() -> Any:
-        return await asyncio.wait_for(coro, timeout)
-    return asyncio.run(bounded())
 
 
 async def _connect(client: Client) -> Exception | None:

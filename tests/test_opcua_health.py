@@ -20,6 +20,8 @@ pytest.importorskip("asyncua")
 
 from asyncua import Client, ua  # noqa: E402
 
+from opcua_waits import run_bounded as _run  # noqa: E402
+from opcua_waits import wait_until as _until  # noqa: E402
 from webtension.control.pi import PaperPI  # noqa: E402
 from webtension.opcua import (  # noqa: E402
     LineServer,
@@ -43,22 +45,6 @@ def _fife(speedup: float = 4.0) -> LineServer:
     stepper = LineStepper(line, ctrl)
     nodes = build_nodes(stepper, "pi", {"kp": KP, "ki": KI, "output_limits": (-c_max, c_max)})
     return LineServer(stepper, nodes, ServeOptions(port=0, speedup=speedup, max_catchup=50))
-
-
-def _run(coro: Any, timeout: float = 120.0) -> Any:
-    async def bounded() -> Any:
-        return await asyncio.wait_for(coro, timeout)
-    return asyncio.run(bounded())
-
-
-async def _until(predicate: Any, timeout: float) -> bool:
-    loop = asyncio.get_running_loop()
-    end = loop.time() + timeout
-    while loop.time() < end:
-        if await predicate():
-            return True
-        await asyncio.sleep(0.05)
-    return False
 
 
 def _double(value: float) -> ua.DataValue:

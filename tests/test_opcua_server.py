@@ -16,6 +16,8 @@ pytest.importorskip("asyncua")
 
 from asyncua import Client, ua  # noqa: E402
 
+from opcua_waits import run_bounded  # noqa: E402
+from opcua_waits import wait_until as _wait_for  # noqa: E402
 from webtension.cli.main import run  # noqa: E402
 from webtension.control.pi import PaperPI  # noqa: E402
 from webtension.opcua import LineServer, ServeOptions, build_nodes, record, write_log  # noqa: E402
@@ -40,19 +42,7 @@ def _fife_server(speedup: float, rate: float, *, external: bool = False,
 
 
 def _run(coro: Any, timeout: float = 60.0) -> Any:
-    async def bounded() -> Any:
-        return await asyncio.wait_for(coro, timeout)
-    return asyncio.run(bounded())
-
-
-async def _wait_for(predicate: Any, timeout: float) -> bool:
-    loop = asyncio.get_running_loop()
-    end = loop.time() + timeout
-    while loop.time() < end:
-        if await predicate():
-            return True
-        await asyncio.sleep(0.05)
-    return False
+    return run_bounded(coro, timeout)
 
 
 def _node(client: Client, server: LineServer, *path: str) -> Any:
