@@ -218,14 +218,20 @@ def test_physical_model_has_no_rhp_zero(server: DesignerServer) -> None:
 def test_tuned_gains_meet_the_bound(server: DesignerServer, controller: str) -> None:
     values = {**compute.DEFAULTS, "dancer": "active", "controller": controller}
     status, tuned = _post(server, "api/tune", values)
-    if controller == "pi":
-        # On the paper's model no PI within the bound settles on the line's time scale: the
-        # page says so, with the best unit-circle design and the mode it leaves.
-        assert status == 400 and tuned["error"]["field"] == "kp", tuned
-        assert "settle within" in tuned["error"]["message"]
-        assert "carries" in tuned["error"]["message"]
-        return
     assert status == 200 and tuned["ok"], tuned
+    if controller == "pi":
+        # On the paper's model no PI within any bound of the ladder settles on the line's time
+        # scale: the tuner relaxes to the best reachable design (max|S| <= 1.6, poles inside the
+        # unit circle), says which rule it dropped and the mode that is left.
+        assert tuned["met"] is False and tuned["settles"] is False
+        assert tuned["max_sensitivity"] == 1.6
+        assert set(tuned["values"]) == {"kp", "ki"}
+        assert "best reachable" in tuned["note"] and "settle within" in tuned["note"]
+        assert "carries" in tuned["note"]
+        status, body = _post(server, "api/compute", {**values, **tuned["values"]})
+        assert status == 200 and body["metrics"]["peak_sensitivity"] <= 1.6 * (1 + 1e-3)
+        return
+    assert tuned["met"] is True and tuned["note"] == ""
     assert set(tuned["values"]) == ({"kp", "ki"} if controller == "pi" else {"kp", "kimc"})
     status, body = _post(server, "api/compute", {**values, **tuned["values"]})
     assert status == 200
@@ -238,8 +244,9 @@ def test_tuned_gains_meet_the_bound(server: DesignerServer, controller: str) -> 
 def test_impossible_tuning_says_why(server: DesignerServer) -> None:
     status, body = _post(server, "api/tune", {**compute.DEFAULTS, "dancer": "active",
                                               "controller": "pi", "model": "physical"})
-    assert status == 400 and body["error"]["field"] == "kp"
-    assert "s = 0" in body["error"]["message"]
+    # Not an input error: the design is valid, no gains of this controller can stabilise it.
+    assert status == 200 and body["values"] == {} and body["met"] is False, body
+    assert body["max_sensitivity"] is None and "s = 0" in body["note"]
 
 
 # ------------------------------------------------------------------------------ warnings

@@ -82,6 +82,11 @@ def browser(server: DesignerServer, tmp_path_factory: pytest.TempPathFactory
                 route.abort()
 
         context.route("**/*", guard)
+        # Every page starts from the defaults: the designer keeps the last design in
+        # localStorage, which the pages of one context share (a test that checks it opens
+        # its page with ?keep-storage).
+        context.add_init_script("if (!location.search.includes('keep-storage')) "
+                                "{ try { localStorage.clear(); } catch (e) {} }")
         try:
             yield context, foreign, errors
             assert not errors, errors
@@ -277,7 +282,8 @@ def test_layout_fits_the_screen(browser: Any, server: DesignerServer, width: int
         layout = page.evaluate(_LAYOUT)
         assert layout["scroll"] <= width, layout  # no sideways scrolling
         assert not layout["over"], layout
-        assert len(layout["plots"]) == 3 and min(layout["plots"]) >= 300, layout
+        # frequency, time, its displacement companion, spectrum (and the loop views once drawn)
+        assert len(layout["plots"]) >= 4 and min(layout["plots"]) >= 300, layout
         form, results = layout["form"], layout["results"]
         if width < 900:  # stacked: the plots below the form, both full width
             assert results["top"] >= form["bottom"] - 1, layout
@@ -393,9 +399,11 @@ def test_numbers_name_their_model(browser: Any, server: DesignerServer) -> None:
         metrics = page.text_content("#metrics") or ""
         assert "meaningless" in metrics and "gain margin" not in metrics
         # Limit lines and traces: distinct colours and dash patterns, no two traces alike.
-        styles = page.evaluate("""window.webtensionPlots.charts.time.plot.series.slice(1).map(
+        # (the tension plot and, under it, the displacement with the stroke ends)
+        styles = page.evaluate("""['time', 'timeX'].flatMap(name =>
+            window.webtensionPlots.charts[name].plot.series.slice(1).map(
             s => [s.label, String(s._stroke || s.stroke), JSON.stringify(s.dash || null),
-                  s.width])""")
+                  s.width]))""")
         limits = [st for st in styles if "limit" in st[0]]
         traces = [st for st in styles if "limit" not in st[0]]
         assert len(limits) == 2 and len(traces) == 3
@@ -505,7 +513,7 @@ def test_line_is_drawn_and_edited(browser: Any, server: DesignerServer, width: i
         assert svg["right"] <= width and svg["width"] >= 300
         assert page.evaluate("document.documentElement.scrollWidth") <= width
         # Click the dancer: its parameters, grouped by table.
-        page.click("#line-drawing g.el[data-name='dancer']")
+        page.click("#line-drawing g.el[data-name='dancer'] circle.glyph")
         assert "dancer" in (page.text_content("#line-editor h3") or "")
         mass = page.locator("#line-editor input[data-key='dancer.mass']")
         assert mass.input_value() == "5 kg"
@@ -563,11 +571,12 @@ def test_simulate_on_the_line(browser: Any, server: DesignerServer, width: int,
         assert job["state"] == "done", job["message"]
         assert page.evaluate("document.getElementById('sim-progress').value") == 1
         assert "reduction at f0 on the line" in (page.text_content("#sim-status") or "")
-        assert _n_traces(page, "simtime") >= 3 and _n_traces(page, "simspectrum") == 2
+        assert _n_traces(page, "simtime") >= 2 and _n_traces(page, "simspectrum") == 2
+        assert _n_traces(page, "simtimeX") >= 3  # the dancer position and its stroke ends
         assert "linear model" in (page.text_content("#sim-comparison") or "")
         widths = page.eval_on_selector_all("#sim-panel .chart-holder canvas",
                                            "cs => cs.map(c => c.getBoundingClientRect().width)")
-        assert len(widths) == 2 and min(widths) >= 300
+        assert len(widths) == 3 and min(widths) >= 300
         assert page.evaluate("document.documentElement.scrollWidth") <= width
         with page.expect_download() as info:
             page.click("#sim-files a:has-text('run.csv')")

@@ -36,6 +36,7 @@ import numpy as np
 from webtension.analysis.closed_loop import ActuatorLag, analyze_loop
 from webtension.analysis.constraint import check_active_constraint
 from webtension.analysis.spectrum import amplitude_at, amplitude_spectrum
+from webtension.app import line_view
 from webtension.app._design import (
     DEFAULTS,
     FIELD_RANGES,
@@ -46,10 +47,11 @@ from webtension.app._design import (
     format_number,
     parse_design,
 )
-from webtension.app._toml import design_to_toml
-from webtension.control.registry import make_controller
+from webtension.app._toml import design_to_toml as design_line_toml
+from webtension.app.loop_views import loop_controller_of
 from webtension.core.types import FloatArray
 from webtension.design.tuning import MarginSpec, tune_imc, tune_pi
+from webtension.errors import UnstableDesignError
 from webtension.model.paper_active import (
     active_state_space,
     active_transfer_functions,
@@ -74,7 +76,33 @@ __all__ = [
     "evaluate",
     "design_to_toml",
     "tune_gains",
+    "tune_relaxed",
 ]
+
+#: The robustness bounds the tuner tries, in order: the page's 1.6, then looser ones.
+TUNE_LADDER = (1.6, 2.0, 3.0)
+
+
+def design_to_toml(design: Design) -> str:
+    """The design as a line TOML (``webtension.app._toml.design_to_toml``) that runs.
+
+    When the design's sample period is above the line's integration stability limit (a stiff
+    dancer), the file's ``[line] dt`` is lowered to a stable whole fraction of it and the file
+    says so in a comment (``line_view.with_stable_step``).
+
+    Parameters
+    ----------
+    design : Design
+        From :func:`parse_design`.
+
+    Returns
+    -------
+    str
+        TOML text that ``webtension simulate`` reads.
+    """
+    text = design_line_toml(design)
+    stable, note = line_view.with_stable_step(text, "design.toml")
+    return stable if not note else f"# NOTE: {note}.\n" + stable
 
 
 #: Frequency grid of the frequency-response plot, Hz.
@@ -98,16 +126,6 @@ def _active_plant(section: DancerSection, x_terms: bool) -> control.StateSpace:
         return control.interconnect([lag, dancer], inplist=["T0", "T3", "U_cmd"],
                                     outlist=["T2", "X", "U"], inputs=["T0", "T3", "U_cmd"],
                                     outputs=["T2", "X", "U"])
-
-
-def _controller(loop: LoopSettings, *, locked: bool = False) -> Any:
-    """The outer-loop controller of the page (``locked``: the zero controller, U = 0)."""
-    if locked:
-        return make_controller("pi", kp=0.0, ki=0.0, sample_period=loop.sample_period)
-    if loop.controller == "pi":
-        return make_controller("pi", kp=loop.kp, ki=loop.ki, sample_period=loop.sample_period)
-    return make_controller("imc", kp=loop.kp, kimc=loop.kimc, frequency=loop.imc_freq_hz,
-                           sample_period=loop.sample_period)
 
 
 def _run(plant: control.StateSpace, controller: Any, control_input: str, loop: LoopSettings,
@@ -180,7 +198,7 @@ def evaluate(design: Design) -> dict[str, Any]:
     active = _active_plant(s, design.x_terms)
     locked_mag = np.abs(np.ravel(
         active_transfer_functions(s, x_terms=design.x_terms)["T0_to_T2"](2j * np.pi * freq)))
-    t, locked_out, _ = _run(active, _controller(loop, locked=True), "U_cmd", loop, dist)
+    t, locked_out, _ = _run(active, loop_controller_of(loop, locked=True), "U_cmd", loop, dist)
     t2_locked = locked_out["T2"]
 
     part = _passive_part if design.kind == "passive" else _active_part
@@ -201,7 +219,7 @@ def evaluate(design: Design) -> dict[str, Any]:
     cut = _decimate(t.size)
     half_stroke = 0.5 * s.actuator.stroke
     time = {
-        "title": "Span-2 tension deviation T2(t) and dancer displacement X(t)",
+        "title": "Span-2 tension deviation T2(t) (the dancer displacement X(t) below)",
         "x": _sig(t[cut]), "xlabel": "time (s)", "ylabel": "T2 deviation (N)", "log_y": False,
         "series": [{"name": "T2 with the dancer", "values": _sig(t2[cut])},
                    {"name": "T2, dancer locked", "values": _sig(t2_locked[cut])}],
@@ -237,7 +255,7 @@ def _passive_part(design: Design, freq: FloatArray, locked_mag: FloatArray,
     assert s.dancer is not None
     # No actuator: the force input F of eq. (14) is held at zero.
     _, outputs, diverged = _run(passive_state_space(s, x_terms=design.x_terms),
-                                _controller(loop, locked=True), "F", loop, dist)
+                                loop_controller_of(loop, locked=True), "F", loop, dist)
     f0 = dist.fundamental_hz
     r = attenuation_ratio(freq, s)
     full = np.abs(np.ravel(passive_transfer_functions(s, x_terms=design.x_terms)
@@ -276,7 +294,7 @@ def _active_part(design: Design, freq: FloatArray, locked_mag: FloatArray,
     s, dist, loop = design.section, design.disturbance, design.loop
     assert s.actuator is not None
     f0 = dist.fundamental_hz
-    controller = _controller(loop)
+    controller = loop_controller_of(loop)
     analysis = analyze_loop(
         controller, active_transfer_functions(s, x_terms=design.x_terms)["U_to_T2"],
         freq_hz=freq, actuator=ActuatorLag(s.actuator.bandwidth_hz), n_grid=500,
@@ -444,7 +462,8 @@ def _explain_passive(rows: dict[str, float], simulated: float) -> dict[str, Any]
     }
 
 
-def tune_gains(design: Design, *, max_sensitivity: float = 1.6) -> dict[str, str]:
+def tune_gains(design: Design, *, max_sensitivity: float = 1.6,
+               settle: bool = True) -> dict[str, str]:
     """Gains of the design's controller tuned for ``max |S| <= max_sensitivity``.
 
     PI: the largest integral gain (``design.tuning.tune_pi``); IMC: the largest K_imc at the
@@ -457,6 +476,9 @@ def tune_gains(design: Design, *, max_sensitivity: float = 1.6) -> dict[str, str
         From :func:`parse_design`; its ``loop.controller`` says which gains.
     max_sensitivity : float
         The robustness bound M_s.
+    settle : bool
+        Also require the loop to settle within 100 transport times of the longest span (the
+        settling rule); False: poles inside the unit circle suffice.
 
     Returns
     -------
@@ -473,10 +495,50 @@ def tune_gains(design: Design, *, max_sensitivity: float = 1.6) -> dict[str, str
     plant = active_transfer_functions(s, x_terms=design.x_terms)["U_to_T2"]
     margins = MarginSpec(max_sensitivity=max_sensitivity)
     lag = ActuatorLag(s.actuator.bandwidth_hz)
+    time_scale = s.time_scale_s if settle else None
     if loop.controller == "pi":
         pi = tune_pi(plant, sample_period=loop.sample_period, margins=margins, actuator=lag,
-                     time_scale_s=s.time_scale_s)
+                     time_scale_s=time_scale)
         return {"kp": format_number(pi.kp), "ki": format_number(pi.ki)}
     imc = tune_imc(plant, sample_period=loop.sample_period, frequency_hz=loop.imc_freq_hz,
-                   margins=margins, actuator=lag, time_scale_s=s.time_scale_s)
+                   margins=margins, actuator=lag, time_scale_s=time_scale)
     return {"kp": format_number(imc.kp), "kimc": format_number(imc.kimc)}
+
+
+def tune_relaxed(design: Design) -> dict[str, Any]:
+    """Tune for max |S| <= 1.6; when no gains meet it, relax to the best reachable bound.
+
+    Tries the bounds of :data:`TUNE_LADDER` with the settling rule (the loop settles within
+    100 transport times of the longest span), then the page's 1.6 with stability alone (poles
+    inside the unit circle). Every relaxation is stated in ``note``.
+
+    Parameters
+    ----------
+    design : Design
+        From :func:`parse_design`.
+
+    Returns
+    -------
+    dict
+        ``values`` (form fields to set; empty when nothing could be tuned), ``met`` (the page's
+        own bound met), ``max_sensitivity`` (the bound the gains meet, or None), ``settles``
+        and ``note`` (what was relaxed and why, or why nothing works).
+    """
+    reasons: list[str] = []
+    for bound, settle in [(b, True) for b in TUNE_LADDER] + [(TUNE_LADDER[0], False)]:
+        try:
+            values = tune_gains(design, max_sensitivity=bound, settle=settle)
+        except UnstableDesignError as exc:
+            reasons.append(f"max|S| <= {bound:g}{'' if settle else ' (stability alone)'}: "
+                           f"{exc}")
+            continue
+        met = bound == TUNE_LADDER[0] and settle
+        note = "" if met else (
+            f"max|S| <= {TUNE_LADDER[0]:g} is not reachable with the settling rule ("
+            + reasons[0] + "); tuned to the best reachable: max|S| <= " + f"{bound:g}"
+            + ("" if settle else ", poles inside the unit circle but the loop does not settle "
+               "within 100 transport times of the longest span") + ".")
+        return {"values": values, "met": met, "max_sensitivity": bound, "settles": settle,
+                "note": note}
+    return {"values": {}, "met": False, "max_sensitivity": None, "settles": False,
+            "note": "no gains of this controller are stable on this design: " + reasons[-1]}

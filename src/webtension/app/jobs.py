@@ -30,8 +30,9 @@ import numpy as np
 
 from webtension.analysis.spectrum import amplitude_at, amplitude_spectrum
 from webtension.app import compute
+from webtension.app.line_view import design_fields, with_stable_step
 from webtension.app.line_view import load_text as load_line_text
-from webtension.control.registry import make_controller
+from webtension.app.loop_views import loop_controller_of
 from webtension.errors import ParameterError, WebtensionError
 from webtension.io.atomic import write_text_atomic
 from webtension.sim import SimOptions, simulate
@@ -86,6 +87,8 @@ class Job:
         ``time.monotonic()`` at creation.
     cancel : threading.Event
         Set to stop the run at its next recorded chunk.
+    signals : tuple of str
+        The load cell's filtered tension and the dancer's position of the line that runs.
     """
 
     id: str
@@ -99,6 +102,7 @@ class Job:
     files: tuple[str, ...] = ()
     started: float = field(default_factory=time.monotonic)
     cancel: threading.Event = field(default_factory=threading.Event)
+    signals: tuple[str, str] = SIGNALS
 
     def status(self) -> dict[str, Any]:
         """The job as JSON for the page."""
@@ -138,6 +142,11 @@ def _decimated(values: np.ndarray) -> list[float | None]:
     return [float(f"{v:.6g}") if np.isfinite(v) else None for v in values[::step]]
 
 
+def _named(data: dict[str, np.ndarray], signals: tuple[str, str]) -> dict[str, np.ndarray]:
+    """The recorded load cell and dancer under the designer line's names (``SIGNALS``)."""
+    return {SIGNALS[0]: data[signals[0]], SIGNALS[1]: data[signals[1]]}
+
+
 class JobManager:
     """The background simulations of one designer server.
 
@@ -153,7 +162,7 @@ class JobManager:
         self._lock = threading.Lock()
         self._ids = itertools.count(1)
 
-    def start(self, values: dict[str, Any], duration: Any) -> Job:
+    def start(self, values: dict[str, Any], duration: Any, line: Any = None) -> Job:
         """Validate the design and start simulating its line; returns the job.
 
         Parameters
@@ -162,6 +171,10 @@ class JobManager:
             The form's field values (as for ``/api/compute``).
         duration : str or float
             Simulated time of each run, s (a unit may be given).
+        line : dict, optional
+            ``{"text": TOML, "filename": NAME}``: the line the page draws (loaded or edited)
+            instead of the design's own (``compute.design_to_toml``). Its dancer section is
+            the one the page's form shows; the design's controller drives its ``[control]``.
 
         Raises
         ------
@@ -180,17 +193,30 @@ class JobManager:
             raise ParameterError("sim_duration", duration,
                                  f"between {max(2.0, 6.0 / f0):.3g} s (six periods of f0) and "
                                  f"{MAX_DURATION:g} s")
-        text = compute.design_to_toml(design)
-        line = load_line_text(text, "design.toml")
+        if line is None:
+            text, filename = compute.design_to_toml(design), "design.toml"
+        else:
+            if not isinstance(line, dict):
+                raise ParameterError("line", type(line).__name__, '{"text": ..., "filename": ...}')
+            filename = str(line.get("filename") or "line.toml")
+            text, _ = with_stable_step(str(line.get("text", "")), filename)
+        loaded = load_line_text(text, filename)
+        section = design_fields(loaded)
+        if section["dancer"] is None or section["sensor"] is None:
+            raise ParameterError("line", filename, "a line with a dancer and a load cell")
+        if design.kind == "active" and loaded.control is None:
+            raise ParameterError("line", filename, "a [control] table for an active dancer")
         with self._lock:
             running = sum(j.state in ("queued", "running") for j in self._jobs.values())
             if running >= self.max_running:
                 raise JobsBusy(f"{running} simulations are running (at most "
                                f"{self.max_running}): wait for one or cancel it")
-            job = Job(id=f"job{next(self._ids)}", duration=seconds)
+            job = Job(id=f"job{next(self._ids)}", duration=seconds,
+                      signals=(f"{section['sensor']}.filtered_N",
+                               f"{section['dancer']}.position_m"))
             self._jobs[job.id] = job
             self._evict()
-        thread = threading.Thread(target=self._run, args=(job, design, line, text),
+        thread = threading.Thread(target=self._run, args=(job, design, loaded, text),
                                   name=f"webtension-{job.id}", daemon=True)
         thread.start()
         return job
@@ -239,7 +265,7 @@ class JobManager:
     # ------------------------------------------------------------------ the run
     def _simulate(self, job: Job, line: Any, controller: Any, base: float) -> Any:
         sink = _Sink(job, job.duration, base, 0.5)
-        options = SimOptions(signals=SIGNALS, on_divergence="raise")
+        options = SimOptions(signals=job.signals, on_divergence="raise")
         result = simulate(line, controller, duration=job.duration, options=options, sink=sink)
         return sink.arrays(), result
 
@@ -247,28 +273,32 @@ class JobManager:
         job.state = "running"
         try:
             loop = design.loop
-            controller = None
-            if design.kind == "active":
-                controller = (make_controller("pi", kp=loop.kp, ki=loop.ki,
-                                              sample_period=loop.sample_period)
-                              if loop.controller == "pi" else
-                              make_controller("imc", kp=loop.kp, kimc=loop.kimc,
-                                              frequency=loop.imc_freq_hz,
-                                              sample_period=loop.sample_period))
+            controller = loop_controller_of(loop) if design.kind == "active" else None
             job.phase = "with the dancer" + (f" ({loop.controller.upper()})"
                                              if controller is not None else "")
             (t, dancer), run1 = self._simulate(job, line, controller, 0.0)
+            slack = [str(getattr(e, "message", e)) for e in getattr(run1, "events", [])
+                     if "slack" in str(getattr(e, "message", e))]
+            if slack:  # a reduction of a slack web would be a number without a meaning
+                raise WebtensionError("the web went slack with the dancer working: "
+                                      + "; ".join(slack[:3]))
             job.phase = "dancer locked"
-            (t_locked, locked), _ = self._simulate(job, line.with_locked("dancer"), None, 0.5)
+            dancer_name = job.signals[1].split(".")[0]
+            (t_locked, locked), _ = self._simulate(job, line.with_locked(dancer_name), None, 0.5)
             job.phase = "analysing"
-            job.result = self._analyse(design, t, dancer, locked, run1)
-            self._write_files(job, design, text, t, dancer, t_locked, locked)
+            job.result = self._analyse(design, t, _named(dancer, job.signals),
+                                       _named(locked, job.signals), run1)
+            self._write_files(job, design, text, t, _named(dancer, job.signals), t_locked,
+                              _named(locked, job.signals))
             job.progress = 1.0
             job.state, job.phase = "done", "done"
         except _Cancelled:
             job.state, job.phase, job.message = "cancelled", "cancelled", "cancelled by the user"
         except WebtensionError as exc:  # a diverged run, a slack web: the simulator's verdict
-            job.state, job.phase, job.message = "failed", "failed", str(exc)
+            # (named after the file the page knows, not the temporary copy the schema read)
+            where = str(getattr(line, "path", "") or "")
+            message = str(exc).replace(where, Path(where).name) if where else str(exc)
+            job.state, job.phase, job.message = "failed", "failed", message
         except Exception as exc:  # keep the server alive; say what happened
             job.state, job.phase = "failed", "failed"
             job.message = f"internal error: {type(exc).__name__}: {exc}"

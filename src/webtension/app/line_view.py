@@ -24,6 +24,7 @@ Examples
 from __future__ import annotations
 
 import json
+import math
 import re
 import tempfile
 import tomllib
@@ -33,9 +34,10 @@ from typing import Any
 from webtension.errors import ParameterError
 from webtension.sim.line import builtin_line_path, list_lines
 from webtension.sim.loading import load_line
+from webtension.sim.stability import check_step
 
-__all__ = ["ARRAY_TABLES", "builtin_text", "describe_line", "edit_line", "list_lines",
-           "load_text"]
+__all__ = ["ARRAY_TABLES", "SECTION_FIELDS", "builtin_text", "describe_line", "design_fields",
+           "edit_line", "list_lines", "load_text", "stable_step", "with_stable_step"]
 
 #: The schema's arrays of tables, by the name the page uses for them.
 ARRAY_TABLES = ("element", "span", "load_cell")
@@ -90,7 +92,147 @@ def load_text(text: str, filename: str) -> Any:
     with tempfile.TemporaryDirectory(prefix="webtension-line-") as folder:
         path = Path(folder) / _filename(filename)
         path.write_text(text, encoding="utf-8")
-        return load_line(str(path))
+        try:
+            return load_line(str(path))
+        except ParameterError as exc:
+            # The page names the file as the user knows it, never the temporary folder.
+            raise _without_folder(exc, folder) from None
+
+
+def _without_folder(exc: ParameterError, folder: str) -> ParameterError:
+    """The schema's error with the temporary folder cut out of its source and its text."""
+    def cut(text: Any) -> Any:
+        return text.replace(folder + "/", "").replace(folder, "") if isinstance(text, str) \
+            else text
+    return ParameterError(exc.field, cut(exc.value), cut(exc.allowed), cut(exc.source))
+
+
+def stable_step(line: Any) -> float:
+    """The largest plant step (s) with which every mode of ``line`` integrates stably.
+
+    Parameters
+    ----------
+    line : Line
+        As :func:`load_text` returns it.
+
+    Returns
+    -------
+    float
+        ``webtension.sim.stability.check_step``'s bisection bound, s.
+    """
+    return check_step(line.compile(), 1e-12)
+
+
+def with_stable_step(text: str, filename: str) -> tuple[str, str]:
+    """``text`` with its ``[line] dt`` lowered to a stable step when the file's is not.
+
+    The controller's sample period (``[control] sample_period``) is kept; the plant step
+    becomes the largest ``sample_period / k`` (whole k) below 0.9 × the stability bound, so the
+    controller still runs on whole plant steps.
+
+    Parameters
+    ----------
+    text : str
+        A line TOML.
+    filename : str
+        Its name, for errors.
+
+    Returns
+    -------
+    tuple of (str, str)
+        The (possibly edited) text and a sentence saying what changed (empty when nothing).
+    """
+    line = load_text(text, filename)
+    dt = float(line.settings.dt)
+    bound = stable_step(line)
+    if dt <= bound:
+        return text, ""
+    period = float(line.control.sample_period) if line.control is not None else dt
+    new_dt = period / math.ceil(period / (0.9 * bound))
+    new_text = edit_line(text, filename, "line", "", "dt", f'"{new_dt:.12g} s"')
+    return new_text, (f"plant step [line] dt = {new_dt:.3g} s (the line's {dt:.3g} s is above "
+                      f"its stability limit {bound:.3g} s)")
+
+
+#: Form fields of the designer that a line's dancer section defines, with where they live.
+SECTION_FIELDS = ("L1", "L2", "speed", "tension", "ea", "radius", "inertia", "mass", "spring",
+                  "damping", "stroke", "bandwidth_hz", "max_velocity")
+
+
+def _section_dancer(line: Any) -> int | None:
+    """Index of the dancer the designer's section is about: the controlled one, else the first."""
+    wanted = getattr(line.control, "actuator", None) if line.control is not None else None
+    dancers = [i for i, e in enumerate(line.elements) if e.kind == "dancer"]
+    for i in dancers:
+        if line.elements[i].name == wanted:
+            return i
+    return dancers[0] if dancers else None
+
+
+def design_fields(line: Any) -> dict[str, Any]:
+    """The designer's form values of the line's dancer section, and where each one lives.
+
+    The section is the dancer (the controlled one when there is a ``[control]`` table, else the
+    first), its upstream span (L1) and downstream span (L2), the line's speed and tension, the
+    web's E·A and the dancer roller's radius and inertia.
+
+    Parameters
+    ----------
+    line : Line
+        As :func:`load_text` returns it.
+
+    Returns
+    -------
+    dict
+        ``values`` (form field → SI number as text), ``keys`` (form field → ``{"table",
+        "name", "key", "unit"}`` of the line TOML), ``dancer`` (its name) and ``sensor``
+        (the load cell on L2, or the control sensor); empty ``values`` without a dancer.
+    """
+    i = _section_dancer(line)
+    if i is None:
+        return {"values": {}, "keys": {}, "dancer": None, "sensor": None}
+    n = len(line.elements)
+    e = line.elements[i]
+    d = e.dancer
+    up, down = line.spans[(i - 1) % n], line.spans[i % n]
+    g = "{:.6g}".format
+    values: dict[str, str] = {
+        "L1": g(up.length), "L2": g(down.length), "speed": g(line.settings.speed),
+        "tension": g(line.settings.tension), "ea": g(line.web.ea), "web_input": "ea",
+        "radius": g(e.radius), "inertia": g(e.inertia), "mass": g(d.mass),
+        "spring": g(d.stiffness), "damping": g(d.damping),
+        "stroke": g(d.stroke_max - d.stroke_min),
+        "dancer": "active" if d.actuator is not None else "passive",
+    }
+    keys: dict[str, dict[str, str]] = {
+        "L1": {"table": "span", "name": up.name, "key": "length", "unit": "m"},
+        "L2": {"table": "span", "name": down.name, "key": "length", "unit": "m"},
+        "speed": {"table": "line", "name": "", "key": "speed", "unit": "m/s"},
+        "tension": {"table": "line", "name": "", "key": "tension", "unit": "N"},
+        "radius": {"table": "element", "name": e.name, "key": "radius", "unit": "m"},
+        "inertia": {"table": "element", "name": e.name, "key": "inertia", "unit": "kg*m^2"},
+        "mass": {"table": "element", "name": e.name, "key": "dancer.mass", "unit": "kg"},
+    }
+    if d.actuator is None:
+        keys["spring"] = {"table": "element", "name": e.name, "key": "dancer.stiffness",
+                          "unit": "N/m"}
+        keys["damping"] = {"table": "element", "name": e.name, "key": "dancer.damping",
+                           "unit": "N*s/m"}
+    else:
+        for field, key, unit in (("bandwidth_hz", "bandwidth", "Hz"),
+                                 ("max_velocity", "max_velocity", "m/s")):
+            value = getattr(d.actuator, key, None)
+            if isinstance(value, (int, float)) and math.isfinite(value):
+                values[field] = g(value)
+                keys[field] = {"table": "element", "name": e.name, "key": f"actuator.{key}",
+                               "unit": unit}
+    if line.control is not None:
+        values["sample_period"] = g(line.control.sample_period)
+    sensor = getattr(line.control, "sensor", None) if line.control is not None else None
+    if sensor is None:
+        on_l2 = [c.name for c in line.load_cells if c.span == down.name]
+        sensor = on_l2[0] if on_l2 else (line.load_cells[0].name if line.load_cells else None)
+    return {"values": values, "keys": keys, "dancer": e.name, "sensor": sensor}
 
 
 def _display(value: Any) -> Any:
@@ -173,6 +315,7 @@ def describe_line(text: str, filename: str = "line.toml") -> dict[str, Any]:
         "filename": _filename(filename), "text": text, "elements": elements, "spans": spans,
         "load_cells": cells, "control": control,
         "tables": {name: _tables(raw[name]) for name in SINGLE_TABLES if name in raw},
+        "design_fields": design_fields(line),
     }
 
 

@@ -43,7 +43,7 @@ from typing import Any
 
 import numpy as np
 
-from webtension.app import compute, line_view
+from webtension.app import compute, line_view, loop_views
 from webtension.app._http import HOST, BadRequest, JsonRequestHandler, LocalHTTPServer
 from webtension.app.experiments import ExperimentPresets
 from webtension.app.jobs import JobManager, JobsBusy
@@ -131,7 +131,7 @@ def handle_tune(values: dict[str, Any]) -> tuple[int, dict[str, Any]]:
     except WebtensionError as exc:
         return int(HTTPStatus.BAD_REQUEST), _error(exc)
     try:
-        return int(HTTPStatus.OK), {"ok": True, "values": compute.tune_gains(design)}
+        return int(HTTPStatus.OK), {"ok": True, **compute.tune_relaxed(design)}
     except (WebtensionError, *_NUMERIC_ERRORS) as exc:
         return int(HTTPStatus.BAD_REQUEST), {"ok": False, "error": {
             "field": "kp", "message": f"tuning: {exc}"}}
@@ -154,7 +154,8 @@ def _static(name: str) -> tuple[bytes, str] | None:
 
 
 _POST_ROUTES = {"/api/compute": handle_compute, "/api/tune": handle_tune,
-                "/api/toml": handle_toml}
+                "/api/toml": handle_toml, "/api/loop": loop_views.handle_loop,
+                "/api/sweep": loop_views.handle_sweep}
 
 
 def _text_of(body: dict[str, Any]) -> tuple[str, str]:
@@ -208,7 +209,8 @@ class _Handler(JsonRequestHandler):
                 raise BadRequest(HTTPStatus.BAD_REQUEST,
                                  'bad request: {"design": {field: value}, "duration": ...}')
             try:
-                started = self.jobs.start(body["design"], body.get("duration", "60"))
+                started = self.jobs.start(body["design"], body.get("duration", "60"),
+                                          body.get("line"))
             except JobsBusy as exc:
                 return HTTPStatus.TOO_MANY_REQUESTS, {"ok": False, "error": {
                     "field": None, "message": str(exc)}}, None, None

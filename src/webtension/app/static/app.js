@@ -23,6 +23,8 @@
   const app = window.webtensionApp = {
     renders: 0, errors: 0, lastRedrawMs: null, lastServerMs: null, lastResult: null,
     busy: false, collect: () => collect(), renderComparison: (box, c) => renderComparison(c, box),
+    setValues: (v) => setValues(v), schedule: () => schedule(), renderHooks: [],
+    post: (url, v) => post(url, v),
   };
 
   // ---------------------------------------------------------------- fields
@@ -48,6 +50,14 @@
     return String(parseFloat(v.toPrecision(4)));
   }
 
+  // What a screen reader says for a slider: the field's value and unit, not the 0–1000 position.
+  function valueText(div, text) {
+    const unit = div.dataset.unit ? ` ${div.dataset.unit}` : "";
+    const value = text.value.trim();
+    if (value.toLowerCase() === "auto") return "auto: the disturbance frequency f0";
+    return `${value || "empty"}${unit}`;
+  }
+
   function buildFields() {
     form.querySelectorAll(".field").forEach((div) => {
       const name = div.dataset.field;
@@ -66,11 +76,13 @@
         if (range && text.value.trim() !== "" && Number.isFinite(v)) {
           range.value = valueToSlider(div, v);
         }
+        if (range) range.setAttribute("aria-valuetext", valueText(div, text));
         schedule();
       });
       if (range) {
         range.addEventListener("input", () => {
           text.value = formatValue(sliderToValue(div, Number(range.value)));
+          range.setAttribute("aria-valuetext", valueText(div, text));
           schedule(true);
         });
       }
@@ -93,6 +105,7 @@
       const range = document.getElementById(`r-${name}`);
       const v = Number(value);
       if (range && Number.isFinite(v)) range.value = valueToSlider(text.closest(".field"), v);
+      if (range) range.setAttribute("aria-valuetext", valueText(text.closest(".field"), text));
     }
     updateVisibility();
   }
@@ -196,6 +209,7 @@
     clearErrors();
     render(body);
     syncPreset();
+    remember();
     requestAnimationFrame(() => {
       const ms = performance.now() - changedAt;
       app.lastRedrawMs = ms;
@@ -208,16 +222,30 @@
     });
   }
 
+  // The tuner's verdict goes under its button: a relaxed bound is said, and a design no gains
+  // can stabilise is a verdict about the design, not an input error.
   async function tune() {
-    statusEl.textContent = "tuning…";
+    statusEl.textContent = "tuning… (a few seconds)";
+    const note = document.getElementById("tune-note");
+    note.textContent = "tuning…";
     const response = await post("/api/tune", collect());
     const body = await response.json();
+    app.lastTune = body;
     if (!body.ok) {
+      note.textContent = "";
       app.errors += 1;
       showError(body.error);
       return;
     }
     clearErrors();
+    const tuned = Object.entries(body.values).map(([k, v]) => `${k} = ${v}`).join(", ");
+    note.textContent = Object.keys(body.values).length === 0
+      ? `Not tuned: ${body.note}`
+      : (body.met ? `Tuned for max|S| ≤ ${body.max_sensitivity}: ${tuned}.`
+                  : `Tuned to the best reachable bound: ${tuned}. ${body.note}`);
+    note.classList.toggle("relaxed", !body.met);
+    statusEl.textContent = Object.keys(body.values).length ? "tuned" : "not tuned (see the note)";
+    if (!Object.keys(body.values).length) return;
     setValues(body.values);
     schedule();
   }
@@ -257,12 +285,14 @@
       `Model: ${result.model_name}; ${result.kind} dancer.`;
     renderMetrics(result);
     renderComparison(result.comparison);
-    if (app.onRender) app.onRender(result);
+    for (const hook of app.renderHooks) hook(result);
     const models = result.models || {};
     const plots = window.webtensionPlots;
-    plots.draw("frequency", result.frequency, { logX: true, model: models.frequency });
-    plots.draw("time", result.time, { model: models.time });
-    plots.draw("spectrum", result.spectrum, { model: models.spectrum });
+    const pin = app.pinned || {};  // design B, pinned in the loop views (loop.js)
+    plots.draw("frequency", result.frequency, { logX: true, model: models.frequency,
+                                                pinned: pin.frequency });
+    plots.draw("time", result.time, { model: models.time, pinned: pin.time });
+    plots.draw("spectrum", result.spectrum, { model: models.spectrum, pinned: pin.spectrum });
   }
 
   function fmt(v, digits) {
@@ -378,6 +408,90 @@
     syncPreset();
   }
 
+  // ---------------------------------------------------------------- designs that last
+  // The last design is kept in the browser (localStorage) and in the address (the hash holds
+  // the fields that differ from the defaults), so a reload or a shared link reopens it.
+  const STORAGE_KEY = "webtension.designer.v1";
+
+  function changedFields() {
+    const values = collect();
+    const out = {};
+    for (const [k, v] of Object.entries(values)) {
+      if (String(state.defaults[k]) !== String(v)) out[k] = v;
+    }
+    return out;
+  }
+
+  function encodeHash(fields) {
+    const bytes = new TextEncoder().encode(JSON.stringify(fields));
+    let bin = "";
+    bytes.forEach((b) => { bin += String.fromCharCode(b); });
+    return btoa(bin).replace(/\+/g, "-").replace(/\//g, "_").replace(/=+$/, "");
+  }
+
+  function decodeHash(hash) {
+    const m = /(?:^#|&)design=([A-Za-z0-9_-]+)/.exec(hash || "");
+    if (!m) return null;
+    try {
+      const b64 = m[1].replace(/-/g, "+").replace(/_/g, "/");
+      const bin = atob(b64 + "===".slice((b64.length + 3) % 4));
+      const fields = JSON.parse(new TextDecoder().decode(
+        Uint8Array.from(bin, (c) => c.charCodeAt(0))));
+      if (!fields || typeof fields !== "object" || Array.isArray(fields)) return null;
+      // Only known fields, as strings: the server validates every one of them anyway.
+      const known = {};
+      for (const [k, v] of Object.entries(fields)) {
+        if (k in state.defaults && (typeof v === "string" || typeof v === "number")) {
+          known[k] = String(v);
+        }
+      }
+      return known;
+    } catch (e) { return null; }
+  }
+
+  function shareUrl() {
+    const url = new URL(window.location.href);
+    url.hash = `design=${encodeHash(changedFields())}`;
+    return url.toString();
+  }
+
+  function remember() {
+    const fields = changedFields();
+    try { localStorage.setItem(STORAGE_KEY, JSON.stringify({ fields })); } catch (e) { /* off */ }
+    const hash = Object.keys(fields).length ? `#design=${encodeHash(fields)}` : "";
+    if (window.location.hash !== hash) {
+      history.replaceState(null, "", window.location.pathname + window.location.search + hash);
+    }
+  }
+
+  function restored() {
+    const fromHash = decodeHash(window.location.hash);
+    if (fromHash) return [fromHash, "the link"];
+    try {
+      const kept = JSON.parse(localStorage.getItem(STORAGE_KEY) || "null");
+      if (kept && kept.fields && typeof kept.fields === "object") {
+        const known = {};
+        for (const [k, v] of Object.entries(kept.fields)) {
+          if (k in state.defaults) known[k] = String(v);
+        }
+        return [known, "this browser's last design"];
+      }
+    } catch (e) { /* storage off or corrupt: the defaults */ }
+    return [null, ""];
+  }
+  app.shareUrl = shareUrl;
+  app.storageKey = STORAGE_KEY;
+
+  async function copyLink() {
+    const url = shareUrl();
+    const out = document.getElementById("share-url");
+    out.value = url;
+    out.classList.remove("hidden");
+    out.select();
+    try { await navigator.clipboard.writeText(url); statusEl.textContent = "link copied"; }
+    catch (e) { statusEl.textContent = "link selected: copy it (Ctrl+C)"; }
+  }
+
   // ---------------------------------------------------------------- start
   async function start() {
     buildFields();
@@ -385,6 +499,11 @@
     const initial = await response.json();
     state.defaults = initial.defaults;
     setValues(state.defaults);
+    const [kept, from] = restored();
+    if (kept && Object.keys(kept).length) {
+      setValues(kept);
+      document.getElementById("preset-note").textContent = `reopened from ${from}`;
+    }
     state.presets = initial.presets || {};
     const menu = document.getElementById("preset");
     const custom = document.createElement("option");
@@ -408,6 +527,7 @@
     loadExperiments(menu, 0);
     document.getElementById("save-toml").addEventListener("click", saveToml);
     document.getElementById("tune").addEventListener("click", tune);
+    document.getElementById("share").addEventListener("click", copyLink);
     document.getElementById("reset").addEventListener("click", () => {
       setValues(state.defaults);
       schedule();
