@@ -173,7 +173,18 @@
     loop.sweeps += 1;
   }
 
-  app.renderHooks.push(() => refresh());
+  // The loop views wait until the plots have settled (LOOP_DELAY_MS after the last redraw,
+  // nothing pending): while a slider moves, the server's time goes to the main plots.
+  const LOOP_DELAY_MS = 350;
+  let timer = null;
+  function later() {
+    clearTimeout(timer);
+    timer = setTimeout(() => {
+      if (app.busy) { later(); return; }
+      refresh();
+    }, LOOP_DELAY_MS);
+  }
+  app.renderHooks.push(later);
   $("pin").addEventListener("click", pin);
   $("unpin").addEventListener("click", unpin);
   $("sweep-run").addEventListener("click", sweep);
