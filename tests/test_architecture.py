@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import ast
 import functools
+import re
 import sys
 from collections import defaultdict
 from collections.abc import Iterator
@@ -101,32 +102,54 @@ class Violation:
         return (self.kind, self.importer, self.detail)
 
 
-def _module_name(path: Path) -> str:
-    parts = list(path.relative_to(SRC).with_suffix("").parts)
+@dataclass(frozen=True)
+class Source:
+    """A source tree to check: its ``src`` folder, module name -> path, module name -> AST.
+
+    The tests check the real package (:data:`REAL`) and synthetic copies written to a temporary
+    folder, which is how each rule is shown to fail on an injected violation.
+    """
+
+    root: Path
+    modules: dict[str, Path]
+    trees: dict[str, ast.Module]
+
+    def where(self, module: str, line: int) -> str:
+        """``path:line`` of a module, relative to the folder above ``src``."""
+        return f"{self.modules[module].relative_to(self.root.parent)}:{line}"
+
+    def is_package(self, module: str) -> bool:
+        """Whether ``module`` is a package (an ``__init__.py``)."""
+        return self.modules[module].name == "__init__.py"
+
+
+def _module_name(path: Path, src: Path) -> str:
+    parts = list(path.relative_to(src).with_suffix("").parts)
     if parts[-1] == "__init__":
         parts = parts[:-1]
     return ".".join(parts)
 
 
-def _modules() -> dict[str, Path]:
-    return {_module_name(p): p for p in sorted(PACKAGE.rglob("*.py"))
-            if "static" not in p.relative_to(PACKAGE).parts}
+def load_source(src: Path) -> Source:
+    """Parse every module of ``src/webtension`` (its ``static`` data aside)."""
+    package = src / "webtension"
+    modules = {_module_name(p, src): p for p in sorted(package.rglob("*.py"))
+               if "static" not in p.relative_to(package).parts}
+    trees = {name: ast.parse(path.read_text(encoding="utf-8"), str(path))
+             for name, path in modules.items()}
+    return Source(src, modules, trees)
 
 
-MODULES = _modules()
-TREES = {name: ast.parse(path.read_text(encoding="utf-8"), str(path))
-         for name, path in MODULES.items()}
+REAL = load_source(SRC)
+MODULES = REAL.modules
+TREES = REAL.trees
 
 
-def _is_package(module: str) -> bool:
-    return MODULES[module].name == "__init__.py"
-
-
-def _resolve(importer: str, node: ast.ImportFrom) -> str:
+def _resolve(importer: str, node: ast.ImportFrom, src: Source = REAL) -> str:
     if node.level == 0:
         return node.module or ""
     base = importer.split(".")
-    if not _is_package(importer):
+    if not src.is_package(importer):
         base = base[:-1]
     base = base[: len(base) - (node.level - 1)]
     return ".".join(base + ([node.module] if node.module else []))
@@ -147,10 +170,10 @@ def _type_checking_block(node: ast.AST) -> bool:
             and node.test.id == "TYPE_CHECKING")
 
 
-def edges() -> list[Edge]:
+def edges(src: Source = REAL) -> list[Edge]:
     """Every import of a webtension module, from every module of the package."""
     found: list[Edge] = []
-    for importer, tree in TREES.items():
+    for importer, tree in src.trees.items():
         guarded: set[int] = set()
         for node, _ in _walk(tree):
             if _type_checking_block(node):
@@ -162,12 +185,12 @@ def edges() -> list[Edge]:
                     if alias.name.split(".")[0] == "webtension":
                         found.append(Edge(importer, alias.name, None, node.lineno, at_import))
             elif isinstance(node, ast.ImportFrom):
-                target = _resolve(importer, node)
+                target = _resolve(importer, node, src)
                 if target.split(".")[0] != "webtension":
                     continue
                 for alias in node.names:
                     sub = f"{target}.{alias.name}"
-                    if sub in MODULES:  # ``from package import module``
+                    if sub in src.modules:  # ``from package import module``
                         found.append(Edge(importer, sub, None, node.lineno, at_import))
                     else:
                         found.append(Edge(importer, target, alias.name, node.lineno, at_import))
@@ -184,16 +207,12 @@ def layer_of(module: str) -> int:
     return LAYERS[_top(module)]
 
 
-def _where(module: str, line: int) -> str:
-    return f"{MODULES[module].relative_to(ROOT)}:{line}"
-
-
-def layer_violations(graph: list[Edge]) -> list[Violation]:
+def layer_violations(graph: list[Edge], src: Source = REAL) -> list[Violation]:
     """Imports from a lower layer to a higher one."""
     out = []
     for e in graph:
-        if e.target in MODULES and layer_of(e.importer) < layer_of(e.target):
-            out.append(Violation("upward", e.importer, e.target, _where(e.importer, e.line)))
+        if e.target in src.modules and layer_of(e.importer) < layer_of(e.target):
+            out.append(Violation("upward", e.importer, e.target, src.where(e.importer, e.line)))
     return out
 
 
@@ -245,7 +264,7 @@ def package_cycles(graph: list[Edge]) -> list[Violation]:
             for c in _cycles(set(succ), succ)]
 
 
-def module_cycles(graph: list[Edge]) -> list[Violation]:
+def module_cycles(graph: list[Edge], src: Source = REAL) -> list[Violation]:
     """Cycles between the modules of one package (any import; ``__init__`` re-exports aside).
 
     A function-level import that breaks an import-time cycle still couples the two modules both
@@ -253,8 +272,9 @@ def module_cycles(graph: list[Edge]) -> list[Violation]:
     """
     succ: dict[str, set[str]] = defaultdict(set)
     for e in graph:
-        if (e.target in MODULES and e.target != e.importer and _top(e.target) == _top(e.importer)
-                and not _is_package(e.target) and not _is_package(e.importer)):
+        if (e.target in src.modules and e.target != e.importer
+                and _top(e.target) == _top(e.importer)
+                and not src.is_package(e.target) and not src.is_package(e.importer)):
             succ[e.importer].add(e.target)
     return [Violation("module-cycle", c[0], " <-> ".join(c), "")
             for c in _cycles(set(succ), succ)]
@@ -268,10 +288,10 @@ def _literal_module(node: ast.Call) -> str | None:
     return None
 
 
-def string_imports() -> list[Violation]:
+def string_imports(src: Source = REAL) -> list[Violation]:
     """``importlib.import_module``/``__import__`` calls, and calls naming a module by string."""
     out = []
-    for module, tree in TREES.items():
+    for module, tree in src.trees.items():
         for node in ast.walk(tree):
             if not isinstance(node, ast.Call):
                 continue
@@ -280,38 +300,38 @@ def string_imports() -> list[Violation]:
             if name in ("import_module", "__import__"):
                 if module not in STRING_IMPORT_ALLOWED:
                     out.append(Violation("string-import", module, "importlib.import_module",
-                                         _where(module, node.lineno)))
+                                         src.where(module, node.lineno)))
             elif name not in RESOURCE_CALLS and (literal := _literal_module(node)) is not None:
                 target = literal.split(":")[0]
-                if target in MODULES:
+                if target in src.modules:
                     out.append(Violation("string-import", module, f"{name}({literal!r})",
-                                         _where(module, node.lineno)))
+                                         src.where(module, node.lineno)))
     return out
 
 
-def private_imports(graph: list[Edge]) -> list[Violation]:
+def private_imports(graph: list[Edge], src: Source = REAL) -> list[Violation]:
     """Private names from another module; private modules from outside their package."""
     out = []
     for e in graph:
         if e.name and e.name.startswith("_") and not e.name.startswith("__") \
                 and e.target != e.importer:
             out.append(Violation("private-name", e.importer, f"{e.target}.{e.name}",
-                                 _where(e.importer, e.line)))
+                                 src.where(e.importer, e.line)))
         parts = e.target.split(".")
         for i, part in enumerate(parts):
             if part.startswith("_") and not part.startswith("__") and i > 0:
                 owner = ".".join(parts[:i])
                 if not (e.importer == owner or e.importer.startswith(owner + ".")):
                     out.append(Violation("private-module", e.importer, e.target,
-                                         _where(e.importer, e.line)))
+                                         src.where(e.importer, e.line)))
                 break
     return out
 
 
-def alias_definitions() -> list[Violation]:
+def alias_definitions(src: Source = REAL) -> list[Violation]:
     """Module-level assignments of a shared alias outside its home module."""
     out = []
-    for module, tree in TREES.items():
+    for module, tree in src.trees.items():
         for node in tree.body:
             targets = (node.targets if isinstance(node, ast.Assign)
                        else [node.target] if isinstance(node, ast.AnnAssign) else [])
@@ -319,20 +339,122 @@ def alias_definitions() -> list[Violation]:
                 if isinstance(target, ast.Name) and target.id in SHARED_ALIASES \
                         and SHARED_ALIASES[target.id] != module:
                     out.append(Violation("alias-definition", module, target.id,
-                                         _where(module, node.lineno)))
+                                         src.where(module, node.lineno)))
     return out
+
+
+def _bound_imports(importer: str, tree: ast.Module, src: Source) -> dict[str, str]:
+    """Local names bound by imports to webtension modules or to names from other modules.
+
+    ``import webtension.sim.engine as engine`` and ``from webtension.sim import engine`` bind
+    ``engine`` to the module; ``from webtension.io.logs import Log`` binds ``Log`` to
+    ``webtension.io.logs.Log``. The value is the dotted name the local name stands for.
+    """
+    bound: dict[str, str] = {}
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            for alias in node.names:
+                if alias.name.split(".")[0] == "webtension":
+                    local = alias.asname or alias.name.split(".")[0]
+                    bound[local] = alias.name if alias.asname else "webtension"
+        elif isinstance(node, ast.ImportFrom):
+            target = _resolve(importer, node, src)
+            if target.split(".")[0] != "webtension":
+                continue
+            for alias in node.names:
+                bound[alias.asname or alias.name] = f"{target}.{alias.name}"
+    # ``probe = Log(...)``: an instance of an imported class reaches its private names too
+    for node in ast.walk(tree):
+        if (isinstance(node, ast.Assign) and len(node.targets) == 1
+                and isinstance(node.targets[0], ast.Name) and isinstance(node.value, ast.Call)
+                and isinstance(node.value.func, ast.Name) and node.value.func.id in bound):
+            bound.setdefault(node.targets[0].id, bound[node.value.func.id])
+    return bound
+
+
+def _dotted(node: ast.AST) -> list[str] | None:
+    """``a.b.c`` as ``["a", "b", "c"]`` (None for anything but names and attributes)."""
+    parts: list[str] = []
+    while isinstance(node, ast.Attribute):
+        parts.append(node.attr)
+        node = node.value
+    if not isinstance(node, ast.Name):
+        return None
+    return [node.id, *reversed(parts)]
+
+
+def _owner_module(dotted: str, src: Source) -> str | None:
+    """The webtension module a dotted name lives in (the longest module prefix)."""
+    parts = dotted.split(".")
+    for i in range(len(parts), 0, -1):
+        if ".".join(parts[:i]) in src.modules:
+            return ".".join(parts[:i])
+    return None
+
+
+def private_attributes(src: Source = REAL) -> list[Violation]:
+    """Private names reached through an imported name: ``engine._x``, ``Log._find``,
+    ``getattr(engine, "_x")``, ``webtension.sim.engine._x``.
+
+    The imported name may be a module (``from webtension.sim import engine``, ``import
+    webtension.sim.engine as engine``), an object of another module (a class whose private
+    method is called) or a local name assigned a call of one (``probe = Log(...)``, then
+    ``probe._find``). Access inside the module that defines the name is not counted.
+    """
+    out = []
+    for module, tree in src.trees.items():
+        bound = _bound_imports(module, tree, src)
+        for node in ast.walk(tree):
+            chain: list[str] | None = None
+            if isinstance(node, ast.Attribute):
+                chain = _dotted(node)
+            elif (isinstance(node, ast.Call) and isinstance(node.func, ast.Name)
+                  and node.func.id in ("getattr", "hasattr", "setattr", "delattr")
+                  and len(node.args) >= 2 and isinstance(node.args[1], ast.Constant)
+                  and isinstance(node.args[1].value, str)):
+                base = _dotted(node.args[0])
+                chain = None if base is None else [*base, node.args[1].value]
+            if not chain or chain[0] not in bound:
+                continue
+            full = [*bound[chain[0]].split("."), *chain[1:]]
+            for i, part in enumerate(full):
+                if i == 0 or not part.startswith("_") or part.startswith("__"):
+                    continue
+                prefix = ".".join(full[:i])
+                if _is_private_module_access(module, f"{prefix}.{part}", src):
+                    continue  # ``from . import _text``: a private module of its own package
+                owner = _owner_module(prefix, src)
+                if owner is None or owner == module:
+                    break
+                out.append(Violation("private-attribute", module, ".".join(full[:i + 1]),
+                                     src.where(module, node.lineno)))
+                break
+    return out
+
+
+def _is_private_module_access(importer: str, target: str, src: Source) -> bool:
+    """``package._module`` reached from inside ``package`` (allowed, as a private import is)."""
+    if target not in src.modules:
+        return False
+    owner = target.rsplit(".", 1)[0]
+    return importer == owner or importer.startswith(owner + ".")
+
+
+def _collect(src: Source) -> list[Violation]:
+    graph = edges(src)
+    return (layer_violations(graph, src) + package_cycles(graph) + module_cycles(graph, src)
+            + string_imports(src) + private_imports(graph, src) + private_attributes(src)
+            + alias_definitions(src))
 
 
 @functools.cache
 def _all_violations() -> tuple[Violation, ...]:
-    graph = edges()
-    return tuple(layer_violations(graph) + package_cycles(graph) + module_cycles(graph)
-                 + string_imports() + private_imports(graph) + alias_definitions())
+    return tuple(_collect(REAL))
 
 
-def all_violations() -> list[Violation]:
-    """Every rule, over the whole package."""
-    return list(_all_violations())
+def all_violations(src: Source | None = None) -> list[Violation]:
+    """Every rule, over the whole package (or over ``src``)."""
+    return list(_all_violations()) if src is None else _collect(src)
 
 
 def _report(found: list[Violation]) -> str:
@@ -360,8 +482,11 @@ def test_the_graph_sees_function_level_and_relative_imports() -> None:
                for e in graph)
 
 
-@pytest.mark.parametrize("kind", ["upward", "package-cycle", "module-cycle", "string-import",
-                                  "private-name", "private-module", "alias-definition"])
+KINDS = ["upward", "package-cycle", "module-cycle", "string-import", "private-name",
+         "private-module", "private-attribute", "alias-definition"]
+
+
+@pytest.mark.parametrize("kind", KINDS)
 def test_no_new_violation(kind: str) -> None:
     found = [v for v in all_violations() if v.kind == kind and v.key not in KNOWN]
     assert not found, "\n" + _report(found)
@@ -385,10 +510,128 @@ def test_the_rules_catch_what_they_claim(tmp_path: Path) -> None:
     assert module_cycles(inside)[0].detail == "webtension.sim.engine <-> webtension.sim.line"
 
 
+def documented_layers(text: str) -> tuple[dict[str, int], list[str]]:
+    """The layer table of ``docs/architecture.md``: package -> layer, and the layers' names.
+
+    A row reads ``| 2 control | `control` | holds |``: the number and name of the layer, then
+    its packages in backticks (``webtension``, the package itself, is ``""``).
+    """
+    section = text.split("## The layer stack", 1)[1].split("\n## ", 1)[0]
+    packages: dict[str, int] = {}
+    names: list[tuple[int, str]] = []
+    for line in section.splitlines():
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        if len(cells) < 2 or not cells[0][:1].isdigit():
+            continue
+        number, name = cells[0].split(" ", 1)
+        names.append((int(number), name))
+        for package in re.findall(r"`([^`]+)`", cells[1]):
+            packages["" if package == "webtension" else package] = int(number)
+    return packages, [name for _, name in sorted(names)]
+
+
 def test_the_stack_is_documented() -> None:
     text = (ROOT / "docs" / "architecture.md").read_text(encoding="utf-8")
-    for name in LAYER_NAMES:
-        assert f"| {name} " in text or f"| `{name}`" in text or name in text, name
+    packages, names = documented_layers(text)
+    assert packages == LAYERS, "docs/architecture.md's layer table and LAYERS differ"
+    assert tuple(names) == LAYER_NAMES
+
+
+def test_a_wrong_layer_table_fails() -> None:
+    text = (ROOT / "docs" / "architecture.md").read_text(encoding="utf-8")
+    moved = text.replace("| 3 sim | `sim` |", "| 3 sim | `sim`, `report` |")
+    assert moved != text
+    assert documented_layers(moved)[0] != LAYERS  # report documented in two layers: 3 wins
+    dropped = text.replace("| 2 control | `control` |", "| 2 control | |")
+    assert "control" not in documented_layers(dropped)[0]
+
+
+# --------------------------------------------------------------------------------------------
+# The rules on a synthetic package (each shown failing on an injected violation)
+# --------------------------------------------------------------------------------------------
+
+CLEAN = {
+    "webtension/__init__.py": "",
+    "webtension/core/__init__.py": "",
+    "webtension/core/types.py": "FloatArray = object\n",
+    "webtension/io/__init__.py": "from ._text import read\n",
+    "webtension/io/_text.py": "def read():\n    return 1\n\ndef _helper():\n    return 2\n",
+    "webtension/io/logs.py": ("from . import _text\n\n\ndef go():\n    return _text.read()\n"),
+    "webtension/sim/__init__.py": "",
+    "webtension/sim/engine.py": ("from typing import TYPE_CHECKING\n"
+                                 "from webtension.core import types\n"
+                                 "if TYPE_CHECKING:\n    from webtension.io import logs\n\n"
+                                 "class Engine:\n    def _x(self):\n        return 1\n\n"
+                                 "def run():\n    from ..io.logs import go\n    return go()\n"),
+    "webtension/analysis/__init__.py": "",
+    "webtension/analysis/loop.py": "from webtension.sim.engine import Engine, run\n",
+}
+
+
+def _synthetic(tmp_path: Path, **changes: str) -> Source:
+    """A copy of :data:`CLEAN` with ``changes`` (``"sim/engine.py"`` -> added source)."""
+    files = dict(CLEAN)
+    for name, extra in changes.items():
+        key = "webtension/" + name.replace("__", "/")
+        files[key] = files.get(key, "") + extra
+    for rel, text in files.items():
+        path = tmp_path / "src" / rel
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(text, encoding="utf-8")
+    return load_source(tmp_path / "src")
+
+
+def test_the_edge_builder_on_synthetic_files(tmp_path: Path) -> None:
+    src = _synthetic(tmp_path)
+    found = {(e.importer, e.target, e.name, e.module_level) for e in edges(src)}
+    assert found == {
+        ("webtension.io", "webtension.io._text", "read", True),
+        ("webtension.io.logs", "webtension.io._text", None, True),
+        ("webtension.sim.engine", "webtension.core.types", None, True),
+        ("webtension.sim.engine", "webtension.io.logs", None, False),  # TYPE_CHECKING
+        ("webtension.sim.engine", "webtension.io.logs", "go", False),  # relative, in a function
+        ("webtension.analysis.loop", "webtension.sim.engine", "Engine", True),
+        ("webtension.analysis.loop", "webtension.sim.engine", "run", True),
+    }
+    assert all_violations(src) == []
+
+
+@pytest.mark.parametrize(("changes", "kind", "detail"), [
+    ({"core__types.py": "from webtension.sim import engine\n"}, "upward", "webtension.sim.engine"),
+    ({"io__logs.py": "from webtension.analysis import loop\n"}, "upward",
+     "webtension.analysis.loop"),
+    ({"io__logs.py": "from webtension.sim.engine import run\n",
+      "sim__engine.py": "from webtension.io.logs import go\n"}, "upward", "webtension.sim.engine"),
+    ({"io__logs.py": "\ndef late():\n    import importlib\n"
+      "    return importlib.import_module('webtension.sim')\n"}, "string-import",
+     "importlib.import_module"),
+    ({"analysis__loop.py": "from webtension.io._text import read\n"}, "private-module",
+     "webtension.io._text"),
+    ({"analysis__loop.py": "from webtension.sim.engine import _private\n"}, "private-name",
+     "webtension.sim.engine._private"),
+    ({"analysis__loop.py": "from webtension.sim import engine\nengine._state\n"},
+     "private-attribute", "webtension.sim.engine._state"),
+    ({"analysis__loop.py": "import webtension.sim.engine as eng\neng._state\n"},
+     "private-attribute", "webtension.sim.engine._state"),
+    ({"analysis__loop.py": "from webtension.sim import engine\ngetattr(engine, '_state')\n"},
+     "private-attribute", "webtension.sim.engine._state"),
+    ({"analysis__loop.py": "Engine._x\n"}, "private-attribute", "webtension.sim.engine.Engine._x"),
+    ({"analysis__loop.py": "probe = Engine()\nprobe._x()\n"}, "private-attribute",
+     "webtension.sim.engine.Engine._x"),
+    ({"io__logs.py": "_text._helper()\n"}, "private-attribute", "webtension.io._text._helper"),
+    ({"analysis__loop.py": "FloatArray = float\n"}, "alias-definition", "FloatArray"),
+])
+def test_each_rule_fails_on_an_injected_violation(tmp_path: Path, changes: dict[str, str],
+                                                  kind: str, detail: str) -> None:
+    found = [(v.kind, v.detail) for v in all_violations(_synthetic(tmp_path, **changes))]
+    assert (kind, detail) in found, found
+
+
+def test_a_module_cycle_in_synthetic_files(tmp_path: Path) -> None:
+    src = _synthetic(tmp_path, **{"sim__other.py": "from webtension.sim.engine import run\n",
+                                  "sim__engine.py": "from webtension.sim import other\n"})
+    assert [v.detail for v in all_violations(src) if v.kind == "module-cycle"] == [
+        "webtension.sim.engine <-> webtension.sim.other"]
 
 
 # --------------------------------------------------------------------------------------------

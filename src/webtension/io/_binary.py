@@ -23,7 +23,7 @@ import numpy as np
 from webtension.errors import ParameterError
 
 from ._stamps import EXCEL_DAY_UNITS, excel_days_to_seconds
-from ._types import FloatArray, Log, is_units_row, printable, split_unit
+from ._types import FloatArray, Log, is_units_row, match_column, printable, split_unit
 
 #: Header rows and leading rows of an Excel sheet examined to find the data.
 XLSX_HEAD_ROWS = 200
@@ -53,10 +53,9 @@ def read_binary(path: str, kind: str, columns: Sequence[str | int] | None = None
 def _chosen(names: list[str], wanted: Sequence[str | int] | None, path: str) -> list[str]:
     if wanted is None:
         return list(names)
-    probe = Log(path, tuple(names), {}, {}, np.empty(0, dtype=np.int64), "", "")
     out = []
     for item in wanted:
-        key = probe._find(str(item))
+        key = match_column(names, str(item))
         if key is None:
             raise ParameterError("--column", item, f"one of the columns {names} or a column "
                                  f"number 1..{len(names)}", path)

@@ -19,7 +19,7 @@ from webtension.errors import ParameterError
 
 from . import _stamps
 from ._source import HEAD_BYTES, Source, open_text
-from ._types import FloatArray, Log, is_units_row, printable, split_unit
+from ._types import FloatArray, Log, is_units_row, match_column, printable, split_unit
 
 #: Content lines after a candidate first data line that must agree with it (field count and
 #: which fields are numbers): a few ``key;value`` metadata lines are not mistaken for data.
@@ -128,11 +128,9 @@ def _header(lines: list[tuple[int, int, str]], first: int, delimiter: str,
 def _select(names: list[str], wanted: Sequence[str | int] | None) -> list[int] | None:
     if wanted is None:
         return None
-    probe = Log("", tuple(names), {}, {n: np.empty(0) for n in names},
-                np.empty(0, dtype=np.int64), "", "")
     indices = []
     for item in wanted:
-        key = probe._find(str(item))
+        key = match_column(names, str(item))
         if key is None:
             raise ParameterError("--column", item, f"one of the columns {names} or a column "
                                  f"number 1..{len(names)}")

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import re
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -11,7 +12,8 @@ from numpy.typing import NDArray
 from webtension.core.types import FloatArray
 from webtension.errors import ParameterError
 
-__all__ = ["FloatArray", "Log", "UniformSignal", "is_units_row", "printable", "split_unit"]
+__all__ = ["FloatArray", "Log", "UniformSignal", "is_units_row", "match_column", "printable",
+           "split_unit"]
 
 _UNIT_ONLY = re.compile(r"^[\[(]?\s*[A-Za-z°%µ][A-Za-z0-9°%µ/*^.·\- ]*\s*[\])]?$")
 _UNIT_PATTERNS = (
@@ -112,16 +114,9 @@ class Log:
         return found
 
     def _find(self, name: str) -> str | None:
-        if name in self.names or name in self.columns:
+        if name in self.columns:
             return name
-        wanted = split_unit(name)[0].strip().lower()
-        for candidate in self.names:
-            if candidate.lower() == wanted:
-                return candidate
-        text = name.strip()
-        if text.isdigit() and 1 <= int(text) <= len(self.names):
-            return self.names[int(text) - 1]
-        return None
+        return match_column(self.names, name)
 
 
 @dataclass(frozen=True)
@@ -153,3 +148,40 @@ class UniformSignal:
     filled: int = 0
     resampled: bool = False
     notes: tuple[str, ...] = field(default_factory=tuple)
+
+
+def match_column(names: Sequence[str], name: str) -> str | None:
+    """The column of ``names`` that ``name`` asks for, or None.
+
+    ``name`` is a column's name as written, its name without a unit suffix in any case
+    (``"tension"`` for ``"Tension [N]"``), or its number counted from 1.
+
+    Parameters
+    ----------
+    names : sequence of str
+        The columns, in the file's order.
+    name : str
+        What the user asked for (``--column``).
+
+    Returns
+    -------
+    str or None
+        The matching entry of ``names``; None when nothing matches.
+
+    Examples
+    --------
+    >>> match_column(["time [s]", "Tension [N]"], "tension")
+    'Tension [N]'
+    >>> match_column(["time [s]", "Tension [N]"], "2")
+    'Tension [N]'
+    """
+    if name in names:
+        return name
+    wanted = split_unit(name)[0].strip().lower()
+    for candidate in names:
+        if candidate.lower() == wanted:
+            return candidate
+    text = name.strip()
+    if text.isdigit() and 1 <= int(text) <= len(names):
+        return names[int(text) - 1]
+    return None
