@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -24,8 +25,14 @@ def test_closed_loop_benchmark_agrees_across_implementations() -> None:
     report = bench_closed_loop.run(0.3, pc_duration=0.1, repeat=1)
     text = bench_closed_loop.format_report(report)
     assert "python-control" in text and "dlsim" in text
-    for _name, seconds, ratio, diff, _note in report["rows"]:
-        assert seconds > 0 and ratio > 0
+    # every ratio is against webtension's run, except dlsim's (against webtension without
+    # limits): the rows must divide back to one baseline each
+    rows = {name: (seconds, ratio) for name, seconds, ratio, _diff, _note in report["rows"]}
+    linear = rows.pop("scipy.signal.dlsim (closed linear loop)")
+    baselines = [seconds / ratio for seconds, ratio in rows.values()]
+    assert baselines == pytest.approx([baselines[0]] * len(baselines), rel=1e-9)
+    assert linear[0] / linear[1] == pytest.approx(rows["webtension (numba, no limits)"][0])
+    for _name, _seconds, _ratio, diff, _note in report["rows"]:
         assert diff <= 1e-9
     assert report["max_command_diff"] <= 1e-9
 
@@ -48,7 +55,9 @@ def test_plant_of_benchmark_is_eq9() -> None:
 def test_batch_and_line_benchmarks_and_run_all() -> None:
     import run_all
 
+    start = time.perf_counter()
     report = run_all.run(quick=True)
+    elapsed = time.perf_counter() - start
     text = run_all.format_report(report)
     assert "Targets:" in text and "M set-steps/s" in text
     # the user's edge, tiny: every figure printed with its target and baseline (no timing
@@ -59,6 +68,8 @@ def test_batch_and_line_benchmarks_and_run_all() -> None:
     assert edge["files"]["formats"]["default"]["file"] == "result.parquet"
     formats = edge["files"]["formats"]
     assert formats["csv"]["shape"][1] == formats["default"]["shape"][1]
-    assert edge["logs"]["read_log_s"] > 0 and edge["startup"]
+    assert edge["startup"]
+    assert edge["logs"]["read_log_s"] < elapsed  # a part of the run's own time
     assert report["batch"]["diverged"] == 0
-    assert report["line"]["pi"]["realtime"] > 0
+    pi = report["line"]["pi"]  # the loop is a part of the whole call
+    assert pi["realtime"] >= pi["realtime_total"] > 0

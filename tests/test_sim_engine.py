@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import time
 import warnings
 
 import numpy as np
@@ -221,11 +222,13 @@ def test_fife_pi_on_the_dancer_takes_out_the_variation() -> None:
     free = simulate(line, duration=10.0, options=opts)  # (also compiles or loads the cache)
     with warnings.catch_warnings():
         warnings.simplefilter("error")
+        start = time.perf_counter()
         result = simulate(line, PaperPI(kp=3e-3, ki=3e-2, sample_period=1e-3), duration=10.0,
                           options=opts)
+        elapsed = time.perf_counter() - start
     # its speed is a benchmark figure (benchmarks/bench_line.py, bench_user_edge.py), not a
     # test: only that the loop was timed
-    assert result.wall_time > 0 and result.simulated_time == pytest.approx(10.0)
+    assert 0 < result.wall_time < elapsed and result.simulated_time == pytest.approx(10.0)
     late = result.time > 5.0
     assert result["span11.tension_N"][late].mean() == pytest.approx(66.7, abs=0.05)
     # the dancer, switched on at 2 s, takes out more than a third of the 5.5 Hz variation

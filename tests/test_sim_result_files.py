@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import time
 from pathlib import Path
 from typing import Any
 
@@ -39,13 +40,17 @@ def test_streamed_chunks_equal_the_in_memory_records() -> None:
     opts = SimOptions(seed=3, record_every=1)
     whole = simulate(line, duration=45.0, options=opts)  # > 2 chunks of 20 000 steps
     sink = _Collect()
+    start = time.perf_counter()
     streamed = simulate(line, duration=45.0, options=opts, sink=sink)
+    elapsed = time.perf_counter() - start
     assert len(sink.chunks) == 3 and streamed.data.shape == (0, len(whole.columns))
     assert streamed.n_records == whole.n_records == len(whole.time) == 45000
     assert sink.columns == whole.columns
     assert np.array_equal(np.concatenate([t for t, _ in sink.chunks]), whole.time)
     assert np.array_equal(np.concatenate([d for _, d in sink.chunks], axis=1), whole.data.T)
-    assert streamed.realtime_factor > 0 and streamed.simulated_time == pytest.approx(45.0)
+    assert streamed.simulated_time == pytest.approx(45.0)
+    assert 0 < streamed.wall_time < elapsed  # the loop's time is a part of the call's
+    assert streamed.realtime_factor == pytest.approx(45.0 / streamed.wall_time, rel=1e-3)
 
 
 def test_signals_select_columns_in_the_order_given() -> None:

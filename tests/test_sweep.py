@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import time
 from pathlib import Path
 
 import numpy as np
@@ -67,7 +68,9 @@ def test_load_spec_reports_bad_toml(tmp_path: Path) -> None:
 
 def test_passive_sweep_matches_closed_form() -> None:
     spec = parse_spec(_passive_spec())
+    start = time.perf_counter()
     ds = run_sweep(spec).dataset
+    elapsed = time.perf_counter() - start
     from webtension.model.presets import osu_section
 
     ea = osu_section().EA
@@ -82,7 +85,9 @@ def test_passive_sweep_matches_closed_form() -> None:
     np.testing.assert_allclose(ds["resonance_hz"].values, np.sqrt((k + K) / M) / (2 * math.pi))
     np.testing.assert_allclose(ds["equilibrium_tension_sum"].values, K * M * 9.80665 / (k + K))
     assert ds["frequency_hz"].values == pytest.approx(np.full((4, 3), f))
-    assert ds.attrs["points_per_s"] > 0
+    # the rate is the grid's 12 points over a time no longer than the call's
+    assert ds.attrs["points_per_s"] == pytest.approx(12 / ds.attrs["elapsed_s"], rel=1e-12)
+    assert 0 < ds.attrs["elapsed_s"] <= elapsed
 
 
 def test_chunks_cover_every_point_once() -> None:
@@ -138,14 +143,20 @@ def test_active_compiled_and_python_paths_agree_and_l2_constraint_flag() -> None
     data = {"sweep": {"model": "active", "duration": 3.0, "settle_time": 1.0},
             "controller": {"name": "pi", "kp": 0.0003, "ki": 0.002},
             "axes": {"section.L2": [1.0, 3.0]}}
+    start = time.perf_counter()
     compiled = run_sweep(parse_spec(data))
+    elapsed = time.perf_counter() - start
     data["sweep"]["compiled"] = False  # type: ignore[index]
     python = run_sweep(parse_spec(data))
     for name in ("rms_error", "peak_error"):
         np.testing.assert_allclose(compiled.dataset[name].values, python.dataset[name].values,
                                    rtol=1e-9)
     assert compiled.dataset["constraint_ok"].values.tolist() == [1.0, 0.0]
-    assert compiled.warmup_s > 0 and compiled.steps_per_s > 0
+    assert 0 < compiled.warmup_s < elapsed and 0 < compiled.elapsed_s <= elapsed
+    # two points of 3 s at the controller's sample period, over the sweep's own time
+    period = parse_spec(data).sample_period
+    assert compiled.steps_per_s == pytest.approx(2 * round(3.0 / period) / compiled.elapsed_s,
+                                                 rel=1e-12)
 
 
 def test_unstable_points_are_flagged_not_raised(monkeypatch: pytest.MonkeyPatch) -> None:

@@ -94,7 +94,7 @@ def test_cli_sweep_local_writes_csv_netcdf_and_plot(tmp_path: Path,
     assert code == 0
     data = json.loads(out)
     assert data["n_points"] == 12 and data["scheduler"] == "local"
-    assert data["points_per_s"] > 0
+    assert data["points_per_s"] == pytest.approx(12 / data["elapsed_s"], rel=1e-12)
     frame = pd.read_csv(csv)
     assert len(frame) == 12 and {"dancer.mass", "dancer.spring", "reduction_percent"} <= set(
         frame.columns)

@@ -11,6 +11,7 @@ from __future__ import annotations
 import errno
 import os
 import signal
+import time
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -63,14 +64,16 @@ def test_each_worker_warms_up_once_and_the_sweep_reports_it(
     spec = parse_spec(ACTIVE)
     EVALUATED.clear()
     monkeypatch.setattr(runner, "evaluate_chunk", _recording_evaluate)
+    start = time.perf_counter()
     result = run_sweep(spec, scheduler=threads_client, chunk_size=1)
+    elapsed = time.perf_counter() - start
     monkeypatch.undo()
     workers = sorted(threads_client.scheduler_info()["workers"])
     warm = [duration for duration in EVALUATED if duration < spec.duration]
     tasks = [duration for duration in EVALUATED if duration == spec.duration]
     assert len(warm) == len(workers) == 2  # once per worker (client.run), not once per task
     assert len(tasks) == result.n_chunks == 8
-    assert result.warmup_s > 0 and result.dataset.attrs["warmup_s"] == result.warmup_s
+    assert 0 < result.warmup_s < elapsed and result.dataset.attrs["warmup_s"] == result.warmup_s
     local = run_sweep(spec)
     np.testing.assert_allclose(result.dataset["rms_error"].values,
                                local.dataset["rms_error"].values, rtol=1e-12)

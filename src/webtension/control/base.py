@@ -95,6 +95,13 @@ class KernelController:
         self.reset()
 
     def kernel(self) -> ControllerKernel:  # pragma: no cover - abstract
+        """The compiled step, its parameters and initial state that the simulators run.
+
+        Returns
+        -------
+        ControllerKernel
+            ``step(state, params, signals)`` with this controller's parameter vector.
+        """
         raise TypeError(f"{type(self).__name__} must implement kernel()")
 
     def reset(self) -> None:
@@ -122,9 +129,14 @@ class KernelController:
             Measured and reference tension, N (``measurement`` may be NaN: dropout).
         feedforward : float
             Added to the output.
-        **signals
+        **signals : float
             Optional ``line_speed`` (m/s), ``dancer_position`` (m), ``enabled`` (0 or 1,
             default 1), ``time`` (s, default advanced by the sample period).
+
+        Returns
+        -------
+        float
+            The command of this sample (the actuator's unit: N, m/s or m).
         """
         sig = self._signals
         sig[MEASUREMENT] = measurement

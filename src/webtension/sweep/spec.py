@@ -158,7 +158,18 @@ class SweepSpec:
         return int(math.prod(self.shape))
 
     def point(self, index: int) -> dict[str, Any]:
-        """Parameters of the grid point with flat (C-order) ``index``: base plus axis values."""
+        """Parameters of the grid point with flat (C-order) ``index``: base plus axis values.
+
+        Parameters
+        ----------
+        index : int
+            Flat index into the grid, ``0 <= index < prod(shape)``.
+
+        Returns
+        -------
+        dict
+            Parameter name -> value (the base's values with this point's axis values).
+        """
         coords = np.unravel_index(index, self.shape) if self.shape else ()
         values = dict(self.base)
         for (name, axis), i in zip(self.axes.items(), coords, strict=True):
@@ -166,7 +177,13 @@ class SweepSpec:
         return values
 
     def points(self) -> list[dict[str, Any]]:
-        """All grid points in C order (the last axis varies fastest)."""
+        """All grid points in C order (the last axis varies fastest).
+
+        Returns
+        -------
+        list of dict
+            One :meth:`point` per flat index, in order.
+        """
         grids = [range(n) for n in self.shape]
         out = []
         for combo in itertools.product(*grids):
