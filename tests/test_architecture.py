@@ -44,7 +44,7 @@ PACKAGE = SRC / "webtension"
 #: The first component after ``webtension.`` decides the layer; ``""`` is the package itself.
 LAYERS: dict[str, int] = {
     # 0 core: what every layer uses
-    "core": 0, "errors": 0, "units": 0, "_jit": 0,
+    "core": 0, "errors": 0, "units": 0, "_jit": 0, "_numba_tweaks": 0,
     # 1 model: parameters, the paper's models, data readers
     "model": 1, "io": 1, "": 1,
     # 2 control laws

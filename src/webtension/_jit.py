@@ -10,6 +10,10 @@ and the allowed values (a typo such as ``"yes"`` or ``"false"`` must not silentl
 
 Kernels are written once, in the subset of Python that numba compiles, so both paths run the
 same code.
+
+What webtension changes inside numba to start faster (the ``webtension`` command's lean import,
+:func:`fast_flags`) lives in :mod:`webtension._numba_tweaks`, which applies it only to the numba
+versions it was tested on and not at all with ``WEBTENSION_NUMBA_TWEAKS=0``.
 """
 
 from __future__ import annotations
@@ -17,14 +21,18 @@ from __future__ import annotations
 import contextlib
 import gc
 import os
-import threading
 from collections.abc import Callable, Iterator, Sequence
 from typing import Any, TypeVar
 
+# The start-up tweaks of numba's internals live in one private module with the numba versions
+# they were tested on and their own switch (WEBTENSION_NUMBA_TWEAKS=0 turns them off).
+from webtension._numba_tweaks import TWEAK_VALUES, fast_flags, import_numba, tweaks_requested
+
 F = TypeVar("F", bound=Callable[..., Any])
 
-__all__ = ["HAVE_NUMBA", "NO_NUMBA", "NO_NUMBA_VALUES", "drop_stale_cache", "fast_flags",
-           "gc_paused", "inline_always", "njit", "njit_specializing", "python_function"]
+__all__ = ["HAVE_NUMBA", "NO_NUMBA", "NO_NUMBA_VALUES", "TWEAK_VALUES", "drop_stale_cache",
+           "fast_flags", "gc_paused", "inline_always", "njit", "njit_specializing",
+           "python_function", "tweaks_requested"]
 
 #: Allowed values of ``WEBTENSION_NO_NUMBA`` -> whether the Python fallback is used.
 NO_NUMBA_VALUES: dict[str, bool] = {"": False, "0": False, "1": True}
@@ -43,66 +51,11 @@ def _fallback_requested() -> bool:
 
 NO_NUMBA = _fallback_requested()
 
-
-
-def _import_numba() -> Any:
-    """``import numba``; in the ``webtension`` command, without two costs of its own.
-
-    The command line (``webtension.cli.main`` imported) runs no user code, so there two
-    process-wide choices numba makes at import can be made for the command's sake; a library
-    user's process keeps numba's own.
-
-    - numba checks for a BLAS by importing ``scipy.linalg`` (~0.1 s, a fifth of numba's
-      import and target set-up), only to choose how its compiled ``np.convolve`` and
-      ``np.correlate`` take inner products (BLAS or a plain loop); no webtension kernel calls
-      them, and the linear algebra numba compiles imports ``scipy.linalg`` itself when it is
-      compiled. ``scipy.linalg`` is marked missing while numba and the module that probes
-      (``numba.np.arraymath``, else imported at the first compile) import, and importable
-      again right after.
-    - With colorama installed, numba marks up the text of every typing failure it meets
-      while it resolves a call, even the thousands it discards (each markup wraps and unwraps
-      ``sys.stdout``): ~80 ms of a first ``simulate fife``'s compile.
-      ``NUMBA_DISABLE_ERROR_MESSAGE_HIGHLIGHTING``, which numba reads once at import, is set
-      during the import (unless given) and removed after, so child processes do not inherit
-      it.
-
-    Should numba fail to import that way, it is imported again, normally.
-    """
-    import sys
-
-    lean = "webtension.cli.main" in sys.modules and "numba" not in sys.modules
-    no_probe = lean and "scipy.linalg" not in sys.modules
-    plain = "NUMBA_DISABLE_ERROR_MESSAGE_HIGHLIGHTING"
-    set_plain = lean and plain not in os.environ
-    if no_probe:
-        sys.modules["scipy.linalg"] = None  # type: ignore[assignment]
-    if set_plain:
-        os.environ[plain] = "1"
-    try:
-        import numba
-        import numba.np.arraymath  # noqa: F401 - where the probe runs
-    except ImportError:
-        if not no_probe:
-            raise
-        for name in [n for n in sys.modules if n == "numba" or n.startswith("numba.")]:
-            del sys.modules[name]  # a half-imported numba: start again
-        no_probe = False
-        sys.modules.pop("scipy.linalg", None)
-        import numba
-        import numba.np.arraymath  # noqa: F401
-    finally:
-        if no_probe and sys.modules.get("scipy.linalg", 0) is None:
-            del sys.modules["scipy.linalg"]
-        if set_plain:
-            os.environ.pop(plain, None)
-    return numba
-
-
 _numba: Any
 try:  # pragma: no cover - depends on the environment
     if NO_NUMBA:
         raise ImportError("disabled by WEBTENSION_NO_NUMBA=1")
-    _numba = _import_numba()
+    _numba = import_numba()
 
     HAVE_NUMBA = True
 except ImportError:  # pragma: no cover
@@ -185,104 +138,6 @@ def gc_paused() -> Iterator[None]:
     finally:
         if was_enabled:
             gc.enable()
-
-
-@contextlib.contextmanager
-def fast_flags() -> Iterator[None]:
-    """Hash and compare numba's compile flags faster during the block (the same answers).
-
-    numba's overload templates look their compiled implementations up in a cache keyed on the
-    current compile flags (a ``TargetConfig``), whose ``__hash__`` and ``__eq__`` rebuild a
-    dict of every option through its property each time: the line kernel's first compile makes
-    ~14 000 such lookups, ~0.35 s. During the block they are replaced by equivalents that
-    read the option values directly: numba's hash is that of the sorted option *names*
-    (``sorted`` of a dict), one value per flags class, and equality compares the same values.
-    numba's own methods are put back after. Should numba's ``TargetConfig`` not be as this
-    expects (another numba version), nothing is replaced.
-    """
-    # Counted under a lock: two threads compiling at once (the page's jobs) must not save
-    # each other's replacement as "numba's own" and leave it in place.
-    with _FLAGS_LOCK:
-        if _FLAGS_STATE["depth"] == 0:
-            patch = _flag_methods()
-            if patch is not None:
-                cls, saved, fast = patch
-                for name, method in fast.items():
-                    setattr(cls, name, method)
-                _FLAGS_STATE["restore"] = (cls, saved)
-        _FLAGS_STATE["depth"] += 1
-    try:
-        yield
-    finally:
-        with _FLAGS_LOCK:
-            _FLAGS_STATE["depth"] -= 1
-            restore = _FLAGS_STATE.get("restore")
-            if _FLAGS_STATE["depth"] == 0 and restore is not None:
-                cls, saved = restore
-                for name, method in saved.items():
-                    setattr(cls, name, method)
-                _FLAGS_STATE["restore"] = None
-
-
-_FLAGS_LOCK = threading.Lock()
-#: ``depth``: blocks of :func:`fast_flags` open now; ``restore``: numba's class and methods.
-_FLAGS_STATE: dict[str, Any] = {"depth": 0, "restore": None}
-
-
-def _flag_methods() -> tuple[type, dict[str, Any], dict[str, Any]] | None:
-    """numba's ``TargetConfig``, its ``__hash__``/``__eq__`` and their fast equivalents, or
-    None when numba is missing or its flags are not built as :func:`fast_flags` expects."""
-    if _numba is None:
-        return None
-    try:
-        from numba.core import compiler, targetconfig
-
-        Flags: Any = compiler.Flags  # Any: numba's option descriptors confuse mypy
-        TargetConfig: Any = targetconfig.TargetConfig
-
-        classes, todo = [], [TargetConfig]
-        while todo:
-            cls = todo.pop()
-            classes.append(cls)
-            todo.extend(cls.__subclasses__())
-        for cls in classes:  # every option read by numba's generated property, nothing else
-            if any(vars(cls).get(k) is not None for k in ("__hash__", "__eq__", "values")
-                   if cls is not TargetConfig):
-                return None
-            for name in cls.options:
-                getter = getattr(cls, name).fget
-                if not getter.__qualname__.endswith("make_prop.<locals>.getter"):
-                    return None
-    except Exception:  # noqa: BLE001 - an optimisation only
-        return None
-    hashes: dict[type, int] = {}
-
-    def values(self: Any) -> dict[str, Any]:
-        get = self._values.get
-        return {k: get(k, option._default) for k, option in self.options.items()}
-
-    def fast_hash(self: Any) -> int:
-        cls = type(self)
-        if cls not in hashes:
-            hashes[cls] = hash(tuple(sorted(cls.options)))
-        return hashes[cls]
-
-    def fast_eq(self: Any, other: Any) -> Any:
-        if isinstance(other, TargetConfig):
-            # the same options set to the same values: the same values() (defaults alike)
-            if self is other or (self.options is other.options
-                                 and self._values == other._values):
-                return True
-            return values(self) == values(other)
-        return NotImplemented
-
-    probe, other = Flags(), Flags()
-    other.nrt = not probe.nrt
-    saved: dict[str, Any] = {"__hash__": TargetConfig.__hash__, "__eq__": TargetConfig.__eq__}
-    if (fast_hash(probe) != saved["__hash__"](probe) or values(probe) != probe.values()
-            or fast_eq(probe, other) != saved["__eq__"](probe, other)):
-        return None
-    return TargetConfig, saved, {"__hash__": fast_hash, "__eq__": fast_eq}
 
 
 def drop_stale_cache(func: Callable[..., Any], prefix: str, sources: Sequence[str | None]
