@@ -227,6 +227,48 @@ def bench_first_run(reproduce: bool) -> dict[str, Any]:
     return out
 
 
+def bench_numba_tweaks(rounds: int) -> str:
+    """The first run with numba's start-up tweaks on and off (``WEBTENSION_NUMBA_TWEAKS``).
+
+    Alternates the two, ``rounds`` times each, and reports CPU time (what other work on a shared
+    machine distorts least), wall time and the load average of each run.
+
+    Parameters
+    ----------
+    rounds : int
+        Runs of each setting.
+
+    Returns
+    -------
+    str
+        One line per run, then the mean CPU times and their ratio.
+    """
+    lines = ["First run, numba's start-up tweaks on (unset) and off (WEBTENSION_NUMBA_TWEAKS=0):"]
+    cpu: dict[str, list[float]] = {"on": [], "off": []}
+    saved = os.environ.pop("WEBTENSION_NUMBA_TWEAKS", None)
+    try:
+        for _ in range(rounds):
+            for label in ("on", "off"):
+                if label == "off":
+                    os.environ["WEBTENSION_NUMBA_TWEAKS"] = "0"
+                else:
+                    os.environ.pop("WEBTENSION_NUMBA_TWEAKS", None)
+                r = bench_first_run(False)
+                first, second = r["first_simulate"], r["second_simulate"]
+                cpu[label].append(first["cpu"])
+                lines.append(f"  tweaks {label:3s}: first {first['wall']:5.1f} s wall, "
+                             f"{first['cpu']:5.2f} s CPU, {first['rss_mb']:.0f} MB; second "
+                             f"{second['wall']:5.2f} s wall, {second['cpu']:5.2f} s CPU; load "
+                             f"average {os.getloadavg()[0]:.1f}")
+    finally:
+        os.environ.pop("WEBTENSION_NUMBA_TWEAKS", None)
+        if saved is not None:
+            os.environ["WEBTENSION_NUMBA_TWEAKS"] = saved
+    on, off = (sum(v) / len(v) for v in (cpu["on"], cpu["off"]))
+    lines.append(f"  mean first-run CPU: on {on:.2f} s, off {off:.2f} s (off/on {off / on:.3f})")
+    return "\n".join(lines)
+
+
 def bench_logs(rows: int, fft_rows: int) -> dict[str, Any]:
     """``read_log`` and ``webtension fft`` on long CSV logs (the functions of bench_logs.py,
     which the logs helper maintains), against pandas on the same file.
@@ -350,7 +392,13 @@ def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
     parser.add_argument("--tiny", action="store_true", help="seconds-long smoke run (CI)")
     parser.add_argument("--reproduce", action="store_true",
                         help="also time a cold 'webtension reproduce' (minutes)")
+    parser.add_argument("--numba-tweaks", type=int, metavar="ROUNDS", default=0,
+                        help="only compare the first run with numba's start-up tweaks on and "
+                             "off, ROUNDS runs each")
     args = parser.parse_args(argv)
+    if args.numba_tweaks:
+        print(bench_numba_tweaks(args.numba_tweaks))
+        return {}
     report = run(tiny=args.tiny, reproduce=args.reproduce)
     print(format_report(report))
     sys.stdout.flush()
