@@ -39,7 +39,7 @@ def _final_position(line_text: str, controller: DancerPositionTrim | None) -> tu
         warnings.simplefilter("ignore")
         result = simulate(line, controller, duration=8.0,
                           options=SimOptions(on_divergence="warn"))
-    position = result.to_pandas()["dancer.position_m"].to_numpy()
+    position = result.to_pandas(columns="csv")["dancer.position_m"].to_numpy()
     return float(position[-1]), list(result.events)
 
 

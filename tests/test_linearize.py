@@ -213,7 +213,7 @@ def test_linearized_line_reproduces_the_nonlinear_simulator(osu) -> None:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         nonlinear = simulate(line, kernel, duration=2.0, options=SimOptions(seed=1))
-    t2 = nonlinear.to_pandas()["span6.tension_N"].to_numpy()
+    t2 = nonlinear.to_pandas(columns="csv")["span6.tension_N"].to_numpy()
     lin = linearize_line(line, outputs=["span6.tension_N"])
     result = simulate_loop(lin, kernel, duration=2.0, options=LoopOptions(
         control_input=signal_label("active.velocity_cmd_m_s")))

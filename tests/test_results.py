@@ -69,9 +69,15 @@ def test_signals_by_name_are_the_result_arrays(results: dict[str, Any]) -> None:
     tuning = results["tuning"]
     np.testing.assert_array_equal(tuning.outputs["sensitivity"], tuning.analysis.sensitivity)
     sweep = results["sweep"]
-    assert sweep.outputs["attenuation_ratio"].shape == (2, 2)
+    # one value per grid point (C order), the rows of to_pandas(); grid() in the grid's shape
+    assert sweep.outputs["attenuation_ratio"].shape == (4,)
     np.testing.assert_array_equal(sweep.outputs["attenuation_ratio"],
+                                  sweep.dataset["attenuation_ratio"].values.reshape(-1))
+    np.testing.assert_array_equal(sweep.grid("attenuation_ratio"),
                                   sweep.dataset["attenuation_ratio"].values)
+    frame = sweep.to_pandas()
+    name = sweep.outputs.signal_names[0]
+    np.testing.assert_array_equal(frame[name].to_numpy(), sweep.outputs[name])
 
 
 def test_unknown_signal_is_a_clear_error(results: dict[str, Any]) -> None:
@@ -163,3 +169,47 @@ def test_lti_warn_and_flag_truncate_alike() -> None:
     assert runs["warn"].diverged_time is not None
     assert runs["warn"].diverged_time == runs["flag"].diverged_time
     assert math.isclose(runs["warn"].diverged_time, math.log(1e3), abs_tol=0.02)
+
+
+def test_a_sweep_of_two_parameters_plots_a_heat_map(results: dict[str, Any]) -> None:
+    from matplotlib.collections import QuadMesh
+
+    sweep = results["sweep"]
+    ax = sweep.plot(["attenuation_ratio"])
+    meshes = [c for c in ax.collections if isinstance(c, QuadMesh)]
+    assert len(meshes) == 1
+    # rows: the first axis (mass, on y), columns: the second (spring, on x)
+    np.testing.assert_array_equal(np.asarray(meshes[0].get_array()).reshape(2, 2),
+                                  sweep.grid("attenuation_ratio"))
+    assert (ax.get_ylabel(), ax.get_xlabel()) == ("dancer.mass", "dancer.spring")
+    with pytest.raises(ParameterError, match="metric = 'nope'"):
+        sweep.grid("nope")
+
+
+def test_spectra_follow_the_protocol() -> None:
+    from webtension.analysis.spectrum import analyze
+
+    fs = 100.0
+    t = np.arange(2000) / fs
+    x = 36.5 + 2.0 * np.sin(2 * np.pi * 0.7437 * t) + 0.5 * np.sin(2 * np.pi * 1.4874 * t)
+    res = analyze(x, fs, n_harmonics=2, unit="N")
+    assert isinstance(res, ResultProtocol) and isinstance(res.spectrum, ResultProtocol)
+    np.testing.assert_array_equal(res.outputs["amplitude"], res.spectrum.amplitude)
+    assert res.units == {"amplitude": "N"}
+    frame = res.to_pandas()
+    np.testing.assert_array_equal(frame["amplitude"].to_numpy(), res.spectrum.amplitude)
+    assert frame.index.name == "frequency" and frame.attrs["units"]["amplitude"] == "N"
+    ds = res.to_xarray()
+    assert ds["amplitude"].attrs["units"] == "N" and ds["frequency"].attrs["units"] == "Hz"
+    np.testing.assert_allclose(ds["harmonic_amplitude"].values, [2.0, 0.5], atol=1e-3)
+    assert ds.attrs["fundamental_hz"] == pytest.approx(0.7437, abs=1e-4)
+    assert res.success and "0.7437" in res.message and " N," in res.message
+    ax = res.plot()
+    assert ax.get_xlabel() == "frequency (Hz)" and "(N)" in ax.get_ylabel()
+    assert len(ax.lines) == 2  # the spectrum and the harmonics' markers
+
+
+def test_success_and_message_of_a_simulation(results: dict[str, Any]) -> None:
+    sim = results["sim"]
+    assert sim.success is (sim.diverged is None) and sim.message == ""
+    assert all(r.success for r in results.values())  # none of the fixture's runs failed

@@ -194,7 +194,11 @@ def test_result_frame_files_and_plot(tmp_path: object) -> None:
     import pandas as pd
 
     result = simulate(load_line("osu"), duration=0.2, options=SimOptions(record_every=10))
-    frame = result.to_pandas()
+    signals = result.to_pandas()  # the protocol's names, as outputs and units
+    first = result.outputs.signal_names[0]
+    np.testing.assert_array_equal(signals[first].to_numpy(), result.outputs[first])
+    assert signals.attrs["units"]["span3.tension"] == result.units["span3.tension"] == "N"
+    frame = result.to_pandas(columns="csv")  # the result files' names, unit suffixes
     assert frame.index.name == "time_s"
     for column in ("span3.tension_N", "passive.position_m", "active.actuator_force_N",
                    "master.torque_Nm", "ecc.speed_m_s", "lcB.filtered_N", "span3.length_m"):

@@ -34,12 +34,14 @@ Examples
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
 
+from webtension.core.results import ResultProtocol, SignalTable
 from webtension.core.types import FloatArray
 from webtension.errors import ParameterError
 
@@ -66,9 +68,13 @@ MIN_SAMPLES = 16
 MAX_ABS = 1e100
 
 
-@dataclass(frozen=True)
-class Spectrum:
+@dataclass(frozen=True, repr=False)
+class Spectrum(ResultProtocol):
     """Single-sided amplitude spectrum of a Hann-windowed record.
+
+    Follows the result protocol (:class:`webtension.core.results.ResultProtocol`): one signal,
+    ``outputs["amplitude"]``, over ``frequency`` (Hz), in ``unit``; ``to_pandas()``,
+    ``to_xarray()`` and ``plot()`` with the same name.
 
     Attributes
     ----------
@@ -81,17 +87,34 @@ class Spectrum:
         Sample rate, Hz.
     n : int
         Number of samples.
+    unit : str
+        The signal's unit (UDUNITS; ``"1"`` when not known).
     """
 
     freq_hz: FloatArray
     amplitude: FloatArray
     fs: float
     n: int
+    unit: str = "1"
 
     @property
     def resolution_hz(self) -> float:
         """Bin spacing fs / n, Hz."""
         return self.fs / self.n
+
+    def signal_table(self) -> SignalTable:
+        """The amplitude over frequency.
+
+        Returns
+        -------
+        SignalTable
+            ``amplitude`` over ``frequency`` (Hz).
+        """
+        return SignalTable("frequency", "Hz", self.freq_hz, ("amplitude",), (self.unit,),
+                           np.asarray(self.amplitude).reshape(-1, 1),
+                           attrs={"fs_hz": self.fs, "n_samples": self.n,
+                                  "resolution_hz": self.resolution_hz},
+                           title="amplitude spectrum (Hann window)")
 
 
 @dataclass(frozen=True)
@@ -123,9 +146,15 @@ class Harmonic:
                 "phase_rad": self.phase_rad}
 
 
-@dataclass(frozen=True)
-class SpectrumAnalysis:
+@dataclass(frozen=True, repr=False)
+class SpectrumAnalysis(ResultProtocol):
     """Result of :func:`analyze`: the spectrum, the fundamental and its harmonics.
+
+    Follows the result protocol: the signals are the spectrum's (``outputs["amplitude"]``
+    over ``frequency``), the harmonics are ``to_xarray()`` variables over ``order``
+    (``harmonic_freq_hz``, ``harmonic_amplitude``, ``harmonic_phase``) and scalar ``attrs``
+    (``fundamental_hz``, ``mean``, ``residual_rms``); ``plot()`` marks the harmonics on the
+    spectrum. ``success`` says whether a fundamental with a finite amplitude was found.
 
     Attributes
     ----------
@@ -152,6 +181,70 @@ class SpectrumAnalysis:
         """Peak amplitude of the fundamental (harmonic 1), in the signal's unit."""
         return self.harmonics[0].amplitude
 
+    @property
+    def success(self) -> bool:
+        """Whether a fundamental with a finite amplitude was found."""
+        return bool(self.harmonics) and math.isfinite(self.fundamental_hz) \
+            and math.isfinite(self.fundamental_amplitude)
+
+    @property
+    def message(self) -> str:
+        """What was found, in words (with units)."""
+        if not self.success:
+            return "no fundamental found"
+        return (f"fundamental {self.fundamental_hz:.6g} Hz, amplitude "
+                f"{self.fundamental_amplitude:.6g} {self.spectrum.unit}, "
+                f"{len(self.harmonics)} harmonics")
+
+    def signal_table(self) -> SignalTable:
+        """The spectrum, with the harmonics as extra variables and the fit as attributes.
+
+        Returns
+        -------
+        SignalTable
+            ``amplitude`` over ``frequency`` (Hz).
+        """
+        table = self.spectrum.signal_table()
+        unit = self.spectrum.unit
+        orders = np.array([h.order for h in self.harmonics], dtype=np.float64)
+        return SignalTable(
+            table.index_name, table.index_unit, table.index, table.names, table.units,
+            table.values,
+            attrs={**table.attrs, "fundamental_hz": self.fundamental_hz, "mean": self.mean,
+                   "residual_rms": self.residual_rms, "harmonic_orders": orders.tolist()},
+            title=f"spectrum, fundamental {self.fundamental_hz:.4g} Hz",
+            extra={"harmonic_freq_hz": (("order",), [h.freq_hz for h in self.harmonics], "Hz"),
+                   "harmonic_amplitude": (("order",), [h.amplitude for h in self.harmonics],
+                                          unit),
+                   "harmonic_phase": (("order",), [h.phase_rad for h in self.harmonics],
+                                      "rad")})
+
+    def plot(self, signals: Iterable[str] | None = None, ax: Any = None) -> Any:
+        """The amplitude spectrum with the fitted harmonics marked.
+
+        Parameters
+        ----------
+        signals : iterable of str, optional
+            Ignored (the spectrum has one signal, ``amplitude``).
+        ax : matplotlib Axes, optional
+            Where to draw (default: a new figure).
+
+        Returns
+        -------
+        matplotlib.axes.Axes
+        """
+        ax = self.spectrum.plot(ax=ax)
+        ax.plot([h.freq_hz for h in self.harmonics], [h.amplitude for h in self.harmonics],
+                "o", label="fitted harmonics")
+        ax.set_title(self.signal_table().title)
+        ax.legend(fontsize="small")
+        return ax
+
+    def _summary(self) -> list[tuple[str, Any]]:
+        return [("fundamental_hz", self.fundamental_hz),
+                ("amplitude", self.fundamental_amplitude if self.harmonics else math.nan),
+                ("harmonics", len(self.harmonics))]
+
 
 def _as_signal(x: ArrayLike, fs: float, field: str = "signal") -> tuple[FloatArray, float]:
     values = np.asarray(x, dtype=np.float64)
@@ -173,7 +266,7 @@ def _as_signal(x: ArrayLike, fs: float, field: str = "signal") -> tuple[FloatArr
     return values, fs_value
 
 
-def amplitude_spectrum(x: ArrayLike, fs: float) -> Spectrum:
+def amplitude_spectrum(x: ArrayLike, fs: float, *, unit: str = "1") -> Spectrum:
     """Hann-windowed, amplitude-corrected single-sided spectrum of ``x`` sampled at ``fs`` Hz.
 
     The mean is removed before windowing (and restored in the DC bin), so a large static tension
@@ -185,6 +278,13 @@ def amplitude_spectrum(x: ArrayLike, fs: float) -> Spectrum:
         Uniformly sampled, finite signal.
     fs : float
         Sample rate, Hz.
+    unit : str
+        The samples' unit (UDUNITS), the spectrum's amplitude unit.
+
+    Returns
+    -------
+    Spectrum
+        Amplitudes at ``k fs / n``, k = 0 .. n/2.
 
     Examples
     --------
@@ -201,7 +301,7 @@ def amplitude_spectrum(x: ArrayLike, fs: float) -> Spectrum:
     spectrum = np.abs(np.fft.rfft((values - mean) * window)) * (2.0 / window.sum())
     spectrum[0] = abs(mean)
     freq = np.fft.rfftfreq(n, 1.0 / fs_value).astype(np.float64)
-    return Spectrum(freq, spectrum.astype(np.float64), fs_value, n)
+    return Spectrum(freq, spectrum.astype(np.float64), fs_value, n, unit)
 
 
 def interpolate_peak(spectrum: Spectrum, k: int) -> tuple[float, float]:
@@ -376,7 +476,8 @@ def find_fundamental(spectrum: Spectrum, *, fmin: float | None = None,
 
 
 def analyze(x: ArrayLike, fs: float, *, n_harmonics: int = 5, fundamental_hz: float | None = None,
-            fmin: float | None = None, fmax: float | None = None) -> SpectrumAnalysis:
+            fmin: float | None = None, fmax: float | None = None,
+            unit: str = "1") -> SpectrumAnalysis:
     """Spectrum, fundamental and harmonic amplitudes of a uniformly sampled log.
 
     Parameters
@@ -391,8 +492,15 @@ def analyze(x: ArrayLike, fs: float, *, n_harmonics: int = 5, fundamental_hz: fl
         A known or approximate fundamental; it is refined within ±1 bin. Default: found.
     fmin, fmax : float, optional
         Band searched for the fundamental, Hz.
+    unit : str
+        The samples' unit (UDUNITS), carried by the result's signals.
+
+    Returns
+    -------
+    SpectrumAnalysis
+        The spectrum, the refined fundamental and its harmonics.
     """
-    spectrum = amplitude_spectrum(x, fs)
+    spectrum = amplitude_spectrum(x, fs, unit=unit)
     f0 = fundamental_hz if fundamental_hz is not None else find_fundamental(
         spectrum, fmin=fmin, fmax=fmax)
     f0, harmonics, mean, rms = fit_harmonics(x, fs, float(f0), n_harmonics=n_harmonics)

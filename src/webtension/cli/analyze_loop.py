@@ -26,7 +26,21 @@ import typer
 from webtension.errors import ParameterError
 
 DEFAULT_FREQS = (0.5, 1.0, 2.0, 3.5, 5.5, 7.5, 13.5, 15.5, 20.0)
-LINEAR_CONTROLLERS = ("pi", "pi-industrial", "imc", "harmonic-imc")
+
+
+def analysable_controllers() -> tuple[str, ...]:
+    """The registered controllers ``analyze loop`` takes: a linear part and a way to tune it.
+
+    Returns
+    -------
+    tuple of str
+        Names whose ``Capabilities`` are ``linear`` with a ``tuning``, in registration order.
+    """
+    from webtension.control.registry import capabilities, controller_names
+
+    return tuple(n for n in controller_names()
+                 if capabilities(n).linear and capabilities(n).tuning is not None)
+
 #: Out-of-round roller circumference of each built-in line, m (OSU: 0.284 m/s at 0.74 Hz;
 #: Fife: 1.52 m/s at 5.5 Hz).
 CIRCUMFERENCE = {"osu": 0.38, "fife": 1.52 / 5.5}
@@ -71,7 +85,8 @@ def loop_command(
     line: Annotated[str, typer.Option(
         "--line", help="Built-in line (osu, fife) or a line TOML file.")] = "osu",
     controller: Annotated[str, typer.Option(
-        "--controller", help="pi, pi-industrial, imc or harmonic-imc.")] = "pi",
+        "--controller", help="A registered controller with a linear part: pi, pi-industrial, "
+        "imc, harmonic-imc, or one added to the registry.")] = "pi",
     kp: Annotated[float | None, typer.Option("--kp", help="Proportional gain.")] = None,
     ki: Annotated[float | None, typer.Option("--ki", help="Integral gain (PI).")] = None,
     kimc: Annotated[float | None, typer.Option("--kimc", help="IMC gain K_imc.")] = None,
@@ -100,14 +115,10 @@ def loop_command(
     from webtension.analysis.closed_loop import analyze_loop
     from webtension.design.tuning import MarginSpec
 
-    _check_options(kp=kp, ki=ki, kimc=kimc, imc_freq=imc_freq, sample_period=sample_period,
-                   actuator_bandwidth=actuator_bandwidth, actuator_order=actuator_order,
-                   max_sensitivity=max_sensitivity)
-    if controller not in LINEAR_CONTROLLERS:
-        hint = (" (the STC has no fixed linear part: simulate it instead)"
-                if controller == "stc" else "")
-        raise ParameterError("--controller", controller,
-                             "one of " + ", ".join(LINEAR_CONTROLLERS) + hint)
+    caps = _capabilities(controller)
+    _check_options(caps, kp=kp, ki=ki, kimc=kimc, imc_freq=imc_freq,
+                   sample_period=sample_period, actuator_bandwidth=actuator_bandwidth,
+                   actuator_order=actuator_order, max_sensitivity=max_sensitivity)
     setup = _setup(line, model=model, speed=speed, sample_period=sample_period,
                    actuator_bandwidth=actuator_bandwidth, actuator_order=actuator_order)
     ts = setup.sample_period
@@ -117,7 +128,7 @@ def loop_command(
         if not (math.isfinite(f) and 0 <= f < nyq):
             raise ParameterError("--freq", f, f"a frequency in [0, {nyq:g}) Hz")
     margins = MarginSpec(max_sensitivity=max_sensitivity)
-    f_imc = _imc_frequency(controller, imc_freq, setup)
+    f_imc = _imc_frequency(caps, imc_freq, setup)
     bandwidth_hz = setup.actuator.bandwidth_hz if setup.actuator is not None else None
     ctrl, gains, tuned = _controller(controller, setup.plant, ts, setup.actuator, margins,
                                      kp=kp, ki=ki, kimc=kimc, f_imc=f_imc,
@@ -199,13 +210,26 @@ def _setup(line: str, *, model: str, speed: str | None, sample_period: float | N
     return setup
 
 
-def _imc_frequency(controller: str, imc_freq: float | None, setup: _Setup) -> float:
+def _capabilities(controller: str) -> Any:
+    """What ``--controller`` declares; refused unless it has a linear part and a tuning."""
+    from webtension.control.registry import capabilities, controller_names
+
+    allowed = analysable_controllers()
+    caps = capabilities(controller) if controller in controller_names() else None
+    if caps is None or controller not in allowed:
+        hint = (f" ({controller} has no fixed linear part: simulate it instead)"
+                if caps is not None and not caps.linear else "")
+        raise ParameterError("--controller", controller, "one of " + ", ".join(allowed) + hint)
+    return caps
+
+
+def _imc_frequency(caps: Any, imc_freq: float | None, setup: _Setup) -> float:
     """``--imc-freq``, else the line's fundamental (speed / circumference), else NaN."""
     if imc_freq is not None:
         return imc_freq
     if setup.circumference is not None:
         return setup.line_speed / setup.circumference
-    if controller in ("imc", "harmonic-imc"):
+    if caps.needs_disturbance:
         raise ParameterError("--imc-freq", None, "the disturbance frequency, Hz (the line's "
                              "out-of-round roller is not known)")
     return math.nan
@@ -241,16 +265,21 @@ def _print_loop(loop: Any, *, header: list[str]) -> None:
         typer.echo(f"not stable: {loop.stability_note}")
 
 
-def _check_options(*, kp: float | None, ki: float | None, kimc: float | None,
+def _check_options(caps: Any, *, kp: float | None, ki: float | None, kimc: float | None,
                    imc_freq: float | None, sample_period: float | None,
                    actuator_bandwidth: float | None, actuator_order: int,
                    max_sensitivity: float) -> None:
-    """Every number of the command in its finite range, before anything is computed."""
+    """Every number of the command in its finite range, before anything is computed.
+
+    The gains' ranges are the controller's declared ``Capabilities.ranges``; a gain the
+    controller does not take is refused by the tuning step (:func:`_controller`).
+    """
     from webtension.model.params import in_range
 
-    for opt, value, hi in (("--kp", kp, 1e3), ("--ki", ki, 1e6), ("--kimc", kimc, 1e6)):
-        if value is not None:
-            in_range(opt, value, "dimensionless", lo=0.0, hi=hi)
+    for opt, value in (("kp", kp), ("ki", ki), ("kimc", kimc)):
+        if value is not None and opt in caps.ranges:
+            lo, hi = caps.ranges[opt]
+            in_range(f"--{opt}", value, "dimensionless", lo=lo, hi=hi)
     if imc_freq is not None:
         in_range("--imc-freq", imc_freq, "frequency", lo=1e-3, hi=1e4)
     if sample_period is not None:
@@ -266,10 +295,12 @@ def _controller(name: str, plant: Any, ts: float, actuator: Any, margins: Any, *
                 kp: float | None, ki: float | None, kimc: float | None, f_imc: float,
                 line_speed: float, time_scale_s: float | None = None
                 ) -> tuple[Any, dict[str, float], bool]:
-    from webtension.control.registry import make_controller
+    from webtension.control.registry import capabilities, controller_class, make_controller
     from webtension.design.tuning import tune_gain_scale, tune_imc, tune_pi
 
-    if name in ("pi", "pi-industrial"):
+    # The tuning the controller declares, not its name, picks the branch.
+    caps = capabilities(name)
+    if caps.tuning == "pi":
         if kimc is not None:
             raise ParameterError("--kimc", kimc, "given only with --controller imc")
         tuned = kp is None or ki is None
@@ -283,7 +314,7 @@ def _controller(name: str, plant: Any, ts: float, actuator: Any, margins: Any, *
         assert kp is not None and ki is not None
         return (make_controller(name, kp=kp, ki=ki, sample_period=ts), {"kp": kp, "ki": ki},
                 tuned)
-    if name == "imc":
+    if caps.tuning == "imc":
         if ki is not None:
             raise ParameterError("--ki", ki, "given only with --controller pi")
         tuned = kimc is None
@@ -293,9 +324,10 @@ def _controller(name: str, plant: Any, ts: float, actuator: Any, margins: Any, *
             kp, kimc = res.kp, res.kimc
         kp = 0.0 if kp is None else kp
         assert kimc is not None
-        return (make_controller("imc", kp=kp, kimc=kimc, frequency=f_imc, sample_period=ts),
+        return (make_controller(name, kp=kp, kimc=kimc, sample_period=ts,
+                                **caps.disturbance_options(f_imc, line_speed)),
                 {"kp": kp, "kimc": kimc, "imc_freq_hz": f_imc}, tuned)
-    if name == "harmonic-imc":
+    if caps.tuning == "harmonic":
         if ki is not None or kimc is not None:
             raise ParameterError("--ki/--kimc", (ki, kimc), "left out for harmonic-imc "
                                  "(its adaptation gain is auto-tuned)")
@@ -305,26 +337,26 @@ def _controller(name: str, plant: Any, ts: float, actuator: Any, margins: Any, *
                       time_scale_s=time_scale_s).kp if kp is None else kp
         harmonics = tuple(h for h in (1, 2, 3) if h * f_imc < 0.45 / ts)
         cls_kwargs: dict[str, Any] = {
-            "kp": kp0, "circumference": line_speed / f_imc, "harmonics": harmonics,
+            "kp": kp0, **caps.disturbance_options(f_imc, line_speed), "harmonics": harmonics,
             "sample_period": ts,
             "freq_range": (0.5 * f_imc, min(0.45 / ts, (harmonics[-1] + 0.5) * f_imc))}
-        from webtension.control.harmonic_imc import HarmonicIMC
+        bank: Any = controller_class(name)  # a resonator bank built from the plant
 
         speed = line_speed
 
         def build(g: float) -> Any:
-            ctrl = HarmonicIMC.from_plant(_with_actuator(plant, actuator),
-                                          gains=[g] * len(harmonics), **cls_kwargs)
+            ctrl = bank.from_plant(_with_actuator(plant, actuator),
+                                   gains=[g] * len(harmonics), **cls_kwargs)
             return ctrl.transfer_function(line_speed=speed)
 
         g, _ = tune_gain_scale(build, plant, sample_period=ts, margins=margins,
                                actuator=actuator, bounds=(1e-7, 1.0),
                                time_scale_s=time_scale_s)
-        ctrl = HarmonicIMC.from_plant(_with_actuator(plant, actuator), gains=[g] * len(harmonics),
-                                      **cls_kwargs)
+        ctrl = bank.from_plant(_with_actuator(plant, actuator), gains=[g] * len(harmonics),
+                               **cls_kwargs)
         return ctrl, {"kp": kp0, "gain": g, "harmonics": len(harmonics),
                       "fundamental_hz": f_imc}, True
-    raise ParameterError("--controller", name, ", ".join(LINEAR_CONTROLLERS))
+    raise ParameterError("--controller", name, ", ".join(analysable_controllers()))
 
 
 def _with_actuator(plant: Any, actuator: Any) -> Any:

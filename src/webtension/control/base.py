@@ -29,9 +29,12 @@ Examples
 
 from __future__ import annotations
 
+from typing import ClassVar
+
 import numpy as np
 
 from webtension._jit import python_function
+from webtension.control.capabilities import Capabilities
 
 # The contract itself lives in the core layer (the simulators need it without the controllers);
 # it is re-exported here so that a controller module finds everything it implements in one place.
@@ -85,6 +88,11 @@ class KernelController:
     """
 
     sample_period: float
+
+    #: What the law is (see :mod:`webtension.control.capabilities`); each class declares its
+    #: own. The default: no disturbance option, no linear part, an active dancer's law,
+    #: no PLC block.
+    CAPABILITIES: ClassVar[Capabilities] = Capabilities()
 
     def __init__(self) -> None:
         self._kernel = self.kernel()

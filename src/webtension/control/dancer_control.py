@@ -56,6 +56,7 @@ from webtension.control.base import (
     KernelController,
     check_sample_period,
 )
+from webtension.control.capabilities import Capabilities
 from webtension.control.robust import (
     N_COMMON_PARAMS,
     N_COMMON_STATE,
@@ -218,6 +219,10 @@ class DancerPositionTrim(_SpeedTrim):
 
     _source = 1.0
 
+    #: What the law is, for the callers that ask the registry (see
+    #: :mod:`webtension.control.capabilities`).
+    CAPABILITIES = Capabilities(actuator="roller", plc_block="dancer-trim")
+
     def __init__(self, kp: float, ki: float, kd: float, sample_period: float, *,
                  centre: float = 0.0, derivative_filter: float = 0.0, direction: int = 1,
                  speed_proportional: bool = False, trim_limit: float = math.inf,
@@ -258,6 +263,10 @@ class LoadCellTensionPI(_SpeedTrim):
     """
 
     _source = 0.0
+
+    #: What the law is, for the callers that ask the registry (see
+    #: :mod:`webtension.control.capabilities`).
+    CAPABILITIES = Capabilities(actuator="roller", plc_block="load-cell-pi")
 
     def __init__(self, kp: float, ki: float, sample_period: float, *, direction: int = 1,
                  speed_proportional: bool = False, trim_limit: float = math.inf,

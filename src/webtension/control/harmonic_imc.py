@@ -63,6 +63,7 @@ from webtension.control.base import (
     KernelController,
     check_sample_period,
 )
+from webtension.control.capabilities import Capabilities
 from webtension.control.robust import (
     N_COMMON_PARAMS,
     N_COMMON_STATE,
@@ -214,6 +215,12 @@ class HarmonicIMC(KernelController):
     safeguards : Safeguards
         Output and rate limits, stale-sample and divergence detectors.
     """
+
+    #: What the law is, for the callers that ask the registry (see
+    #: :mod:`webtension.control.capabilities`).
+    CAPABILITIES = Capabilities(
+        disturbance="circumference", linear=True, tuning="harmonic", plc_block="harmonic-imc",
+        ranges={"kp": (0.0, 1e3)})
 
     def __init__(self, kp: float, circumference: float | str, harmonics: Sequence[int],
                  gains: Sequence[float], sample_period: float, *, table_freq: ArrayLike,

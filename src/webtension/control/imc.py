@@ -38,6 +38,7 @@ from webtension.control.base import (
     KernelController,
     check_sample_period,
 )
+from webtension.control.capabilities import Capabilities
 from webtension.control.robust import (
     N_COMMON_PARAMS,
     N_COMMON_STATE,
@@ -137,6 +138,12 @@ class PaperIMC(KernelController):
     >>> [round(x, 6) for x in den]
     [1.0, -1.902113, 1.0]
     """
+
+    #: What the law is, for the callers that ask the registry (see
+    #: :mod:`webtension.control.capabilities`).
+    CAPABILITIES = Capabilities(
+        disturbance="frequency", linear=True, tuning="imc", plc_block="imc",
+        ranges={"kp": (0.0, 1e3), "kimc": (0.0, 1e6), "frequency": (1e-3, 1e4)})
 
     def __init__(self, kp: float, kimc: float, frequency: float | str, sample_period: float, *,
                  safeguards: Safeguards = Safeguards()) -> None:

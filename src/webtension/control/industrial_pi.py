@@ -37,6 +37,7 @@ from webtension.control.base import (
     KernelController,
     check_sample_period,
 )
+from webtension.control.capabilities import Capabilities
 from webtension.control.robust import (
     N_COMMON_PARAMS,
     N_COMMON_STATE,
@@ -106,6 +107,11 @@ class IndustrialPI(KernelController):
     >>> [round(pi.step(0.0, 1.0), 6) for _ in range(3)]
     [2.1, 2.2, 2.3]
     """
+
+    #: What the law is, for the callers that ask the registry (see
+    #: :mod:`webtension.control.capabilities`).
+    CAPABILITIES = Capabilities(linear=True, tuning="pi", plc_block="pi-industrial",
+                                ranges={"kp": (0.0, 1e3), "ki": (0.0, 1e6)})
 
     def __init__(self, kp: float, ki: float, sample_period: float, *,
                  safeguards: Safeguards = Safeguards()) -> None:

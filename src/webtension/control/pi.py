@@ -26,6 +26,7 @@ from webtension.control.base import (
     KernelController,
     check_sample_period,
 )
+from webtension.control.capabilities import Capabilities
 from webtension.errors import ParameterError
 
 # state: [flags, integral term Ki*Ts*ΣE, last command]
@@ -103,6 +104,11 @@ class PaperPI(KernelController):
     >>> [round(pi.step(0.0, 1.0), 6) for _ in range(4)]
     [0.5, 1.0, 1.5, 2.0]
     """
+
+    #: What the law is, for the callers that ask the registry (see
+    #: :mod:`webtension.control.capabilities`).
+    CAPABILITIES = Capabilities(
+        linear=True, tuning="pi", plc_block="pi", ranges={"kp": (0.0, 1e3), "ki": (0.0, 1e6)})
 
     def __init__(self, kp: float, ki: float, sample_period: float,
                  output_limits: tuple[float, float] = (-math.inf, math.inf)) -> None:

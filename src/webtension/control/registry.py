@@ -11,16 +11,24 @@ name               class
 ``repetitive``     :class:`webtension.control.repetitive.RepetitiveController`
 =================  ==============================================================
 
-Classes are imported on first use, so importing this module is cheap.
+Classes are imported on first use, so importing this module is cheap. Each class declares
+what it is (:class:`~webtension.control.capabilities.Capabilities`: the disturbance option it
+needs, whether it is linear and how it is tuned, its PLC block, its options' ranges);
+:func:`capabilities` reads it, so the sweep, ``analyze loop`` and ``export plc`` name no
+controller. :func:`register_controller` adds a controller (a plug-in, a test's toy) to every
+command that takes a registered name.
 
 Examples
 --------
->>> from webtension.control.registry import CONTROLLER_NAMES, make_controller
+>>> from webtension.control.registry import (CONTROLLER_NAMES, capabilities, controller_names,
+...                                          make_controller)
 >>> CONTROLLER_NAMES
 ('pi', 'pi-industrial', 'imc', 'stc', 'harmonic-imc', 'repetitive')
 >>> ctrl = make_controller("imc", kp=0.5, kimc=10.0, frequency=2.7, sample_period=0.001)
 >>> type(ctrl).__name__
 'PaperIMC'
+>>> [n for n in controller_names() if capabilities(n).tuning is not None]
+['pi', 'pi-industrial', 'imc', 'harmonic-imc']
 >>> make_controller("pid", kp=1.0)
 Traceback (most recent call last):
 ...
@@ -33,6 +41,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Any
 
+from webtension.control.capabilities import Capabilities
 from webtension.core.contract import Controller
 from webtension.errors import ParameterError
 
@@ -76,6 +85,25 @@ def _repetitive() -> type[Controller]:
     return RepetitiveController
 
 
+def _dancer_trim() -> type[Controller]:
+    from webtension.control.dancer_control import DancerPositionTrim
+
+    return DancerPositionTrim
+
+
+def _load_cell_pi() -> type[Controller]:
+    from webtension.control.dancer_control import LoadCellTensionPI
+
+    return LoadCellTensionPI
+
+
+#: The speed-trim laws of a driven roller: built from a line's ``[control]`` table (not by
+#: name), listed here for what they declare (their PLC blocks).
+_ROLLER_LAWS: dict[str, Callable[[], type[Controller]]] = {
+    "dancer-trim": _dancer_trim,
+    "load-cell-pi": _load_cell_pi,
+}
+
 #: name -> loader of the class
 _REGISTRY: dict[str, Callable[[], type[Controller]]] = {
     "pi": _pi,
@@ -86,8 +114,107 @@ _REGISTRY: dict[str, Callable[[], type[Controller]]] = {
     "repetitive": _repetitive,
 }
 
-#: The registered controller names, in a stable order.
+#: The built-in controller names, in a stable order (:func:`controller_names` adds the ones
+#: registered since).
 CONTROLLER_NAMES: tuple[str, ...] = tuple(_REGISTRY)
+
+
+def controller_names() -> tuple[str, ...]:
+    """Every registered controller name: the built-in ones, then those registered since.
+
+    Returns
+    -------
+    tuple of str
+        In registration order.
+    """
+    return tuple(_REGISTRY)
+
+
+def register_controller(name: str, loader: Callable[[], type[Controller]]) -> None:
+    """Register a controller class under ``name`` for every command that takes one.
+
+    Parameters
+    ----------
+    name : str
+        The new name (``--controller``, ``controller.name`` of a sweep).
+    loader : callable
+        Returns the class (imported on first use); its ``CAPABILITIES`` say what it is.
+
+    Raises
+    ------
+    ParameterError
+        When ``name`` is taken.
+
+    See Also
+    --------
+    unregister_controller : removes it again.
+    """
+    if name in _REGISTRY:
+        raise ParameterError("controller", name, "a name not yet registered (taken: "
+                             + ", ".join(_REGISTRY) + ")")
+    _REGISTRY[name] = loader
+
+
+def unregister_controller(name: str) -> None:
+    """Remove a controller added by :func:`register_controller` (the built-in ones stay).
+
+    Parameters
+    ----------
+    name : str
+        A name added by :func:`register_controller`.
+
+    Raises
+    ------
+    ParameterError
+        When ``name`` is built in or not registered.
+    """
+    if name in CONTROLLER_NAMES or name not in _REGISTRY:
+        raise ParameterError("controller", name, "a controller added by register_controller")
+    del _REGISTRY[name]
+
+
+def capabilities(name: str) -> Capabilities:
+    """What the controller registered under ``name`` declares about itself.
+
+    Parameters
+    ----------
+    name : str
+        One of :func:`controller_names`.
+
+    Returns
+    -------
+    Capabilities
+        Its class's ``CAPABILITIES`` (the default :class:`Capabilities` when it declares none).
+
+    Raises
+    ------
+    ParameterError
+        When ``name`` is not registered.
+    """
+    declared = getattr(controller_class(name), "CAPABILITIES", None)
+    return declared if isinstance(declared, Capabilities) else Capabilities()
+
+
+def plc_controllers(actuator: str) -> tuple[str, ...]:
+    """The registered controllers with a PLC block that drive ``actuator``, by block name.
+
+    Parameters
+    ----------
+    actuator : str
+        ``"dancer"`` or ``"roller"``.
+
+    Returns
+    -------
+    tuple of str
+        Their PLC block names (``export plc --controller``), in registration order.
+    """
+    loaders = [*_REGISTRY.items(), *_ROLLER_LAWS.items()]
+    out = []
+    for _name, loader in loaders:
+        declared = getattr(loader(), "CAPABILITIES", Capabilities())
+        if declared.plc_block is not None and declared.actuator == actuator:
+            out.append(declared.plc_block)
+    return tuple(out)
 
 
 def controller_class(name: str) -> type[Controller]:
@@ -96,7 +223,7 @@ def controller_class(name: str) -> type[Controller]:
     Parameters
     ----------
     name : str
-        One of :data:`CONTROLLER_NAMES`.
+        One of :func:`controller_names`.
 
     Returns
     -------
@@ -111,7 +238,7 @@ def controller_class(name: str) -> type[Controller]:
     try:
         loader = _REGISTRY[name]
     except (KeyError, TypeError):
-        raise ParameterError("controller", name, "one of " + ", ".join(CONTROLLER_NAMES)) from None
+        raise ParameterError("controller", name, "one of " + ", ".join(_REGISTRY)) from None
     return loader()
 
 

@@ -48,6 +48,7 @@ from webtension.control.base import (
     KernelController,
     check_sample_period,
 )
+from webtension.control.capabilities import Capabilities
 from webtension.control.robust import (
     N_COMMON_PARAMS,
     N_COMMON_STATE,
@@ -196,6 +197,11 @@ class RepetitiveController(KernelController):
     safeguards : Safeguards
         Output and rate limits, stale-sample and divergence detectors.
     """
+
+    #: What the law is, for the callers that ask the registry (see
+    #: :mod:`webtension.control.capabilities`).
+    CAPABILITIES = Capabilities(linear=True, plc_block="repetitive",
+                                ranges={"kp": (0.0, 1e3), "ki": (0.0, 1e6)})
 
     def __init__(self, kp: float, ki: float, gain: float, sample_period: float, *,
                  period_samples: int, lead: int = 1, q_side: float = 0.25,

@@ -60,6 +60,7 @@ from webtension.control.base import (
     KernelController,
     check_sample_period,
 )
+from webtension.control.capabilities import Capabilities
 from webtension.control.robust import (
     N_COMMON_PARAMS,
     N_COMMON_STATE,
@@ -372,6 +373,10 @@ class DirectSTR(KernelController):
     safeguards : Safeguards
         Output and rate limits, stale-sample and divergence detectors.
     """
+
+    #: What the law is, for the callers that ask the registry (see
+    #: :mod:`webtension.control.capabilities`).
+    CAPABILITIES = Capabilities()
 
     def __init__(self, am: Sequence[float], bm: Sequence[float], sample_period: float, *,
                  na: int, nb: int, delay: int = 1, ao: Sequence[float] = (1.0,),

@@ -13,6 +13,8 @@ derives from :class:`ResultProtocol` and gets
 - ``result.to_pandas()`` (units in ``DataFrame.attrs["units"]``) and ``result.to_xarray()``
   (CF-style ``units`` and ``long_name`` attributes on every variable, which ``to_netcdf`` keeps);
 - ``result.plot()`` with labelled axes (quantity and unit);
+- ``result.success`` and ``result.message``: whether it did what it set out to and how it
+  ended, in one line (as scipy's ``OptimizeResult``);
 - a one-line ``repr`` and a small HTML table for notebooks (``_repr_html_``).
 
 Units are UDUNITS strings (``"N"``, ``"m/s"``, ``"N m"``, ``"rad/s"``, ``"Hz"``, ``"1"`` for a
@@ -313,6 +315,17 @@ class ResultProtocol:
         """Signal name -> UDUNITS unit."""
         table = self.signal_table()
         return dict(zip(table.names, table.units, strict=True))
+
+    @property
+    def success(self) -> bool:
+        """Whether the computation did what it set out to (True unless the result says otherwise:
+        a diverged simulation, a spectrum without a fundamental)."""
+        return True
+
+    @property
+    def message(self) -> str:
+        """One line on how it ended (``""`` when there is nothing to say)."""
+        return ""
 
     # -- conversions ----------------------------------------------------------------------
 

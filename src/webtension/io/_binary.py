@@ -22,6 +22,7 @@ import numpy as np
 
 from webtension.errors import ParameterError
 
+from ._formats import LogFormat, read_registered, register_log_format
 from ._stamps import EXCEL_DAY_UNITS, excel_days_to_seconds
 from ._types import FloatArray, Log, is_units_row, match_column, printable, split_unit
 
@@ -35,19 +36,14 @@ def _missing(package: str, what: str, path: str) -> ParameterError:
 
 
 def read_binary(path: str, kind: str, columns: Sequence[str | int] | None = None) -> Log:
-    """Read a binary log of format ``kind`` (see :data:`webtension.io._source.MAGIC`)."""
-    if kind == "tdms":
-        return _tdms(path, columns)
-    if kind == "mat":
-        return _mat(path, columns)
-    if kind == "hdf5":
-        raise ParameterError("log", path, "a MATLAB file saved as v7 or older (this is HDF5 / "
-                             "MATLAB v7.3: save it with save(file, '-v7'), or export Parquet)")
-    if kind == "parquet":
-        return _parquet(path, columns)
-    if kind == "zip":
-        return _xlsx(path, columns)
-    raise ParameterError("log", path, "a text log, .tdms, .mat, .parquet or .xlsx file")
+    """Read a binary log of format ``kind``: the reader its row of the format table names
+    (:mod:`webtension.io._formats`; the rows are at the end of this module)."""
+    return read_registered(path, kind, columns)
+
+
+def _refuse_hdf5(path: str, wanted: Sequence[str | int] | None) -> Log:
+    raise ParameterError("log", path, "a MATLAB file saved as v7 or older (this is HDF5 / "
+                         "MATLAB v7.3: save it with save(file, '-v7'), or export Parquet)")
 
 
 def _chosen(names: list[str], wanted: Sequence[str | int] | None, path: str) -> list[str]:
@@ -323,3 +319,19 @@ def _xlsx_header(header: list[tuple[Any, ...]], width: int) -> tuple[list[str], 
         units = [str(row[i]).strip().strip("[]()").strip() if row[i] is not None else units[i]
                  for i in range(width)]
     return names, units
+
+
+# The format table's built-in rows: signature, extension, optional package, reader. Adding a
+# format is adding a row (register_log_format), here or in a plug-in.
+for _fmt in (
+        LogFormat("tdms", ".tdms", _tdms, signatures=(b"TDSm",), requires="nptdms",
+                  package="npTDMS", what="TDMS files are"),
+        LogFormat("mat", ".mat", _mat, signatures=(b"MATLAB 5.0 MAT-file",),
+                  extensions=(".mat",)),  # MATLAB v4 files have no signature
+        LogFormat("hdf5", "", _refuse_hdf5, signatures=(b"\x89HDF\r\n\x1a\n",)),
+        LogFormat("parquet", ".parquet", _parquet, signatures=(b"PAR1",), requires="pyarrow",
+                  package="pyarrow", what="Parquet files", install="pyarrow"),
+        LogFormat("zip", ".xlsx", _xlsx, signatures=(b"PK\x03\x04",), requires="openpyxl",
+                  package="openpyxl", what="Excel files are"),
+):
+    register_log_format(_fmt)

@@ -16,9 +16,6 @@ from pathlib import Path
 
 from webtension.errors import ParameterError
 
-#: First bytes of the binary formats read (TDMS, MATLAB 5, MATLAB 7.3/HDF5, Parquet, xlsx/zip).
-MAGIC = ((b"TDSm", "tdms"), (b"MATLAB 5.0 MAT-file", "mat"), (b"\x89HDF\r\n\x1a\n", "hdf5"),
-         (b"PAR1", "parquet"), (b"PK\x03\x04", "zip"))
 #: Bytes examined to tell text from binary and to find the header.
 HEAD_BYTES = 1 << 18
 _KINDS = ((stat.S_ISDIR, "a directory"), (stat.S_ISFIFO, "a FIFO (named pipe)"),
@@ -62,17 +59,18 @@ def regular_file(path: str | Path) -> int:
 
 
 def sniff(path: str | Path) -> str:
-    """``"text"`` or the binary format named by the file's first bytes (see :data:`MAGIC`)."""
+    """``"text"`` or the format of the file's first bytes, else of its extension (the format
+    table, :mod:`webtension.io._formats`)."""
+    from . import _binary  # noqa: F401 - registers the built-in rows of the format table
+    from ._formats import SIGNATURE_BYTES, detect
+
     regular_file(path)
     try:
         with open(path, "rb") as handle:
-            head = handle.read(32)
+            head = handle.read(SIGNATURE_BYTES)
     except OSError as exc:
         raise ParameterError("log", str(path), f"a readable file ({exc.strerror})") from None
-    for magic, kind in MAGIC:
-        if head.startswith(magic):
-            return kind
-    return "text"
+    return detect(head, Path(path).suffix)
 
 
 def open_text(path: str | Path) -> Source:
@@ -101,8 +99,10 @@ def open_text(path: str | Path) -> Source:
     nul = head.find(b"\x00")
     if nul >= 0:
         mapped.close()
-        raise ParameterError("log", name, "a text log (CSV/TSV) or a .tdms, .mat, .parquet or "
-                             f".xlsx file; found binary data (a NUL byte at offset {nul})")
+        from ._formats import format_labels
+
+        raise ParameterError("log", name, f"a text log (CSV/TSV) or a {format_labels()} file; "
+                             f"found binary data (a NUL byte at offset {nul})")
     encoding = "utf-8-sig" if start else "utf-8"
     try:
         head[start:].decode("utf-8")

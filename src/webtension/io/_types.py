@@ -153,8 +153,8 @@ class UniformSignal:
 def match_column(names: Sequence[str], name: str) -> str | None:
     """The column of ``names`` that ``name`` asks for, or None.
 
-    ``name`` is a column's name as written, its name without a unit suffix in any case
-    (``"tension"`` for ``"Tension [N]"``), or its number counted from 1.
+    ``name`` is a column's name as written, the name in any case with or without a unit
+    suffix (``"tension [N]"`` for the column ``"Tension"``), or its number counted from 1.
 
     Parameters
     ----------
@@ -170,10 +170,10 @@ def match_column(names: Sequence[str], name: str) -> str | None:
 
     Examples
     --------
-    >>> match_column(["time [s]", "Tension [N]"], "tension")
-    'Tension [N]'
-    >>> match_column(["time [s]", "Tension [N]"], "2")
-    'Tension [N]'
+    >>> match_column(["time", "Tension"], "tension [N]")
+    'Tension'
+    >>> match_column(["time", "Tension"], "2")
+    'Tension'
     """
     if name in names:
         return name

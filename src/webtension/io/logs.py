@@ -59,10 +59,52 @@ import numpy as np
 
 from webtension.errors import ParameterError
 
+from . import _formats
+from ._formats import LogFormat, unregister_log_format
 from ._types import FloatArray, Log, UniformSignal
 
-__all__ = ["Log", "UniformSignal", "read_log", "uniform_signal", "MAX_MISSING_FRACTION",
+__all__ = ["Log", "LogFormat", "UniformSignal", "log_formats", "read_log", "register_log_format",
+           "uniform_signal", "unregister_log_format", "MAX_MISSING_FRACTION",
            "MAX_GAP_FRACTION", "MAX_BRIDGED_SAMPLES", "GAP_FACTOR"]
+
+def register_log_format(fmt: LogFormat) -> None:
+    """Add a log format to :func:`read_log` (detection, dispatch and its error messages).
+
+    The built-in rows (TDMS, MATLAB, Parquet, Excel) are registered first, so they keep their
+    place in the table and in the messages.
+
+    Parameters
+    ----------
+    fmt : LogFormat
+        The new row: name, label, reader, signatures, extensions, optional package.
+
+    See Also
+    --------
+    unregister_log_format : removes it again.
+
+    Examples
+    --------
+    >>> from webtension.io.logs import log_formats
+    >>> [f.name for f in log_formats()]
+    ['tdms', 'mat', 'hdf5', 'parquet', 'zip']
+    """
+    from . import _binary  # noqa: F401 - the built-in rows, registered on import
+
+    _formats.register_log_format(fmt)
+
+
+def log_formats() -> tuple[LogFormat, ...]:
+    """The rows of the log-format table, built-in ones first.
+
+    Returns
+    -------
+    tuple of LogFormat
+        In registration order.
+    """
+    from . import _binary  # noqa: F401 - the built-in rows, registered on import
+
+    return _formats.log_formats()
+
 
 #: Largest fraction of NaN samples :func:`uniform_signal` fills before refusing the column.
 MAX_MISSING_FRACTION = 0.2
@@ -121,18 +163,15 @@ def read_log(path: str | Path, columns: Sequence[str | int] | None = None) -> Lo
     --------
     uniform_signal : one column on a uniform time grid.
     """
+    from ._formats import read_registered
     from ._source import sniff
 
-    kind = sniff(path)
-    if kind == "text" and Path(path).suffix.lower() == ".mat":
-        kind = "mat"  # MATLAB v4 files have no signature
+    kind = sniff(path)  # the format table: signatures, then extensions (MATLAB v4 has none)
     if kind == "text":
         from ._text import read_text
 
         return read_text(str(path), columns)
-    from ._binary import read_binary
-
-    return read_binary(str(path), kind, columns)
+    return read_registered(str(path), kind, columns)
 
 
 def _fill_nans(values: FloatArray, source: str, column: str,

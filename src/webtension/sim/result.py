@@ -156,20 +156,43 @@ class SimResult(ResultProtocol):
                 ("signals", len(self.columns)), ("events", len(self.events)),
                 ("diverged", self.diverged.message if self.diverged else "no")]
 
-    def to_pandas(self) -> Any:
-        """A :class:`pandas.DataFrame` with index ``time_s`` and the named columns.
+    @property
+    def success(self) -> bool:
+        """Whether the run reached its end without diverging."""
+        return self.diverged is None
 
-        The columns keep the CSV names (unit suffix); ``attrs["units"]`` maps each to its unit.
+    @property
+    def message(self) -> str:
+        """``""``, or the divergence event's message."""
+        return "" if self.diverged is None else self.diverged.message
+
+    def to_pandas(self, columns: str = "signals") -> Any:
+        """A :class:`pandas.DataFrame` with index ``time_s``, one column per signal.
+
+        By default the columns have the protocol's names, as :attr:`outputs` and :attr:`units`
+        (``span6.tension``: ``frame[result.outputs.signal_names[0]]`` works); ``columns="csv"``
+        gives the names of the result files instead (``span6.tension_N``, the unit as a
+        suffix: the files' public contract). ``attrs["units"]`` maps each column to its unit.
+
+        Parameters
+        ----------
+        columns : {"signals", "csv"}
+            How the columns are named.
 
         Returns
         -------
         pandas.DataFrame
+            One row per recorded sample.
         """
         import pandas as pd
 
-        frame = pd.DataFrame(self.data, columns=list(self.columns))
+        if columns not in ("signals", "csv"):
+            raise ParameterError("columns", columns, "'signals' or 'csv'")
+        split = [split_unit(c) for c in self.columns]
+        names = list(self.columns) if columns == "csv" else [n for n, _ in split]
+        frame = pd.DataFrame(self.data, columns=names)
         frame.index = pd.Index(self.time, name="time_s")
-        frame.attrs["units"] = {c: split_unit(c)[1] for c in self.columns}
+        frame.attrs["units"] = {name: unit for name, (_, unit) in zip(names, split, strict=True)}
         return frame
 
     def summary(self) -> dict[str, float]:

@@ -35,7 +35,7 @@ import numpy as np
 
 from webtension.core.types import FloatArray
 from webtension.errors import ParameterError, WebtensionError
-from webtension.sweep.spec import SweepSpec, make_spec_controller
+from webtension.sweep.spec import SweepSpec, disturbance_frequency, point_controller
 
 __all__ = ["LINE_METRICS", "apply_line_parameter", "evaluate_line_points"]
 
@@ -266,10 +266,12 @@ def _evaluate(spec: SweepSpec, base_line: Any,
                 raise ParameterError("controller", cname, "a line with a [control] table",
                                      spec.source)
             controller_options.setdefault("sample_period", line.control.sample_period)
-            if cname in ("imc", "harmonic-imc") and "frequency" not in controller_options:
-                controller_options["frequency"] = float(values.get(
-                    "disturbance.frequency_hz", line.settings.speed / 0.38))
-            controller = make_spec_controller(str(cname), controller_options, spec.source)
+            # the OSU out-of-round roller's circumference unless the point sets the frequency
+            # (or the circumference): the same default as the model sweeps'
+            speed = line.settings.speed
+            controller = point_controller(str(cname), controller_options,
+                                          disturbance_frequency(values, speed), speed,
+                                          spec.source)
         column = _measure_column(line, spec)
         try:
             with warnings.catch_warnings():

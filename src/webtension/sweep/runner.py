@@ -49,7 +49,7 @@ import dataclasses
 import json
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from typing import Any
 
@@ -60,7 +60,13 @@ from webtension.core.results import ResultProtocol, SignalTable
 from webtension.core.types import FloatArray
 from webtension.errors import ParameterError
 from webtension.model.params import Actuator, DancerSection, PassiveDancer, Roller, Web
-from webtension.sweep.spec import PARAMETERS, SweepSpec, chunk_indices, make_spec_controller
+from webtension.sweep.spec import (
+    PARAMETERS,
+    SweepSpec,
+    chunk_indices,
+    disturbance_frequency,
+    point_controller,
+)
 from webtension.units import SI_UNITS
 
 __all__ = [
@@ -88,10 +94,13 @@ LINEAR_METRICS = ("loop_stable", "predicted_reduction_percent")
 class SweepResult(ResultProtocol):
     """What :func:`run_sweep` returns.
 
-    Follows the result protocol (:class:`webtension.core.results.ResultProtocol`):
-    ``outputs["rms_error"]`` is the metric over the grid (an array of the grid's shape),
-    ``units`` its unit (:data:`METRIC_UNITS`), ``to_xarray()`` the dataset with CF ``units``
-    on every metric and axis, ``to_pandas()`` one row per grid point.
+    Follows the result protocol (:class:`webtension.core.results.ResultProtocol`): the
+    independent variable is the grid point (flat, C order); ``outputs["rms_error"]`` is the
+    metric at every point (a :class:`~webtension.core.results.NamedSignal` column, one value
+    per row of ``to_pandas()``, which has the same column names), :meth:`grid` the same values
+    in the grid's shape, ``units`` the metrics' units (:data:`METRIC_UNITS`), ``to_xarray()``
+    the dataset with CF ``units`` on every metric and axis, and ``plot()`` a heat map over two
+    axes.
 
     Attributes
     ----------
@@ -138,10 +147,54 @@ class SweepResult(ResultProtocol):
                            attrs=dict(self.dataset.attrs),
                            title=str(self.dataset.attrs.get("name", "sweep")))
 
-    @property
-    def outputs(self) -> dict[str, Any]:  # type: ignore[override]
-        """Metric name -> its values over the grid (an array of the grid's shape)."""
-        return {str(v): np.asarray(self.dataset[v].values) for v in self.dataset.data_vars}
+    def grid(self, metric: str) -> Any:
+        """A metric over the grid, as an array of the grid's shape (axes in spec order).
+
+        ``outputs[metric]`` is the same values flattened in grid order (C order: the last
+        axis varies fastest), one per row of :meth:`to_pandas`.
+
+        Parameters
+        ----------
+        metric : str
+            One of the dataset's variables.
+
+        Returns
+        -------
+        ndarray
+            Shape: the sizes of the sweep's axes.
+        """
+        if metric not in self.dataset.data_vars:
+            raise ParameterError("metric", metric,
+                                 "one of " + ", ".join(map(str, self.dataset.data_vars)))
+        return np.asarray(self.dataset[metric].values)
+
+    def plot(self, signals: Iterable[str] | None = None, ax: Any = None) -> Any:
+        """A heat map of one metric over the sweep's last two axes (a line over one axis).
+
+        Further axes are held at their first value (named in the title), as in ``webtension
+        sweep --plot``.
+
+        Parameters
+        ----------
+        signals : iterable of str, optional
+            The metric to draw (the first one given; default: the spec's ``metric``).
+        ax : matplotlib Axes, optional
+            Where to draw (default: a new figure).
+
+        Returns
+        -------
+        matplotlib.axes.Axes
+        """
+        import matplotlib.pyplot as plt
+
+        from webtension.sweep.output import draw_metric
+
+        if not self.dataset.dims:
+            return super().plot(signals, ax)
+        chosen = list(signals) if signals is not None else []
+        if ax is None:
+            _, ax = plt.subplots(figsize=(6.4, 4.8))
+        return draw_metric(self.dataset, ax, metric=chosen[0] if chosen else None)
 
     def _summary(self) -> list[tuple[str, Any]]:
         grid = " x ".join(f"{d}={self.dataset.sizes[d]}" for d in self.dataset.dims)
@@ -243,24 +296,6 @@ def build_section(spec: SweepSpec, values: dict[str, Any]) -> DancerSection:
                          dancer=dancer, actuator=actuator)
 
 
-def disturbance_frequency(values: dict[str, Any], speed: float) -> float:
-    """Disturbance frequency, Hz: ``disturbance.frequency_hz``, else speed / circumference.
-
-    Parameters
-    ----------
-    values : dict
-        The point's parameters.
-    speed : float
-        Web speed, m/s.
-    """
-    from webtension.model.presets import OSU_DISTURBANCE_CIRCUMFERENCE
-
-    if "disturbance.frequency_hz" in values:
-        return float(values["disturbance.frequency_hz"])
-    circumference = float(values.get("disturbance.circumference", OSU_DISTURBANCE_CIRCUMFERENCE))
-    return speed / circumference
-
-
 _PASSIVE_CHECKS = {"dancer.mass": "> 0", "section.L1": "> 0", "section.L2": "> 0",
                    "web.ea": "> 0", "section.speed": "> 0", "dancer.spring": ">= 0",
                    "dancer.damping": ">= 0", "disturbance.frequency_hz": "> 0",
@@ -360,10 +395,8 @@ def _active(spec: SweepSpec, points: list[dict[str, Any]]) -> dict[str, FloatArr
         options.update({k.split(".", 1)[1]: v for k, v in values.items()
                         if k.startswith("controller.") and k != "controller.name"})
         name = str(values.get("controller.name", spec.controller["name"]))
-        if name in ("imc", "harmonic-imc") and "frequency" not in options:
-            options["frequency"] = freq
         options["sample_period"] = spec.sample_period
-        controller = make_spec_controller(name, options, spec.source)
+        controller = point_controller(name, options, freq, section.speed, spec.source)
         plant = _active_plant(section, spec.x_terms)
         vmax = section.actuator.max_velocity if section.actuator is not None else math.inf
         prepared.append((plant, controller, freq, amp))

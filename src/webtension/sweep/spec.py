@@ -52,7 +52,7 @@ from webtension.errors import ParameterError
 from webtension.units import to_si
 
 __all__ = ["MODELS", "PARAMETERS", "SweepSpec", "chunk_indices", "load_spec",
-           "make_spec_controller", "parse_spec"]
+           "disturbance_frequency", "make_spec_controller", "parse_spec", "point_controller"]
 
 #: Models a sweep can evaluate.
 MODELS = ("active", "passive", "line")
@@ -287,13 +287,14 @@ def _check_controller_names(controller: dict[str, Any], axes: dict[str, tuple[An
     """Every controller name the spec gives (``[controller] name``, a ``controller.name``
     axis) is a registered controller: refused here, naming the key and the file, instead of
     after the warm-up run without either."""
-    from webtension.control.registry import CONTROLLER_NAMES
+    from webtension.control.registry import controller_names
 
-    allowed = "a registered controller: one of " + ", ".join(CONTROLLER_NAMES)
-    if "name" in controller and controller["name"] not in CONTROLLER_NAMES:
+    names = controller_names()
+    allowed = "a registered controller: one of " + ", ".join(names)
+    if "name" in controller and controller["name"] not in names:
         raise ParameterError("controller.name", controller["name"], allowed, source)
     for name in axes.get("controller.name", ()):
-        if name not in CONTROLLER_NAMES:
+        if name not in names:
             raise ParameterError("axes.controller.name", name, allowed, source)
 
 
@@ -444,3 +445,57 @@ def make_spec_controller(name: str, options: dict[str, Any], source: str | None)
             raise
         raise ParameterError(f"controller.{exc.field}", exc.value, exc.allowed,
                              source) from None
+
+
+def disturbance_frequency(values: dict[str, Any], speed: float) -> float:
+    """Disturbance frequency, Hz: ``disturbance.frequency_hz``, else speed / circumference.
+
+    Parameters
+    ----------
+    values : dict
+        The point's parameters.
+    speed : float
+        Web speed, m/s.
+    """
+    from webtension.model.presets import OSU_DISTURBANCE_CIRCUMFERENCE
+
+    if "disturbance.frequency_hz" in values:
+        return float(values["disturbance.frequency_hz"])
+    circumference = float(values.get("disturbance.circumference", OSU_DISTURBANCE_CIRCUMFERENCE))
+    return speed / circumference
+
+
+def point_controller(name: str, options: dict[str, Any], frequency_hz: float, line_speed: float,
+                     source: str | None) -> Any:
+    """:func:`make_spec_controller`, with the disturbance option the law declares filled in.
+
+    A law that needs the disturbance (``Capabilities.disturbance``: its frequency or the
+    out-of-round roller's circumference) and was given none gets the point's
+    (``frequency_hz`` at ``line_speed``); the registry says which, so no controller is named
+    here.
+
+    Parameters
+    ----------
+    name : str
+        Registry name (``controller.name``).
+    options : dict
+        Keyword options of the controller (``controller.<option>``); not changed.
+    frequency_hz : float
+        The point's disturbance frequency, Hz (:func:`disturbance_frequency`).
+    line_speed : float
+        The point's web speed, m/s.
+    source : str or None
+        The spec file, for errors.
+
+    Returns
+    -------
+    object
+        The controller.
+    """
+    from webtension.control.registry import capabilities
+
+    caps = capabilities(name)
+    opts = dict(options)
+    if caps.disturbance is not None and caps.disturbance not in opts:
+        opts.update(caps.disturbance_options(frequency_hz, line_speed))
+    return make_spec_controller(name, opts, source)

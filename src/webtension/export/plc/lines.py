@@ -15,15 +15,13 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
+from webtension.control.registry import plc_controllers
 from webtension.errors import ParameterError
 from webtension.export.plc._build import block_for, make_exported
 from webtension.export.plc._model import FunctionBlock, real_literal, render_st
 
 __all__ = ["Exported", "blocks_from_line", "write_plc"]
 
-#: Laws that fit each kind of ``[control] actuator``.
-_DANCER_LAWS = ("pi", "pi-industrial", "imc", "harmonic-imc", "repetitive")
-_ROLLER_LAWS = ("dancer-trim", "load-cell-pi")
 
 
 @dataclass(frozen=True)
@@ -76,7 +74,8 @@ def blocks_from_line(line: Any, controller: str | None, options: dict[str, Any],
             raise ParameterError("--controller", controller, f"used with a line that has a "
                                  f"[control] table ({name} has none)")
         element = next(e for e in line.elements if e.name == control.actuator)
-        laws = _DANCER_LAWS if element.dancer is not None else _ROLLER_LAWS
+        # the laws that fit the actuator: what the registered controllers declare
+        laws = plc_controllers("dancer" if element.dancer is not None else "roller")
         if controller not in laws:
             what = "an active dancer" if element.dancer is not None else "a roller's speed"
             raise ParameterError("--controller", controller, f"a law for {what} "
