@@ -9,6 +9,7 @@ on a class written to break each rule.
 
 from __future__ import annotations
 
+import enum
 import importlib
 import inspect
 import pkgutil
@@ -139,6 +140,8 @@ def _public_callables() -> list[tuple[str, object, str | None]]:
                 continue
             if inspect.isclass(obj) and getattr(obj, "_is_protocol", False):
                 continue  # typing.Protocol: its methods are documented on the implementations
+            if inspect.isclass(obj) and issubclass(obj, enum.Enum):
+                continue  # an enum: its "constructor" is the lookup of a member by value
             if inspect.isclass(obj):
                 doc = (obj.__doc__ or "") + "\n" + (obj.__init__.__doc__ or "")
                 items.append((f"{module_name}.{name}", obj, doc))

@@ -65,6 +65,7 @@ from typing import Any
 
 import numpy as np
 
+from webtension.core.events import VERDICTS
 from webtension.errors import ParameterError
 
 __all__ = [
@@ -180,8 +181,9 @@ class LoopAssessment:
         return {"working": bool(self.working), "events": list(self.events)}
 
 
-_KIND_WORDS = {"slack": "slack", "end_stop": "on its end stop", "nan": "diverged (not finite)",
-               "runaway_tension": "diverged (runaway tension)"}
+# How each event kind is worded: the table of webtension.core.events (keys compare equal to
+# the kinds' strings, so events given as (element, kind, time) tuples are worded the same).
+_KIND_WORDS: dict[str, str] = {str(kind): words for kind, words in VERDICTS.items()}
 
 
 def actuator_limits(line: Any) -> dict[str, float]:

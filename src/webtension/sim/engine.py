@@ -42,6 +42,7 @@ import numpy as np
 
 from webtension._jit import HAVE_NUMBA
 from webtension.core.contract import ControllerKernel, ControllerLike, as_controller_kernel
+from webtension.core.events import EventKind
 from webtension.core.results import check_on_divergence
 from webtension.core.types import FloatArray
 from webtension.errors import ParameterError, SimulationDivergedError
@@ -364,16 +365,16 @@ def _divergence(plant: CompiledLine, line: Line, cfg: LoopConfig, status: np.nda
     if status[0] == ST_NAN:
         who = plant.state_owner[int(status[2])]
         msg = f"state {plant.state_names[int(status[2])]} is not finite"
-        event = SimEvent(t_fail, who, "nan", msg)
+        event = SimEvent(t_fail, who, EventKind.NAN, msg)
     elif status[0] == ST_BAD_COMMAND:
         who = line.control.actuator if line.control is not None else "controller"
         msg = "the controller's command is not finite (NaN or inf)"
-        event = SimEvent(t_fail, who, "nan", msg)
+        event = SimEvent(t_fail, who, EventKind.NAN, msg)
     else:
         who = plant.span_names[int(status[2])]
         msg = (f"tension above the runaway limit {cfg.max_tension:g} N "
                f"(set [line] max_tension to change it)")
-        event = SimEvent(t_fail, who, "runaway_tension", msg)
+        event = SimEvent(t_fail, who, EventKind.RUNAWAY_TENSION, msg)
     if opts.on_divergence == "raise":
         raise SimulationDivergedError(msg, time=t_fail, element=who)
     if opts.on_divergence == "warn":
@@ -478,13 +479,13 @@ def _events(plant: CompiledLine, first_event: FloatArray) -> list[SimEvent]:
     events = []
     for i, s in enumerate(plant.span_names):
         if not math.isnan(first_event[i]):
-            events.append(SimEvent(float(first_event[i]), s, "slack",
+            events.append(SimEvent(float(first_event[i]), s, EventKind.SLACK,
                                    f"t = {first_event[i]:.6g} s, {s}: web slack (tension 0)"))
     for e_idx in plant.dancer_elements:
         tf = first_event[n_sp + e_idx]
         if not math.isnan(tf):
             name = plant.element_names[e_idx]
-            events.append(SimEvent(float(tf), name, "end_stop",
+            events.append(SimEvent(float(tf), name, EventKind.END_STOP,
                                    f"t = {tf:.6g} s, {name}: dancer on its end stop"))
     return sorted(events, key=lambda e: e.time)
 

@@ -29,6 +29,7 @@ import math
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from webtension.core.events import EventKind
 from webtension.errors import ParameterError
 from webtension.model.params import PHYSICAL_RANGES
 
@@ -260,4 +261,4 @@ class SpanWatch:
         if on_divergence == "warn":
             warnings.warn(f"t = {t_fail:.6g} s, {span}: {msg}; result truncated",
                           SimulationWarning, stacklevel=4)
-        return SimEvent(t_fail, span, "short_span", msg)
+        return SimEvent(t_fail, span, EventKind.SHORT_SPAN, msg)

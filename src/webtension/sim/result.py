@@ -50,7 +50,9 @@ class SimEvent:
     element : str
         Span, element or state it concerns.
     kind : str
-        ``"slack"``, ``"end_stop"``, ``"nan"``, ``"runaway_tension"`` or ``"short_span"``.
+        An :class:`webtension.core.events.EventKind` (a string: ``"slack"``, ``"end_stop"``,
+        ``"nan"``, ``"runaway_tension"`` or ``"short_span"``); ``MESSAGES[kind]`` there says
+        what it means.
     message : str
         One line for a person.
     """
