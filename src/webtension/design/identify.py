@@ -38,6 +38,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -51,6 +52,15 @@ __all__ = ["Identification", "identify_passive"]
 
 
 _NAMES = ("EA", "mass", "damping", "spring")
+#: Fewest samples fitted (a few periods of the dancer's resonance at any usual rate).
+MIN_SAMPLES = 50
+#: Largest deviation of a sample interval from the median, relative: a uniform log.
+UNIFORM_TOLERANCE = 1e-6
+#: Smallest starting value of a parameter (its logarithm is fitted).
+FLOOR = 1e-9
+#: Two-sided 95 % quantile of the normal distribution: the confidence intervals' half-width in
+#: standard deviations.
+Z95 = 1.96
 
 
 @dataclass(frozen=True)
@@ -125,6 +135,16 @@ def identify_passive(t: ArrayLike, excitation: ArrayLike, position: ArrayLike,
     -------
     Identification
     """
+    tt, w, x, e, dt = _checked(t, excitation, position, tension, L1, L2)
+    span = 1.0 / L1 + 1.0 / L2
+    fit = _fit_output_error(x, w, e, dt, _starting_values(x, w, e, dt))
+    return _identification(fit, x, w, e, dt, span, tt.size)
+
+
+def _checked(t: ArrayLike, excitation: ArrayLike, position: ArrayLike,
+             tension: ArrayLike | None, L1: float, L2: float
+             ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray | None, float]:
+    """The log as float arrays and its sample period, every input checked (parse)."""
     tt = np.asarray(t, dtype=np.float64)
     w = np.asarray(excitation, dtype=np.float64)
     x = np.asarray(position, dtype=np.float64)
@@ -137,30 +157,41 @@ def identify_passive(t: ArrayLike, excitation: ArrayLike, position: ArrayLike,
             raise ParameterError(name, f"{arr.size} samples", f"{n} samples, like t")
         if not np.all(np.isfinite(arr)):
             raise ParameterError(name, "non-finite samples", "finite samples")
-    if n < 50:
-        raise ParameterError("t", f"{n} samples", "at least 50 samples")
+    if n < MIN_SAMPLES:
+        raise ParameterError("t", f"{n} samples", f"at least {MIN_SAMPLES} samples")
     dt_all = np.diff(tt)
     dt = float(np.median(dt_all))
-    if not dt > 0 or np.max(np.abs(dt_all - dt)) > 1e-6 * dt:
+    if not dt > 0 or np.max(np.abs(dt_all - dt)) > UNIFORM_TOLERANCE * dt:
         raise ParameterError("t", "non-uniform or non-increasing", "uniform sample times")
     if not (L1 > 0 and L2 > 0):
         raise ParameterError("L1/L2", (L1, L2), "> 0 m")
     if not np.any(w):
         raise ParameterError("excitation", "zero", "a non-zero known excitation")
-    span = 1.0 / L1 + 1.0 / L2
+    return tt, w, x, e, dt
 
-    # Stage 1: equation error (central differences), for starting values.
+
+def _starting_values(x: FloatArray, w: FloatArray, e: FloatArray | None,
+                     dt: float) -> list[float]:
+    """Stage 1, equation error (central differences): log-parameters to start the fit from."""
+    n = x.size
     xd = np.gradient(x, dt)
     xdd = np.gradient(xd, dt)
     inner = slice(2, n - 2)
     a = np.column_stack([xdd[inner], xd[inner], x[inner]])
     start, *_ = np.linalg.lstsq(a, -w[inner], rcond=None)
     mass0, damping0, stiff0 = (abs(float(v)) for v in start)
+    p0 = [math.log(max(mass0, FLOOR)), math.log(max(damping0, FLOOR)),
+          math.log(max(stiff0, FLOOR))]
     if e is not None:
         k_web0 = float(np.dot(x, e - w) / np.dot(x, x))
-    else:
-        k_web0 = math.nan
+        p0.append(math.log(max(abs(k_web0), FLOOR)))
+    return p0
 
+
+def _fit_output_error(x: FloatArray, w: FloatArray, e: FloatArray | None, dt: float,
+                      p0: list[float]) -> Any:
+    """Stage 2, output error: the simulated position (and tension) against the measured ones,
+    each scaled by its RMS, over log-parameters (so they stay positive)."""
     sx = float(np.sqrt(np.mean(x**2))) or 1.0
     se = float(np.sqrt(np.mean(e**2))) if e is not None else 1.0
 
@@ -172,10 +203,12 @@ def identify_passive(t: ArrayLike, excitation: ArrayLike, position: ArrayLike,
             parts.append((math.exp(p[3]) * xm + w - e) / se)
         return np.concatenate(parts)
 
-    p0 = [math.log(max(mass0, 1e-9)), math.log(max(damping0, 1e-9)), math.log(max(stiff0, 1e-9))]
-    if e is not None:
-        p0.append(math.log(max(abs(k_web0), 1e-9)))
-    fit = least_squares(residuals, np.array(p0), method="lm", x_scale="jac")
+    return least_squares(residuals, np.array(p0), method="lm", x_scale="jac")
+
+
+def _identification(fit: Any, x: FloatArray, w: FloatArray, e: FloatArray | None, dt: float,
+                    span: float, n: int) -> Identification:
+    """The fitted parameters in natural units with their covariance propagated (the result)."""
     theta = np.exp(fit.x)
     m = fit.fun.size
     p = theta.size
@@ -204,7 +237,7 @@ def identify_passive(t: ArrayLike, excitation: ArrayLike, position: ArrayLike,
                   "spring": float(stiffness)}
     sd = np.sqrt(np.abs(np.diag(cov_out)))
     std = dict(zip(_NAMES, (float(v) for v in sd), strict=True))
-    ci = {k: (values[k] - 1.96 * std[k], values[k] + 1.96 * std[k]) for k in _NAMES}
+    ci = {k: (values[k] - Z95 * std[k], values[k] + Z95 * std[k]) for k in _NAMES}
     with np.errstate(invalid="ignore", divide="ignore"):
         corr = cov_out / np.outer(sd, sd)
     xm = _simulate(theta[:3], w, dt)
