@@ -13,6 +13,7 @@ from dataclasses import dataclass
 __all__ = [
     "ControlSpec",
     "Dancer",
+    "Disturbance",
     "Drive",
     "Element",
     "ElectroHydraulic",
@@ -82,6 +83,13 @@ class Drive:
         The torque may only oppose the web's motion (a brake).
     master : bool
         This roller sets the line speed (the master speed roller).
+    ripple : tuple of (float, float, float)
+        Speed ripple of a speed drive: ``(frequency Hz, amplitude m/s, phase rad)`` terms
+        added to its web-speed reference (:mod:`webtension.sim.disturbances`).
+    drift : float
+        Rms of the random drift of its web-speed reference, m/s (0: none).
+    drift_time : float
+        Spacing of the drift's random knots, s.
     """
 
     mode: str
@@ -94,6 +102,9 @@ class Drive:
     load_cell: str | None = None
     brake: bool = False
     master: bool = False
+    ripple: tuple[tuple[float, float, float], ...] = ()
+    drift: float = 0.0
+    drift_time: float = 10.0
 
 
 @dataclass(frozen=True)
@@ -216,7 +227,14 @@ class Dancer:
     gravity : float
         Component of M·g along +x, N.
     coulomb : float
-        Coulomb friction of the guide, N (smoothed with tanh(v / 1 mm/s)).
+        Kinetic Coulomb friction of guide, seals and actuator gearing, N (stick-slip:
+        :mod:`webtension.sim.friction`).
+    coulomb_static : float or None
+        Static (breakaway) friction level, N, ``>= coulomb`` (None: equal to ``coulomb``).
+    stribeck_velocity : float
+        Stribeck velocity, m/s (0: none; the level falls from static to kinetic over it).
+    stick_band : float
+        Stick-band tolerance of the stick-slip model, m/s (not a smoothing width).
     stop_stiffness, stop_damping : float
         End-stop contact stiffness (N/m) and damping (N·s/m).
     locked : bool
@@ -236,6 +254,9 @@ class Dancer:
     load: float = 0.0
     gravity: float = 0.0
     coulomb: float = 0.0
+    coulomb_static: float | None = None
+    stribeck_velocity: float = 0.0
+    stick_band: float = 1.0e-6
     stop_stiffness: float = 1.0e5
     stop_damping: float = 500.0
     locked: bool = False
@@ -259,6 +280,14 @@ class Element:
         Inertia, kg·m² (for rolls: see ``roll``).
     friction : float
         Bearing (viscous) friction B_f, N·m·s.
+    coulomb_torque : float
+        Kinetic Coulomb friction torque of the bearings, N·m (stick-slip).
+    coulomb_torque_static : float or None
+        Static (breakaway) bearing torque, N·m, ``>= coulomb_torque`` (None: equal to it).
+    stribeck_velocity : float
+        Stribeck velocity of the bearing friction at the roller's surface, m/s (0: none).
+    stick_band : float
+        Stick-band tolerance at the roller's surface, m/s (not a smoothing width).
     nip : bool
         A nip holds the web on this roller (no slip is assumed on every roller; the nip
         adds ``nip_inertia``).
@@ -277,6 +306,10 @@ class Element:
     radius: float
     inertia: float
     friction: float = 0.0
+    coulomb_torque: float = 0.0
+    coulomb_torque_static: float | None = None
+    stribeck_velocity: float = 0.0
+    stick_band: float = 1.0e-6
     nip: bool = False
     drive: Drive | None = None
     roll: Roll | None = None
@@ -356,6 +389,29 @@ class ControlSpec:
     reference: float
     sample_period: float = 1.0e-3
     dancer: str | None = None
+
+
+@dataclass(frozen=True)
+class Disturbance:
+    """The line's random disturbances (``[disturbance]``; the drives' ripple and drift are
+    keys of their ``[element.drive]``).
+
+    Parameters
+    ----------
+    seed : int
+        Seed of every random disturbance of the line (drift, tension noise).
+    tension_noise : float
+        Rms of the broadband tension noise added to each listed span, N.
+    noise_bandwidth : float
+        Its bandwidth B, Hz (a new value every 1 / (2 B) s).
+    spans : tuple of str
+        The spans it acts on (every span when the file lists none).
+    """
+
+    seed: int = 0
+    tension_noise: float = 0.0
+    noise_bandwidth: float = 50.0
+    spans: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)
