@@ -82,7 +82,7 @@ KNOWN_METHODS: dict[str, str] = {
     "webtension.sim.line.Line.with_locked": "physics",
     "webtension.sim.line.Line.with_settings": "physics",
     "webtension.sim.line.Line.to_toml": "physics",
-    "webtension.sim.linearize.DancerSubsystem.state_space": "physics",
+    "webtension.sim.linearization.DancerSubsystem.state_space": "physics",
     "webtension.sim.lti.LinearPlant.input_index": "physics",
     "webtension.sim.lti.LinearPlant.output_index": "physics",
     "webtension.sim.result_files.ResultWriter.close": "physics",
