@@ -60,8 +60,34 @@ def fft_command(
     as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
 ) -> None:
     """Fundamental and harmonics (peak amplitudes in the column's unit) of a tension log."""
-    from webtension.analysis import spectrum as sp
+    # parse -> compute -> print
+    _check_options(fs=fs, time_column=time_column, compare=compare, switch_on=switch_on,
+                   settle=settle, harmonics=harmonics, fundamental=fundamental, fmin=fmin,
+                   fmax=fmax, gaps=gaps)
+    signal = _signal(log, column, fs, time_column, gaps)
+    before = _before(signal, switch_on)
+    _check_fundamental(fundamental, signal.fs, before.size, log)
+    out, result, after, fs_after = _analyse(signal, before, log, column, fs, time_column, gaps,
+                                            compare=compare, switch_on=switch_on, settle=settle,
+                                            harmonics=harmonics, fundamental=fundamental,
+                                            fmin=fmin, fmax=fmax)
+    if plot is not None:
+        from webtension.analysis import spectrum as sp
 
+        _plot(result, signal.unit, plot, None if after is None else
+              sp.amplitude_spectrum(after, fs_after))
+        out["plot"] = str(plot)
+    if as_json:
+        typer.echo(json.dumps(out, indent=2))
+        return
+    _print_text(out, result, signal, before.size)
+
+
+def _check_options(*, fs: float | None, time_column: str | None, compare: Path | None,
+                   switch_on: float | None, settle: float, harmonics: int,
+                   fundamental: float | None, fmin: float | None, fmax: float | None,
+                   gaps: str) -> None:
+    """Every option in its range, before the log is read."""
     if (fs is None) == (time_column is None):
         raise ParameterError("--fs/--time-column", None, "exactly one of --fs or --time-column")
     if compare is not None and switch_on is not None:
@@ -78,10 +104,14 @@ def fft_command(
         raise ParameterError("--settle", settle, ">= 0 s")
     if gaps not in ("error", "longest"):
         raise ParameterError("--gaps", gaps, "'error' or 'longest'")
-    signal = _signal(log, column, fs, time_column, gaps)
+
+
+def _before(signal: Any, switch_on: float | None) -> Any:
+    """The samples analysed: the whole log, or its part before ``--switch-on``."""
+    from webtension.analysis import spectrum as sp
+
     values = signal.values
     before = values
-    notes = list(signal.notes)
     if switch_on is not None:
         t = signal.t0 + np.arange(values.size) / signal.fs
         before = values[t < switch_on]
@@ -89,14 +119,31 @@ def fft_command(
             raise ParameterError("--switch-on", switch_on,
                                  f"a time after at least {sp.MIN_SAMPLES} samples "
                                  f"(log spans {t[0]:g} to {t[-1]:g} s)")
-    resolution = signal.fs / before.size
+    return before
+
+
+def _check_fundamental(fundamental: float | None, fs: float, n: int, log: Path) -> None:
+    """``--fundamental`` within what the record resolves: one period at least, below Nyquist."""
+    resolution = fs / n
     if fundamental is not None and fundamental < resolution:
         raise ParameterError("--fundamental", fundamental, f"at least the resolution 1/T = "
-                             f"{resolution:g} Hz of the {before.size / signal.fs:g} s record "
+                             f"{resolution:g} Hz of the {n / fs:g} s record "
                              "(a tone needs one period in the record)", str(log))
-    if fundamental is not None and fundamental >= signal.fs / 2:
+    if fundamental is not None and fundamental >= fs / 2:
         raise ParameterError("--fundamental", fundamental,
-                             f"below the Nyquist frequency {signal.fs / 2:g} Hz", str(log))
+                             f"below the Nyquist frequency {fs / 2:g} Hz", str(log))
+
+
+def _analyse(signal: Any, before: Any, log: Path, column: str, fs: float | None,
+             time_column: str | None, gaps: str, *, compare: Path | None,
+             switch_on: float | None, settle: float, harmonics: int,
+             fundamental: float | None, fmin: float | None, fmax: float | None
+             ) -> tuple[dict[str, Any], Any, Any, float]:
+    """The JSON result, the spectrum analysis, the part after (or None) and its rate."""
+    from webtension.analysis import spectrum as sp
+
+    values = signal.values
+    notes = list(signal.notes)
     result = sp.analyze(before, signal.fs, n_harmonics=harmonics, fundamental_hz=fundamental,
                         fmin=fmin, fmax=fmax)
     out: dict[str, Any] = {
@@ -132,22 +179,20 @@ def fft_command(
         out["reduction_percent"] = 100.0 * (1.0 - a_after / result.fundamental_amplitude)
     out["notes"] = notes
     _finite(out, str(log))
-    if plot is not None:
-        _plot(result, signal.unit, plot, None if after is None else
-              sp.amplitude_spectrum(after, fs_after))
-        out["plot"] = str(plot)
-    if as_json:
-        typer.echo(json.dumps(out, indent=2))
-        return
+    return out, result, after, fs_after
+
+
+def _print_text(out: dict[str, Any], result: Any, signal: Any, n: int) -> None:
+    """The text report: the fundamental, each harmonic, the reduction, the notes."""
     unit = f" {signal.unit}" if signal.unit else ""
     typer.echo(f"fundamental {result.fundamental_hz:.5g} Hz "
-               f"({before.size} samples at {signal.fs:g} Hz)")
+               f"({n} samples at {signal.fs:g} Hz)")
     for h in result.harmonics:
         typer.echo(f"  {h.order}x  {h.freq_hz:9.5g} Hz  amplitude {h.amplitude:.5g}{unit}")
     if "reduction_percent" in out:
         typer.echo(f"reduction at the fundamental: {out['reduction_percent']:.1f} % "
                    f"({out['amplitude_before']:.4g} -> {out['amplitude_after']:.4g}{unit})")
-    for note in notes:
+    for note in out["notes"]:
         typer.echo(f"note: {note}")
 
 
