@@ -181,7 +181,8 @@ def simulate_command(
         "--progress/--no-progress", help="Progress bar for runs longer than a second.")] = True,
 ) -> None:
     """Simulate a line and print a summary of its tensions (N)."""
-    from webtension.sim import SimOptions, load_line, simulate
+    # parse -> compute -> print
+    from webtension.sim import SimOptions
     from webtension.sim.engine import MAX_DURATION
 
     if not (math.isfinite(duration) and 0 < duration <= MAX_DURATION):
@@ -197,6 +198,25 @@ def simulate_command(
 
         check_output_directory(out)
     _check_options(dt=dt, seed=seed, record_every=record_every, switch_on=switch_on)
+    the_line = _configured_line(line, lock=lock, lock_all=lock_all, speed=speed)
+    ctrl = _named_controller(the_line, controller, param)
+    profile = _parse_profile(speed_profile) if speed_profile else None
+    # the span tensions are recorded for the summary even when --signals leaves them out
+    recorded = None if chosen is None else (*chosen, "*.tension_N")
+    opts = SimOptions(dt=dt, seed=seed, record_every=record_every, switch_on_time=switch_on,
+                      progress=progress, on_divergence="warn", speed_profile=profile,
+                      signals=recorded)
+    result, sink, target = _run_to_files(the_line, ctrl, duration, opts, out, fmt, chosen)
+    _print_summary(the_line, result, sink, out, target)
+    if result.diverged is not None:
+        raise typer.Exit(1)
+
+
+def _configured_line(line: str, *, lock: list[str] | None, lock_all: bool,
+                     speed: str | None) -> Any:
+    """The line file or built-in line, with ``--lock``/``--lock-all`` and ``--speed`` applied."""
+    from webtension.sim import load_line
+
     the_line = load_line(line)
     if lock_all:
         the_line = the_line.with_locked()
@@ -209,27 +229,33 @@ def simulate_command(
         from webtension.model.params import in_range
 
         the_line = the_line.with_settings(speed=in_range("--speed", speed, "speed"))
-    ctrl = None
-    if controller is not None:
-        from webtension.control.registry import make_controller
+    return the_line
 
-        options = parse_params(param or [])
-        if the_line.control is None:
-            raise ParameterError("--controller", controller, "used with a line that has a "
-                                 "[control] table")
-        options.setdefault("sample_period", the_line.control.sample_period)
-        try:
-            ctrl = make_controller(controller, **options)
-        except TypeError as exc:
-            raise ParameterError("--param", param, f"parameters of {controller} ({exc})") from None
-    elif param:
-        raise ParameterError("--param", param, "given with --controller")
-    profile = _parse_profile(speed_profile) if speed_profile else None
-    # the span tensions are recorded for the summary even when --signals leaves them out
-    recorded = None if chosen is None else (*chosen, "*.tension_N")
-    opts = SimOptions(dt=dt, seed=seed, record_every=record_every, switch_on_time=switch_on,
-                      progress=progress, on_divergence="warn", speed_profile=profile,
-                      signals=recorded)
+
+def _named_controller(the_line: Any, controller: str | None, param: list[str] | None) -> Any:
+    """``--controller`` with its ``--param`` options (None: the line's own control, if any)."""
+    if controller is None:
+        if param:
+            raise ParameterError("--param", param, "given with --controller")
+        return None
+    from webtension.control.registry import make_controller
+
+    options = parse_params(param or [])
+    if the_line.control is None:
+        raise ParameterError("--controller", controller, "used with a line that has a "
+                             "[control] table")
+    options.setdefault("sample_period", the_line.control.sample_period)
+    try:
+        return make_controller(controller, **options)
+    except TypeError as exc:
+        raise ParameterError("--param", param, f"parameters of {controller} ({exc})") from None
+
+
+def _run_to_files(the_line: Any, ctrl: Any, duration: float, opts: Any, out: Path | None,
+                  fmt: str, chosen: Any) -> tuple[Any, Any, Any]:
+    """Simulate, streaming the records to ``out`` (when given); the result, sink and file."""
+    from webtension.sim import simulate
+
     # The output directory is filled in a staging sibling and swapped in whole at the end: an
     # interrupted run leaves the previous output as it was (webtension.io.atomic).
     with _staging(out) as staging:
@@ -242,6 +268,12 @@ def simulate_command(
             raise
         if staging is not None and target is not None and the_line.source:
             (staging / "line.toml").write_text(the_line.source, encoding="utf-8")
+    return result, sink, target
+
+
+def _print_summary(the_line: Any, result: Any, sink: Any, out: Path | None,
+                   target: Any) -> None:
+    """The run's speed, each span's tension statistics (N), its events, what was written."""
     typer.echo(f"{the_line.name}: {result.simulated_time:g} s simulated in "
                f"{result.wall_time:.3g} s ({result.realtime_factor:.0f}x real time), "
                f"dt = {result.dt:g} s")
@@ -258,8 +290,6 @@ def simulate_command(
                    f"{result.diverged.message}")
     if out is not None and target is not None:
         typer.echo(f"wrote {out / Path(target).name}")
-    if result.diverged is not None:
-        raise typer.Exit(1)
 
 
 def register(app: typer.Typer) -> None:
