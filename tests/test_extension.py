@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from webtension.cli.main import main
+from test_cli_analyze import run as _cli
 from webtension.control.capabilities import Capabilities
 from webtension.control.imc import PaperIMC
 from webtension.control.pi import PaperPI
@@ -64,16 +64,6 @@ def toys() -> Iterator[None]:
     finally:
         unregister_controller("toy-pi")
         unregister_controller("toy-imc")
-
-
-def _cli(capsys: pytest.CaptureFixture[str], *args: str) -> tuple[int, str, str]:
-    code = 0
-    try:
-        main(list(args))
-    except SystemExit as exc:
-        code = int(exc.code or 0)
-    out = capsys.readouterr()
-    return code, out.out, out.err
 
 
 def test_the_registry_reads_what_the_toys_declare(toys: None) -> None:

@@ -191,7 +191,12 @@ def capabilities(name: str) -> Capabilities:
     ParameterError
         When ``name`` is not registered.
     """
-    declared = getattr(controller_class(name), "CAPABILITIES", None)
+    return _declared(controller_class(name))
+
+
+def _declared(cls: type) -> Capabilities:
+    """A class's ``CAPABILITIES``; the default :class:`Capabilities` when it declares none."""
+    declared = getattr(cls, "CAPABILITIES", None)
     return declared if isinstance(declared, Capabilities) else Capabilities()
 
 
@@ -211,7 +216,7 @@ def plc_controllers(actuator: str) -> tuple[str, ...]:
     loaders = [*_REGISTRY.items(), *_ROLLER_LAWS.items()]
     out = []
     for _name, loader in loaders:
-        declared = getattr(loader(), "CAPABILITIES", Capabilities())
+        declared = _declared(loader())
         if declared.plc_block is not None and declared.actuator == actuator:
             out.append(declared.plc_block)
     return tuple(out)

@@ -126,9 +126,7 @@ def draw_metric(dataset: Any, ax: Any, *, metric: str | None = None,
 
 def heat_map(dataset: Any, path: str | Path, *, metric: str | None = None,
              axes: tuple[str, str] | None = None) -> None:
-    """Draw ``metric`` over two axes (a line over one) and save it to ``path`` atomically.
-
-    Further axes are held at their first value (named in the title).
+    """Draw ``metric`` as :func:`draw_metric` does and save it to ``path`` atomically.
 
     Parameters
     ----------
@@ -136,10 +134,8 @@ def heat_map(dataset: Any, path: str | Path, *, metric: str | None = None,
         A sweep's results.
     path : str or Path
         Image file (format from the suffix).
-    metric : str, optional
-        Variable to draw (default: the spec's ``metric`` attribute).
-    axes : (str, str), optional
-        The x and y axes (default: the last two dimensions).
+    metric, axes : optional
+        As for :func:`draw_metric`.
     """
     import matplotlib
 
