@@ -365,10 +365,7 @@ def test_malformed_requests(server: DesignerServer) -> None:
 
 @pytest.mark.parametrize("dancer", ["passive", "active"])
 def test_saved_toml_loads_as_a_line(server: DesignerServer, dancer: str, tmp_path: Path) -> None:
-    sim = pytest.importorskip("webtension.sim")
-    if not hasattr(sim, "load_line"):
-        pytest.skip("webtension.sim.load_line is not there yet")
-    load_line = sim.load_line
+    from webtension.sim import load_line
 
     status, text = _post(server, "api/toml", {**compute.DEFAULTS, "dancer": dancer,
                                               "L1": "1.3", "L2": "0.9", "mass": "4",
@@ -399,8 +396,7 @@ def test_saved_toml_runs_with_webtension_simulate(server: DesignerServer, tmp_pa
     """The command written at the top of the file runs the line (exit code 0)."""
     from webtension.cli import main as cli_main
 
-    if "webtension.cli.simulate" not in cli_main.COMMAND_MODULES:
-        pytest.skip("webtension simulate is not there yet")
+    assert "webtension.cli.simulate" in cli_main.COMMAND_MODULES
     status, text = _post(server, "api/toml", {**compute.DEFAULTS, "disturbance": "frequency",
                                               "freq_hz": "2", "duration": "2"})
     assert status == 200

@@ -28,9 +28,6 @@ TESTS = Path(__file__).resolve().parent
 
 #: (file relative to tests/, reason) -> owner. Only shrinks: a fixed entry fails the test.
 KNOWN: dict[tuple[str, str], str] = {
-    ("test_app_api.py", "webtension.sim"): "page",
-    ("test_app_api.py", "webtension.sim.load_line is not there yet"): "page",
-    ("test_app_api.py", "webtension simulate is not there yet"): "page",
 }
 
 UNFINISHED = re.compile(r"\b(not (there|implemented|ready|done)|yet|todo|fixme|wip)\b", re.I)
