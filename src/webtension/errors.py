@@ -40,7 +40,27 @@ class ParameterError(WebtensionError, ValueError):
         self.allowed = allowed
         self.source = source
         where = f"{source}: " if source else ""
-        super().__init__(f"{where}{field} = {value!r} is not allowed: must be {allowed}")
+        super().__init__(f"{where}{field} = {_shown(value)} is not allowed: must be {allowed}")
+
+
+#: Longest value repeated in an error message; a longer one is cut (a 6 000-character unit
+#: chain would bury the option's name and the rule in one long line).
+SHOWN_CHARS = 60
+
+
+def _shown(value: Any) -> str:
+    text = repr(value)
+    if len(text) <= SHOWN_CHARS:
+        return text
+    return f"{text[:SHOWN_CHARS - 8]}... ({len(text)} characters)"
+
+
+class ComputationFailedError(WebtensionError):
+    """A computation on valid input did not reach a usable result (the CLI exits 1).
+
+    A fit whose confidence intervals are undefined, a design that misses its tolerance: the
+    input was acceptable, the answer is "no result", said in one line, never printed as one.
+    """
 
 
 class UnstableDesignError(WebtensionError):

@@ -1,7 +1,11 @@
 """Units at the edges: accept ``"56 fpm"``, ``"8.2 lbf"``, ``"2 mil"``, ``"40 psi"``, return SI.
 
-Internally everything is SI. A plain number is taken as SI already. A string is parsed by pint
-and converted to the SI unit of the expected dimension; a string with a wrong dimension is a
+Internally everything is SI. A plain number is taken as SI already. A string is split by
+:func:`parse_number` into a decimal number and a unit made of unit names, ``*``, ``/`` and small
+integer powers (:func:`unit_terms`); pint only looks up those names and converts, it never sees
+the text, so nothing a user types is evaluated (pint's own string parser evaluates arithmetic:
+``"9**9**9"`` froze the process). A decimal comma is a decimal point where it cannot be a
+thousands separator (``"1,5"``), else refused. A string with a wrong dimension is a
 :class:`~webtension.errors.ParameterError` naming the field.
 """
 
@@ -101,7 +105,13 @@ def convert(text: str, unit: str) -> float:
     Returns
     -------
     float
-        The magnitude in ``unit`` (pint's exceptions propagate for bad input).
+        The magnitude in ``unit``.
+
+    Raises
+    ------
+    ParameterError
+        For text that is not a number with a known unit of that dimension (nothing in
+        ``text`` is evaluated: see :func:`parse_number`).
 
     Examples
     --------
@@ -113,7 +123,10 @@ def convert(text: str, unit: str) -> float:
     fast = _fast(text, unit)
     if fast is not None:
         return fast
-    return float(registry().Quantity(text).to(unit).magnitude)
+    number, unit_text = parse_number(text, "quantity")
+    if not unit_text:
+        return number
+    return _with_pint(number, unit_text, unit, text, "quantity", None, f"a quantity in {unit}")
 
 
 @lru_cache(maxsize=1)
@@ -181,32 +194,190 @@ def _hint(dimension: str) -> str:
     return f"{dimension} (SI unit {unit or '1'})"
 
 
-def _parse(text: str, dimension: str, field: str, source: str | None) -> float:
-    fast = _fast(text, SI_UNITS[dimension]) if SI_UNITS[dimension] else None
-    if fast is not None:
-        return fast
-    import tokenize
+#: Longest quantity string accepted ("-1.25e-3 kg*m**2/s" is 18 characters). A longer one is
+#: refused before any parsing (a 3 000-term unit chain used to end in a RecursionError).
+MAX_QUANTITY_CHARS = 64
+#: Most unit names in one quantity ("kg*m**2/s**2" has three).
+MAX_UNIT_TERMS = 6
 
+_NUMBER = re.compile(r"[-+]?(?:\d+(?:[.,]\d*)?|[.,]\d+)(?:[eE][-+]?\d{1,4})?")
+_UNIT_NAME = re.compile(r"[A-Za-z\u00b5\u03bc\u00b0%][A-Za-z0-9_\u00b5\u03bc\u00b0%]*")
+_UNIT_TERM = re.compile(r"(?P<name>" + _UNIT_NAME.pattern + r")(?:(?:\*\*|\^)(?P<exp>-?[1-4]))?")
+_DIGITS = re.compile(r"[-+]?[\d.,]+")
+_USE_A_POINT = ("a number with a decimal point: use a decimal point ('1.5'), not a comma "
+                "('1,500' could be 1.5 or 1500; no thousands separators)")
+_PER = re.compile(r"1\s*/\s*")  # "160 1/m": a unit with nothing above the line
+_UNIT_SEP = re.compile(r"\s*([*/])\s*|\s+")
+
+
+def parse_number(text: str, field: str, source: str | None = None) -> tuple[float, str]:
+    """Split a typed quantity into its number and its unit text, evaluating nothing.
+
+    The number is a decimal literal (digits, one decimal point, an exponent); a decimal comma
+    is read as a decimal point when it cannot be a thousands separator (``"1,5"``, ``"0,250"``)
+    and refused with "use a decimal point" when it could (``"1,500"``, ``"1,234.5"``). Python
+    spellings that are not numbers a user types (``"1_5"``, ``"inf"``, ``"0x10"``) and any
+    arithmetic (``"9**9**9"``) are refused.
+
+    Parameters
+    ----------
+    text : str
+        What the user typed (``"1,5 cm"``, ``"56 fpm"``, ``"3"``).
+    field : str
+        The field or option name, for the error message.
+    source : str, optional
+        File and line, for the error message.
+
+    Returns
+    -------
+    tuple of (float, str)
+        The number and the unit text after it (``""`` when there is none).
+
+    Raises
+    ------
+    ParameterError
+        For anything else, naming ``field``.
+
+    Examples
+    --------
+    >>> parse_number("1,5 cm", "--stroke")
+    (1.5, 'cm')
+    >>> parse_number(" 2e3 ", "--speed")
+    (2000.0, '')
+    """
+    allowed = "a number with an optional unit, such as '1.5' or '56 fpm'"
+    if len(text) > MAX_QUANTITY_CHARS:
+        raise ParameterError(field, text, f"{allowed}, at most "
+                             f"{MAX_QUANTITY_CHARS} characters", source)
+    stripped = text.strip()
+    head = _DIGITS.match(stripped)
+    if head and "," in head.group(0) and ("." in head.group(0) or head.group(0).count(",") > 1):
+        raise ParameterError(field, text, _USE_A_POINT, source)
+    match = _NUMBER.match(stripped)
+    if match is None:
+        raise ParameterError(field, text, allowed, source)
+    literal, unit = match.group(0), stripped[match.end():].strip()
+    if unit and stripped[match.end()] not in " \t" and not _UNIT_NAME.match(unit):
+        raise ParameterError(field, text, allowed + " (no arithmetic, no digit separators)",
+                             source)
+    if "," in literal:
+        whole, _, fraction = literal.partition(",")
+        digits = fraction.split("e")[0].split("E")[0]
+        if (len(digits) == 3 and whole.lstrip("+-") not in ("", "0")) or "," in fraction:
+            raise ParameterError(field, text, _USE_A_POINT, source)
+        literal = literal.replace(",", ".")
+    elif unit.startswith(",") or (unit[:1].isdigit() and not _PER.match(unit)):
+        raise ParameterError(field, text, "a number with a decimal point (use a decimal "
+                             "point, no thousands separators)", source)
+    number = float(literal)
+    if not math.isfinite(number):
+        raise ParameterError(field, text, "a finite number", source)
+    return number, unit
+
+
+def unit_terms(unit: str, field: str, text: str, source: str | None = None, *,
+               _group: bool = False) -> list[tuple[str, int]]:
+    """The unit text ``"kg*m**2/s"`` as ``[("kg", 1), ("m", 2), ("s", -1)]``, or refused.
+
+    Only unit names joined by ``*``, ``/`` or a space, each with an optional small integer
+    power (``**2``, ``^3``), and one level of parentheses (``m^3/(s*Pa)``); no numbers, at
+    most :data:`MAX_UNIT_TERMS` names.
+
+    Parameters
+    ----------
+    unit : str
+        The unit text after the number.
+    field : str
+        The field or option name, for the error message.
+    text : str
+        The whole quantity as typed, for the error message.
+    source : str, optional
+        File and line, for the error message.
+
+    Returns
+    -------
+    list of (str, int)
+        Each unit name with its power.
+
+    Examples
+    --------
+    >>> unit_terms("N*s/m", "damping", "3 N*s/m")
+    [('N', 1), ('s', 1), ('m', -1)]
+    >>> unit_terms("m^3/(s*Pa)", "leakage", "2e-12 m^3/(s*Pa)")
+    [('m', 3), ('s', -1), ('Pa', -1)]
+    """
+    allowed = ("a number with a unit such as '56 fpm' or '3 N*s/m' (unit names, '*', '/', "
+               "small integer powers, one level of parentheses; no arithmetic)")
+    terms: list[tuple[str, int]] = []
+    position, sign = 0, 1
+    per = _PER.match(unit)
+    if per is not None:
+        position, sign = per.end(), -1
+    while position < len(unit):
+        if unit[position] == "(":  # one group, not nested: "m^3/(s*Pa)"
+            close = unit.find(")", position)
+            if close < 0 or "(" in unit[position + 1:close]:
+                raise ParameterError(field, text, allowed, source)
+            inner = unit_terms(unit[position + 1:close].strip(), field, text, source, _group=True)
+            terms += [(name, sign * power) for name, power in inner]
+            position = close + 1
+        else:
+            term = _UNIT_TERM.match(unit, position)
+            if term is None:
+                raise ParameterError(field, text, allowed, source)
+            terms.append((term.group("name"), sign * int(term.group("exp") or 1)))
+            position = term.end()
+        if len(terms) > MAX_UNIT_TERMS or (_group and "(" in unit):
+            raise ParameterError(field, text, allowed, source)
+        if position == len(unit):
+            break
+        separator = _UNIT_SEP.match(unit, position)
+        if separator is None or separator.end() == len(unit):
+            raise ParameterError(field, text, allowed, source)
+        sign = -1 if separator.group(1) == "/" else 1
+        position = separator.end()
+    return terms
+
+
+def _pint_unit(terms: list[tuple[str, int]], field: str, text: str,
+               source: str | None) -> Any:
+    """The pint unit of validated ``terms``; each name is looked up, nothing is evaluated."""
     import pint
 
     ureg = registry()
-    # In web handling "mil" is a thousandth of an inch (film thickness), never pint's angle.
-    text_si = re.sub(r"\bmils?\b", "thou", text.strip())
-    try:
-        quantity = ureg.Quantity(text_si)
-    except (pint.errors.UndefinedUnitError, pint.errors.DefinitionSyntaxError, ValueError,
-            AttributeError, TypeError, SyntaxError, AssertionError, ArithmeticError,
-            tokenize.TokenError) as exc:  # ')' or '(' reach pint's tokenizer unbalanced
-        raise ParameterError(field, text, f"a number or a quantity in {_hint(dimension)}"
-                             f" ({exc})", source) from None
+    result = ureg.Unit("")
+    for name, power in terms:
+        # In web handling "mil" is a thousandth of an inch (film thickness), never an angle.
+        name = "thou" if name in ("mil", "mils") else name
+        try:
+            ureg.parse_unit_name(name)  # a plain lookup: raises for an unknown name
+            unit = ureg.Unit(name)
+        except (pint.errors.UndefinedUnitError, ValueError, AttributeError) as exc:
+            raise ParameterError(field, text, f"a known unit ({exc})", source) from None
+        result = result * unit**power
+    return result
+
+
+def _parse(text: str, dimension: str, field: str, source: str | None) -> float:
+    number, unit = parse_number(text, field, source)
     target = SI_UNITS[dimension]
+    if not unit:
+        return number
+    fast = _fast(f"{number!r} {unit}", target) if target else None
+    if fast is not None:
+        return fast
+    return _with_pint(number, unit, target or "dimensionless", text, field, source,
+                      f"a quantity in {_hint(dimension)}")
+
+
+def _with_pint(number: float, unit: str, target: str, text: str, field: str,
+               source: str | None, allowed: str) -> float:
+    import pint
+
+    pint_unit = _pint_unit(unit_terms(unit, field, text, source), field, text, source)
     try:
-        if not isinstance(quantity, ureg.Quantity):  # a bare number in a string
-            return float(quantity)
-        if quantity.unitless:  # "3" with no unit: SI already
-            return float(quantity.magnitude)
-        return float(quantity.to(target or "dimensionless").magnitude)
+        return float(registry().Quantity(number, pint_unit).to(target).magnitude)
     except pint.errors.DimensionalityError:
-        raise ParameterError(field, text, f"a quantity in {_hint(dimension)}", source) from None
-    except (OverflowError, TypeError, ValueError):  # "10**400": an integer beyond float
+        raise ParameterError(field, text, allowed, source) from None
+    except (OverflowError, TypeError, ValueError):
         raise ParameterError(field, text, "a finite number", source) from None

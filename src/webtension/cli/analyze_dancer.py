@@ -64,15 +64,7 @@ def _number(raw: str | float | None, default: float, dimension: str, option: str
 
     if raw is None:
         return default
-    if isinstance(raw, str):
-        text = raw.strip()
-        try:
-            value: str | float = float(text)
-        except ValueError:
-            value = text
-    else:
-        value = raw
-    number = to_si(value, dimension, option)
+    number = to_si(raw, dimension, option)
     if allow_zero and number < 0:
         raise ParameterError(option, raw, f">= 0 (a {dimension} in SI or with a unit)")
     if not allow_zero and not number > 0:

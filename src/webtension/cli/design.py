@@ -47,11 +47,11 @@ def _loading(bore: str, cylinders: int, cylinder_arm: str | None, roll_arm: str 
     from webtension.model.params import in_range
 
     def length(option: str, text: str | None) -> float | None:
-        return None if text is None else in_range(option, _num(text), "length")
+        return None if text is None else in_range(option, text, "length")
 
-    weight = 0.0 if dancer_weight is None else in_range("--dancer-weight", _num(dancer_weight),
+    weight = 0.0 if dancer_weight is None else in_range("--dancer-weight", dancer_weight,
                                                         "force", lo=0.0)
-    bore_m = in_range("--bore", _num(bore), "length")
+    bore_m = in_range("--bore", bore, "length")
     return DancerLoading(bore=bore_m, cylinders=cylinders,
                          cylinder_arm=length("--cylinder-arm", cylinder_arm),
                          roll_arm=length("--roll-arm", roll_arm), wrap_angle_deg=wrap_angle,
@@ -144,10 +144,10 @@ def _section(preset: str, ea: str | None, l1: str | None, l2: str | None,
     with option_names({"ea": "--ea", "L1": "--L1", "L2": "--L2", "tension": "--tension",
                        "speed": "--speed"}):
         if ea is not None:
-            changes["web"] = Web(ea=_num(ea))
+            changes["web"] = Web(ea=ea)  # type: ignore[arg-type]  # Web parses a string with units
         for key, value in (("L1", l1), ("L2", l2), ("tension", tension), ("speed", speed)):
             if value is not None:
-                changes[key] = _num(value)
+                changes[key] = value
         return base.replace(**changes) if changes else base
 
 
@@ -260,8 +260,8 @@ def passive_command(
         options = PassiveDesignOptions(
             resonance_margin=resonance_margin, min_damping_ratio=min_damping_ratio,
             mass_range=(mass_min, mass_max), spring_range=(0.0, spring_max),
-            stroke=in_range("--stroke", _num(stroke), "length"), loading=loading,
-            max_pressure=in_range("--max-pressure", _num(max_pressure), "pressure"))
+            stroke=in_range("--stroke", stroke, "length"), loading=loading,
+            max_pressure=in_range("--max-pressure", max_pressure, "pressure"))
         design = design_passive(section, band_hz=band, spectrum=lines, amplitude=amplitude,
                                 options=options)
     data = design.as_dict()
@@ -311,7 +311,7 @@ def active_command(
         in_range("--moving-mass", moving_mass, "mass")
     in_range("--safety-factor", safety_factor, "dimensionless", lo=1.0, hi=100.0)
     in_range("--bandwidth-factor", bandwidth_factor, "dimensionless", lo=1.0, hi=1e3)
-    tolerance_n = in_range("--tolerance", _num(tolerance), "force")
+    tolerance_n = in_range("--tolerance", tolerance, "force")
     section = _section(preset, ea, l1, l2, tension, speed)
     lines = _spectrum(spectrum, line)
     if lines is None:
@@ -325,6 +325,13 @@ def active_command(
         design = design_active(section, tolerance=tolerance_n, spectrum=lines, options=options)
     data = design.as_dict()
     bw = "none found" if data["bandwidth_hz"] is None else f"{design.bandwidth_hz:.3g} Hz"
+    if not design.meets_tolerance or data["bandwidth_hz"] is None:
+        # No design meets the request: a failure (exit 1), not a result printed as success.
+        from webtension.errors import ComputationFailedError
+
+        raise ComputationFailedError(
+            f"no active dancer meets --tolerance {tolerance_n:.4g} N (actuator bandwidth {bw}, "
+            f"required ratio {design.required_ratio:.3g}); relax --tolerance or the lines")
     _emit(data, as_json, [
         f"L2 < 2 L1: {'yes' if design.constraint_ok else 'NO'}; required ratio "
         f"{design.required_ratio:.3g}; meets tolerance: {design.meets_tolerance}",
@@ -351,7 +358,7 @@ def identify_command(
     """Fit EA, M, b, k (with 95 % confidence intervals) from a log with known excitation."""
     from webtension.design.identify import identify_passive
     from webtension.io.logs import read_log, uniform_signal
-    from webtension.units import to_si
+    from webtension.model.params import in_range
 
     data_log = read_log(log)
     columns = [excitation, position] + ([tension] if tension is not None else [])
@@ -360,35 +367,32 @@ def identify_command(
     t = signals[0].t0 + np.arange(n) / signals[0].fs
     fit = identify_passive(t, signals[0].values[:n], signals[1].values[:n],
                            None if tension is None else signals[2].values[:n],
-                           L1=to_si(_num(l1), "length", "--L1"),
-                           L2=to_si(_num(l2), "length", "--L2"))
+                           L1=in_range("--L1", l1, "length"),
+                           L2=in_range("--L2", l2, "length"))
     data = fit.as_dict()
     units = {"EA": "N", "mass": "kg", "damping": "N s/m", "spring": "N/m"}
     lines = []
     for key, value in fit.values.items():
+        if key == "EA" and tension is None:
+            lines.append("EA       not identified (give --tension: the tension column "
+                         "separates EA from k)")
+            continue
         lo, hi = fit.ci95[key]
         label = "k + K" if key == "spring" and tension is None else key
         lines.append(f"{label:8s} {value:.5g} {units[key]}  (95 % CI {lo:.5g} .. {hi:.5g})")
     _emit(data, as_json, lines)
 
 
-def _num(text: str) -> Any:
-    try:
-        return float(text)
-    except ValueError:
-        return text
-
-
 def _tension(text: str) -> float:
     from webtension.units import to_si
 
-    return to_si(_num(text), "force", "--tension")
+    return to_si(text, "force", "--tension")
 
 
 def _pressure(text: str | None) -> float:
     from webtension.units import to_si
 
-    return to_si(_num(text or ""), "pressure", "--pressure")
+    return to_si(text or "", "pressure", "--pressure")
 
 
 def register(app: typer.Typer) -> None:

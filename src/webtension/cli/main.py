@@ -45,7 +45,7 @@ _IMPORT_HANDLERS = _swap_handlers(_record)
 import typer  # noqa: E402 - after the import-time signal guard
 from typer.core import TyperGroup  # noqa: E402
 
-from webtension.errors import WebtensionError  # noqa: E402
+from webtension.errors import ComputationFailedError, WebtensionError  # noqa: E402
 
 
 def _exception_classes() -> tuple[tuple[type[BaseException], ...], ...]:
@@ -116,7 +116,9 @@ def _load_command(name: str) -> Any:
     if name not in _BUILT:
         holder = typer.Typer(add_completion=False, pretty_exceptions_enable=False)
         importlib.import_module(_LAZY_COMMANDS[name]).register(holder)
-        built = typer.main.get_command(holder)
+        from webtension.cli._options import plain_numbers
+
+        built = plain_numbers(typer.main.get_command(holder))
         commands = getattr(built, "commands", None)  # a group holding it, or the command
         _BUILT[name] = commands[name] if commands is not None and name in commands else built
     return _BUILT[name]
@@ -301,6 +303,9 @@ def _run(argv: list[str] | None) -> int:
         exc.show()  # type: ignore[attr-defined]
         code = getattr(exc, "exit_code", 2)
         return 2 if code in (1, 2) else int(code)
+    except ComputationFailedError as exc:
+        print(f"failed: {exc}", file=sys.stderr)
+        return 1
     except WebtensionError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

@@ -12,24 +12,11 @@ from typing import Annotated, Any
 
 import typer
 
+from webtension.cli._options import key_values
 from webtension.errors import ParameterError, WebtensionError
 
 opcua_app = typer.Typer(help="The simulated line as a live OPC UA server; record OPC UA "
                         "variables into a log.", no_args_is_help=True)
-
-
-def _params(items: list[str]) -> dict[str, Any]:
-    """``KEY=VALUE`` items as a dict (numbers as floats), as ``simulate --param`` reads them."""
-    out: dict[str, Any] = {}
-    for item in items:
-        key, sep, value = item.partition("=")
-        if not sep or not key.strip():
-            raise ParameterError("--param", item, "KEY=VALUE (for example kp=0.002)")
-        try:
-            out[key.strip()] = float(value.strip())
-        except ValueError:
-            out[key.strip()] = value.strip()
-    return out
 
 
 def _quiet_asyncua() -> None:
@@ -93,7 +80,7 @@ def serve_command(
     if duration is not None and not (math.isfinite(duration) and duration > 0):
         raise ParameterError("--duration", duration, "a time > 0 s")
     the_line = load_line(line)
-    options = _params(param or [])
+    options = key_values(param or [])
     name = None
     ctrl = None
     if external and (controller is not None or options):

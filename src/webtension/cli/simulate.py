@@ -14,24 +14,19 @@ from webtension.errors import ParameterError
 def parse_params(items: list[str]) -> dict[str, Any]:
     """``--param KEY=VALUE`` items as a dict: numbers as float, anything else as text.
 
-    Shared by every command with ``--param`` (``simulate``, ``export plc``, ``opcua serve``).
-
     Parameters
     ----------
     items : list of str
         The ``KEY=VALUE`` strings, in the order given.
+
+    Returns
+    -------
+    dict
+        See :func:`webtension.cli._options.key_values`.
     """
-    out: dict[str, Any] = {}
-    for item in items:
-        key, sep, value = item.partition("=")
-        if not sep or not key.strip():
-            raise ParameterError("--param", item, "KEY=VALUE (for example kp=0.002)")
-        text = value.strip()
-        try:
-            out[key.strip()] = float(text)
-        except ValueError:
-            out[key.strip()] = text
-    return out
+    from webtension.cli._options import key_values
+
+    return key_values(items)
 
 
 def _parse_profile(text: str) -> tuple[tuple[float, float], ...]:

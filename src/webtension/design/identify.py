@@ -45,7 +45,7 @@ from scipy import signal
 from scipy.optimize import least_squares
 
 from webtension.core.types import FloatArray
-from webtension.errors import ParameterError
+from webtension.errors import ComputationFailedError, ParameterError
 
 __all__ = ["Identification", "identify_passive"]
 
@@ -124,6 +124,14 @@ def identify_passive(t: ArrayLike, excitation: ArrayLike, position: ArrayLike,
     Returns
     -------
     Identification
+
+    Raises
+    ------
+    ParameterError
+        For unusable input (lengths, non-finite samples, a constant position).
+    ComputationFailedError
+        When the fit gives no result: no finite confidence interval, a non-physical mass or
+        EA, no convergence (the CLI exits 1 with one line).
     """
     tt = np.asarray(t, dtype=np.float64)
     w = np.asarray(excitation, dtype=np.float64)
@@ -147,7 +155,41 @@ def identify_passive(t: ArrayLike, excitation: ArrayLike, position: ArrayLike,
         raise ParameterError("L1/L2", (L1, L2), "> 0 m")
     if not np.any(w):
         raise ParameterError("excitation", "zero", "a non-zero known excitation")
-    span = 1.0 / L1 + 1.0 / L2
+    if not np.ptp(x) > 0:
+        raise ParameterError("position", "constant", "a position that moves with the "
+                             "excitation")
+    try:
+        with np.errstate(all="ignore"):
+            fit = _fit(tt, w, x, e, dt, 1.0 / L1 + 1.0 / L2)
+    except (OverflowError, ValueError, np.linalg.LinAlgError) as exc:
+        raise ComputationFailedError(f"identification failed: the model does not fit this "
+                                     f"log ({type(exc).__name__})") from None
+    _check(fit, e is not None)
+    return fit
+
+
+def _check(fit: Identification, with_tension: bool) -> None:
+    """Refuse a fit that is no result: undefined or absurd values, intervals of nan."""
+    names = _NAMES if with_tension else _NAMES[1:]
+    for name in names:
+        value = fit.values[name]
+        lo, hi = fit.ci95[name]
+        if not (math.isfinite(value) and math.isfinite(lo) and math.isfinite(hi)):
+            raise ComputationFailedError(
+                f"identification failed: {name} = {value:.4g} has no finite 95 % confidence "
+                "interval (is the excitation's sign right, does the position follow it?)")
+    if fit.values["mass"] <= 0 or (with_tension and fit.values["EA"] <= 0):
+        raise ComputationFailedError("identification failed: a non-physical mass or EA "
+                                     f"({fit.values['mass']:.4g} kg, {fit.values['EA']:.4g} N)")
+    if not fit.success:
+        raise ComputationFailedError("identification failed: the least-squares fit did not "
+                                     "converge")
+
+
+def _fit(tt: FloatArray, w: FloatArray, x: FloatArray, e: FloatArray | None, dt: float,
+         span: float) -> Identification:
+    """The two-stage fit of :func:`identify_passive` on checked arrays."""
+    n = tt.size
 
     # Stage 1: equation error (central differences), for starting values.
     xd = np.gradient(x, dt)
