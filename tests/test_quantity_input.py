@@ -12,6 +12,7 @@ one option per command also goes through the installed console script.
 from __future__ import annotations
 
 import json
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -128,6 +129,11 @@ def _batch(cases: list[list[str]], folder: Path) -> list[dict[str, object]]:
     return results
 
 
+def _untimed(out: object) -> str:
+    """Output without the wall-clock figures (``simulated in 0.0056 s (268x real time)``)."""
+    return re.sub(r"in [\d.e+-]+ s \([^)]*\)", "in - s", str(out))
+
+
 def _refused_in_one_line(result: dict[str, object], option: str) -> None:
     err = str(result["err"])
     assert result["code"] == 2 and not result["problems"], (result["argv"], result)
@@ -155,7 +161,7 @@ def test_every_quantity_option_refuses_expressions_and_reads_commas(tmp_path: Pa
         assert not a["problems"] and not b["problems"], (comma, a, b)
         assert a["code"] == b["code"], (comma, a["err"], b["err"])
         if a["code"] == 0:
-            assert a["out"] == b["out"], (comma, dot)
+            assert _untimed(a["out"]) == _untimed(b["out"]), (comma, dot)
     assert len(refused) >= 500 and len(pairs) >= 80
 
 
@@ -176,4 +182,5 @@ def test_the_console_script_refuses_an_expression_and_reads_a_comma(command: str
         comma, dot = (subprocess.run([*script(), *_set(base, option, v)], capture_output=True,
                                      text=True, env=env(), cwd=tmp_path, timeout=300)
                       for v in ("1,5", "1.5"))
-        assert (comma.returncode, comma.stdout) == (dot.returncode, dot.stdout)
+        assert (comma.returncode, _untimed(comma.stdout)) == (dot.returncode,
+                                                              _untimed(dot.stdout))

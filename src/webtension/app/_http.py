@@ -3,7 +3,10 @@
 The server listens on 127.0.0.1 only, yet any web page the user visits can make their browser
 send requests to it, and a hostile DNS name can be pointed at 127.0.0.1 (DNS rebinding). So:
 
-- a request whose ``Host`` is not ``127.0.0.1:PORT`` or ``localhost:PORT`` is refused (403);
+- a request whose ``Host`` is not ``127.0.0.1:PORT`` or ``localhost:PORT`` is refused (403),
+  and so is one with two ``Host`` or two ``Content-Length`` headers (400);
+- the request line and headers must arrive within :data:`HEADER_TIMEOUT` seconds in all, so
+  connections that trickle bytes cannot hold every thread;
 - a ``POST`` from another origin is refused: an ``Origin`` (or ``Sec-Fetch-Site``) naming
   another site gets 403, and the body must be ``application/json`` (415), which a page of
   another origin cannot send without the browser asking first (CORS preflight, never granted);
@@ -22,6 +25,7 @@ from __future__ import annotations
 
 import json
 import logging
+import socket
 import threading
 import time
 from concurrent.futures import ThreadPoolExecutor
@@ -29,8 +33,8 @@ from http import HTTPStatus
 from http.server import BaseHTTPRequestHandler, HTTPServer
 from typing import Any
 
-__all__ = ["BODY_TIMEOUT", "HOST", "MAX_BODY", "MAX_DEPTH", "MAX_PENDING", "WORKERS",
-           "BadRequest", "JsonRequestHandler", "LocalHTTPServer", "json_depth"]
+__all__ = ["BODY_TIMEOUT", "HEADER_TIMEOUT", "HOST", "MAX_BODY", "MAX_DEPTH", "MAX_PENDING",
+           "WORKERS", "BadRequest", "JsonRequestHandler", "LocalHTTPServer", "json_depth"]
 
 logger = logging.getLogger("webtension.app")
 
@@ -42,6 +46,9 @@ MAX_BODY = 256 * 1024
 MAX_DEPTH = 8
 #: Seconds a client has to send its whole body (and each request line/header read).
 BODY_TIMEOUT = 10.0
+#: Seconds a client has to send its request line and all its headers (a browser sends them
+#: at once; a client trickling bytes is cut off, see ``JsonRequestHandler.setup``).
+HEADER_TIMEOUT = 2.0
 #: Threads that serve requests (each computes one design at a time).
 WORKERS = 16
 #: Connections that may wait for a thread; past this the server answers 503 at once.
@@ -210,9 +217,41 @@ class JsonRequestHandler(BaseHTTPRequestHandler):
     quiet = True
 
     def setup(self) -> None:
-        """Apply the read timeout to the connection before anything is read."""
+        """Apply the read timeout and start the header deadline before anything is read.
+
+        A socket timeout bounds each read, not the whole: a client trickling one byte every
+        few seconds would hold a thread for ever, and :data:`WORKERS` of them every thread.
+        So the request line and headers must all arrive within :data:`HEADER_TIMEOUT`; past
+        it a timer shuts the connection down and the thread is free again.
+        """
         super().setup()
         self.connection.settimeout(self.server.body_timeout)
+        self._header_timer = threading.Timer(min(HEADER_TIMEOUT, self.server.body_timeout),
+                                             self._cut)
+        self._header_timer.daemon = True
+        self._header_timer.start()
+
+    def _cut(self) -> None:
+        logger.debug("headers not complete within %g s: closing", HEADER_TIMEOUT)
+        try:
+            self.connection.shutdown(socket.SHUT_RDWR)
+        except OSError:
+            pass
+
+    def parse_request(self) -> bool:
+        """Parse the request line and headers, then stop the header deadline."""
+        ok = super().parse_request()
+        timer = getattr(self, "_header_timer", None)
+        if timer is not None:
+            timer.cancel()
+        return bool(ok)
+
+    def finish(self) -> None:
+        """Stop the header deadline (a connection closed before its headers) and close."""
+        timer = getattr(self, "_header_timer", None)
+        if timer is not None:
+            timer.cancel()
+        super().finish()
 
     def log_message(self, format: str, *args: Any) -> None:  # noqa: A002 - stdlib signature
         """Log a request line (only when the server is not quiet)."""
@@ -253,7 +292,10 @@ class JsonRequestHandler(BaseHTTPRequestHandler):
 
     # ------------------------------------------------------------------ checks
     def check_host(self) -> None:
-        """Refuse a ``Host`` that is not this server (DNS rebinding)."""
+        """Refuse a ``Host`` that is not this server (DNS rebinding), or two of them."""
+        hosts = self.headers.get_all("Host") or []
+        if len(hosts) > 1:  # only the first would be checked, a proxy may use the second
+            raise BadRequest(HTTPStatus.BAD_REQUEST, f"{len(hosts)} Host headers: one only")
         host = (self.headers.get("Host") or "").strip().lower()
         if host not in self.server.allowed_hosts:
             raise BadRequest(HTTPStatus.FORBIDDEN,
@@ -277,6 +319,15 @@ class JsonRequestHandler(BaseHTTPRequestHandler):
 
     def read_body(self) -> bytes:
         """Read exactly ``Content-Length`` bytes within the server's body deadline."""
+        lengths = self.headers.get_all("Content-Length") or []
+        if len(lengths) > 1:  # which one frames the body? (request smuggling) refuse both
+            self.close_connection = True
+            raise BadRequest(HTTPStatus.BAD_REQUEST,
+                             f"{len(lengths)} Content-Length headers: one only")
+        if self.headers.get("Transfer-Encoding") is not None:
+            self.close_connection = True
+            raise BadRequest(HTTPStatus.BAD_REQUEST, "Transfer-Encoding is not accepted: "
+                             "send a Content-Length")
         text = self.headers.get("Content-Length")
         if text is None:
             raise BadRequest(HTTPStatus.LENGTH_REQUIRED, "a Content-Length header is required")

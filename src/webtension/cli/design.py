@@ -152,48 +152,68 @@ def _section(preset: str, ea: str | None, l1: str | None, l2: str | None,
 
 
 def _spectrum(path: Path | None, lines: list[str] | None) -> list[tuple[float, float]] | None:
-    """Disturbance lines from ``webtension fft --json`` output, a CSV of freq,amp, or F:A."""
+    """Disturbance lines from ``webtension fft --json`` output, a CSV of freq,amp, or F:A.
+
+    A harmonic that ``fft`` reports below the model's force floor (``in_range``'s 1 mN) is
+    left out: it cannot move the design, and refusing the whole file for it would refuse
+    what ``fft --json`` writes for a real log.
+    """
+    from webtension.model.params import PHYSICAL_RANGES, in_range
+
+    floor = PHYSICAL_RANGES["force"][0]
     pairs: list[tuple[float, float]] = []
     if path is not None:
-        try:
-            text = path.read_text(encoding="utf-8")
-        except OSError as exc:
-            raise ParameterError("--spectrum", str(path), f"a readable file ({exc.strerror})"
-                                 ) from None
-        if path.suffix.lower() == ".json":
-            try:
-                data = json.loads(text)
-                pairs += [(float(h["freq_hz"]), float(h["amplitude"]))
-                          for h in data["harmonics"]]
-            except (ValueError, KeyError, TypeError) as exc:
-                raise ParameterError("--spectrum", str(path), "JSON with 'harmonics' of "
-                                     f"freq_hz/amplitude (webtension fft --json) ({exc})"
-                                     ) from None
-        else:
-            for number, line in enumerate(text.splitlines(), start=1):
-                fields = line.replace(";", ",").split(",")
-                if not line.strip() or line.lstrip().startswith("#"):
-                    continue
-                try:
-                    pairs.append((float(fields[0]), float(fields[1])))
-                except (ValueError, IndexError):
-                    if number == 1:
-                        continue  # a header
-                    raise ParameterError("--spectrum", line.strip(), "freq_hz,amplitude",
-                                         f"{path}:{number}") from None
-    for item in lines or []:
-        try:
-            f, a = item.split(":")
-            pairs.append((float(f), float(a)))
-        except ValueError:
-            raise ParameterError("--line", item, "FREQ_HZ:AMPLITUDE, e.g. 0.74:2.0") from None
-    from webtension.model.params import in_range
+        pairs = [(f, a) for f, a in _spectrum_file(path) if not 0 <= a < floor]
+        if not pairs:
+            raise ParameterError("--spectrum", str(path), "at least one line freq_hz,amplitude "
+                                 f"with an amplitude of {floor:g} N or more")
+    from webtension.units import to_si
 
+    for item in lines or []:
+        f, sep, a = item.partition(":")
+        if not sep or ":" in a:
+            raise ParameterError("--line", item, "FREQ_HZ:AMPLITUDE, e.g. 0.74:2.0")
+        pairs.append((to_si(f, "frequency", "--line"), to_si(a, "force", "--line")))
     where = "--spectrum" if path is not None else "--line"
     for freq_hz, amplitude in pairs:
         in_range(where, freq_hz, "frequency")
         in_range(where, amplitude, "force")
     return pairs or None
+
+
+def _spectrum_file(path: Path) -> list[tuple[float, float]]:
+    """The (freq_hz, amplitude) pairs of a ``--spectrum`` file, read within bounds."""
+    from webtension.io.bounded import load_json, read_input_text
+    from webtension.units import parse_number
+
+    text = read_input_text(path, "--spectrum")  # no /dev/zero, FIFO or binary file
+    if path.suffix.lower() == ".json":
+        data = load_json(text, "--spectrum", str(path))
+        try:
+            return [(float(h["freq_hz"]), float(h["amplitude"])) for h in data["harmonics"]]
+        except (ValueError, KeyError, TypeError) as exc:
+            raise ParameterError("--spectrum", str(path), "JSON with 'harmonics' of "
+                                 f"freq_hz/amplitude (webtension fft --json) ({exc})") from None
+    pairs = []
+    for number, line in enumerate(text.splitlines(), start=1):
+        if not line.strip() or line.lstrip().startswith("#"):
+            continue
+        # "0,74;2,0" is a pair with decimal commas, never four numbers.
+        fields = line.split(";") if ";" in line else line.split(",")
+        try:
+            if len(fields) != 2:
+                raise ParameterError("--spectrum", line.strip(), "two fields")
+            pair = tuple(parse_number(v, "--spectrum", f"{path}:{number}") for v in fields)
+            if pair[0][1] or pair[1][1]:
+                raise ParameterError("--spectrum", line.strip(), "numbers without units")
+            pairs.append((pair[0][0], pair[1][0]))
+        except ParameterError:
+            if number == 1 and not any(c.isdigit() for c in line):
+                continue  # a header
+            raise ParameterError("--spectrum", line.strip()[:60], "freq_hz,amplitude (or "
+                                 "freq_hz;amplitude with decimal commas)",
+                                 f"{path}:{number}") from None
+    return pairs
 
 
 PresetOpt = Annotated[str, typer.Option("--preset", help="Base section: osu or fife.")]

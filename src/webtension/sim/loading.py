@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from webtension.errors import ParameterError
+from webtension.io.bounded import read_input_text
 from webtension.sim.guards import check_dancer_strokes
 from webtension.sim.line import Line, builtin_line_path, list_lines
 from webtension.sim.schema import parse_line
@@ -38,5 +39,6 @@ def load_line(name_or_path: str | Path) -> Line:
     if not path.exists():
         raise ParameterError("line", text_name, f"an existing TOML file or one of the built-in "
                              f"lines {list_lines()}")
-    line = parse_line(path.read_text(encoding="utf-8"), filename=path.name, path=str(path))
+    text = read_input_text(path, "line")  # no /dev/zero, FIFO, 2 GB or binary file
+    line = parse_line(text, filename=path.name, path=str(path))
     return check_dancer_strokes(line)  # spans stay positive over every dancer's stroke

@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import math
 import re
-import tomllib
 from typing import Any
 
 from webtension.errors import ParameterError
@@ -64,14 +63,15 @@ def parse_line(text: str, *, filename: str = "<line>", path: str = "") -> Any:
     Line
         The line.
     """
+    from webtension.io.bounded import load_toml
     from webtension.sim.line import Line
 
     try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        match = re.search(r"line (\d+)", str(exc))
+        data = load_toml(text, "toml", filename)
+    except ParameterError as exc:
+        match = re.search(r"line (\d+)", str(exc.allowed))
         where = f"{filename}:{match.group(1)}" if match else filename
-        raise ParameterError("toml", filename, f"valid TOML ({exc})", where) from None
+        raise ParameterError("toml", exc.value, exc.allowed, where) from None
     smap = SourceMap(text)
     root = Table(data, (), "top level", filename, smap)
 

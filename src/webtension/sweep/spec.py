@@ -41,7 +41,6 @@ from __future__ import annotations
 
 import itertools
 import math
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -368,14 +367,10 @@ def load_spec(path: str | Path) -> SweepSpec:
     -------
     SweepSpec
     """
-    try:
-        with open(path, "rb") as handle:
-            data = tomllib.load(handle)
-    except OSError as exc:
-        raise ParameterError("spec", str(path), f"a readable TOML file ({exc.strerror})") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ParameterError("spec", str(path), f"valid TOML ({exc})") from None
-    return parse_spec(data, source=str(path))
+    from webtension.io.bounded import load_toml, read_input_text
+
+    text = read_input_text(path, "spec")  # no /dev/zero, FIFO, 2 GB or binary file
+    return parse_spec(load_toml(text, "spec", str(path)), source=str(path))
 
 
 def chunk_indices(n_points: int, chunk_size: int) -> list[list[int]]:
