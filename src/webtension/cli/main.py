@@ -177,6 +177,7 @@ EXIT_CODES: dict[int, str] = {
     70: "internal error (a bug in webtension): one line; WEBTENSION_DEBUG=1 shows the traceback",
     130: "interrupted by Ctrl-C (SIGINT); 'aborted' printed, previous outputs left untouched",
     143: "stopped by SIGTERM; 'aborted' printed, previous outputs left untouched",
+    141: "the reader of stdout went away (| head -1): output cut short, nothing printed",
 }
 
 
@@ -252,6 +253,8 @@ def _os_error(exc: OSError) -> str:
     from webtension.io.atomic import WRITE_ERRNOS, output_error
 
     if exc.filename is None:
+        if exc.errno in WRITE_ERRNOS:  # stdout on /dev/full, a full pipe buffer's disk
+            return f"cannot write the output (stdout): {exc.strerror}"
         return f"{type(exc).__name__}: {_one_line(exc)}"
     if exc.errno in WRITE_ERRNOS:
         return str(output_error(exc, os.fsdecode(exc.filename)))
@@ -309,6 +312,14 @@ def _run(argv: list[str] | None) -> int:
     except WebtensionError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    except BrokenPipeError:
+        return _pipe_closed()
+    except SystemExit as exc:
+        # click answers a broken pipe (EPIPE) itself: it wraps stdout in a PacifyFlushWrapper
+        # and exits 1 (inside its ``except OSError``), which would read as "the run failed".
+        if isinstance(exc.__context__, BrokenPipeError):
+            return _pipe_closed()
+        return exc.code if isinstance(exc.code, int) else 1
     except OSError as exc:
         print(f"error: {_os_error(exc)}", file=sys.stderr)
         return 2
@@ -339,9 +350,68 @@ def main(argv: list[str] | None = None) -> None:
     argv : list of str, optional
         Arguments after ``webtension``; default ``sys.argv[1:]``.
     """
-    code = run(argv)
+    if sys.stdout is None:  # started with stdout closed (``webtension ... >&-``)
+        if sys.stderr is not None:
+            print("error: cannot write the output: stdout is closed", file=sys.stderr)
+        sys.exit(2)
+    _ascii_fallbacks()
     try:
+        code = run(argv)
         sys.stdout.flush()
-    except (OSError, ValueError):  # stdout closed or a broken pipe: nothing left to say
-        pass
+    except BrokenPipeError:
+        code = _pipe_closed()
+    except OSError as exc:  # /dev/full: the output could not be written
+        _quiet_stdout()
+        print(f"error: cannot write the output (stdout): {exc.strerror}", file=sys.stderr)
+        code = 2
     sys.exit(code)
+
+
+#: Plain-ASCII spellings of the symbols webtension prints, for an output encoding that lacks
+#: them (``PYTHONIOENCODING=ascii``, a cp1252 console): ``√`` is ``sqrt``, never a crash.
+ASCII_FALLBACKS = {"\u221a": "sqrt", "\u00b5": "u", "\u03bc": "u", "\u00b1": "+/-",
+                   "\u2264": "<=", "\u2265": ">=", "\u00b0": " deg", "\u00b7": "*",
+                   "\u2212": "-", "\u00d7": "x", "\u00b2": "^2", "\u00b3": "^3",
+                   "\u2248": "~", "\u2192": "->", "\u2013": "-", "\u2014": "--",
+                   "\u03c9": "omega", "\u03b6": "zeta", "\u03c4": "tau", "\u0394": "delta",
+                   "\u2026": "...", "\u2030": " per mille", "\u00bd": "1/2"}
+
+
+def _fallback(error: UnicodeError) -> tuple[str, int]:
+    """Codec error handler: each unencodable character as its ASCII spelling (else ``?``)."""
+    assert isinstance(error, UnicodeEncodeError)
+    bad = error.object[error.start:error.end]
+    return "".join(ASCII_FALLBACKS.get(c, "?") for c in bad), error.end
+
+
+def _ascii_fallbacks() -> None:
+    """Make stdout and stderr write the ASCII spelling of what their encoding cannot hold."""
+    import codecs
+
+    codecs.register_error("webtension-ascii", _fallback)
+    for stream in (sys.stdout, sys.stderr):
+        reconfigure = getattr(stream, "reconfigure", None)
+        if reconfigure is not None and (getattr(stream, "errors", "") or "strict") == "strict":
+            try:
+                reconfigure(errors="webtension-ascii")
+            except (ValueError, OSError):  # a stream that cannot change: left as it is
+                pass
+
+
+def _quiet_stdout() -> None:
+    """Point stdout at /dev/null, so the interpreter's final flush raises nothing more."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        os.close(devnull)
+    except (OSError, ValueError, AttributeError):
+        pass
+
+
+def _pipe_closed() -> int:
+    """Exit code when the reader of stdout went away (``| head -1``): 141, like a Unix tool.
+
+    The reader chose to stop reading; nothing else went wrong, so nothing is printed.
+    """
+    _quiet_stdout()
+    return 128 + int(getattr(signal, "SIGPIPE", 13))

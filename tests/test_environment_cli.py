@@ -1,0 +1,59 @@
+"""The console script in a hostile environment (issue 21 item 3, "The environment"): a closed
+stdout, an output encoding without the symbols, a reader that stops (``| head -1``), a full
+disk behind stdout. Never a traceback; exit codes as documented (EXIT_CODES)."""
+
+from __future__ import annotations
+
+import subprocess
+
+import pytest
+
+from test_exit_codes import env, script
+from webtension.cli.main import ASCII_FALLBACKS, EXIT_CODES
+
+
+def test_a_closed_stdout_is_one_line_not_a_traceback() -> None:
+    done = subprocess.run(" ".join([*script(), "--version"]) + " >&-", shell=True,
+                          capture_output=False, stderr=subprocess.PIPE, text=True, env=env(),
+                          timeout=60)
+    assert done.returncode == 2 and "Traceback" not in done.stderr
+    assert done.stderr.strip() == "error: cannot write the output: stdout is closed"
+
+
+@pytest.mark.parametrize("encoding", ["ascii", "cp1252", "latin-1"])
+def test_any_output_encoding_prints_ascii_fallbacks(encoding: str) -> None:
+    done = subprocess.run([*script(), "analyze", "passive"], capture_output=True, env={
+        **env(), "PYTHONIOENCODING": encoding}, timeout=120)
+    assert done.returncode == 0, done.stderr
+    text = done.stdout.decode(encoding)
+    if encoding == "ascii":
+        assert "N*s/m" in text  # the middle dot of N·s/m, spelled in ASCII
+    else:
+        assert "N\u00b7s/m" in text  # these code pages have the middle dot
+
+
+def test_every_fallback_is_ascii() -> None:
+    assert all(v.isascii() for v in ASCII_FALLBACKS.values())
+    assert all(not k.isascii() for k in ASCII_FALLBACKS)
+
+
+def test_a_reader_that_stops_is_141_with_nothing_printed() -> None:
+    done = subprocess.run(" ".join([*script(), "analyze", "passive"]) + " | head -1",
+                          shell=True, capture_output=True, text=True, env=env(), timeout=120,
+                          executable="/bin/bash")
+    assert done.stdout.count("\n") == 1 and done.stderr == ""
+    status = subprocess.run(" ".join([*script(), "analyze", "passive"])
+                            + " | head -1 >/dev/null; echo ${PIPESTATUS[0]}", shell=True,
+                            capture_output=True, text=True, env=env(), timeout=120,
+                            executable="/bin/bash")
+    assert status.stdout.strip() == "141" and 141 in EXIT_CODES
+
+
+@pytest.mark.parametrize("argv", [["--version"], ["analyze", "passive"]])
+def test_stdout_on_a_full_disk_is_one_line(argv: list[str]) -> None:
+    with open("/dev/full", "w") as full:
+        done = subprocess.run([*script(), *argv], stdout=full, stderr=subprocess.PIPE,
+                              text=True, env=env(), timeout=120)
+    assert done.returncode == 2 and "Traceback" not in done.stderr
+    assert done.stderr.strip() == "error: cannot write the output (stdout): No space left on " \
+                                  "device"
