@@ -7,7 +7,10 @@ from __future__ import annotations
 
 import contextlib
 import io
+import json
+import os
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -111,3 +114,182 @@ def test_design_active_that_misses_its_tolerance_exits_1(
     code, out, err = _cli(["design", "active", "--tolerance", "1", "--line", "2.7:1"])
     assert code == 1 and "meets tolerance" not in out
     _one_line(err, "--tolerance")
+
+
+def _sine_log(folder: Path) -> Path:
+    t = np.arange(0, 20, 0.01)
+    path = folder / "sine.csv"
+    path.write_text("t,y\n" + "\n".join(f"{a:.2f},{36.5 + np.sin(2 * np.pi * 0.74 * a):.6f}"
+                                        for a in t), encoding="utf-8")
+    return path
+
+
+SIM = ["simulate", "osu", "--duration", "0.05", "--no-progress"]
+
+
+@pytest.mark.parametrize(("argv", "option"), [
+    ([*SIM, "--speed-profile", "-1:1"], "--speed-profile"),
+    ([*SIM, "--speed-profile", "0:1,1e300:2"], "--speed-profile"),
+    ([*SIM, "--speed-profile", "0:1e-300 m/s"], "--speed-profile"),
+    ([*SIM, "--speed-profile", "0:1:2"], "--speed-profile"),
+    ([*SIM, "--speed-profile", "0:1,0:2"], "--speed-profile"),
+    ([*SIM, "--out", ""], "--out"),
+    ([*SIM, "--out", "."], "--out"),
+    ([*SIM, "--record-every", "1.0"], "--record-every"),
+    ([*SIM, "--record-every", "1_0"], "--record-every"),
+    ([*SIM, "--seed", "1e3"], "--seed"),
+    (["analyze", "loop", "--freq", "1e-300"], "--freq"),
+    (["reproduce", "--quick", "--seed", "18446744073709551616"], "--seed"),
+    (["reproduce", "--quick", "--seed", "-1"], "--seed"),
+    (["opcua", "serve", "osu", "--duration", "1e300"], "--duration"),
+    (["opcua", "record", "opc.tcp://127.0.0.1:9/x", "--node", "a", "--duration", "1",
+      "--out", "x.csv", "--security", "garbage"], "--security"),
+    (["opcua", "record", "opc.tcp://127.0.0.1:9/x", "--node", "a", "--duration", "1e300",
+      "--out", "x.csv"], "--duration"),
+    (["design", "loading", "--bore", "5 cm", "--pressure", "4 bar", "--cylinders", "1.5"],
+     "--cylinders"),
+    (["analyze", "passive", "--mass", "1_5"], "--mass"),
+    (["analyze", "passive", "--freq", "1,5,0"], "--freq"),
+])
+def test_meaningless_options_are_refused_naming_them(argv: list[str], option: str,
+                                                     tmp_path: Path,
+                                                     monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.chdir(tmp_path)
+    code, _, err = _cli(argv)
+    assert code == 2, err
+    _one_line(err, option)
+    assert not list(tmp_path.iterdir())  # nothing written
+
+
+@pytest.mark.parametrize(("extra", "option"), [
+    (["--fmin", "-1"], "--fmin"), (["--fmin", "2", "--fmax", "1"], "--fmin"),
+    (["--fundamental", "3", "--fmin", "0.5", "--fmax", "1"], "--fundamental"),
+])
+def test_fft_band_options_are_checked(tmp_path: Path, extra: list[str], option: str) -> None:
+    code, _, err = _cli(["fft", str(_sine_log(tmp_path)), "--column", "y", "--fs", "100",
+                         *extra])
+    assert code == 2
+    _one_line(err, option)
+
+
+def test_a_decimal_comma_option_gives_the_decimal_point_result() -> None:
+    a = _cli(["analyze", "passive", "--mass", "1,5", "--json"])
+    b = _cli(["analyze", "passive", "--mass", "1.5", "--json"])
+    c = _cli(["analyze", "passive", "--mass", "15", "--json"])
+    assert a[0] == 0 and a[1] == b[1] != c[1]
+
+
+def test_the_sweep_metric_may_not_be_empty(tmp_path: Path, monkeypatch:
+                                           pytest.MonkeyPatch) -> None:
+    monkeypatch.chdir(tmp_path)
+    spec = Path(__file__).parent.parent / "examples" / "sweep-passive.toml"
+    code, _, err = _cli(["sweep", str(spec), "--metric", "", "--no-progress"])
+    assert code == 2
+    _one_line(err, "--metric")
+
+
+def test_a_scheduler_where_nothing_answers_is_a_connection_error(tmp_path: Path) -> None:
+    import socket
+
+    with socket.socket() as probe:  # a port on loopback that nothing listens on
+        probe.bind(("127.0.0.1", 0))
+        port = probe.getsockname()[1]
+    spec = Path(__file__).parent.parent / "examples" / "sweep-passive.toml"
+    code, _, err = _cli(["sweep", str(spec), "--scheduler", f"tcp://127.0.0.1:{port}",
+                         "--no-progress"])
+    assert code == 2
+    _one_line(err, "--scheduler", "running Dask scheduler")
+
+
+def _osu(folder: Path, old: str, new: str) -> Path:
+    from webtension.sim.line import builtin_line_path
+
+    text = builtin_line_path("osu").read_text(encoding="utf-8")
+    assert old in text
+    path = folder / "line.toml"
+    path.write_text(text.replace(old, new, 1), encoding="utf-8")
+    return path
+
+
+@pytest.mark.parametrize(("old", "new", "key"), [
+    ("cylinders = 1", "cylinders = 1.5", "cylinders"),
+    ("cylinders = 1", "cylinders = 1e9", "cylinders"),
+    ('roller = "idlerA"', 'roller = "idlerB"', "roller"),
+    ('bore = "5.84 cm"', 'bore = "9**9**9"', "bore"),
+    ('bore = "5.84 cm"', 'bore = "5,84 cm,"', "bore"),
+    ('bore = "5.84 cm"', 'bore = "5,840 cm"', "bore"),
+])
+def test_line_values_that_mean_nothing_are_refused_with_file_and_line(
+        tmp_path: Path, old: str, new: str, key: str) -> None:
+    path = _osu(tmp_path, old, new)
+    code, _, err = _cli(["simulate", str(path), "--duration", "0.01", "--no-progress",
+                         "--out", str(tmp_path / "out")])
+    assert code == 2
+    line = _one_line(err, key, "line.toml:")
+    assert not (tmp_path / "out").exists(), line
+
+
+def test_a_decimal_comma_in_a_line_value_is_a_decimal_point(tmp_path: Path) -> None:
+    from webtension.sim import load_line
+
+    comma = load_line(_osu(tmp_path, 'bore = "5.84 cm"', 'bore = "5,84 cm"'))
+    assert comma == load_line("osu").__class__(**{**load_line("osu").__dict__,
+                                                  "source": comma.source,
+                                                  "path": comma.path})
+
+
+def _rows(folder: Path, name: str, change: dict[int, str], *, delimiter: str = ",",
+          comma: bool = False) -> Path:
+    rows = []
+    for i in range(2000):
+        a = i / 100
+        row = f"{a:.2f}{delimiter}{36.5 + np.sin(2 * np.pi * 0.74 * a):.5f}"
+        rows.append(row.replace(".", ",") if comma else row)
+    for i, text in change.items():
+        rows[i] = text
+    path = folder / name
+    path.write_text(f"t{delimiter}y\n" + "\n".join(rows) + "\n", encoding="utf-8")
+    return path
+
+
+@pytest.mark.parametrize(("name", "change", "kw", "words"), [
+    ("text.csv", {500: "5.00,abc"}, {}, ["y", ":502"]),
+    ("inf.csv", {500: "inf,36.5"}, {}, ["t = inf", ":502"]),
+    ("short.csv", {500: "5.00"}, {}, [":502"]),
+    ("mixed.csv", {500: "5.00;36.5"}, {"delimiter": ";", "comma": True}, [":502", "mixed"]),
+])
+def test_a_log_with_a_bad_row_names_file_and_line(tmp_path: Path, name: str,
+                                                  change: dict[int, str], kw: dict[str, Any],
+                                                  words: list[str]) -> None:
+    path = _rows(tmp_path, name, change, **kw)
+    code, out, err = _cli(["fft", str(path), "--column", "y", "--time-column", "t"])
+    assert code == 2 and out == ""
+    _one_line(err, name, *words)
+
+
+def test_a_decimal_comma_log_reads_as_its_decimal_point_twin(tmp_path: Path) -> None:
+    comma = _rows(tmp_path, "comma.csv", {}, delimiter=";", comma=True)
+    point = _rows(tmp_path, "point.csv", {}, delimiter=";")
+    a = _cli(["fft", str(comma), "--column", "y", "--time-column", "t", "--json"])
+    b = _cli(["fft", str(point), "--column", "y", "--time-column", "t", "--json"])
+    assert a[0] == b[0] == 0
+    assert json.loads(a[1])["harmonics"] == json.loads(b[1])["harmonics"]
+
+
+def test_staging_folders_of_a_killed_run_are_removed_by_the_next(tmp_path: Path) -> None:
+    import subprocess
+    import sys
+
+    dead = subprocess.Popen([sys.executable, "-c", "pass"])
+    dead.wait()
+    stale = [tmp_path / f".out.new-{dead.pid}-k1ll", tmp_path / f".out.old-{dead.pid}-k1ll"]
+    live = tmp_path / f".out.new-{os.getpid()}-live"  # this process: kept
+    other = tmp_path / ".other.new-1-x"  # another output's: kept
+    for folder in [*stale, live, other]:
+        folder.mkdir()
+        (folder / "result.csv").write_text("t\n", encoding="utf-8")
+    code, _, err = _cli(["simulate", "osu", "--duration", "0.02", "--no-progress", "--format",
+                         "csv", "--out", str(tmp_path / "out")])
+    assert code == 0, err
+    assert not any(f.exists() for f in stale) and live.exists() and other.exists()
+    assert (tmp_path / "out" / "result.csv").exists()

@@ -43,9 +43,9 @@ class ParameterError(WebtensionError, ValueError):
         super().__init__(f"{where}{field} = {_shown(value)} is not allowed: must be {allowed}")
 
 
-#: Longest value repeated in an error message; a longer one is cut (a 6 000-character unit
-#: chain would bury the option's name and the rule in one long line).
-SHOWN_CHARS = 60
+#: Longest value repeated in an error message (file paths fit); a longer one is cut (a
+#: 6 000-character unit chain would bury the option's name and the rule in one long line).
+SHOWN_CHARS = 240
 
 
 def _shown(value: Any) -> str:

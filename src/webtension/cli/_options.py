@@ -13,6 +13,7 @@ one parser for every number a user types.
 
 from __future__ import annotations
 
+import re
 from collections.abc import Iterator
 from contextlib import contextmanager
 from typing import Any, get_args
@@ -118,6 +119,28 @@ def _is_float_option(param: Any) -> bool:
     return all(getattr(t, "name", None) == "float" for t in types)
 
 
+def _is_int_option(param: Any) -> bool:
+    """Whether ``param`` holds integers only (``int``, ``int | None``, a list of them)."""
+    descriptor = getattr(param, "type_descriptor", None)
+    if descriptor is None:
+        return getattr(getattr(param, "type", None), "name", None) == "integer"
+    kinds = {k for k in (get_args(descriptor.annotation) or (descriptor.annotation,))}
+    return int in kinds and kinds <= {int, type(None)}
+
+
+_INTEGER = re.compile(r"\s*[-+]?\d{1,40}\s*")
+
+
+def _integer(value: Any, name: str) -> Any:
+    """``value`` with each string required to be an integer literal (``"1.0"``, ``"1_0"`` and
+    ``"1e3"`` are refused: typer would read the first two as 1 and 10)."""
+    if isinstance(value, tuple | list):
+        return type(value)(_integer(v, name) for v in value)
+    if isinstance(value, str) and not _INTEGER.fullmatch(value):
+        raise ParameterError(name, value, "an integer written with digits only")
+    return value
+
+
 def _decimal(value: Any, name: str) -> Any:
     """``value`` with each string read by :func:`webtension.units.parse_number` (no unit)."""
     if isinstance(value, tuple | list):
@@ -155,13 +178,19 @@ def plain_numbers(command: Any) -> Any:
     for sub in getattr(command, "commands", {}).values():
         plain_numbers(sub)
     for param in getattr(command, "params", []):
-        if not _is_float_option(param) or getattr(param, "_plain_numbers", False):
+        if getattr(param, "_plain_numbers", False):
+            continue
+        if _is_float_option(param):
+            reader = _decimal
+        elif _is_int_option(param):
+            reader = _integer
+        else:
             continue
         name = param.opts[0] if param.opts else param.name
 
         def process_value(ctx: Any, value: Any, _original: Any = param.process_value,
-                          _name: str = name) -> Any:
-            return _original(ctx, _decimal(value, _name))
+                          _name: str = name, _reader: Any = reader) -> Any:
+            return _original(ctx, _reader(value, _name))
 
         param.process_value = process_value
         param._plain_numbers = True

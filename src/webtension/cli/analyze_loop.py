@@ -114,8 +114,8 @@ def loop_command(
     nyq = 0.5 / ts
     freqs = list(freq) if freq else list(DEFAULT_FREQS)
     for f in freqs:
-        if not (math.isfinite(f) and 0 <= f < nyq):
-            raise ParameterError("--freq", f, f"a frequency in [0, {nyq:g}) Hz")
+        if not (math.isfinite(f) and (f == 0 or 1e-4 <= f) and f < nyq):
+            raise ParameterError("--freq", f, f"0 or a frequency in [1e-4, {nyq:g}) Hz")
     margins = MarginSpec(max_sensitivity=max_sensitivity)
     f_imc = _imc_frequency(controller, imc_freq, setup)
     bandwidth_hz = setup.actuator.bandwidth_hz if setup.actuator is not None else None

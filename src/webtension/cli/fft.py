@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -74,6 +75,14 @@ def fft_command(
             raise ParameterError(name, value, "a finite number below 1e12")
     if fundamental is not None and fundamental <= 0:
         raise ParameterError("--fundamental", fundamental, "> 0 Hz")
+    for name, value in (("--fmin", fmin), ("--fmax", fmax)):
+        if value is not None and value < 0:
+            raise ParameterError(name, value, ">= 0 Hz")
+    if fmin is not None and fmax is not None and not fmin < fmax:
+        raise ParameterError("--fmin/--fmax", (fmin, fmax), "--fmin below --fmax")
+    if fundamental is not None and not ((fmin or 0.0) <= fundamental <= (fmax or math.inf)):
+        raise ParameterError("--fundamental", fundamental, f"inside the search band "
+                             f"[{fmin or 0:g}, {fmax if fmax is not None else math.inf:g}] Hz")
     if settle < 0:
         raise ParameterError("--settle", settle, ">= 0 s")
     if gaps not in ("error", "longest"):

@@ -77,8 +77,9 @@ def serve_command(
     from webtension.sim.stepper import LineStepper, StepperOptions
 
     _quiet_asyncua()
-    if duration is not None and not (math.isfinite(duration) and duration > 0):
-        raise ParameterError("--duration", duration, "a time > 0 s")
+    if duration is not None and not (math.isfinite(duration) and 0 < duration <= MAX_SERVE_S):
+        raise ParameterError("--duration", duration, f"a time in (0, {MAX_SERVE_S:g}] s "
+                             "(leave it out to serve until Ctrl-C)")
     the_line = load_line(line)
     options = key_values(param or [])
     name = None
@@ -208,6 +209,10 @@ def record_command(
         raise ParameterError("URL", url, "an opc.tcp:// address")
     if out.suffix.lower() != ".csv":
         raise ParameterError("--out", str(out), "a file name ending in .csv")
+    if not (math.isfinite(duration) and 0 < duration <= MAX_SERVE_S):
+        raise ParameterError("--duration", duration, f"a time in (0, {MAX_SERVE_S:g}] s")
+    if security is not None:
+        _check_security(security)
     password = os.environ.get(PASSWORD_ENV) if user else None
     recording = asyncio.run(record(url, list(node), duration, interval=interval,
                                    time_node=time_node, user=user, password=password,
@@ -216,6 +221,27 @@ def record_command(
     span = recording.time[-1] - recording.time[0]
     typer.echo(f"wrote {target}: {len(recording.time)} rows over {span:.3f} s, "
                f"{len(recording.columns)} columns, {recording.notifications} notifications")
+
+
+#: Longest ``--duration`` of ``opcua serve`` / ``record``: a year (1e300 s never stopped).
+MAX_SERVE_S = 365 * 24 * 3600.0
+#: Security policies and modes asyncua's security string accepts.
+SECURITY_POLICIES = ("Basic128Rsa15", "Basic256", "Basic256Sha256", "Aes128Sha256RsaOaep",
+                     "Aes256Sha256RsaPss")
+SECURITY_MODES = ("Sign", "SignAndEncrypt")
+
+
+def _check_security(text: str) -> None:
+    """Refuse a ``--security`` string asyncua would fail on (it raised deep inside: exit 70)."""
+    parts = [p.strip() for p in text.split(",")]
+    allowed = ("POLICY,MODE,CERTIFICATE,PRIVATE_KEY with POLICY one of "
+               + ", ".join(SECURITY_POLICIES) + " and MODE Sign or SignAndEncrypt")
+    if len(parts) not in (4, 5) or parts[0] not in SECURITY_POLICIES \
+            or parts[1] not in SECURITY_MODES:
+        raise ParameterError("--security", text, allowed)
+    for path in parts[2:4]:
+        if not Path(path).is_file():
+            raise ParameterError("--security", path, "an existing certificate / key file")
 
 
 def register(app: typer.Typer) -> None:

@@ -96,8 +96,8 @@ def reproduce_command(
     from webtension.experiments.reproduce import EXPERIMENTS, reproduce
     from webtension.io.atomic import atomic_directory, check_output_directory
 
-    if seed < 0:
-        raise ParameterError("--seed", seed, "an integer >= 0")
+    if not 0 <= seed < 2**63:
+        raise ParameterError("--seed", seed, "an integer in [0, 2**63)")
     check_output_directory(out)  # an existing file, or a folder that cannot be written
     err = Console(stderr=True)
     with Progress(SpinnerColumn(), TextColumn("{task.description}"), BarColumn(),

@@ -30,16 +30,22 @@ def parse_params(items: list[str]) -> dict[str, Any]:
 
 
 def _parse_profile(text: str) -> tuple[tuple[float, float], ...]:
+    from webtension.model.params import in_range
+    from webtension.sim.engine import MAX_DURATION
     from webtension.units import to_si
 
-    points = []
+    allowed = "TIME:SPEED pairs separated by commas, e.g. '2:56 fpm,5:200 fpm'"
+    points: list[tuple[float, float]] = []
     for item in text.split(","):
         when, sep, speed = item.partition(":")
-        if not sep:
-            raise ParameterError("--speed-profile", text, "TIME:SPEED pairs separated by "
-                                 "commas, e.g. '2:56 fpm,5:200 fpm'")
-        points.append((to_si(when.strip(), "time", "--speed-profile"),
-                       to_si(speed.strip(), "speed", "--speed-profile")))
+        if not sep or ":" in speed:
+            raise ParameterError("--speed-profile", text, allowed)
+        t = to_si(when.strip(), "time", "--speed-profile")
+        if not 0 <= t <= MAX_DURATION:
+            raise ParameterError("--speed-profile", item, f"a time in [0, {MAX_DURATION:g}] s")
+        if points and not t > points[-1][0]:
+            raise ParameterError("--speed-profile", item, "times that increase")
+        points.append((t, in_range("--speed-profile", speed.strip(), "speed")))
     return tuple(points)
 
 
@@ -190,6 +196,10 @@ def simulate_command(
     if out is not None:
         from webtension.io.atomic import check_output_directory
 
+        if str(out) in ("", ".") or out.expanduser().absolute() == Path.cwd():
+            # The output folder is replaced as a whole: never the folder the user is in.
+            raise ParameterError("--out", str(out), "a folder of its own for the results (not "
+                                 "the current folder, not empty)")
         check_output_directory(out)
     _check_options(dt=dt, seed=seed, record_every=record_every, switch_on=switch_on)
     the_line = load_line(line)

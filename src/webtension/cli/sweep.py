@@ -38,6 +38,8 @@ def sweep_command(
     spec = load_spec(spec_path)
     if chunk_size is not None and chunk_size < 1:
         raise ParameterError("--chunk-size", chunk_size, ">= 1")
+    if metric is not None and not metric.strip():
+        raise ParameterError("--metric", metric, "a metric name (it is empty)")
     name = metric or spec.metric
     progress_cb, finish = _progress(spec.n_points, enabled=not no_progress)
     try:

@@ -364,6 +364,12 @@ def _numbers(strings: Any, decimal: str, column: str, lines: NDArray[np.int64],
     text = pd.Series(strings, dtype=object).str.strip().str.strip('"').str.strip()
     missing = (text.isna() | text.str.lower().isin(_stamps.MISSING)).to_numpy()
     if decimal == ",":
+        point = np.flatnonzero(text.str.contains(".", regex=False, na=False).to_numpy())
+        if point.size:  # "0.5" in a decimal-comma file: a thousands mark, or a mixed export
+            i = int(point[0])
+            raise ParameterError(column, printable(strings[i]), "a number with a decimal comma "
+                                 "like the rest of the file (points and commas are mixed)",
+                                 f"{name}:{lines[i]}")
         text = text.str.replace(",", ".", regex=False)
     values = pd.to_numeric(text.where(~missing), errors="coerce").to_numpy(dtype=np.float64,
                                                                            na_value=np.nan)

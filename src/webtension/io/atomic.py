@@ -29,7 +29,9 @@ Examples
 from __future__ import annotations
 
 import errno
+import glob
 import os
+import re
 import shutil
 import signal
 import tempfile
@@ -320,6 +322,64 @@ def write_with(path: str | os.PathLike[str], writer: Callable[[Path], object]) -
     return Path(path)
 
 
+def remove_stale_staging(target: str | os.PathLike[str]) -> list[Path]:
+    """Remove the staging folders of ``target`` that a killed run left behind.
+
+    :func:`atomic_directory` stages into ``.NAME.new-PID-XXXX`` (and moves the old content
+    to ``.NAME.old-PID-XXXX``) beside ``NAME``; an interrupt removes them, but SIGKILL or a
+    power cut cannot. The next run to the same output removes every such folder whose
+    process ``PID`` no longer runs (a live concurrent run keeps its own).
+
+    Parameters
+    ----------
+    target : path-like
+        The output directory.
+
+    Returns
+    -------
+    list of pathlib.Path
+        The folders removed.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     _ = (Path(d) / ".out.new-999999999-abcd").mkdir()
+    ...     [p.name for p in remove_stale_staging(Path(d) / "out")]
+    ['.out.new-999999999-abcd']
+    """
+    target = Path(target)
+    removed = []
+    try:
+        siblings = list(target.parent.glob(f".{glob.escape(target.name)}.*-*"))
+    except OSError:
+        return []
+    for folder in siblings:
+        match = _STAGING.fullmatch(folder.name[len(target.name) + 1:])
+        if match is None or not folder.is_dir() or folder.is_symlink():
+            continue
+        if _alive(int(match.group(1))):
+            continue
+        shutil.rmtree(folder, ignore_errors=True)
+        removed.append(folder)
+    return removed
+
+
+_STAGING = re.compile(r"\.(?:new|old)-(\d{1,10})-[A-Za-z0-9_]+")
+
+
+def _alive(pid: int) -> bool:
+    if pid == os.getpid():
+        return True  # a run of this process (another thread): it removes its own
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except (PermissionError, OverflowError, OSError):
+        return True  # another user's live process, or unknown: keep it
+    return True
+
+
 def _manifest(directory: Path) -> list[str]:
     """The names an earlier run listed in ``directory``'s :data:`MARKER` (none if absent)."""
     try:
@@ -403,7 +463,9 @@ def atomic_directory(path: str | os.PathLike[str], field: str = "--out") -> Iter
     target = check_output_directory(path, field)
     with _naming(target):
         target.parent.mkdir(parents=True, exist_ok=True)
-        tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.new-", dir=target.parent))
+        remove_stale_staging(target)
+        tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.new-{os.getpid()}-",
+                                    dir=target.parent))
     trash: Path | None = None
     try:
         with _naming(target, tmp, folder=tmp):
@@ -418,8 +480,8 @@ def atomic_directory(path: str | os.PathLike[str], field: str = "--out") -> Iter
                 if not target.exists():
                     os.replace(tmp, target)
                 else:
-                    trash = Path(tempfile.mkdtemp(prefix=f".{target.name}.old-",
-                                                  dir=target.parent))
+                    trash = Path(tempfile.mkdtemp(
+                        prefix=f".{target.name}.old-{os.getpid()}-", dir=target.parent))
                     stale = set(_manifest(target)) - set(names)
                     for name in [*stale, *names]:
                         old = target / name

@@ -217,6 +217,10 @@ def uniform_signal(log: Log, column: str, *, fs: float | None = None,
         t = t * factor
         notes.append(f"time column {tkey!r} in {tunit} converted to s")
     lines = log.line_numbers
+    infinite = np.flatnonzero(np.isinf(t))
+    if infinite.size:  # an empty stamp is a gap; "inf" is no time at all
+        raise ParameterError(tkey, float(t[infinite[0]]), "a finite time stamp (or an empty "
+                             "field for a missing one)", f"{log.path}:{lines[infinite[0]]}")
     keep = np.isfinite(t)
     if not keep.all():
         notes.append(f"dropped {int((~keep).sum())} rows without a time stamp")

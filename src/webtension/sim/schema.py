@@ -121,6 +121,9 @@ def parse_line(text: str, *, filename: str = "<line>", path: str = "") -> Any:
         raise ParameterError("span", len(spans),
                              f"{expected} [[span]] tables for {n_el} elements in an "
                              f"{settings.topology} line", filename)
+    # Span i runs from element i to element i + 1 (the last back to the first when endless).
+    ends = {s.name: (element_names[i], element_names[(i + 1) % n_el])
+            for i, s in enumerate(spans)}
     cells = []
     cells_raw = root.raw("load_cell", [])
     if not isinstance(cells_raw, list):
@@ -128,7 +131,7 @@ def parse_line(text: str, *, filename: str = "<line>", path: str = "") -> Any:
     for i, item in enumerate(cells_raw):
         name = item.get("name", f"#{i + 1}") if isinstance(item, dict) else f"#{i + 1}"
         t = Table(item, ("load_cell", i), f"load_cell '{name}'", filename, smap)
-        cells.append(_parse_load_cell(t, [s.name for s in spans], element_names))
+        cells.append(_parse_load_cell(t, ends, element_names))
     control_t = root.sub("control", "control")
     control = _parse_control(control_t, elements, cells) if control_t else None
     if control is not None and control_t is not None:
@@ -340,6 +343,9 @@ def _parse_dancer(t: Table, act_t: Table | None) -> Dancer:
             raise t.error("pressure", t.data["pressure"], "absent when load is given")
         bore = t.quantity("bore", "length", minimum=0.0, strict=True)
         cylinders = t.quantity("cylinders", "dimensionless", 1.0, minimum=1.0)
+        if cylinders != int(cylinders) or cylinders > 64:
+            raise t.error("cylinders", t.data["cylinders"], "a whole number of cylinders "
+                          "from 1 to 64")
         load = (t.quantity("pressure", "pressure", minimum=0.0, strict=True)
                 * math.pi * bore * bore / 4.0 * cylinders)
     else:
@@ -421,14 +427,19 @@ def _parse_span(t: Table, i: int, element_names: list[str]) -> Span:
     return span
 
 
-def _parse_load_cell(t: Table, span_names: list[str], element_names: list[str]) -> LoadCell:
+def _parse_load_cell(t: Table, ends: dict[str, tuple[str, str]],
+                     element_names: list[str]) -> LoadCell:
     name = t.string("name")
     span = t.string("span")
-    if span not in span_names:
-        raise t.error("span", span, f"one of the spans {span_names}")
+    if span not in ends:
+        raise t.error("span", span, f"one of the spans {list(ends)}")
     roller = t.raw("roller", None)
     if roller is not None and roller not in element_names:
         raise t.error("roller", roller, f"one of the elements {element_names}")
+    if roller is not None and roller not in ends[span]:
+        # The cell measures the span through the roller it sits on: one at either end.
+        raise t.error("roller", roller, f"a roller at an end of {span!r}: "
+                      f"{ends[span][0]!r} or {ends[span][1]!r}")
     cell = LoadCell(name=name, span=span,
                     bandwidth=t.quantity("bandwidth", "frequency", minimum=0.0, strict=True),
                     noise=t.quantity("noise", "force", 0.0, minimum=0.0),
