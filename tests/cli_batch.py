@@ -23,6 +23,37 @@ sys.path.insert(0, str(Path(__file__).parent))
 from fuzzing import run_case  # noqa: E402
 
 
+def run_batch(cases: list[list[str]], folder: Path, *, timeout: float = 2400
+              ) -> list[dict[str, object]]:
+    """Run ``cases`` in one child process of this script; the judged outcome of each.
+
+    Parameters
+    ----------
+    cases : list of list of str
+        Argument lists after ``webtension``.
+    folder : Path
+        Where the case list is written.
+    timeout : float
+        Seconds for the whole batch.
+
+    Returns
+    -------
+    list of dict
+        One per case, in order (see the module docstring).
+    """
+    import subprocess
+
+    from test_exit_codes import env
+
+    spec = folder / "cases.json"
+    spec.write_text(json.dumps(cases), encoding="utf-8")
+    done = subprocess.run([sys.executable, str(Path(__file__)), str(spec)],
+                          capture_output=True, text=True, env=env(), timeout=timeout)
+    results = [json.loads(line) for line in done.stdout.splitlines() if line.startswith("{")]
+    assert len(results) == len(cases), done.stderr[-2000:]
+    return results
+
+
 def main(path: str) -> None:
     """Run the cases of the JSON file at ``path``; print one JSON line per case."""
     cases = json.loads(Path(path).read_text(encoding="utf-8"))

@@ -322,6 +322,30 @@ def _count_sweeps(n: int) -> Counter[str]:
     return counts
 
 
+def _count_line_cli(n: int) -> Counter[str]:
+    """Mutated line files through ``webtension simulate`` (one batch process), counted."""
+    import hashlib
+    import tempfile
+
+    from test_fuzz_line_cli import draw_files, run_files
+
+    folder = Path(tempfile.mkdtemp(prefix="webtension-fuzz-lines-"))
+    paths = draw_files(n, folder)
+    counts: Counter[str] = Counter()
+    counts["distinct"] = len({hashlib.sha1(p.read_bytes()).hexdigest() for p in paths})
+    for result in run_files(paths, folder):
+        problems = [str(p) for p in result["problems"]]  # type: ignore[attr-defined]
+        name = Path(str(result["argv"][1])).name  # type: ignore[index]
+        problems = [p for p in problems if not (p.startswith("bad-error: names no option")
+                                                 and name in p)]
+        counts["cases"] += 1
+        counts[problems[0].split(":", 1)[0] if problems else "ok"] += 1
+        counts[f"exit {result['code']}"] += 1
+        for problem in problems:
+            print(f"  line (CLI): {name} -> {problem[:200]}")
+    return counts
+
+
 if __name__ == "__main__":
     import sys
 
@@ -339,3 +363,5 @@ if __name__ == "__main__":
 
     specs = _count_sweeps(max(1, int(SPEC_SHARDS * SPEC_PER_SHARD * scale)))
     print("sweep specs:", dict(sorted(specs.items())))
+    print("line files through the CLI:", dict(sorted(_count_line_cli(
+        max(1, int(500 * scale))).items())))

@@ -4,6 +4,7 @@ disk behind stdout. Never a traceback; exit codes as documented (EXIT_CODES)."""
 
 from __future__ import annotations
 
+import os
 import subprocess
 
 import pytest
@@ -38,15 +39,23 @@ def test_every_fallback_is_ascii() -> None:
 
 
 def test_a_reader_that_stops_is_141_with_nothing_printed() -> None:
+    # The reader is gone before the first write (its end of the pipe closed first), so the
+    # write fails for certain; with "| head -1" the small output may fit the pipe first.
+    read_end, write_end = os.pipe()
+    os.close(read_end)
+    try:
+        done = subprocess.run([*script(), "analyze", "passive"], stdout=write_end,
+                              stderr=subprocess.PIPE, text=True, env=env(), timeout=120)
+    finally:
+        os.close(write_end)
+    assert done.returncode == 141 and done.stderr == "" and 141 in EXIT_CODES
+
+
+def test_head_gets_its_line_and_nothing_is_said() -> None:
     done = subprocess.run(" ".join([*script(), "analyze", "passive"]) + " | head -1",
                           shell=True, capture_output=True, text=True, env=env(), timeout=120,
                           executable="/bin/bash")
     assert done.stdout.count("\n") == 1 and done.stderr == ""
-    status = subprocess.run(" ".join([*script(), "analyze", "passive"])
-                            + " | head -1 >/dev/null; echo ${PIPESTATUS[0]}", shell=True,
-                            capture_output=True, text=True, env=env(), timeout=120,
-                            executable="/bin/bash")
-    assert status.stdout.strip() == "141" and 141 in EXIT_CODES
 
 
 @pytest.mark.parametrize("argv", [["--version"], ["analyze", "passive"]])

@@ -11,15 +11,14 @@ one option per command also goes through the installed console script.
 
 from __future__ import annotations
 
-import json
 import re
 import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+from cli_batch import run_batch
 from fuzz_cli_cases import COMMANDS
 from test_exit_codes import env, script
 from webtension.errors import ParameterError
@@ -120,13 +119,7 @@ def _set(base: list[str], option: str, value: str) -> list[str]:
 
 
 def _batch(cases: list[list[str]], folder: Path) -> list[dict[str, object]]:
-    path = folder / "cases.json"
-    path.write_text(json.dumps(cases), encoding="utf-8")
-    done = subprocess.run([sys.executable, str(HERE / "cli_batch.py"), str(path)],
-                          capture_output=True, text=True, env=env(), timeout=1500)
-    results = [json.loads(line) for line in done.stdout.splitlines() if line.startswith("{")]
-    assert len(results) == len(cases), done.stderr[-2000:]
-    return results
+    return run_batch(cases, folder, timeout=1500)
 
 
 def _untimed(out: object) -> str:
