@@ -293,3 +293,36 @@ def test_staging_folders_of_a_killed_run_are_removed_by_the_next(tmp_path: Path)
     assert code == 0, err
     assert not any(f.exists() for f in stale) and live.exists() and other.exists()
     assert (tmp_path / "out" / "result.csv").exists()
+
+
+EXAMPLE_SWEEP = Path(__file__).parent.parent / "examples" / "sweep-passive.toml"
+
+
+@pytest.mark.parametrize(("old", "new", "key"), [
+    ('"disturbance.frequency_hz" = 0.74', '"disturbance.frequency_hz" = 0.74\n'
+     '"dancer.mass" = 3', "base.dancer.mass"),
+    ("log = true", 'log = "yes"', "axes.dancer.spring.log"),
+    ("[base]", '[controller]\nname = "pi"\nkp = 1e300\nki = 0.01\n\n[base]', "controller.kp"),
+    ('"disturbance.frequency_hz" = 0.74', '"disturbance.frequency_hz" = "9**9**9"',
+     "disturbance.frequency_hz"),
+])
+def test_sweep_specs_that_mean_nothing_are_refused(tmp_path: Path, old: str, new: str,
+                                                   key: str) -> None:
+    text = EXAMPLE_SWEEP.read_text(encoding="utf-8")
+    assert old in text
+    path = tmp_path / "spec.toml"
+    path.write_text(text.replace(old, new, 1), encoding="utf-8")
+    code, _, err = _cli(["sweep", str(path), "--no-progress", "--csv", str(tmp_path / "o.csv")])
+    assert code == 2
+    _one_line(err, key, "spec.toml")
+    assert not (tmp_path / "o.csv").exists()
+
+
+def test_a_decimal_comma_in_a_sweep_value_is_a_decimal_point(tmp_path: Path) -> None:
+    from webtension.sweep.spec import load_spec
+
+    text = EXAMPLE_SWEEP.read_text(encoding="utf-8")
+    path = tmp_path / "spec.toml"
+    path.write_text(text.replace('"disturbance.frequency_hz" = 0.74',
+                                 '"disturbance.frequency_hz" = "0,74 Hz"'), encoding="utf-8")
+    assert load_spec(path).base == load_spec(EXAMPLE_SWEEP).base

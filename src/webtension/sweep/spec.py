@@ -248,7 +248,10 @@ def _axis(name: str, raw: Any, source: str) -> tuple[Any, ...]:
                 raise ParameterError(f"axes.{name}.{key}", end,
                                      "a number (a {start, stop, num} axis spans numbers)",
                                      source)
-        if raw.get("log", False):
+        log = raw.get("log", False)
+        if not isinstance(log, bool):  # log = "yes" was taken as true, "false" too
+            raise ParameterError(f"axes.{name}.log", log, "true or false", source)
+        if log:
             if not (start > 0 and stop > 0):
                 raise ParameterError(f"axes.{name}", raw, "start, stop > 0 for a log axis",
                                      source)
@@ -277,6 +280,11 @@ def _check_controller_names(controller: dict[str, Any], axes: dict[str, tuple[An
     for name in axes.get("controller.name", ()):
         if name not in CONTROLLER_NAMES:
             raise ParameterError("axes.controller.name", name, allowed, source)
+
+
+#: Largest magnitude of a numeric controller option (a gain of 1e300 ran and printed a
+#: reduction of -9475 %: overflowed arithmetic, not a design).
+MAX_OPTION = 1e9
 
 
 def parse_spec(data: dict[str, Any], *, source: str = "<spec>") -> SweepSpec:
@@ -314,10 +322,20 @@ def parse_spec(data: dict[str, Any], *, source: str = "<spec>") -> SweepSpec:
     if not axes_raw:
         raise ParameterError("axes", None, "at least one axis in [axes]", source)
     axes = {_check_name(k, source): _axis(k, v, source) for k, v in axes_raw.items()}
+    both = sorted(set(base) & set(axes))
+    if both:  # which value would a point use? the axis silently won
+        raise ParameterError(f"base.{both[0]}", base[both[0]], "left out of [base] when "
+                             "[axes] sweeps it", source)
     if math.prod(len(v) for v in axes.values()) > MAX_POINTS:
         raise ParameterError("axes", {k: len(v) for k, v in axes.items()},
                              f"at most {MAX_POINTS} grid points in all", source)
     controller = _table(data, "controller", source)
+    for key, value in controller.items():
+        number = value if isinstance(value, int | float) and not isinstance(value, bool) \
+            else None
+        if number is not None and not (math.isfinite(number) and abs(number) <= MAX_OPTION):
+            raise ParameterError(f"controller.{key}", value, f"a finite number of magnitude "
+                                 f"at most {MAX_OPTION:g}", source)
     baseline = sweep.get("baseline", "locked")
     if baseline not in ("locked", "none"):
         raise ParameterError("sweep.baseline", baseline, "'locked' or 'none'", source)
