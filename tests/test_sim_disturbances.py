@@ -13,7 +13,7 @@ from webtension._jit import python_function
 from webtension.errors import ParameterError
 from webtension.sim import SimOptions, builtin_line_path, parse_line, simulate
 from webtension.sim import disturbances as dist
-from webtension.sim.linearize import linearize_line
+from webtension.sim.linearization import linearize_line
 
 OSU = builtin_line_path("osu").read_text()
 MASTER_DRIVE = 'torque_limit = "20 N*m"'
