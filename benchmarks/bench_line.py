@@ -12,12 +12,18 @@ whole ``simulate`` call (compile of the line's tables, step check, recording), /
 and / its CPU time (``time.process_time``: what a shared machine does not distort). The loop's
 CPU time is the whole call's minus that of a ten-step call (the per-call setup).
 
-Run ``python benchmarks/bench_line.py`` (``--help`` for options).
+Run ``python benchmarks/bench_line.py`` (``--help`` for options). ``--baseline-src DIR`` also
+times the ``src`` tree ``DIR`` (another checkout, e.g. main before a change) in a subprocess,
+alternating with this one, and prints the loop's CPU-time ratio of the two from the same run.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import os
+import subprocess
+import sys
 import time
 import warnings
 from collections.abc import Sequence
@@ -120,6 +126,15 @@ def format_report(report: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
+def _baseline(src: str, duration: float, repeat: int) -> dict[str, Any]:
+    """:func:`run` of the ``src`` tree ``src``, in a subprocess (its numba cache is its own)."""
+    env = dict(os.environ, PYTHONPATH=os.path.abspath(src))
+    out = subprocess.run([sys.executable, __file__, "--duration", str(duration), "--repeat",
+                          str(repeat), "--json"], env=env, check=True, capture_output=True,
+                         text=True).stdout
+    return dict(json.loads(out.strip().splitlines()[-1]))
+
+
 def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
     """Command line: print the summary.
 
@@ -131,9 +146,29 @@ def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--duration", type=float, default=30.0)
     parser.add_argument("--repeat", type=int, default=3)
+    parser.add_argument("--baseline-src", default=None,
+                        help="also time this src tree (alternating), print the ratio")
+    parser.add_argument("--json", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
+    if args.json:
+        report = run(args.duration, repeat=args.repeat)
+        print(json.dumps({k: v for k, v in report.items()}))
+        return report
+    if args.baseline_src is None:
+        report = run(args.duration, repeat=args.repeat)
+        print(format_report(report))
+        return report
+    # alternate: baseline, this tree, baseline, this tree (a shared machine's load drifts)
+    base = [_baseline(args.baseline_src, args.duration, args.repeat) for _ in range(1)]
     report = run(args.duration, repeat=args.repeat)
+    base.append(_baseline(args.baseline_src, args.duration, args.repeat))
     print(format_report(report))
+    print(f"baseline {args.baseline_src}:")
+    print(format_report(max(base, key=lambda b: b["held"]["realtime_loop_cpu"])))
+    for key in ("held", "pi"):
+        best = max(b[key]["realtime_loop_cpu"] for b in base)
+        print(f"  ratio this / baseline ({key}): {report[key]['realtime_loop_cpu'] / best:.2f}"
+              " (loop CPU time real-time factors, best of each)")
     return report
 
 

@@ -9,6 +9,7 @@ import warnings
 import numpy as np
 import pytest
 
+from line_errors import assert_refused
 from webtension._jit import python_function
 from webtension.errors import ParameterError
 from webtension.sim import SimOptions, builtin_line_path, parse_line, simulate
@@ -182,12 +183,7 @@ def test_tension_noise_is_seeded_broadband_and_only_on_its_spans() -> None:
 ])
 def test_bad_drive_disturbances_are_refused_with_file_line_and_key(extra: str, key: str,
                                                                    allowed: str) -> None:
-    text = _with_master(extra)
-    line_no = next(i for i, ln in enumerate(text.splitlines(), 1) if ln.startswith(key + " "))
-    with pytest.raises(ParameterError) as info:
-        parse_line(text, filename="osu.toml")
-    msg = str(info.value)
-    assert msg.startswith(f"osu.toml:{line_no} [") and f"] {key}:" in msg and allowed in msg
+    assert_refused(_with_master(extra), key, allowed)
 
 
 @pytest.mark.parametrize(("extra", "key", "allowed"), [
@@ -199,11 +195,8 @@ def test_bad_drive_disturbances_are_refused_with_file_line_and_key(extra: str, k
 def test_bad_disturbance_table_is_refused_with_file_line_and_key(extra: str, key: str,
                                                                  allowed: str) -> None:
     text = OSU + "\n[disturbance]\n" + extra + "\n"
-    line_no = len(text.splitlines())
-    with pytest.raises(ParameterError) as info:
-        parse_line(text, filename="osu.toml")
-    msg = str(info.value)
-    assert msg.startswith(f"osu.toml:{line_no} [disturbance] {key}:") and allowed in msg
+    msg = assert_refused(text, key, allowed, line_no=len(text.splitlines()))
+    assert "[disturbance]" in msg
 
 
 def test_ripple_needs_a_speed_drive() -> None:

@@ -8,8 +8,8 @@ import warnings
 import numpy as np
 import pytest
 
+from line_errors import assert_refused
 from webtension._jit import python_function
-from webtension.errors import ParameterError
 from webtension.experiments import simtools
 from webtension.sim import SimOptions, builtin_line_path, load_line, parse_line, simulate
 from webtension.sim import friction as fr
@@ -19,6 +19,7 @@ from webtension.sim.stability import jacobian
 KARNOPP = python_function(fr.karnopp_friction)
 START = python_function(fr.stick_start_kernel)
 CAPTURE = python_function(fr.stick_capture_kernel)
+CHANNELS = python_function(fr.stick_channels_kernel)
 
 
 def _spring_mass(m: float, k: float, b: float, f_k: float, f_s: float, f0: float,
@@ -31,6 +32,9 @@ def _spring_mass(m: float, k: float, b: float, f_k: float, f_s: float, f0: float
     ie[0, ph.IE_STICK_V] = 1
     pe = np.zeros((1, ph.N_PE))
     pe[0, ph.PE_VSTICK] = band
+    ch = np.zeros(6)
+    n_ch = CHANNELS(ie, pe, ph.IE_STICK_V, ph.PE_VSTICK, ph.PE_WSTICK, ch)
+    assert n_ch == 1
     work = np.zeros(ph.N_WORK)
     before = np.zeros(2)
     x = np.zeros(2)
@@ -45,13 +49,13 @@ def _spring_mass(m: float, k: float, b: float, f_k: float, f_s: float, f0: float
     for j in range(n):
         t = j * dt
         ts[j], xs[j], vs[j] = t, x[0], x[1]
-        START(x, ie, pe, ph.IE_STICK_V, ph.PE_VSTICK, ph.PE_WSTICK, before, work, 4)
+        START(x, ch, n_ch, before, work, 4)
         k1 = rhs(t, x)
         k2 = rhs(t + dt / 2, x + dt / 2 * k1)
         k3 = rhs(t + dt / 2, x + dt / 2 * k2)
         k4 = rhs(t + dt, x + dt * k3)
         x = x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-        CAPTURE(x, ie, pe, ph.IE_STICK_V, ph.PE_VSTICK, ph.PE_WSTICK, before)
+        CAPTURE(x, ch, n_ch, before)
     return ts, xs, vs
 
 
@@ -157,14 +161,8 @@ def _osu_with(dancer_keys: str) -> str:
 ])
 def test_bad_friction_keys_are_refused_with_file_line_and_key(keys: str, key: str,
                                                               allowed: str) -> None:
-    text = _osu_with(keys)
-    line_no = next(i for i, ln in enumerate(text.splitlines(), 1) if ln.startswith(key + " "))
-    with pytest.raises(ParameterError) as info:
-        parse_line(text, filename="osu.toml")
-    msg = str(info.value)
-    assert msg.startswith(f"osu.toml:{line_no} [element 'passive'.dancer] {key}:") or \
-        msg.startswith(f"osu.toml:{line_no} ")
-    assert key in msg and allowed in msg
+    msg = assert_refused(_osu_with(keys), key, allowed)
+    assert "[element 'passive'.dancer]" in msg
 
 
 def test_static_and_stribeck_reach_the_tables() -> None:

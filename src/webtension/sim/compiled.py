@@ -177,17 +177,18 @@ class CompiledLine:
                          if not n.endswith(("angle_rad", "radius_m"))])
         scale = np.maximum(np.abs(start[free]), 1e-3)
 
-        ie, pe, *rest = self.without_dancer_friction().tables
-        pe_round = pe.copy()  # the equilibrium of the line with round rollers
+        tab = self.without_dancer_friction().tables
+        pe_round = tab.pe.copy()  # the equilibrium of the line with round rollers
         for h in range(ph.N_HARM_MAX):
             pe_round[:, ph.PE_HARM + 3 * h + 1] = 0.0
         for h in range(ph.N_RIPPLE_MAX):  # and no ripple, drift or noise
             pe_round[:, ph.PE_RIPPLE + 3 * h + 1] = 0.0
         pe_round[:, ph.PE_DRIFT] = 0.0
-        isp, psp, *tail = rest
-        psp_quiet = psp.copy()
+        psp_quiet = tab.psp.copy()
         psp_quiet[:, ph.PS_NOISE] = 0.0
-        tables = ph.LineTables(ie, pe_round, isp, psp_quiet, *tail)
+        g_quiet = tab.g.copy()
+        g_quiet[ph.G_NOISE] = g_quiet[ph.G_DRIVE_DIST] = 0.0
+        tables = tab._replace(pe=pe_round, psp=psp_quiet, g=g_quiet)
 
         def residual(z: FloatArray) -> FloatArray:
             x = start.copy()

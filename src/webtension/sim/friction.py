@@ -12,9 +12,10 @@ fixed-step integrator (derivation in ``docs/physics.md``, "Friction"):
   (Stribeck; ``v_S = 0``: no Stribeck, ``level = F_k``).
 
 In the fixed-step loop the friction's mode is decided once per step, at its start
-(:func:`stick_start_kernel`): a part slipping at the start of a step keeps the direction of its
-friction through every Runge-Kutta stage (a stage that crossed ``v = 0`` would otherwise flip
-the friction inside the step and pump the velocity instead of stopping it), and after the step
+(:func:`stick_start_kernel`, over the list of :func:`stick_channels_kernel`): a part slipping
+at the start of a step keeps the direction of its friction through every Runge-Kutta stage
+(a stage that crossed ``v = 0`` would otherwise flip the friction inside the step and pump the
+velocity instead of stopping it), and after the step
 :func:`stick_capture_kernel` sets to exactly zero a velocity that crossed zero or fell into the
 stick band; the next step then decides from the force balance whether the part sticks or
 breaks away. So a part comes to rest when its velocity reaches zero, whatever ``v_stick`` is:
@@ -37,7 +38,7 @@ from webtension._jit import inline_always
 from webtension.core.types import FloatArray
 
 __all__ = ["karnopp_friction", "slip_direction_kernel", "stick_capture_kernel",
-           "stick_start_kernel"]
+           "stick_channels_kernel", "stick_start_kernel"]
 
 
 @inline_always
@@ -114,35 +115,54 @@ def slip_direction_kernel(x: FloatArray, ie: np.ndarray, pe: np.ndarray, ie_col:
 
 
 @inline_always
-def stick_start_kernel(x: FloatArray, ie: np.ndarray, pe: np.ndarray, ie_col: int,
-                       band_v_col: int, band_w_col: int, before: FloatArray,
-                       out: FloatArray, o: int) -> None:
-    """At the start of a step: the velocities under stick-slip friction into ``before[2 e +
-    j]`` and their directions into ``out[o + 2 e + j]`` (:func:`slip_direction_kernel`)."""
-    slip_direction_kernel(x, ie, pe, ie_col, band_v_col, band_w_col, out, o)
+def stick_channels_kernel(ie: np.ndarray, pe: np.ndarray, ie_col: int, band_v_col: int,
+                          band_w_col: int, ch: FloatArray) -> int:
+    """The parts under stick-slip friction as a compact list, once per run: ``ch[3 c]`` the
+    velocity's state index, ``ch[3 c + 1]`` its stick band, ``ch[3 c + 2]`` its slot ``2 e +
+    j`` (see :func:`slip_direction_kernel`); returns their number. (Floats: a second array
+    type would compile array routines of its own into the loop.)"""
+    n = 0
     for e in range(ie.shape[0]):
         for j in range(2):
             k = ie[e, ie_col + j]
             if k >= 0:
-                before[2 * e + j] = x[k]
+                ch[3 * n] = k
+                ch[3 * n + 1] = pe[e, band_v_col] if j == 0 else pe[e, band_w_col]
+                ch[3 * n + 2] = 2 * e + j
+                n += 1
+    return n
 
 
 @inline_always
-def stick_capture_kernel(x: FloatArray, ie: np.ndarray, pe: np.ndarray, ie_col: int,
-                         band_v_col: int, band_w_col: int, before: FloatArray) -> None:
+def stick_start_kernel(x: FloatArray, ch: FloatArray, n: int, before: FloatArray,
+                       out: FloatArray, o: int) -> None:
+    """At the start of a step: the velocities of the ``n`` parts listed in ``ch``
+    (:func:`stick_channels_kernel`) into ``before[c]``, their friction directions (+1, -1,
+    or 0 inside the stick band) into ``out[o + slot]``."""
+    for c in range(n):
+        v = x[int(ch[3 * c])]
+        band = ch[3 * c + 1]
+        before[c] = v
+        d = 0.0
+        if v > band:
+            d = 1.0
+        elif v < -band:
+            d = -1.0
+        out[o + int(ch[3 * c + 2])] = d
+
+
+@inline_always
+def stick_capture_kernel(x: FloatArray, ch: FloatArray, n: int, before: FloatArray) -> None:
     """After a step: a part that slipped and whose velocity crossed zero or fell into the stick
     band comes to rest (velocity exactly 0), and so does one that stayed stuck inside the band
     (its velocity unchanged, a = 0) with a velocity other than 0."""
-    for e in range(ie.shape[0]):
-        for j in range(2):
-            k = ie[e, ie_col + j]
-            if k < 0:
-                continue
-            band = pe[e, band_v_col] if j == 0 else pe[e, band_w_col]
-            v0 = before[2 * e + j]
-            v1 = x[k]
-            if abs(v0) > band:
-                if v0 * v1 <= 0.0 or abs(v1) <= band:
-                    x[k] = 0.0
-            elif v1 == v0:
+    for c in range(n):
+        k = int(ch[3 * c])
+        band = ch[3 * c + 1]
+        v0 = before[c]
+        v1 = x[k]
+        if abs(v0) > band:
+            if v0 * v1 <= 0.0 or abs(v1) <= band:
                 x[k] = 0.0
+        elif v1 == v0:
+            x[k] = 0.0

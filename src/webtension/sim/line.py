@@ -280,6 +280,10 @@ def _compile(line: Line) -> CompiledLine:
         dn = e.dancer
         if dn is not None and dn.coulomb > 0.0 and not dn.locked:
             b.ie[e_idx, ph.IE_STICK_V] = b.ie[e_idx, ph.IE_V]
+    b.g[ph.G_NOISE] = float(bool((b.psp[:, ph.PS_NOISE] > 0.0).any()))
+    b.g[ph.G_DRIVE_DIST] = float(any(e.drive is not None and e.drive.mode == "speed"
+                                     and (e.drive.ripple or e.drive.drift > 0.0)
+                                     for e in els))
     b.g[ph.G_STICK] = float(bool((b.ie[:, ph.IE_STICK_V] >= 0).any()
                                  or (b.ie[:, ph.IE_STICK_W] >= 0).any()))
     for i in range(n_sp):

@@ -299,7 +299,12 @@ def run_kernel(tables: ph.LineTables, cfg: LoopConfig, s: LoopState, ctrl_step: 
     aux_t = np.empty(n_aux)
     work = np.empty(ph.N_WORK * n_el)
     v_before = np.empty(2 * n_el)  # velocities under stick-slip friction, before the step
-    stick = g[ph.G_STICK] > 0.5
+    stick_ch = np.empty(6 * n_el)  # (state, band, slot) of each, friction.py
+    n_stick = 0
+    if g[ph.G_STICK] > 0.5:
+        n_stick = fr.stick_channels_kernel(ie, pe, ph.IE_STICK_V, ph.PE_VSTICK, ph.PE_WSTICK,
+                                           stick_ch)
+    stick = n_stick > 0
     events = np.empty(n_sp + n_el)  # every entry set by the checks before a record reads it
     full = np.empty(4 + nx + n_aux + n_sp + n_el)
     # records row by row, flushed by columns; every buffer one-dimensional and np.empty:
@@ -369,8 +374,7 @@ def run_kernel(tables: ph.LineTables, cfg: LoopConfig, s: LoopState, ctrl_step: 
                         held if k_in == k_trim else 0.0)
         # --- the friction's mode, held through the step (friction.py)
         if stick:
-            fr.stick_start_kernel(x, ie, pe, ph.IE_STICK_V, ph.PE_VSTICK, ph.PE_WSTICK,
-                                  v_before, work, 4 * n_el)
+            fr.stick_start_kernel(x, stick_ch, n_stick, v_before, work, 4 * n_el)
         # --- Runge-Kutta stages, one call site (the kernel is inlined once); time enters
         # through the drives' ripple and drift and the spans' noise (disturbances.py)
         for stage in range(n_stages):
@@ -468,8 +472,7 @@ def run_kernel(tables: ph.LineTables, cfg: LoopConfig, s: LoopState, ctrl_step: 
                 x[i] += dt / 6.0 * acc_k[i]
         if stick:
             # a velocity under stick-slip friction that reached zero comes to rest exactly
-            fr.stick_capture_kernel(x, ie, pe, ph.IE_STICK_V, ph.PE_VSTICK, ph.PE_WSTICK,
-                                    v_before)
+            fr.stick_capture_kernel(x, stick_ch, n_stick, v_before)
     _flush(rec, block, width, n_block, k_rec - n_block)
     if cfg.method == METHOD_RHS and not fatal:
         # one Euler stage at (t0, x): kk and aux are the rhs there;

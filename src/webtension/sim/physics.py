@@ -149,7 +149,9 @@ G_VISC = 1  #: c = eta_v * A (N s)
 G_INV_EA = 2  #: 1 / EA
 G_STICK = 3  #: 1 when some element has stick-slip friction (the loop's capture step runs)
 G_SEED = 4  #: seed of the line's random disturbances (drift, tension noise)
-N_G = 5
+G_NOISE = 5  #: 1 when some span has tension noise
+G_DRIVE_DIST = 6  #: 1 when some speed drive has ripple or drift
+N_G = 7
 
 #: Scratch floats per element the kernels need (``work``): radius, runout, its rate, mass
 #: flow, and the two friction directions.
@@ -265,6 +267,7 @@ def span_kernel(t: float, x: FloatArray, ie: np.ndarray, pe: np.ndarray, isp: np
     o_ro = n_el
     o_rr = 2 * n_el
     o_fl = 3 * n_el
+    noisy = g[G_NOISE] > 0.5  # one test per call, not one per span (the hot loop)
     for i in range(n_sp):
         up = isp[i, IS_UP]
         dn = isp[i, IS_DN]
@@ -288,7 +291,7 @@ def span_kernel(t: float, x: FloatArray, ie: np.ndarray, pe: np.ndarray, isp: np
         tension = 0.0
         if x[i] > 0.0:
             tension = x[i] + visc * dstrain
-            if psp[i, PS_NOISE] > 0.0:
+            if noisy and psp[i, PS_NOISE] > 0.0:
                 tension += held_noise(t, psp[i, PS_NOISE], psp[i, PS_NOISE_HOLD],
                                       int(g[G_SEED]), 1000 + i)
             if tension < 0.0:
@@ -318,6 +321,7 @@ def roller_kernel(t: float, x: FloatArray, u: FloatArray, ie: np.ndarray, pe: np
     n_sp = isp.shape[0]
     o_torque = 2 * n_sp + n_el
     o_force = 2 * n_sp + 2 * n_el
+    disturbed = g[G_DRIVE_DIST] > 0.5
     for e in range(n_el):
         kw = ie[e, IE_OMEGA]
         omega = x[kw]
@@ -351,11 +355,13 @@ def roller_kernel(t: float, x: FloatArray, u: FloatArray, ie: np.ndarray, pe: np
             v_ref = pe[e, PE_VREF]
             if ie[e, IE_DRIVE_INPUT] >= 0:
                 v_ref += u[ie[e, IE_DRIVE_INPUT]]
-            for h in range(ie[e, IE_NRIPPLE]):
-                c = PE_RIPPLE + 3 * h
-                v_ref += pe[e, c + 1] * math.sin(pe[e, c] * t + pe[e, c + 2])
-            if pe[e, PE_DRIFT] > 0.0:
-                v_ref += drift_value(t, pe[e, PE_DRIFT], pe[e, PE_DRIFT_T], int(g[G_SEED]), e)
+            if disturbed:
+                for h in range(ie[e, IE_NRIPPLE]):
+                    c = PE_RIPPLE + 3 * h
+                    v_ref += pe[e, c + 1] * math.sin(pe[e, c] * t + pe[e, c + 2])
+                if pe[e, PE_DRIFT] > 0.0:
+                    v_ref += drift_value(t, pe[e, PE_DRIFT], pe[e, PE_DRIFT_T],
+                                         int(g[G_SEED]), e)
             err = v_ref / r_eff - omega
             ki_ = ie[e, IE_DRIVE_INT]
             unclipped = pe[e, PE_KP] * err + x[ki_]
