@@ -141,10 +141,19 @@ def test_bearing_coulomb_torque_raises_the_tension_by_tau_over_r() -> None:
     assert float(np.mean(diff[len(diff) // 2:])) > 0.5 * 0.01 / 0.0508
 
 
-def test_linear_models_leave_the_dancers_friction_out() -> None:
+def test_linear_models_use_the_describing_function_damper() -> None:
+    # a dancer oscillating at velocity amplitude V under Coulomb friction F dissipates what a
+    # damper 4 F / (pi V) does; at the default V = 4/pi mm/s that is F / (1 mm/s)
     fife = load_line("fife")
-    plain = simtools.with_dancer(fife, "dancer", coulomb=0.0).compile()
-    assert np.array_equal(jacobian(fife.compile()), jacobian(plain))
+    d = fife.element("dancer").dancer
+    assert d is not None and d.coulomb == 2.0
+    damped = simtools.with_dancer(fife, "dancer", coulomb=0.0,
+                                  damping=d.damping + 2.0 / 1e-3).compile()
+    assert jacobian(fife.compile()) == pytest.approx(jacobian(damped), rel=1e-9, abs=1e-9)
+    slower = simtools.with_dancer(fife, "dancer", linear_velocity=1e-4).compile()
+    plain = simtools.with_dancer(fife, "dancer", coulomb=0.0,
+                                 damping=d.damping + 4 * 2.0 / (math.pi * 1e-4)).compile()
+    assert jacobian(slower) == pytest.approx(jacobian(plain), rel=1e-9, abs=1e-9)
 
 
 def _osu_with(dancer_keys: str) -> str:

@@ -90,7 +90,7 @@ PINNED = {
     "osu_pi": "ed8852fbf63c3237",
     "osu_profile": "f02cd52364f9c746",
     "fife_euler": "e20017db6b108214",
-    "fife_rhs_jacobian": "e8164dbf5b4515ff",
+    "fife_rhs_jacobian": "22cf768aa2c48da2",
 }
 
 

@@ -11,6 +11,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 
@@ -89,21 +90,24 @@ class CompiledLine:
                             self.tables)
 
     def without_dancer_friction(self) -> CompiledLine:
-        """The line with the dancers' stick-slip friction left out, for Jacobians, linear
-        models and equilibria.
+        """The line with the dancers' stick-slip friction replaced by its describing function,
+        for Jacobians, linear models and equilibria.
 
-        A dancer at rest under Coulomb friction is stuck: its small-signal response is
-        either none (inside the breakaway force) or that of a constant force (beyond it),
-        and a finite difference across ``v = 0`` would read the jump ``2 F_c`` as a
-        damper of ``F_c / h``. The linear models therefore describe the dancer without its
-        Coulomb friction (as the old ``tanh`` smoothing did at rest, without its 2 000
-        N·s/m of artificial damping). Bearing friction stays: rollers turn, where the
-        Coulomb torque is a constant drag.
+        A dancer at rest under Coulomb friction has no small-signal slope (stuck inside the
+        breakaway force, a constant force beyond it; a finite difference across ``v = 0``
+        would read the jump ``2 F_c`` as a damper ``F_c / h``). Oscillating with velocity
+        amplitude V it dissipates what a damper ``4 F_k / (pi V)`` does (the describing
+        function), so the linear models use that damper, V being the dancer's
+        ``linear_velocity`` (default 4/π mm/s: ``F_k / (1 mm/s)``, the damping the old tanh
+        smoothing had at rest, so linear models and the designs made on them keep their
+        numbers). Bearing friction stays: rollers turn, where the Coulomb torque is a
+        constant drag.
 
         Returns
         -------
         CompiledLine
-            A copy whose dancers carry no Coulomb friction (this one when none has).
+            A copy whose dancers carry a damper instead of Coulomb friction (this one when
+            none has Coulomb friction).
 
         Examples
         --------
@@ -118,6 +122,9 @@ class CompiledLine:
             return self
         ie2 = tab.ie.copy()
         pe2 = tab.pe.copy()
+        stick = ie2[:, ph.IE_STICK_V] >= 0
+        # its describing function at the velocity amplitude V: a damper 4 F_k / (pi V)
+        pe2[stick, ph.PE_BD] += 4.0 * pe2[stick, ph.PE_FCOUL] / (math.pi * pe2[stick, ph.PE_VLIN])
         ie2[:, ph.IE_STICK_V] = -1
         pe2[:, ph.PE_FCOUL] = 0.0
         pe2[:, ph.PE_FSTAT] = 0.0

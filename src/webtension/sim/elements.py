@@ -8,6 +8,7 @@ checks ranges, naming the file, table and key) and compiled by
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 __all__ = [
@@ -235,6 +236,10 @@ class Dancer:
         Stribeck velocity, m/s (0: none; the level falls from static to kinetic over it).
     stick_band : float
         Stick-band tolerance of the stick-slip model, m/s (not a smoothing width).
+    linear_velocity : float
+        Velocity amplitude V at which linear models replace the friction by its describing
+        function, a damper ``4 coulomb / (pi V)``, m/s (default 4/π mm/s: the damping
+        ``coulomb / (1 mm/s)`` the old smoothing had at rest).
     stop_stiffness, stop_damping : float
         End-stop contact stiffness (N/m) and damping (N·s/m).
     locked : bool
@@ -257,6 +262,7 @@ class Dancer:
     coulomb_static: float | None = None
     stribeck_velocity: float = 0.0
     stick_band: float = 1.0e-6
+    linear_velocity: float = 4.0e-3 / math.pi
     stop_stiffness: float = 1.0e5
     stop_damping: float = 500.0
     locked: bool = False

@@ -422,6 +422,7 @@ def _dancer(b: _Tables, e_idx: int, e: Element) -> None:
     row[ph.PE_FSTAT] = dn.coulomb if dn.coulomb_static is None else dn.coulomb_static
     row[ph.PE_VSTRIB] = dn.stribeck_velocity
     row[ph.PE_VSTICK] = dn.stick_band
+    row[ph.PE_VLIN] = dn.linear_velocity
     b.ie[e_idx, ph.IE_LOCKED] = 1 if dn.locked else 0
     pos0 = dn.initial_position
     t_in = b.tension_of(int(b.ie[e_idx, ph.IE_SPAN_IN]))

@@ -119,7 +119,8 @@ PE_WSTRIB = 58  #: Stribeck speed of the bearing friction (rad/s), 0: none
 PE_RIPPLE = 59  #: 4 x (angular frequency rad/s, amplitude m/s, phase rad) of a drive's ripple
 PE_DRIFT = 71  #: rms of a speed drive's random drift (m/s), 0: none
 PE_DRIFT_T = 72  #: spacing of the drift's knots (s)
-N_PE = 73
+PE_VLIN = 73  #: velocity amplitude of the dancer's friction in linear models (m/s)
+N_PE = 74
 N_RIPPLE_MAX = 4
 N_HARM_MAX = 4
 

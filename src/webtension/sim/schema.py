@@ -374,6 +374,8 @@ def _parse_dancer(t: Table, act_t: Table | None) -> Dancer:
                     stroke_min=lo, stroke_max=hi, load=load, gravity=gravity,
                     coulomb=fr.kinetic, coulomb_static=fr.static,
                     stribeck_velocity=fr.stribeck_velocity, stick_band=fr.stick_band,
+                    linear_velocity=t.quantity("linear_velocity", "speed", 4.0e-3 / math.pi,
+                                               minimum=0.0, strict=True),
                     stop_stiffness=t.quantity("stop_stiffness", "stiffness", 1.0e5,
                                               minimum=0.0, strict=True),
                     stop_damping=t.quantity("stop_damping", "damping", 500.0, minimum=0.0),
