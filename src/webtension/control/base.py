@@ -29,9 +29,12 @@ Examples
 
 from __future__ import annotations
 
+from typing import ClassVar
+
 import numpy as np
 
 from webtension._jit import python_function
+from webtension.control.capabilities import Capabilities
 
 # The contract itself lives in the core layer (the simulators need it without the controllers);
 # it is re-exported here so that a controller module finds everything it implements in one place.
@@ -86,6 +89,11 @@ class KernelController:
 
     sample_period: float
 
+    #: What the law is (see :mod:`webtension.control.capabilities`); each class declares its
+    #: own. The default: no disturbance option, no linear part, an active dancer's law,
+    #: no PLC block.
+    CAPABILITIES: ClassVar[Capabilities] = Capabilities()
+
     def __init__(self) -> None:
         self._kernel = self.kernel()
         self._step = python_function(self._kernel.step)
@@ -95,6 +103,13 @@ class KernelController:
         self.reset()
 
     def kernel(self) -> ControllerKernel:  # pragma: no cover - abstract
+        """The compiled step, its parameters and initial state that the simulators run.
+
+        Returns
+        -------
+        ControllerKernel
+            ``step(state, params, signals)`` with this controller's parameter vector.
+        """
         raise TypeError(f"{type(self).__name__} must implement kernel()")
 
     def reset(self) -> None:
@@ -122,9 +137,14 @@ class KernelController:
             Measured and reference tension, N (``measurement`` may be NaN: dropout).
         feedforward : float
             Added to the output.
-        **signals
+        **signals : float
             Optional ``line_speed`` (m/s), ``dancer_position`` (m), ``enabled`` (0 or 1,
             default 1), ``time`` (s, default advanced by the sample period).
+
+        Returns
+        -------
+        float
+            The command of this sample (the actuator's unit: N, m/s or m).
         """
         sig = self._signals
         sig[MEASUREMENT] = measurement
