@@ -344,7 +344,10 @@ def test_quick_run_verdicts_and_prediction_ranges_are_pinned(quick_run: tuple[Pa
     a change in the physics or the standard that flips a verdict fails here, loudly."""
     out, summary, _ = quick_run
     holds = {v["key"]: v["holds"] for v in summary["conclusions"]}
-    assert holds == {"passive-low-frequency": True, "active-wider-band": True,
+    # active-wider-band flipped with stick-slip friction (issue 19): the Fig. 15 IMC designs
+    # at 13.5 and 15.5 Hz lose the line (slack) on the Fife dancer's real 2 N seal, at dt =
+    # 1 ms and 0.25 ms alike; they held only on the old tanh smoothing's damper
+    assert holds == {"passive-low-frequency": True, "active-wider-band": False,
                      "span-constraint": False, "actuator-bandwidth": False,
                      "load-cell": True}, holds
     rows = {(r["experiment"], r["quantity"], r["model"]): r for r in summary["comparisons"]}
