@@ -280,6 +280,10 @@ def _compile(line: Line) -> CompiledLine:
         dn = e.dancer
         if dn is not None and dn.coulomb > 0.0 and not dn.locked:
             b.ie[e_idx, ph.IE_STICK_V] = b.ie[e_idx, ph.IE_V]
+    b.g[ph.G_NOISE] = float(bool((b.psp[:, ph.PS_NOISE] > 0.0).any()))
+    b.g[ph.G_DRIVE_DIST] = float(any(e.drive is not None and e.drive.mode == "speed"
+                                     and (e.drive.ripple or e.drive.drift > 0.0)
+                                     for e in els))
     b.g[ph.G_STICK] = float(bool((b.ie[:, ph.IE_STICK_V] >= 0).any()
                                  or (b.ie[:, ph.IE_STICK_W] >= 0).any()))
     for i in range(n_sp):
@@ -418,6 +422,7 @@ def _dancer(b: _Tables, e_idx: int, e: Element) -> None:
     row[ph.PE_FSTAT] = dn.coulomb if dn.coulomb_static is None else dn.coulomb_static
     row[ph.PE_VSTRIB] = dn.stribeck_velocity
     row[ph.PE_VSTICK] = dn.stick_band
+    row[ph.PE_VLIN] = dn.linear_velocity
     b.ie[e_idx, ph.IE_LOCKED] = 1 if dn.locked else 0
     pos0 = dn.initial_position
     t_in = b.tension_of(int(b.ie[e_idx, ph.IE_SPAN_IN]))
