@@ -47,11 +47,11 @@ def _loading(bore: str, cylinders: int, cylinder_arm: str | None, roll_arm: str 
     from webtension.model.params import in_range
 
     def length(option: str, text: str | None) -> float | None:
-        return None if text is None else in_range(option, _num(text), "length")
+        return None if text is None else in_range(option, text, "length")
 
-    weight = 0.0 if dancer_weight is None else in_range("--dancer-weight", _num(dancer_weight),
+    weight = 0.0 if dancer_weight is None else in_range("--dancer-weight", dancer_weight,
                                                         "force", lo=0.0)
-    bore_m = in_range("--bore", _num(bore), "length")
+    bore_m = in_range("--bore", bore, "length")
     return DancerLoading(bore=bore_m, cylinders=cylinders,
                          cylinder_arm=length("--cylinder-arm", cylinder_arm),
                          roll_arm=length("--roll-arm", roll_arm), wrap_angle_deg=wrap_angle,
@@ -144,56 +144,76 @@ def _section(preset: str, ea: str | None, l1: str | None, l2: str | None,
     with option_names({"ea": "--ea", "L1": "--L1", "L2": "--L2", "tension": "--tension",
                        "speed": "--speed"}):
         if ea is not None:
-            changes["web"] = Web(ea=_num(ea))
+            changes["web"] = Web(ea=ea)  # type: ignore[arg-type]  # Web parses a string with units
         for key, value in (("L1", l1), ("L2", l2), ("tension", tension), ("speed", speed)):
             if value is not None:
-                changes[key] = _num(value)
+                changes[key] = value
         return base.replace(**changes) if changes else base
 
 
 def _spectrum(path: Path | None, lines: list[str] | None) -> list[tuple[float, float]] | None:
-    """Disturbance lines from ``webtension fft --json`` output, a CSV of freq,amp, or F:A."""
+    """Disturbance lines from ``webtension fft --json`` output, a CSV of freq,amp, or F:A.
+
+    A harmonic that ``fft`` reports below the model's force floor (``in_range``'s 1 mN) is
+    left out: it cannot move the design, and refusing the whole file for it would refuse
+    what ``fft --json`` writes for a real log.
+    """
+    from webtension.model.params import PHYSICAL_RANGES, in_range
+
+    floor = PHYSICAL_RANGES["force"][0]
     pairs: list[tuple[float, float]] = []
     if path is not None:
-        try:
-            text = path.read_text(encoding="utf-8")
-        except OSError as exc:
-            raise ParameterError("--spectrum", str(path), f"a readable file ({exc.strerror})"
-                                 ) from None
-        if path.suffix.lower() == ".json":
-            try:
-                data = json.loads(text)
-                pairs += [(float(h["freq_hz"]), float(h["amplitude"]))
-                          for h in data["harmonics"]]
-            except (ValueError, KeyError, TypeError) as exc:
-                raise ParameterError("--spectrum", str(path), "JSON with 'harmonics' of "
-                                     f"freq_hz/amplitude (webtension fft --json) ({exc})"
-                                     ) from None
-        else:
-            for number, line in enumerate(text.splitlines(), start=1):
-                fields = line.replace(";", ",").split(",")
-                if not line.strip() or line.lstrip().startswith("#"):
-                    continue
-                try:
-                    pairs.append((float(fields[0]), float(fields[1])))
-                except (ValueError, IndexError):
-                    if number == 1:
-                        continue  # a header
-                    raise ParameterError("--spectrum", line.strip(), "freq_hz,amplitude",
-                                         f"{path}:{number}") from None
-    for item in lines or []:
-        try:
-            f, a = item.split(":")
-            pairs.append((float(f), float(a)))
-        except ValueError:
-            raise ParameterError("--line", item, "FREQ_HZ:AMPLITUDE, e.g. 0.74:2.0") from None
-    from webtension.model.params import in_range
+        pairs = [(f, a) for f, a in _spectrum_file(path) if not 0 <= a < floor]
+        if not pairs:
+            raise ParameterError("--spectrum", str(path), "at least one line freq_hz,amplitude "
+                                 f"with an amplitude of {floor:g} N or more")
+    from webtension.units import to_si
 
+    for item in lines or []:
+        f, sep, a = item.partition(":")
+        if not sep or ":" in a:
+            raise ParameterError("--line", item, "FREQ_HZ:AMPLITUDE, e.g. 0.74:2.0")
+        pairs.append((to_si(f, "frequency", "--line"), to_si(a, "force", "--line")))
     where = "--spectrum" if path is not None else "--line"
     for freq_hz, amplitude in pairs:
         in_range(where, freq_hz, "frequency")
         in_range(where, amplitude, "force")
     return pairs or None
+
+
+def _spectrum_file(path: Path) -> list[tuple[float, float]]:
+    """The (freq_hz, amplitude) pairs of a ``--spectrum`` file, read within bounds."""
+    from webtension.io.bounded import load_json, read_input_text
+    from webtension.units import parse_number
+
+    text = read_input_text(path, "--spectrum")  # no /dev/zero, FIFO or binary file
+    if path.suffix.lower() == ".json":
+        data = load_json(text, "--spectrum", str(path))
+        try:
+            return [(float(h["freq_hz"]), float(h["amplitude"])) for h in data["harmonics"]]
+        except (ValueError, KeyError, TypeError) as exc:
+            raise ParameterError("--spectrum", str(path), "JSON with 'harmonics' of "
+                                 f"freq_hz/amplitude (webtension fft --json) ({exc})") from None
+    pairs = []
+    for number, line in enumerate(text.splitlines(), start=1):
+        if not line.strip() or line.lstrip().startswith("#"):
+            continue
+        # "0,74;2,0" is a pair with decimal commas, never four numbers.
+        fields = line.split(";") if ";" in line else line.split(",")
+        try:
+            if len(fields) != 2:
+                raise ParameterError("--spectrum", line.strip(), "two fields")
+            pair = tuple(parse_number(v, "--spectrum", f"{path}:{number}") for v in fields)
+            if pair[0][1] or pair[1][1]:
+                raise ParameterError("--spectrum", line.strip(), "numbers without units")
+            pairs.append((pair[0][0], pair[1][0]))
+        except ParameterError:
+            if number == 1 and not any(c.isdigit() for c in line):
+                continue  # a header
+            raise ParameterError("--spectrum", line.strip()[:60], "freq_hz,amplitude (or "
+                                 "freq_hz;amplitude with decimal commas)",
+                                 f"{path}:{number}") from None
+    return pairs
 
 
 PresetOpt = Annotated[str, typer.Option("--preset", help="Base section: osu or fife.")]
@@ -260,8 +280,8 @@ def passive_command(
         options = PassiveDesignOptions(
             resonance_margin=resonance_margin, min_damping_ratio=min_damping_ratio,
             mass_range=(mass_min, mass_max), spring_range=(0.0, spring_max),
-            stroke=in_range("--stroke", _num(stroke), "length"), loading=loading,
-            max_pressure=in_range("--max-pressure", _num(max_pressure), "pressure"))
+            stroke=in_range("--stroke", stroke, "length"), loading=loading,
+            max_pressure=in_range("--max-pressure", max_pressure, "pressure"))
         design = design_passive(section, band_hz=band, spectrum=lines, amplitude=amplitude,
                                 options=options)
     data = design.as_dict()
@@ -311,7 +331,7 @@ def active_command(
         in_range("--moving-mass", moving_mass, "mass")
     in_range("--safety-factor", safety_factor, "dimensionless", lo=1.0, hi=100.0)
     in_range("--bandwidth-factor", bandwidth_factor, "dimensionless", lo=1.0, hi=1e3)
-    tolerance_n = in_range("--tolerance", _num(tolerance), "force")
+    tolerance_n = in_range("--tolerance", tolerance, "force")
     section = _section(preset, ea, l1, l2, tension, speed)
     lines = _spectrum(spectrum, line)
     if lines is None:
@@ -325,6 +345,13 @@ def active_command(
         design = design_active(section, tolerance=tolerance_n, spectrum=lines, options=options)
     data = design.as_dict()
     bw = "none found" if data["bandwidth_hz"] is None else f"{design.bandwidth_hz:.3g} Hz"
+    if not design.meets_tolerance or data["bandwidth_hz"] is None:
+        # No design meets the request: a failure (exit 1), not a result printed as success.
+        from webtension.errors import ComputationFailedError
+
+        raise ComputationFailedError(
+            f"no active dancer meets --tolerance {tolerance_n:.4g} N (actuator bandwidth {bw}, "
+            f"required ratio {design.required_ratio:.3g}); relax --tolerance or the lines")
     _emit(data, as_json, [
         f"L2 < 2 L1: {'yes' if design.constraint_ok else 'NO'}; required ratio "
         f"{design.required_ratio:.3g}; meets tolerance: {design.meets_tolerance}",
@@ -351,7 +378,7 @@ def identify_command(
     """Fit EA, M, b, k (with 95 % confidence intervals) from a log with known excitation."""
     from webtension.design.identify import identify_passive
     from webtension.io.logs import read_log, uniform_signal
-    from webtension.units import to_si
+    from webtension.model.params import in_range
 
     data_log = read_log(log)
     columns = [excitation, position] + ([tension] if tension is not None else [])
@@ -360,35 +387,32 @@ def identify_command(
     t = signals[0].t0 + np.arange(n) / signals[0].fs
     fit = identify_passive(t, signals[0].values[:n], signals[1].values[:n],
                            None if tension is None else signals[2].values[:n],
-                           L1=to_si(_num(l1), "length", "--L1"),
-                           L2=to_si(_num(l2), "length", "--L2"))
+                           L1=in_range("--L1", l1, "length"),
+                           L2=in_range("--L2", l2, "length"))
     data = fit.as_dict()
     units = {"EA": "N", "mass": "kg", "damping": "N s/m", "spring": "N/m"}
     lines = []
     for key, value in fit.values.items():
+        if key == "EA" and tension is None:
+            lines.append("EA       not identified (give --tension: the tension column "
+                         "separates EA from k)")
+            continue
         lo, hi = fit.ci95[key]
         label = "k + K" if key == "spring" and tension is None else key
         lines.append(f"{label:8s} {value:.5g} {units[key]}  (95 % CI {lo:.5g} .. {hi:.5g})")
     _emit(data, as_json, lines)
 
 
-def _num(text: str) -> Any:
-    try:
-        return float(text)
-    except ValueError:
-        return text
-
-
 def _tension(text: str) -> float:
     from webtension.units import to_si
 
-    return to_si(_num(text), "force", "--tension")
+    return to_si(text, "force", "--tension")
 
 
 def _pressure(text: str | None) -> float:
     from webtension.units import to_si
 
-    return to_si(_num(text or ""), "pressure", "--pressure")
+    return to_si(text or "", "pressure", "--pressure")
 
 
 def register(app: typer.Typer) -> None:
