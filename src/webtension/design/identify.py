@@ -46,7 +46,7 @@ from scipy import signal
 from scipy.optimize import least_squares
 
 from webtension.core.types import FloatArray
-from webtension.errors import ParameterError
+from webtension.errors import ComputationFailedError, ParameterError
 
 __all__ = ["Identification", "identify_passive"]
 
@@ -134,11 +134,26 @@ def identify_passive(t: ArrayLike, excitation: ArrayLike, position: ArrayLike,
     Returns
     -------
     Identification
+
+    Raises
+    ------
+    ParameterError
+        For unusable input (lengths, non-finite samples, a constant position).
+    ComputationFailedError
+        When the fit gives no result: no finite confidence interval, a non-physical mass or
+        EA, no convergence (the CLI exits 1 with one line).
     """
     tt, w, x, e, dt = _checked(t, excitation, position, tension, L1, L2)
     span = 1.0 / L1 + 1.0 / L2
-    fit = _fit_output_error(x, w, e, dt, _starting_values(x, w, e, dt))
-    return _identification(fit, x, w, e, dt, span, tt.size)
+    try:
+        with np.errstate(all="ignore"):
+            fit = _fit_output_error(x, w, e, dt, _starting_values(x, w, e, dt))
+            result = _identification(fit, x, w, e, dt, span, tt.size)
+    except (OverflowError, ValueError, np.linalg.LinAlgError) as exc:
+        raise ComputationFailedError(f"identification failed: the model does not fit this "
+                                     f"log ({type(exc).__name__})") from None
+    _check(result, e is not None)
+    return result
 
 
 def _checked(t: ArrayLike, excitation: ArrayLike, position: ArrayLike,
@@ -167,7 +182,28 @@ def _checked(t: ArrayLike, excitation: ArrayLike, position: ArrayLike,
         raise ParameterError("L1/L2", (L1, L2), "> 0 m")
     if not np.any(w):
         raise ParameterError("excitation", "zero", "a non-zero known excitation")
+    if not np.ptp(x) > 0:
+        raise ParameterError("position", "constant", "a position that moves with the "
+                             "excitation")
     return tt, w, x, e, dt
+
+
+def _check(fit: Identification, with_tension: bool) -> None:
+    """Refuse a fit that is no result: undefined or absurd values, intervals of nan."""
+    names = _NAMES if with_tension else _NAMES[1:]
+    for name in names:
+        value = fit.values[name]
+        lo, hi = fit.ci95[name]
+        if not (math.isfinite(value) and math.isfinite(lo) and math.isfinite(hi)):
+            raise ComputationFailedError(
+                f"identification failed: {name} = {value:.4g} has no finite 95 % confidence "
+                "interval (is the excitation's sign right, does the position follow it?)")
+    if fit.values["mass"] <= 0 or (with_tension and fit.values["EA"] <= 0):
+        raise ComputationFailedError("identification failed: a non-physical mass or EA "
+                                     f"({fit.values['mass']:.4g} kg, {fit.values['EA']:.4g} N)")
+    if not fit.success:
+        raise ComputationFailedError("identification failed: the least-squares fit did not "
+                                     "converge")
 
 
 def _starting_values(x: FloatArray, w: FloatArray, e: FloatArray | None,
