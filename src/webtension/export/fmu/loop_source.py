@@ -51,9 +51,11 @@ STAGE_ARGUMENTS = {
 #: What ``templates/runtime.c`` mirrors of run_kernel outside the stage calls: the functions
 #: it calls (in source order) and the buffers it allocates (``work``: :func:`work_size`).
 MIRRORED_LOOP = (
-    ("ctrl_step", "fr.stick_start_kernel", "_flush", "fr.stick_capture_kernel", "_flush"),
+    ("fr.stick_channels_kernel", "ctrl_step", "fr.stick_start_kernel", "_flush",
+     "fr.stick_capture_kernel", "_flush"),
     ("kk = np.empty(nx)", "acc_k = np.empty(nx)", "xt = np.empty(nx)",
      "aux = np.empty(n_aux)", "aux_t = np.empty(n_aux)", "v_before = np.empty(2 * n_el)",
+     "stick_ch = np.empty(6 * n_el)",
      "events = np.empty(n_sp + n_el)",
      "full = np.empty(4 + nx + n_aux + n_sp + n_el)", "block = np.empty(REC_BLOCK * width)"),
 )

@@ -157,17 +157,23 @@ def model_source(plant: CompiledLine, cfg: LoopConfig, step: Any, c_state: Any,
     stages = ("static void wt_stage_rhs(wt_model *m, double t, double ts, double *xt, "
               "double *u, double *dx, double *aux) {\n    (void)t; (void)ts;\n"
               + "\n".join(calls) + "\n}\n")
-    start = translator.function(fr.stick_start_kernel, (_F1, _I2, _F2, SCALAR_INT, SCALAR_INT,
-                                                        SCALAR_INT, _F1, _F1, SCALAR_INT))
-    capture = translator.function(fr.stick_capture_kernel, (_F1, _I2, _F2, SCALAR_INT,
-                                                            SCALAR_INT, SCALAR_INT, _F1))
-    args = ("WT_ARR1(m->x, WT_NX), WT_IARR2(m->ie, WT_NEL, WT_NIE), "
-            "WT_FARR2(m->pe, WT_NEL, WT_NPE), WT_IE_STICK_V, WT_PE_VSTICK, WT_PE_WSTICK, "
-            "WT_ARR1(before, 2 * WT_NEL)")
-    stages += (f"static void wt_stick_start(wt_model *m, double *before) {{\n    {start}("
-               f"{args}, WT_ARR1(m->work, WT_NWORK), 4 * WT_NEL);\n}}\n"
+    channels = translator.function(fr.stick_channels_kernel, (_I2, _F2, SCALAR_INT,
+                                                              SCALAR_INT, SCALAR_INT, _F1))
+    start = translator.function(fr.stick_start_kernel, (_F1, _F1, SCALAR_INT, _F1, _F1,
+                                                        SCALAR_INT))
+    capture = translator.function(fr.stick_capture_kernel, (_F1, _F1, SCALAR_INT, _F1))
+    # run_kernel lists the parts under stick-slip friction once per call (its bands read from
+    # pe then): the C loop lists them at the start of each wt_do_steps and output evaluation.
+    listed = ("WT_ARR1(m->x, WT_NX), WT_ARR1(m->stick_ch, 6 * WT_NEL), m->n_stick, "
+              "WT_ARR1(before, 2 * WT_NEL)")
+    stages += ("static void wt_stick_list(wt_model *m) {\n    m->n_stick = m->g[WT_G_STICK] > 0.5"
+               f" ? {channels}(WT_IARR2(m->ie, WT_NEL, WT_NIE), "
+               "WT_FARR2(m->pe, WT_NEL, WT_NPE), WT_IE_STICK_V, WT_PE_VSTICK, WT_PE_WSTICK, "
+               "WT_ARR1(m->stick_ch, 6 * WT_NEL)) : 0;\n}\n"
+               f"static void wt_stick_start(wt_model *m, double *before) {{\n    {start}("
+               f"{listed}, WT_ARR1(m->work, WT_NWORK), 4 * WT_NEL);\n}}\n"
                f"static void wt_stick_capture(wt_model *m, double *before) {{\n    "
-               f"{capture}({args});\n}}\n")
+               f"{capture}({listed});\n}}\n")
     if step is not None:
         name = translator.function(step, (_F1, _F1, _F1))
         glue = (f"    return {name}(WT_ARR1(cs, WT_NCS), WT_ARR1(m->cp, WT_NCP), "

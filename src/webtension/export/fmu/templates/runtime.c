@@ -35,6 +35,8 @@ struct wt_model {
     int64_t fail_step, fail_index;
     double kk[WT_NX_], acc[WT_NX_], xt[WT_NX_], aux[WT_NAUX], aux_t[WT_NAUX], work[WT_NWORK];
     double v_before[2 * WT_NEL], o_before[2 * WT_NEL];
+    double stick_ch[6 * WT_NEL];  /* (state, band, slot) of each part under stick-slip */
+    int64_t n_stick;
     double o_aux[WT_NAUX], o_u[WT_NU_], o_cs[WT_NCS_], o_sig[WT_NSIG], o_kk[WT_NX_];
     int valid;
 };
@@ -100,13 +102,14 @@ int wt_do_steps(wt_model *m, int64_t n) {
     int64_t j, i, stage;
     const double dt = WT_DT;
     if (m->status) return m->status;
+    wt_stick_list(m);
     for (j = 0; j < n; j++) {
         int64_t step = m->step;
         double t = wt_time_of(m, step), acc = 0.0;
         if (wt_sample(m, step, m->u, m->cs, m->sig, &m->held))
             return wt_fail(m, WT_ST_BAD_COMMAND, step, WT_COMMAND);
         /* the friction's mode, held through the step (sim/friction.py) */
-        if (m->g[WT_G_STICK] > 0.5) wt_stick_start(m, m->v_before);
+        if (m->n_stick > 0) wt_stick_start(m, m->v_before);
         for (stage = 0; stage < 4; stage++) {
             for (i = 0; i < WT_NX; i++)
                 m->xt[i] = stage == 0 ? m->x[i] : stage < 3 ? m->x[i] + 0.5 * dt * m->kk[i]
@@ -125,7 +128,7 @@ int wt_do_steps(wt_model *m, int64_t n) {
             if (m->aux[i] > m->max_tension) return wt_fail(m, WT_ST_RUNAWAY, step, i);
         for (i = 0; i < WT_NX; i++) m->x[i] += dt / 6.0 * m->acc[i];
         /* a velocity under stick-slip friction that reached zero comes to rest exactly */
-        if (m->g[WT_G_STICK] > 0.5) wt_stick_capture(m, m->v_before);
+        if (m->n_stick > 0) wt_stick_capture(m, m->v_before);
         m->step = step + 1;
     }
     for (i = 0; i < WT_NX; i++)  /* a state that is no number fails this step, not the next */
@@ -142,7 +145,8 @@ static void wt_outputs(wt_model *m) {
     memcpy(m->o_cs, m->cs, sizeof m->o_cs);
     memcpy(m->o_sig, m->sig, sizeof m->o_sig);
     (void)wt_sample(m, m->step, m->o_u, m->o_cs, m->o_sig, &held);
-    if (m->g[WT_G_STICK] > 0.5) wt_stick_start(m, m->o_before);
+    wt_stick_list(m);
+    if (m->n_stick > 0) wt_stick_start(m, m->o_before);
     wt_rhs(m, wt_time_of(m, m->step), wt_time_of(m, m->step), m->x, m->o_u, m->o_kk,
            m->o_aux);
     m->valid = 1;
