@@ -56,6 +56,9 @@ def serve_command(
     ] = False,
     accel: Annotated[float, typer.Option(
         "--accel", help="Ramp rate of line-speed setpoint changes, m/s^2.")] = 0.25,
+    tension_rate: Annotated[float | None, typer.Option(
+        "--tension-rate", help="Ramp rate of TensionReference changes, N/s (default: 0.15 x "
+        "the line's reference per second).")] = None,
     dt: Annotated[float | None, typer.Option("--dt", help="Plant step, s.")] = None,
     seed: Annotated[int, typer.Option("--seed", help="Seed of the load-cell noise.")] = 0,
     duration: Annotated[float | None, typer.Option(
@@ -94,8 +97,13 @@ def serve_command(
 
         name = controller or "pi"
         if name == "pi":
+            from webtension.opcua import command_limit
+
             options.setdefault("kp", 0.0)
             options.setdefault("ki", 0.0)
+            # clipped at what the actuator can do, so saturation reaches Control/Flags
+            c_max = command_limit(the_line)
+            options.setdefault("output_limits", (-c_max, c_max))
         options.setdefault("sample_period", the_line.control.sample_period)
         try:
             ctrl = make_controller(name, **options)
@@ -113,7 +121,7 @@ def serve_command(
     stepper = LineStepper(the_line, ctrl, options=StepperOptions(
         dt=dt, seed=seed, acceleration=accel, enabled=not disabled, external=external))
     nodes = build_nodes(stepper, name, {k: v for k, v in options.items()
-                                        if k != "sample_period"})
+                                        if k != "sample_period"}, tension_rate=tension_rate)
     server = LineServer(stepper, nodes, serve_opts)
     stopped_by = asyncio.run(_serve(server, duration, name, options))
     if stopped_by is not None:  # Ctrl-C / SIGTERM: a clean stop, exit code as the CLI's
@@ -200,6 +208,12 @@ def record_command(
     security: Annotated[str | None, typer.Option(
         "--security", help="asyncua security string, e.g. "
         "'Basic256Sha256,SignAndEncrypt,client_cert.der,client_key.pem'.")] = None,
+    application_uri: Annotated[str | None, typer.Option(
+        "--application-uri", help="This client's ApplicationUri (default: the URI in the "
+        "client certificate of --security).")] = None,
+    server_cert: Annotated[Path | None, typer.Option(
+        "--server-cert", help="Pin the server: refuse it unless it presents this certificate "
+        "(with --security).")] = None,
 ) -> None:
     """Record OPC UA variables into a log that ``webtension fft`` reads (time_s + columns)."""
     from webtension.opcua import PASSWORD_ENV, record, write_log
@@ -216,7 +230,8 @@ def record_command(
     password = os.environ.get(PASSWORD_ENV) if user else None
     recording = asyncio.run(record(url, list(node), duration, interval=interval,
                                    time_node=time_node, user=user, password=password,
-                                   security=security))
+                                   security=security, application_uri=application_uri,
+                                   server_certificate=str(server_cert) if server_cert else None))
     target = write_log(recording, out)
     span = recording.time[-1] - recording.time[0]
     typer.echo(f"wrote {target}: {len(recording.time)} rows over {span:.3f} s, "

@@ -20,7 +20,6 @@ server keeps answering; so does a line whose step raised an unexpected error (a 
 from __future__ import annotations
 
 import asyncio
-import dataclasses
 import logging
 import math
 from collections import deque
@@ -31,14 +30,27 @@ from typing import Any
 import numpy as np
 
 from webtension.errors import ParameterError, SimulationDivergedError
+from webtension.opcua._asyncua import ua_module
+from webtension.opcua._metadata import describe_server, mark_two_state, update_diagnostics
 from webtension.opcua._nodes import UNECE_CODES, NodeSpec
-from webtension.opcua._security import SecurityOptions, apply_security, user_manager
+from webtension.opcua._publisher import Publisher, convert, variant_type
+from webtension.opcua._security import (
+    SecurityOptions,
+    apply_loopback,
+    apply_security,
+    user_manager,
+)
+from webtension.opcua._services import install_services, setpoint_check
 from webtension.sim.stepper import LineStepper
 
 __all__ = ["CycleStats", "LineServer", "ServeOptions", "NAMESPACE_URI"]
 
 NAMESPACE_URI = "urn:webtension:line"
 _log = logging.getLogger("webtension.opcua")
+
+#: TrueState / FalseState of the Boolean variables (TwoStateDiscreteType).
+_TWO_STATES = {"DancerEnable": ("controller on", "controller off (command 0)"),
+               "Slack": ("a span is slack", "every span is taut")}
 
 
 @dataclass(frozen=True)
@@ -112,80 +124,6 @@ class CycleStats:
         return {f"p{v:g}": float(np.percentile(data, v)) for v in q}
 
 
-class _CheckedAttributeService:
-    """Factory of an asyncua AttributeService whose writes to setpoints are checked first."""
-
-    @staticmethod
-    def install(server: Any, checks: dict[Any, Any]) -> None:
-        ua = _ua()
-        from asyncua.server.address_space import AttributeService
-
-        class Checked(AttributeService):  # type: ignore[misc]
-            async def write(self, params: Any, user: Any = None) -> list[Any]:
-                results: list[Any] = [None] * len(params.NodesToWrite)
-                passed: list[tuple[int, Any]] = []
-                for i, wv in enumerate(params.NodesToWrite):
-                    check = checks.get(wv.NodeId) if wv.AttributeId == ua.AttributeIds.Value \
-                        else None
-                    if check is not None:
-                        code, value = check(wv.Value)
-                        if code is not None:
-                            results[i] = ua.StatusCode(code)
-                            continue
-                        wv = dataclasses.replace(wv, Value=value)
-                    passed.append((i, wv))
-                if passed:
-                    sub = ua.WriteParameters()
-                    sub.NodesToWrite = [wv for _, wv in passed]
-                    codes = await (super().write(sub) if user is None
-                                   else super().write(sub, user=user))
-                    for (i, _), c in zip(passed, codes, strict=True):
-                        results[i] = c
-                return results
-
-        server.iserver.attribute_service = Checked(server.iserver.aspace)
-
-
-def _check(spec: NodeSpec) -> Any:
-    """``check(DataValue) -> (bad status or None, DataValue to store)``; applies a good one."""
-    ua = _ua()
-
-    from webtension.units import to_si
-
-    def check(dv: Any) -> tuple[Any, Any]:
-        variant = dv.Value
-        if variant is None or variant.Value is None or variant.is_array or (
-                dv.StatusCode is not None and not dv.StatusCode.is_good()):
-            return ua.StatusCodes.BadTypeMismatch, None
-        vt = variant.VariantType
-        if spec.kind == "boolean":
-            if vt != ua.VariantType.Boolean:
-                return ua.StatusCodes.BadTypeMismatch, None
-            value: Any = bool(variant.Value)
-            out = ua.Variant(value, ua.VariantType.Boolean)
-        else:
-            if vt in (ua.VariantType.Double, ua.VariantType.Float):
-                value = float(variant.Value)
-            elif vt == ua.VariantType.String and spec.dimension is not None:
-                try:
-                    value = to_si(str(variant.Value), spec.dimension, "/".join(spec.path))
-                except ParameterError:
-                    return ua.StatusCodes.BadTypeMismatch, None
-            else:
-                return ua.StatusCodes.BadTypeMismatch, None
-            out = ua.Variant(value, ua.VariantType.Double)
-        assert spec.write is not None
-        try:
-            spec.write(value)
-        except ParameterError as exc:
-            _log.info("write refused: %s", exc)
-            return ua.StatusCodes.BadOutOfRange, None
-        now = datetime.now(UTC)
-        return None, ua.DataValue(out, SourceTimestamp=now, ServerTimestamp=now)
-
-    return check
-
-
 class LineServer:
     """A line served over OPC UA (see the module's description).
 
@@ -224,10 +162,21 @@ class LineServer:
         self.nodes = list(nodes) + self._status_nodes()
         self.server: Any = None
         self._task: asyncio.Task[None] | None = None
-        self._published: list[tuple[Any, NodeSpec, Any]] = []
+        self._published: list[tuple[Any, NodeSpec]] = []
+        self._publisher: Publisher | None = None
         self.node_ids: dict[tuple[str, ...], Any] = {}
         self.diverged = ""
         self._wall0 = 0.0
+        self._initial = stepper.snapshot()
+        self._good = self._initial
+        self._rebase = False
+        self._ticking = [spec for spec in nodes if spec.tick is not None]
+        plant = stepper.plant
+        self._tensions = [plant.aux_names.index(f"{s}.tension_N") for s in plant.span_names]
+        #: index of :data:`NAMESPACE_URI` in the server's namespace array (after start)
+        self.namespace_index = 0
+        self._users: Any = None
+        self._types: dict[str, Any] = {}
 
     def _status_nodes(self) -> list[NodeSpec]:
         st = self.stats
@@ -241,8 +190,45 @@ class LineServer:
                      "cycles of line time dropped to keep up with the wall clock",
                      lambda: st.slipped_cycles),
             NodeSpec(("Status", "Diverged"), "", nan, nan, "string",
-                     "why the line stopped ('' while it runs)", lambda: self.diverged),
+                     "why the line stopped ('' while it runs; Reset or Restart clears it)",
+                     lambda: self.diverged),
+            NodeSpec(("Status", "Slack"), "", nan, nan, "boolean",
+                     "a span of the line is slack (its values are published Uncertain)",
+                     lambda: self.health == "slack"),
         ]
+
+    @property
+    def health(self) -> str:
+        """``"diverged"``, ``"slack"`` (a span at zero tension) or ``"good"``."""
+        if self.diverged:
+            return "diverged"
+        aux = self.stepper.aux
+        if any(aux[i] <= 0.0 for i in self._tensions):
+            return "slack"
+        return "good"
+
+    def reset(self) -> None:
+        """Clear a fault: the controller back to its initial state (latched flags and
+        integral cleared); a diverged line also goes back to its last good state, with its
+        controller switched off (``DancerEnable`` false: the operator switches it on again,
+        bumplessly, once the cause is fixed). The line time runs on."""
+        stepper = self.stepper
+        if self.diverged or stepper.diverged:
+            stepper.restore(self._good)
+            stepper.enabled = False
+        stepper.c_state[:] = stepper.kernel.initial_state
+        self.diverged = ""
+        self._rebase = True
+
+    def restart(self) -> None:
+        """Put the line, its controller and every setpoint back to their initial state (the
+        line time runs on from where it is)."""
+        self.stepper.restore(self._initial)
+        for spec in self.nodes:
+            if spec.restart is not None:
+                spec.restart()
+        self.diverged = ""
+        self._rebase = True
 
     @property
     def url(self) -> str:
@@ -256,18 +242,20 @@ class LineServer:
         """Build the address space, start listening and start the line."""
         from asyncua import Server
 
-        ua = _ua()
+        ua = ua_module()
 
         sec = self.options.security
-        server = Server(user_manager=user_manager(sec) if sec is not None else None)
+        self._users = user_manager(sec)
+        server = Server(user_manager=self._users)
         await server.init()
         server.set_endpoint(f"opc.tcp://{self.options.host}:{self.options.port}/webtension/")
         server.set_server_name(f"webtension line {self.stepper.line.name}")
         if sec is not None:
             await apply_security(server, sec)
         else:
-            server.set_security_policy([ua.SecurityPolicyType.NoSecurity])
-        idx = await server.register_namespace(NAMESPACE_URI)
+            apply_loopback(server)
+        idx = self.namespace_index = await server.register_namespace(NAMESPACE_URI)
+        self._types = await describe_server(server, idx)
         root = await server.nodes.objects.add_object(
             ua.NodeId(self.stepper.line.name, idx), ua.QualifiedName(self.stepper.line.name, idx))
         folders: dict[tuple[str, ...], Any] = {(): root}
@@ -276,34 +264,78 @@ class LineServer:
             parent = await self._folder(folders, spec.path[:-1], idx)
             node = await self._add_variable(parent, spec, idx)
             self.node_ids[spec.path] = node.nodeid
+            # values change once per publishing cycle: sampling faster finds nothing new
+            await node.write_attribute(ua.AttributeIds.MinimumSamplingInterval, ua.DataValue(
+                ua.Variant(1e3 / self.options.publish_rate, ua.VariantType.Double)))
+            if spec.kind == "boolean":
+                await mark_two_state(node, idx, *_TWO_STATES.get(spec.path[-1],
+                                                                 ("TRUE", "FALSE")))
             if spec.writable:
                 await node.set_writable(True)
-                checks[node.nodeid] = _check(spec)
+                checks[node.nodeid] = setpoint_check(spec)
             else:
-                self._published.append((node.nodeid, spec, _variant_type(spec.kind)))
-        _CheckedAttributeService.install(server, checks)
+                self._published.append((node.nodeid, spec))
+        await self._add_methods(root, idx)
+        install_services(server, checks)
+        self._publisher = Publisher(server.iserver.aspace, self._published)
         await server.start()
         self.server = server
         self._task = asyncio.get_running_loop().create_task(self._run(), name="line")
 
+    async def _add_methods(self, root: Any, idx: int) -> None:
+        ua = ua_module()
+        name = self.stepper.line.name
+
+        def method(action: Any) -> Any:
+            async def call(parent: Any) -> list[Any]:
+                action()
+                await self._refresh_setpoints()  # the server changed them, not a client
+                return []
+            return call
+
+        for label, action, text in (
+                ("Reset", self.reset, "clear a fault: controller to its initial state; a "
+                 "diverged line back to its last good state, controller off"),
+                ("Restart", self.restart, "line, controller and setpoints back to their "
+                 "initial state")):
+            node = await root.add_method(ua.NodeId(f"{name}.{label}", idx),
+                                         ua.QualifiedName(label, idx), method(action), [], [])
+            await node.write_attribute(ua.AttributeIds.Description, ua.DataValue(
+                ua.Variant(ua.LocalizedText(text), ua.VariantType.LocalizedText)))
+
+    async def _refresh_setpoints(self) -> None:
+        ua = ua_module()
+        write = self.server.iserver.aspace.write_attribute_value
+        now = datetime.now(UTC)
+        for spec in self.nodes:
+            if spec.writable:
+                value = ua.Variant(convert(spec.kind, spec.read()), variant_type(spec.kind))
+                await write(self.node_ids[spec.path], ua.AttributeIds.Value,
+                            ua.DataValue(value, SourceTimestamp=now, ServerTimestamp=now))
+
     async def _folder(self, folders: dict[tuple[str, ...], Any], path: tuple[str, ...],
                       idx: int) -> Any:
-        ua = _ua()
+        ua = ua_module()
 
         if path in folders:
             return folders[path]
         parent = await self._folder(folders, path[:-1], idx)
         node_id = ua.NodeId(".".join((self.stepper.line.name, *path)), idx)
-        folders[path] = await parent.add_folder(node_id, ua.QualifiedName(path[-1], idx))
+        name = ua.QualifiedName(path[-1], idx)
+        kind = self._types.get(path[0] if len(path) == 2 else path[-1])
+        if kind is not None and (len(path) == 2 or path == ("Control",)):
+            folders[path] = await parent.add_object(node_id, name, objecttype=kind)
+        else:
+            folders[path] = await parent.add_folder(node_id, name)
         return folders[path]
 
     async def _add_variable(self, parent: Any, spec: NodeSpec, idx: int) -> Any:
-        ua = _ua()
+        ua = ua_module()
 
         node_id = ua.NodeId(".".join((self.stepper.line.name, *spec.path)), idx)
-        value = _convert(spec.kind, spec.read())
+        value = convert(spec.kind, spec.read())
         node = await parent.add_variable(node_id, ua.QualifiedName(spec.path[-1], idx),
-                                         ua.Variant(value, _variant_type(spec.kind)))
+                                         ua.Variant(value, variant_type(spec.kind)))
         await node.write_attribute(ua.AttributeIds.Description, ua.DataValue(
             ua.Variant(ua.LocalizedText(spec.description), ua.VariantType.LocalizedText)))
         if spec.unit:
@@ -334,14 +366,8 @@ class LineServer:
             await self.server.stop()
 
     async def _publish(self) -> None:
-        ua = _ua()
-
-        now = datetime.now(UTC)
-        write = self.server.iserver.aspace.write_attribute_value
-        for node_id, spec, vt in self._published:
-            dv = ua.DataValue(ua.Variant(_convert(spec.kind, spec.read()), vt),
-                              SourceTimestamp=now, ServerTimestamp=now)
-            await write(node_id, ua.AttributeIds.Value, dv)
+        assert self._publisher is not None
+        await self._publisher.publish(self.health)
 
     async def _run(self) -> None:
         loop = asyncio.get_running_loop()
@@ -364,10 +390,19 @@ class LineServer:
                 st.slipped_cycles += due - opts.max_catchup
                 k += due - opts.max_catchup
                 due = opts.max_catchup
+            if self._rebase:  # the line runs on from here after a reset or restart
+                t_line0 = self.stepper.time - k * line_per_cycle
+                self._rebase = False
             if not self.diverged:
                 try:
                     target = t_line0 + (k + due) * line_per_cycle
-                    self.stepper.advance(max(0.0, target - self.stepper.time))
+                    seconds = max(0.0, target - self.stepper.time)
+                    for spec in self._ticking:
+                        assert spec.tick is not None
+                        spec.tick(seconds)
+                    self.stepper.advance(seconds)
+                    if np.isfinite(self.stepper.x).all():  # the last good state, for Reset
+                        self._good = self.stepper.snapshot()
                 except SimulationDivergedError as exc:
                     self.diverged = str(exc)
                     _log.error("the line diverged: %s", exc)
@@ -376,6 +411,9 @@ class LineServer:
                     _log.exception("the line stopped")
             try:
                 await self._publish()
+                if st.cycles % max(1, int(opts.publish_rate)) == 0:  # about once a second
+                    await update_diagnostics(self.server, self._users.admitted,
+                                             self._users.refused)
             except Exception:  # noqa: BLE001 - keep cycling; the next cycle publishes again
                 _log.exception("publishing failed")
             k += due
@@ -386,34 +424,9 @@ class LineServer:
             st.late += (due - 1) + int(done > start + k * period)
 
 
-def _ua() -> Any:
-    """asyncua's ``ua`` module, imported on first use (untyped: its NewType aliases reject
-    plain str/int/datetime arguments that it accepts at run time)."""
-    from asyncua import ua
-
-    return ua
-
-
-def _variant_type(kind: str) -> Any:
-    ua = _ua()
-
-    return {"double": ua.VariantType.Double, "boolean": ua.VariantType.Boolean,
-            "uint32": ua.VariantType.UInt32, "string": ua.VariantType.String}[kind]
-
-
-def _convert(kind: str, value: Any) -> Any:
-    if kind == "boolean":
-        return bool(value)
-    if kind == "uint32":
-        return int(value)
-    if kind == "string":
-        return str(value)
-    return float(value)
-
-
 def _eu_information(unit: str) -> Any:
     """OPC UA EUInformation of ``unit`` (UNECE code when it has one, else UnitId -1)."""
-    ua = _ua()
+    ua = ua_module()
 
     code = UNECE_CODES.get(unit)
     unit_id = -1
