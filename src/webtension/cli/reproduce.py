@@ -19,7 +19,7 @@ from rich.table import Table
 
 from webtension.errors import ParameterError
 
-__all__ = ["register", "reproduce_command", "summary_table"]
+__all__ = ["VERDICT_STYLE", "parse_priors", "register", "reproduce_command", "summary_table"]
 
 
 def _fmt(value: Any) -> str:
@@ -74,12 +74,48 @@ def summary_table(summary: dict[str, Any]) -> list[Table]:
                      style="" if row["reached"] else "red")
     verdicts = Table(title="The paper's conclusions", show_lines=True)
     verdicts.add_column("conclusion", overflow="fold", ratio=2)
-    verdicts.add_column("holds")
+    verdicts.add_column("verdict", overflow="fold")
+    verdicts.add_column("P [90 % interval]", overflow="fold")
     verdicts.add_column("evidence", overflow="fold", ratio=3)
     for row in summary["conclusions"]:
-        verdicts.add_row(row["conclusion"], _fmt(row["holds"]), row["evidence"],
-                         style="green" if row["holds"] else "red")
+        verdict = row.get("verdict")
+        if verdict is None:  # the ensemble was not run: the single-line test
+            verdicts.add_row(row["conclusion"], "single line: " + _fmt(row["holds"]), "—",
+                             row["evidence"], style="green" if row["holds"] else "red")
+            continue
+        low, high = row.get("interval") or [None, None]
+        verdicts.add_row(row["conclusion"], verdict,
+                         f"{_fmt(row.get('probability'))} [{_fmt(low)}, {_fmt(high)}]",
+                         row.get("ensemble_evidence", ""),
+                         style=VERDICT_STYLE.get(verdict, ""))
     return [table, fits, verdicts]
+
+
+#: How each verdict is shown.
+VERDICT_STYLE = {"holds": "green", "does not hold": "red", "untestable": "yellow"}
+
+
+def parse_priors(texts: list[str]) -> dict[str, Any]:
+    """``--prior NAME=DIST`` options, parsed against the reproduction's priors.
+
+    Parameters
+    ----------
+    texts : list of str
+        The options' values.
+
+    Returns
+    -------
+    dict
+        Name -> Prior.
+    """
+    from webtension.design.study import parse_prior
+    from webtension.experiments.ensemble import ALL_PRIORS
+
+    out = {}
+    for text in texts:
+        prior = parse_prior(text, ALL_PRIORS)
+        out[prior.name] = prior
+    return out
 
 
 def reproduce_command(
@@ -88,24 +124,49 @@ def reproduce_command(
     as_json: bool = typer.Option(False, "--json", help="Also print summary.json on stdout."),
     seed: int = typer.Option(0, "--seed", help="Master random seed (same seed, same data)."),
     quick: bool = typer.Option(False, "--quick",
-                               help="Short runs and coarse grids (tests); less accurate."),
+                               help="Short runs, coarse grids, few samples: every verdict "
+                                    "'indicative'."),
+    samples: int | None = typer.Option(None, "--samples",
+                                       help="Kept samples of the OSU study (default 128; "
+                                            "16 with --quick)."),
+    prior: list[str] = typer.Option([], "--prior",
+                                    help="NAME=DIST replacing a pre-registered prior: "
+                                         "uniform(a,b), loguniform(a,b), normal(mu,sigma); "
+                                         "values may carry units."),
+    scheduler: str | None = typer.Option(None, "--scheduler",
+                                         help="Run the samples on this Dask scheduler "
+                                              "(tcp://HOST:PORT)."),
 ) -> None:
-    """Re-run the paper's experiments in simulation and write a report beside the paper."""
-    from rich.progress import BarColumn, Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
+    """Re-run the paper's experiments and decide its conclusions across what is not known."""
+    from rich.progress import (
+        BarColumn,
+        Progress,
+        SpinnerColumn,
+        TextColumn,
+        TimeElapsedColumn,
+        TimeRemainingColumn,
+    )
 
-    from webtension.experiments.reproduce import EXPERIMENTS, reproduce
+    from webtension.experiments.ensemble import EnsembleSettings
+    from webtension.experiments.reproduce import ENSEMBLE_TITLE, EXPERIMENTS, reproduce
     from webtension.io.atomic import atomic_directory, check_output_directory
 
     if seed < 0:
         raise ParameterError("--seed", seed, "an integer >= 0")
+    if samples is not None and samples < 1:
+        raise ParameterError("--samples", samples, "an integer >= 1")
+    settings = EnsembleSettings(n_osu=samples, quick=quick, priors=parse_priors(prior),
+                                scheduler=scheduler)
     check_output_directory(out)  # an existing file, or a folder that cannot be written
     err = Console(stderr=True)
     with Progress(SpinnerColumn(), TextColumn("{task.description}"), BarColumn(),
                   TextColumn("{task.completed}/{task.total}"), TimeElapsedColumn(),
+                  TextColumn("left"), TimeRemainingColumn(),
                   console=err, transient=False) as bar:
-        task = bar.add_task("reproduce", total=len(EXPERIMENTS) + 1)
-        stages = [title for _, title in EXPERIMENTS] + ["Conclusions"]
+        task = bar.add_task("reproduce", total=len(EXPERIMENTS) + 2)
+        stages = [title for _, title in EXPERIMENTS] + [ENSEMBLE_TITLE, "Conclusions"]
         seen: list[str] = []
+        sample_tasks: dict[str, Any] = {}
 
         def progress(message: str) -> None:
             if message in stages:
@@ -116,9 +177,15 @@ def reproduce_command(
                 current = seen[-1] if seen else "reproduce"
                 bar.update(task, description=f"{current} · {message}")
 
+        def sample_progress(study: str, done: int, total: int) -> None:
+            if study not in sample_tasks:
+                sample_tasks[study] = bar.add_task(f"samples: {study}", total=total)
+            bar.update(sample_tasks[study], completed=done, total=total)
+
         with atomic_directory(out) as staging:  # an interrupt leaves the old report whole
-            outcome = reproduce(staging, seed=seed, quick=quick, progress=progress)
-        bar.update(task, completed=len(EXPERIMENTS) + 1, description="done")
+            outcome = reproduce(staging, seed=seed, quick=quick, progress=progress,
+                                ensemble=settings, sample_progress=sample_progress)
+        bar.update(task, completed=len(EXPERIMENTS) + 2, description="done")
     console = err if as_json else Console()
     if not console.is_terminal:
         console.width = max(console.width, 120)

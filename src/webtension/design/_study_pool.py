@@ -12,7 +12,7 @@ from typing import Any
 
 from webtension.errors import ParameterError
 
-__all__ = ["map_samples"]
+__all__ = ["SamplePool", "map_samples"]
 
 #: ``progress(done, total)`` after every finished sample.
 Progress = Callable[[int, int], None]
@@ -29,9 +29,47 @@ def _ignore_ctrl_c() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
+class SamplePool:
+    """A process pool kept for a whole study (spawning and importing costs seconds).
+
+    Parameters
+    ----------
+    workers : int
+        Processes (1: no pool; samples run in the caller's process).
+    """
+
+    def __init__(self, workers: int) -> None:
+        self.workers = int(workers)
+        self.executor: Any = None
+
+    def get(self) -> Any:
+        """The executor, started on first use."""
+        if self.executor is None:
+            import concurrent.futures
+            import multiprocessing
+
+            self.executor = concurrent.futures.ProcessPoolExecutor(
+                max_workers=self.workers, mp_context=multiprocessing.get_context("spawn"),
+                initializer=_ignore_ctrl_c)
+        return self.executor
+
+    def close(self, *, kill: bool = False) -> None:
+        """Stop the workers (``kill``: now, without waiting for running samples)."""
+        if self.executor is None:
+            return
+        if kill:
+            for process in list((getattr(self.executor, "_processes", None) or {}).values()):
+                process.terminate()
+            self.executor.shutdown(wait=False, cancel_futures=True)
+        else:
+            self.executor.shutdown()
+        self.executor = None
+
+
 def map_samples(evaluate: Callable[..., Any], tasks: Sequence[tuple[dict[str, float], int]], *,
                 workers: int = 1, scheduler: Any = None, progress: Progress | None = None,
-                offset: int = 0, total: int | None = None) -> list[Any]:
+                offset: int = 0, total: int | None = None,
+                pool: SamplePool | None = None) -> list[Any]:
     """Evaluate every ``(params, noise_seed)`` task; results in task order.
 
     Parameters
@@ -49,6 +87,8 @@ def map_samples(evaluate: Callable[..., Any], tasks: Sequence[tuple[dict[str, fl
         ``progress(offset + done, total)`` after every sample.
     offset, total : int
         Progress already made and the study's whole size (for one bar over several maps).
+    pool : SamplePool, optional
+        A pool kept across calls (default: one started and stopped here).
 
     Returns
     -------
@@ -70,23 +110,21 @@ def map_samples(evaluate: Callable[..., Any], tasks: Sequence[tuple[dict[str, fl
             tick(i + 1)
         return results
     import concurrent.futures
-    import multiprocessing
 
-    pool = concurrent.futures.ProcessPoolExecutor(
-        max_workers=workers, mp_context=multiprocessing.get_context("spawn"),
-        initializer=_ignore_ctrl_c)
+    own = pool is None
+    runner = SamplePool(workers) if pool is None else pool
     try:
-        futures = {pool.submit(_one, evaluate, params, seed): i
+        executor = runner.get()
+        futures = {executor.submit(_one, evaluate, params, seed): i
                    for i, (params, seed) in enumerate(tasks)}
         for done, future in enumerate(concurrent.futures.as_completed(futures), start=1):
             results[futures[future]] = future.result()
             tick(done)
     except BaseException:
-        for process in list((getattr(pool, "_processes", None) or {}).values()):
-            process.terminate()
-        pool.shutdown(wait=False, cancel_futures=True)
+        runner.close(kill=True)
         raise
-    pool.shutdown()
+    if own:
+        runner.close()
     return results
 
 

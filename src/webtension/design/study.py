@@ -40,7 +40,7 @@ import numpy as np
 import pandas as pd
 
 from webtension.core.results import ResultProtocol, SignalTable
-from webtension.design._study_pool import map_samples
+from webtension.design._study_pool import SamplePool, map_samples
 from webtension.design._study_priors import (
     Prior,
     check_prior,
@@ -336,12 +336,25 @@ def run_study(evaluate: Callable[..., SampleOutcome], priors: Sequence[Prior],
     floor_n = (4 if quick else FLOOR_SAMPLES) if n_floor is None else n_floor
     planned = n + floor_n + (3 * n_var if variants else 0)
     done = [0]
+    pool = SamplePool(workers)
 
     def run(fn: Callable[..., SampleOutcome], tasks: list) -> list[SampleOutcome]:
         out = map_samples(fn, tasks, workers=workers, scheduler=scheduler, progress=progress,
-                          offset=done[0], total=max(planned, done[0] + len(tasks)))
+                          offset=done[0], total=max(planned, done[0] + len(tasks)), pool=pool)
         done[0] += len(tasks)
         return out
+
+    try:
+        return _run(evaluate, priors, tests, run, n=n, seed=seed, quick=quick,
+                    variants=variants, n_var=n_var, floor_n=floor_n, units=units, start=start)
+    finally:
+        pool.close()
+
+
+def _run(evaluate: Callable[..., SampleOutcome], priors: list[Prior], tests: Sequence[str],
+         run: Callable[..., list[SampleOutcome]], *, n: int, seed: int, quick: bool,
+         variants: bool, n_var: int, floor_n: int, units: dict[str, str] | None,
+         start: float) -> StudyResult:
 
     unit_arr, params, outcomes = _collect(evaluate, priors, n, seed, run=run, blocks=MAX_BLOCKS)
     kept_idx = [i for i, o in enumerate(outcomes) if o.kept][:floor_n]

@@ -23,7 +23,7 @@ from __future__ import annotations
 import platform
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -43,6 +43,12 @@ from webtension.experiments import (
 from webtension.experiments.conclusions import evaluate_conclusions
 from webtension.experiments.context import RunContext
 from webtension.experiments.definitions import PAPER
+from webtension.experiments.ensemble import (
+    EnsembleSettings,
+    conclusion_fields,
+    ensemble_result,
+    run_ensemble,
+)
 from webtension.experiments.results import Comparison, ExperimentResult, Verdict
 from webtension.report.files import atomic_write_bytes, atomic_write_text, write_csv, write_json
 from webtension.report.html import Figure, ReportPage, Section, Table, build_html
@@ -72,6 +78,9 @@ EXPERIMENTS: tuple[tuple[Experiment, str], ...] = (
     (hardware.run, "Actuator and load cell (conclusions 4 and 5)"),
     (beyond.run_controllers, "Beyond the paper: better controllers"),
 )
+
+#: The ensemble's progress stage.
+ENSEMBLE_TITLE = "The conclusions across the unknowns (the study engine)"
 
 #: Tables longer than this go to their CSV file only; the report names the file.
 LONG_TABLE_ROWS = 40
@@ -313,9 +322,7 @@ def _page(summary: dict[str, Any], results: list[ExperimentResult],
               flag_column="agrees",
               caption="'agrees' applies the criterion in its column; '—' means nothing to "
                       "compare (not simulated, or the paper gives no legible number)."),
-        Table("The paper's conclusions", pd.DataFrame(
-            summary["conclusions"], columns=["conclusion", "holds", "evidence", "key"]
-        )[["conclusion", "holds", "evidence"]], flag_column="holds"),
+        _conclusions_table(summary),
     ]
     if summary["calibrations"]:
         tables.append(Table("Calibrated parameters (fitted to one of the paper's numbers)",
@@ -353,6 +360,28 @@ def _page(summary: dict[str, Any], results: list[ExperimentResult],
                       meta=meta, warnings=warnings, tables=tables, sections=sections)
 
 
+def _conclusions_table(summary: dict[str, Any]) -> Table:
+    """The conclusions: the ensemble's verdict first, the single-line test beside it."""
+    rows = []
+    for c in summary["conclusions"]:
+        interval = c.get("interval") or [None, None]
+        rows.append({
+            "conclusion": c["conclusion"], "verdict": c.get("verdict", "—"),
+            "probability": c.get("probability"),
+            "90 % interval": (f"[{interval[0]}, {interval[1]}]"
+                              if interval[0] is not None else "—"),
+            "deciding": ", ".join(c.get("deciding_assumptions", [])),
+            "evidence (ensemble)": c.get("ensemble_evidence", "not run"),
+            "single line (one assumed parameter set)": (
+                f"{'holds' if c['holds'] else 'does not hold'}: {c['evidence']}"),
+            "holds": c.get("verdict") == "holds" if "verdict" in c else c["holds"]})
+    return Table("The paper's conclusions", pd.DataFrame(rows), flag_column="holds", caption=(
+        "verdict: the study engine's, across the priors of docs/reproduction.md (holds if the "
+        "90 % interval's low end ≥ 0.8, does not hold if its high end ≤ 0.2, otherwise depends "
+        "on unknowns). The last column is the single-line test on the built-in lines' assumed "
+        "parameters, kept for comparison: it is one sample, not evidence."))
+
+
 def _lines_section() -> Section:
     """The built-in lines' own statement of what the paper gives and what is assumed."""
     blocks = []
@@ -377,7 +406,9 @@ def _lines_section() -> Section:
 
 def reproduce(out_dir: str | Path = "webtension-report", *, seed: int = 0, quick: bool = False,
               progress: Callable[[str], None] | None = None,
-              parallel: bool = True) -> ReproduceOutcome:
+              parallel: bool = True, ensemble: EnsembleSettings | None | bool = True,
+              sample_progress: Callable[[str, int, int], None] | None = None
+              ) -> ReproduceOutcome:
     """Run the whole reproduction and write the report directory.
 
     Parameters
@@ -393,6 +424,12 @@ def reproduce(out_dir: str | Path = "webtension-report", *, seed: int = 0, quick
     parallel : bool
         Run the Fife-line experiments in a second process (:data:`SECOND_PROCESS`); the
         results are the same as a serial run's.
+    ensemble : EnsembleSettings or bool
+        Decide the conclusions across the priors (:mod:`webtension.experiments.ensemble`):
+        True for the default settings (2 workers, 1 with ``parallel=False``), False to skip
+        (the single-line verdicts only; no ``verdict`` keys).
+    sample_progress : callable, optional
+        ``sample_progress(study, done, total)`` as the ensemble's samples finish.
 
     Returns
     -------
@@ -403,8 +440,26 @@ def reproduce(out_dir: str | Path = "webtension-report", *, seed: int = 0, quick
     out.mkdir(parents=True, exist_ok=True)
     ctx = RunContext(seed=seed, quick=quick, progress=progress)
     results = _run_parallel(ctx) if parallel else run_experiments(ctx)
-    ctx.say("Conclusions")
     verdicts = evaluate_conclusions(results)
+    settings = (EnsembleSettings(quick=quick, workers=2 if parallel else 1)
+                if ensemble is True else ensemble or None)
+    if settings is not None:
+        ctx.say(ENSEMBLE_TITLE)
+        t0 = time.perf_counter()
+        try:
+            ens = run_ensemble(settings, seed=seed, progress=sample_progress)
+        except Exception as exc:  # noqa: BLE001 - loud: summary["failed"], exit code 1
+            results.append(ExperimentResult(
+                key="ensemble", title=ENSEMBLE_TITLE,
+                failed=f"{ENSEMBLE_TITLE}: failed with {type(exc).__name__}: {exc}; the "
+                       "conclusions have no ensemble verdict in this report"))
+        else:
+            section = ensemble_result(ens)
+            section.elapsed_s = time.perf_counter() - t0
+            results.append(section)
+            fields = conclusion_fields(ens)
+            verdicts = [replace(v, ensemble=fields.get(v.key, {})) for v in verdicts]
+    ctx.say("Conclusions")
     summary = build_summary(results, verdicts, seed=seed, quick=quick)
     files: list[Path] = []
     for result in results:

@@ -170,17 +170,21 @@ class Verdict:
         The numbers behind the verdict, in words.
     key : str
         Short identifier of the conclusion.
+    ensemble : dict
+        The study engine's keys (``verdict``, ``probability``, ``interval``, ...;
+        :func:`webtension.experiments.ensemble.conclusion_fields`); empty when not run.
     """
 
     conclusion: str
     holds: bool
     evidence: str
     key: str = ""
+    ensemble: dict[str, Any] = field(default_factory=dict)
 
     def as_dict(self) -> dict[str, Any]:
-        """The verdict as ``summary.json`` stores it."""
+        """The verdict as ``summary.json`` stores it (the ensemble's keys beside the rest)."""
         return {"conclusion": self.conclusion, "holds": bool(self.holds),
-                "evidence": self.evidence, "key": self.key}
+                "evidence": self.evidence, "key": self.key, **self.ensemble}
 
 
 @dataclass(frozen=True)
