@@ -82,6 +82,7 @@ COMMAND_MODULES = [
     "webtension.cli.design",
     "webtension.cli.sweep",
     "webtension.cli.reproduce",
+    "webtension.cli.compare",
     "webtension.cli.app",
     "webtension.cli.export",
     "webtension.cli.opcua",
