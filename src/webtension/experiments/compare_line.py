@@ -23,7 +23,12 @@ from webtension.design.study import Prior, StudyResult, run_study
 from webtension.errors import ParameterError
 from webtension.experiments import simtools
 from webtension.experiments.ensemble_fife import compare_point
-from webtension.experiments.ensemble_lines import FULL_SCALE_N, OSU_PRIORS, stable_step
+from webtension.experiments.ensemble_lines import (
+    FULL_SCALE_N,
+    OSU_PRIORS,
+    stable_step,
+    with_drift,
+)
 
 __all__ = ["COMPARE_TEST", "Comparison", "compare", "line_priors", "recommendation"]
 
@@ -101,12 +106,12 @@ def line_priors(line: Any) -> list[Prior]:
                      (0.01 * bw, 100 * bw), "half to twice the line file's filter",
                      "frequency", "Hz"))
     by_name = {p.name: p for p in OSU_PRIORS}
-    out += [by_name["load_cell_noise"], by_name["passive_mass"], by_name["passive_damping"],
-            by_name["air_volume"]]
+    out += [by_name["load_cell_noise"], by_name["speed_drift"], by_name["passive_mass"],
+            by_name["passive_damping"], by_name["air_volume"]]
     return out
 
 
-def _sample(line: Any, params: Mapping[str, float]) -> Any:
+def _sample(line: Any, params: Mapping[str, float], seed: int) -> Any:
     line = dataclasses.replace(line, web=dataclasses.replace(line.web,
                                                              ea=float(params["web_ea"])))
     noise = float(params["load_cell_noise"]) * FULL_SCALE_N
@@ -120,7 +125,7 @@ def _sample(line: Any, params: Mapping[str, float]) -> Any:
     else:
         line = simtools.with_actuator(line, name,
                                       bandwidth=float(params["actuator_bandwidth"]))
-    return stable_step(line)
+    return stable_step(with_drift(line, params["speed_drift"], seed))
 
 
 def _evaluate(params: Mapping[str, float], noise_seed: int, *, line: Any, quick: bool
@@ -128,7 +133,8 @@ def _evaluate(params: Mapping[str, float], noise_seed: int, *, line: Any, quick:
     from webtension.design.study import SampleOutcome
 
     out = SampleOutcome()
-    working, red = compare_point(_sample(line, params), params, noise_seed, quick, out, "line")
+    working, red = compare_point(_sample(line, params, noise_seed), params, noise_seed, quick,
+                                 out, "line")
     best = max(red[c] for c in _CONTROLLERS)
     out.metrics["line_best_active_percent"] = best
     out.untestable[COMPARE_TEST] = not working

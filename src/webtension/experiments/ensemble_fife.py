@@ -49,7 +49,7 @@ READINGS: dict[str, tuple[str, ...]] = {
 FIFE_TESTS: tuple[str, ...] = tuple(f"active-wider-band [{r}]" for r in READINGS)
 
 
-def point_line(params: Mapping[str, float], point: str) -> Any:
+def point_line(params: Mapping[str, float], point: str, seed: int = 0) -> Any:
     """The sample's Fife line at a point.
 
     Parameters
@@ -58,6 +58,8 @@ def point_line(params: Mapping[str, float], point: str) -> Any:
         One sample (SI).
     point : str
         A key of :data:`POINTS`.
+    seed : int
+        The run's noise seed (the speed drift's).
 
     Returns
     -------
@@ -65,7 +67,7 @@ def point_line(params: Mapping[str, float], point: str) -> Any:
     """
     speed, forced = POINTS[point]
     return fife_sample(params, fife.fife_line(speed=speed, tension=TENSION_N,
-                                              fundamental_hz=forced))
+                                              fundamental_hz=forced), seed=seed)
 
 
 def _passive(line: Any, params: Mapping[str, float], seed: int, duration: float,
@@ -165,8 +167,8 @@ def evaluate(params: Mapping[str, float], noise_seed: int, *,
         return out
     dancer = passive[noise_seed % len(passive)]
     out.metrics.update({f"passive_dancer_{k}": float(dancer[k]) for k in PASSIVE_NAMES})
-    results = {p: compare_point(point_line(params, p), dancer, noise_seed, quick, out, p)
-               for p in POINTS}
+    results = {p: compare_point(point_line(params, p, noise_seed), dancer, noise_seed, quick,
+                                out, p) for p in POINTS}
     for test, points in zip(FIFE_TESTS, READINGS.values(), strict=True):
         working = all(results[p][0] for p in points)
         margins = [max(results[p][1][c] for c in ("pi", "imc", "stc")) - results[p][1]["passive"]

@@ -37,6 +37,7 @@ __all__ = [
     "osu_sample",
     "passive_dancer",
     "stable_step",
+    "with_drift",
 ]
 
 #: Polytropic exponent of the dancer cylinder's air (adiabatic at the disturbance frequencies).
@@ -75,6 +76,10 @@ OSU_PRIORS: tuple[Prior, ...] = (
     Prior("active_loop_length", "uniform", 1.6, 3.0, (0.4, 20.0),
           "L1 + L2 of the active dancer (line file 2.2 m ± 35 %); conclusion 3 only",
           "length", "m"),
+    Prior("speed_drift", "loguniform", 0.0001, 0.001, (0.0, 0.05),
+          f"drive speed regulation 0.01-0.1 % ({_FIELD}); the master drive's drift rms = "
+          "share × speed (the runout's phase follows the integrated roller angle)",
+          "dimensionless", "1"),
 )
 
 FIFE_PRIORS: tuple[Prior, ...] = (
@@ -91,6 +96,7 @@ FIFE_PRIORS: tuple[Prior, ...] = (
           "1"),
     OSU_PRIORS[7],
     OSU_PRIORS[8],
+    OSU_PRIORS[10],
 )
 
 #: The passive dancer's unknowns (carried from a kept OSU sample to the Fife line).
@@ -173,6 +179,32 @@ def _web(line: Any, modulus: float) -> Any:
         line.web, ea=float(modulus) * line.web.width * line.web.thickness))
 
 
+def with_drift(line: Any, share: float, seed: int) -> Any:
+    """``line`` with its master drive's speed drifting (rms ``share`` × speed), seeded.
+
+    Parameters
+    ----------
+    line : webtension.sim.Line
+        The line.
+    share : float
+        Rms of the drift as a share of the web speed.
+    seed : int
+        The run's noise seed (the drift's knots are drawn from it: a second seed, a second
+        drift).
+
+    Returns
+    -------
+    webtension.sim.Line
+    """
+    master = next((e for e in line.elements if e.drive is not None and e.drive.master), None)
+    line = dataclasses.replace(line, disturbance=dataclasses.replace(
+        line.disturbance, seed=int(seed) % (2**31)))
+    if master is None or share <= 0:
+        return line
+    drive = dataclasses.replace(master.drive, drift=float(share) * float(line.settings.speed))
+    return simtools.replace_element(line, master.name, drive=drive)
+
+
 def _cells(line: Any, params: Mapping[str, float]) -> Any:
     noise = float(params["load_cell_noise"]) * FULL_SCALE_N
     cells = tuple(dataclasses.replace(c, bandwidth=float(params["load_cell_bandwidth"]),
@@ -205,8 +237,8 @@ def passive_dancer(template: Any, params: Mapping[str, float], *, load_N: float,
         wrap=float(wrap), actuator=None)
 
 
-def osu_sample(params: Mapping[str, float], *, speed: float, loop_length: bool = False
-               ) -> Any:
+def osu_sample(params: Mapping[str, float], *, speed: float, loop_length: bool = False,
+               seed: int = 0) -> Any:
     """The OSU endless platform of one sample, at ``speed``.
 
     Parameters
@@ -218,6 +250,8 @@ def osu_sample(params: Mapping[str, float], *, speed: float, loop_length: bool =
     loop_length : bool
         Conclusion 3: the active dancer's L1 + L2 is ``active_loop_length`` (the caller sets
         the split); otherwise the line file's spans.
+    seed : int
+        The run's noise seed (the speed drift's).
 
     Returns
     -------
@@ -241,10 +275,10 @@ def osu_sample(params: Mapping[str, float], *, speed: float, loop_length: bool =
         half = 0.5 * float(params["active_loop_length"])
         line = simtools.with_span_length(simtools.with_span_length(
             line, names.l1_span, half), names.l2_span, half)
-    return stable_step(line)
+    return stable_step(with_drift(line, params.get("speed_drift", 0.0), seed))
 
 
-def fife_sample(params: Mapping[str, float], line: Any) -> Any:
+def fife_sample(params: Mapping[str, float], line: Any, *, seed: int = 0) -> Any:
     """The Fife line ``line`` (at its point's speed and tension) with one sample's unknowns.
 
     Parameters
@@ -253,6 +287,8 @@ def fife_sample(params: Mapping[str, float], line: Any) -> Any:
         One sample of :data:`FIFE_PRIORS` (SI).
     line : webtension.sim.Line
         The Fife line at the point (:func:`webtension.experiments.fife.fife_line`).
+    seed : int
+        The run's noise seed (the speed drift's).
 
     Returns
     -------
@@ -263,6 +299,6 @@ def fife_sample(params: Mapping[str, float], line: Any) -> Any:
     actuator = line.element(name).dancer.actuator
     coulomb = float(params["seal_friction"]) * actuator.supply_pressure * actuator.area
     line = simtools.with_dancer(line, name, mass=float(params["dancer_mass"]), coulomb=coulomb)
-    return stable_step(simtools.with_actuator(
+    return stable_step(with_drift(simtools.with_actuator(
         line, name, bulk_modulus=float(params["bulk_modulus"]),
-        volume=float(params["oil_volume"])))
+        volume=float(params["oil_volume"])), params.get("speed_drift", 0.0), seed))

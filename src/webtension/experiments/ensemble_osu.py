@@ -129,7 +129,7 @@ def nominal_pi(params: Mapping[str, float]) -> tuple[float, float]:
 
 def _passive_test(params: Mapping[str, float], seed: int, quick: bool, p56: float,
                   out: SampleOutcome) -> None:
-    line = osu_sample(params, speed=SPEED_200)
+    line = osu_sample(params, speed=SPEED_200, seed=seed)
     ref = _locked(line, seed, quick)
     duration, _ = _durations(quick, SPEED_200)
     names = simtools.endless_names(line)
@@ -142,7 +142,7 @@ def _passive_test(params: Mapping[str, float], seed: int, quick: bool, p56: floa
 
 def _load_cell_test(params: Mapping[str, float], seed: int, quick: bool, ref: _Reference,
                     nominal: tuple[float, float] | None, out: SampleOutcome) -> None:
-    base = _active(osu_sample(params, speed=SPEED_56))
+    base = _active(osu_sample(params, speed=SPEED_56, seed=seed))
     names = simtools.endless_names(base)
     red = {}
     for bw in CELL_BANDWIDTHS_HZ:
@@ -167,7 +167,7 @@ def _span_test(params: Mapping[str, float], seed: int, quick: bool, out: SampleO
     total = float(params["active_loop_length"])
     red, working = {}, True
     for ratio in RATIOS:
-        line = osu_sample(params, speed=SPEED_56)
+        line = osu_sample(params, speed=SPEED_56, seed=seed)
         names = simtools.endless_names(line)
         l1 = total / (1.0 + ratio)
         line = simtools.with_span_length(simtools.with_span_length(
@@ -196,7 +196,7 @@ def _force_demand(run: simtools.Run, actuator: str) -> tuple[float, float]:
 
 def _actuator_test(params: Mapping[str, float], seed: int, quick: bool, out: SampleOutcome
                    ) -> None:
-    line = osu_sample(params, speed=SPEED_200)
+    line = osu_sample(params, speed=SPEED_200, seed=seed)
     ref = _locked(line, seed, quick)
     names = simtools.endless_names(line)
     tension = float(line.settings.tension)
@@ -256,7 +256,7 @@ def evaluate(params: Mapping[str, float], noise_seed: int, *, quick: bool = Fals
         ``kept`` is the consistency stage (passive reduction at 56 fpm within 28 ± 8 %).
     """
     out = SampleOutcome()
-    line = osu_sample(params, speed=SPEED_56)
+    line = osu_sample(params, speed=SPEED_56, seed=noise_seed)
     ref = _locked(line, noise_seed, quick)
     if not ref.working:  # fails the working band before any controller acts
         out.untestable = dict.fromkeys(tests, True)
