@@ -98,3 +98,10 @@ def test_conclusion_fields_give_every_key_and_each_reading() -> None:
 def test_every_prior_has_a_source_and_lies_in_its_physical_range(name: str) -> None:
     prior = {p.name: p for p in (*OSU_PRIORS, *FIFE_PRIORS)}[name]
     assert prior.source and prior.physical[0] <= prior.a < prior.b <= prior.physical[1]
+
+
+def test_sizes_follow_samples() -> None:
+    assert EnsembleSettings().sizes() == (128, 24)
+    assert EnsembleSettings(quick=True).sizes() == (16, 2)
+    assert EnsembleSettings(n_osu=32).sizes() == (32, 6)
+    assert EnsembleSettings(n_osu=2).sizes() == (2, 2)

@@ -86,10 +86,11 @@ class EnsembleSettings:
     priors: dict[str, Prior] = field(default_factory=dict)
 
     def sizes(self) -> tuple[int, int]:
-        """(OSU, Fife) kept samples aimed at."""
+        """(OSU, Fife) kept samples aimed at; ``--samples N`` scales the Fife study with it."""
         osu = self.n_osu or (QUICK_SAMPLES if self.quick else DEFAULT_SAMPLES)
-        fife = self.n_fife or (FIFE_QUICK_SAMPLES if self.quick else FIFE_SAMPLES)
-        return osu, fife
+        default = FIFE_QUICK_SAMPLES if self.quick else FIFE_SAMPLES
+        scaled = max(2, round(FIFE_SAMPLES * self.n_osu / DEFAULT_SAMPLES)) if self.n_osu else 0
+        return osu, self.n_fife or scaled or default
 
 
 @dataclass
@@ -142,14 +143,16 @@ def run_ensemble(settings: EnsembleSettings, *, seed: int = 0,
     osu = run_study(functools.partial(ensemble_osu.evaluate, quick=quick, nominal=nominal_gains),
                     osu_priors, ensemble_osu.OSU_TESTS, n=n_osu, seed=seed, quick=quick,
                     n_variant=max(4, n_osu // 4) if quick else max(12, n_osu // 8),
+                    n_floor=min(4 if quick else 16, max(2, n_osu // 2)),
                     workers=settings.workers, scheduler=settings.scheduler,
                     progress=tick("OSU platform"))
     kept = osu.samples[osu.samples["kept"]]
     passive = [{k: float(row[k]) for k in PASSIVE_NAMES} for _, row in kept.iterrows()]
     fife = run_study(functools.partial(ensemble_fife.evaluate, passive=passive, quick=quick),
                      fife_priors, ensemble_fife.FIFE_TESTS, n=n_fife, seed=seed + 1,
-                     quick=quick, variants=not quick, n_variant=12,
-                     n_floor=1 if quick else 4, workers=settings.workers,
+                     quick=quick, variants=not quick, n_variant=min(12, max(4, n_fife)),
+                     n_floor=1 if quick else min(4, max(1, n_fife // 2)),
+                     workers=settings.workers,
                      scheduler=settings.scheduler, progress=tick("Fife line"))
     return Ensemble(osu, fife, settings)
 
@@ -264,7 +267,8 @@ def _margin_figure(ensemble: Ensemble) -> FigureOutput:
         ax.scatter(m[~h], jitter[~h], s=10, color="C3", label="does not hold")
         ax.axvline(s.noise_floor, color="0.4", lw=0.8, ls=":")
         ax.set_yticks([])
-        ax.set_title(f"{test}: {s.verdict}, {_interval(s)} — {m.size} samples", fontsize=8)
+        ax.set_title(f"{test}: {s.verdict}{' (indicative)' if s.indicative else ''}, "
+                     f"{_interval(s)} — {m.size} samples", fontsize=8)
         ax.grid(True, alpha=0.3)
         rows += [{"test": test, "margin": float(a), "holds": bool(b)} for a, b in
                  zip(m, h, strict=True)]
@@ -282,10 +286,12 @@ def _margin_figure(ensemble: Ensemble) -> FigureOutput:
 def _reduction_figure(ensemble: Ensemble) -> FigureOutput:
     study = ensemble.fife
     kept = study.samples[study.samples["kept"]]
-    series = [(f"{p}_{c}_percent", f"{p}\n{c.upper()}") for p in ensemble_fife.POINTS
-              for c in ("passive", "pi", "imc", "stc")]
+    short = {"300fpm": "300 fpm", "700fpm-single-roller": "700 fpm\n1 roller",
+             "700fpm-paper-7.5Hz": "700 fpm\n7.5 Hz"}
+    series = [(f"{p}_{c}_percent", f"{short.get(p, p)}\n{c.upper()}")
+              for p in ensemble_fife.POINTS for c in ("passive", "pi", "imc", "stc")]
     present = [(c, label) for c, label in series if c in kept]
-    fig, ax = new_figure(1, 1, width=9.0, height=3.8)
+    fig, ax = new_figure(1, 1, width=10.0, height=4.2)
     data = [kept[c].to_numpy(dtype=float) for c, _ in present]
     if present:
         ax.boxplot(data, whis=(5, 95), showfliers=True)
