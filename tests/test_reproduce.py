@@ -378,3 +378,37 @@ def test_quick_run_verdicts_and_prediction_ranges_are_pinned(quick_run: tuple[Pa
     assert "3 of the paper's frequencies (3.5, 7.5, 15.5 Hz" in html
     assert "and 1 reference tension," in html
     assert "<meta name='viewport'" in raw
+
+
+@pytest.mark.parametrize(("args", "word"), [
+    (["--samples", "0"], "--samples"),
+    (["--prior", "nonsense=uniform(1,2)"], "nonsense"),
+    (["--prior", "passive_damping=uniform(1,1e9)"], "physical range"),
+    (["--prior", "passive_damping=normal(100)"], "two"),
+])
+def test_bad_ensemble_options_exit_2_with_one_line(args: list[str], word: str, tmp_path: Path,
+                                                   capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit) as exc:
+        main(["reproduce", *args, "--out", str(tmp_path / "o")])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and word in err[0], err
+    assert not (tmp_path / "o").exists()
+
+
+def test_conclusions_carry_the_ensemble_keys(quick_run: tuple[Path, dict, str]) -> None:
+    """Every conclusion has the study engine's keys beside holds/evidence/key (issue 18)."""
+    _, summary, output = quick_run
+    verdicts = {"holds", "does not hold", "depends on unknowns", "model disagreement",
+                "untestable"}
+    for row in summary["conclusions"]:
+        assert {"holds", "evidence", "key", "verdict", "probability", "interval", "n_samples",
+                "n_untestable", "deciding_assumptions", "boundary", "prior_variants"} <= set(row)
+        assert row["verdict"] in verdicts and row["indicative"] is True
+        low, high = row["interval"]
+        if row["probability"] is not None:
+            assert low <= row["probability"] <= high
+        assert row["ensemble_evidence"].startswith("indicative")
+    wide = next(r for r in summary["conclusions"] if r["key"] == "active-wider-band")
+    assert len(wide["readings"]) == 2 and all("700 fpm" in r for r in wide["readings"])
+    assert "ensemble_margins" in summary["figures"]
