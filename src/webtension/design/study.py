@@ -148,7 +148,13 @@ class TestSummary:
     sensitivity: list[dict[str, Any]]
 
     def as_dict(self) -> dict[str, Any]:
-        """The summary.json form (finite floats, lists)."""
+        """The summary.json form.
+
+        Returns
+        -------
+        dict
+            The keys of ``docs/reproduction.md``; non-finite numbers as None.
+        """
         def num(x: float) -> float | None:
             return None if not math.isfinite(x) else round(float(x), 4)
         return {"verdict": self.verdict, "probability": num(self.probability),
@@ -190,7 +196,12 @@ class StudyResult(ResultProtocol):
     elapsed_s: float = 0.0
 
     def signal_table(self) -> SignalTable:
-        """The kept samples: unknowns and margins over the sample number."""
+        """The kept samples: unknowns and margins over the sample number.
+
+        Returns
+        -------
+        SignalTable
+        """
         kept = self.samples[self.samples["kept"]]
         cols = [p.name for p in self.priors] + [c for c in kept.columns
                                                  if c.startswith("margin_")]

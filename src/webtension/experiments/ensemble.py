@@ -86,7 +86,12 @@ class EnsembleSettings:
     priors: dict[str, Prior] = field(default_factory=dict)
 
     def sizes(self) -> tuple[int, int]:
-        """(OSU, Fife) kept samples aimed at; ``--samples N`` scales the Fife study with it."""
+        """(OSU, Fife) kept samples aimed at; ``--samples N`` scales the Fife study with it.
+
+        Returns
+        -------
+        (int, int)
+        """
         osu = self.n_osu or (QUICK_SAMPLES if self.quick else DEFAULT_SAMPLES)
         default = FIFE_QUICK_SAMPLES if self.quick else FIFE_SAMPLES
         scaled = max(2, round(FIFE_SAMPLES * self.n_osu / DEFAULT_SAMPLES)) if self.n_osu else 0
