@@ -10,6 +10,7 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from typing import Any
 
+from webtension.core.scheduler import check_scheduler_reachable
 from webtension.errors import ParameterError
 
 __all__ = ["SamplePool", "map_samples"]
@@ -137,7 +138,7 @@ def _on_dask(evaluate: Callable[..., Any], tasks: Sequence[tuple[dict[str, float
                              "used with Dask installed: pip install 'webtension[sweep]'") from None
     own = not isinstance(scheduler, Client)
     if own:
-        _check_reachable(str(scheduler))
+        check_scheduler_reachable(str(scheduler), require_tcp=True)
         try:
             client = Client(scheduler, timeout="10s")
         except (OSError, TimeoutError, ValueError) as exc:
@@ -156,20 +157,3 @@ def _on_dask(evaluate: Callable[..., Any], tasks: Sequence[tuple[dict[str, float
         if own:
             client.close()
     return results
-
-
-def _check_reachable(address: str) -> None:
-    """Fail fast (one line) when a tcp:// scheduler refuses connections."""
-    import socket
-    from urllib.parse import urlsplit
-
-    if not address.startswith("tcp://"):
-        raise ParameterError("--scheduler", address, "a Dask scheduler address tcp://HOST:PORT")
-    parts = urlsplit(address)
-    try:
-        with socket.create_connection((parts.hostname or "localhost", parts.port or 8786),
-                                      timeout=5.0):
-            pass
-    except (OSError, ValueError) as exc:
-        raise ParameterError("--scheduler", address,
-                             f"the address of a running Dask scheduler ({exc})") from None

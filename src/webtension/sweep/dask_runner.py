@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from webtension.core.scheduler import check_scheduler_reachable
 from webtension.errors import ParameterError
 from webtension.sweep.spec import SweepSpec
 
@@ -62,23 +63,6 @@ def warm_up(spec: SweepSpec, evaluate: Evaluate) -> float:
         evaluate(dataclasses.replace(spec, duration=10 * spec.sample_period,
                                            settle_time=0.0), [0])
     return time.perf_counter() - start
-
-
-def _check_reachable(address: str) -> None:
-    """Fail fast (one line, no 10 s wait) when a tcp:// scheduler refuses connections."""
-    import socket
-    from urllib.parse import urlsplit
-
-    if not address.startswith("tcp://"):
-        return
-    parts = urlsplit(address)
-    try:
-        with socket.create_connection((parts.hostname or "localhost", parts.port or 8786),
-                                      timeout=5.0):
-            pass
-    except (OSError, ValueError) as exc:
-        raise ParameterError("--scheduler", address,
-                             f"the address of a running Dask scheduler ({exc})") from None
 
 
 def run_on_dask(spec: SweepSpec, scheduler: Any, out: dict[str, NDArray[np.float64]],
@@ -123,7 +107,7 @@ def run_on_dask(spec: SweepSpec, scheduler: Any, out: dict[str, NDArray[np.float
 
     own = not isinstance(scheduler, Client)
     if own:
-        _check_reachable(str(scheduler))
+        check_scheduler_reachable(str(scheduler))
     try:
         client = Client(scheduler, timeout="10s") if own else scheduler
     except (OSError, TimeoutError, ValueError) as exc:
