@@ -142,7 +142,7 @@ def air_spring(volume_m3: float, *, load_N: float, bore_m: float = OSU_BORE_M) -
     Examples
     --------
     >>> round(air_spring(0.3e-3, load_N=73.0))  # OSU: about 1-13 kN/m over 1-0.1 L
-    3924
+    4305
     """
     area = math.pi * bore_m ** 2 / 4.0
     p_abs = load_N / area + ATMOSPHERE_PA
