@@ -66,7 +66,6 @@ KNOWN_METHODS: dict[str, str] = {
     "webtension.model.paper_active.ActivePolynomials.zeros": "ext",
     "webtension.model.paper_passive.PassivePolynomials.poles": "ext",
     "webtension.model.params.DancerSection.replace": "ext",
-    "webtension.app.experiments.ExperimentPresets.status": "page",
     "webtension.app.jobs.Job.status": "page",
     "webtension.app.jobs.JobManager.start": "page",
     "webtension.app.jobs.JobManager.get": "page",

@@ -600,18 +600,34 @@ def test_calibrated_experiment_presets_in_the_menu(browser: Any,
                                         active_kp=0.0012, active_ki=0.012, seed=0)
     monkeypatch.setattr(presets, "calibrated_parameters", lambda seed=0, quick=False: fake)
     srv = DesignerServer(port=0)
+    srv.experiments.quick = True  # the headlines' runs at the quick durations
     srv.start()
     try:
         page = _open(browser, srv, 1280)
         page.wait_for_function("window.webtensionApp.experimentsReady === true",
-                               timeout=30_000)
+                               timeout=120_000)
         label = "OSU platform, active dancer (PI), 56 fpm — the paper's experiment, calibrated"
+        assert page.is_hidden("#experiment")
         n = _renders(page)
         page.select_option("#preset", label=label)
         _wait_render(page, n)
         assert float(page.input_value("#f-kp")) == pytest.approx(0.0012)
         assert "75 %" in (page.text_content("#preset-note") or "")
         assert page.input_value("#preset") == label
+        # The headline is the number simulated on the line that GET /api/experiments gives
+        # (the report's), and the linear model's number is labelled as such.
+        listed = page.evaluate("fetch('/api/experiments').then(r => r.json())")
+        entry = next(e for e in listed["experiments"] if e["title"] == label)
+        headline = page.text_content("#experiment [data-headline]") or ""
+        if entry["working"]:
+            assert headline.endswith(" %")
+            assert float(headline[:-2]) == pytest.approx(entry["reduction_percent"],
+                                                         rel=5e-3, abs=5e-3)
+        else:
+            assert headline == "not a working loop"
+        text = page.text_content("#experiment") or ""
+        assert "Linear model" in text and "a linear model's number" in text
+        assert entry["comparison"]["experiment"] in text
         page.close()
     finally:
         srv.stop()

@@ -9,16 +9,68 @@ page's menu shows the uncalibrated presets and says that the calibrated ones are
 Only the OSU experiments become form values: the Fife line's controllers are designed per
 operating point on the linearized Fife line (``webtension reproduce``), not from a gain the
 designer's section model could use.
+
+Each preset also carries what the report says of its experiment
+(:func:`webtension.experiments.presets.preset_reading`): the number simulated on the line as
+its headline ``reduction_percent`` — the ``simulated`` of the ``summary.json`` row named by
+``comparison`` when a report is read, else the report's own code path with the same seed —
+the linear model's number labelled as such, and the study engine's median and 90 % range over
+the kept samples read from the report's ``summary.json``. The form's own numbers below are the
+designer's linear section model's, and the page says so.
 """
 
 from __future__ import annotations
 
+import json
 import threading
+from pathlib import Path
 from typing import Any
 
 from webtension.app._design import DEFAULTS, format_number
 
-__all__ = ["ExperimentPresets", "form_values"]
+__all__ = ["MAX_SUMMARY_BYTES", "ExperimentPresets", "form_values", "read_summary"]
+
+#: The largest ``summary.json`` the page reads (a full report's is a few hundred kB).
+MAX_SUMMARY_BYTES = 50_000_000
+
+
+def read_summary(path: str | Path) -> dict[str, Any]:
+    """A report's ``summary.json`` (a report directory or the file itself).
+
+    Parameters
+    ----------
+    path : str or Path
+        The directory ``webtension reproduce --out`` wrote, or its ``summary.json``.
+
+    Returns
+    -------
+    dict
+        The parsed summary.
+
+    Raises
+    ------
+    ParameterError
+        ``report`` when the file is missing, too large, not JSON or not a summary.
+    """
+    from webtension.errors import ParameterError
+
+    file = Path(path)
+    if file.is_dir():
+        file = file / "summary.json"
+    allowed = "a webtension reproduce output directory or its summary.json"
+    if not file.is_file():
+        raise ParameterError("report", str(path), allowed + " (not found)")
+    if file.stat().st_size > MAX_SUMMARY_BYTES:
+        raise ParameterError("report", str(file), f"{allowed} of at most "
+                             f"{MAX_SUMMARY_BYTES // 1_000_000} MB")
+    try:
+        summary = json.loads(file.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, ValueError) as exc:
+        raise ParameterError("report", str(file), f"{allowed} ({type(exc).__name__})"
+                             ) from None
+    if not isinstance(summary, dict) or not isinstance(summary.get("comparisons"), list):
+        raise ParameterError("report", str(file), allowed + " (no comparisons list)")
+    return summary
 
 
 def form_values(key: str, params: dict[str, Any]) -> tuple[dict[str, str], str]:
@@ -67,15 +119,26 @@ class ExperimentPresets:
     enabled : bool
         Calibrate at all (tests that do not need it switch it off: it costs a CPU core for
         tens of seconds).
+    report : str or Path, optional
+        A ``webtension reproduce`` output directory (or its ``summary.json``) whose numbers
+        the presets show (:func:`read_summary`); without one the headlines are computed by
+        the report's code path and the ensemble's numbers are missing (the page says so).
+    quick : bool
+        Compute the headlines with the quick run's durations (tests).
     """
 
-    def __init__(self, seed: int = 0, *, enabled: bool = True) -> None:
+    def __init__(self, seed: int = 0, *, enabled: bool = True,
+                 report: str | Path | None = None, quick: bool = False) -> None:
         self.seed = seed
+        self.quick = quick
+        self.report = None if report is None else Path(report)
         self._lock = threading.Lock()
         self._state = "idle" if enabled else "disabled"
         self._presets: dict[str, dict[str, str]] = {}
         self._notes: dict[str, str] = {}
+        self._experiments: list[dict[str, Any]] = []
         self._error = ""
+        self._report_error = ""
 
     def start(self) -> None:
         """Start the calibration thread (once)."""
@@ -88,24 +151,52 @@ class ExperimentPresets:
 
     def _compute(self) -> None:
         try:
-            from webtension.experiments.presets import PRESETS, preset_parameters
+            from webtension.errors import ParameterError
+            from webtension.experiments.presets import (
+                PRESETS,
+                preset_parameters,
+                preset_reading,
+            )
 
-            presets, notes = {}, {}
+            summary, report_error = None, ""
+            if self.report is not None:
+                try:
+                    summary = read_summary(self.report)
+                except ParameterError as exc:  # the page says why it shows no report
+                    report_error = str(exc)
+            presets, notes, experiments = {}, {}, []
             for key, preset in PRESETS.items():
                 if preset.line != "osu":
                     continue
                 values, note = form_values(key, preset_parameters(key, seed=self.seed))
                 title = f"{preset.title} — the paper's experiment, calibrated"
                 presets[title], notes[title] = values, note
+                experiments.append({**preset_reading(key, summary, seed=self.seed,
+                                                   quick=self.quick),
+                                    "title": title})
             with self._lock:
                 self._presets, self._notes, self._state = presets, notes, "ready"
+                self._experiments, self._report_error = experiments, report_error
         except Exception as exc:  # the page keeps its plain presets and says why
             with self._lock:
                 self._state, self._error = "failed", f"{type(exc).__name__}: {exc}"
 
     def status(self) -> dict[str, Any]:
-        """``{"state", "presets", "notes", "error"}`` for ``GET /api/experiments``."""
+        """The answer of ``GET /api/experiments``.
+
+        Returns
+        -------
+        dict
+            ``state``, ``presets`` (title -> form values), ``notes``, ``error``,
+            ``experiments`` (one :func:`~webtension.experiments.presets.preset_reading` per
+            preset, with its form ``title``: ``reduction_percent`` is the headline shown,
+            ``comparison`` the ``summary.json`` row it reproduces), ``report`` (the summary
+            read, or None) and ``report_error``.
+        """
         self.start()
         with self._lock:
             return {"state": self._state, "presets": dict(self._presets),
-                    "notes": dict(self._notes), "error": self._error}
+                    "notes": dict(self._notes), "error": self._error,
+                    "experiments": [dict(e) for e in self._experiments],
+                    "report": None if self.report is None else str(self.report),
+                    "report_error": self._report_error}

@@ -39,6 +39,7 @@ import threading
 import time
 from http import HTTPStatus
 from importlib import resources
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -284,14 +285,18 @@ class DesignerServer:
     calibrate : bool
         Compute the paper's experiments' calibrated presets in the background
         (``GET /api/experiments``; tens of seconds of one core, once).
+    report : str or Path, optional
+        A ``webtension reproduce`` output directory whose ``summary.json`` the presets'
+        numbers are read from (:class:`~webtension.app.experiments.ExperimentPresets`).
     """
 
     def __init__(self, port: int = 8050, *, quiet: bool = True,
-                 body_timeout: float = 10.0, calibrate: bool = True) -> None:
+                 body_timeout: float = 10.0, calibrate: bool = True,
+                 report: str | Path | None = None) -> None:
         if not (isinstance(port, int) and 0 <= port <= 65535):
             raise ParameterError("port", port, "an integer from 0 to 65535")
         self.jobs = JobManager()
-        self.experiments = ExperimentPresets(enabled=calibrate)
+        self.experiments = ExperimentPresets(enabled=calibrate, report=report)
         handler = type("Handler", (_Handler,), {"quiet": quiet, "jobs": self.jobs,
                                                 "experiments": self.experiments})
         try:

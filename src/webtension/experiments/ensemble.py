@@ -200,6 +200,22 @@ def _fields(s: TestSummary) -> dict[str, Any]:
     return s.as_dict()
 
 
+def _metric_fields(study: StudyResult, names: tuple[tuple[str, str], ...]
+                   ) -> dict[str, dict[str, Any]]:
+    """Each metric's median and 90 % range over the kept samples, for ``summary.json``."""
+    out: dict[str, dict[str, Any]] = {}
+    kept = study.samples[study.samples["kept"]]
+    for column, label in names:
+        med, lo, hi = study.metric(column)
+        finite = (int(np.isfinite(kept[column].to_numpy(dtype=float)).sum())
+                  if column in kept else 0)
+        out[column] = {"label": label, "unit": "%",
+                       "median": med if math.isfinite(med) else None,
+                       "interval": [lo, hi] if math.isfinite(med) else None,
+                       "n_samples": finite}
+    return out
+
+
 def conclusion_fields(ensemble: Ensemble) -> dict[str, dict[str, Any]]:
     """Each conclusion's ensemble keys for ``summary.json``, by conclusion key.
 
@@ -213,14 +229,17 @@ def conclusion_fields(ensemble: Ensemble) -> dict[str, dict[str, Any]]:
     dict
         Conclusion key -> ``verdict``, ``probability``, ``interval``, ``n_samples``,
         ``n_untestable``, ``deciding_assumptions``, ``boundary``, ``prior_variants``,
-        ``robust``, ``noise_floor``, ``indicative``, ``ensemble_evidence`` (and, for
-        conclusion 2, ``readings``: the same keys per reading of the 700 fpm point).
+        ``robust``, ``noise_floor``, ``indicative``, ``ensemble_evidence``, ``metrics``
+        (metric -> ``label``, ``unit``, ``median``, ``interval`` [5th, 95th percentile over
+        the kept samples], ``n_samples``: the numbers the page's presets show) and, for
+        conclusion 2, ``readings``: the same keys per reading of the 700 fpm point.
     """
     out: dict[str, dict[str, Any]] = {}
     for key, tests in CONCLUSION_TESTS.items():
         summaries = [_summary(ensemble, t) for t in tests]
         first, study = summaries[0]
         entry = _fields(first)
+        entry["metrics"] = _metric_fields(study, _MEDIANS.get(key, ()))
         drawn = f"{study.n_kept} kept of {study.n_drawn} drawn"
         if len(tests) > 1:
             readings = {t.split("[", 1)[1].rstrip("]"): _fields(s) for t, (s, _) in

@@ -31,6 +31,7 @@ from webtension.experiments.context import RunContext
 from webtension.experiments.definitions import ENDLESS_RUNS, FIFE_RUNS, paper_number
 
 __all__ = [
+    "ENSEMBLE_METRICS",
     "PRESETS",
     "CalibratedParameters",
     "ExperimentNumber",
@@ -38,6 +39,8 @@ __all__ = [
     "calibrated_parameters",
     "experiment_number",
     "preset_parameters",
+    "preset_reading",
+    "report_row",
 ]
 
 
@@ -313,3 +316,140 @@ def experiment_number(key: str, *, seed: int = 0, quick: bool = False) -> Experi
                             point.working(name), point.events(name), preset.paper,
                             {**params, "design": point.designs[name].describe(),
                              "estimated_hz": float(np.round(point.estimate_hz, 6))})
+
+
+#: Preset key -> (conclusion of ``summary.json``, metric of its ``metrics``, what the
+#: ensemble's number is): the study engine's numbers a preset shows beside its headline.
+#: The calibrated OSU PI is a calibration and never enters the ensemble: its preset shows
+#: the PI designed once on the nominal line and run on every sample, labelled so. No
+#: ensemble metric is the PI at 200 fpm (conclusion 4 runs 3 and 30 Hz actuators there).
+ENSEMBLE_METRICS: dict[str, tuple[str, str, str]] = {
+    "osu-56fpm-passive": (
+        "passive-low-frequency", "passive_56_percent",
+        "the passive dancer of every kept OSU sample (kept only within 28 ± 8 % here: the "
+        "consistency stage)"),
+    "osu-200fpm-passive": ("passive-low-frequency", "passive_200_percent",
+                           "the passive dancer of every kept OSU sample"),
+    "osu-56fpm-active-pi": (
+        "load-cell", "active_56_nominal_design_percent",
+        "a PI designed once to Ms ≤ 1.6 on the nominal line and run on every kept sample "
+        "(not the calibrated gain: a calibration never enters the ensemble)"),
+}
+
+
+def report_row(key: str) -> dict[str, str]:
+    """The ``summary.json`` comparison row an experiment's preset reproduces.
+
+    Parameters
+    ----------
+    key : str
+        A key of :data:`PRESETS`.
+
+    Returns
+    -------
+    dict
+        ``experiment``, ``quantity`` and ``model`` of the row (``model`` tells the
+        simulator's row from the linear model's of the same quantity).
+
+    Raises
+    ------
+    ParameterError
+        For an unknown key.
+
+    Examples
+    --------
+    >>> report_row("osu-56fpm-active-pi")["quantity"]
+    'active reduction'
+    """
+    preset = _preset(key)
+    if preset.line == "osu":
+        return {"experiment": preset.experiment, "quantity": f"{preset.dancer} reduction",
+                "model": "simulator, cell A"}
+    return {"experiment": preset.experiment,
+            "quantity": f"{(preset.controller or 'pi').upper()} reduction",
+            "model": "simulator"}
+
+
+def _row(summary: dict[str, Any], wanted: dict[str, str]) -> dict[str, Any] | None:
+    for row in summary.get("comparisons", []):
+        if isinstance(row, dict) and all(row.get(k) == v for k, v in wanted.items()):
+            return row
+    return None
+
+
+def _ensemble(key: str, summary: dict[str, Any] | None) -> tuple[dict[str, Any] | None, str]:
+    if key not in ENSEMBLE_METRICS:
+        return None, "the study engine runs no sample of this experiment"
+    conclusion, metric, label = ENSEMBLE_METRICS[key]
+    if summary is None:
+        return None, ("no report read: run `webtension reproduce --out DIR` and start "
+                      "`webtension app --report DIR`")
+    entry = next((c for c in summary.get("conclusions", []) if isinstance(c, dict)
+                  and c.get("conclusion") == conclusion), None)
+    value = ((entry or {}).get("metrics") or {}).get(metric)
+    if not isinstance(value, dict) or value.get("median") is None:
+        return None, f"the report has no ensemble number {metric} (conclusion {conclusion})"
+    return {"median": value["median"], "interval": value["interval"],
+            "n_samples": value.get("n_samples"), "conclusion": conclusion, "metric": metric,
+            "label": label, "indicative": bool((entry or {}).get("indicative"))}, ""
+
+
+def preset_reading(key: str, summary: dict[str, Any] | None = None, *, seed: int = 0,
+                   quick: bool = False) -> dict[str, Any]:
+    """What the page shows for an experiment's preset: the report's numbers, labelled.
+
+    The headline ``reduction_percent`` is the simulated-on-the-line number of the report: the
+    ``simulated`` of the ``summary.json`` row named by ``comparison`` when a summary is
+    given, else :func:`experiment_number` (the report's code path, same seed). The linear
+    model's number is ``linear`` (labelled), the ensemble's median and 90 % range over the
+    kept samples ``ensemble`` (from the summary's ``conclusions[].metrics``; None without a
+    summary or where the engine runs no such sample, ``ensemble_note`` says which).
+
+    Parameters
+    ----------
+    key : str
+        A key of :data:`PRESETS`.
+    summary : dict, optional
+        A ``summary.json`` of ``webtension reproduce``.
+    seed : int
+        The report's seed (for the computed numbers).
+    quick : bool
+        The quick run's durations (for the computed numbers).
+
+    Returns
+    -------
+    dict
+        ``key``, ``title``, ``paper``, ``reduction_percent`` (None: not a working loop),
+        ``working``, ``comparison`` (``experiment``, ``quantity``, ``model``), ``source``
+        (``"report"`` or ``"computed"``), ``computed_percent`` (:func:`experiment_number`'s
+        simulated number), ``linear`` (``percent``, ``model``), ``ensemble``,
+        ``ensemble_note``.
+
+    Raises
+    ------
+    ParameterError
+        For an unknown key.
+
+    See Also
+    --------
+    experiment_number : the computed numbers.
+    """
+    preset = _preset(key)
+    number = experiment_number(key, seed=seed, quick=quick)
+    comparison = report_row(key)
+    computed = (number.simulated_percent if number.working
+                and math.isfinite(number.simulated_percent) else None)
+    headline, working, source = computed, number.working, "computed"
+    row = _row(summary, comparison) if summary is not None else None
+    if row is not None:
+        simulated = row.get("simulated")
+        headline = float(simulated) if isinstance(simulated, (int, float)) else None
+        working, source = bool(row.get("working", headline is not None)), "report"
+    ensemble, note = _ensemble(key, summary)
+    linear = number.linear_percent
+    return {"key": key, "title": preset.title, "paper": preset.paper,
+            "reduction_percent": headline, "working": working, "comparison": comparison,
+            "source": source, "computed_percent": computed,
+            "linear": {"percent": linear if math.isfinite(linear) else None,
+                       "model": number.linear_model},
+            "ensemble": ensemble, "ensemble_note": note}

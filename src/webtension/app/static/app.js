@@ -373,6 +373,44 @@
       if (same) { match = name; break; }
     }
     menu.value = match;
+    renderExperiment(match);
+  }
+
+  // The paper's experiment a calibrated preset reproduces: the report's number simulated on
+  // the line is the headline; the ensemble's median and range and the linear model's number
+  // stand beside it, each labelled (webtension.experiments.presets.preset_reading).
+  function renderExperiment(title) {
+    const box = document.getElementById("experiment");
+    const e = (state.experiments || {})[title];
+    box.classList.toggle("hidden", !e);
+    if (!e) { box.textContent = ""; return; }
+    const pct = (v) => (v === null || v === undefined ? "—" : `${fmt(v)} %`);
+    const row = `${e.comparison.experiment} · ${e.comparison.quantity} (${e.comparison.model})`;
+    const from = e.source === "report" ? `the report (${state.report})`
+      : "computed by the report's code path (no report read)";
+    const add = (tag, text) => {
+      const el = document.createElement(tag);
+      el.textContent = text;
+      box.appendChild(el);
+      return el;
+    };
+    box.textContent = "";
+    add("h2", "The paper's experiment — the paper: " +
+      (typeof e.paper === "number" ? `${e.paper} %` : e.paper));
+    const head = add("p", "Simulated on the line: ");
+    const b = document.createElement("b");
+    b.dataset.headline = "1";
+    b.textContent = e.working ? pct(e.reduction_percent) : "not a working loop";
+    head.appendChild(b);
+    head.appendChild(document.createTextNode(` — the report's row ${row}, ${from}.`));
+    add("p", e.ensemble
+      ? `Across the unknowns (study engine, ${e.ensemble.n_samples} kept samples` +
+        `${e.ensemble.indicative ? ", indicative" : ""}): median ${pct(e.ensemble.median)}, ` +
+        `90 % of samples ${pct(e.ensemble.interval[0])} to ${pct(e.ensemble.interval[1])} — ` +
+        `${e.ensemble.label}.`
+      : `Across the unknowns: no number (${e.ensemble_note}).`);
+    add("p", `Linear model (${e.linear.model}): ${pct(e.linear.percent)} — a linear model's ` +
+      "number, not the line's. The numbers below are the designer's linear section model's.");
   }
 
   // The paper's experiments with the calibrated parameters (webtension.experiments.presets):
@@ -403,6 +441,9 @@
       state.presets[name] = values;
     }
     state.notes = answer.notes;
+    state.report = answer.report;
+    state.experiments = {};
+    for (const e of answer.experiments || []) state.experiments[e.title] = e;
     menu.appendChild(group);
     app.experimentsReady = true;
     syncPreset();
