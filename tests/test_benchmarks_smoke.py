@@ -73,3 +73,15 @@ def test_batch_and_line_benchmarks_and_run_all() -> None:
     assert report["batch"]["diverged"] == 0
     pi = report["line"]["pi"]  # the loop is a part of the whole call
     assert pi["realtime"] >= pi["realtime_total"] > 0
+
+
+def test_study_design_benchmark_compares_two_trees(capsys: pytest.CaptureFixture[str],
+                                                   monkeypatch: pytest.MonkeyPatch) -> None:
+    import bench_study_design
+
+    src = Path(__file__).resolve().parents[1] / "src"
+    monkeypatch.setattr(sys, "argv", ["bench", "--baseline", str(src), "--lines", "1",
+                                      "--rounds", "1"])
+    bench_study_design.main()
+    out = capsys.readouterr().out
+    assert "same gains on all 1 lines: True" in out and "speed-up" in out

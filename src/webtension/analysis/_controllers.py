@@ -9,7 +9,9 @@ import math
 from typing import TYPE_CHECKING, Any
 
 import control
+import numpy as np
 
+from webtension.core.types import FloatArray
 from webtension.errors import ParameterError
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -105,6 +107,73 @@ def imc_transfer_function(kp: float, kimc: float, frequency_hz: float,
     # Kp (z² − 2c z + 1) + K s z, over z² − 2c z + 1.
     num = [kp, -2.0 * c * kp + kimc * s, kp]
     return control.tf(num, [1.0, -2.0 * c, 1.0], dt=ts)
+
+
+def pi_matrices(kp: float, ki: float, sample_period: float) -> tuple[FloatArray, ...]:
+    """``(A, B, C, D)`` of :func:`pi_transfer_function` (a P gain when ``ki`` is 0).
+
+    A gain search asks for the closed loop hundreds of times; building the realization with
+    numpy skips python-control's conversion (the poles are the same).
+
+    Parameters
+    ----------
+    kp, ki : float
+        Gains of eq. (24).
+    sample_period : float
+        T_s, s.
+
+    Returns
+    -------
+    tuple of ndarray
+        ``C(z) = D + C (zI − A)⁻¹ B = Kp + Ki T_s z / (z − 1)``; no state when ``ki == 0``.
+
+    See Also
+    --------
+    pi_transfer_function : the same controller as a transfer function.
+
+    Examples
+    --------
+    >>> [round(float(m[0, 0]), 12) for m in pi_matrices(2.0, 10.0, 0.01)]
+    [1.0, 1.0, 0.1, 2.1]
+    """
+    if ki == 0.0:  # no integrator: a cancelled pole at z = 1 would count as a slow mode
+        return (np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)), np.array([[kp]]))
+    ts = float(sample_period)
+    return (np.array([[1.0]]), np.array([[1.0]]), np.array([[ki * ts]]),
+            np.array([[kp + ki * ts]]))
+
+
+def imc_matrices(kp: float, kimc: float, frequency_hz: float, sample_period: float
+                 ) -> tuple[FloatArray, ...]:
+    """``(A, B, C, D)`` of :func:`imc_transfer_function` (controllable canonical form).
+
+    Parameters
+    ----------
+    kp, kimc : float
+        Proportional and internal-model gains of eq. (26).
+    frequency_hz : float
+        Internal-model frequency, Hz.
+    sample_period : float
+        T_s, s.
+
+    Returns
+    -------
+    tuple of ndarray
+        ``Kp + K_imc sin(ϖT) z / (z² − 2 cos(ϖT) z + 1)``.
+
+    See Also
+    --------
+    imc_transfer_function : the same controller as a transfer function.
+
+    Examples
+    --------
+    >>> a, b, c, d = imc_matrices(0.0, 1.0, 5.0, 0.01)
+    >>> round(float(a[0, 0]), 6), float(a[0, 1])
+    (1.902113, -1.0)
+    """
+    wt = 2.0 * math.pi * float(frequency_hz) * float(sample_period)
+    return (np.array([[2.0 * math.cos(wt), -1.0], [1.0, 0.0]]), np.array([[1.0], [0.0]]),
+            np.array([[kimc * math.sin(wt), 0.0]]), np.array([[kp]]))
 
 
 def controller_tf(controller: Any, *, line_speed: float | None = None

@@ -172,7 +172,8 @@ DRIFT_RATE = 1e-2
 
 
 def slow_drift_modes(moved: ArrayLike, plant_d: control.StateSpace, *,
-                     rate: float = DRIFT_RATE, rtol: float = 1e-5
+                     rate: float = DRIFT_RATE, rtol: float = 1e-5,
+                     open_poles: ArrayLike | None = None
                      ) -> tuple[ComplexArray, ComplexArray]:
     """Separate closed-loop poles that are an open-loop plant's ultra-slow drift, barely moved.
 
@@ -194,6 +195,9 @@ def slow_drift_modes(moved: ArrayLike, plant_d: control.StateSpace, *,
         Largest growth rate of a drift, 1/s.
     rtol : float
         Distance to an open-loop pole, relative.
+    open_poles : array_like of complex, optional
+        The eigenvalues of ``plant_d.A``, when the caller has them already (a gain search
+        asks for the same plant hundreds of times).
 
     Returns
     -------
@@ -202,17 +206,18 @@ def slow_drift_modes(moved: ArrayLike, plant_d: control.StateSpace, *,
     """
     poles = np.asarray(moved, dtype=complex).ravel()
     ts = float(plant_d.dt)
-    a = np.asarray(plant_d.A, dtype=float)
-    open_poles = np.asarray(np.linalg.eigvals(a), dtype=complex) if a.size else np.zeros(0)
-    keep, drift = [], []
-    for p in poles:
-        r = abs(p)
-        if (open_poles.size and r >= 1.0 - 1e-9 and math.log(max(r, 1e-300)) / ts < rate
-                and float(np.min(np.abs(open_poles - p))) <= rtol * max(1.0, r)):
-            drift.append(complex(p))
-        else:
-            keep.append(complex(p))
-    return np.asarray(keep, dtype=complex), np.asarray(drift, dtype=complex)
+    if open_poles is None:
+        a = np.asarray(plant_d.A, dtype=float)
+        open_poles = np.linalg.eigvals(a) if a.size else np.zeros(0)
+    ol = np.asarray(open_poles, dtype=complex).ravel()
+    r = np.abs(poles)
+    with np.errstate(divide="ignore"):
+        candidate = (r >= 1.0 - 1e-9) & (np.log(np.maximum(r, 1e-300)) / ts < rate)
+    is_drift = np.zeros(poles.size, dtype=bool)
+    if ol.size:
+        for i in np.flatnonzero(candidate):  # only the poles on or outside the unit circle
+            is_drift[i] = float(np.min(np.abs(ol - poles[i]))) <= rtol * max(1.0, r[i])
+    return poles[~is_drift].astype(complex), poles[is_drift].astype(complex)
 
 
 def split_hidden_modes(closed: ArrayLike, open_loop: ArrayLike, *, rtol: float = 1e-7
@@ -244,19 +249,20 @@ def split_hidden_modes(closed: ArrayLike, open_loop: ArrayLike, *, rtol: float =
     ([(0.5+0j), (0.2+0.1j)], [(1+0j)])
     """
     cl = np.asarray(closed, dtype=complex).ravel()
-    ol = list(np.asarray(open_loop, dtype=complex).ravel())
-    moved: list[complex] = []
-    hidden: list[complex] = []
-    for p in cl:
-        if ol:
-            dist = np.abs(np.asarray(ol) - p)
-            j = int(np.argmin(dist))
-            if dist[j] <= rtol * max(1.0, abs(p)):
-                hidden.append(complex(p))
-                ol.pop(j)
-                continue
-        moved.append(complex(p))
-    return np.asarray(moved, dtype=complex), np.asarray(hidden, dtype=complex)
+    ol = np.asarray(open_loop, dtype=complex).ravel()
+    is_hidden = np.zeros(cl.size, dtype=bool)
+    if ol.size and cl.size:
+        # Greedy, in the order of the closed-loop poles, each open-loop pole used once: the
+        # nearest unused one (an argmin over the distances with the used ones masked out).
+        dist = np.abs(cl[:, None] - ol[None, :])
+        tol = rtol * np.maximum(1.0, np.abs(cl))
+        used = np.zeros(ol.size, dtype=bool)
+        for i in np.flatnonzero(np.min(dist, axis=1) <= tol):
+            row = np.where(used, np.inf, dist[i])
+            j = int(np.argmin(row))
+            if row[j] <= tol[i]:
+                is_hidden[i], used[j] = True, True
+    return cl[~is_hidden].astype(complex), cl[is_hidden].astype(complex)
 
 
 def closed_loop_matrix(plant: tuple[FloatArray, ...], ctrl: tuple[FloatArray, ...]

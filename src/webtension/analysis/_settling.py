@@ -246,7 +246,8 @@ def loop_settling(ctf: LTI, plant_d: control.StateSpace, *, time_scale_s: float 
 
 def matrix_settling(plant_d: control.StateSpace, ctrl: tuple[FloatArray, ...], *,
                     time_scale_s: float | None = None, plant_hidden: ArrayLike | None = None,
-                    plant: tuple[FloatArray, ...] | None = None
+                    plant: tuple[FloatArray, ...] | None = None,
+                    open_poles: ArrayLike | None = None
                     ) -> tuple[Settling, ComplexArray]:
     """:func:`loop_settling` for a controller given as ``(A, B, C, D)`` (a gain search).
 
@@ -262,6 +263,8 @@ def matrix_settling(plant_d: control.StateSpace, ctrl: tuple[FloatArray, ...], *
         ``hidden_plant_modes(plant_d)``, when the caller has it already.
     plant : tuple of ndarray, optional
         ``plant_d``'s matrices as float arrays, when the caller has them already.
+    open_poles : array_like of complex, optional
+        The eigenvalues of ``plant_d.A``, when the caller has them already.
 
     Returns
     -------
@@ -277,7 +280,7 @@ def matrix_settling(plant_d: control.StateSpace, ctrl: tuple[FloatArray, ...], *
     if plant_hidden is None:
         plant_hidden = hidden_plant_modes(plant_d)
     moved, hidden = split_hidden_modes(poles, plant_hidden)
-    moved, drift = slow_drift_modes(moved, plant_d)
+    moved, drift = slow_drift_modes(moved, plant_d, open_poles=open_poles)
     b, c = disturbance_channel(plant_m, ctrl)
     verdict = settling(acl, moved, b, c, float(plant_d.dt), time_scale_s)
     return verdict, np.concatenate([hidden, drift, verdict.slow]).astype(complex)

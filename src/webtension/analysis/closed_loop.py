@@ -44,7 +44,9 @@ from __future__ import annotations
 from webtension.analysis._common import LTI
 from webtension.analysis._controllers import (
     controller_tf,
+    imc_matrices,
     imc_transfer_function,
+    pi_matrices,
     pi_transfer_function,
 )
 from webtension.analysis._loop import (
@@ -98,9 +100,11 @@ __all__ = [
     "grid_sensitivity",
     "loop_stability",
     "hidden_plant_modes",
+    "imc_matrices",
     "imc_transfer_function",
     "line_plant",
     "loop_frequency_response",
+    "pi_matrices",
     "pi_transfer_function",
     "reduction_percent",
     "slow_drift_modes",

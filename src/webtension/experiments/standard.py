@@ -39,9 +39,10 @@ from webtension.analysis.closed_loop import (
     discretize_plant,
     frequency_grid,
     hidden_plant_modes,
-    imc_transfer_function,
+    imc_matrices,
     line_plant,
-    loop_stability,
+    matrix_settling,
+    pi_matrices,
     pi_transfer_function,
 )
 from webtension.analysis.spectrum import analyze
@@ -144,19 +145,30 @@ class LinearDesign:
     time_scale_s : float, optional
         The line's transport time through its longest span, s: designs must settle within
         100 of them (the settling rule, ``docs/closed-loop.md``).
+    exhaustive : bool
+        Check the stability at every step of the final bisection, as before the study
+        engine's speed-up (the default checks it once, at the bisection's end, and falls back
+        to this when that fails: the same gain wherever stability does not come back inside
+        the last scan interval). For checking and the benchmark.
     """
 
     def __init__(self, plant: Any, *, sample_period: float = SAMPLE_PERIOD,
                  actuator: ActuatorLag | None = None, n_grid: int = 300,
-                 time_scale_s: float | None = None) -> None:
+                 time_scale_s: float | None = None, exhaustive: bool = False) -> None:
         self.ts = float(sample_period)
         self.time_scale_s = time_scale_s
+        self.exhaustive = exhaustive
         self.plant_d = discretize_plant(plant, self.ts, actuator=actuator)
         self.grid = frequency_grid(pi_transfer_function(1.0, 1.0, self.ts), self.plant_d,
                                    n_grid=n_grid)
         self.z = np.exp(2j * np.pi * self.grid * self.ts)
         self.response = _modal_response(self.plant_d, self.z)
         self.open_poles = hidden_plant_modes(self.plant_d)
+        # What every stability check of a search shares: the plant's matrices and its poles.
+        self._plant_m = tuple(np.asarray(m, dtype=float) for m in (
+            self.plant_d.A, self.plant_d.B, self.plant_d.C, self.plant_d.D))
+        a = self._plant_m[0]
+        self._plant_poles = np.linalg.eigvals(a) if a.size else np.zeros(0, dtype=complex)
 
     @classmethod
     def of_line(cls, line: Any, **kwargs: Any) -> LinearDesign:
@@ -179,9 +191,12 @@ class LinearDesign:
 
     # -- evaluation ---------------------------------------------------------------------------
 
-    def _stable(self, ctf: control.TransferFunction) -> bool:
-        return loop_stability(ctf, self.plant_d, time_scale_s=self.time_scale_s,
-                              plant_hidden=self.open_poles)[0]
+    def _stable(self, ctrl: tuple[np.ndarray, ...]) -> bool:
+        """:func:`loop_stability`'s verdict for a controller's ``(A, B, C, D)``."""
+        verdict, _ = matrix_settling(self.plant_d, ctrl, time_scale_s=self.time_scale_s,
+                                     plant_hidden=self.open_poles, plant=self._plant_m,
+                                     open_poles=self._plant_poles)
+        return bool(verdict.stable)
 
     def _ms(self, c: np.ndarray) -> float:
         with np.errstate(all="ignore"):
@@ -190,28 +205,44 @@ class LinearDesign:
         return float(np.max(s)) if s.size else math.inf
 
     def _largest(self, response: Callable[[float], np.ndarray],
-                 tf: Callable[[float], control.TransferFunction],
+                 ctrl: Callable[[float], tuple[np.ndarray, ...]],
                  bounds: tuple[float, float] = (1e-8, 10.0)) -> float:
         """Largest scale g meeting the bound: a log scan on Ms alone (cheap), the stability of
         the largest Ms-feasible candidates checked by eigenvalues (walking down the scan while
-        unstable), then a bisection on both towards the next scan point."""
+        unstable), then a bisection on both towards the next scan point.
+
+        The bisection runs on Ms alone first and checks the stability once, at its end: where
+        the loop is stable there, and so (stability not coming back inside the interval) at
+        every lower step, it took the same steps as a bisection checking both at each step,
+        and returns the same gain. Otherwise that bisection is run."""
         scan = np.geomspace(bounds[0], bounds[1], 28)
         ok_ms = [self._ms(response(float(g))) <= MS_MAX for g in scan]
         candidates = [i for i, ok in enumerate(ok_ms) if ok]
         # The largest scan point that also is stable (a PI on an integrating plant is not
         # feasible at small gains: the Ms-feasible set need not start at 0).
-        i = next((i for i in reversed(candidates) if self._stable(tf(float(scan[i])))), -1)
+        i = next((i for i in reversed(candidates) if self._stable(ctrl(float(scan[i])))), -1)
         if i < 0:
             return math.nan
-        lo = float(scan[i])
-        if i + 1 < len(scan):
-            hi = float(scan[i + 1])
-            for _ in range(7):
-                mid = math.sqrt(lo * hi)
-                if self._ms(response(mid)) <= MS_MAX and self._stable(tf(mid)):
-                    lo = mid
-                else:
-                    hi = mid
+        if i + 1 == len(scan):
+            return float(scan[i])
+        if not self.exhaustive:
+            lo = self._bisect(float(scan[i]), float(scan[i + 1]),
+                              lambda g: self._ms(response(g)) <= MS_MAX)
+            if lo == float(scan[i]) or self._stable(ctrl(lo)):
+                return lo
+        return self._bisect(float(scan[i]), float(scan[i + 1]),
+                            lambda g: self._ms(response(g)) <= MS_MAX
+                            and self._stable(ctrl(g)))
+
+    @staticmethod
+    def _bisect(lo: float, hi: float, ok: Callable[[float], bool]) -> float:
+        """Seven geometric bisection steps from ``lo`` (ok) towards ``hi`` (not ok)."""
+        for _ in range(7):
+            mid = math.sqrt(lo * hi)
+            if ok(mid):
+                lo = mid
+            else:
+                hi = mid
         return lo
 
     def _largest_pi(self, kp_per_g: float, ki_per_g: float) -> float:
@@ -219,22 +250,21 @@ class LinearDesign:
         def response(g: float) -> np.ndarray:
             return self._pi_response(kp_per_g * g, ki_per_g * g)
 
-        def tf(g: float) -> control.TransferFunction:
-            if ki_per_g == 0.0:  # a P controller: no (cancelled) integrator pole at z = 1
-                return control.tf([kp_per_g * g], [1.0], dt=self.ts)
-            return pi_transfer_function(kp_per_g * g, ki_per_g * g, self.ts)
+        def ctrl(g: float) -> tuple[np.ndarray, ...]:
+            # ki_per_g == 0: a P controller, no (cancelled) integrator pole at z = 1.
+            return pi_matrices(kp_per_g * g, ki_per_g * g, self.ts)
 
-        return self._largest(response, tf)
+        return self._largest(response, ctrl)
 
     def _largest_imc(self, kp: float, kimc_per_g: float, frequency_hz: float) -> float:
         """Largest g of the IMC family K_imc = kimc_per_g·g (Kp fixed) meeting the bound."""
         def response(g: float) -> np.ndarray:
             return self._imc_response(kp, kimc_per_g * g, frequency_hz)
 
-        def tf(g: float) -> control.TransferFunction:
-            return imc_transfer_function(kp, kimc_per_g * g, frequency_hz, self.ts)
+        def ctrl(g: float) -> tuple[np.ndarray, ...]:
+            return imc_matrices(kp, kimc_per_g * g, frequency_hz, self.ts)
 
-        return self._largest(response, tf)
+        return self._largest(response, ctrl)
 
     def _pi_response(self, kp: float, ki: float) -> np.ndarray:
         with np.errstate(all="ignore"):
