@@ -63,11 +63,48 @@ from webtension.errors import ParameterError, UnstableDesignError
 __all__ = [
     "MarginSpec",
     "TuningResult",
+    "geometric_bisection",
     "tune_gain_scale",
     "tune_imc",
     "tune_pi",
     "rhp_zeros_hz",
 ]
+
+
+def geometric_bisection(lo: float, hi: float, ok: Callable[[float], bool], *, steps: int,
+                        rtol: float = 0.0) -> float:
+    """The largest gain found between ``lo`` (``ok``) and ``hi`` (not ``ok``), geometrically.
+
+    Parameters
+    ----------
+    lo, hi : float
+        A gain that meets the test and a larger one that does not (both > 0).
+    ok : callable
+        ``ok(gain) -> bool``.
+    steps : int
+        Bisection steps at most.
+    rtol : float
+        Stop once ``hi / lo < 1 + rtol``.
+
+    Returns
+    -------
+    float
+        The last gain that met the test.
+
+    Examples
+    --------
+    >>> round(geometric_bisection(1.0, 100.0, lambda g: g <= 10.0, steps=40, rtol=1e-9), 6)
+    10.0
+    """
+    for _ in range(steps):
+        mid = math.sqrt(lo * hi)
+        if ok(mid):
+            lo = mid
+        else:
+            hi = mid
+        if hi / lo < 1.0 + rtol:
+            break
+    return lo
 
 
 def tune_pi(plant: LTI, *, sample_period: float, margins: MarginSpec = MarginSpec(),
@@ -271,18 +308,8 @@ def tune_gain_scale(build: Callable[[float], control.TransferFunction], plant: L
             f"no gain scale in [{lo_b:g}, {hi_b:g}] gives a stable loop with "
             f"{margins.describe()}")
     i = idx[-1]
-    lo = float(scan[i])
-    if i + 1 < len(scan):
-        hi = float(scan[i + 1])
-        for _ in range(30):
-            mid = math.sqrt(lo * hi)
-            if feasible(mid):
-                lo = mid
-            else:
-                hi = mid
-            if hi / lo < 1.0 + 1e-4:
-                break
-    g = lo
+    g = (geometric_bisection(float(scan[i]), float(scan[i + 1]), feasible, steps=30, rtol=1e-4)
+         if i + 1 < len(scan) else float(scan[i]))
     for _ in range(60):
         analysis = analyze_loop(build(g), plant, actuator=actuator, delay_samples=delay_samples,
                                 time_scale_s=time_scale_s)

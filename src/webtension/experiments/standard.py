@@ -49,6 +49,7 @@ from webtension.analysis.spectrum import analyze
 from webtension.control.imc import PaperIMC
 from webtension.control.pi import PaperPI
 from webtension.control.registry import make_controller
+from webtension.design.tuning import geometric_bisection
 from webtension.experiments import simtools
 
 __all__ = [
@@ -226,24 +227,13 @@ class LinearDesign:
         if i + 1 == len(scan):
             return float(scan[i])
         if not self.exhaustive:
-            lo = self._bisect(float(scan[i]), float(scan[i + 1]),
-                              lambda g: self._ms(response(g)) <= MS_MAX)
+            lo = geometric_bisection(float(scan[i]), float(scan[i + 1]),
+                                     lambda g: self._ms(response(g)) <= MS_MAX, steps=7)
             if lo == float(scan[i]) or self._stable(ctrl(lo)):
                 return lo
-        return self._bisect(float(scan[i]), float(scan[i + 1]),
-                            lambda g: self._ms(response(g)) <= MS_MAX
-                            and self._stable(ctrl(g)))
-
-    @staticmethod
-    def _bisect(lo: float, hi: float, ok: Callable[[float], bool]) -> float:
-        """Seven geometric bisection steps from ``lo`` (ok) towards ``hi`` (not ok)."""
-        for _ in range(7):
-            mid = math.sqrt(lo * hi)
-            if ok(mid):
-                lo = mid
-            else:
-                hi = mid
-        return lo
+        return geometric_bisection(float(scan[i]), float(scan[i + 1]),
+                                   lambda g: self._ms(response(g)) <= MS_MAX
+                                   and self._stable(ctrl(g)), steps=7)
 
     def _largest_pi(self, kp_per_g: float, ki_per_g: float) -> float:
         """Largest g of the PI family Kp = kp_per_g·g, Ki = ki_per_g·g meeting the bound."""
