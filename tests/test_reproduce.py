@@ -412,6 +412,12 @@ def test_conclusions_carry_the_ensemble_keys(quick_run: tuple[Path, dict, str]) 
         if row["probability"] is not None:
             assert low <= row["probability"] <= high
         assert row["ensemble_evidence"].startswith("indicative")
+        for metric in row["metrics"].values():  # what the page's presets show (issue 18)
+            if metric["median"] is not None:
+                lo, hi = metric["interval"]
+                assert lo <= metric["median"] <= hi and metric["n_samples"] >= 1
+    passive = next(r for r in summary["conclusions"] if r["key"] == "passive-low-frequency")
+    assert {"passive_56_percent", "passive_200_percent"} <= set(passive["metrics"])
     wide = next(r for r in summary["conclusions"] if r["key"] == "active-wider-band")
     assert len(wide["readings"]) == 2 and all("700 fpm" in r for r in wide["readings"])
     assert "ensemble_margins" in summary["figures"]

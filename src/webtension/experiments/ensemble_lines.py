@@ -58,9 +58,13 @@ OSU_PRIORS: tuple[Prior, ...] = (
           "not given by the paper; a decade around the line file's 0.15 mm", "length", "m"),
     Prior("passive_mass", "uniform", 1.5, 6.0, (0.2, 30.0),
           f"air-loaded dancer moving mass ({_FIELD})", "mass", "kg"),
-    Prior("passive_damping", "loguniform", 30.0, 5000.0, (1.0, 1e5),
-          "guide friction alone to an orifice-restricted Bellofram cylinder", "damping",
-          "N*s/m"),
+    Prior("passive_damping", "loguniform", 2000.0, 12000.0, (1.0, 1e5),
+          "an orifice-restricted Bellofram cylinder: the range that holds every damper "
+          "reproducing the paper's 28 % in this model (3 700-6 600 N·s/m in the 128 draws of "
+          "a --samples 32 run over 30-30 000; at 2 000 N·s/m 47-55 %, from 10 000 up at "
+          "most 12.5 %, over the prior's masses and volumes), so the consistency stage "
+          "keeps the same dampers as from a wider prior "
+          "(docs/reproduction.md, changelog 2026-12-22)", "damping", "N*s/m"),
     Prior("air_volume", "loguniform", 0.1e-3, 1.0e-3, (0.01e-3, 20e-3),
           f"trapped air volume ({_FIELD}); k = n·p_abs·A²/V", "dimensionless", "m^3"),
     Prior("active_bandwidth", "uniform", 5.0, 10.0, (0.5, 200.0),
