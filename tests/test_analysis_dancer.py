@@ -137,4 +137,6 @@ def test_passive_attenuation_and_eq_21() -> None:
     assert required_spring(heavy) == pytest.approx(400.0)
     with pytest.raises(ParameterError, match="mass"):
         required_spring(s)  # 3 kg cannot hold 2 x 36.5 N by gravity alone
-    assert res.to_pandas().shape == (F.size, 3)
+    frame = res.to_pandas()  # the protocol: frequency index, the signals' names as columns
+    assert frame.shape == (F.size, 2) and frame.index.name == "frequency"
+    assert list(frame.columns) == list(res.outputs.signal_names)

@@ -172,9 +172,10 @@ def test_unstable_loop_detected() -> None:
 def test_to_pandas_and_plot(tmp_path) -> None:  # type: ignore[no-untyped-def]
     res = analyze_loop(PaperPI(kp=0.5, ki=2.0, sample_period=0.01),
                        control.tf([1.0], [1.0, 1.0]), freq_hz=[0.5, 1, 2])
-    df = res.to_pandas()
-    assert list(df["freq_hz"]) == [0.5, 1, 2]
-    assert df.attrs["stable"] is True
+    df = res.to_pandas()  # the protocol: frequency index, the signals' names as columns
+    assert list(df.index) == [0.5, 1, 2] and df.index.name == "frequency"
+    assert list(df.columns) == list(res.outputs.signal_names)
+    assert df.attrs["stable"] is True and df.attrs["units"]["reduction"] == "%"
     ax = res.plot()
     ax.figure.savefig(tmp_path / "s.png")
     assert (tmp_path / "s.png").stat().st_size > 1000

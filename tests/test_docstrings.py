@@ -24,14 +24,10 @@ SKIP_MODULE_PREFIXES = ("webtension.cli", "webtension.app.static")
 #: Public methods whose docstring still lacks a parameter or a ``Returns`` section, by
 #: owner. The list only shrinks: a fixed entry fails ``test_known_methods_are_current``.
 KNOWN_METHODS: dict[str, str] = {
-    "webtension.analysis.attenuation.PassiveAttenuation.to_pandas": "ext",
     "webtension.analysis.closed_loop.LoopAnalysis.hidden_drift": "ext",
     "webtension.analysis.closed_loop.LoopAnalysis.summary": "ext",
     "webtension.analysis.closed_loop.ActuatorLag.transfer_function": "ext",
     "webtension.analysis.constraint.ConstraintCheck.zeros_as_pairs": "ext",
-    "webtension.analysis.constraint.ConstraintCheck.to_pandas": "ext",
-    "webtension.analysis.frequency.FrequencyResponse.to_pandas": "ext",
-    "webtension.analysis.spectrum.Harmonic.as_dict": "ext",
     "webtension.analysis.working_loop.WorkingLoopThresholds.describe": "ext",
     "webtension.analysis.working_loop.LoopAssessment.as_dict": "ext",
     "webtension.control.dancer_control.LoadCellTensionPI.transfer_function": "ext",

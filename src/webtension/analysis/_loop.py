@@ -21,7 +21,6 @@ from webtension.core.types import ComplexArray, FloatArray
 from webtension.errors import ParameterError
 
 if TYPE_CHECKING:  # pragma: no cover
-    import pandas as pd
     from matplotlib.axes import Axes
 
 from webtension.analysis._common import LTI, as_ss
@@ -125,6 +124,19 @@ class LoopAnalysis(ResultProtocol):
     time_scale_s: float | None = None
     stability_note: str = ""
 
+    @property
+    def success(self) -> bool:
+        """Whether the closed loop is stable."""
+        return bool(self.stable)
+
+    @property
+    def message(self) -> str:
+        """The margins, or why the loop is not stable."""
+        if not self.stable:
+            return self.stability_note or "closed loop not stable"
+        return (f"stable: Ms = {self.peak_sensitivity:.3g}, gain margin "
+                f"{self.gain_margin_db:.3g} dB, phase margin {self.phase_margin_deg:.3g} degree")
+
     def hidden_drift(self) -> bool:
         """True when a hidden mode lies on or outside the unit circle (an uncorrected drift)."""
         return bool(self.hidden_modes.size and np.max(np.abs(self.hidden_modes)) >= 1 - 1e-9)
@@ -150,33 +162,6 @@ class LoopAnalysis(ResultProtocol):
                 ("gain_margin_db", self.gain_margin_db),
                 ("phase_margin_deg", self.phase_margin_deg),
                 ("sample_period_s", self.sample_period), ("plant", self.plant or "-")]
-
-    def to_pandas(self) -> pd.DataFrame:
-        """One row per frequency: ``freq_hz, sensitivity, complementary, reduction_percent,
-        loop_gain_abs, loop_phase_deg``; margins and stability in ``DataFrame.attrs``, the units
-        in ``attrs["units"]``.
-
-        Returns
-        -------
-        pandas.DataFrame
-        """
-        import pandas as pd
-
-        with np.errstate(invalid="ignore"):
-            phase = np.degrees(np.angle(self.loop_gain))
-        df = pd.DataFrame({
-            "freq_hz": self.freq_hz,
-            "sensitivity": self.sensitivity,
-            "complementary": self.complementary,
-            "reduction_percent": self.reduction_percent,
-            "loop_gain_abs": np.abs(self.loop_gain),
-            "loop_phase_deg": phase,
-        })
-        df.attrs.update(self.summary())
-        df.attrs["units"] = {"freq_hz": "Hz", "sensitivity": "1", "complementary": "1",
-                             "reduction_percent": "%", "loop_gain_abs": "1",
-                             "loop_phase_deg": "degree"}
-        return df
 
     def summary(self) -> dict[str, float | bool | str]:
         """Scalar results (margins, peak sensitivity, stability)."""

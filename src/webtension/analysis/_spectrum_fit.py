@@ -28,9 +28,13 @@ to rounding (``tests/test_spectrum.py`` compares both).
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable, Iterator
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
+from webtension.core.results import ResultProtocol, SignalTable
 from webtension.core.types import ComplexArray, FloatArray
 
 #: Blocks per harmonic fitted: the in-block phase stays below π / BLOCKS_PER_HARMONIC ...
@@ -50,8 +54,145 @@ def _terms(phase: float) -> int:
     return max(terms, 2)
 
 
-class HarmonicFit:
+@dataclass(frozen=True)
+class Harmonic:
+    """One harmonic of the fundamental.
+
+    The sinusoid is ``amplitude * cos(2 pi freq_hz t + phase_rad)`` with t from the first sample.
+
+    Attributes
+    ----------
+    order : int
+        n: the harmonic is at n times the fundamental (1 is the fundamental).
+    freq_hz : float
+        Its frequency, Hz.
+    amplitude : float
+        Peak amplitude, in the signal's unit.
+    phase_rad : float
+        Phase, rad.
+    """
+
+    order: int
+    freq_hz: float
+    amplitude: float
+    phase_rad: float
+
+    def as_dict(self) -> dict[str, float | int]:
+        """The JSON form: ``order``, ``freq_hz``, ``amplitude``, ``phase_rad``.
+
+        Returns
+        -------
+        dict
+        """
+        return {"order": self.order, "freq_hz": self.freq_hz, "amplitude": self.amplitude,
+                "phase_rad": self.phase_rad}
+
+
+@dataclass(frozen=True, repr=False)
+class HarmonicFit(ResultProtocol):
+    """Result of :func:`webtension.analysis.spectrum.fit_harmonics`: the fitted harmonics.
+
+    Follows the result protocol (:class:`webtension.core.results.ResultProtocol`): over
+    ``order`` (1 = the fundamental), the signals ``frequency`` (Hz), ``amplitude`` (the
+    signal's unit) and ``phase`` (rad); ``plot()`` is the line spectrum of the fit. It still
+    unpacks as the four values ``fit_harmonics`` returned before:
+    ``f0, harmonics, mean, residual_rms = fit_harmonics(...)``.
+
+    Attributes
+    ----------
+    fundamental_hz : float
+        The (refined) fundamental, Hz.
+    harmonics : tuple of Harmonic
+        Harmonics 1..n below Nyquist.
+    mean : float
+        The fitted mean.
+    residual_rms : float
+        RMS of what the model leaves unexplained.
+    refined : bool
+        Whether the fundamental was refined within ±1 bin (else read at the given frequency).
+    unit : str
+        The signal's unit (``"1"`` unless given).
+    """
+
+    fundamental_hz: float
+    harmonics: tuple[Harmonic, ...]
+    mean: float
+    residual_rms: float
+    refined: bool = True
+    unit: str = "1"
+
+    def __iter__(self) -> Iterator[Any]:
+        # Unpacking as the former 4-tuple, as python-control's responses unpack as (t, y).
+        return iter((self.fundamental_hz, self.harmonics, self.mean, self.residual_rms))
+
+    @property
+    def success(self) -> bool:
+        """Whether a fundamental with a finite amplitude was fitted."""
+        return bool(self.harmonics) and math.isfinite(self.fundamental_hz) and all(
+            math.isfinite(h.amplitude) for h in self.harmonics)
+
+    @property
+    def message(self) -> str:
+        """The fundamental and its amplitude, with units."""
+        if not self.success:
+            return "no finite harmonic fit"
+        how = "refined within ±1 bin" if self.refined else "at the given frequency"
+        return (f"fundamental {self.fundamental_hz:.6g} Hz ({how}), amplitude "
+                f"{self.harmonics[0].amplitude:.6g} {self.unit}, residual rms "
+                f"{self.residual_rms:.3g} {self.unit}")
+
+    def signal_table(self) -> SignalTable:
+        """The harmonics over their order.
+
+        Returns
+        -------
+        SignalTable
+            ``frequency`` (Hz), ``amplitude`` (the signal's unit), ``phase`` (rad) over
+            ``order``.
+        """
+        values = np.array([[h.freq_hz, h.amplitude, h.phase_rad] for h in self.harmonics],
+                          dtype=float).reshape(-1, 3)
+        return SignalTable("order", "1", np.array([h.order for h in self.harmonics], dtype=float),
+                           ("frequency", "amplitude", "phase"), ("Hz", self.unit, "rad"), values,
+                           attrs={"fundamental_hz": self.fundamental_hz, "mean": self.mean,
+                                  "residual_rms": self.residual_rms, "refined": self.refined},
+                           title=f"harmonic fit, fundamental {self.fundamental_hz:.4g} Hz")
+
+    def plot(self, signals: Iterable[str] | None = None, ax: Any = None) -> Any:
+        """The fitted line spectrum: each harmonic's amplitude at its frequency.
+
+        Parameters
+        ----------
+        signals : iterable of str, optional
+            Ignored (the amplitudes are drawn).
+        ax : matplotlib Axes, optional
+            Where to draw (default: a new figure).
+
+        Returns
+        -------
+        matplotlib.axes.Axes
+        """
+        import matplotlib.pyplot as plt
+
+        if ax is None:
+            _, ax = plt.subplots(figsize=(8, 4))
+        ax.stem([h.freq_hz for h in self.harmonics], [h.amplitude for h in self.harmonics])
+        ax.set_xlabel("frequency (Hz)")
+        ax.set_ylabel(f"amplitude ({self.unit})")
+        ax.set_title(self.signal_table().title)
+        ax.grid(True, alpha=0.3)
+        return ax
+
+    def _summary(self) -> list[tuple[str, Any]]:
+        return [("fundamental_hz", self.fundamental_hz), ("harmonics", len(self.harmonics)),
+                ("residual_rms", self.residual_rms)]
+
+
+class HarmonicModel:
     """The residual and coefficients of the harmonic model for any ω near ``f_centre``.
+
+    The solver behind :func:`webtension.analysis.spectrum.fit_harmonics` (whose result is a
+    :class:`HarmonicFit`).
 
     Parameters
     ----------

@@ -7,7 +7,7 @@ Examples
 >>> round(res.resonance_hz, 2), round(res.low_frequency_ratio, 4)
 (21.97, 0.007)
 >>> res.to_pandas().columns.tolist()
-['freq_hz', 'attenuation_ratio', 'reduction_percent']
+['attenuation_ratio', 'reduction_percent']
 >>> round(required_mass(osu_section()), 2)  # eq (21) for t_r = 36.5 N
 7.5
 """
@@ -15,12 +15,12 @@ Examples
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from webtension.analysis.frequency import check_frequencies
+from webtension.core.results import ResultProtocol, SignalTable
 from webtension.errors import ParameterError
 from webtension.model.paper_passive import require_dancer
 from webtension.model.params import DancerSection
@@ -33,9 +33,6 @@ from webtension.model.simplified_passive import (
     span_stiffness,
 )
 
-if TYPE_CHECKING:
-    import pandas as pd
-
 __all__ = [
     "PassiveAttenuation",
     "passive_attenuation",
@@ -47,9 +44,13 @@ __all__ = [
 ]
 
 
-@dataclass(frozen=True, eq=False)
-class PassiveAttenuation:
+@dataclass(frozen=True, eq=False, repr=False)
+class PassiveAttenuation(ResultProtocol):
     """r(ω) of the simplified passive dancer on a grid, with its characteristic numbers.
+
+    Follows the result protocol (:class:`webtension.core.results.ResultProtocol`): over
+    ``frequency`` (Hz), the signals ``attenuation_ratio`` and ``reduction_percent`` (%); the
+    characteristic numbers are ``attrs``.
 
     Attributes
     ----------
@@ -78,12 +79,32 @@ class PassiveAttenuation:
         amplifies."""
         return np.asarray(100.0 * (1.0 - self.ratio), dtype=float)
 
-    def to_pandas(self) -> pd.DataFrame:
-        """Columns ``freq_hz``, ``attenuation_ratio``, ``reduction_percent``."""
-        import pandas as pd
+    @property
+    def success(self) -> bool:
+        """Whether r is finite at every frequency."""
+        return bool(np.all(np.isfinite(self.ratio)))
 
-        return pd.DataFrame({"freq_hz": self.freq_hz, "attenuation_ratio": self.ratio,
-                             "reduction_percent": self.reduction_percent})
+    @property
+    def message(self) -> str:
+        """The characteristic numbers, with units."""
+        return (f"resonance {self.resonance_hz:.4g} Hz, low-frequency ratio "
+                f"{self.low_frequency_ratio:.4g}, eq (21) needs M = {self.required_mass:.4g} kg")
+
+    def signal_table(self) -> SignalTable:
+        """r(ω) and the reduction over frequency.
+
+        Returns
+        -------
+        SignalTable
+        """
+        return SignalTable("frequency", "Hz", self.freq_hz,
+                           ("attenuation_ratio", "reduction_percent"), ("1", "%"),
+                           np.column_stack([self.ratio, self.reduction_percent]),
+                           attrs={"low_frequency_ratio": self.low_frequency_ratio,
+                                  "resonance_hz": self.resonance_hz,
+                                  "equilibrium_tension_sum_N": self.equilibrium_tension_sum,
+                                  "required_mass_kg": self.required_mass},
+                           title=f"passive attenuation r(ω), resonance {self.resonance_hz:.3g} Hz")
 
 
 def passive_attenuation(section: DancerSection, freq_hz: ArrayLike | None = None

@@ -21,25 +21,29 @@ L2 = 1 m is more than twice L1 = 0.4 m: ...
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from webtension.analysis.frequency import x_terms_of
+from webtension.core.results import ResultProtocol, SignalTable
 from webtension.model.paper_active import active_io_polynomials, active_transfer_polynomials
 from webtension.model.params import DancerSection
-
-if TYPE_CHECKING:
-    import pandas as pd
 
 __all__ = ["ConstraintCheck", "check_active_constraint", "dancer_velocity_zeros"]
 
 
-@dataclass(frozen=True, eq=False)
-class ConstraintCheck:
+@dataclass(frozen=True, eq=False, repr=False)
+class ConstraintCheck(ResultProtocol):
     """The verdict on an active dancer's span geometry.
+
+    Follows the result protocol (:class:`webtension.core.results.ResultProtocol`): over
+    ``zero`` (their number), the signals ``real``, ``imag`` (rad/s), ``freq_hz`` (|z|/2π, Hz)
+    and ``rhp`` (1 in the right half plane); ``plot()`` is the zero map; ``message`` the
+    verdict.
 
     Attributes
     ----------
@@ -74,14 +78,63 @@ class ConstraintCheck:
         """Zeros as ``[[real, imag], ...]`` in rad/s (JSON friendly)."""
         return [[float(z.real), float(z.imag)] for z in self.zeros]
 
-    def to_pandas(self) -> pd.DataFrame:
-        """One row per zero: ``real``, ``imag`` (rad/s), ``freq_hz`` (|z|/2π), ``rhp``."""
-        import pandas as pd
+    @property
+    def success(self) -> bool:
+        """True: the zeros were found (a non-minimum-phase verdict is a finding)."""
+        return True
 
+    @property
+    def message(self) -> str:
+        """The verdict for a line engineer."""
+        return self.explanation
+
+    def signal_table(self) -> SignalTable:
+        """One row per zero: ``real``, ``imag`` (rad/s), ``freq_hz`` (|z|/2π), ``rhp`` (0/1).
+
+        Returns
+        -------
+        SignalTable
+        """
         tol = _tolerance(self.zeros)
-        return pd.DataFrame({"real": self.zeros.real, "imag": self.zeros.imag,
-                             "freq_hz": np.abs(self.zeros) / (2 * np.pi),
-                             "rhp": self.zeros.real > tol})
+        values = np.column_stack([self.zeros.real, self.zeros.imag,
+                                  np.abs(self.zeros) / (2 * np.pi),
+                                  (self.zeros.real > tol).astype(float)])
+        return SignalTable("zero", "1", np.arange(self.zeros.size, dtype=float),
+                           ("real", "imag", "freq_hz", "rhp"), ("rad/s", "rad/s", "Hz", "1"),
+                           values, attrs={"L1_m": self.L1, "L2_m": self.L2,
+                                          "satisfied": self.satisfied,
+                                          "non_minimum_phase": self.non_minimum_phase,
+                                          "model": self.model},
+                           title=f"zeros of U→T2, L1 = {self.L1:g} m, L2 = {self.L2:g} m")
+
+    def plot(self, signals: Iterable[str] | None = None, ax: Any = None) -> Any:
+        """The zeros in the complex plane (right-half-plane ones in red).
+
+        Parameters
+        ----------
+        signals : iterable of str, optional
+            Ignored.
+        ax : matplotlib Axes, optional
+            Where to draw (default: a new figure).
+
+        Returns
+        -------
+        matplotlib.axes.Axes
+        """
+        import matplotlib.pyplot as plt
+
+        if ax is None:
+            _, ax = plt.subplots(figsize=(5, 4))
+        rhp = self.zeros.real > _tolerance(self.zeros)
+        ax.plot(self.zeros.real[~rhp], self.zeros.imag[~rhp], "o", mfc="none", label="zeros")
+        ax.plot(self.zeros.real[rhp], self.zeros.imag[rhp], "o", color="red",
+                label="right half plane")
+        ax.axvline(0.0, color="grey", lw=0.8)
+        ax.set_xlabel("real (rad/s)")
+        ax.set_ylabel("imag (rad/s)")
+        ax.set_title(self.signal_table().title)
+        ax.legend(fontsize="small")
+        return ax
 
 
 def _tolerance(zeros: NDArray[np.complex128]) -> float:

@@ -13,19 +13,20 @@ Examples
 >>> resp["U_to_T2"].unit
 'N/(m/s)'
 >>> list(resp["U_to_T2"].to_pandas().columns)
-['freq_hz', 'magnitude', 'magnitude_db', 'phase_deg']
+['magnitude', 'magnitude_db', 'phase_deg']
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import control
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from webtension.core.results import ResultProtocol, SignalTable
 from webtension.errors import ParameterError
 from webtension.model.paper_active import (
     active_state_space,
@@ -56,9 +57,13 @@ __all__ = [
 MODELS: tuple[str, ...] = ("paper", "physical")
 
 
-@dataclass(frozen=True, eq=False)
-class FrequencyResponse:
+@dataclass(frozen=True, eq=False, repr=False)
+class FrequencyResponse(ResultProtocol):
     """A complex frequency response of one input/output pair.
+
+    Follows the result protocol (:class:`webtension.core.results.ResultProtocol`): over
+    ``frequency`` (Hz), the signals ``magnitude`` (in ``unit``), ``magnitude_db`` (dB) and
+    ``phase_deg`` (degree); ``plot()`` is the Bode plot.
 
     Attributes
     ----------
@@ -93,12 +98,61 @@ class FrequencyResponse:
         """Phase in degrees, unwrapped along the frequency grid."""
         return np.asarray(np.degrees(np.unwrap(np.angle(self.response))), dtype=float)
 
-    def to_pandas(self) -> pd.DataFrame:
-        """Columns ``freq_hz``, ``magnitude``, ``magnitude_db``, ``phase_deg``."""
-        import pandas as pd
+    @property
+    def success(self) -> bool:
+        """Whether the gain is finite at every frequency."""
+        return bool(np.all(np.isfinite(self.response)))
 
-        return pd.DataFrame({"freq_hz": self.freq_hz, "magnitude": self.magnitude,
-                             "magnitude_db": self.magnitude_db, "phase_deg": self.phase_deg})
+    @property
+    def message(self) -> str:
+        """The peak gain and where it is."""
+        if not self.freq_hz.size:
+            return "no frequencies"
+        k = int(np.nanargmax(self.magnitude)) if np.any(np.isfinite(self.magnitude)) else 0
+        return (f"{self.name}: peak |G| = {self.magnitude[k]:.4g} {self.unit or '1'} at "
+                f"{self.freq_hz[k]:.4g} Hz")
+
+    def signal_table(self) -> SignalTable:
+        """Magnitude, magnitude in dB and phase over frequency.
+
+        Returns
+        -------
+        SignalTable
+        """
+        values = np.column_stack([self.magnitude, self.magnitude_db, self.phase_deg])
+        return SignalTable("frequency", "Hz", self.freq_hz,
+                           ("magnitude", "magnitude_db", "phase_deg"),
+                           (self.unit or "1", "dB", "degree"), values,
+                           attrs={"name": self.name}, title=f"frequency response {self.name}")
+
+    def plot(self, signals: Iterable[str] | None = None, ax: Any = None) -> Any:
+        """The Bode plot: magnitude (log-log) above, phase below.
+
+        Parameters
+        ----------
+        signals : iterable of str, optional
+            Ignored.
+        ax : sequence of two matplotlib Axes, optional
+            Where to draw (default: a new figure with two rows).
+
+        Returns
+        -------
+        numpy.ndarray of matplotlib.axes.Axes
+        """
+        import matplotlib.pyplot as plt
+
+        if ax is None:
+            _, ax = plt.subplots(2, 1, figsize=(7.5, 5.5), sharex=True)
+        top, bottom = ax
+        top.loglog(self.freq_hz, self.magnitude)
+        top.set_ylabel(f"|{self.name}| ({self.unit or '1'})")
+        top.set_title(self.signal_table().title)
+        bottom.semilogx(self.freq_hz, self.phase_deg)
+        bottom.set_ylabel("phase (degree)")
+        bottom.set_xlabel("frequency (Hz)")
+        for axis in (top, bottom):
+            axis.grid(True, which="both", alpha=0.3)
+        return np.asarray([top, bottom], dtype=object)
 
 
 def default_frequency_grid(n: int = 31, *, f_min: float = 0.05, f_max: float = 50.0
@@ -259,7 +313,7 @@ def bode_data(system: control.TransferFunction | control.StateSpace, freq_hz: Ar
     >>> from webtension.model.simplified_passive import g_passive
     >>> df = bode_data(g_passive(osu_section()), [0.1, 1.0, 10.0]).to_pandas()
     >>> df.shape
-    (3, 4)
+    (3, 3)
     """
     if isinstance(system, control.StateSpace):
         if input is None or output is None:

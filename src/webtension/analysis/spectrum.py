@@ -45,11 +45,12 @@ from webtension.core.results import ResultProtocol, SignalTable
 from webtension.core.types import FloatArray
 from webtension.errors import ParameterError
 
-from ._spectrum_fit import HarmonicFit
+from ._spectrum_fit import Harmonic, HarmonicFit, HarmonicModel
 
 __all__ = [
     "Spectrum",
     "Harmonic",
+    "HarmonicFit",
     "SpectrumAnalysis",
     "amplitude_spectrum",
     "interpolate_peak",
@@ -98,6 +99,17 @@ class Spectrum(ResultProtocol):
     unit: str = "1"
 
     @property
+    def success(self) -> bool:
+        """Whether every bin is finite."""
+        return bool(np.all(np.isfinite(self.amplitude)))
+
+    @property
+    def message(self) -> str:
+        """The record and the resolution, with units."""
+        return (f"{self.freq_hz.size} bins up to {self.fs / 2:.6g} Hz, resolution "
+                f"{self.resolution_hz:.4g} Hz ({self.n} samples)")
+
+    @property
     def resolution_hz(self) -> float:
         """Bin spacing fs / n, Hz."""
         return self.fs / self.n
@@ -115,35 +127,6 @@ class Spectrum(ResultProtocol):
                            attrs={"fs_hz": self.fs, "n_samples": self.n,
                                   "resolution_hz": self.resolution_hz},
                            title="amplitude spectrum (Hann window)")
-
-
-@dataclass(frozen=True)
-class Harmonic:
-    """One harmonic of the fundamental.
-
-    The sinusoid is ``amplitude * cos(2 pi freq_hz t + phase_rad)`` with t from the first sample.
-
-    Attributes
-    ----------
-    order : int
-        n: the harmonic is at n times the fundamental (1 is the fundamental).
-    freq_hz : float
-        Its frequency, Hz.
-    amplitude : float
-        Peak amplitude, in the signal's unit.
-    phase_rad : float
-        Phase, rad.
-    """
-
-    order: int
-    freq_hz: float
-    amplitude: float
-    phase_rad: float
-
-    def as_dict(self) -> dict[str, float | int]:
-        """The JSON form: ``order``, ``freq_hz``, ``amplitude``, ``phase_rad``."""
-        return {"order": self.order, "freq_hz": self.freq_hz, "amplitude": self.amplitude,
-                "phase_rad": self.phase_rad}
 
 
 @dataclass(frozen=True, repr=False)
@@ -360,7 +343,7 @@ def _golden_minimum(cost: Callable[[float], float], a: float, b: float,
 
 
 def fit_harmonics(x: ArrayLike, fs: float, f0: float, *, n_harmonics: int = 5,
-                  refine: bool = True) -> tuple[float, tuple[Harmonic, ...], float, float]:
+                  refine: bool = True, unit: str = "1") -> HarmonicFit:
     """Least-squares fit of a mean, a linear trend and ``n_harmonics`` harmonics of ``f0``.
 
     Parameters
@@ -377,16 +360,14 @@ def fit_harmonics(x: ArrayLike, fs: float, f0: float, *, n_harmonics: int = 5,
         Refine ``f0`` within ±1 FFT bin (``fs / n``) by minimising the residual; with
         ``False`` the amplitudes are read exactly at ``f0`` (used to compare two logs at the
         same frequency).
+    unit : str
+        The signal's unit, for the result's ``units`` and plot (default ``"1"``).
 
     Returns
     -------
-    f0 : float
-        The (refined) fundamental, Hz.
-    harmonics : tuple of Harmonic
-    mean : float
-        The fitted mean.
-    residual_rms : float
-        RMS of what the model leaves unexplained.
+    HarmonicFit
+        The fundamental (``fundamental_hz``), ``harmonics``, ``mean`` and ``residual_rms``;
+        it unpacks as ``f0, harmonics, mean, residual_rms``.
     """
     values, fs_value = _as_signal(x, fs)
     if not (np.isfinite(f0) and 0 < f0 < fs_value / 2):
@@ -402,7 +383,7 @@ def fit_harmonics(x: ArrayLike, fs: float, f0: float, *, n_harmonics: int = 5,
         return max(1, min(n_harmonics, int(np.ceil(fs_value / 2 / f)) - 1))
 
     lo, hi = max(f0 - bin_hz, 0.25 * bin_hz), min(f0 + bin_hz, fs_value / 2 * 0.999)
-    model = HarmonicFit(values, fs_value, f0, orders(lo) if refine else orders(f0),
+    model = HarmonicModel(values, fs_value, f0, orders(lo) if refine else orders(f0),
                         exact=not refine)
 
     def solve(f: float) -> tuple[FloatArray, float]:
@@ -426,7 +407,8 @@ def fit_harmonics(x: ArrayLike, fs: float, f0: float, *, n_harmonics: int = 5,
         a_n, b_n = coef[2 * order], coef[2 * order + 1]
         harmonics.append(Harmonic(order, order * f0, float(np.hypot(a_n, b_n)),
                                   float(np.arctan2(-b_n, a_n))))
-    return f0, tuple(harmonics), float(coef[0]), float(np.sqrt(cost / values.size))
+    return HarmonicFit(float(f0), tuple(harmonics), float(coef[0]),
+                       float(np.sqrt(cost / values.size)), refined=refine, unit=unit)
 
 
 def find_fundamental(spectrum: Spectrum, *, fmin: float | None = None,

@@ -12,7 +12,7 @@ import json
 import math
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Annotated, Any
+from typing import TYPE_CHECKING, Annotated, Any
 
 import numpy as np
 import typer
@@ -20,6 +20,9 @@ from numpy.typing import NDArray
 
 from webtension.errors import ParameterError
 from webtension.model.params import DancerSection, PassiveDancer, Roller, Web
+
+if TYPE_CHECKING:
+    from webtension.analysis.dancer_analysis import ActiveAnalysis, PassiveAnalysis
 
 __all__ = ["register", "passive_command", "active_command", "build_section", "passive_report",
            "active_report"]
@@ -124,10 +127,6 @@ def build_section(*, ea: str | None = None, L1: str | None = None, L2: str | Non
         raise
 
 
-def _finite(values: NDArray[np.float64] | Sequence[float]) -> list[float | None]:
-    return [float(v) if math.isfinite(float(v)) else None for v in values]
-
-
 def _check_model(model: str) -> bool:
     from webtension.analysis.frequency import x_terms_of
 
@@ -139,7 +138,8 @@ def _check_model(model: str) -> bool:
 
 def passive_report(section: DancerSection, freq_hz: NDArray[np.float64], *,
                    model: str = "paper") -> dict[str, Any]:
-    """The ``analyze passive --json`` object.
+    """The ``analyze passive --json`` object: the serialised
+    :func:`webtension.analysis.dancer_analysis.analyze_passive`.
 
     Keys: ``freq_hz``, ``simplified_attenuation`` (eq 22), ``low_frequency_ratio``,
     ``resonance_hz``, ``full_T2_over_T0``, ``full_T2_over_T3`` (|·| of eq 18).
@@ -151,25 +151,16 @@ def passive_report(section: DancerSection, freq_hz: NDArray[np.float64], *,
     ['freq_hz', 'full_T2_over_T0', 'full_T2_over_T3', 'low_frequency_ratio', 'resonance_hz',
      'simplified_attenuation']
     """
-    from webtension.analysis.attenuation import passive_attenuation
-    from webtension.analysis.frequency import passive_responses
+    from webtension.analysis.dancer_analysis import analyze_passive
 
     _check_model(model)
-    att = passive_attenuation(section, freq_hz)
-    full = passive_responses(section, freq_hz, model=model)
-    return {
-        "freq_hz": [float(f) for f in freq_hz],
-        "simplified_attenuation": _finite(att.ratio),
-        "low_frequency_ratio": float(att.low_frequency_ratio),
-        "resonance_hz": float(att.resonance_hz),
-        "full_T2_over_T0": _finite(full["T0_to_T2"].magnitude),
-        "full_T2_over_T3": _finite(full["T3_to_T2"].magnitude),
-    }
+    return analyze_passive(section, freq_hz, model=model).as_dict()
 
 
 def active_report(section: DancerSection, freq_hz: NDArray[np.float64], *,
                   model: str = "paper") -> dict[str, Any]:
-    """The ``analyze active --json`` object.
+    """The ``analyze active --json`` object: the serialised
+    :func:`webtension.analysis.dancer_analysis.analyze_active`.
 
     Keys: ``freq_hz``, ``zeros`` ([real, imag] rad/s, roots of D_ad), ``non_minimum_phase``,
     ``U_to_T2``, ``T0_to_T2``, ``T3_to_T2`` (|·| of eq 9).
@@ -181,20 +172,10 @@ def active_report(section: DancerSection, freq_hz: NDArray[np.float64], *,
     >>> r["non_minimum_phase"], len(r["zeros"])
     (False, 3)
     """
-    from webtension.analysis.constraint import check_active_constraint
-    from webtension.analysis.frequency import active_responses
+    from webtension.analysis.dancer_analysis import analyze_active
 
     _check_model(model)
-    check = check_active_constraint(section, model=model)
-    resp = active_responses(section, freq_hz, model=model)
-    return {
-        "freq_hz": [float(f) for f in freq_hz],
-        "zeros": check.zeros_as_pairs(),
-        "non_minimum_phase": bool(check.non_minimum_phase),
-        "U_to_T2": _finite(resp["U_to_T2"].magnitude),
-        "T0_to_T2": _finite(resp["T0_to_T2"].magnitude),
-        "T3_to_T2": _finite(resp["T3_to_T2"].magnitude),
-    }
+    return analyze_active(section, freq_hz, model=model).as_dict()
 
 
 def _plot_path(plot: Path | None) -> Path | None:
@@ -232,28 +213,11 @@ def _plot_passive(section: DancerSection, freq_hz: NDArray[np.float64], model: s
     import matplotlib
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from webtension.analysis.dancer_analysis import analyze_passive
 
-    from webtension.analysis.attenuation import passive_attenuation
-    from webtension.analysis.frequency import passive_responses
-
-    f = _dense_grid(freq_hz)
-    att = passive_attenuation(section, f)
-    full = passive_responses(section, f, model=model)
-    fig, ax = plt.subplots(figsize=(7.5, 4.5))
-    ax.loglog(f, att.ratio, label="r(ω) simplified, eq (22)")
-    ax.loglog(f, full["T0_to_T2"].magnitude, "--", label="|T2/T0| full, eq (18)")
-    ax.loglog(f, full["T3_to_T2"].magnitude, ":", label="|T2/T3| full, eq (18)")
-    ax.axvline(att.resonance_hz, color="grey", lw=0.8)
-    ax.axhline(1.0, color="grey", lw=0.5)
-    ax.set_xlabel("frequency (Hz)")
-    ax.set_ylabel("magnitude (N/N)")
-    ax.set_title(f"Passive dancer (M = {section.dancer.mass:g} kg, "  # type: ignore[union-attr]
-                 f"resonance {att.resonance_hz:.3g} Hz, {model} model)")
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend()
-    fig.tight_layout()
-    _save_figure(fig, path)
+    ax = analyze_passive(section, _dense_grid(freq_hz), model=model).plot()
+    ax.figure.tight_layout()
+    _save_figure(ax.figure, path)
 
 
 def _plot_active(section: DancerSection, freq_hz: NDArray[np.float64], model: str,
@@ -261,44 +225,29 @@ def _plot_active(section: DancerSection, freq_hz: NDArray[np.float64], model: st
     import matplotlib
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from webtension.analysis.dancer_analysis import analyze_active
 
-    from webtension.analysis.frequency import active_responses
-
-    f = _dense_grid(freq_hz)
-    resp = active_responses(section, f, model=model)
-    fig, (top, bottom) = plt.subplots(2, 1, figsize=(7.5, 6.0), sharex=True)
-    top.loglog(f, resp["U_to_T2"].magnitude)
-    top.set_ylabel("|T2/U| (N per m/s)")
-    top.set_title(f"Active dancer, L1 = {section.L1:g} m, L2 = {section.L2:g} m ({model} model)")
-    bottom.loglog(f, resp["T0_to_T2"].magnitude, label="|T2/T0|")
-    bottom.loglog(f, resp["T3_to_T2"].magnitude, "--", label="|T2/T3|")
-    bottom.set_ylabel("magnitude (N/N)")
-    bottom.set_xlabel("frequency (Hz)")
-    for ax in (top, bottom):
-        ax.grid(True, which="both", alpha=0.3)
-    bottom.legend()
-    fig.tight_layout()
-    _save_figure(fig, path)
+    axes = analyze_active(section, _dense_grid(freq_hz), model=model).plot()
+    axes[0].figure.tight_layout()
+    _save_figure(axes[0].figure, path)
 
 
 def _fmt(v: float | None) -> str:
     return "inf" if v is None else f"{v:.4g}"
 
 
-def _print_passive(section: DancerSection, report: dict[str, Any], model: str) -> None:
+def _print_passive(section: DancerSection, result: PassiveAnalysis) -> None:
     from rich.console import Console
     from rich.table import Table
 
-    from webtension.analysis.attenuation import required_mass
-    from webtension.model.simplified_passive import equilibrium_tension_sum
-
     assert section.dancer is not None
     d = section.dancer
+    report = result.as_dict()
     console = Console(soft_wrap=True)
     table = Table(title=f"Passive dancer: M = {d.mass:g} kg, k = {d.spring:g} N/m, "
                         f"b = {d.damping:g} N·s/m; EA = {section.EA:.5g} N, L1 = {section.L1:g} m, "
-                        f"L2 = {section.L2:g} m, v = {section.speed:.4g} m/s ({model} model)")
+                        f"L2 = {section.L2:g} m, v = {section.speed:.4g} m/s "
+                        f"({result.model} model)")
     for name in ("f (Hz)", "r simplified eq (22)", "reduction (%)", "|T2/T0| eq (18)",
                  "|T2/T3| eq (18)"):
         table.add_column(name, justify="right")
@@ -307,23 +256,23 @@ def _print_passive(section: DancerSection, report: dict[str, Any], model: str) -
         table.add_row(f"{f:.4g}", _fmt(r), "-inf" if r is None else f"{100 * (1 - r):.1f}",
                       _fmt(t0), _fmt(t3))
     console.print(table)
-    console.print(f"low-frequency ratio k/(k+K1+K2): {report['low_frequency_ratio']:.4g}")
-    console.print(f"resonance √((k+K1+K2)/M): {report['resonance_hz']:.4g} Hz "
+    console.print(f"low-frequency ratio k/(k+K1+K2): {result.low_frequency_ratio:.4g}")
+    console.print(f"resonance √((k+K1+K2)/M): {result.resonance_hz:.4g} Hz "
                   "(no attenuation near and above it)")
-    console.print(f"eq (21): gravity alone gives t1 + t2 = {equilibrium_tension_sum(section):.4g} N"
-                  f"; 2·t_r = {2 * section.tension:.4g} N needs M = {required_mass(section):.4g} "
+    console.print(f"eq (21): gravity alone gives t1 + t2 = {result.equilibrium_tension_sum:.4g} "
+                  f"N; 2·t_r = {2 * result.tension:.4g} N needs M = {result.required_mass:.4g} "
                   "kg with this spring (or the cylinder's force)")
 
 
-def _print_active(section: DancerSection, report: dict[str, Any], model: str) -> None:
+def _print_active(section: DancerSection, result: ActiveAnalysis) -> None:
     from rich.console import Console
     from rich.table import Table
 
-    from webtension.analysis.constraint import check_active_constraint
-
+    report = result.as_dict()
     console = Console(soft_wrap=True)
     table = Table(title=f"Active dancer: EA = {section.EA:.5g} N, L1 = {section.L1:g} m, "
-                        f"L2 = {section.L2:g} m, v = {section.speed:.4g} m/s ({model} model)")
+                        f"L2 = {section.L2:g} m, v = {section.speed:.4g} m/s "
+                        f"({result.model} model)")
     for name in ("f (Hz)", "|T2/U| (N per m/s)", "|T2/T0| (N/N)", "|T2/T3| (N/N)"):
         table.add_column(name, justify="right")
     for row in zip(report["freq_hz"], report["U_to_T2"], report["T0_to_T2"], report["T3_to_T2"],
@@ -333,8 +282,7 @@ def _print_active(section: DancerSection, report: dict[str, Any], model: str) ->
     zeros = ", ".join(f"{re:.4g}{im:+.4g}j" for re, im in report["zeros"])
     console.print(f"zeros of D_ad (rad/s): {zeros}")
     verdict = "NON-MINIMUM PHASE" if report["non_minimum_phase"] else "minimum phase"
-    explanation = check_active_constraint(section, model=model).explanation
-    console.print(f"U → T2 is {verdict}. {explanation}")
+    console.print(f"U → T2 is {verdict}. {result.explanation}")
 
 
 def passive_command(
@@ -356,13 +304,15 @@ def passive_command(
     _check_model(model)
     f = _frequencies(freq)
     path = _plot_path(plot)
-    report = passive_report(section, f, model=model)
+    from webtension.analysis.dancer_analysis import analyze_passive
+
+    result = analyze_passive(section, f, model=model)
     if path is not None:
         _plot_passive(section, f, model, path)
     if as_json:
-        typer.echo(json.dumps(report))
+        typer.echo(json.dumps(result.as_dict()))
         return
-    _print_passive(section, report, model)
+    _print_passive(section, result)
     if path is not None:
         typer.echo(f"plot written: {path}")
 
@@ -379,13 +329,15 @@ def active_command(
     _check_model(model)
     f = _frequencies(freq)
     path = _plot_path(plot)
-    report = active_report(section, f, model=model)
+    from webtension.analysis.dancer_analysis import analyze_active
+
+    result = analyze_active(section, f, model=model)
     if path is not None:
         _plot_active(section, f, model, path)
     if as_json:
-        typer.echo(json.dumps(report))
+        typer.echo(json.dumps(result.as_dict()))
         return
-    _print_active(section, report, model)
+    _print_active(section, result)
     if path is not None:
         typer.echo(f"plot written: {path}")
 

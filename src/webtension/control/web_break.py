@@ -27,12 +27,15 @@ Examples
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from webtension._jit import njit
+from webtension.core.results import ResultProtocol, SignalTable
 from webtension.core.types import FloatArray
 from webtension.errors import ParameterError
 
@@ -185,9 +188,20 @@ def web_break_kernel(x: FloatArray, d: FloatArray, tension: FloatArray,
     return out
 
 
-@dataclass(frozen=True, eq=False)
-class WebBreakResult:
+#: Signal names of :class:`WebBreakResult` for each flag bit.
+_BIT_SIGNALS = {END_STOP: "end_stop", DIAMETER_WRONG_WAY: "diameter_wrong_way",
+                LOW_TENSION: "low_tension"}
+
+
+@dataclass(frozen=True, eq=False, repr=False)
+class WebBreakResult(ResultProtocol):
     """Per-sample flags and the first detection.
+
+    Follows the result protocol (:class:`webtension.core.results.ResultProtocol`): over
+    ``time`` (s), the signals ``flags`` (the OR-ed bits) and ``end_stop``,
+    ``diameter_wrong_way``, ``low_tension`` (0 or 1 each); ``plot()`` draws the three
+    conditions and marks the first detection. ``success`` is True (the detector ran on valid
+    signals); ``message`` says what it found.
 
     Attributes
     ----------
@@ -201,6 +215,10 @@ class WebBreakResult:
         Its time, s (NaN when none).
     reason : str
         The conditions at the first detection, in words ("" when none).
+    dt : float
+        Sample period, s.
+    t0 : float
+        Time of the first sample, s.
     """
 
     flags: IntArray
@@ -208,6 +226,72 @@ class WebBreakResult:
     first_index: int
     first_time: float
     reason: str
+    dt: float = 1.0
+    t0: float = 0.0
+
+    @property
+    def success(self) -> bool:
+        """True: the detector ran on valid signals (a break found is a finding)."""
+        return True
+
+    @property
+    def message(self) -> str:
+        """The first detection in words, or that there was none."""
+        if not self.detected:
+            return f"no web break in {self.flags.size} samples"
+        return f"web break at {self.first_time:.6g} s: {self.reason}"
+
+    def signal_table(self) -> SignalTable:
+        """The flag word and one 0/1 signal per condition over time.
+
+        Returns
+        -------
+        SignalTable
+        """
+        bits = [(self.flags & bit) != 0 for bit in _BIT_SIGNALS]
+        values = np.column_stack([self.flags, *bits]).astype(np.float64)
+        time = self.t0 + self.dt * np.arange(self.flags.size)
+        return SignalTable("time", "s", time, ("flags", *_BIT_SIGNALS.values()),
+                           ("1",) * (1 + len(_BIT_SIGNALS)), values,
+                           attrs={"detected": self.detected, "first_time_s": self.first_time,
+                                  "reason": self.reason},
+                           title="web-break detection")
+
+    def plot(self, signals: Iterable[str] | None = None, ax: Any = None) -> Any:
+        """The three conditions over time (stacked), the first detection marked.
+
+        Parameters
+        ----------
+        signals : iterable of str, optional
+            Conditions to draw (default: ``end_stop``, ``diameter_wrong_way``,
+            ``low_tension``).
+        ax : matplotlib Axes, optional
+            Where to draw (default: a new figure).
+
+        Returns
+        -------
+        matplotlib.axes.Axes
+        """
+        import matplotlib.pyplot as plt
+
+        table = self.signal_table()
+        names = list(signals) if signals is not None else list(_BIT_SIGNALS.values())
+        if ax is None:
+            _, ax = plt.subplots(figsize=(8, 3))
+        for row, name in enumerate(names):
+            column = np.asarray(table.values)[:, table.names.index(name)]
+            ax.step(table.index, 1.1 * row + column, where="post", label=name)
+        if self.detected:
+            ax.axvline(self.first_time, color="red", lw=0.8, label="first detection")
+        ax.set_xlabel("time (s)")
+        ax.set_ylabel("condition (1 = set)")
+        ax.set_title(self.message)
+        ax.legend(fontsize="small")
+        return ax
+
+    def _summary(self) -> list[tuple[str, Any]]:
+        return [("samples", self.flags.size), ("detected", self.detected),
+                ("first_time_s", self.first_time)]
 
 
 def _column(values: ArrayLike | None, n: int, name: str) -> FloatArray:
@@ -258,11 +342,11 @@ def detect_web_break(dt: float, *, dancer_position: ArrayLike | None = None,
     hit = np.nonzero(flags)[0]
     if hit.size == 0:
         return WebBreakResult(flags=flags, detected=False, first_index=-1, first_time=math.nan,
-                              reason="")
+                              reason="", dt=dt, t0=t0)
     i = int(hit[0])
     reason = ", ".join(text for bit, text in _REASONS.items() if flags[i] & bit)
     return WebBreakResult(flags=flags, detected=True, first_index=i, first_time=t0 + i * dt,
-                          reason=reason)
+                          reason=reason, dt=dt, t0=t0)
 
 
 class WebBreakDetector:

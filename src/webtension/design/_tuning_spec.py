@@ -140,6 +140,17 @@ class TuningResult(ResultProtocol):
     analysis: LoopAnalysis
     method: str
 
+    @property
+    def success(self) -> bool:
+        """Whether the tuned loop is stable and meets the stated margin."""
+        return bool(self.analysis.stable and self.margins.met_by(self.analysis))
+
+    @property
+    def message(self) -> str:
+        """The margin asked for and whether the tuned loop met it."""
+        verdict = "met" if self.success else "not met"
+        return f"{self.margins.describe()}: {verdict} ({self.analysis.message})"
+
     def gains(self) -> dict[str, float]:
         """Keyword arguments of the controller class (``PaperPI`` or ``PaperIMC``)."""
         if self.controller == "pi":
@@ -171,18 +182,6 @@ class TuningResult(ResultProtocol):
         return [("controller", self.controller), *gains,
                 ("Ms", self.analysis.peak_sensitivity), ("stable", self.analysis.stable),
                 ("margins", self.margins.describe())]
-
-    def to_pandas(self) -> Any:
-        """The tuned loop's :meth:`LoopAnalysis.to_pandas`, with the gains in ``attrs``.
-
-        Returns
-        -------
-        pandas.DataFrame
-        """
-        frame = self.analysis.to_pandas()
-        frame.attrs.update({"controller": self.controller, **self.gains(),
-                            "margins": self.margins.describe(), "method": self.method})
-        return frame
 
     def plot(self, ax: Any = None) -> Any:  # type: ignore[override]
         """The tuned loop's sensitivity plot (:meth:`LoopAnalysis.plot`).

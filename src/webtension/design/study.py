@@ -212,6 +212,18 @@ class StudyResult(ResultProtocol):
                            attrs={"n_drawn": self.n_drawn, "n_kept": self.n_kept,
                                   "seed": self.seed}, title="study samples")
 
+    @property
+    def success(self) -> bool:
+        """Whether some samples were kept (a test can then be decided)."""
+        return self.n_kept > 0
+
+    @property
+    def message(self) -> str:
+        """Samples kept and each test's verdict."""
+        verdicts = ", ".join(f"{name}: {t.verdict}" for name, t in self.tests.items())
+        return f"{self.n_kept} of {self.n_drawn} samples kept" + (f"; {verdicts}"
+                                                                  if verdicts else "")
+
     def _summary(self) -> list[tuple[str, Any]]:
         return [("samples", f"{self.n_kept} kept of {self.n_drawn} drawn")] + [
             (name, f"{t.verdict} (p = {t.probability:.2f})") for name, t in self.tests.items()]

@@ -30,6 +30,7 @@ from typing import Any
 import pandas as pd
 
 import webtension
+from webtension.core.results import ResultProtocol, SignalTable
 from webtension.experiments import (
     beyond,
     calibration,
@@ -49,7 +50,13 @@ from webtension.experiments.ensemble import (
     ensemble_result,
     run_ensemble,
 )
-from webtension.experiments.results import Comparison, ExperimentResult, Verdict
+from webtension.experiments.results import (
+    Comparison,
+    ExperimentResult,
+    Verdict,
+    comparison_table,
+    plot_comparisons,
+)
 from webtension.report.files import atomic_write_bytes, atomic_write_text, write_csv, write_json
 from webtension.report.html import Figure, ReportPage, Section, Table, build_html
 
@@ -90,9 +97,14 @@ LONG_TABLE_ROWS = 40
 SECOND_PROCESS: frozenset[Experiment] = frozenset({fife.run, fig15.run, beyond.run_controllers})
 
 
-@dataclass
-class ReproduceOutcome:
+@dataclass(repr=False)
+class ReproduceOutcome(ResultProtocol):
     """What :func:`reproduce` produced.
+
+    Follows the result protocol (:class:`webtension.core.results.ResultProtocol`): the signals
+    are every experiment's comparisons (:func:`~webtension.experiments.results.comparison_table`),
+    ``plot()`` draws them relative to the paper's numbers, ``success`` is false when an
+    experiment failed or a number is missing, ``message`` says how many conclusions hold.
 
     Parameters
     ----------
@@ -113,6 +125,46 @@ class ReproduceOutcome:
     verdicts: list[Verdict]
     files: list[Path] = field(default_factory=list)
     elapsed_s: float = 0.0
+
+    @property
+    def success(self) -> bool:
+        """No experiment failed and no number is missing."""
+        return all(r.success for r in self.results)
+
+    @property
+    def message(self) -> str:
+        """How many of the paper's conclusions hold, and what failed."""
+        holding = sum(1 for v in self.verdicts if v.holds)
+        failed = [r.key for r in self.results if not r.success]
+        return (f"{holding} of {len(self.verdicts)} conclusions hold"
+                + (f"; not complete: {', '.join(failed)}" if failed else ""))
+
+    def signal_table(self) -> SignalTable:
+        """Every experiment's comparisons, one signal per quantity.
+
+        Returns
+        -------
+        SignalTable
+        """
+        return comparison_table([c for r in self.results for c in r.comparisons],
+                                title="the paper's numbers against the simulation",
+                                attrs={"elapsed_s": self.elapsed_s})
+
+    def plot(self, signals: Any = None, ax: Any = None) -> Any:
+        """Every simulated number relative to the paper's.
+
+        Parameters
+        ----------
+        signals : iterable of str, optional
+            Ignored.
+        ax : matplotlib Axes, optional
+            Where to draw.
+
+        Returns
+        -------
+        matplotlib.axes.Axes
+        """
+        return plot_comparisons([c for r in self.results for c in r.comparisons], ax=ax)
 
 
 def _run_one(run: Experiment, title: str, ctx: RunContext,

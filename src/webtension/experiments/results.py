@@ -18,12 +18,15 @@ Examples
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
+import numpy as np
 import pandas as pd
 
 from webtension.analysis.working_loop import LoopAssessment
+from webtension.core.results import ResultProtocol, SignalTable
 from webtension.experiments.definitions import PaperNumber, agrees
 
 __all__ = [
@@ -33,7 +36,12 @@ __all__ = [
     "ExperimentResult",
     "FigureOutput",
     "Verdict",
+    "comparison_table",
+    "plot_comparisons",
 ]
+
+#: The rows of a comparison table: the paper's number, then the simulated one.
+COMPARISON_ROWS: tuple[str, ...] = ("paper", "simulated")
 
 
 def _clean(value: float | None, digits: int = 4) -> float | None:
@@ -299,9 +307,14 @@ class FigureOutput:
     data: pd.DataFrame
 
 
-@dataclass
-class ExperimentResult:
+@dataclass(repr=False)
+class ExperimentResult(ResultProtocol):
     """Everything one experiment produced.
+
+    Follows the result protocol (:class:`webtension.core.results.ResultProtocol`): its
+    comparisons are the signals (:func:`comparison_table`: ``<experiment>.<quantity>`` in its
+    unit, rows ``paper`` and ``simulated``); ``plot()`` draws the simulated numbers relative to
+    the paper's; ``success`` is false when it failed or missed a number.
 
     Parameters
     ----------
@@ -349,3 +362,137 @@ class ExperimentResult:
     tables: dict[str, pd.DataFrame] = field(default_factory=dict)
     evidence: dict[str, str] = field(default_factory=dict)
     elapsed_s: float = 0.0
+
+    @property
+    def success(self) -> bool:
+        """Whether the experiment ran and computed every number it set out to."""
+        return not self.failed and not self.missing
+
+    @property
+    def message(self) -> str:
+        """How it ended: the failure, the missing numbers, or how many rows agree."""
+        if self.failed:
+            return f"failed: {self.failed}"
+        agreeing = sum(1 for c in self.comparisons if c.agrees)
+        judged = sum(1 for c in self.comparisons if c.agrees is not None)
+        missing = f"; {len(self.missing)} numbers missing" if self.missing else ""
+        return f"{agreeing} of {judged} compared numbers agree with the paper{missing}"
+
+    def signal_table(self) -> SignalTable:
+        """The comparisons: one signal per compared quantity (see :func:`comparison_table`).
+
+        Returns
+        -------
+        SignalTable
+        """
+        return comparison_table(self.comparisons, title=self.title,
+                                attrs={"experiment": self.key, **self.metrics})
+
+    def plot(self, signals: Iterable[str] | None = None, ax: Any = None) -> Any:
+        """The simulated numbers relative to the paper's (:func:`plot_comparisons`).
+
+        Parameters
+        ----------
+        signals : iterable of str, optional
+            Ignored (every numeric comparison is drawn).
+        ax : matplotlib Axes, optional
+            Where to draw (default: a new figure).
+
+        Returns
+        -------
+        matplotlib.axes.Axes
+        """
+        return plot_comparisons(self.comparisons, ax=ax, title=self.title)
+
+    def _summary(self) -> list[tuple[str, Any]]:
+        return [("key", self.key), ("comparisons", len(self.comparisons)),
+                ("success", self.success)]
+
+
+def _signal_names(comparisons: Sequence[Comparison]) -> tuple[str, ...]:
+    """``<experiment>.<quantity>``, made unique with the model (and a count) where needed."""
+    names: list[str] = []
+    for c in comparisons:
+        name = f"{c.experiment}.{c.quantity}"
+        if name in names:
+            name = f"{name} [{c.model}]"
+        base, count = name, 2
+        while name in names:
+            name, count = f"{base} #{count}", count + 1
+        names.append(name)
+    return tuple(names)
+
+
+def _number(value: float | str | None) -> float:
+    """A paper number as a float (NaN for a range, words or none)."""
+    return float(value) if isinstance(value, int | float) and not isinstance(value, bool) \
+        else math.nan
+
+
+def comparison_table(comparisons: Sequence[Comparison], *, title: str = "",
+                     attrs: dict[str, Any] | None = None) -> SignalTable:
+    """Comparisons as protocol signals: one per quantity, rows ``paper`` and ``simulated``.
+
+    A quantity is a signal ``<experiment>.<quantity>`` in its own unit; the index (``source``)
+    is :data:`COMPARISON_ROWS`, so ``frame.loc["simulated", name]`` is the simulated number.
+    A paper number that is a range or words, and a number that could not be simulated, is NaN
+    (the text stays in ``attrs["paper_text"]``).
+
+    Parameters
+    ----------
+    comparisons : sequence of Comparison
+        The rows of a summary table.
+    title : str
+        What they compare.
+    attrs : dict, optional
+        Further metadata.
+
+    Returns
+    -------
+    SignalTable
+    """
+    names = _signal_names(comparisons)
+    values = np.array([[_number(c.paper) for c in comparisons],
+                       [math.nan if c.simulated is None else float(c.simulated)
+                        for c in comparisons]], dtype=float).reshape(2, len(comparisons))
+    texts = {n: c.paper for n, c in zip(names, comparisons, strict=True)
+             if isinstance(c.paper, str)}
+    return SignalTable("source", "1", np.array(COMPARISON_ROWS), names,
+                       tuple(c.unit or "1" for c in comparisons), values,
+                       attrs={**(attrs or {}), "paper_text": str(texts),
+                              "agrees": [c.agrees for c in comparisons]},
+                       title=title or "paper against simulation")
+
+
+def plot_comparisons(comparisons: Sequence[Comparison], *, ax: Any = None,
+                     title: str = "") -> Any:
+    """Each simulated number as a percentage of the paper's (numbers given by both).
+
+    Parameters
+    ----------
+    comparisons : sequence of Comparison
+        The rows to draw.
+    ax : matplotlib Axes, optional
+        Where to draw (default: a new figure).
+    title : str
+        The axes' title.
+
+    Returns
+    -------
+    matplotlib.axes.Axes
+    """
+    import matplotlib.pyplot as plt
+
+    rows = [(n, c) for n, c in zip(_signal_names(comparisons), comparisons, strict=True)
+            if math.isfinite(_number(c.paper)) and _number(c.paper) != 0.0
+            and c.simulated is not None]
+    if ax is None:
+        _, ax = plt.subplots(figsize=(8, 0.6 + 0.3 * max(len(rows), 1)))
+    ratios = [100.0 * (c.simulated or 0.0) / _number(c.paper) for _, c in rows]
+    colours = ["tab:green" if c.agrees else "tab:red" for _, c in rows]
+    ax.barh([n for n, _ in rows], ratios, color=colours)
+    ax.axvline(100.0, color="grey", lw=0.8)
+    ax.set_xlabel("simulated / paper (%)")
+    ax.set_title(title or "paper against simulation (green: agrees)")
+    ax.invert_yaxis()
+    return ax

@@ -188,6 +188,17 @@ class BatchResult(ResultProtocol):
                            values, attrs={"n_steps": self.n_steps},
                            title="batch of sampled-data LTI loops", extra=extra)
 
+    @property
+    def success(self) -> bool:
+        """Whether every set ran to the end without diverging."""
+        return not bool(np.any(np.isfinite(self.diverged_time)))
+
+    @property
+    def message(self) -> str:
+        """``""``, or how many sets diverged."""
+        diverged = int(np.sum(np.isfinite(self.diverged_time)))
+        return f"{diverged} of {self.n_sets} sets diverged" if diverged else ""
+
     def _summary(self) -> list[tuple[str, Any]]:
         diverged = int(np.sum(~np.isnan(self.diverged_time)))
         return [("sets", self.n_sets), ("steps_per_set", self.n_steps), ("diverged", diverged),

@@ -259,6 +259,18 @@ class LoopResult(ResultProtocol):
         return SignalTable("time", "s", self.time, tuple(names), ("1",) * len(names),
                            np.hstack(cols), attrs=attrs, title="sampled-data LTI loop")
 
+    @property
+    def success(self) -> bool:
+        """Whether the run reached its end without diverging."""
+        return self.diverged_time is None
+
+    @property
+    def message(self) -> str:
+        """``""``, or when and where the run diverged."""
+        if self.diverged_time is None:
+            return ""
+        return f"diverged at {self.diverged_time:.6g} s ({self.diverged_element})"
+
     def _summary(self) -> list[tuple[str, Any]]:
         n = len(self.time)
         span = f"{self.time[0]:.4g}–{self.time[-1]:.4g} s" if n else "empty"

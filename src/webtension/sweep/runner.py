@@ -147,6 +147,19 @@ class SweepResult(ResultProtocol):
                            attrs=dict(self.dataset.attrs),
                            title=str(self.dataset.attrs.get("name", "sweep")))
 
+    @property
+    def success(self) -> bool:
+        """Whether every metric is finite at every grid point (NaN: a diverged run)."""
+        values = np.asarray(self.signal_table().values, dtype=np.float64)
+        return bool(np.all(np.isfinite(values)))
+
+    @property
+    def message(self) -> str:
+        """How many grid points have a metric that is not finite."""
+        values = np.asarray(self.signal_table().values, dtype=np.float64)
+        bad = int(np.sum(~np.all(np.isfinite(values), axis=1))) if values.size else 0
+        return f"{bad} of {values.shape[0]} grid points without a finite metric" if bad else ""
+
     def grid(self, metric: str) -> Any:
         """A metric over the grid, as an array of the grid's shape (axes in spec order).
 
