@@ -21,22 +21,15 @@ False
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
 
 from webtension.experiments.definitions import CONCLUSIONS, PaperConclusion
 from webtension.experiments.results import ExperimentResult, Verdict
 
-__all__ = ["evaluate_conclusions", "gather_metrics"]
+__all__ = ["evaluate_conclusions", "gather_evidence", "gather_metrics"]
 
 Metrics = dict[str, float]
-
-#: Evidence texts of the experiments (``ExperimentResult.evidence``), keyed like the metrics;
-#: set by :func:`evaluate_conclusions` for the rules that quote a study's own words.
-_EVIDENCE: dict[str, str] = {}
-
-
-def _text(m: Metrics, key: str) -> str:
-    return _EVIDENCE.get(key, "")
 
 
 def gather_metrics(results: Sequence[ExperimentResult]) -> Metrics:
@@ -60,17 +53,45 @@ def gather_metrics(results: Sequence[ExperimentResult]) -> Metrics:
     return merged
 
 
+def gather_evidence(results: Sequence[ExperimentResult]) -> dict[str, str]:
+    """All experiments' evidence texts (``ExperimentResult.evidence``) in one mapping.
+
+    Parameters
+    ----------
+    results : sequence of ExperimentResult
+        The experiments' results.
+
+    Returns
+    -------
+    dict
+        Keyed ``"<experiment>.<name>"``, like :func:`gather_metrics`.
+    """
+    return {f"{r.key}.{name}": text for r in results for name, text in r.evidence.items()}
+
+
 class _Missing(Exception):
     pass
 
 
-def _get(metrics: Metrics, key: str) -> float:
-    if key not in metrics:
+@dataclass(frozen=True)
+class _Evidence:
+    """What the rules read: the experiments' numbers and their verdict texts (in words)."""
+
+    metrics: Mapping[str, float]
+    texts: Mapping[str, str]
+
+
+def _get(m: _Evidence, key: str) -> float:
+    if key not in m.metrics:
         raise _Missing(key)
-    return metrics[key]
+    return m.metrics[key]
 
 
-def _passive(m: Metrics) -> tuple[bool, str]:
+def _text(m: _Evidence, key: str) -> str:
+    return m.texts.get(key, "")
+
+
+def _passive(m: _Evidence) -> tuple[bool, str]:
     p56, p200 = _get(m, "endless.passive_56"), _get(m, "endless.passive_200")
     r_high = _get(m, "frequency_maps.r_min_above_resonance")
     holds = p56 - p200 >= 10.0 and p200 < 10.0 and r_high >= 0.9
@@ -79,7 +100,7 @@ def _passive(m: Metrics) -> tuple[bool, str]:
                    f"{r_high:.2f} (>= 0.9 means no attenuation there)")
 
 
-def _active(m: Metrics) -> tuple[bool, str]:
+def _active(m: _Evidence) -> tuple[bool, str]:
     """Conclusion 2: the test of docs/reproduction.md, decided in experiments.fig15."""
     holds = _get(m, "fig15.conclusion_holds") > 0.5
     a200, p200 = _get(m, "endless.active_200"), _get(m, "endless.passive_200")
@@ -88,13 +109,13 @@ def _active(m: Metrics) -> tuple[bool, str]:
                    f"passive {p200:.1f} %")
 
 
-def _span(m: Metrics) -> tuple[bool, str]:
+def _span(m: _Evidence) -> tuple[bool, str]:
     """Conclusion 3: the test of docs/reproduction.md, judged in the nonlinear simulator."""
     holds = _get(m, "frequency_maps.span_simulator_shows") > 0.5
     return holds, _text(m, "frequency_maps.span")
 
 
-def _bandwidth(m: Metrics) -> tuple[bool, str]:
+def _bandwidth(m: _Evidence) -> tuple[bool, str]:
     """Conclusion 4: the test of docs/reproduction.md, decided in experiments.hardware."""
     bandwidth = _get(m, "hardware.actuator_bandwidth_holds") > 0.5
     capacity = _get(m, "hardware.actuator_capacity_holds") > 0.5
@@ -103,13 +124,13 @@ def _bandwidth(m: Metrics) -> tuple[bool, str]:
     return bandwidth and capacity, f"{parts}: {_text(m, 'hardware.actuator')}"
 
 
-def _load_cell(m: Metrics) -> tuple[bool, str]:
+def _load_cell(m: _Evidence) -> tuple[bool, str]:
     """Conclusion 5: the test of docs/reproduction.md, decided in experiments.hardware."""
     holds = _get(m, "hardware.load_cell_holds") > 0.5
     return holds, _text(m, "hardware.load_cell")
 
 
-_RULES: dict[str, Callable[[Metrics], tuple[bool, str]]] = {
+_RULES: dict[str, Callable[[_Evidence], tuple[bool, str]]] = {
     "passive-low-frequency": _passive,
     "active-wider-band": _active,
     "span-constraint": _span,
@@ -118,9 +139,9 @@ _RULES: dict[str, Callable[[Metrics], tuple[bool, str]]] = {
 }
 
 
-def _verdict(conclusion: PaperConclusion, metrics: Metrics) -> Verdict:
+def _verdict(conclusion: PaperConclusion, evidence_in: _Evidence) -> Verdict:
     try:
-        holds, evidence = _RULES[conclusion.key](metrics)
+        holds, evidence = _RULES[conclusion.key](evidence_in)
     except _Missing as exc:
         return Verdict(conclusion.text, False,
                        f"not supported: the number '{exc.args[0]}' could not be computed in "
@@ -142,8 +163,5 @@ def evaluate_conclusions(results: Sequence[ExperimentResult]) -> list[Verdict]:
     list of Verdict
         One per conclusion, in the paper's order.
     """
-    metrics = gather_metrics(results)
-    _EVIDENCE.clear()
-    _EVIDENCE.update({f"{r.key}.{name}": text for r in results
-                      for name, text in r.evidence.items()})
-    return [_verdict(conclusion, metrics) for conclusion in CONCLUSIONS]
+    evidence = _Evidence(gather_metrics(results), gather_evidence(results))
+    return [_verdict(conclusion, evidence) for conclusion in CONCLUSIONS]
