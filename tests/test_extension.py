@@ -3,8 +3,9 @@ every command that asks the registries, with no other edit.
 
 - the controllers' registry (:mod:`webtension.control.registry`): the sweep fills in the
   disturbance option the toy declares, ``analyze loop`` takes it by its declared linearity and
-  tuning and checks its declared ranges, ``export plc`` lists its declared block among the
-  laws of its actuator;
+  tuning and checks its declared ranges, ``export plc`` lists it among the laws of its actuator
+  and renders it with the block it declares (or refuses it, naming the block it declares), the
+  page (``webtension app``) runs and tunes it by its declared tuning (or refuses it);
 - the log-format table (:mod:`webtension.io._formats`): ``read_log`` detects the toy by its
   signature, reads it through its reader, ``webtension fft`` analyses it, and the messages that
   list the formats read name it.
@@ -49,29 +50,39 @@ class ToyPI(PaperPI):
 
 
 class ToyIMC(PaperIMC):
-    """The paper's IMC under another name: needs the disturbance frequency; a PLC block."""
+    """The paper's IMC under another name: needs the disturbance frequency; rendered on a PLC
+    by the IMC block."""
 
     CAPABILITIES = Capabilities(disturbance="frequency", linear=True, tuning="imc",
-                                plc_block="toy-imc-block", ranges={"kp": (0.0, 1e3)})
+                                plc_block="imc", ranges={"kp": (0.0, 1e3)})
+
+
+class ToyUnrendered(PaperIMC):
+    """Declares a PLC block that export plc cannot generate, and a tuning the page lacks."""
+
+    CAPABILITIES = Capabilities(disturbance="frequency", linear=True, tuning="harmonic",
+                                plc_block="toy-block")
 
 
 @pytest.fixture
 def toys() -> Iterator[None]:
     register_controller("toy-pi", lambda: ToyPI)
     register_controller("toy-imc", lambda: ToyIMC)
+    register_controller("toy-unrendered", lambda: ToyUnrendered)
     try:
         yield
     finally:
         unregister_controller("toy-pi")
         unregister_controller("toy-imc")
+        unregister_controller("toy-unrendered")
 
 
 def test_the_registry_reads_what_the_toys_declare(toys: None) -> None:
-    assert controller_names()[-2:] == ("toy-pi", "toy-imc")
+    assert controller_names()[-3:] == ("toy-pi", "toy-imc", "toy-unrendered")
     assert capabilities("toy-imc").disturbance_options(2.0, 1.0) == {"frequency": 2.0}
     assert capabilities("toy-pi").ranges["kp"] == (0.0, 10.0)
-    assert "toy-imc-block" in plc_controllers("dancer")
-    assert "toy-imc-block" not in plc_controllers("roller")
+    assert "toy-imc" in plc_controllers("dancer")
+    assert "toy-imc" not in plc_controllers("roller")
 
 
 def test_the_toys_are_gone_after_the_fixture() -> None:
@@ -130,12 +141,62 @@ def test_the_sweep_fills_in_the_toys_disturbance_frequency(toys: None) -> None:
         np.testing.assert_array_equal(toy.dataset[metric].values, imc.dataset[metric].values)
 
 
-def test_export_plc_lists_the_toys_block(toys: None, capsys: pytest.CaptureFixture[str]) -> None:
-    # the laws of an active dancer are what the registered controllers declare; the toy's
-    # block is listed (its ST generator would be export/plc's to add)
+def test_export_plc_lists_the_toys(toys: None, capsys: pytest.CaptureFixture[str]) -> None:
+    # the laws of an active dancer are what the registered controllers declare
     code, _, err = _cli(capsys, "export", "plc", "--from-line", "fife", "--controller",
                         "dancer-trim", "--out", "unused")
-    assert code == 2 and "toy-imc-block" in err and "harmonic-imc" in err
+    assert code == 2 and "toy-imc" in err and "harmonic-imc" in err
+
+
+IMC_PARAMS = ["--param", "kp=0.005", "--param", "kimc=0.02", "--param", "frequency=2.7",
+              "--param", "output_min=-0.05", "--param", "output_max=0.05"]
+
+
+def test_export_plc_renders_a_toy_with_the_block_it_declares(
+        toys: None, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    written = {}
+    for name in ("toy-imc", "imc"):
+        out = tmp_path / name
+        code, _, err = _cli(capsys, "export", "plc", "--controller", name, *IMC_PARAMS,
+                            "--sample-period", "0.001", "--out", str(out))
+        assert code == 0, err
+        written[name] = {p.name: p.read_text(encoding="utf-8") for p in out.glob("*.st")}
+    assert written["toy-imc"] and written["toy-imc"] == written["imc"]  # the same IMC block
+
+
+def test_export_plc_refuses_a_toy_whose_block_it_cannot_generate(
+        toys: None, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    code, _, err = _cli(capsys, "export", "plc", "--controller", "toy-unrendered",
+                        *IMC_PARAMS, "--out", str(tmp_path / "out"))
+    assert code == 2 and len(err.strip().splitlines()) == 1
+    assert "toy-unrendered declares 'toy-block'" in err and "harmonic-imc" in err
+    assert not (tmp_path / "out").exists()
+
+
+def _page_design(controller: str) -> object:
+    from webtension.app.compute import DEFAULTS, parse_design
+
+    return parse_design({**DEFAULTS, "dancer": "active", "controller": controller})
+
+
+def test_the_page_tunes_and_runs_a_toy_by_its_declared_tuning(toys: None) -> None:
+    from webtension.app.compute import tune_gains
+    from webtension.app.loop_views import loop_controller_of
+
+    toy, pi = _page_design("toy-pi"), _page_design("pi")
+    # stability alone (settle=False): the default design's PI does not meet the settling rule
+    assert tune_gains(toy, settle=False) == tune_gains(pi, settle=False)  # type: ignore[arg-type]
+    assert isinstance(loop_controller_of(toy.loop), ToyPI)  # type: ignore[attr-defined]
+    toy_imc = _page_design("toy-imc")
+    assert isinstance(loop_controller_of(toy_imc.loop), ToyIMC)  # type: ignore[attr-defined]
+    assert tune_gains(toy_imc, settle=False) == tune_gains(  # type: ignore[arg-type]
+        _page_design("imc"), settle=False)  # type: ignore[arg-type]
+
+
+def test_the_page_refuses_a_toy_it_has_no_gain_fields_for(toys: None) -> None:
+    with pytest.raises(ParameterError, match="controller = 'toy-unrendered'") as info:
+        _page_design("toy-unrendered")
+    assert "toy-pi" in str(info.value) and "toy-imc" in str(info.value)
 
 
 # --------------------------------------------------------------------------- a toy log format

@@ -35,8 +35,14 @@ from webtension.model.presets import (
 )
 from webtension.units import SI_UNITS, to_si
 
-__all__ = ["BAND_HIGH", "BAND_LOW", "BELLOFRAM_STROKE", "DEFAULTS", "FIELD_RANGES", "PRESETS",
-           "Design", "Disturbance", "LoopSettings", "format_number", "parse_design"]
+__all__ = ["BAND_HIGH", "BAND_LOW", "BELLOFRAM_STROKE", "DEFAULTS", "FIELD_RANGES",
+           "PAGE_TUNINGS", "PRESETS", "Design", "Disturbance", "LoopSettings", "format_number",
+           "loop_gains", "page_controllers", "parse_design"]
+
+#: The tunings (a controller's declared ``Capabilities.tuning``) whose gains the page has
+#: fields for: ``"pi"`` sets ``kp`` and ``ki``; ``"imc"`` sets ``kp`` and ``kimc`` at the IMC
+#: frequency.
+PAGE_TUNINGS = ("pi", "imc")
 
 
 #: The Bellofram cylinder's stroke on the paper's OSU platform, m (paper, Section 5).
@@ -141,6 +147,47 @@ class Disturbance:
         return out
 
 
+def page_controllers() -> tuple[str, ...]:
+    """The registered controllers the page can run and tune, by what they declare.
+
+    A controller qualifies when its ``Capabilities.tuning`` is one of :data:`PAGE_TUNINGS`
+    (the page has fields for those gains) and it needs no disturbance option other than a
+    frequency (the page's IMC frequency).
+
+    Returns
+    -------
+    tuple of str
+        In registration order.
+    """
+    from webtension.control.registry import capabilities, controller_names
+
+    return tuple(n for n in controller_names() if capabilities(n).tuning in PAGE_TUNINGS
+                 and capabilities(n).disturbance in (None, "frequency"))
+
+
+def loop_gains(loop: LoopSettings) -> dict[str, float]:
+    """The constructor options of the loop's controller, from what its class declares.
+
+    Parameters
+    ----------
+    loop : LoopSettings
+        The page's loop.
+
+    Returns
+    -------
+    dict
+        ``kp`` and ``ki`` (a ``"pi"`` tuning) or ``kp``, ``kimc`` and the disturbance option
+        (``frequency``: the IMC frequency); without ``sample_period``.
+    """
+    from webtension.control.registry import capabilities
+
+    caps = capabilities(loop.controller)
+    if caps.tuning == "pi":
+        return {"kp": loop.kp, "ki": loop.ki}
+    return {"kp": loop.kp, "kimc": loop.kimc,
+            **caps.disturbance_options(loop.imc_freq_hz, line_speed=math.nan)}
+
+
 @dataclass(frozen=True)
 class LoopSettings:
     """The active dancer's outer tension loop and the time-response settings.
@@ -148,7 +195,8 @@ class LoopSettings:
     Parameters
     ----------
     controller : str
-        ``"pi"`` (eq. 24) or ``"imc"`` (eqs. 26–27).
+        A registered controller the page runs (:func:`page_controllers`): ``"pi"`` (eq. 24),
+        ``"imc"`` (eqs. 26–27), or any that declares one of :data:`PAGE_TUNINGS`.
     kp, ki : float
         Proportional (m/s per N) and integral (m/s per N·s) gains.
     kimc : float
@@ -358,7 +406,7 @@ def parse_design(values: Mapping[str, Any]) -> Design:
     disturbance = _disturbance(values, section.speed, nyquist)
     f0 = disturbance.fundamental_hz
 
-    controller = _choice(values, "controller", ("pi", "imc"))
+    controller = _choice(values, "controller", page_controllers())
     imc_text = str(_field(values, "imc_freq_hz")).lower()
     if imc_text == "auto":
         imc_freq = f0

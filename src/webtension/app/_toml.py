@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 
-from webtension.app._design import Design
+from webtension.app._design import Design, loop_gains
 
 __all__ = ["design_to_toml"]
 
@@ -59,8 +59,7 @@ def design_to_toml(design: Design) -> str:
     ]
     command = f"webtension simulate design.toml --duration {loop.duration:g}"
     if design.kind == "active":
-        gains = ({"kp": loop.kp, "ki": loop.ki} if loop.controller == "pi" else
-                 {"kp": loop.kp, "kimc": loop.kimc, "frequency": loop.imc_freq_hz})
+        gains = loop_gains(loop)
         command += f" --controller {loop.controller}" + "".join(
             f" --param {key}={value:.6g}" for key, value in gains.items())
     lines.append(f"# Run it: {command}")

@@ -40,6 +40,7 @@ from webtension.app import line_view
 from webtension.app._design import (
     DEFAULTS,
     FIELD_RANGES,
+    PAGE_TUNINGS,
     PRESETS,
     Design,
     Disturbance,
@@ -49,9 +50,10 @@ from webtension.app._design import (
 )
 from webtension.app._toml import design_to_toml as design_line_toml
 from webtension.app.loop_views import loop_controller_of
+from webtension.control.registry import capabilities
 from webtension.core.types import FloatArray
 from webtension.design.tuning import MarginSpec, tune_imc, tune_pi
-from webtension.errors import UnstableDesignError
+from webtension.errors import ParameterError, UnstableDesignError
 from webtension.model.paper_active import (
     active_state_space,
     active_transfer_functions,
@@ -466,9 +468,10 @@ def tune_gains(design: Design, *, max_sensitivity: float = 1.6,
                settle: bool = True) -> dict[str, str]:
     """Gains of the design's controller tuned for ``max |S| <= max_sensitivity``.
 
-    PI: the largest integral gain (``design.tuning.tune_pi``); IMC: the largest K_imc at the
-    IMC frequency (``design.tuning.tune_imc``); both on the paper's U→T2 (or the model without
-    X terms) behind the actuator lag, sampled at T_s.
+    The controller's declared tuning (``Capabilities.tuning``, not its name) picks the search:
+    ``"pi"``: the largest integral gain (``design.tuning.tune_pi``); ``"imc"``: the largest
+    K_imc at the IMC frequency (``design.tuning.tune_imc``); both on the paper's U→T2 (or the
+    model without X terms) behind the actuator lag, sampled at T_s.
 
     Parameters
     ----------
@@ -489,6 +492,8 @@ def tune_gains(design: Design, *, max_sensitivity: float = 1.6,
     ------
     UnstableDesignError
         When no gains meet the bound; the message says why.
+    ParameterError
+        When the controller declares a tuning the page has no gain fields for.
     """
     s, loop = design.section, design.loop
     assert s.actuator is not None
@@ -496,13 +501,19 @@ def tune_gains(design: Design, *, max_sensitivity: float = 1.6,
     margins = MarginSpec(max_sensitivity=max_sensitivity)
     lag = ActuatorLag(s.actuator.bandwidth_hz)
     time_scale = s.time_scale_s if settle else None
-    if loop.controller == "pi":
+    # The tuning the controller declares, not its name, picks the branch.
+    tuning = capabilities(loop.controller).tuning
+    if tuning == "pi":
         pi = tune_pi(plant, sample_period=loop.sample_period, margins=margins, actuator=lag,
                      time_scale_s=time_scale)
         return {"kp": format_number(pi.kp), "ki": format_number(pi.ki)}
-    imc = tune_imc(plant, sample_period=loop.sample_period, frequency_hz=loop.imc_freq_hz,
-                   margins=margins, actuator=lag, time_scale_s=time_scale)
-    return {"kp": format_number(imc.kp), "kimc": format_number(imc.kimc)}
+    if tuning == "imc":
+        imc = tune_imc(plant, sample_period=loop.sample_period, frequency_hz=loop.imc_freq_hz,
+                       margins=margins, actuator=lag, time_scale_s=time_scale)
+        return {"kp": format_number(imc.kp), "kimc": format_number(imc.kimc)}
+    raise ParameterError("controller", loop.controller,
+                         f"a controller whose declared tuning is one of {', '.join(PAGE_TUNINGS)} "
+                         f"(its Capabilities.tuning is {tuning!r})")
 
 
 def tune_relaxed(design: Design) -> dict[str, Any]:

@@ -40,7 +40,7 @@ from webtension.analysis.closed_loop import (
     discretize_plant,
     loop_frequency_response,
 )
-from webtension.app._design import FIELD_RANGES, Design, LoopSettings, parse_design
+from webtension.app._design import FIELD_RANGES, Design, LoopSettings, loop_gains, parse_design
 from webtension.control.registry import make_controller
 from webtension.core.types import FloatArray
 from webtension.errors import ParameterError, WebtensionError
@@ -77,10 +77,7 @@ def loop_controller_of(loop: LoopSettings, *, locked: bool = False) -> Any:
     """
     if locked:
         return make_controller("pi", kp=0.0, ki=0.0, sample_period=loop.sample_period)
-    if loop.controller == "pi":
-        return make_controller("pi", kp=loop.kp, ki=loop.ki, sample_period=loop.sample_period)
-    return make_controller("imc", kp=loop.kp, kimc=loop.kimc, frequency=loop.imc_freq_hz,
-                           sample_period=loop.sample_period)
+    return make_controller(loop.controller, **loop_gains(loop), sample_period=loop.sample_period)
 
 
 def _sig(values: Any, digits: int = 6) -> list[float | None]:

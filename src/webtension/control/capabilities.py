@@ -16,8 +16,9 @@ new controller is added by declaring its :class:`Capabilities` and registering i
   ``"harmonic"``: the adaptation gain of a resonator bank), None when it cannot;
 - ``actuator``: what the command drives: ``"dancer"`` (an active dancer's velocity) or
   ``"roller"`` (a driven roller's speed trim);
-- ``plc_block``: the export name of its PLC function block (``webtension export plc
-  --controller``), None when it has none;
+- ``plc_block``: the PLC function block that renders it, one ``webtension export plc``
+  generates (``"pi"``, ``"imc"``, ...; for the built-in laws also their registered name, which
+  ``export plc --controller`` takes), None when it has none;
 - ``ranges``: the finite range of each numeric constructor option, in SI, checked by the
   commands before anything is computed.
 
@@ -69,7 +70,7 @@ class Capabilities:
     actuator : str
         ``"dancer"`` or ``"roller"``.
     plc_block : str, optional
-        Export name of its PLC block.
+        The PLC block that renders it (one ``export plc`` generates).
     ranges : mapping of str to (float, float)
         Constructor option -> (low, high), SI, both inclusive.
     """

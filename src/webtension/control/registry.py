@@ -200,8 +200,24 @@ def _declared(cls: type) -> Capabilities:
     return declared if isinstance(declared, Capabilities) else Capabilities()
 
 
+def class_capabilities(cls: type) -> Capabilities:
+    """What a controller class declares (its ``CAPABILITIES``), for a caller holding an object.
+
+    Parameters
+    ----------
+    cls : type
+        A controller class.
+
+    Returns
+    -------
+    Capabilities
+        The default :class:`Capabilities` when it declares none.
+    """
+    return _declared(cls)
+
+
 def plc_controllers(actuator: str) -> tuple[str, ...]:
-    """The registered controllers with a PLC block that drive ``actuator``, by block name.
+    """The registered laws with a PLC block that drive ``actuator`` (``export plc --controller``).
 
     Parameters
     ----------
@@ -211,15 +227,39 @@ def plc_controllers(actuator: str) -> tuple[str, ...]:
     Returns
     -------
     tuple of str
-        Their PLC block names (``export plc --controller``), in registration order.
+        Their registered names (for the built-in laws also the names of their blocks), in
+        registration order: the controllers, then a driven roller's speed-trim laws.
     """
-    loaders = [*_REGISTRY.items(), *_ROLLER_LAWS.items()]
     out = []
-    for _name, loader in loaders:
+    for name, loader in [*_REGISTRY.items(), *_ROLLER_LAWS.items()]:
         declared = _declared(loader())
         if declared.plc_block is not None and declared.actuator == actuator:
-            out.append(declared.plc_block)
+            out.append(name)
     return tuple(out)
+
+
+def plc_law_class(name: str) -> type[Controller]:
+    """The class behind a name :func:`plc_controllers` lists (a controller or a trim law).
+
+    Parameters
+    ----------
+    name : str
+        A registered controller or one of the roller laws (``dancer-trim``,
+        ``load-cell-pi``).
+
+    Returns
+    -------
+    type
+        The class; its ``CAPABILITIES.plc_block`` says which block renders it.
+
+    Raises
+    ------
+    ParameterError
+        When ``name`` is neither.
+    """
+    if name in _ROLLER_LAWS:
+        return _ROLLER_LAWS[name]()
+    return controller_class(name)
 
 
 def controller_class(name: str) -> type[Controller]:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 from webtension.errors import ParameterError
@@ -40,39 +40,13 @@ class BlockSpec:
     safeguards: bool
 
 
-def _paper_pi() -> type:
-    from webtension.control.pi import PaperPI
-    return PaperPI
+def _registered(name: str) -> Callable[[], type]:
+    """The loader of a law through the controllers' registry (no class named here)."""
+    def load() -> type:
+        from webtension.control.registry import plc_law_class
 
-
-def _industrial_pi() -> type:
-    from webtension.control.industrial_pi import IndustrialPI
-    return IndustrialPI
-
-
-def _paper_imc() -> type:
-    from webtension.control.imc import PaperIMC
-    return PaperIMC
-
-
-def _harmonic_imc() -> type:
-    from webtension.control.harmonic_imc import HarmonicIMC
-    return HarmonicIMC
-
-
-def _dancer_trim() -> type:
-    from webtension.control.dancer_control import DancerPositionTrim
-    return DancerPositionTrim
-
-
-def _load_cell_pi() -> type:
-    from webtension.control.dancer_control import LoadCellTensionPI
-    return LoadCellTensionPI
-
-
-def _repetitive() -> type:
-    from webtension.control.repetitive import RepetitiveController
-    return RepetitiveController
+        return plc_law_class(name)
+    return load
 
 
 def _taper() -> type:
@@ -86,19 +60,19 @@ def _diameter() -> type:
 
 
 _SPECS = (
-    BlockSpec("pi", _paper_pi,
+    BlockSpec("pi", _registered("pi"),
               "the paper's PI, eq. (24), limits and conditional integration", False),
-    BlockSpec("pi-industrial", _industrial_pi,
+    BlockSpec("pi-industrial", _registered("pi-industrial"),
               "velocity-form PI with output and rate limits", True),
-    BlockSpec("imc", _paper_imc,
+    BlockSpec("imc", _registered("imc"),
               "the paper's IMC at a fixed frequency, eqs. (26)-(27)", True),
-    BlockSpec("harmonic-imc", _harmonic_imc,
+    BlockSpec("harmonic-imc", _registered("harmonic-imc"),
               "IMC whose internal models follow the line speed", True),
-    BlockSpec("repetitive", _repetitive,
+    BlockSpec("repetitive", _registered("repetitive"),
               "plug-in repetitive controller on a velocity-form PI base", True),
-    BlockSpec("dancer-trim", _dancer_trim,
+    BlockSpec("dancer-trim", _registered("dancer-trim"),
               "dancer-position PID trim of a driven roller's speed", True),
-    BlockSpec("load-cell-pi", _load_cell_pi,
+    BlockSpec("load-cell-pi", _registered("load-cell-pi"),
               "load-cell tension PI trimming a driven roller's speed", True),
     BlockSpec("taper", _taper,
               "taper tension set point from the roll diameter", False),
@@ -111,10 +85,20 @@ PLC_BLOCKS: dict[str, BlockSpec] = {s.name: s for s in _SPECS}
 
 
 def _spec(name: str) -> BlockSpec:
-    try:
+    """The block of an export name, or of a controller registered since (a plug-in): the
+    block its class declares (``Capabilities.plc_block``) renders it."""
+    from webtension.control.registry import capabilities, controller_names
+
+    if isinstance(name, str) and name in PLC_BLOCKS:
         return PLC_BLOCKS[name]
-    except (KeyError, TypeError):
-        raise ParameterError("--controller", name, "one of " + ", ".join(PLC_BLOCKS)) from None
+    if not (isinstance(name, str) and name in controller_names()):
+        raise ParameterError("--controller", name, "one of " + ", ".join(PLC_BLOCKS))
+    block = capabilities(name).plc_block
+    if block not in PLC_BLOCKS:
+        raise ParameterError("--controller", name, "a controller whose declared PLC block is "
+                             f"one export plc generates ({', '.join(PLC_BLOCKS)}); {name} "
+                             f"declares {block!r}")
+    return replace(PLC_BLOCKS[block], load=_registered(name))
 
 
 def _int_option(key: str, value: Any) -> int:
@@ -194,13 +178,13 @@ def make_exported(name: str, options: dict[str, Any], *,
             opts[key] = _int_option(key, opts[key])
         elif key in _BOOL_KEYS:
             opts[key] = _bool_option(key, opts[key])
-        elif key in _LIST_KEYS and name == "harmonic-imc":
+        elif key in _LIST_KEYS and spec.name == "harmonic-imc":
             opts[key] = _list_option(key, opts[key], _LIST_KEYS[key])
-        elif key in ("q_taps", "learning_b", "learning_a") and name == "repetitive":
+        elif key in ("q_taps", "learning_b", "learning_a") and spec.name == "repetitive":
             opts[key] = _list_option(key, opts[key], False)
-        elif key == "profile" and name == "taper":
+        elif key == "profile" and spec.name == "taper":
             opts[key] = _profile_option(opts[key])
-    if name == "repetitive" and ("learning_b" in opts or "learning_a" in opts):
+    if spec.name == "repetitive" and ("learning_b" in opts or "learning_a" in opts):
         opts["learning_filter"] = (opts.pop("learning_b", (1.0,)), opts.pop("learning_a", (1.0,)))
     low = opts.pop("output_min", -math.inf)
     high = opts.pop("output_max", math.inf)
@@ -264,35 +248,67 @@ def block_for(obj: Any) -> FunctionBlock:
 
 def _law_block(obj: Any) -> FunctionBlock:
     """The block of the law itself (without the HMI safeguards)."""
-    from webtension.control.dancer_control import DancerPositionTrim, LoadCellTensionPI
-    from webtension.control.harmonic_imc import HarmonicIMC
-    from webtension.control.imc import PaperIMC
-    from webtension.control.industrial_pi import IndustrialPI
-    from webtension.control.pi import PaperPI
-    from webtension.export.plc import _loops
+    from webtension.control.registry import class_capabilities
 
-    builders: list[tuple[type, Callable[[Any], FunctionBlock]]] = [
-        (PaperPI, _loops.paper_pi_block), (IndustrialPI, _loops.industrial_pi_block),
-        (PaperIMC, _loops.imc_block), (DancerPositionTrim, _loops.trim_block),
-        (LoadCellTensionPI, _loops.trim_block)]
-    for cls, build in builders:
-        if isinstance(obj, cls):
-            return build(obj)
-    if isinstance(obj, HarmonicIMC):
-        from webtension.export.plc._harmonic import harmonic_imc_block
-
-        return harmonic_imc_block(obj)
-    from webtension.control.repetitive import RepetitiveController
-
-    if isinstance(obj, RepetitiveController):
-        from webtension.export.plc._repetitive import repetitive_block
-
-        return repetitive_block(obj)
+    if not isinstance(obj, _RollCalc):
+        # The block the object's class declares, not the class, picks the generator.
+        block = class_capabilities(type(obj)).plc_block
+        generator = _GENERATORS.get(block or "")
+        if generator is not None:
+            return generator(obj)
     if isinstance(obj, _RollCalc):
         from webtension.export.plc import _roll
 
         if obj.name == "taper":
             return _roll.taper_block(obj.spec)
         return _roll.diameter_block(obj.spec, obj.sample_period, obj.initial)
+    # The block the object's class declares, not its class, picks the generator.
+    generator = _GENERATORS.get(class_capabilities(type(obj)).plc_block or "")
+    if generator is not None:
+        return generator(obj)
     raise ParameterError("controller", type(obj).__name__,
                          "one of the exported controllers: " + ", ".join(PLC_BLOCKS))
+
+
+def _pi_block(obj: Any) -> FunctionBlock:
+    from webtension.export.plc._loops import paper_pi_block
+
+    return paper_pi_block(obj)
+
+
+def _industrial_pi_block(obj: Any) -> FunctionBlock:
+    from webtension.export.plc._loops import industrial_pi_block
+
+    return industrial_pi_block(obj)
+
+
+def _imc_block(obj: Any) -> FunctionBlock:
+    from webtension.export.plc._loops import imc_block
+
+    return imc_block(obj)
+
+
+def _trim_block(obj: Any) -> FunctionBlock:
+    from webtension.export.plc._loops import trim_block
+
+    return trim_block(obj)
+
+
+def _harmonic_block(obj: Any) -> FunctionBlock:
+    from webtension.export.plc._harmonic import harmonic_imc_block
+
+    return harmonic_imc_block(obj)
+
+
+def _repetitive_block(obj: Any) -> FunctionBlock:
+    from webtension.export.plc._repetitive import repetitive_block
+
+    return repetitive_block(obj)
+
+
+#: Declared PLC block (``Capabilities.plc_block``) -> its generator (imported on first use).
+_GENERATORS: dict[str, Callable[[Any], FunctionBlock]] = {
+    "pi": _pi_block, "pi-industrial": _industrial_pi_block, "imc": _imc_block,
+    "harmonic-imc": _harmonic_block, "repetitive": _repetitive_block,
+    "dancer-trim": _trim_block, "load-cell-pi": _trim_block,
+}
