@@ -24,6 +24,7 @@ from typing import Annotated, Any
 import typer
 
 from webtension.errors import ParameterError
+from webtension.model.presets import FIFE_SPEEDS, OSU_DISTURBANCE_CIRCUMFERENCE
 
 DEFAULT_FREQS = (0.5, 1.0, 2.0, 3.5, 5.5, 7.5, 13.5, 15.5, 20.0)
 
@@ -41,9 +42,20 @@ def analysable_controllers() -> tuple[str, ...]:
     return tuple(n for n in controller_names()
                  if capabilities(n).linear and capabilities(n).tuning is not None)
 
+#: The Fife line's disturbance fundamental at its first speed (1.52 m/s, 300 fpm), Hz (paper).
+FIFE_DISTURBANCE_HZ = 5.5
 #: Out-of-round roller circumference of each built-in line, m (OSU: 0.284 m/s at 0.74 Hz;
 #: Fife: 1.52 m/s at 5.5 Hz).
-CIRCUMFERENCE = {"osu": 0.38, "fife": 1.52 / 5.5}
+CIRCUMFERENCE = {"osu": OSU_DISTURBANCE_CIRCUMFERENCE, "fife": FIFE_SPEEDS[0] / FIFE_DISTURBANCE_HZ}
+#: Sample period of a built-in line's loop when --sample-period is not given, s.
+DEFAULT_SAMPLE_PERIOD = 0.001
+#: Lowest non-zero --freq, Hz (below it a record long enough to resolve it is days long).
+MIN_FREQUENCY_HZ = 1e-4
+#: Highest resonator frequency of a harmonic bank, as a fraction of the sample rate (90 % of
+#: Nyquist: a resonator closer to it has too few samples per period to track its phase).
+RESONATOR_LIMIT = 0.45
+#: Range searched for the harmonic bank's common adaptation gain.
+HARMONIC_GAIN_BOUNDS = (1e-7, 1.0)
 
 
 def preset_plant(line: str, *, model: str = "paper", speed: Any = None) -> tuple[Any, Any, str]:
@@ -125,8 +137,9 @@ def loop_command(
     nyq = 0.5 / ts
     freqs = list(freq) if freq else list(DEFAULT_FREQS)
     for f in freqs:
-        if not (math.isfinite(f) and (f == 0 or 1e-4 <= f) and f < nyq):
-            raise ParameterError("--freq", f, f"0 or a frequency in [1e-4, {nyq:g}) Hz")
+        if not (math.isfinite(f) and (f == 0 or MIN_FREQUENCY_HZ <= f) and f < nyq):
+            raise ParameterError("--freq", f, f"0 or a frequency in [{MIN_FREQUENCY_HZ:g}, "
+                                 f"{nyq:g}) Hz")
     margins = MarginSpec(max_sensitivity=max_sensitivity)
     f_imc = _imc_frequency(caps, imc_freq, setup)
     bandwidth_hz = setup.actuator.bandwidth_hz if setup.actuator is not None else None
@@ -202,7 +215,7 @@ def _setup(line: str, *, model: str, speed: str | None, sample_period: float | N
         bw = actuator_bandwidth if actuator_bandwidth is not None else (
             section.actuator.bandwidth_hz if section.actuator is not None else None)
         setup = _Setup(plant, label, section.speed, section.time_scale_s,
-                       sample_period if sample_period is not None else 0.001,
+                       sample_period if sample_period is not None else DEFAULT_SAMPLE_PERIOD,
                        ActuatorLag(bw, order=actuator_order) if bw is not None else None,
                        CIRCUMFERENCE[line.lower()])
     if not setup.sample_period > 0:
@@ -335,11 +348,12 @@ def _controller(name: str, plant: Any, ts: float, actuator: Any, margins: Any, *
         # cannot hold a line whose tension integrates the dancer velocity).
         kp0 = tune_pi(plant, sample_period=ts, margins=margins, actuator=actuator,
                       time_scale_s=time_scale_s).kp if kp is None else kp
-        harmonics = tuple(h for h in (1, 2, 3) if h * f_imc < 0.45 / ts)
+        harmonics = tuple(h for h in (1, 2, 3) if h * f_imc < RESONATOR_LIMIT / ts)
         cls_kwargs: dict[str, Any] = {
             "kp": kp0, **caps.disturbance_options(f_imc, line_speed), "harmonics": harmonics,
             "sample_period": ts,
-            "freq_range": (0.5 * f_imc, min(0.45 / ts, (harmonics[-1] + 0.5) * f_imc))}
+            "freq_range": (0.5 * f_imc, min(RESONATOR_LIMIT / ts,
+                                            (harmonics[-1] + 0.5) * f_imc))}
         bank: Any = controller_class(name)  # a resonator bank built from the plant
 
         speed = line_speed
@@ -350,7 +364,7 @@ def _controller(name: str, plant: Any, ts: float, actuator: Any, margins: Any, *
             return ctrl.transfer_function(line_speed=speed)
 
         g, _ = tune_gain_scale(build, plant, sample_period=ts, margins=margins,
-                               actuator=actuator, bounds=(1e-7, 1.0),
+                               actuator=actuator, bounds=HARMONIC_GAIN_BOUNDS,
                                time_scale_s=time_scale_s)
         ctrl = bank.from_plant(_with_actuator(plant, actuator), gains=[g] * len(harmonics),
                                **cls_kwargs)

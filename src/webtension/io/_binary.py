@@ -24,7 +24,16 @@ from webtension.errors import ParameterError
 
 from ._formats import LogFormat, read_registered, register_log_format
 from ._stamps import EXCEL_DAY_UNITS, excel_days_to_seconds
-from ._types import FloatArray, Log, is_units_row, match_column, printable, split_unit
+from ._types import (
+    DATA_AGREEMENT,
+    LOOKAHEAD,
+    FloatArray,
+    Log,
+    is_units_row,
+    match_column,
+    printable,
+    split_unit,
+)
 
 #: Header rows and leading rows of an Excel sheet examined to find the data.
 XLSX_HEAD_ROWS = 200
@@ -297,10 +306,10 @@ def _xlsx_first_data(head: list[tuple[Any, ...]]) -> int | None:
             continue
         if "t" not in pattern:
             return index
-        ahead = head[index + 1:index + 9]
+        ahead = head[index + 1:index + LOOKAHEAD + 1]
         agree = sum(all(a == b or "?" in (a, b) for a, b in
                         zip(pattern, [_cell_kind(v) for v in r], strict=False)) for r in ahead)
-        if ahead and agree >= 0.75 * len(ahead):
+        if ahead and agree >= DATA_AGREEMENT * len(ahead):
             return index
     return None
 

@@ -19,11 +19,17 @@ from webtension.errors import ParameterError
 
 from . import _stamps
 from ._source import HEAD_BYTES, Source, open_text
-from ._types import FloatArray, Log, is_units_row, match_column, printable, split_unit
+from ._types import (
+    DATA_AGREEMENT,
+    LOOKAHEAD,
+    FloatArray,
+    Log,
+    is_units_row,
+    match_column,
+    printable,
+    split_unit,
+)
 
-#: Content lines after a candidate first data line that must agree with it (field count and
-#: which fields are numbers): a few ``key;value`` metadata lines are not mistaken for data.
-LOOKAHEAD = 8
 #: Data lines examined to fix the decimal mark and what each column holds.
 SAMPLE_ROWS = 50
 #: Bytes examined first for the header (then :data:`HEAD_BYTES` if the data starts later).
@@ -101,7 +107,7 @@ def _find_data(lines: list[tuple[int, int, str]]) -> tuple[int, str, str] | None
         # followed by lines of the same shape, metadata by the header.
         ahead = sample[1:LOOKAHEAD + 1]
         if ahead and sum(_agrees(pattern, _pattern(row, decimal)) for row in ahead) \
-                >= 0.75 * len(ahead):
+                >= DATA_AGREEMENT * len(ahead):
             return index, delimiter, decimal
     return None
 

@@ -12,8 +12,16 @@ from numpy.typing import NDArray
 from webtension.core.types import FloatArray
 from webtension.errors import ParameterError
 
-__all__ = ["FloatArray", "Log", "UniformSignal", "is_units_row", "match_column", "printable",
-           "split_unit"]
+__all__ = ["DATA_AGREEMENT", "LOOKAHEAD", "FloatArray", "Log", "UniformSignal", "is_units_row",
+           "match_column", "printable", "split_unit"]
+
+#: Content lines after a candidate first data line that must agree with it (field count and
+#: which fields are numbers): a few ``key;value`` metadata lines are not mistaken for data.
+#: Shared by the text and the spreadsheet readers.
+LOOKAHEAD = 8
+#: Fraction of those lines that must agree for the candidate to be data (a status column or a
+#: gap may make a line or two differ).
+DATA_AGREEMENT = 0.75
 
 _UNIT_ONLY = re.compile(r"^[\[(]?\s*[A-Za-z°%µ][A-Za-z0-9°%µ/*^.·\- ]*\s*[\])]?$")
 _UNIT_PATTERNS = (

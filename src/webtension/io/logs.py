@@ -53,7 +53,9 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -117,6 +119,8 @@ MAX_BRIDGED_SAMPLES = 5
 GAP_FACTOR = 1.5
 #: Largest magnitude of a time stamp, s (beyond it float64 cannot hold a millisecond).
 MAX_TIME_S = 1e12
+#: Intervals within this fraction of the median count as uniform (no resampling).
+UNIFORM_TOLERANCE = 1e-6
 #: Time units a time column may carry, and their factor to seconds.
 TIME_UNITS = {"": 1.0, "s": 1.0, "sec": 1.0, "ms": 1e-3, "us": 1e-6, "µs": 1e-6, "min": 60.0,
               "h": 3600.0}
@@ -226,27 +230,59 @@ def uniform_signal(log: Log, column: str, *, fs: float | None = None,
         raise ParameterError("--gaps", on_gap, "'error' or 'longest'", log.path)
     key = log.resolve(column)
     unit = log.units.get(key, "") or _suffix_unit(key)
-    values = log.columns[key]
-    notes: list[str] = []
     if fs is not None:
-        fs_value = float(fs)
-        if not (math.isfinite(fs_value) and 1e-9 < fs_value < 1e12):
-            raise ParameterError("--fs", fs, "between 1e-9 and 1e12 Hz", log.path)
-        if on_gap == "longest":
-            part = _longest_part(np.arange(values.size) / fs_value, values, max_gap_fraction)
-            if part is not None:
-                return _part_signal(log, key, None, fs_value, part, max_gap_fraction)
-        filled_values, filled = _fill_nans(values, log.path, key, max_gap_fraction)
-        if filled:
-            notes.append(f"filled {filled} missing samples of {key!r} by linear interpolation")
-        return UniformSignal(filled_values, fs_value, 0.0, unit, filled, False, tuple(notes))
-
+        return _rows_at_rate(log, key, unit, fs, max_gap_fraction, on_gap)
     assert time_column is not None
+    stamps = _time_stamps(log, key, time_column)
+    if on_gap == "longest":
+        part = _longest_part(stamps.t, stamps.values, max_gap_fraction, stamps.step)
+        if part is not None:
+            sub = Log(log.path, log.names, log.units,
+                      {key: stamps.values, stamps.key: stamps.t / stamps.factor}, stamps.lines,
+                      log.delimiter, log.decimal, log.text_columns, log.format, log.notes)
+            return _part_signal(sub, key, stamps.key, None, part, max_gap_fraction,
+                                [n for n in stamps.notes if "converted" not in n])
+    return _on_uniform_grid(stamps, log.path, key, unit, max_gap_fraction)
+
+
+def _rows_at_rate(log: Log, key: str, unit: str, fs: float, max_gap_fraction: float,
+                  on_gap: str) -> UniformSignal:
+    """Rows uniformly sampled at ``fs`` Hz: NaN samples filled (or the longest part)."""
+    fs_value = float(fs)
+    if not (math.isfinite(fs_value) and 1e-9 < fs_value < 1e12):
+        raise ParameterError("--fs", fs, "between 1e-9 and 1e12 Hz", log.path)
+    values = log.columns[key]
+    if on_gap == "longest":
+        part = _longest_part(np.arange(values.size) / fs_value, values, max_gap_fraction)
+        if part is not None:
+            return _part_signal(log, key, None, fs_value, part, max_gap_fraction)
+    filled_values, filled = _fill_nans(values, log.path, key, max_gap_fraction)
+    notes = ([f"filled {filled} missing samples of {key!r} by linear interpolation"]
+             if filled else [])
+    return UniformSignal(filled_values, fs_value, 0.0, unit, filled, False, tuple(notes))
+
+
+@dataclass(frozen=True)
+class _Stamps:
+    """The parsed time stamps (s, strictly increasing) and the column's samples at them."""
+
+    key: str
+    t: FloatArray
+    values: FloatArray
+    lines: Any
+    factor: float
+    step: float
+    notes: list[str]
+
+
+def _time_stamps(log: Log, key: str, time_column: str) -> _Stamps:
+    """Parse the time column: its unit, rows without a stamp dropped, every stamp checked."""
     tkey = log.resolve(time_column)
     if tkey == key:
         raise ParameterError("--time-column", time_column, "a column other than --column",
                              log.path)
-    t = log.columns[tkey]
+    t, values, lines = log.columns[tkey], log.columns[key], log.line_numbers
+    notes: list[str] = []
     tunit = log.units.get(tkey, "")
     factor = TIME_UNITS.get(tunit, TIME_UNITS.get(tunit.lower()))
     if factor is None:
@@ -255,7 +291,6 @@ def uniform_signal(log: Log, column: str, *, fs: float | None = None,
     if factor != 1.0:
         t = t * factor
         notes.append(f"time column {tkey!r} in {tunit} converted to s")
-    lines = log.line_numbers
     infinite = np.flatnonzero(np.isinf(t))
     if infinite.size:  # an empty stamp is a gap; "inf" is no time at all
         raise ParameterError(tkey, float(t[infinite[0]]), "a finite time stamp (or an empty "
@@ -266,55 +301,58 @@ def uniform_signal(log: Log, column: str, *, fs: float | None = None,
         t, values, lines = t[keep], values[keep], lines[keep]
     if t.size < 2:
         raise ParameterError(tkey, f"{t.size} time stamps", "at least 2", log.path)
+    _check_increasing(t, tkey, lines, log.path)
+    return _Stamps(tkey, t, values, lines, factor, float(np.median(np.diff(t))), notes)
+
+
+def _check_increasing(t: FloatArray, tkey: str, lines: Any, path: str) -> None:
+    """Every stamp finite, at most :data:`MAX_TIME_S`, and after the one before."""
     # Reductions first, index searches only when they find something (10 M rows are common).
     big = np.flatnonzero(np.abs(t) > MAX_TIME_S) if max(-t.min(), t.max()) > MAX_TIME_S \
         else np.empty(0, dtype=np.int64)
     if big.size:
         raise ParameterError(tkey, float(t[big[0]]), f"a time stamp of at most {MAX_TIME_S:g} s",
-                             f"{log.path}:{lines[big[0]]}")
+                             f"{path}:{lines[big[0]]}")
     dt = np.diff(t)
-    low, high = float(dt.min()), float(dt.max())
-    bad = np.flatnonzero(dt <= 0) if low <= 0 else np.empty(0, dtype=np.int64)
+    bad = np.flatnonzero(dt <= 0) if float(dt.min()) <= 0 else np.empty(0, dtype=np.int64)
     if bad.size:
         i = int(bad[0]) + 1
         what = "repeats" if dt[bad[0]] == 0 else "goes back in"
         raise ParameterError(tkey, float(t[i]), f"a time stamp after {t[i - 1]:g} "
-                             f"(time {what} time)", f"{log.path}:{lines[i]}")
-    step = float(np.median(dt))
+                             f"(time {what} time)", f"{path}:{lines[i]}")
+
+
+def _on_uniform_grid(stamps: _Stamps, path: str, key: str, unit: str,
+                     max_gap_fraction: float) -> UniformSignal:
+    """Bridge the gaps, fill NaN samples and resample onto ``t0 + k / fs`` where needed."""
+    t, step, lines, notes = stamps.t, stamps.step, stamps.lines, list(stamps.notes)
+    dt = np.diff(t)
+    low, high = float(dt.min()), float(dt.max())
     duration = float(t[-1] - t[0])
-    if on_gap == "longest":
-        part = _longest_part(t, values, max_gap_fraction, step)
-        if part is not None:
-            sub = Log(log.path, log.names, log.units, {key: values, tkey: t / factor},
-                      lines, log.delimiter, log.decimal, log.text_columns, log.format,
-                      log.notes)
-            return _part_signal(sub, key, tkey, None, part, max_gap_fraction,
-                                [n for n in notes if "converted" not in n])
     gaps = np.flatnonzero(dt > GAP_FACTOR * step) if high > GAP_FACTOR * step else \
         np.empty(0, dtype=np.int64)
     if gaps.size:
         longest = int(gaps[np.argmax(dt[gaps])])
         if dt[longest] - step > max(max_gap_fraction * duration, MAX_BRIDGED_SAMPLES * step):
-            raise ParameterError(tkey, f"a gap of {dt[longest]:g} s after {t[longest]:g} s",
+            raise ParameterError(stamps.key, f"a gap of {dt[longest]:g} s after {t[longest]:g} s",
                                  f"gaps of at most {max_gap_fraction:.0%} of the record "
                                  f"({duration:g} s); analyse the parts on either side "
-                                 "separately", f"{log.path}:{lines[longest + 1]}")
-    filled_values, filled = _fill_nans_in_time(t, values, log.path, key, max_gap_fraction,
+                                 "separately", f"{path}:{lines[longest + 1]}")
+    filled_values, filled = _fill_nans_in_time(t, stamps.values, path, key, max_gap_fraction,
                                                lines)
     if filled:
         notes.append(f"filled {filled} missing samples of {key!r} by linear interpolation")
     fs_value = 1.0 / step
-    uniform = max(high - step, step - low) <= 1e-6 * step + 1e-12
     if gaps.size:
         first = int(gaps[0])
         notes.append(f"{gaps.size} gaps in the time stamps (first after line {lines[first]}, "
                      f"{dt[first]:g} s); bridged by linear interpolation")
-    if uniform:
+    # (plus 1e-12 s: stamps printed to picoseconds are exact to their last digit)
+    if max(high - step, step - low) <= UNIFORM_TOLERANCE * step + 1e-12:
         return UniformSignal(filled_values, fs_value, float(t[0]), unit, filled, False,
                              tuple(notes))
-    n = int(math.floor(duration * fs_value + 1e-9)) + 1
-    grid = t[0] + np.arange(n) / fs_value
-    resampled = np.interp(grid, t, filled_values)
+    n = int(math.floor(duration * fs_value + 1e-9)) + 1  # 1e-9: a whole number of steps
+    resampled = np.interp(t[0] + np.arange(n) / fs_value, t, filled_values)
     notes.append(f"non-uniform time stamps resampled to {fs_value:g} Hz (median interval) "
                  f"by linear interpolation")
     return UniformSignal(resampled, fs_value, float(t[0]), unit, filled, True, tuple(notes))

@@ -88,6 +88,15 @@ PASSIVE_METRICS = ("attenuation_ratio", "reduction_percent", "resonance_hz",
 ACTIVE_METRICS = ("rms_error", "peak_error", "open_loop_amplitude", "reduction_percent",
                   "stable", "constraint_ok", "frequency_hz")
 LINEAR_METRICS = ("loop_stable", "predicted_reduction_percent")
+#: |state| beyond which a batch member counts as diverged (far above any physical tension or
+#: speed in SI: only a run-away loop gets there).
+DIVERGENCE_LIMIT = 1e9
+#: Frequency-grid points of the loop analysis behind ``loop_stable`` (margins, stability).
+LOOP_GRID_POINTS = 200
+#: A local sweep is cut into about this many chunks (progress and cancellation points) ...
+LOCAL_CHUNKS = 20
+#: ... of at least this many points (fewer cost more in per-chunk set-up than they run).
+MIN_CHUNK = 32
 
 
 @dataclass(frozen=True, repr=False)
@@ -431,7 +440,7 @@ def _active(spec: SweepSpec, points: list[dict[str, Any]]) -> dict[str, FloatArr
         limits = (-vmax, vmax) if math.isfinite(vmax) else (-math.inf, math.inf)
         batch_options = BatchOptions(control_input=2, measurement_output=1, reference=0.0,
                                disturbance=disturbance, settle_time=spec.settle_time,
-                               actuator_limits=limits, divergence_limit=1e9,
+                               actuator_limits=limits, divergence_limit=DIVERGENCE_LIMIT,
                                compiled=spec.compiled)
         plants = [prepared[i][0] for i in members]
         controllers = [prepared[i][1] for i in members]
@@ -455,7 +464,7 @@ def _linear_analysis(section: DancerSection, controller: Any, freq_hz: float,
 
     plant = active_transfer_functions(section, x_terms=x_terms)["U_to_T2"]
     assert section.actuator is not None
-    analysis = analyze_loop(controller, plant, freq_hz=[freq_hz], n_grid=200,
+    analysis = analyze_loop(controller, plant, freq_hz=[freq_hz], n_grid=LOOP_GRID_POINTS,
                             actuator=ActuatorLag(bandwidth_hz=section.actuator.bandwidth_hz),
                             time_scale_s=section.time_scale_s)
     return float(analysis.stable), float(analysis.reduction_percent[0])
@@ -537,7 +546,7 @@ def run_sweep(spec: SweepSpec, *, scheduler: Any = None, chunk_size: int | None 
     t_start = time.perf_counter()
     address = "local"
     if scheduler is None:
-        chunks = chunk_indices(n, size or max(32, math.ceil(n / 20)))
+        chunks = chunk_indices(n, size or max(MIN_CHUNK, math.ceil(n / LOCAL_CHUNKS)))
         done = 0
         for chunk in chunks:
             for name, values in evaluate_chunk(spec, chunk).items():
