@@ -5,7 +5,8 @@ every command that asks the registries, with no other edit.
   disturbance option the toy declares, ``analyze loop`` takes it by its declared linearity and
   tuning and checks its declared ranges, ``export plc`` lists it among the laws of its actuator
   and renders it with the block it declares (or refuses it, naming the block it declares), the
-  page (``webtension app``) runs and tunes it by its declared tuning (or refuses it);
+  page (``webtension app``) runs and tunes it by its declared tuning (or refuses it), and
+  ``simulate --controller`` runs it;
 - the log-format table (:mod:`webtension.io._formats`): ``read_log`` detects the toy by its
   signature, reads it through its reader, ``webtension fft`` analyses it, and the messages that
   list the formats read name it.
@@ -171,6 +172,21 @@ def test_export_plc_refuses_a_toy_whose_block_it_cannot_generate(
     assert code == 2 and len(err.strip().splitlines()) == 1
     assert "toy-unrendered declares 'toy-block'" in err and "harmonic-imc" in err
     assert not (tmp_path / "out").exists()
+
+
+def test_simulate_runs_a_toy_controller(toys: None, tmp_path: Path,
+                                        capsys: pytest.CaptureFixture[str]) -> None:
+    import pandas as pd
+
+    frames = {}
+    for name in ("toy-pi", "pi"):
+        code, _, err = _cli(capsys, "simulate", "osu", "--duration", "0.3", "--out",
+                            str(tmp_path / name), "--format", "csv", "--lock", "passive",
+                            "--controller", name, "--param", "kp=2e-3", "--param", "ki=6e-3",
+                            "--no-progress")
+        assert code == 0, err
+        frames[name] = pd.read_csv(tmp_path / name / "result.csv", index_col="time_s")
+    pd.testing.assert_frame_equal(frames["toy-pi"], frames["pi"])  # the same law, by name
 
 
 def _page_design(controller: str) -> object:
