@@ -33,6 +33,7 @@ from webtension.app import compute
 from webtension.app.line_view import design_fields, with_stable_step
 from webtension.app.line_view import load_text as load_line_text
 from webtension.app.loop_views import loop_controller_of
+from webtension.core.events import EventKind
 from webtension.errors import ParameterError, WebtensionError
 from webtension.io.atomic import write_text_atomic
 from webtension.sim import SimOptions, simulate
@@ -277,8 +278,7 @@ class JobManager:
             job.phase = "with the dancer" + (f" ({loop.controller.upper()})"
                                              if controller is not None else "")
             (t, dancer), run1 = self._simulate(job, line, controller, 0.0)
-            slack = [str(getattr(e, "message", e)) for e in getattr(run1, "events", [])
-                     if "slack" in str(getattr(e, "message", e))]
+            slack = [e.message for e in run1.events if e.kind == EventKind.SLACK]
             if slack:  # a reduction of a slack web would be a number without a meaning
                 raise WebtensionError("the web went slack with the dancer working: "
                                       + "; ".join(slack[:3]))
