@@ -46,13 +46,15 @@ from webtension.app._design import (
     Disturbance,
     LoopSettings,
     format_number,
+    loop_gains,
     parse_design,
 )
 from webtension.app._toml import design_to_toml as design_line_toml
 from webtension.app.loop_views import loop_controller_of
 from webtension.control.registry import capabilities
 from webtension.core.types import FloatArray
-from webtension.design.tuning import MarginSpec, tune_imc, tune_pi
+from webtension.design.declared_tuning import tune_declared
+from webtension.design.tuning import MarginSpec
 from webtension.errors import ParameterError, UnstableDesignError
 from webtension.model.paper_active import (
     active_state_space,
@@ -468,10 +470,11 @@ def tune_gains(design: Design, *, max_sensitivity: float = 1.6,
                settle: bool = True) -> dict[str, str]:
     """Gains of the design's controller tuned for ``max |S| <= max_sensitivity``.
 
-    The controller's declared tuning (``Capabilities.tuning``, not its name) picks the search:
-    ``"pi"``: the largest integral gain (``design.tuning.tune_pi``); ``"imc"``: the largest
-    K_imc at the IMC frequency (``design.tuning.tune_imc``); both on the paper's U→T2 (or the
-    model without X terms) behind the actuator lag, sampled at T_s.
+    The controller's declared tuning (``Capabilities.tuning``, not its name) picks the search
+    (``design.declared_tuning.tune_declared``, as ``analyze loop``): ``"pi"``: the largest
+    integral gain (``tune_pi``); ``"imc"``: the largest K_imc at the IMC frequency
+    (``tune_imc``); both on the paper's U→T2 (or the model without X terms) behind the
+    actuator lag, sampled at T_s.
 
     Parameters
     ----------
@@ -501,19 +504,18 @@ def tune_gains(design: Design, *, max_sensitivity: float = 1.6,
     margins = MarginSpec(max_sensitivity=max_sensitivity)
     lag = ActuatorLag(s.actuator.bandwidth_hz)
     time_scale = s.time_scale_s if settle else None
-    # The tuning the controller declares, not its name, picks the branch.
     tuning = capabilities(loop.controller).tuning
-    if tuning == "pi":
-        pi = tune_pi(plant, sample_period=loop.sample_period, margins=margins, actuator=lag,
-                     time_scale_s=time_scale)
-        return {"kp": format_number(pi.kp), "ki": format_number(pi.ki)}
-    if tuning == "imc":
-        imc = tune_imc(plant, sample_period=loop.sample_period, frequency_hz=loop.imc_freq_hz,
-                       margins=margins, actuator=lag, time_scale_s=time_scale)
-        return {"kp": format_number(imc.kp), "kimc": format_number(imc.kimc)}
-    raise ParameterError("controller", loop.controller,
-                         f"a controller whose declared tuning is one of {', '.join(PAGE_TUNINGS)} "
-                         f"(its Capabilities.tuning is {tuning!r})")
+    if tuning not in PAGE_TUNINGS:
+        raise ParameterError("controller", loop.controller,
+                             "a controller whose declared tuning is one of "
+                             f"{', '.join(PAGE_TUNINGS)} (its Capabilities.tuning is {tuning!r})")
+    # The tuning the controller declares, not its name, picks the search.
+    tuned = tune_declared(loop.controller, plant, sample_period=loop.sample_period,
+                          margins=margins, actuator=lag, frequency_hz=loop.imc_freq_hz,
+                          time_scale_s=time_scale)
+    # The form's gain fields (loop_gains' keys) that the search set.
+    return {key: format_number(tuned.gains[key]) for key in loop_gains(loop)
+            if key in tuned.gains}
 
 
 def tune_relaxed(design: Design) -> dict[str, Any]:

@@ -51,11 +51,6 @@ CIRCUMFERENCE = {"osu": OSU_DISTURBANCE_CIRCUMFERENCE, "fife": FIFE_SPEEDS[0] / 
 DEFAULT_SAMPLE_PERIOD = 0.001
 #: Lowest non-zero --freq, Hz (below it a record long enough to resolve it is days long).
 MIN_FREQUENCY_HZ = 1e-4
-#: Highest resonator frequency of a harmonic bank, as a fraction of the sample rate (90 % of
-#: Nyquist: a resonator closer to it has too few samples per period to track its phase).
-RESONATOR_LIMIT = 0.45
-#: Range searched for the harmonic bank's common adaptation gain.
-HARMONIC_GAIN_BOUNDS = (1e-7, 1.0)
 
 
 def preset_plant(line: str, *, model: str = "paper", speed: Any = None) -> tuple[Any, Any, str]:
@@ -308,77 +303,39 @@ def _controller(name: str, plant: Any, ts: float, actuator: Any, margins: Any, *
                 kp: float | None, ki: float | None, kimc: float | None, f_imc: float,
                 line_speed: float, time_scale_s: float | None = None
                 ) -> tuple[Any, dict[str, float], bool]:
-    from webtension.control.registry import capabilities, controller_class, make_controller
-    from webtension.design.tuning import tune_gain_scale, tune_imc, tune_pi
+    """Check which gains were given for the declared tuning; tune the rest
+    (:func:`webtension.design.declared_tuning.tune_declared`)."""
+    from webtension.control.registry import capabilities, make_controller
+    from webtension.design.declared_tuning import tune_declared
 
-    # The tuning the controller declares, not its name, picks the branch.
     caps = capabilities(name)
     if caps.tuning == "pi":
         if kimc is not None:
             raise ParameterError("--kimc", kimc, "given only with --controller imc")
-        tuned = kp is None or ki is None
-        if tuned:
-            if kp is not None or ki is not None:
-                raise ParameterError("--kp/--ki", (kp, ki), "both given, or both left out "
-                                     "(auto-tuned)")
-            res = tune_pi(plant, sample_period=ts, margins=margins, actuator=actuator,
-                          time_scale_s=time_scale_s)
-            kp, ki = res.kp, res.ki
-        assert kp is not None and ki is not None
-        return (make_controller(name, kp=kp, ki=ki, sample_period=ts), {"kp": kp, "ki": ki},
-                tuned)
-    if caps.tuning == "imc":
+        if (kp is None) != (ki is None):
+            raise ParameterError("--kp/--ki", (kp, ki), "both given, or both left out "
+                                 "(auto-tuned)")
+        if kp is not None and ki is not None:
+            return (make_controller(name, kp=kp, ki=ki, sample_period=ts),
+                    {"kp": kp, "ki": ki}, False)
+    elif caps.tuning == "imc":
         if ki is not None:
             raise ParameterError("--ki", ki, "given only with --controller pi")
-        tuned = kimc is None
-        if tuned:
-            res = tune_imc(plant, sample_period=ts, frequency_hz=f_imc, margins=margins,
-                           kp=kp, actuator=actuator, time_scale_s=time_scale_s)
-            kp, kimc = res.kp, res.kimc
-        kp = 0.0 if kp is None else kp
-        assert kimc is not None
-        return (make_controller(name, kp=kp, kimc=kimc, sample_period=ts,
-                                **caps.disturbance_options(f_imc, line_speed)),
-                {"kp": kp, "kimc": kimc, "imc_freq_hz": f_imc}, tuned)
-    if caps.tuning == "harmonic":
+        if kimc is not None:
+            kp = 0.0 if kp is None else kp
+            return (make_controller(name, kp=kp, kimc=kimc, sample_period=ts,
+                                    **caps.disturbance_options(f_imc, line_speed)),
+                    {"kp": kp, "kimc": kimc, "imc_freq_hz": f_imc}, False)
+    elif caps.tuning == "harmonic":
         if ki is not None or kimc is not None:
             raise ParameterError("--ki/--kimc", (ki, kimc), "left out for harmonic-imc "
                                  "(its adaptation gain is auto-tuned)")
-        # Default proportional part: the Kp of the auto-tuned PI (a P-free resonator bank
-        # cannot hold a line whose tension integrates the dancer velocity).
-        kp0 = tune_pi(plant, sample_period=ts, margins=margins, actuator=actuator,
-                      time_scale_s=time_scale_s).kp if kp is None else kp
-        harmonics = tuple(h for h in (1, 2, 3) if h * f_imc < RESONATOR_LIMIT / ts)
-        cls_kwargs: dict[str, Any] = {
-            "kp": kp0, **caps.disturbance_options(f_imc, line_speed), "harmonics": harmonics,
-            "sample_period": ts,
-            "freq_range": (0.5 * f_imc, min(RESONATOR_LIMIT / ts,
-                                            (harmonics[-1] + 0.5) * f_imc))}
-        bank: Any = controller_class(name)  # a resonator bank built from the plant
-
-        speed = line_speed
-
-        def build(g: float) -> Any:
-            ctrl = bank.from_plant(_with_actuator(plant, actuator),
-                                   gains=[g] * len(harmonics), **cls_kwargs)
-            return ctrl.transfer_function(line_speed=speed)
-
-        g, _ = tune_gain_scale(build, plant, sample_period=ts, margins=margins,
-                               actuator=actuator, bounds=HARMONIC_GAIN_BOUNDS,
-                               time_scale_s=time_scale_s)
-        ctrl = bank.from_plant(_with_actuator(plant, actuator), gains=[g] * len(harmonics),
-                               **cls_kwargs)
-        return ctrl, {"kp": kp0, "gain": g, "harmonics": len(harmonics),
-                      "fundamental_hz": f_imc}, True
-    raise ParameterError("--controller", name, ", ".join(analysable_controllers()))
-
-
-def _with_actuator(plant: Any, actuator: Any) -> Any:
-    import control
-
-    if actuator is None:
-        return plant
-    return control.series(actuator.transfer_function(), plant)
+    else:
+        raise ParameterError("--controller", name, ", ".join(analysable_controllers()))
+    tuned = tune_declared(name, plant, sample_period=ts, margins=margins, actuator=actuator,
+                          frequency_hz=f_imc, line_speed=line_speed, kp=kp,
+                          time_scale_s=time_scale_s)
+    return tuned.controller, tuned.gains, True
 
 
 def register(app: typer.Typer) -> None:
