@@ -4,8 +4,10 @@ Modelled on python-control's ``TimeResponseData``: a result holds a table of sig
 independent variable (time, frequency, parameter set). Every result class of webtension
 (:class:`webtension.sim.SimResult`, :class:`webtension.sim.lti.LoopResult`,
 :class:`webtension.sim.batch.BatchResult`, :class:`webtension.analysis.closed_loop.LoopAnalysis`,
-:class:`webtension.design.tuning.TuningResult`, :class:`webtension.sweep.runner.SweepResult`)
-derives from :class:`ResultProtocol` and gets
+:class:`webtension.design.tuning.TuningResult`, :class:`webtension.sweep.runner.SweepResult`,
+the spectra and fits of :mod:`webtension.analysis.spectrum`, the dancer analyses, web-break
+detection, the experiments and the reproduction; ``tests/test_result_protocol.py`` finds them
+all) derives from :class:`ResultProtocol` and gets
 
 - ``result.outputs["span6.tension"]``: a signal by its name, without a unit suffix
   (:class:`NamedSignal`, an array whose columns are also indexed by name, as python-control's
@@ -14,7 +16,7 @@ derives from :class:`ResultProtocol` and gets
   (CF-style ``units`` and ``long_name`` attributes on every variable, which ``to_netcdf`` keeps);
 - ``result.plot()`` with labelled axes (quantity and unit);
 - ``result.success`` and ``result.message``: whether it did what it set out to and how it
-  ended, in one line (as scipy's ``OptimizeResult``);
+  ended, in one line (as scipy's ``OptimizeResult``); each result class defines its own;
 - a one-line ``repr`` and a small HTML table for notebooks (``_repr_html_``).
 
 Units are UDUNITS strings (``"N"``, ``"m/s"``, ``"N m"``, ``"rad/s"``, ``"Hz"``, ``"1"`` for a
