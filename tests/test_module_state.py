@@ -1,9 +1,12 @@
-"""The paper's conclusions are decided from their arguments alone (no module-level state).
+"""No hidden module-level state: results flow through arguments and return values.
 
-``evaluate_conclusions`` once cleared and refilled a module dict of evidence texts that a
-helper read while ignoring its argument; now the numbers and the texts travel together as an
-argument. The guard parses the module and fails on any module-level container a function
-mutates (shown failing on the old pattern).
+``experiments.conclusions.evaluate_conclusions`` once cleared and refilled a module dict of
+evidence texts that a helper read while ignoring its argument; now the numbers and the texts
+travel together as an argument. The guard parses every module of the package and fails on a
+module-level container that a function mutates (a method call such as ``.clear()``, an item
+assignment, or ``global``), unless :data:`KNOWN` says why that state is there: the extension
+registries, bounded caches of pure functions, and process-wide signal handling. It is shown
+failing on the old pattern.
 """
 
 from __future__ import annotations
@@ -11,8 +14,28 @@ from __future__ import annotations
 import ast
 from pathlib import Path
 
+import webtension
 from webtension.experiments import conclusions
 from webtension.experiments.results import ExperimentResult
+
+PACKAGE = Path(webtension.__file__).resolve().parent
+
+#: Module (relative to the package) -> its mutated module-level names and why they are state.
+KNOWN: dict[str, tuple[tuple[str, ...], str]] = {
+    "control/registry.py": (("_REGISTRY",), "the controllers' registry: register_controller "
+                            "is the extension point"),
+    "io/_formats.py": (("_FORMATS",), "the log-format table: register_log_format is the "
+                       "extension point"),
+    "control/cascade.py": (("_STEPS",), "cache of compiled kernel steps by their key (a pure "
+                           "function of the key)"),
+    "sim/stability.py": (("_EIGENVALUES",), "bounded cache (256) of eigenvalues by the "
+                         "Jacobian's bytes (a pure function of the key)"),
+    "_numba_tweaks.py": (("_FLAGS_STATE",), "nesting depth of fast_flags(), so numba's "
+                         "methods are put back by the outermost exit"),
+    "cli/main.py": (("_BUILT", "_PREVIOUS_UNRAISABLE", "_received", "_redelivering"),
+                    "the command process's signal handling and its lazily built command "
+                    "table (one per process)"),
+}
 
 #: Methods that mutate a dict, list or set in place.
 MUTATORS = {"clear", "update", "append", "extend", "pop", "popitem", "setdefault", "add",
@@ -61,6 +84,17 @@ def test_the_evidence_comes_from_the_argument() -> None:
 def test_no_module_level_state_is_mutated() -> None:
     source = Path(conclusions.__file__).read_text(encoding="utf-8")
     assert mutated_module_names(source) == []
+
+
+def test_module_state_only_where_known() -> None:
+    found = {}
+    for path in sorted(PACKAGE.rglob("*.py")):
+        names = mutated_module_names(path.read_text(encoding="utf-8"))
+        if names:
+            found[path.relative_to(PACKAGE).as_posix()] = tuple(names)
+    known = {module: names for module, (names, _why) in KNOWN.items()}
+    assert found == known, ("new module-level state (pass it as an argument, or add it to "
+                            "KNOWN with its reason)", found)
 
 
 def test_the_guard_fails_on_the_old_pattern() -> None:
