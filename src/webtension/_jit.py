@@ -31,7 +31,7 @@ from webtension._numba_tweaks import TWEAK_VALUES, fast_flags, import_numba, twe
 F = TypeVar("F", bound=Callable[..., Any])
 
 __all__ = ["HAVE_NUMBA", "NO_NUMBA", "NO_NUMBA_VALUES", "TWEAK_VALUES", "drop_stale_cache",
-           "fast_flags", "gc_paused", "inline_always", "njit", "njit_specializing",
+           "fast_flags", "gc_paused", "inline_always", "njit", "njit_specializing", "njit_tracking",
            "python_function", "tweaks_requested"]
 
 #: Allowed values of ``WEBTENSION_NO_NUMBA`` -> whether the Python fallback is used.
@@ -84,6 +84,38 @@ def njit_specializing(func: F) -> F:
         return func
     compiled: F = _numba.njit(cache=False, fastmath=False)(func)
     return compiled
+
+
+def njit_tracking(*sources: str) -> Callable[[F], F]:
+    """:func:`njit` for a kernel that calls compiled functions of the files ``sources``.
+
+    numba's on-disk cache of a kernel is keyed on the timestamp of the kernel's own file, but
+    the cached machine code contains the compiled callees and the module constants they read
+    (the controllers call the safeguards of ``control/robust.py`` and index its common
+    parameter block). A change there left every controller's cached step stale: after the
+    common block grew by one entry, a cached step read and wrote its state at the old offsets
+    and corrupted the heap ("double free or corruption"). The decorator drops the kernel's
+    cache entries whenever one of ``sources`` changed (:func:`drop_stale_cache`) before
+    compiling as :func:`njit` does.
+
+    Parameters
+    ----------
+    *sources : str
+        Paths of the source files whose compiled functions or constants the kernel uses.
+
+    Returns
+    -------
+    callable
+        The decorator.
+    """
+    def decorate(func: F) -> F:
+        if _numba is not None:
+            module = func.__module__.rsplit(".", 1)[-1]
+            prefix = f"{module}.{func.__qualname__.replace('<locals>', 'locals')}"
+            drop_stale_cache(func, prefix, sources)
+        return njit(func)
+
+    return decorate
 
 
 def python_function(func: Callable[..., Any]) -> Callable[..., Any]:

@@ -28,9 +28,11 @@ Examples
 
 from __future__ import annotations
 
+import inspect
+
 import numpy as np
 
-from webtension._jit import njit
+from webtension._jit import njit_tracking, python_function
 from webtension.control.base import (
     DANCER_POSITION,
     ENABLED,
@@ -43,6 +45,7 @@ from webtension.control.base import (
     KernelController,
     KernelStep,
 )
+from webtension.control.robust import SAFEGUARD_SOURCES
 from webtension.errors import ParameterError
 
 # params: [T_s, k_v, integrate, outer params..., inner params...]
@@ -67,7 +70,11 @@ def _cascade_step(step_outer: KernelStep, step_inner: KernelStep, n_os: int, n_i
     o_op = _HEAD_PARAMS
     o_ip = o_op + n_op
 
-    @njit
+    # the composite's cached code holds both steps and the safeguards they call
+    sources = (*SAFEGUARD_SOURCES, inspect.getfile(python_function(step_outer)),
+               inspect.getfile(python_function(step_inner)))
+
+    @njit_tracking(*sources)
     def cascade_step(state: FloatArray, params: FloatArray, signals: FloatArray) -> float:
         velocity = step_outer(state[o_os:o_is], params[o_op:o_ip], signals)
         enabled = signals[ENABLED] >= 0.5

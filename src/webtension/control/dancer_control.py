@@ -43,7 +43,6 @@ import math
 
 import numpy as np
 
-from webtension._jit import njit
 from webtension.control.base import (
     DANCER_POSITION,
     ENABLED,
@@ -68,6 +67,7 @@ from webtension.control.robust import (
     hold_command,
     limit_command,
     mark_unstable,
+    njit_safeguarded,
     track_feedforward,
     watch_divergence,
 )
@@ -94,7 +94,7 @@ _D = N_COMMON_STATE + 3
 _STARTED = N_COMMON_STATE + 4
 
 
-@njit
+@njit_safeguarded
 def trim_step(state: FloatArray, params: FloatArray, signals: FloatArray) -> float:
     """One sample of the speed-trim law (see the module docstring)."""
     if params[_SOURCE] > 0.5:

@@ -51,7 +51,6 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from webtension._jit import njit
 from webtension.control.base import (
     ENABLED,
     FEEDFORWARD,
@@ -75,6 +74,7 @@ from webtension.control.robust import (
     hold_command,
     limit_command,
     mark_unstable,
+    njit_safeguarded,
     track_feedforward,
     watch_divergence,
 )
@@ -98,7 +98,7 @@ _AB = N_COMMON_STATE + 3
 _TWO_PI = 2.0 * math.pi
 
 
-@njit
+@njit_safeguarded
 def _interp(params: FloatArray, offset_x: int, offset_y: int, n: int, x: float) -> float:
     if x <= params[offset_x]:
         return params[offset_y]
@@ -118,13 +118,13 @@ def _interp(params: FloatArray, offset_x: int, offset_y: int, n: int, x: float) 
     return params[offset_y + lo] * (1.0 - w) + params[offset_y + hi] * w
 
 
-@njit
+@njit_safeguarded
 def _advance_angle(state: FloatArray, params: FloatArray, speed: float) -> None:
     angle = state[_ANGLE] + _TWO_PI * speed * params[P_TS] / params[_CIRC]
     state[_ANGLE] = angle - _TWO_PI * math.floor(angle / _TWO_PI)
 
 
-@njit
+@njit_safeguarded
 def harmonic_imc_step(state: FloatArray, params: FloatArray, signals: FloatArray) -> float:
     measurement = signals[MEASUREMENT]
     feedforward = signals[FEEDFORWARD]

@@ -27,7 +27,6 @@ import math
 
 import numpy as np
 
-from webtension._jit import njit
 from webtension.control.base import (
     ENABLED,
     FEEDFORWARD,
@@ -49,6 +48,7 @@ from webtension.control.robust import (
     hold_command,
     limit_command,
     mark_unstable,
+    njit_safeguarded,
     track_feedforward,
     watch_divergence,
 )
@@ -66,7 +66,7 @@ _V1 = N_COMMON_STATE + 2
 _V2 = N_COMMON_STATE + 3
 
 
-@njit
+@njit_safeguarded
 def imc_step(state: FloatArray, params: FloatArray, signals: FloatArray) -> float:
     measurement = signals[MEASUREMENT]
     feedforward = signals[FEEDFORWARD]

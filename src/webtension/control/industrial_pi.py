@@ -26,7 +26,6 @@ import math
 
 import numpy as np
 
-from webtension._jit import njit
 from webtension.control.base import (
     ENABLED,
     FEEDFORWARD,
@@ -49,6 +48,7 @@ from webtension.control.robust import (
     hold_command,
     limit_command,
     mark_unstable,
+    njit_safeguarded,
     track_feedforward,
     watch_divergence,
 )
@@ -61,7 +61,7 @@ _E1 = N_COMMON_STATE
 _V1 = N_COMMON_STATE + 1
 
 
-@njit
+@njit_safeguarded
 def industrial_pi_step(state: FloatArray, params: FloatArray, signals: FloatArray) -> float:
     measurement = signals[MEASUREMENT]
     feedforward = signals[FEEDFORWARD]

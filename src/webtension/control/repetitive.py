@@ -37,7 +37,6 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from webtension._jit import njit
 from webtension.control.base import (
     ENABLED,
     FEEDFORWARD,
@@ -60,6 +59,7 @@ from webtension.control.robust import (
     hold_command,
     limit_command,
     mark_unstable,
+    njit_safeguarded,
     track_feedforward,
     watch_divergence,
 )
@@ -86,7 +86,7 @@ _K = N_COMMON_STATE + 2
 _RING = N_COMMON_STATE + 3
 
 
-@njit
+@njit_safeguarded
 def _learning_filter(state: FloatArray, params: FloatArray, offset: int, error: float) -> float:
     """E_L(k) = Σ b_i E(k−i) − Σ_{i≥1} a_i E_L(k−i), histories at ``state[offset:]``."""
     nb = int(params[_NBL])
@@ -109,7 +109,7 @@ def _learning_filter(state: FloatArray, params: FloatArray, offset: int, error: 
     return acc
 
 
-@njit
+@njit_safeguarded
 def repetitive_step(state: FloatArray, params: FloatArray, signals: FloatArray) -> float:
     measurement = signals[MEASUREMENT]
     feedforward = signals[FEEDFORWARD]

@@ -4,9 +4,10 @@ Every controller kernel built on this module keeps a *common block* at the start
 ``state`` and ``params`` arrays and calls the helpers below, so the robustness rules of the
 controller contract (:mod:`webtension.control.base`) are implemented once:
 
-- **Dropout.** A NaN measurement, or (when ``stale_samples`` > 0) a measurement that repeats
-  exactly the previous value ``stale_samples`` times in a row, holds the last command and sets
-  ``FLAG_DROPOUT``; the controller's memory is left untouched.
+- **Dropout.** A NaN or infinite measurement, or (when ``stale_samples`` > 0) a measurement
+  that stays within ``stale_tolerance`` of the first value of its run for ``stale_samples``
+  samples in a row, holds the last command and sets ``FLAG_DROPOUT``; the controller's memory
+  is left untouched. ``stale_tolerance = 0`` (the default) is exact repetition.
 - **Saturation.** The command is rate limited (``rate_limit``, command units per second) and
   clipped to ``output_limits``. Controllers store the *applied* command in their memory
   (velocity form / actual-output feedback) or freeze their internal models while clipped, so
@@ -20,8 +21,8 @@ controller contract (:mod:`webtension.control.base`) are implemented once:
 Layout of the common block (indices ``P_*`` into params, ``S_*`` into state)::
 
     params: [T_s, u_min, u_max, rate_limit, stale_samples, window_samples, ratio, windows,
-             floor, error_limit]
-    state:  [flags, last command, last measurement, repeats, window sum, window count,
+             floor, error_limit, stale_tolerance]
+    state:  [flags, last command, run anchor (measurement), repeats, window sum, window count,
              previous window mean square, growth count, unstable latch]
 
 Examples
@@ -34,12 +35,13 @@ Examples
 
 from __future__ import annotations
 
+import inspect
 import math
 from dataclasses import dataclass
 
 import numpy as np
 
-from webtension._jit import njit
+from webtension._jit import njit, njit_tracking
 from webtension.control.base import (
     FLAG_DROPOUT,
     FLAG_SATURATED,
@@ -60,7 +62,8 @@ P_RATIO = 6
 P_WINDOWS = 7
 P_FLOOR = 8
 P_ERROR_LIMIT = 9
-N_COMMON_PARAMS = 10
+P_STALE_TOL = 10
+N_COMMON_PARAMS = 11
 
 S_FLAGS = 0
 S_COMMAND = 1
@@ -72,6 +75,12 @@ S_PREVIOUS_MS = 6
 S_GROWTH = 7
 S_LATCH = 8
 N_COMMON_STATE = 9
+
+#: Decorator of every kernel step that calls the helpers below: numba's cached code of the
+#: step holds them compiled with this module's offsets, so a change here (or in the status
+#: bits of ``control.base``) must recompile the step (``webtension._jit.njit_tracking``).
+SAFEGUARD_SOURCES = (__file__, inspect.getfile(ControllerKernel))
+njit_safeguarded = njit_tracking(*SAFEGUARD_SOURCES)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -85,8 +94,16 @@ class Safeguards:
     rate_limit : float
         Largest change of the command per second (command units / s); default unlimited.
     stale_samples : int
-        A measurement equal to the previous one this many times in a row counts as a
-        dropout (frozen load-cell amplifier); 0 (default) disables the check.
+        A measurement that stays within ``stale_tolerance`` of the first value of its run
+        this many times in a row counts as a dropout (frozen load-cell amplifier); 0
+        (default) disables the check.
+    stale_tolerance : float
+        Band, in the measurement's unit (N; m for a dancer position), within which a sample
+        counts as a repeat of the run's first value. 0 (default): exact repetition, as
+        before the band existed, so every earlier run is unchanged. Set it *below* one LSB
+        of the measurement's quantisation (a live quantised signal flickers by one LSB and
+        must restart the run) and above the jitter of a dead amplifier's held output on the
+        analog input (which must not restart it); finite and >= 0.
     divergence_window : float
         Length of the windows over which the error's mean square is compared, s.
     divergence_ratio : float
@@ -102,6 +119,7 @@ class Safeguards:
     output_limits: tuple[float, float] = (-math.inf, math.inf)
     rate_limit: float = math.inf
     stale_samples: int = 0
+    stale_tolerance: float = 0.0
     divergence_window: float = 1.0
     divergence_ratio: float = 4.0
     divergence_windows: int = 3
@@ -117,6 +135,10 @@ class Safeguards:
             raise ParameterError("rate_limit", self.rate_limit, "> 0 command units per second")
         if not (isinstance(self.stale_samples, int) and self.stale_samples >= 0):
             raise ParameterError("stale_samples", self.stale_samples, "an integer >= 0")
+        if not (isinstance(self.stale_tolerance, int | float)
+                and math.isfinite(self.stale_tolerance) and self.stale_tolerance >= 0):
+            raise ParameterError("stale_tolerance", self.stale_tolerance,
+                                 "a finite number >= 0 (measurement units)")
         if not (math.isfinite(self.divergence_window) and self.divergence_window > 0):
             raise ParameterError("divergence_window", self.divergence_window, "> 0 s")
         if not self.divergence_ratio > 1:
@@ -140,7 +162,8 @@ class Safeguards:
         return np.array([sample_period, self.output_limits[0], self.output_limits[1],
                          self.rate_limit, float(self.stale_samples), float(window),
                          self.divergence_ratio, float(self.divergence_windows),
-                         self.divergence_floor, self.error_limit])
+                         self.divergence_floor, self.error_limit,
+                         float(self.stale_tolerance)])
 
 
     def kernel(self, step: KernelStep, sample_period: float, own_params: FloatArray,
@@ -181,6 +204,12 @@ def common_state() -> FloatArray:
 def accept_measurement(state: FloatArray, params: FloatArray, measurement: float) -> bool:
     """True when ``measurement`` is usable (finite, not stale); updates the stale counter.
 
+    A run starts at a sample farther than ``stale_tolerance`` from the run's first value
+    (the anchor, ``state[S_LAST_MEASUREMENT]``); the samples within the band count as
+    repeats. With a zero tolerance ``|m - anchor| <= 0`` holds exactly when ``m == anchor``
+    for finite values (IEEE subtraction of two different doubles is never zero), so the
+    check is the exact comparison it was before the tolerance existed.
+
     Parameters
     ----------
     state : ndarray
@@ -194,11 +223,11 @@ def accept_measurement(state: FloatArray, params: FloatArray, measurement: float
         return False
     stale = params[P_STALE]
     if stale > 0.0:
-        if measurement == state[S_LAST_MEASUREMENT]:
+        if abs(measurement - state[S_LAST_MEASUREMENT]) <= params[P_STALE_TOL]:
             state[S_REPEATS] += 1.0
         else:
             state[S_REPEATS] = 0.0
-        state[S_LAST_MEASUREMENT] = measurement
+            state[S_LAST_MEASUREMENT] = measurement
         if state[S_REPEATS] >= stale:
             return False
     else:

@@ -49,7 +49,6 @@ from typing import Any
 
 import numpy as np
 
-from webtension._jit import njit
 from webtension.control.base import (
     ENABLED,
     FEEDFORWARD,
@@ -71,6 +70,7 @@ from webtension.control.robust import (
     hold_command,
     limit_command,
     mark_unstable,
+    njit_safeguarded,
     track_feedforward,
     watch_divergence,
 )
@@ -121,14 +121,14 @@ _COUNT = N_COMMON_STATE  # samples since switch-on (state)
 _HISTORY = N_COMMON_STATE + 1  # samples of history collected (state)
 
 
-@njit
+@njit_safeguarded
 def _push(state: FloatArray, offset: int, length: int, value: float) -> None:
     for i in range(length - 1, 0, -1):
         state[offset + i] = state[offset + i - 1]
     state[offset] = value
 
 
-@njit
+@njit_safeguarded
 def _reset_estimator(state: FloatArray, params: FloatArray) -> None:
     n = int(params[_NTHETA])
     ot = int(params[_OFF_THETA])
@@ -140,7 +140,7 @@ def _reset_estimator(state: FloatArray, params: FloatArray) -> None:
             state[oc + i * n + j] = params[_P0] if i == j else 0.0
 
 
-@njit
+@njit_safeguarded
 def _rls_update(state: FloatArray, params: FloatArray, target: float) -> bool:
     """One RLS step on the regressor stored in state; False if the estimator blew up."""
     n = int(params[_NTHETA])
@@ -183,7 +183,7 @@ def _rls_update(state: FloatArray, params: FloatArray, target: float) -> bool:
     return ok
 
 
-@njit
+@njit_safeguarded
 def stc_step(state: FloatArray, params: FloatArray, signals: FloatArray) -> float:
     measurement = signals[MEASUREMENT]
     feedforward = signals[FEEDFORWARD]

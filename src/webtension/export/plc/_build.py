@@ -13,7 +13,7 @@ from webtension.export.plc._model import FunctionBlock
 __all__ = ["PLC_BLOCKS", "SAFEGUARD_KEYS", "BlockSpec", "block_for", "make_exported"]
 
 #: Flat option names of :class:`webtension.control.robust.Safeguards` accepted as ``--param``.
-SAFEGUARD_KEYS = ("output_min", "output_max", "rate_limit", "stale_samples",
+SAFEGUARD_KEYS = ("output_min", "output_max", "rate_limit", "stale_samples", "stale_tolerance",
                   "divergence_window", "divergence_ratio", "divergence_windows",
                   "divergence_floor", "error_limit")
 

@@ -49,7 +49,8 @@ def safeguard_inputs(common: list[float], unit: str) -> tuple[Var, ...]:
     unit : str
         Unit of the command, for the comments.
     """
-    ts, u_min, u_max, rate, stale, window, ratio, windows, floor, error_limit = common[:10]
+    (ts, u_min, u_max, rate, stale, window, ratio, windows, floor, error_limit,
+     stale_tolerance) = common[:11]
     return (
         Var("SamplePeriod", "LREAL", "T_s, s: the block must be called every T_s",
             real_literal(ts)),
@@ -59,6 +60,8 @@ def safeguard_inputs(common: list[float], unit: str) -> tuple[Var, ...]:
             real_literal(rate)),
         Var("StaleSamples", "DINT", "this many repeats of one measurement = dropout (0: off)",
             str(int(stale))),
+        Var("StaleTolerance", "LREAL", "a sample within this of the run's first value is a "
+            "repeat (measurement units; 0: exact)", real_literal(stale_tolerance)),
         Var("DivergenceSamples", "DINT", "samples per divergence window (window / T_s)",
             str(int(window))),
         Var("DivergenceRatio", "LREAL", "growth of the error mean square per window that "
@@ -73,7 +76,7 @@ def safeguard_inputs(common: list[float], unit: str) -> tuple[Var, ...]:
 
 
 SAFEGUARD_INTERNALS = (
-    Var("LastMeasurement", "LREAL", "previous usable measurement (stale detection)"),
+    Var("LastMeasurement", "LREAL", "first measurement of the current run (stale detection)"),
     Var("Repeats", "DINT", "repeats of the same measurement"),
     Var("WindowSum", "LREAL", "sum of error^2 in the current divergence window, N^2"),
     Var("WindowCount", "DINT", "samples in the current divergence window"),
@@ -98,16 +101,17 @@ def accept(measured: str) -> str:
     """
     return f"""
 (* Dropout: a NaN or infinite measurement is not usable (ABS(x) <= MAX_VALUE is FALSE for
-   NaN and +-inf); with StaleSamples > 0 a value repeated that many times is not either. *)
+   NaN and +-inf); with StaleSamples > 0 a value that stays within StaleTolerance of the
+   first value of its run (LastMeasurement) for that many samples is not either. *)
 Usable := ABS({measured}) <= MAX_VALUE;
 IF Usable THEN
     IF StaleSamples > 0 THEN
-        IF {measured} = LastMeasurement THEN
+        IF ABS({measured} - LastMeasurement) <= StaleTolerance THEN
             Repeats := Repeats + 1;
         ELSE
             Repeats := 0;
+            LastMeasurement := {measured};
         END_IF;
-        LastMeasurement := {measured};
         IF Repeats >= StaleSamples THEN
             Usable := FALSE;
         END_IF;

@@ -36,7 +36,8 @@ FLAG_BAD_PARAMETER = 0x10
 #: Range conditions of retunable inputs, by name, besides finiteness (ST, the input as ``{}``).
 RULES: dict[str, str] = {
     "SamplePeriod": "{} > 0.0", "Frequency": "{} > 0.0", "Circumference": "{} > 0.0",
-    "RateLimit": "{} > 0.0", "StaleSamples": "{} >= 0", "DivergenceSamples": "{} >= 0",
+    "RateLimit": "{} > 0.0", "StaleSamples": "{} >= 0",
+    "StaleTolerance": "{} >= 0.0", "DivergenceSamples": "{} >= 0",
     "DivergenceWindows": "{} >= 0", "DerivativeFilter": "{} >= 0.0",
     "CoreDiameter": "{} > 0.0", "Thickness": "{} > 0.0", "FilterTime": "{} >= 0.0",
     "MinAngularSpeed": "{} >= 0.0", "Taper": "{} >= 0.0 AND {} <= 1.0",
