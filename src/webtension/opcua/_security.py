@@ -125,22 +125,7 @@ class NoAdminRuleset:
         return user is not None and user.role in self._roles and action_type_id in self._allowed
 
 
-class _CountingManager:
-    """Counts the sessions it admits and refuses (for the server's diagnostics summary)."""
-
-    def __init__(self) -> None:
-        self.admitted = 0
-        self.refused = 0
-
-    def _count(self, user: Any) -> Any:
-        if user is None:
-            self.refused += 1
-        else:
-            self.admitted += 1
-        return user
-
-
-class _AnonymousOnlyManager(_CountingManager):
+class _AnonymousOnlyManager:
     """asyncua user manager of the loopback server: anonymous sessions only, never an admin."""
 
     def get_user(self, iserver: Any, username: str | None = None, password: str | None = None,
@@ -150,15 +135,14 @@ class _AnonymousOnlyManager(_CountingManager):
         # ``certificate`` is the secure channel's client certificate (a client may send one
         # even over the None policy), not a user identity: only a user name is refused here.
         if username is not None or password is not None:
-            return self._count(None)
-        return self._count(User(role=UserRole.User, name="anonymous"))
+            return None
+        return User(role=UserRole.User, name="anonymous")
 
 
-class _OneUserManager(_CountingManager):
+class _OneUserManager:
     """asyncua user manager: one user and password, compared in constant time."""
 
     def __init__(self, user: str, password: str) -> None:
-        super().__init__()
         self._user = user.encode()
         self._password = password.encode()
 
@@ -167,11 +151,10 @@ class _OneUserManager(_CountingManager):
         from asyncua.crypto.permission_rules import User, UserRole
 
         if username is None or password is None:
-            return self._count(None)
+            return None
         ok_user = hmac.compare_digest(username.encode(), self._user)
         ok_password = hmac.compare_digest(password.encode(), self._password)
-        return self._count(User(role=UserRole.User, name=username) if ok_user and ok_password
-                           else None)
+        return User(role=UserRole.User, name=username) if ok_user and ok_password else None
 
 
 def user_manager(options: SecurityOptions | None) -> Any:

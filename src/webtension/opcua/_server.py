@@ -31,8 +31,9 @@ import numpy as np
 
 from webtension.errors import ParameterError, SimulationDivergedError
 from webtension.opcua._asyncua import ua_module
-from webtension.opcua._metadata import describe_server, mark_two_state, update_diagnostics
-from webtension.opcua._nodes import UNECE_CODES, NodeSpec
+from webtension.opcua._diagnostics import ServerCounters, update_diagnostics
+from webtension.opcua._metadata import describe_server, mark_two_state
+from webtension.opcua._nodes import NodeSpec
 from webtension.opcua._publisher import Publisher, convert, variant_type
 from webtension.opcua._security import (
     SecurityOptions,
@@ -41,6 +42,8 @@ from webtension.opcua._security import (
     user_manager,
 )
 from webtension.opcua._services import install_services, setpoint_check
+from webtension.opcua._types import add_object_types, typed_path
+from webtension.opcua._variables import add_variable, retype
 from webtension.sim.stepper import LineStepper
 
 __all__ = ["CycleStats", "LineServer", "ServeOptions", "NAMESPACE_URI"]
@@ -176,6 +179,7 @@ class LineServer:
         #: index of :data:`NAMESPACE_URI` in the server's namespace array (after start)
         self.namespace_index = 0
         self._users: Any = None
+        self._counters: ServerCounters | None = None
         self._types: dict[str, Any] = {}
 
     def _status_nodes(self) -> list[NodeSpec]:
@@ -248,6 +252,8 @@ class LineServer:
         self._users = user_manager(sec)
         server = Server(user_manager=self._users)
         await server.init()
+        self._counters = ServerCounters()
+        self._counters.install(server)
         server.set_endpoint(f"opc.tcp://{self.options.host}:{self.options.port}/webtension/")
         server.set_server_name(f"webtension line {self.stepper.line.name}")
         if sec is not None:
@@ -255,7 +261,8 @@ class LineServer:
         else:
             apply_loopback(server)
         idx = self.namespace_index = await server.register_namespace(NAMESPACE_URI)
-        self._types = await describe_server(server, idx)
+        await describe_server(server)
+        self._types = await add_object_types(server, idx, self.nodes)
         root = await server.nodes.objects.add_object(
             ua.NodeId(self.stepper.line.name, idx), ua.QualifiedName(self.stepper.line.name, idx))
         folders: dict[tuple[str, ...], Any] = {(): root}
@@ -322,9 +329,11 @@ class LineServer:
         parent = await self._folder(folders, path[:-1], idx)
         node_id = ua.NodeId(".".join((self.stepper.line.name, *path)), idx)
         name = ua.QualifiedName(path[-1], idx)
-        kind = self._types.get(path[0] if len(path) == 2 else path[-1])
-        if kind is not None and (len(path) == 2 or path == ("Control",)):
-            folders[path] = await parent.add_object(node_id, name, objecttype=kind)
+        folder = typed_path(path)
+        kind = self._types.get(folder) if folder is not None else None
+        if kind is not None:  # an object of its ObjectType (not instantiated: _types says why)
+            folders[path] = await parent.add_object(node_id, name)
+            await retype(folders[path], ua.ObjectIds.BaseObjectType, kind)
         else:
             folders[path] = await parent.add_folder(node_id, name)
         return folders[path]
@@ -333,24 +342,8 @@ class LineServer:
         ua = ua_module()
 
         node_id = ua.NodeId(".".join((self.stepper.line.name, *spec.path)), idx)
-        value = convert(spec.kind, spec.read())
-        node = await parent.add_variable(node_id, ua.QualifiedName(spec.path[-1], idx),
-                                         ua.Variant(value, variant_type(spec.kind)))
-        await node.write_attribute(ua.AttributeIds.Description, ua.DataValue(
-            ua.Variant(ua.LocalizedText(spec.description), ua.VariantType.LocalizedText)))
-        if spec.unit:
-            await node.add_property(ua.NodeId(f"{node_id.Identifier}.EngineeringUnits", idx),
-                                    ua.QualifiedName("EngineeringUnits", 0),
-                                    _eu_information(spec.unit))
-        if not math.isnan(spec.low):
-            await node.add_property(ua.NodeId(f"{node_id.Identifier}.EURange", idx),
-                                    ua.QualifiedName("EURange", 0),
-                                    ua.Range(spec.low, spec.high))
-            # with its EURange (mandatory) it is an AnalogItem: say so, for HMIs that look
-            await node.delete_reference(ua.NodeId(ua.ObjectIds.BaseDataVariableType),
-                                        ua.ObjectIds.HasTypeDefinition, bidirectional=False)
-            await node.add_reference(ua.NodeId(ua.ObjectIds.AnalogItemType),
-                                     ua.ObjectIds.HasTypeDefinition, bidirectional=False)
+        node, _ = await add_variable(parent, node_id, ua.QualifiedName(spec.path[-1], idx), spec,
+                                     convert(spec.kind, spec.read()))
         return node
 
     async def stop(self) -> None:
@@ -411,9 +404,8 @@ class LineServer:
                     _log.exception("the line stopped")
             try:
                 await self._publish()
-                if st.cycles % max(1, int(opts.publish_rate)) == 0:  # about once a second
-                    await update_diagnostics(self.server, self._users.admitted,
-                                             self._users.refused)
+                if st.cycles % max(1, int(opts.publish_rate)) == 0 and self._counters is not None:
+                    await update_diagnostics(self.server, self._counters)  # once a second
             except Exception:  # noqa: BLE001 - keep cycling; the next cycle publishes again
                 _log.exception("publishing failed")
             k += due
@@ -422,18 +414,3 @@ class LineServer:
             st.lateness.append(began - deadline)
             st.work.append(done - began)
             st.late += (due - 1) + int(done > start + k * period)
-
-
-def _eu_information(unit: str) -> Any:
-    """OPC UA EUInformation of ``unit`` (UNECE code when it has one, else UnitId -1)."""
-    ua = ua_module()
-
-    code = UNECE_CODES.get(unit)
-    unit_id = -1
-    if code is not None:
-        unit_id = 0
-        for ch in code:
-            unit_id = (unit_id << 8) | ord(ch)
-    return ua.EUInformation(NamespaceUri="http://www.opcfoundation.org/UA/units/un/cefact",
-                            UnitId=unit_id, DisplayName=ua.LocalizedText(unit),
-                            Description=ua.LocalizedText(unit))
