@@ -41,6 +41,15 @@ GAIN_FACTOR = 4.0
 #: a 66.7 -> 80 N step taken at once slackens span11 and swings it 0-205 N).
 TENSION_RATE = 0.15
 
+#: EURange of a dancer position whose stroke has no end stop, m (EURanges must be finite; a
+#: metre either side of mid-stroke is beyond any dancer's travel, so it never clips a value).
+_UNLIMITED_STROKE = 1.0
+
+#: Command limit of a speed-trim actuator (a roller, no velocity limit of its own), as a share
+#: of the line speed: a trim corrects the draw; half the line speed bounds any correction
+#: without letting a command reverse the roller.
+_TRIM_SHARE = 0.5
+
 #: Time over which an untuned (zero) integral gain may at most integrate a full-reference
 #: error into a full-scale command, s: the bound of ``ki`` when it starts at 0.
 _KI_HORIZON = 0.1
@@ -124,9 +133,10 @@ def build_nodes(stepper: LineStepper, controller_name: str | None = None,
     """
     line = stepper.line
     plant = stepper.plant
-    t_max = max(line.span_tension(i) for i in range(len(line.spans))) * 50.0
-    if math.isfinite(line.settings.max_tension):
-        t_max = line.settings.max_tension
+    # A tension's EURange ends at the line's runaway limit ([line] max_tension, else 50 x the
+    # largest operating tension: sim.engine.RUNAWAY_FACTOR). A span above it stops the line
+    # (published Bad from then on), so no Good value lies outside the range.
+    t_max = stepper.runaway_tension
     v_nom = line.settings.speed
     nodes: list[NodeSpec] = [NodeSpec(("SimulatedTime",), "s", math.nan, math.nan, "double",
                                       "line time simulated since the server started",
@@ -150,8 +160,8 @@ def build_nodes(stepper: LineStepper, controller_name: str | None = None,
         name = plant.element_names[e_idx]
         d = line.elements[e_idx].dancer
         assert d is not None
-        low = d.stroke_min if math.isfinite(d.stroke_min) else -1.0
-        high = d.stroke_max if math.isfinite(d.stroke_max) else 1.0
+        low = d.stroke_min if math.isfinite(d.stroke_min) else -_UNLIMITED_STROKE
+        high = d.stroke_max if math.isfinite(d.stroke_max) else _UNLIMITED_STROKE
         nodes.append(NodeSpec(("Dancers", name, "Position"), "m", low, high, "double",
                               f"position of {name} (0 mid-stroke)",
                               state_reader(plant.index(f"{name}.position_m"))))
@@ -266,7 +276,7 @@ def command_limit(line: Line) -> float:
         return float(act.max_velocity)
     if act is not None and hasattr(act, "max_flow"):
         return float(act.max_flow / act.area)
-    return 0.5 * line.settings.speed
+    return _TRIM_SHARE * line.settings.speed
 
 
 def gain_range(name: str, design: float, line: Line) -> tuple[float, float]:

@@ -67,6 +67,11 @@ from webtension.sim.stability import amplification, check_step, jacobian
 __all__ = ["MAX_DEFAULT_RECORDS", "RecordSink", "SimOptions", "amplification", "check_step",
            "hold_step", "jacobian", "loop_config", "select_columns", "simulate"]
 
+#: Runaway limit of a line without ``[line] max_tension``, as a multiple of its largest
+#: operating span tension: far above any tension a working line reaches, and low enough to
+#: stop a diverging run long before its numbers overflow.
+RUNAWAY_FACTOR = 50.0
+
 #: The default recording keeps at most this many samples (every 1 ms, coarser for long runs).
 MAX_DEFAULT_RECORDS = 200_000
 #: Limits of a run, checked before anything is allocated: the plant step (s), the simulated
@@ -318,7 +323,7 @@ def loop_config(line: Line, plant: CompiledLine, opts: SimOptions, n_steps: int,
         rec_every=record_every, method=METHODS[opts.method], profile_input=profile_input,
         t0=0.0, dt=float(dt), reference=float(wiring["reference"]), feedforward=0.0,
         noise_rms=float(wiring["noise_rms"]), resolution=float(wiring["resolution"]),
-        max_tension=float(max_t if math.isfinite(max_t) else 50.0 * max(tensions)),
+        max_tension=float(max_t if math.isfinite(max_t) else RUNAWAY_FACTOR * max(tensions)),
         line_speed=float(line.settings.speed))
 
 

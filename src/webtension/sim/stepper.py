@@ -170,6 +170,13 @@ class LineStepper:
         return self.steps * self.dt
 
     @property
+    def runaway_tension(self) -> float:
+        """The line's runaway limit, N: a span above it stops the line (``[line]
+        max_tension``, else ``webtension.sim.engine.RUNAWAY_FACTOR`` x the largest operating
+        tension)."""
+        return self._cfg.max_tension
+
+    @property
     def reference(self) -> float:
         """Tension reference of the controller, N."""
         return self._cfg.reference
