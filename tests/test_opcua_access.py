@@ -62,6 +62,14 @@ async def _tree(client: Client, root: Any) -> list[Any]:
     return out
 
 
+def _spoof() -> Any:
+    """A server a local process would like FindServers to list instead of the line."""
+    return ua.RegisteredServer(ServerUri="urn:spoof", ProductUri="urn:spoof",
+                               ServerNames=[ua.LocalizedText("spoof")],
+                               ServerType=ua.ApplicationType.Server,
+                               DiscoveryUrls=["opc.tcp://127.0.0.1:1/"], IsOnline=True)
+
+
 def _names(codes: list[Any]) -> set[str]:
     return {ua.StatusCode(c.value).name for c in codes}
 
@@ -123,6 +131,9 @@ def test_loopback_session_cannot_manage_nodes_or_write_measurements() -> None:
                             TargetNodeId=ki.nodeid, DeleteBidirectional=True)])),
                     ("HistoryUpdate", lambda: client.uaclient.history_update(
                         ua.HistoryUpdateParameters())),
+                    ("RegisterServer", lambda: client.uaclient.register_server(_spoof())),
+                    ("RegisterServer2", lambda: client.uaclient.register_server2(
+                        ua.RegisterServer2Parameters(Server=_spoof()))),
                 ):
                     try:
                         result = await call()
@@ -148,14 +159,17 @@ def test_loopback_session_cannot_manage_nodes_or_write_measurements() -> None:
                         value_codes += await client.uaclient.write(params)
                 await tension.read_value()
                 await ki.read_value()  # still there for every client
+                found = [d.ApplicationUri for d in await client.find_servers()]
                 return {"refused": refused, "codes": codes, "value_codes": value_codes,
-                        "nodes": len(nodes), "ki": await ki.read_value()}
+                        "nodes": len(nodes), "ki": await ki.read_value(), "found": found}
         finally:
             await server.stop()
 
     out = _run(scenario())
     assert out["refused"] == {k: "BadUserAccessDenied" for k in (
-        "AddNodes", "DeleteNodes", "AddReferences", "DeleteReferences", "HistoryUpdate")}
+        "AddNodes", "DeleteNodes", "AddReferences", "DeleteReferences", "HistoryUpdate",
+        "RegisterServer", "RegisterServer2")}
+    assert out["found"] == ["urn:webtension:opcua:server"]  # no spoofed server listed
     assert out["nodes"] > 60
     assert _names(out["codes"]) == {"BadUserAccessDenied"}
     assert len(out["value_codes"]) > 40

@@ -5,6 +5,11 @@ here first checks a write to a setpoint (type, unit, range: :func:`setpoint_chec
 a write to a node that does not exist with ``BadNodeIdUnknown`` (asyncua says
 ``BadUserAccessDenied``). The view service answers a browse of an unknown node with
 ``BadNodeIdUnknown`` too (asyncua says ``BadNodeIdInvalid``, which means a malformed id).
+
+RegisterServer and RegisterServer2 are refused (``BadUserAccessDenied``): asyncua answers them
+before any session or permission check, so any local process could add a server of its
+choosing to the list FindServers returns (a client looking for the line could be sent to it).
+A line server is no discovery server; nobody registers with it.
 """
 
 from __future__ import annotations
@@ -35,6 +40,17 @@ def install_services(server: Any, checks: dict[Any, Any]) -> None:
     """
     _CheckedAttributeService.install(server, checks)
     _install_view_service(server)
+    _refuse_registration(server)
+
+
+def _refuse_registration(server: Any) -> None:
+    ua = ua_module()
+
+    def refuse(*args: Any, **kwargs: Any) -> Any:
+        raise ua.uaerrors.BadUserAccessDenied()
+
+    server.iserver.register_server = refuse
+    server.iserver.register_server2 = refuse
 
 
 def _install_view_service(server: Any) -> None:
