@@ -136,3 +136,39 @@ def test_the_calling_example_of_the_docs_parses_with_the_block() -> None:
     tree = parse_st(st_source(imc) + program.group(1))
     kinds = [type(item).__name__ for item in tree.items]
     assert kinds == ["FunctionBlock", "Program"]
+
+
+def test_xhtml_wrapping_reads_against_tc6_both_ways(every_block: list) -> None:
+    """CODESYS-style ``<xhtml xmlns=...>`` bodies and the default ``<xhtml:p>`` both validate
+    and give the same Structured Text back; a wrapper outside XHTML's namespace does not."""
+    plain = plcopen_project(every_block, name="all")
+    wrapped = plcopen_project(every_block, name="all", xhtml=True)
+    assert "<xhtml:p>" in plain and "<xhtml xmlns=" not in plain
+    assert "<xhtml:p>" not in wrapped
+    bodies = wrapped.count('<ST>\n            <xhtml xmlns="http://www.w3.org/1999/xhtml">')
+    assert bodies == len(every_block)
+    text = st_from_plcopen(check_plcopen(wrapped))
+    assert text == st_from_plcopen(check_plcopen(plain))
+    vectors = signal_vectors(n=600, seed=5)
+    from plc_cases import CASES
+
+    obj = make_exported("pi-industrial", CASES["pi-industrial"], sample_period=0.001)
+    ours, flags = run_block(text, "WT_IndustrialPI", vectors)
+    ref, ref_flags = run_kernel(obj, vectors)
+    assert np.max(np.abs(ours - ref)) <= TOL and np.array_equal(flags, ref_flags)
+    foreign = wrapped.replace('<xhtml xmlns="http://www.w3.org/1999/xhtml">',
+                              '<xhtml xmlns="urn:not-xhtml">')
+    with pytest.raises(PlcOpenError):
+        check_plcopen(foreign)
+
+
+def test_cli_xhtml_option_writes_the_codesys_form(tmp_path, capsys) -> None:
+    code, out, err = run(["export", "plc", "--controller", "pi", "--param", "kp=0.01",
+                          "--param", "ki=0.5", "--param", "output_min=-0.02", "--param",
+                          "output_max=0.02", "--sample-period", "1 ms", "--xhtml", "--verify",
+                          "--out", str(tmp_path)], capsys)
+    assert code == 0, err
+    xml = (tmp_path / "webtension_pi.xml").read_text()
+    assert '<xhtml xmlns="http://www.w3.org/1999/xhtml">' in xml and "<xhtml:p>" not in xml
+    assert [p.name for p in check_plcopen(xml).types.pous.pou] == ["WT_PaperPI"]
+    assert "largest difference is 0 m/s" in out

@@ -49,6 +49,10 @@ def plc_command(
     allow_unlimited: Annotated[bool, typer.Option(
         "--allow-unlimited", help="Export blocks whose command has no finite limit (written "
         "as the type's largest value).")] = False,
+    xhtml: Annotated[bool, typer.Option(
+        "--xhtml", help="Wrap the ST bodies and documentation of the PLCopen XML in "
+        "<xhtml xmlns=\"http://www.w3.org/1999/xhtml\">, as CODESYS writes them (default: "
+        "<xhtml:p>).")] = False,
     verify: Annotated[bool, typer.Option(
         "--verify", help="Parse every written block with blark, execute it against its kernel "
         "on the built-in test vectors and print the largest difference (exit 1 if an LREAL "
@@ -81,7 +85,7 @@ def plc_command(
         exported = [Exported(obj, block_for(obj), "from --param")]
         project = f"webtension_{controller.replace('-', '_')}"
     check_limited(exported, allow_unlimited)
-    paths = write_plc(exported, out, real_type=chosen, project=project)
+    paths = write_plc(exported, out, real_type=chosen, project=project, xhtml=xhtml)
     for item in exported:
         typer.echo(f"{item.block.name}: {item.note}")
     for path in paths:

@@ -180,7 +180,7 @@ def _roll_blocks(line: Any, dt: float | None) -> list[Exported]:
 
 
 def write_plc(exported: list[Exported], out: Path, *, real_type: str = "LREAL",
-              project: str = "webtension") -> list[Path]:
+              project: str = "webtension", xhtml: bool = False) -> list[Path]:
     """Write each block as ``<name>.st`` and all of them as ``<project>.xml`` in ``out``.
 
     Every text is generated (and the XML checked against the TC6 bindings) before the first
@@ -198,6 +198,9 @@ def write_plc(exported: list[Exported], out: Path, *, real_type: str = "LREAL",
         ``"LREAL"`` or ``"REAL"``.
     project : str
         Project (and XML file) name.
+    xhtml : bool
+        Wrap the XML's ST bodies and documentation CODESYS-style in ``<xhtml>``
+        (:func:`webtension.export.plc.plcopen.plcopen_project`).
     """
     from webtension import __version__
     from webtension.errors import WebtensionError
@@ -216,7 +219,7 @@ def write_plc(exported: list[Exported], out: Path, *, real_type: str = "LREAL",
     if len(set(names)) != len(names):
         raise ParameterError("--controller", names, "blocks with different names")
     texts = {out / f"{b.name}.st": render_st(b) for b in blocks}
-    xml = plcopen_project(blocks, name=project, version=str(__version__))
+    xml = plcopen_project(blocks, name=project, version=str(__version__), xhtml=xhtml)
     check_plcopen(xml)
     texts[out / f"{project}.xml"] = xml
     with atomic_files() as staging:  # all files appear together, or none

@@ -44,9 +44,9 @@ def _t(tag: str) -> str:
     return f"{{{TC6}}}{tag}"
 
 
-def _doc(parent: ET.Element, text: str) -> None:
+def _doc(parent: ET.Element, text: str, wrapper: str = "p") -> None:
     doc = ET.SubElement(parent, _t("documentation"))
-    p = ET.SubElement(doc, f"{{{XHTML}}}p")
+    p = ET.SubElement(doc, f"{{{XHTML}}}{wrapper}")
     p.text = text
 
 
@@ -76,7 +76,7 @@ def _initial(parent: ET.Element, v: Var) -> None:
 
 
 def _vars(interface: ET.Element, tag: str, items: tuple[Var, ...],
-          constant: bool = False) -> None:
+          constant: bool = False, wrapper: str = "p") -> None:
     if not items:
         return
     section = ET.SubElement(interface, _t(tag), {"constant": "true"} if constant else {})
@@ -84,12 +84,19 @@ def _vars(interface: ET.Element, tag: str, items: tuple[Var, ...],
         var = ET.SubElement(section, _t("variable"), name=v.name)
         _type(var, v.type)
         _initial(var, v)
-        _doc(var, v.comment)
+        _doc(var, v.comment, wrapper)
 
 
 def plcopen_project(blocks: list[FunctionBlock], *, name: str = "webtension",
-                    version: str = "", when: _dt.datetime | None = None) -> str:
+                    version: str = "", when: _dt.datetime | None = None,
+                    xhtml: bool = False) -> str:
     """One PLCopen XML (TC6 v2.01) project holding ``blocks`` as function-block POUs.
+
+    The ST bodies and the documentation are formatted text, which TC6 leaves to any element
+    of the XHTML namespace: by default an ``<xhtml:p>`` paragraph; with ``xhtml`` the
+    ``<xhtml xmlns="http://www.w3.org/1999/xhtml">`` element CODESYS writes and expects on
+    import. Both read against the TC6 bindings (:func:`check_plcopen`) and give the same
+    Structured Text back (:func:`st_from_plcopen`).
 
     Parameters
     ----------
@@ -101,7 +108,15 @@ def plcopen_project(blocks: list[FunctionBlock], *, name: str = "webtension",
         Version of webtension written in the file header.
     when : datetime, optional
         Creation time (default now, UTC).
+    xhtml : bool
+        Wrap the formatted text CODESYS-style in ``<xhtml>`` instead of ``<xhtml:p>``.
+
+    Returns
+    -------
+    str
+        The XML document.
     """
+    wrapper = "xhtml" if xhtml else "p"
     ET.register_namespace("", TC6)
     ET.register_namespace("xhtml", XHTML)
     stamp = (when or _dt.datetime.now(_dt.UTC)).replace(microsecond=0).isoformat()
@@ -121,20 +136,24 @@ def plcopen_project(blocks: list[FunctionBlock], *, name: str = "webtension",
     for block in blocks:
         pou = ET.SubElement(pous, _t("pou"), name=block.name, pouType="functionBlock")
         interface = ET.SubElement(pou, _t("interface"))
-        _vars(interface, "inputVars", block.inputs)
-        _vars(interface, "outputVars", block.outputs)
-        _vars(interface, "localVars", block.internals)
-        _vars(interface, "localVars", block.constants, constant=True)
+        _vars(interface, "inputVars", block.inputs, wrapper=wrapper)
+        _vars(interface, "outputVars", block.outputs, wrapper=wrapper)
+        _vars(interface, "localVars", block.internals, wrapper=wrapper)
+        _vars(interface, "localVars", block.constants, constant=True, wrapper=wrapper)
         body = ET.SubElement(pou, _t("body"))
         st = ET.SubElement(body, _t("ST"))
-        p = ET.SubElement(st, f"{{{XHTML}}}p")
+        p = ET.SubElement(st, f"{{{XHTML}}}{wrapper}")
         p.text = block.body.strip("\n") + "\n"
-        _doc(pou, "\n".join(block.header))
+        _doc(pou, "\n".join(block.header), wrapper)
     instances = ET.SubElement(root, _t("instances"))
     ET.SubElement(instances, _t("configurations"))
     ET.indent(root, space="  ")
-    return '<?xml version="1.0" encoding="utf-8"?>\n' + ET.tostring(root, encoding="unicode") \
-        + "\n"
+    text = ET.tostring(root, encoding="unicode")
+    if xhtml:  # CODESYS writes the element with its own default namespace, not a prefix
+        # (the same XML; the tags are the only place these strings occur: text is escaped)
+        text = text.replace("<xhtml:xhtml>", f'<xhtml xmlns="{XHTML}">').replace(
+            "</xhtml:xhtml>", "</xhtml>")
+    return '<?xml version="1.0" encoding="utf-8"?>\n' + text + "\n"
 
 
 def _missing_required(obj: Any, path: str) -> list[str]:
