@@ -10,6 +10,7 @@ their initial state and the bits clear. Loopback, a free port, bounded waits.
 
 from __future__ import annotations
 
+from functools import partial
 from typing import Any
 
 import pytest
@@ -27,6 +28,10 @@ from webtension.sim import load_line  # noqa: E402
 from webtension.sim.stepper import LineStepper  # noqa: E402
 
 
+def _node(client: Client, server: LineServer, *path: str) -> Any:
+    return client.get_node(server.node_ids[path])
+
+
 def test_controller_flags_reach_control_flags_and_restart_clears_them() -> None:
     line = load_line("fife")
     ctrl = IndustrialPI(3e-3, 3e-2, line.control.sample_period,
@@ -39,8 +44,7 @@ def test_controller_flags_reach_control_flags_and_restart_clears_them() -> None:
         await server.start()
         try:
             async with Client(server.url, timeout=20) as client:
-                def node(*path: str) -> Any:
-                    return client.get_node(server.node_ids[path])
+                node = partial(_node, client, server)
                 flags, diverged = node("Control", "Flags"), node("Status", "Diverged")
                 seen: dict[str, Any] = {"before": await flags.read_value(), "bits": 0}
                 await node("Setpoints", "TensionReference").write_value(
