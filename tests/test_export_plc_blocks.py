@@ -127,12 +127,15 @@ _TEXT = {name: st_source(_obj(name))
 
 @settings(max_examples=12, deadline=None)
 @given(kp=st.floats(-0.05, 0.05), ki=st.floats(-1.0, 1.0), limit=st.floats(1e-3, 0.1),
-       rate=st.floats(0.5, 100.0), stale=st.integers(0, 5), seed=st.integers(0, 10_000))
+       rate=st.floats(0.5, 100.0), stale=st.integers(0, 5), tol=st.floats(0.0, 1.0),
+       seed=st.integers(0, 10_000))
 def test_industrial_pi_random(kp: float, ki: float, limit: float, rate: float, stale: int,
-                              seed: int) -> None:
+                              tol: float, seed: int) -> None:
+    # tol up to 1 N against the vectors' 0.5 N noise: stale runs within the band are common
     obj = make_exported("pi-industrial", {"kp": kp, "ki": ki, "output_min": -limit,
                                           "output_max": limit, "rate_limit": rate,
-                                          "stale_samples": stale}, sample_period=0.001)
+                                          "stale_samples": stale, "stale_tolerance": tol},
+                        sample_period=0.001)
     report = compare(obj, signal_vectors(n=300, seed=seed), source=_TEXT["pi-industrial"])
     assert report.max_difference <= TOL and report.status_mismatches == 0
 
