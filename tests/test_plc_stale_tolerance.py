@@ -4,7 +4,8 @@ A run starts at a sample farther than ``stale_tolerance`` from the run's first v
 samples within the band are repeats, and ``stale_samples`` repeats are a dropout. The cases:
 a live quantised steady signal (±1 LSB flicker) never trips; a truly frozen one trips after
 exactly ``stale_samples`` repeats; a dead amplifier whose held output jitters on the analog
-input by less than the tolerance trips with the tolerance and not without it. Each case runs
+input by less than the tolerance (peak to peak: the run's anchor is a jittered sample too)
+trips with the tolerance and not without it. Each case runs
 through the ST block (blark parse, webtension's evaluator) and the kernel, which must agree
 bit for bit, and through the compiled kernel the simulator uses.
 """
@@ -99,17 +100,20 @@ def test_truly_frozen_signal_trips_after_the_stated_count(tolerance: float) -> N
 
 
 def test_dead_amplifier_jittering_within_the_tolerance_trips_only_with_it() -> None:
-    # a frozen amplifier output read by a finer ADC: ±0.25 LSB of jitter around a held value
+    # a frozen amplifier output read by a finer ADC: ±0.25 LSB of jitter around a held value.
+    # The run's anchor is itself a jittered sample, so the band must cover the peak-to-peak
+    # jitter (0.5 LSB): 0.6 LSB does (and stays below the live signal's 1 LSB steps).
     rng = np.random.default_rng(9)
     meas = quantised_steady()
     dead_at = 700
     held = meas[dead_at]
     meas[dead_at:] = held + rng.uniform(-0.25, 0.25, meas.size - dead_at) * LSB
-    meas[dead_at] = held
     meas[dead_at - 1] = held + 2 * LSB
     assert not np.any(_dropouts(0.0, meas)[dead_at:])  # exact comparison: never caught
-    caught = _dropouts(0.3 * LSB, meas)
+    caught = _dropouts(0.6 * LSB, meas)
     assert not np.any(caught[:dead_at + STALE]) and np.all(caught[dead_at + STALE:])
+    # a band of only the jitter's amplitude misses part of the run (anchor off-centre)
+    assert not np.all(_dropouts(0.3 * LSB, meas)[dead_at + STALE:])
 
 
 def test_the_band_is_anchored_so_a_slow_drift_is_alive() -> None:

@@ -102,8 +102,9 @@ class Safeguards:
         counts as a repeat of the run's first value. 0 (default): exact repetition, as
         before the band existed, so every earlier run is unchanged. Set it *below* one LSB
         of the measurement's quantisation (a live quantised signal flickers by one LSB and
-        must restart the run) and above the jitter of a dead amplifier's held output on the
-        analog input (which must not restart it); finite and >= 0.
+        must restart the run) and at least the peak-to-peak jitter of a dead amplifier's held
+        output on the analog input (which must not restart it: the anchor is one jittered
+        sample); finite and >= 0.
     divergence_window : float
         Length of the windows over which the error's mean square is compared, s.
     divergence_ratio : float
