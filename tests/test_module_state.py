@@ -32,6 +32,8 @@ KNOWN: dict[str, tuple[tuple[str, ...], str]] = {
                          "Jacobian's bytes (a pure function of the key)"),
     "_numba_tweaks.py": (("_FLAGS_STATE",), "nesting depth of fast_flags(), so numba's "
                          "methods are put back by the outermost exit"),
+    "opcua/_diagnostics.py": (("_REGISTRY",), "weak map from each running OPC UA server to "
+                              "its diagnostics counters (entries die with their server)"),
     "cli/main.py": (("_BUILT", "_PREVIOUS_UNRAISABLE", "_received", "_redelivering"),
                     "the command process's signal handling and its lazily built command "
                     "table (one per process)"),
