@@ -26,8 +26,13 @@ def _record(signum: int, _frame: FrameType | None) -> None:
 
 
 def _swap_handlers(handler: object) -> dict[int, object]:
+    # A signal the parent ignores (SIGINT for a job a script starts with ``&``; ``nohup``'s
+    # SIGHUP) stays ignored, as Python itself leaves it at start-up: taking it over here would
+    # make the same signal ignored for the first 50 ms and an abort afterwards.
     previous: dict[int, object] = {}
     for sig in (signal.SIGINT, signal.SIGTERM):
+        if signal.getsignal(sig) is signal.SIG_IGN:
+            continue
         try:
             previous[sig] = signal.signal(sig, handler)  # type: ignore[arg-type]
         except (ValueError, OSError, TypeError):  # not the main thread: keep the default
