@@ -23,7 +23,8 @@ def test_every_kind_has_a_message_and_a_verdict() -> None:
 
 def test_kinds_are_the_strings_they_were() -> None:
     assert [str(k) for k in EventKind] == ["slack", "end_stop", "nan", "runaway_tension",
-                                           "short_span"]
+                                           "short_span", "slip", "splice",
+                                           "splice_arrival"]
     assert json.dumps({"kind": EventKind.END_STOP}) == '{"kind": "end_stop"}'
     assert f"{EventKind.NAN}" == "nan" and EventKind("short_span") is EventKind.SHORT_SPAN
 

@@ -65,7 +65,7 @@ from typing import Any
 
 import numpy as np
 
-from webtension.core.events import VERDICTS
+from webtension.core.events import SCHEDULED, VERDICTS
 from webtension.errors import ParameterError
 
 __all__ = [
@@ -289,6 +289,8 @@ def assess_loop(source: Any, *, reference_N: float | Mapping[str, float] | None 
     for element, kind, when in _recorded_events(source, events):
         if kind in ("slack", "end_stop") and when < switch_on_s:
             continue  # the open-loop line's, not the loop's
+        if kind in SCHEDULED:
+            continue  # a splice the line file asked for
         found.append((0 if kind in ("nan", "runaway_tension") else 1, when,
                       f"{element} {_KIND_WORDS.get(kind, kind)} at {when:.2f} s"))
     after = time >= switch_on_s

@@ -180,6 +180,9 @@ def simulate_command(
     ] = None,
     progress: Annotated[bool, typer.Option(
         "--progress/--no-progress", help="Progress bar for runs longer than a second.")] = True,
+    event: Annotated[list[str] | None, typer.Option(
+        "--event", help="A splice, as the keys of an [[event]] table separated by ';' "
+        "(e.g. 'type = splice; time = 20 s; modulus = 5 GPa').")] = None,
 ) -> None:
     """Simulate a line and print a summary of its tensions (N)."""
     # parse -> compute -> print
@@ -204,6 +207,13 @@ def simulate_command(
         check_output_directory(out)
     _check_options(dt=dt, seed=seed, record_every=record_every, switch_on=switch_on)
     the_line = _configured_line(line, lock=lock, lock_all=lock_all, speed=speed)
+    if event:
+        from webtension.sim.schema_event import parse_event_option
+
+        the_line = the_line.with_events(*(
+            parse_event_option(text, the_line.web, the_line.elements,
+                               the_line.settings.topology, number)
+            for number, text in enumerate(event, start=1)))
     ctrl = _named_controller(the_line, controller, param)
     profile = _parse_profile(speed_profile) if speed_profile else None
     # the span tensions are recorded for the summary even when --signals leaves them out

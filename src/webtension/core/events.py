@@ -21,7 +21,7 @@ from __future__ import annotations
 
 from enum import StrEnum
 
-__all__ = ["FATAL", "MESSAGES", "VERDICTS", "EventKind"]
+__all__ = ["FATAL", "MESSAGES", "SCHEDULED", "VERDICTS", "EventKind"]
 
 
 class EventKind(StrEnum):
@@ -37,6 +37,12 @@ class EventKind(StrEnum):
     RUNAWAY_TENSION = "runaway_tension"
     #: A span got at or below its minimum length; the run stops.
     SHORT_SPAN = "short_span"
+    #: The web slipped on a roller (its capstan limit was reached); the run goes on.
+    SLIP = "slip"
+    #: A splice was made at the unwind (a line-file ``[[event]]``); the run goes on.
+    SPLICE = "splice"
+    #: A splice's front entered a span; the run goes on.
+    SPLICE_ARRIVAL = "splice_arrival"
 
 
 #: Kind -> what it means, in one line (without the element and time the event names).
@@ -47,6 +53,9 @@ MESSAGES: dict[EventKind, str] = {
     EventKind.RUNAWAY_TENSION: "tension above the runaway limit",
     EventKind.SHORT_SPAN: "a span at or below its minimum length (the dancers moved its "
                           "rollers together)",
+    EventKind.SLIP: "web slipping on the roller (capstan limit reached)",
+    EventKind.SPLICE: "splice at the unwind (a new web from here on)",
+    EventKind.SPLICE_ARRIVAL: "the splice's front entered the span",
 }
 
 #: Kind -> how the working-loop check words it after the element's name.
@@ -56,7 +65,14 @@ VERDICTS: dict[EventKind, str] = {
     EventKind.NAN: "diverged (not finite)",
     EventKind.RUNAWAY_TENSION: "diverged (runaway tension)",
     EventKind.SHORT_SPAN: "diverged (span too short)",
+    EventKind.SLIP: "slipping",
+    EventKind.SPLICE: "spliced",
+    EventKind.SPLICE_ARRIVAL: "reached by the splice",
 }
 
 #: Kinds that stop the run (the simulator truncates its result there).
 FATAL = frozenset({EventKind.NAN, EventKind.RUNAWAY_TENSION, EventKind.SHORT_SPAN})
+
+#: Kinds the line file asked for (a splice and its front): reported, never a warning, a
+#: strict failure or a reason for the working-loop check to call a loop broken.
+SCHEDULED = frozenset({EventKind.SPLICE, EventKind.SPLICE_ARRIVAL})

@@ -181,7 +181,8 @@ class CompiledLine:
         start = self.x0 if x0 is None else np.asarray(x0, dtype=float)
         uu = self.u0 if u is None else np.asarray(u, dtype=float)
         free = np.array([i for i, n in enumerate(self.state_names)
-                         if not n.endswith(("angle_rad", "radius_m"))])
+                         if not n.endswith(("angle_rad", "radius_m", "splice_front_m",
+                                            "slip_m"))])
         scale = np.maximum(np.abs(start[free]), 1e-3)
 
         tab = self.without_dancer_friction().tables

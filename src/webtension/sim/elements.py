@@ -23,7 +23,9 @@ __all__ = [
     "LoadCell",
     "Roll",
     "Runout",
+    "Slip",
     "Span",
+    "Splice",
     "WebSpec",
     "ELEMENT_KINDS",
 ]
@@ -144,6 +146,29 @@ class Roll:
     core_inertia: float
     radius: float
     wound_strain: float = 0.0
+
+
+@dataclass(frozen=True)
+class Slip:
+    """Slip of the web on a roller (:mod:`webtension.sim.slip`): the capstan limit.
+
+    Parameters
+    ----------
+    mu : float
+        Friction coefficient between web and roller (> 0).
+    wrap_angle : float
+        Wrap angle of the web on the roller, rad (> 0).
+    roughness : float
+        Combined roughness of web and roller, m, for the air film's loss of friction with
+        speed (0: no air film).
+    air_viscosity : float
+        Viscosity of the entrained air, Pa·s.
+    """
+
+    mu: float
+    wrap_angle: float
+    roughness: float = 0.0
+    air_viscosity: float = 1.8e-5
 
 
 @dataclass(frozen=True)
@@ -305,6 +330,8 @@ class Element:
         Out-of-round surface.
     dancer : Dancer or None
         Translating dancer roller.
+    slip : Slip or None
+        The web may slip on this roller (None: no slip, the default).
     """
 
     name: str
@@ -321,6 +348,7 @@ class Element:
     roll: Roll | None = None
     runout: Runout | None = None
     dancer: Dancer | None = None
+    slip: Slip | None = None
 
 
 @dataclass(frozen=True)
@@ -418,6 +446,49 @@ class Disturbance:
     tension_noise: float = 0.0
     noise_bandwidth: float = 50.0
     spans: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True)
+class Splice:
+    """A splice at the unwind (``[[event]]`` of ``type = "splice"`` or ``"flying_splice"``):
+    from ``time`` on the web leaving the unwind is a new one (:mod:`webtension.sim.splice`).
+
+    Parameters
+    ----------
+    time : float
+        When the splice is made, s (> 0).
+    ea : float
+        E·A of the new web, N.
+    thickness, width : float
+        Thickness and width of the new web, m.
+    density : float
+        Density of the new web, kg/m³.
+    wound_strain : float
+        Strain of the new web wound on the unwind (the roll's wound-in tension / EA).
+    flying : bool
+        A flying splice: the unwind roll is replaced by a new one at ``time``.
+    radius : float
+        Radius of the new roll, m (flying; otherwise the roll goes on at its radius).
+    core_radius, core_inertia : float
+        Core radius (m) and core inertia (kg·m²) of the roll after the splice.
+    speed_mismatch : float
+        Relative surface-speed error of the new roll when it is pasted (flying).
+    source : str
+        Where the event was given (``"<file>:<line> [event 1]"``), for error messages.
+    """
+
+    time: float
+    ea: float
+    thickness: float
+    width: float
+    density: float
+    wound_strain: float
+    flying: bool = False
+    radius: float = 0.0
+    core_radius: float = 0.0
+    core_inertia: float = 0.0
+    speed_mismatch: float = 0.0
+    source: str = ""
 
 
 @dataclass(frozen=True)

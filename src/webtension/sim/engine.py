@@ -201,6 +201,10 @@ def simulate(line: Line, controller: ControllerLike | None = None, *, duration: 
     if n_steps > MAX_STEPS:
         raise ParameterError("duration", duration, f"at most {MAX_STEPS:.0e} plant steps of "
                              f"dt = {dt:g} s, i.e. <= {MAX_STEPS * dt:g} s")
+    for sp in line.events:
+        if sp.time >= duration:
+            raise ParameterError("time", sp.time, f"a time before the run's end "
+                                 f"({duration:g} s)", sp.source or line.path or line.name)
     kernel = _kernel_of(controller)
     if controller is not None and line.control is None:
         raise ParameterError("controller", type(controller).__name__,
@@ -251,6 +255,9 @@ def simulate(line: Line, controller: ControllerLike | None = None, *, duration: 
     simulated = (float(status[1]) if status[0] != ST_OK else float(n_steps)) * cfg.dt
     if short is not None:  # stopped by the span watch: simulated up to its first short record
         simulated = short[0]
+    # the splices are what the line file asked for, reported without a warning
+    events = sorted(events + _splice_events(line, plant, state.first_event, simulated),
+                    key=lambda e: e.time)
     return SimResult(line_name=line.name, time=recording.rec[0, :k_rec], columns=columns,
                      data=recording.rec[1:, :k_rec].T,  # (records, columns), columns contiguous
                      events=tuple(events), diverged=diverged, wall_time=loop_time, dt=cfg.dt,
@@ -487,7 +494,35 @@ def _events(plant: CompiledLine, first_event: FloatArray) -> list[SimEvent]:
             name = plant.element_names[e_idx]
             events.append(SimEvent(float(tf), name, EventKind.END_STOP,
                                    f"t = {tf:.6g} s, {name}: dancer on its end stop"))
+    n_el = len(plant.element_names)
+    for e_idx, name in enumerate(plant.element_names):
+        tf = first_event[2 * n_sp + n_el + e_idx]
+        if not math.isnan(tf):
+            events.append(SimEvent(float(tf), name, EventKind.SLIP,
+                                   f"t = {tf:.6g} s, {name}: web slipping on the roller "
+                                   "(capstan limit)"))
     return sorted(events, key=lambda e: e.time)
+
+
+def _splice_events(line: Line, plant: CompiledLine, first_event: FloatArray,
+                   simulated: float) -> list[SimEvent]:
+    """The splice (at the unwind) and the arrival of its front in each span."""
+    out: list[SimEvent] = []
+    n_sp, n_el = len(plant.span_names), len(plant.element_names)
+    for sp in line.events:
+        if sp.time > simulated:
+            continue
+        unwind = plant.element_names[0]
+        kind = "flying splice" if sp.flying else "splice"
+        out.append(SimEvent(sp.time, unwind, EventKind.SPLICE,
+                            f"t = {sp.time:.6g} s, {unwind}: {kind} (new web EA "
+                            f"{sp.ea:.6g} N, thickness {sp.thickness:.6g} m)"))
+        for i, s in enumerate(plant.span_names):
+            tf = first_event[n_sp + n_el + i]
+            if not math.isnan(tf):
+                out.append(SimEvent(float(tf), s, EventKind.SPLICE_ARRIVAL,
+                                    f"t = {tf:.6g} s, {s}: the splice enters the span"))
+    return out
 
 
 class _Progress:

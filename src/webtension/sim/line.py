@@ -24,6 +24,8 @@ import numpy as np
 
 from webtension.errors import ParameterError
 from webtension.sim import physics as ph
+from webtension.sim import slip as sl
+from webtension.sim import splice as spl
 from webtension.sim.actuators import (
     AEH_AREA,
     AEH_CH,
@@ -52,6 +54,7 @@ from webtension.sim.elements import (
     LineSettings,
     LoadCell,
     Span,
+    Splice,
     WebSpec,
 )
 
@@ -80,6 +83,8 @@ class Line:
         Sensor and actuator of the outer controller.
     disturbance : Disturbance
         Seed and broadband tension noise (``[disturbance]``).
+    events : tuple of Splice
+        Splices (``[[event]]``, at most one; :mod:`webtension.sim.splice`).
     source : str
         The TOML text the line was read from ("" when built in Python).
     path : str
@@ -93,6 +98,7 @@ class Line:
     load_cells: tuple[LoadCell, ...] = ()
     control: ControlSpec | None = None
     disturbance: Disturbance = field(default_factory=Disturbance)
+    events: tuple[Splice, ...] = ()
     source: str = field(default="", repr=False, compare=False)
     path: str = ""
 
@@ -163,6 +169,35 @@ class Line:
         """
         return dataclasses.replace(self, settings=dataclasses.replace(self.settings,
                                                                       **changes))  # type: ignore[arg-type]
+
+    def with_events(self, *events: Splice) -> Line:
+        """A copy with these splices added to the file's (``simulate --event``).
+
+        Parameters
+        ----------
+        *events : Splice
+            Splices (:func:`webtension.sim.schema_event.parse_event_option`).
+
+        Returns
+        -------
+        Line
+            The line with the events (at most one splice in all).
+
+        Examples
+        --------
+        >>> from webtension.sim import load_line
+        >>> from webtension.sim.schema_event import parse_event_option
+        >>> line = load_line("fife")
+        >>> s = parse_event_option("type = splice; time = 1 s", line.web, line.elements, "open")
+        >>> len(line.with_events(s).events)
+        1
+        """
+        every = self.events + tuple(events)
+        if len(every) > 1:
+            raise ParameterError("event", len(every), "at most one splice per line (the "
+                                 "splice's front is one state)",
+                                 every[-1].source or self.path or self.name)
+        return dataclasses.replace(self, events=every)
 
     def to_toml(self) -> str:
         """The TOML text of the line (the file it came from)."""
@@ -277,6 +312,8 @@ def _compile(line: Line) -> CompiledLine:
                                         and e.coulomb_torque == 0.0)
         if e.coulomb_torque > 0.0:
             b.ie[e_idx, ph.IE_STICK_W] = b.ie[e_idx, ph.IE_OMEGA]
+        if e.slip is not None:
+            _slip(b, e_idx, e)
         dn = e.dancer
         if dn is not None and dn.coulomb > 0.0 and not dn.locked:
             b.ie[e_idx, ph.IE_STICK_V] = b.ie[e_idx, ph.IE_V]
@@ -290,6 +327,8 @@ def _compile(line: Line) -> CompiledLine:
         ends = (int(b.isp[i, ph.IS_UP]), int(b.isp[i, ph.IS_DN]))
         b.isp[i, ph.IS_MOVING] = int(any(els[k].dancer is not None or els[k].runout is not None
                                          for k in ends))
+    if line.events:
+        _splice(b, line.events[0])
     names = [e.name for e in els]
     aux_names = ([f"{sp}.tension_N" for sp in b.span_names]
                  + [f"{n}.speed_m_s" for n in names]
@@ -309,6 +348,39 @@ def _compile(line: Line) -> CompiledLine:
         load_cell_names=tuple(b.lc_names),
         dancer_elements=tuple(b.dancers),
     )
+
+
+def _slip(b: _Tables, e_idx: int, e: Element) -> None:
+    """A roller the web may slip on: its capstan columns and its slip distance (slip.py)."""
+    assert e.slip is not None
+    row = b.pe[e_idx]
+    row[sl.PE_SLIP_MU] = e.slip.mu
+    row[sl.PE_SLIP_WRAP] = e.slip.wrap_angle
+    row[sl.PE_SLIP_ROUGH] = e.slip.roughness
+    row[sl.PE_SLIP_AIR] = 12.0 * e.slip.air_viscosity * b.line.web.width
+    b.ie[e_idx, sl.IE_SLIP] = b.add_state("slip_m", e.name, 0.0)
+    b.g[sl.G_SLIP] = 1.0
+
+
+def _splice(b: _Tables, sp: Splice) -> None:
+    """The splice's slots of ``g`` and its state: the new web paid out (splice.py)."""
+    g = b.g
+    unwind = b.line.elements[0]
+    g[spl.G_SPLICE] = 1.0
+    g[spl.G_SPL_T] = sp.time
+    g[spl.G_SPL_STATE] = b.add_state("splice_front_m", unwind.name, 0.0)
+    g[spl.G_SPL_RATIO] = b.line.web.ea / sp.ea - 1.0
+    g[spl.G_SPL_INV_EA] = 1.0 / sp.ea
+    g[spl.G_SPL_EPS_W] = sp.wound_strain
+    g[spl.G_SPL_THICK] = sp.thickness
+    g[spl.G_SPL_RHOW] = sp.density * sp.width
+    g[spl.G_SPL_CORE_R] = sp.core_radius
+    g[spl.G_SPL_CORE_J] = sp.core_inertia
+    g[spl.G_SPL_FLYING] = 1.0 if sp.flying else 0.0
+    g[spl.G_SPL_RADIUS] = sp.radius
+    g[spl.G_SPL_MISMATCH] = sp.speed_mismatch
+    g[spl.G_SPL_KR] = float(b.ie[0, ph.IE_RADIUS])
+    g[spl.G_SPL_KW] = float(b.ie[0, ph.IE_OMEGA])
 
 
 def _roller(b: _Tables, e_idx: int, e: Element, flow: float) -> tuple[float, float, float]:

@@ -46,6 +46,8 @@ from webtension.core.types import FloatArray
 from webtension.sim import disturbances as dist
 from webtension.sim import friction as fr
 from webtension.sim import physics as ph
+from webtension.sim import slip as sl
+from webtension.sim import splice as spl
 
 __all__ = ["METHODS", "LoopConfig", "LoopState", "Recording", "evaluate_rhs", "hold_step",
            "new_state", "run_kernel"]
@@ -141,7 +143,9 @@ class LoopState(NamedTuple):
     profile : ndarray
         (time s, line speed m/s) rows of the speed profile, or none.
     first_event : ndarray
-        Time each span went slack / each dancer hit a stop, or NaN.
+        Time each span went slack, each dancer hit a stop (``n_sp + e``), a splice's front
+        entered each span (``n_sp + n_el + i``), the web slipped on each roller
+        (``2 n_sp + n_el + e``), or NaN.
     status : ndarray
         Int64 [code, step, index] of a fatal condition (ST_*).
     signals : ndarray
@@ -158,7 +162,7 @@ class LoopState(NamedTuple):
     c_params: FloatArray  #: controller parameters
     noise: FloatArray  #: standard-normal load-cell noise, one per controller sample
     profile: FloatArray  #: (time s, line speed m/s) rows of the speed profile, or none
-    first_event: FloatArray  #: time each span went slack / each dancer hit a stop, or NaN
+    first_event: FloatArray  #: first slack / end stop / splice front / slip, or NaN
     status: np.ndarray  #: int64 [code, step, index] of a fatal condition (ST_*)
     signals: FloatArray  #: the controller's input signals, held between samples
     dx: FloatArray  #: the right-hand side after a METHOD_RHS call
@@ -204,7 +208,7 @@ def new_state(tables: ph.LineTables, x: FloatArray, u: FloatArray, c_state: Floa
                      c_params=np.ascontiguousarray(c_params, dtype=float),
                      noise=np.ascontiguousarray(noise, dtype=float),
                      profile=np.ascontiguousarray(profile, dtype=float).reshape(-1, 2),
-                     first_event=np.full(n_sp + n_el, np.nan),
+                     first_event=np.full(2 * n_sp + 2 * n_el, np.nan),
                      status=np.zeros(3, dtype=np.int64), signals=np.zeros(N_SIGNALS),
                      dx=np.zeros(nx), aux=np.zeros(n_aux))
 
@@ -241,7 +245,7 @@ def _compiled_loop(func: Any) -> Any:
     from webtension.sim import actuators
 
     drop_stale_cache(func, "loop.run_kernel", (ph.__file__, actuators.__file__, fr.__file__,
-                                         dist.__file__))
+                                         dist.__file__, spl.__file__, sl.__file__))
     f1, i1 = nt.float64[::1], nt.int64[::1]
     f2, i2 = nt.float64[:, ::1], nt.int64[:, ::1]
     tables = nt.NamedTuple([i2, f2, i2, f2, i2, f2, f1], ph.LineTables)
@@ -305,6 +309,11 @@ def run_kernel(tables: ph.LineTables, cfg: LoopConfig, s: LoopState, ctrl_step: 
         n_stick = fr.stick_channels_kernel(ie, pe, ph.IE_STICK_V, ph.PE_VSTICK, ph.PE_WSTICK,
                                            stick_ch)
     stick = n_stick > 0
+    spliced = g[spl.G_SPLICE] > 0.5
+    slipping = g[sl.G_SLIP] > 0.5
+    # a flying splice changes the roll at the first step at or after its time (splice.py)
+    flying = spliced and g[spl.G_SPL_FLYING] > 0.5 and cfg.method != METHOD_RHS
+    t_splice = g[spl.G_SPL_T]
     events = np.empty(n_sp + n_el)  # every entry set by the checks before a record reads it
     full = np.empty(4 + nx + n_aux + n_sp + n_el)
     # records row by row, flushed by columns; every buffer one-dimensional and np.empty:
@@ -324,6 +333,8 @@ def run_kernel(tables: ph.LineTables, cfg: LoopConfig, s: LoopState, ctrl_step: 
     for j in range(n_steps):
         step = step0 + j
         t = cfg.t0 + step * dt
+        if flying and t_splice <= t < t_splice + dt:
+            spl.flying_splice_kernel(x, g)
         # --- controller sample (zero-order hold until the next one)
         if step % cfg.ctrl_every == 0:
             meas = np.nan
@@ -434,6 +445,11 @@ def run_kernel(tables: ph.LineTables, cfg: LoopConfig, s: LoopState, ctrl_step: 
                     first_event[i] = t
         if fatal:
             break
+        if spliced:
+            spl.arrival_kernel(t, x, aux, n_sp, n_el, g, g[ph.G_INV_EA], first_event,
+                               n_sp + n_el)
+        if slipping:
+            sl.slip_events_kernel(t, ie, acc_k, first_event, 2 * n_sp + n_el)
         for e in range(n_el):
             kx = ie[e, ph.IE_X]
             events[n_sp + e] = 0.0
@@ -473,6 +489,10 @@ def run_kernel(tables: ph.LineTables, cfg: LoopConfig, s: LoopState, ctrl_step: 
         if stick:
             # a velocity under stick-slip friction that reached zero comes to rest exactly
             fr.stick_capture_kernel(x, stick_ch, n_stick, v_before)
+        if slipping:
+            # a tension ratio beyond a roller's capstan limit: the web slides onto it
+            sl.slip_relief_kernel(x, ie, pe, psp, g[ph.G_EA], g[ph.G_INV_EA], ph.IE_SPAN_IN,
+                                  ph.IE_SPAN_OUT, ph.IE_OMEGA, ph.PE_R, ph.PS_L)
     _flush(rec, block, width, n_block, k_rec - n_block)
     if cfg.method == METHOD_RHS and not fatal:
         # one Euler stage at (t0, x): kk and aux are the rhs there;

@@ -33,7 +33,7 @@ import numpy as np
 
 from webtension._jit import drop_stale_cache, inline_always, njit, python_function
 from webtension.core.types import FloatArray
-from webtension.sim import actuators, disturbances, friction
+from webtension.sim import actuators, disturbances, friction, slip, splice
 from webtension.sim.actuators import electro_hydraulic_kernel, electro_mechanical_kernel
 from webtension.sim.disturbances import drift_value, held_noise
 from webtension.sim.friction import karnopp_friction
@@ -76,7 +76,9 @@ IE_SIMPLE = 17  #: 1 for a plain idler (round, undriven, fixed axis): the fast p
 IE_STICK_V = 18  #: state index of a dancer velocity under stick-slip friction, or -1
 IE_STICK_W = 19  #: state index of a roller speed under stick-slip bearing friction, or -1
 IE_NRIPPLE = 20  #: number of speed-ripple terms of a speed drive (0: none)
-N_IE = 21
+#: then slip.IE_SLIP = 21: state index of a slip roller's slip distance, or -1
+N_IE = slip.N_IE_SLIP
+assert slip.IE_SLIP == 21
 
 # ---------------------------------------------------------------- float element columns
 PE_R = 0  #: radius (m); for rolls the core radius
@@ -120,7 +122,9 @@ PE_RIPPLE = 59  #: 4 x (angular frequency rad/s, amplitude m/s, phase rad) of a 
 PE_DRIFT = 71  #: rms of a speed drive's random drift (m/s), 0: none
 PE_DRIFT_T = 72  #: spacing of the drift's knots (s)
 PE_VLIN = 73  #: velocity amplitude of the dancer's friction in linear models (m/s)
-N_PE = 74
+#: then the slip's columns (slip.PE_SLIP_*, from slip.PE_BASE = 74)
+N_PE = slip.N_PE_SLIP
+assert slip.PE_BASE == 74
 N_RIPPLE_MAX = 4
 N_HARM_MAX = 4
 
@@ -152,11 +156,15 @@ G_STICK = 3  #: 1 when some element has stick-slip friction (the loop's capture 
 G_SEED = 4  #: seed of the line's random disturbances (drift, tension noise)
 G_NOISE = 5  #: 1 when some span has tension noise
 G_DRIVE_DIST = 6  #: 1 when some speed drive has ripple or drift
-N_G = 7
+#: then the splice's slots (webtension.sim.splice.G_SPL_*, from splice.G_BASE = 7) and
+#: slip.G_SLIP (1 when some roller may slip)
+N_G = slip.N_G_SLIP
+assert splice.G_BASE == 7
 
 #: Scratch floats per element the kernels need (``work``): radius, runout, its rate, mass
-#: flow, and the two friction directions.
-N_WORK = 6
+#: flow, the two friction directions, whether the web on it is a splice's new web, the web's
+#: flow over a slip roller, and (per span) the rate of the span's length.
+N_WORK = 9
 
 
 
@@ -252,6 +260,34 @@ def web_speed_kernel(x: FloatArray, ie: np.ndarray, pe: np.ndarray, isp: np.ndar
 
 
 @inline_always
+def _span_length(i: int, x: FloatArray, ie: np.ndarray, pe: np.ndarray, isp: np.ndarray,
+                 psp: np.ndarray, work: FloatArray, o_ro: int) -> float:
+    """Length of moving span ``i``: dancers at its ends and the rollers' runout."""
+    up = isp[i, IS_UP]
+    dn = isp[i, IS_DN]
+    length = psp[i, PS_L]
+    if ie[up, IE_X] >= 0:
+        length += pe[up, PE_WRAP] * x[ie[up, IE_X]]
+    if ie[dn, IE_X] >= 0:
+        length += pe[dn, PE_WRAP] * x[ie[dn, IE_X]]
+    return length + (work[o_ro + up] + work[o_ro + dn])
+
+
+@inline_always
+def _span_rate(i: int, x: FloatArray, ie: np.ndarray, pe: np.ndarray, isp: np.ndarray,
+               work: FloatArray, o_rr: int) -> float:
+    """Rate of change of span ``i``'s length, m/s."""
+    up = isp[i, IS_UP]
+    dn = isp[i, IS_DN]
+    rate = 0.0
+    if ie[up, IE_X] >= 0:
+        rate += pe[up, PE_WRAP] * x[ie[up, IE_V]]
+    if ie[dn, IE_X] >= 0:
+        rate += pe[dn, PE_WRAP] * x[ie[dn, IE_V]]
+    return rate + (work[o_rr + up] + work[o_rr + dn])
+
+
+@inline_always
 def span_kernel(t: float, x: FloatArray, ie: np.ndarray, pe: np.ndarray, isp: np.ndarray,
                 psp: np.ndarray, g: FloatArray, dx: FloatArray, aux: FloatArray,
                 work: FloatArray) -> None:
@@ -269,29 +305,66 @@ def span_kernel(t: float, x: FloatArray, ie: np.ndarray, pe: np.ndarray, isp: np
     o_rr = 2 * n_el
     o_fl = 3 * n_el
     noisy = g[G_NOISE] > 0.5  # one test per call, not one per span (the hot loop)
+    # a splice (splice.py): the spans in path order (an open line), the content before each
+    # summed on the way; without one every factor is exactly 1 and the sums are not made
+    mixed = g[splice.G_SPLICE] > 0.5
+    paid = 0.0
+    before = 0.0
+    q_carry = 0.0
+    if mixed:
+        paid = x[int(g[splice.G_SPL_STATE])]
+        q_carry = work[o_fl + isp[0, IS_UP]]
+        if t >= g[splice.G_SPL_T]:  # the new web leaves the unwind with its wound strain
+            q_carry = aux[o_speed + isp[0, IS_UP]] / (1.0 + g[splice.G_SPL_EPS_W])
+            dx[int(g[splice.G_SPL_STATE])] = q_carry
+        else:
+            dx[int(g[splice.G_SPL_STATE])] = 0.0
+    # roller slip (slip.py): the web's flow over each slip roller, from the lengths and
+    # rates of the spans around it
+    slipping = g[slip.G_SLIP] > 0.5
+    o_q = 7 * n_el
+    o_rate = 8 * n_el
+    if slipping:
+        for i in range(n_sp):
+            aux[o_len + i] = _span_length(i, x, ie, pe, isp, psp, work, o_ro)
+            work[o_rate + i] = _span_rate(i, x, ie, pe, isp, work, o_rr)
+        slip.slip_pass_kernel(x, ie, pe, isp, ea, inv_ea, aux, work, dx, IE_SPAN_IN,
+                              IE_SPAN_OUT, IS_DN, o_speed, o_len, o_rate, o_fl, o_q)
     for i in range(n_sp):
         up = isp[i, IS_UP]
         dn = isp[i, IS_DN]
         one_e = 1.0 + x[i] * inv_ea
         if isp[i, IS_MOVING] == 1:
-            length = psp[i, PS_L]
-            rate = 0.0
-            if ie[up, IE_X] >= 0:
-                length += pe[up, PE_WRAP] * x[ie[up, IE_X]]
-                rate += pe[up, PE_WRAP] * x[ie[up, IE_V]]
-            if ie[dn, IE_X] >= 0:
-                length += pe[dn, PE_WRAP] * x[ie[dn, IE_X]]
-                rate += pe[dn, PE_WRAP] * x[ie[dn, IE_V]]
-            length += work[o_ro + up] + work[o_ro + dn]
-            rate += work[o_rr + up] + work[o_rr + dn]
-            dstrain = one_e * ((rate + aux[o_speed + dn]) - one_e * work[o_fl + up]) / length
+            length = _span_length(i, x, ie, pe, isp, psp, work, o_ro)
+            rate = _span_rate(i, x, ie, pe, isp, work, o_rr)
         else:
             length = psp[i, PS_L]
-            dstrain = one_e * (aux[o_speed + dn] - one_e * work[o_fl + up]) * psp[i, PS_INVL]
+            rate = 0.0
+        f_t = 1.0
+        f_dn = 1.0
+        q_up = work[o_fl + up]
+        if mixed:
+            m = length / one_e
+            new = min(max(paid - before, 0.0), m)
+            before += m
+            f_t = splice.series_factor(new, m, g[splice.G_SPL_RATIO])
+            # the web leaves with the strain of the web at the exit: new once the span is full
+            one_exit = 1.0 + f_t * x[i] * (g[splice.G_SPL_INV_EA] if new >= m else inv_ea)
+            f_dn = one_e / one_exit
+            q_up = q_carry
+            q_carry = aux[o_speed + dn] / one_exit
+            work[6 * n_el + dn] = 1.0 if new >= m else 0.0
+        v_out = aux[o_speed + dn] * f_dn  # (1 + e) times the flow leaving the span
+        if slipping and ie[dn, slip.IE_SLIP] >= 0:
+            v_out = one_e * work[o_q + dn]
+        if isp[i, IS_MOVING] == 1:
+            dstrain = one_e * ((rate + v_out) - one_e * q_up) / length
+        else:
+            dstrain = one_e * (v_out - one_e * q_up) * psp[i, PS_INVL]
         dx[i] = ea * dstrain
         tension = 0.0
         if x[i] > 0.0:
-            tension = x[i] + visc * dstrain
+            tension = x[i] * f_t + visc * dstrain
             if noisy and psp[i, PS_NOISE] > 0.0:
                 tension += held_noise(t, psp[i, PS_NOISE], psp[i, PS_NOISE_HOLD],
                                       int(g[G_SEED]), 1000 + i)
@@ -339,10 +412,23 @@ def roller_kernel(t: float, x: FloatArray, u: FloatArray, ie: np.ndarray, pe: np
         kr = ie[e, IE_RADIUS]
         if kr >= 0:
             r_core = pe[e, PE_R]
+            j_core = pe[e, PE_J]
+            rhow = pe[e, PE_RHOW]
+            thick = pe[e, PE_THICK]
+            if g[splice.G_SPLICE] > 0.5:
+                # after a splice the unwind holds the new web (a new roll if flying); the
+                # rewind winds it once the front reaches it (its inertia: the old web's)
+                if pe[e, PE_ROLLDIR] < 0.0 and t >= g[splice.G_SPL_T]:
+                    r_core = g[splice.G_SPL_CORE_R]
+                    j_core = g[splice.G_SPL_CORE_J]
+                    rhow = g[splice.G_SPL_RHOW]
+                    thick = g[splice.G_SPL_THICK]
+                elif pe[e, PE_ROLLDIR] > 0.0 and work[6 * n_el + e] > 0.5:
+                    thick = g[splice.G_SPL_THICK]
             r2 = r_eff * r_eff
             c2 = r_core * r_core
-            inv_j = 1.0 / (pe[e, PE_J] + 0.5 * math.pi * pe[e, PE_RHOW] * (r2 * r2 - c2 * c2))
-            d_r = pe[e, PE_ROLLDIR] * pe[e, PE_THICK] * omega / (2.0 * math.pi)
+            inv_j = 1.0 / (j_core + 0.5 * math.pi * rhow * (r2 * r2 - c2 * c2))
+            d_r = pe[e, PE_ROLLDIR] * thick * omega / (2.0 * math.pi)
             if pe[e, PE_ROLLDIR] < 0.0 and r_eff <= r_core and d_r < 0.0:
                 d_r = 0.0
             dx[kr] = d_r
@@ -484,7 +570,8 @@ def line_rhs_kernel(t: float, x: FloatArray, u: FloatArray, ie: np.ndarray, pe: 
 # numba caches this kernel keyed on this file only; it inlines the actuators' kernels (the
 # parts themselves are not cached on their own: webtension._jit.inline_always)
 drop_stale_cache(python_function(line_rhs_kernel), "physics.line_rhs_kernel",
-                 (actuators.__file__, disturbances.__file__, friction.__file__))
+                 (actuators.__file__, disturbances.__file__, friction.__file__,
+                  splice.__file__, slip.__file__))
 
 
 def line_rhs_python(t: float, x: FloatArray, u: FloatArray, tables: tuple[np.ndarray, ...]

@@ -44,7 +44,9 @@ from webtension.sim.elements import (
     WebSpec,
 )
 from webtension.sim.schema_disturbance import parse_disturbance, parse_drive_disturbance
+from webtension.sim.schema_event import parse_events
 from webtension.sim.schema_friction import parse_friction
+from webtension.sim.schema_slip import check_slip, parse_slip
 
 __all__ = ["SourceMap", "Table", "parse_line"]
 
@@ -136,6 +138,9 @@ def parse_line(text: str, *, filename: str = "<line>", path: str = "") -> Any:
         cells.append(_parse_load_cell(t, ends, element_names))
     disturbance = parse_disturbance(root.sub("disturbance", "disturbance"),
                                     [s.name for s in spans], settings.dt)
+    events = parse_events(root.raw("event", []), filename, smap, web, elements,
+                          settings.topology)
+    check_slip(elements, events, smap, filename, settings.topology == "endless")
     control_t = root.sub("control", "control")
     control = _parse_control(control_t, elements, cells) if control_t else None
     if control is not None and control_t is not None:
@@ -144,7 +149,7 @@ def parse_line(text: str, *, filename: str = "<line>", path: str = "") -> Any:
     _check_line(root, settings, elements, spans, cells, smap, filename)
     return Line(settings=settings, web=web, elements=tuple(elements), spans=tuple(spans),
                 load_cells=tuple(cells), control=control, disturbance=disturbance,
-                source=text, path=path)
+                events=events, source=text, path=path)
 
 
 def _parse_web(t: Table | None, filename: str) -> WebSpec:
@@ -239,11 +244,13 @@ def _parse_element(t: Table, web: WebSpec, settings: LineSettings) -> Element:
     elif dnt is not None or act_t is not None:
         raise ParameterError("dancer", "...", "only on an element of type = 'dancer'",
                              (dnt or act_t).where())  # type: ignore[union-attr]
+    slip_t = t.sub("slip")
+    slip = parse_slip(slip_t, kind) if slip_t is not None else None
     t.finish()
     return Element(name=name, kind=kind, radius=radius, inertia=inertia, friction=friction,
                    coulomb_torque=bearing.kinetic, coulomb_torque_static=bearing.static,
                    stribeck_velocity=bearing.stribeck_velocity, stick_band=bearing.stick_band,
-                   nip=nip, drive=drive, roll=roll, runout=runout, dancer=dancer)
+                   nip=nip, drive=drive, roll=roll, runout=runout, dancer=dancer, slip=slip)
 
 
 def _parse_drive(t: Table, inertia: float, settings: LineSettings) -> Drive:

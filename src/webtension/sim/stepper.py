@@ -116,6 +116,10 @@ class LineStepper:
         opts = options or StepperOptions()
         self.line = line
         self.options = opts
+        if line.events:  # each chunk runs on its own clock from 0: a splice has no time here
+            raise ParameterError("event", line.events[0].source or line.name,
+                                 "a line without [[event]] splices (the stepper does not "
+                                 "model them; use simulate)")
         self.plant = plant = line.compile()
         self.dt = dt = opts.dt if opts.dt is not None else line.settings.dt
         en.check_step(plant, dt, opts.method)
@@ -343,6 +347,8 @@ class LineStepper:
         raise ParameterError("name", name, "an output or state name of the line")
 
     def events(self) -> list[tuple[float, str]]:
-        """``(first time, span or element)`` of every slack span and end-stop contact so far."""
-        names = list(self.plant.span_names) + list(self.plant.element_names)
+        """``(first time, span or element)`` of every slack span, end-stop contact and
+        slipping roller so far."""
+        spans, elements = list(self.plant.span_names), list(self.plant.element_names)
+        names = spans + elements + spans + elements  # slack, end stop, (splice), slip
         return [(float(t), names[i]) for i, t in enumerate(self.first_event) if not np.isnan(t)]

@@ -51,8 +51,12 @@ STAGE_ARGUMENTS = {
 #: What ``templates/runtime.c`` mirrors of run_kernel outside the stage calls: the functions
 #: it calls (in source order) and the buffers it allocates (``work``: :func:`work_size`).
 MIRRORED_LOOP = (
-    ("fr.stick_channels_kernel", "ctrl_step", "fr.stick_start_kernel", "_flush",
-     "fr.stick_capture_kernel", "_flush"),
+    # spl.*, sl.*: a splice's roll change, its front's arrivals and the first slip of each
+    # roller, not in the template: the export refuses lines with an [[event]] or a slip
+    # roller (package.export_fmu), where they never run
+    ("fr.stick_channels_kernel", "spl.flying_splice_kernel", "ctrl_step",
+     "fr.stick_start_kernel", "spl.arrival_kernel", "sl.slip_events_kernel", "_flush",
+     "fr.stick_capture_kernel", "sl.slip_relief_kernel", "_flush"),
     ("kk = np.empty(nx)", "acc_k = np.empty(nx)", "xt = np.empty(nx)",
      "aux = np.empty(n_aux)", "aux_t = np.empty(n_aux)", "v_before = np.empty(2 * n_el)",
      "stick_ch = np.empty(6 * n_el)",

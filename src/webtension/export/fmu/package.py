@@ -198,6 +198,15 @@ def export_fmu(line: Any, out: str | os.PathLike[str], *, fmi_version: int = 3,
 
     if fmi_version not in (2, 3):
         raise ParameterError("--fmi", fmi_version, "2 or 3")
+    if line.events:
+        # the C loop (templates/runtime.c) does not mirror the roll change and the front's
+        # arrival check: refused rather than exported without them
+        raise ParameterError("event", line.events[0].source or line.name,
+                             "a line without [[event]] splices (the FMU does not model them)")
+    slipping = [e.name for e in line.elements if e.slip is not None]
+    if slipping:
+        raise ParameterError("slip", slipping[0], "a line without [element.slip] rollers "
+                             "(the FMU does not report slip)")
     plant = line.compile()
     dt = float(step if step is not None else line.settings.dt)
     check_step(plant, dt, "rk4")
