@@ -232,7 +232,7 @@ def simulate(line: Line, controller: ControllerLike | None = None, *, duration: 
     profile = np.zeros((0, 2)) if opts.speed_profile is None else np.asarray(opts.speed_profile)
     state = new_state(plant.tables, plant.x0, plant.u0, kernel.initial_state, kernel.params,
                       noise, profile)
-    recording = Recording(rec=np.full((1 + len(keep), capacity), np.nan),
+    recording = Recording(rec=np.empty((1 + len(keep), capacity)),
                           keep=np.array([0, *keep], dtype=np.int64))
     if sink is not None:
         sink.begin(columns)

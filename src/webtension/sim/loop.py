@@ -62,7 +62,7 @@ ST_RUNAWAY = 2
 ST_BAD_COMMAND = 3
 #: Records gathered row by row before they are copied into the column-per-signal buffer: one
 #: record spread over ~100 rows of a long buffer would touch ~100 pages per step.
-REC_BLOCK = 64
+REC_BLOCK = 256
 
 
 class LoopConfig(NamedTuple):
@@ -389,25 +389,27 @@ def run_kernel(tables: ph.LineTables, cfg: LoopConfig, s: LoopState, ctrl_step: 
         # --- Runge-Kutta stages, one call site (the kernel is inlined once); time enters
         # through the drives' ripple and drift and the spans' noise (disturbances.py)
         for stage in range(n_stages):
+            # stage 0 reads the state itself (no copy); the kernels do not write it
+            xs = x
             if stage == 0:
                 ts = t
-                for i in range(nx):
-                    xt[i] = x[i]
             elif stage < 3:
                 ts = t + 0.5 * dt
                 for i in range(nx):
                     xt[i] = x[i] + 0.5 * dt * kk[i]
+                xs = xt
             else:
                 ts = t + dt
                 for i in range(nx):
                     xt[i] = x[i] + dt * kk[i]
+                xs = xt
             # the five parts of ph.line_rhs_kernel, each inlined by LLVM (physics.py)
             out = aux if stage == 0 else aux_t
-            ph.web_speed_kernel(xt, ie, pe, isp, g, kk, out, work)
-            ph.span_kernel(ts, xt, ie, pe, isp, psp, g, kk, out, work)
-            ph.load_cell_kernel(xt, ilc, plc, kk, out)
-            ph.roller_kernel(ts, xt, u, ie, pe, isp, ilc, g, kk, out, work)
-            ph.dancer_kernel(xt, u, ie, pe, isp, kk, out, work)
+            ph.web_speed_kernel(xs, ie, pe, isp, g, kk, out, work)
+            ph.span_kernel(ts, xs, ie, pe, isp, psp, g, kk, out, work)
+            ph.load_cell_kernel(xs, ilc, plc, kk, out)
+            ph.roller_kernel(ts, xs, u, ie, pe, isp, ilc, g, kk, out, work)
+            ph.dancer_kernel(xs, u, ie, pe, isp, kk, out, work)
             if stage == 0:
                 for i in range(nx):
                     acc_k[i] = kk[i]

@@ -37,6 +37,8 @@ __all__ = ["MIRRORED_LOOP", "STAGE_ARGUMENTS", "check_loop_mirrored", "loop_fing
 #: time, ``ts`` the stage's, t, t + dt/2, t + dt/2, t + dt) and translator type.
 STAGE_ARGUMENTS = {
     "t": ("t", "t"), "ts": ("ts", "t"), "xt": ("WT_ARR1(xt, WT_NX)", "f1"),
+    # the stage's state: run_kernel passes x itself at stage 0, the C loop its copy in xt
+    "xs": ("WT_ARR1(xt, WT_NX)", "f1"),
     "u": ("WT_ARR1(u, WT_NU)", "f1"),
     "kk": ("WT_ARR1(dx, WT_NX)", "f1"), "out": ("WT_ARR1(aux, WT_NAUX)", "f1"),
     "work": ("WT_ARR1(m->work, WT_NWORK)", "f1"), "g": ("WT_ARR1(m->g, WT_NG)", "f1"),
