@@ -8,6 +8,7 @@ import warnings
 import numpy as np
 import pytest
 
+from open_lines import driven, head, key_line, roll, spans
 from webtension.errors import ParameterError
 from webtension.sim import SimOptions, load_line, simulate
 from webtension.sim import slip as sl
@@ -22,72 +23,10 @@ KAPPA = math.exp(MU * math.radians(WRAP_DEG))
 def draw_line(slip: str = "", pull: float = 200.0) -> str:
     """unwind (clutch 50 N) -> master -> s2 -> pull (speed, asks for ``pull`` N in s2)
     -> s3 -> rewind (clutch 50 N)."""
-    return f'''
-[line]
-name = "draw"
-topology = "open"
-speed = "3 m/s"
-tension = "50 N"
-dt = "1 ms"
-
-[web]
-modulus = "4 GPa"
-width = "0.15 m"
-thickness = "50 um"
-
-[[element]]
-name = "unwind"
-type = "unwind"
-[element.roll]
-core_radius = "0.04 m"
-core_inertia = "0.02 kg*m^2"
-radius = "0.2 m"
-[element.drive]
-mode = "torque"
-tension = "50 N"
-
-[[element]]
-name = "master"
-type = "driven"
-radius = "0.05 m"
-inertia = "0.002 kg*m^2"
-[element.drive]
-mode = "speed"
-master = true
-bandwidth = "30 Hz"
-
-[[element]]
-name = "pull"
-type = "driven"
-radius = "0.05 m"
-inertia = "0.002 kg*m^2"
-[element.drive]
-mode = "speed"
-bandwidth = "30 Hz"
-{slip}
-
-[[element]]
-name = "rewind"
-type = "rewind"
-[element.roll]
-core_radius = "0.04 m"
-core_inertia = "0.02 kg*m^2"
-radius = "0.06 m"
-[element.drive]
-mode = "torque"
-tension = "50 N"
-
-[[span]]
-name = "s1"
-length = "1 m"
-[[span]]
-name = "s2"
-length = "1.5 m"
-tension = "{pull} N"
-[[span]]
-name = "s3"
-length = "1 m"
-'''
+    return (head("draw", "open", 3.0) + roll("unwind", "unwind", 0.2)
+            + driven("master", master=True) + driven("pull", extra=slip)
+            + roll("rewind", "rewind", 0.06)
+            + spans(("s1", 1.0, None), ("s2", 1.5, pull), ("s3", 1.0, None)))
 
 
 SLIP = f'''[element.slip]
@@ -139,29 +78,7 @@ def test_the_limit_does_not_depend_on_the_step() -> None:
 
 def idler_line(slip: str) -> str:
     """An endless loop: master -> s1 -> heavy idler (low wrap, may slip) -> s2 -> back."""
-    return f'''
-[line]
-name = "idler"
-topology = "endless"
-speed = "1 m/s"
-tension = "50 N"
-dt = "1 ms"
-
-[web]
-modulus = "4 GPa"
-width = "0.15 m"
-thickness = "50 um"
-
-[[element]]
-name = "master"
-type = "driven"
-radius = "0.05 m"
-inertia = "0.002 kg*m^2"
-[element.drive]
-mode = "speed"
-master = true
-bandwidth = "30 Hz"
-
+    return (head("idler", "endless", 1.0) + driven("master", master=True) + f'''
 [[element]]
 name = "heavy"
 type = "idler"
@@ -174,17 +91,7 @@ name = "other"
 type = "idler"
 radius = "0.05 m"
 inertia = "0.001 kg*m^2"
-
-[[span]]
-name = "s1"
-length = "1 m"
-[[span]]
-name = "s2"
-length = "1 m"
-[[span]]
-name = "s3"
-length = "1 m"
-'''
+''' + spans(("s1", 1.0, None), ("s2", 1.0, None), ("s3", 1.0, None)))
 
 
 IDLER_SLIP = '''[element.slip]
@@ -224,11 +131,8 @@ def test_bad_slip_values_are_refused_with_file_line_and_key(body: str, key: str,
     text = draw_line("[element.slip]\n" + body)
     with pytest.raises(ParameterError) as info:
         parse_line(text, filename="draw.toml")
-    lines = text.splitlines()
-    start = lines.index("[element.slip]")
-    found = [i for i, ln in enumerate(lines, 1) if i > start and ln.startswith(key)]
-    where = f"draw.toml:{found[0]} [element 'pull'.slip] {key}:" if found else \
-        "draw.toml:"
+    number = key_line(text, "[element.slip]", key)
+    where = f"draw.toml:{number} [element 'pull'.slip] {key}:" if number else "draw.toml:"
     assert str(info.value).startswith(where), str(info.value)
     assert allowed in str(info.value)
 

@@ -11,7 +11,8 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from webtension.cli.main import main
+from open_lines import driven, head, key_line, roll, spans
+from test_sim_cli import run as _cli
 from webtension.errors import ParameterError
 from webtension.sim import load_line, simulate
 from webtension.sim import splice as spl
@@ -27,86 +28,11 @@ TENSIONS = (50.0, 100.0, 150.0, 50.0)
 def splice_line(event: str = "", speed: float = SPEED) -> str:
     """unwind (clutch) -> master speed roller -> speed roller (0.1 % draw) -> speed roller
     -> rewind (clutch): the two middle spans' strains are set by the draws."""
-    return f'''
-[line]
-name = "splice"
-topology = "open"
-speed = "{speed} m/s"
-tension = "50 N"
-dt = "1 ms"
-
-[web]
-modulus = "4 GPa"
-width = "0.15 m"
-thickness = "50 um"
-density = "1390 kg/m^3"
-
-[[element]]
-name = "unwind"
-type = "unwind"
-[element.roll]
-core_radius = "0.04 m"
-core_inertia = "0.02 kg*m^2"
-radius = "0.2 m"
-[element.drive]
-mode = "torque"
-tension = "50 N"
-
-[[element]]
-name = "master"
-type = "driven"
-radius = "0.05 m"
-inertia = "0.002 kg*m^2"
-[element.drive]
-mode = "speed"
-master = true
-bandwidth = "30 Hz"
-
-[[element]]
-name = "pull1"
-type = "driven"
-radius = "0.05 m"
-inertia = "0.002 kg*m^2"
-[element.drive]
-mode = "speed"
-bandwidth = "30 Hz"
-
-[[element]]
-name = "pull2"
-type = "driven"
-radius = "0.05 m"
-inertia = "0.002 kg*m^2"
-[element.drive]
-mode = "speed"
-bandwidth = "30 Hz"
-
-[[element]]
-name = "rewind"
-type = "rewind"
-[element.roll]
-core_radius = "0.04 m"
-core_inertia = "0.02 kg*m^2"
-radius = "0.06 m"
-[element.drive]
-mode = "torque"
-tension = "50 N"
-
-[[span]]
-name = "s1"
-length = "{LENGTHS[0]} m"
-[[span]]
-name = "s2"
-length = "{LENGTHS[1]} m"
-tension = "{TENSIONS[1]} N"
-[[span]]
-name = "s3"
-length = "{LENGTHS[2]} m"
-tension = "{TENSIONS[2]} N"
-[[span]]
-name = "s4"
-length = "{LENGTHS[3]} m"
-{event}
-'''
+    return (head("splice", "open", speed) + roll("unwind", "unwind", 0.2)
+            + driven("master", master=True) + driven("pull1") + driven("pull2")
+            + roll("rewind", "rewind", 0.06)
+            + spans(("s1", LENGTHS[0], None), ("s2", LENGTHS[1], TENSIONS[1]),
+                    ("s3", LENGTHS[2], TENSIONS[2]), ("s4", LENGTHS[3], None)) + event)
 
 
 def _run(event: str, duration: float, **kw: object) -> object:
@@ -280,9 +206,7 @@ def test_bad_events_are_refused_with_file_line_and_key(event: str, key: str,
     text = splice_line("[[event]]\n" + event)
     with pytest.raises(ParameterError) as info:
         parse_line(text, filename="splice.toml")
-    lines = text.splitlines()
-    start = lines.index("[[event]]")
-    number = next(i for i, ln in enumerate(lines, 1) if i > start and ln.startswith(key))
+    number = key_line(text, "[[event]]", key)
     assert str(info.value).startswith(f"splice.toml:{number} [event 1] {key}:")
     assert allowed in str(info.value)
 
@@ -325,16 +249,6 @@ def test_the_results_of_a_run_before_its_splice_are_those_of_the_line_without_on
     for name in ("s1.tension_N", "s2.tension_N", "s3.tension_N", "pull2.speed_m_s"):
         assert np.array_equal(a[name][before], b[name][before]), name
         assert not np.array_equal(a[name], b[name]), name
-
-
-def _cli(args: list[str], capsys: pytest.CaptureFixture[str]) -> tuple[int, str, str]:
-    code = 0
-    try:
-        main(args)
-    except SystemExit as exc:
-        code = int(exc.code or 0)
-    out, err = capsys.readouterr()
-    return code, out, err
 
 
 def test_the_simulate_command_takes_events_and_reports_them(tmp_path: Path,
