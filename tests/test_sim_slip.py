@@ -7,6 +7,8 @@ import warnings
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from open_lines import driven, head, key_line, roll, spans
 from webtension.errors import ParameterError
@@ -172,3 +174,17 @@ def test_the_fmu_export_refuses_a_line_with_a_slip_roller(tmp_path: object) -> N
     with pytest.raises(ParameterError, match="FMU does not report slip"):
         export_fmu(parse_line(draw_line(SLIP), filename="draw.toml"),
                    f"{tmp_path}/x.fmu")
+
+
+@settings(max_examples=200, deadline=None)
+@given(l_hi=st.floats(0.05, 5.0), l_lo=st.floats(0.05, 5.0), strain=st.floats(-0.01, 0.05),
+       kappa=st.floats(1.0, 20.0))
+def test_the_relief_puts_two_spans_on_the_limit_and_keeps_their_web(
+        l_hi: float, l_lo: float, strain: float, kappa: float) -> None:
+    """Two spans holding ``total`` of web (unstretched) between them: the root splits it so
+    that the strains satisfy e_hi = kappa e_lo, the web conserved by construction."""
+    total = (l_hi + l_lo) / (1.0 + strain)
+    u = sl.high_side_content(l_hi, l_lo, total, kappa)
+    assert 0.0 < u < total
+    e_hi, e_lo = l_hi / u - 1.0, l_lo / (total - u) - 1.0
+    assert e_hi == pytest.approx(kappa * e_lo, rel=1e-7, abs=1e-12)
