@@ -261,6 +261,15 @@ def test_the_simulate_command_takes_events_and_reports_them(tmp_path: Path,
     assert code == 0
     assert "event: t = 0.5 s, unwind: flying splice" in out
     assert "event: t = 0.7 s, s2: the splice enters the span" in out
+    # the line.toml of --out carries the event: simulated again, the same splice
+    code, _, _ = _cli(["simulate", str(path), "--duration", "1", "--no-progress", "--out",
+                       str(tmp_path / "run"), "--event",
+                       "type = flying_splice; time = 0.5 s; radius = \"0.3 m\""], capsys)
+    assert code == 0
+    again = parse_line((tmp_path / "run" / "line.toml").read_text(), filename="line.toml")
+    (splice,) = again.events
+    assert (splice.flying, splice.time, splice.radius) == (True, 0.5, 0.3)
+    assert splice.ea == pytest.approx(again.web.ea)
     code, _, err = _cli(["simulate", str(path), "--duration", "1", "--no-progress",
                          "--event", "type = splice; time = 2 s"], capsys)
     assert code == 2 and err.strip() == ("error: --event [event 1] time: time = 2.0 is not "

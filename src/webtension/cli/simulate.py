@@ -208,12 +208,17 @@ def simulate_command(
     _check_options(dt=dt, seed=seed, record_every=record_every, switch_on=switch_on)
     the_line = _configured_line(line, lock=lock, lock_all=lock_all, speed=speed)
     if event:
-        from webtension.sim.schema_event import parse_event_option
+        import dataclasses
+
+        from webtension.sim.schema_event import event_toml, parse_event_option
 
         the_line = the_line.with_events(*(
             parse_event_option(text, the_line.web, the_line.elements,
                                the_line.settings.topology, number)
             for number, text in enumerate(event, start=1)))
+        if the_line.source:  # the line.toml of --out reproduces the run
+            the_line = dataclasses.replace(the_line, source=the_line.source.rstrip("\n")
+                                           + "\n\n" + "".join(map(event_toml, event)))
     ctrl = _named_controller(the_line, controller, param)
     profile = _parse_profile(speed_profile) if speed_profile else None
     # the span tensions are recorded for the summary even when --signals leaves them out

@@ -11,13 +11,15 @@ the same table reader: parsed, never evaluated.
 
 from __future__ import annotations
 
+import json
 from typing import Any
 
 from webtension.errors import ParameterError
 from webtension.sim._schema_table import SourceMap, Table
 from webtension.sim.elements import Element, Splice, WebSpec
 
-__all__ = ["EVENT_TYPES", "MAX_SPEED_MISMATCH", "parse_event_option", "parse_events"]
+__all__ = ["EVENT_TYPES", "MAX_SPEED_MISMATCH", "event_toml", "parse_event_option",
+           "parse_events"]
 
 #: The kinds of ``[[event]]``.
 EVENT_TYPES = ("splice", "flying_splice")
@@ -92,8 +94,39 @@ def parse_event_option(text: str, web: WebSpec, elements: tuple[Element, ...],
     >>> s.time, round(s.ea / line.web.ea, 6)
     (2.0, 1.2)
     """
-    data: dict[str, Any] = {}
     label = f"event {number}"
+    return _parse_splice(Table(_pairs(text, label), (), label, "--event", SourceMap("")), web,
+                         list(elements), topology)
+
+
+def event_toml(text: str) -> str:
+    """The ``[[event]]`` table of an ``--event`` text (for the ``line.toml`` of a run).
+
+    Parameters
+    ----------
+    text : str
+        What :func:`parse_event_option` read.
+
+    Returns
+    -------
+    str
+        TOML, every value a string (the quantities keep their units).
+
+    Examples
+    --------
+    >>> print(event_toml("type = splice; time = 2 s"))
+    [[event]]
+    type = "splice"
+    time = "2 s"
+    <BLANKLINE>
+    """
+    lines = ["[[event]]"] + [f"{key} = {json.dumps(value)}"
+                             for key, value in _pairs(text, "event").items()]
+    return "\n".join(lines) + "\n"
+
+
+def _pairs(text: str, label: str) -> dict[str, str]:
+    data: dict[str, str] = {}
     for part in str(text).split(";"):
         if not part.strip():
             continue
@@ -106,8 +139,7 @@ def parse_event_option(text: str, web: WebSpec, elements: tuple[Element, ...],
         if key in data:
             raise ParameterError(key, value.strip(), "given once", label)
         data[key] = value.strip().strip("\"'")
-    return _parse_splice(Table(data, (), label, "--event", SourceMap("")), web,
-                         list(elements), topology)
+    return data
 
 
 def _parse_splice(t: Table, web: WebSpec, elements: list[Element], topology: str) -> Splice:
