@@ -340,21 +340,21 @@ def span_kernel(t: float, x: FloatArray, ie: np.ndarray, pe: np.ndarray, isp: np
         else:
             length = psp[i, PS_L]
             rate = 0.0
-        f_t = 1.0
-        f_dn = 1.0
+        # without a splice or slip these are the plain expressions, no factor of 1 on the way
         q_up = work[o_fl + up]
+        v_out = aux[o_speed + dn]  # (1 + e) times the flow leaving the span
+        elastic = x[i]
         if mixed:
             m = length / one_e
             new = min(max(paid - before, 0.0), m)
             before += m
-            f_t = splice.series_factor(new, m, g[splice.G_SPL_RATIO])
+            elastic = x[i] * splice.series_factor(new, m, g[splice.G_SPL_RATIO])
             # the web leaves with the strain of the web at the exit: new once the span is full
-            one_exit = 1.0 + f_t * x[i] * (g[splice.G_SPL_INV_EA] if new >= m else inv_ea)
-            f_dn = one_e / one_exit
+            one_exit = 1.0 + elastic * (g[splice.G_SPL_INV_EA] if new >= m else inv_ea)
+            v_out = aux[o_speed + dn] * (one_e / one_exit)
             q_up = q_carry
             q_carry = aux[o_speed + dn] / one_exit
             work[6 * n_el + dn] = 1.0 if new >= m else 0.0
-        v_out = aux[o_speed + dn] * f_dn  # (1 + e) times the flow leaving the span
         if slipping and ie[dn, slip.IE_SLIP] >= 0:
             v_out = one_e * work[o_q + dn]
         if isp[i, IS_MOVING] == 1:
@@ -364,7 +364,7 @@ def span_kernel(t: float, x: FloatArray, ie: np.ndarray, pe: np.ndarray, isp: np
         dx[i] = ea * dstrain
         tension = 0.0
         if x[i] > 0.0:
-            tension = x[i] * f_t + visc * dstrain
+            tension = elastic + visc * dstrain
             if noisy and psp[i, PS_NOISE] > 0.0:
                 tension += held_noise(t, psp[i, PS_NOISE], psp[i, PS_NOISE_HOLD],
                                       int(g[G_SEED]), 1000 + i)
