@@ -420,9 +420,17 @@ def run_kernel(tables: ph.LineTables, cfg: LoopConfig, s: LoopState, ctrl_step: 
                 for i in range(nx):
                     acc_k[i] += kk[i]
         # --- checks at (t, x), with the outputs of the first stage
-        acc = 0.0
-        for i in range(nx):
-            acc += x[i] * 0.0  # NaN as soon as one state is NaN or inf
+        # NaN as soon as one state is NaN or inf; four sums, not one chain of nx additions
+        # that wait on each other (floating-point additions are not reordered for us)
+        acc0 = acc1 = acc2 = acc3 = 0.0
+        for i in range(0, nx - 3, 4):
+            acc0 += x[i] * 0.0
+            acc1 += x[i + 1] * 0.0
+            acc2 += x[i + 2] * 0.0
+            acc3 += x[i + 3] * 0.0
+        for i in range(nx - nx % 4, nx):
+            acc0 += x[i] * 0.0
+        acc = (acc0 + acc1) + (acc2 + acc3)
         if acc != 0.0 or math.isnan(acc):
             for i in range(nx):
                 if not math.isfinite(x[i]):
