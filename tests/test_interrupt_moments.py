@@ -1,7 +1,10 @@
 """A signal at any moment of a long command is never an exit 0 (issue 21 item 3, interrupts).
 
 For each command, 20 moments drawn once (a fixed seed) between the interpreter's start and
-well into the work; SIGINT or SIGTERM alternately, to the installed console script. Every
+well into the work; SIGINT or SIGTERM alternately, to the installed console script. The
+``reproduce`` case was an expected failure until the late-report defect was fixed (a signal
+whose KeyboardInterrupt Python lost, or that did not wake a wait for the second process, let
+the run write its whole report; see tests/test_lost_interrupts.py). Every
 trial ends in 130/143 with ``aborted`` (or, for a signal before ``webtension.cli.main`` took
 over the signals, Python's own default, see ``test_exit_codes.before_the_cli``), within a
 bounded time, and leaves no output folder and no staging folder behind.
@@ -12,6 +15,7 @@ from __future__ import annotations
 import signal
 import subprocess
 import time
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
@@ -31,22 +35,37 @@ COMMANDS = {
 }
 
 
+#: The latest moment per command, s: ``reproduce`` (minutes of work) also gets signals while
+#: its worker process runs and its first experiments compute, not only while it starts.
+LATEST = {"simulate": 4.0, "reproduce": 10.0}
+
+
 def _moments(command: str) -> list[float]:
     rng = np.random.default_rng(sorted(COMMANDS).index(command) + 21)
-    return [float(m) for m in rng.uniform(0.05, 4.0, MOMENTS)]
+    return [float(m) for m in rng.uniform(0.05, LATEST[command], MOMENTS)]
 
 
-#: A known, open defect (issue 21): about once in 20-30 signals a ``reproduce`` run goes on to
-#: write its whole report after the signal and then exits 130 (seen in the review and once in
-#: this test under a load average of ~10; not reproduced alone). Until its cause is found the
-#: case reports as xfail instead of failing CI; the assertions are unchanged and an XPASS is the
-#: normal outcome.
-_KNOWN_LATE_REPORT = pytest.mark.xfail(strict=False, reason="issue 21: reproduce sometimes "
-                                       "finishes its report after a signal, then exits 130")
+@pytest.fixture(autouse=True)
+def _children_take_ctrl_c() -> Iterator[None]:
+    """Start the trials with SIGINT's default action, whatever this process inherited.
+
+    A suite started in the background of a non-interactive shell (``pytest ... &``) ignores
+    SIGINT, and an ignored signal stays ignored across exec: a Ctrl-C in the first
+    milliseconds of a trial, before ``webtension.cli.main`` installs its handler, would be
+    dropped and the trial would run to its end. A Python-level handler here is reset to the
+    default in every child.
+    """
+    if signal.getsignal(signal.SIGINT) is not signal.SIG_IGN:
+        yield
+        return
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
-@pytest.mark.parametrize("command", [pytest.param(c, marks=_KNOWN_LATE_REPORT)
-                                     if c == "reproduce" else c for c in sorted(COMMANDS)])
+@pytest.mark.parametrize("command", sorted(COMMANDS))
 def test_a_signal_at_any_moment_is_never_a_success(command: str, tmp_path: Path) -> None:
     moments = _moments(command)
     results = []

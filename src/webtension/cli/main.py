@@ -9,11 +9,12 @@ printed), 70 an internal error (a bug: one line, the traceback only with ``WEBTE
 
 from __future__ import annotations
 
-# Only what the signal guard below needs is imported before it: ``traceback`` imports
-# ``linecache`` and ``tokenize``, and a Ctrl-C that landed there (CI saw it) gave Python's own
-# KeyboardInterrupt traceback from inside this module.
-import signal
-from types import FrameType
+# Nothing is imported before the signal guard below but ``_signal``, the C module Python
+# itself loaded at start-up (so importing it runs no code). ``signal`` builds its enums in
+# Python, and a Ctrl-C that landed there, before the guard, gave Python's own
+# KeyboardInterrupt traceback from inside this module (as ``traceback``'s imports of
+# ``linecache`` and ``tokenize`` did before).
+import _signal
 
 #: Signals received while this module imports the commands (Ctrl-C right after start): recorded
 #: here and answered by :func:`run` with exit code 130/143, instead of a KeyboardInterrupt
@@ -21,15 +22,15 @@ from types import FrameType
 _received: list[int] = []
 
 
-def _record(signum: int, _frame: FrameType | None) -> None:
+def _record(signum: int, _frame: object) -> None:
     _received.append(signum)
 
 
 def _swap_handlers(handler: object) -> dict[int, object]:
     previous: dict[int, object] = {}
-    for sig in (signal.SIGINT, signal.SIGTERM):
+    for sig in (_signal.SIGINT, _signal.SIGTERM):
         try:
-            previous[sig] = signal.signal(sig, handler)  # type: ignore[arg-type]
+            previous[sig] = _signal.signal(sig, handler)  # type: ignore[arg-type]
         except (ValueError, OSError, TypeError):  # not the main thread: keep the default
             pass
     return previous
@@ -40,15 +41,18 @@ _IMPORT_HANDLERS = _swap_handlers(_record)
 import _thread  # noqa: E402 - after the import-time signal guard
 import importlib  # noqa: E402
 import os  # noqa: E402
+import signal  # noqa: E402
 import sys  # noqa: E402
 import threading  # noqa: E402
 import time  # noqa: E402
 import traceback  # noqa: E402
+from types import FrameType  # noqa: E402
 from typing import Any  # noqa: E402
 
 import typer  # noqa: E402
 from typer.core import TyperGroup  # noqa: E402
 
+from webtension.core import interrupts  # noqa: E402
 from webtension.errors import ComputationFailedError, WebtensionError  # noqa: E402
 
 
@@ -202,6 +206,10 @@ def _on_signal(signum: int, _frame: FrameType | None) -> None:
         print("aborted", file=sys.stderr, flush=True)
         os._exit(128 + _received[0])
     _received.append(signum)
+    # Also a state, not only an exception: C code that clears every error (hasattr over a
+    # lazy module, a dict lookup) can drop the KeyboardInterrupt; the commit of any output and
+    # every wait for a worker check this (webtension.core.interrupts).
+    interrupts.note(signum)
     raise KeyboardInterrupt
 
 
@@ -236,6 +244,8 @@ def _deliver_later(signum: int) -> None:
     def later() -> None:
         time.sleep(0.001)  # let the main thread leave the callback that swallowed the first
         if _redelivering:  # run() has not returned meanwhile (it clears the flag)
+            # Simulated, so it ends no blocking wait there: the waits for workers poll
+            # (webtension.core.interrupts.wait_for) and see it within their poll interval.
             _thread.interrupt_main(signal.Signals(signum))
 
     threading.Thread(target=later, name="webtension-redeliver-signal", daemon=True).start()
@@ -296,6 +306,7 @@ def run(argv: list[str] | None = None) -> int:
         sys.unraisablehook = _PREVIOUS_UNRAISABLE[0]
         _received.clear()
         _redelivering.clear()
+        interrupts.clear()
 
 
 def _run(argv: list[str] | None) -> int:
@@ -338,7 +349,7 @@ def _run(argv: list[str] | None) -> int:
         print(f"error: internal error {type(exc).__name__}: {_one_line(exc)} (a bug in "
               "webtension; WEBTENSION_DEBUG=1 shows the traceback)", file=sys.stderr)
         return 70
-    if _received or code == 130:
+    if _received or interrupts.pending() is not None or code == 130:
         # A signal that reached us, even one some library swallowed on its way up, is never
         # an exit 0.
         return _interrupted()

@@ -8,6 +8,8 @@ module                                 holds
                                        the kernel type, the ``Controller`` protocol, the one
                                        coercion of a controller to its kernel
 :mod:`webtension.core.discretize`      the one exact (balanced) zero-order-hold discretization
+:mod:`webtension.core.interrupts`      a received SIGINT/SIGTERM as a state: checked before any
+                                       output is committed and in every wait for a worker
 =====================================  =========================================================
 
 Errors (:mod:`webtension.errors`), units (:mod:`webtension.units`) and the optional compiler

@@ -10,6 +10,8 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from typing import Any
 
+from webtension.core.interrupts import check as check_interrupt
+from webtension.core.interrupts import wait_for
 from webtension.core.scheduler import check_scheduler_reachable
 from webtension.errors import ParameterError
 
@@ -107,6 +109,7 @@ def map_samples(evaluate: Callable[..., Any], tasks: Sequence[tuple[dict[str, fl
         return _on_dask(evaluate, tasks, scheduler, results, tick)
     if workers <= 1 or len(tasks) <= 1:
         for i, (params, seed) in enumerate(tasks):
+            check_interrupt()  # a signal whose KeyboardInterrupt was lost: stop here
             results[i] = evaluate(params, seed)
             tick(i + 1)
         return results
@@ -118,9 +121,18 @@ def map_samples(evaluate: Callable[..., Any], tasks: Sequence[tuple[dict[str, fl
         executor = runner.get()
         futures = {executor.submit(_one, evaluate, params, seed): i
                    for i, (params, seed) in enumerate(tasks)}
-        for done, future in enumerate(concurrent.futures.as_completed(futures), start=1):
-            results[futures[future]] = future.result()
-            tick(done)
+        waiting = set(futures)
+        done = 0
+        while waiting:
+            # Polled, not as_completed: a signal the kernel gave to another thread does not
+            # end a blocking wait here (webtension.core.interrupts).
+            finished = wait_for(lambda t: concurrent.futures.wait(
+                waiting, t, return_when=concurrent.futures.FIRST_COMPLETED).done or None)
+            for future in finished:
+                waiting.discard(future)
+                results[futures[future]] = future.result()
+                done += 1
+                tick(done)
     except BaseException:
         runner.close(kill=True)
         raise

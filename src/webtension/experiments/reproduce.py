@@ -30,6 +30,8 @@ from typing import Any
 import pandas as pd
 
 import webtension
+from webtension.core.interrupts import check as check_interrupt
+from webtension.core.interrupts import wait_for
 from webtension.experiments import (
     beyond,
     calibration,
@@ -152,6 +154,7 @@ def _run_chain(experiments: tuple[tuple[Experiment, str], ...] | list[tuple[Expe
                ) -> list[ExperimentResult]:
     done: dict[str, ExperimentResult] = {}
     for run, title in experiments:
+        check_interrupt()  # a signal whose KeyboardInterrupt was lost: stop between experiments
         ctx.say(title)
         start = time.perf_counter()
         result = _run_one(run, title, ctx, done)
@@ -176,23 +179,21 @@ def _worker_ignores_ctrl_c() -> None:
 
 
 def _submit_with_ctrl_c_blocked(pool: Any, second: list[Any], ctx: RunContext) -> Any:
-    """Start the worker with SIGINT blocked in this thread while it is spawned.
+    """Start the worker with SIGINT and SIGTERM held back while it is spawned.
 
     The initializer ignores Ctrl-C only once the worker has imported everything; a Ctrl-C
     during its start-up would print a KeyboardInterrupt traceback from the child. A blocked
-    signal mask survives fork and exec, so the child never sees SIGINT, and a Ctrl-C that
-    arrives here meanwhile stays pending and is delivered when the mask is restored.
+    signal mask survives fork and exec, so the child never sees SIGINT (SIGTERM stays
+    unblocked there: it is how the worker is stopped). A signal that arrives here meanwhile is
+    delivered once the worker is registered with the pool, which can then stop it; raised
+    half-way through the spawn it would leave a worker the pool does not know of.
     """
     import signal
 
-    block = getattr(signal, "pthread_sigmask", None)
-    if block is None:  # pragma: no cover - Windows: no signal masks
+    from webtension.core.interrupts import deferred
+
+    with deferred(block=(signal.SIGINT,)):
         return pool.submit(_worker_chain, second, ctx.seed, ctx.quick)
-    previous = block(signal.SIG_BLOCK, {signal.SIGINT})
-    try:
-        return pool.submit(_worker_chain, second, ctx.seed, ctx.quick)
-    finally:
-        block(signal.SIG_SETMASK, previous)
 
 
 def _run_parallel(ctx: RunContext) -> list[ExperimentResult]:
@@ -215,7 +216,9 @@ def _run_parallel(ctx: RunContext) -> list[ExperimentResult]:
         results = _run_chain(first, ctx)
         ctx.say("Fife line (second process)")
         try:
-            results += future.result()
+            # Polled: a signal the kernel gave to another thread does not end a blocking
+            # wait, and the worker's chain takes many seconds (issue 21: exit 143 17 s late).
+            results += wait_for(lambda t: future.result(t) if _finished(future, t) else None)
         except (concurrent.futures.process.BrokenProcessPool, OSError, EOFError):
             results += _run_chain(second, ctx)  # the worker died: run its part here
     except BaseException:
@@ -231,6 +234,13 @@ def _run_parallel(ctx: RunContext) -> list[ExperimentResult]:
     order = {key: i for i, key in enumerate(
         _key_of(run) for run, _ in EXPERIMENTS)}
     return sorted(results, key=lambda r: order.get(r.key, len(order)))
+
+
+def _finished(future: Any, timeout: float) -> bool:
+    """Whether ``future`` is done after waiting at most ``timeout`` s."""
+    import concurrent.futures
+
+    return bool(concurrent.futures.wait([future], timeout).done)
 
 
 def _key_of(run: Experiment) -> str:

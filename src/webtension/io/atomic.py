@@ -13,8 +13,11 @@ Permission rule (one for every writer): files get ``0o666 & ~umask`` and directo
 ``0o777 & ~umask`` -- what ``open(path, "w")`` and ``mkdir`` would give -- never the ``0600`` /
 ``0700`` of :func:`tempfile.mkstemp` / :func:`tempfile.mkdtemp`.
 
-The moves at the end run with SIGINT and SIGTERM held back (:func:`signals_deferred`): a Ctrl-C
-arriving then takes effect right after, when the outputs are consistent again.
+The moves at the end run with SIGINT and SIGTERM held back (:func:`signals_deferred`, which is
+:func:`webtension.core.interrupts.deferred`): a Ctrl-C arriving then takes effect right after,
+when the outputs are consistent again. Before the moves, a signal the command line recorded
+(:func:`webtension.core.interrupts.check`) stops the commit, even one whose KeyboardInterrupt
+Python lost on its way up: an interrupted command never puts a complete output in place.
 
 Examples
 --------
@@ -33,14 +36,14 @@ import glob
 import os
 import re
 import shutil
-import signal
 import tempfile
-import threading
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
+from webtension.core.interrupts import check as check_interrupt
+from webtension.core.interrupts import deferred as signals_deferred
 from webtension.errors import WebtensionError
 
 __all__ = [
@@ -182,28 +185,6 @@ def _dir_mode() -> int:
 
 
 @contextmanager
-def signals_deferred() -> Iterator[None]:
-    """Hold back SIGINT and SIGTERM for the duration (main thread, POSIX); deliver them after.
-
-    Used around the final moves of outputs so an interrupt cannot land between two of them.
-
-    Yields
-    ------
-    None
-    """
-    mask = getattr(signal, "pthread_sigmask", None)
-    if mask is None or threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    wanted = {signal.SIGINT, signal.SIGTERM}
-    old = mask(signal.SIG_BLOCK, wanted)
-    try:
-        yield
-    finally:
-        mask(signal.SIG_SETMASK, old)
-
-
-@contextmanager
 def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
     """Yield a temporary path beside ``path``; on success move it onto ``path``.
 
@@ -232,6 +213,7 @@ def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
             yield tmp
             os.chmod(tmp, _file_mode())
             with signals_deferred():
+                check_interrupt()  # a signal Python lost on its way up: still no commit
                 os.replace(tmp, target)
     finally:
         if tmp.exists():
@@ -477,6 +459,7 @@ def atomic_directory(path: str | os.PathLike[str], field: str = "--out") -> Iter
             marker.write_text("".join(f"{name}\n" for name in names), encoding="utf-8")
             os.chmod(marker, _file_mode())
             with signals_deferred():
+                check_interrupt()  # a signal Python lost on its way up: still no commit
                 if not target.exists():
                     os.replace(tmp, target)
                 else:
@@ -556,6 +539,7 @@ def atomic_files() -> Iterator[_Staging]:
             for tmp in staging.staged.values():
                 os.chmod(tmp, mode)
             with signals_deferred():
+                check_interrupt()  # a signal Python lost on its way up: still no commit
                 for final, tmp in staging.staged.items():
                     os.replace(tmp, final)
         except OutputError as exc:

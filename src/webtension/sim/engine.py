@@ -43,6 +43,7 @@ import numpy as np
 from webtension._jit import HAVE_NUMBA
 from webtension.core.contract import ControllerKernel, ControllerLike, as_controller_kernel
 from webtension.core.events import EventKind
+from webtension.core.interrupts import check as check_interrupt
 from webtension.core.results import check_on_divergence
 from webtension.core.types import FloatArray
 from webtension.errors import ParameterError, SimulationDivergedError
@@ -334,6 +335,7 @@ def _run_chunks(plant: CompiledLine, cfg: LoopConfig, state: LoopState,
     loop_time = 0.0
     short = None
     while step < n_steps and state.status[0] == ST_OK and short is None:
+        check_interrupt()  # a Ctrl-C whose KeyboardInterrupt was lost: stop at a chunk
         count = min(chunk, n_steps - step)
         t0 = _time.perf_counter()
         k_first = k_rec
