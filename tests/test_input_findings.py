@@ -326,3 +326,80 @@ def test_a_decimal_comma_in_a_sweep_value_is_a_decimal_point(tmp_path: Path) -> 
     path.write_text(text.replace('"disturbance.frequency_hz" = 0.74',
                                  '"disturbance.frequency_hz" = "0,74 Hz"'), encoding="utf-8")
     assert load_spec(path).base == load_spec(EXAMPLE_SWEEP).base
+
+
+# ------------------------------------------------------------- sweep line files, gain ranges
+
+@pytest.mark.parametrize("line", ["/dev/zero", "/dev/urandom", "fifo"])
+def test_a_sweep_whose_line_file_is_a_device_or_fifo_is_refused(line: str,
+                                                                 tmp_path: Path) -> None:
+    # The line model loads the line file of the spec: never read whole, never waited on.
+    if line == "fifo":
+        os.mkfifo(tmp_path / "fifo")
+        line = str(tmp_path / "fifo")
+    spec = tmp_path / "zero.toml"
+    spec.write_text(f'[sweep]\nmodel = "line"\nline = "{line}"\nduration = 10\n\n'
+                    '[axes]\n"line.settings.speed" = [1.0, 1.5]\n', encoding="utf-8")
+    code, _, err = _cli(["sweep", str(spec), "--csv", str(tmp_path / "out.csv"),
+                         "--no-progress"])
+    assert code == 2, err
+    _one_line(err, "sweep.line", line, "zero.toml", "not a" if "dev" in line else "FIFO")
+    assert not (tmp_path / "out.csv").exists()
+
+
+@pytest.mark.parametrize(("value", "argv_extra"), [
+    ("1e9", ["--param", "ki=1"]), ("-1", ["--param", "ki=1"]), ("1e300", [])])
+def test_simulate_gains_outside_the_declared_range_are_refused(value: str,
+                                                               argv_extra: list[str]) -> None:
+    from webtension.control.registry import capabilities
+
+    low, high = capabilities("pi").ranges["kp"]
+    code, _, err = _cli(["simulate", "osu", "--duration", "0.05", "--no-progress",
+                         "--controller", "pi", "--param", f"kp={value}", *argv_extra])
+    assert code == 2, err
+    _one_line(err, "--param kp", f"[{low:g}, {high:g}]")
+
+
+def test_a_sweep_controller_gain_outside_its_range_names_the_key(tmp_path: Path) -> None:
+    spec = tmp_path / "kp.toml"
+    spec.write_text('[sweep]\nmodel = "active"\nduration = 2.0\nsettle_time = 1.0\n\n'
+                    '[controller]\nname = "imc"\nkp = 0.5\nkimc = 1e9\nfrequency = 2.7\n\n'
+                    '[axes]\n"section.speed" = [1.0, 1.5]\n', encoding="utf-8")
+    code, _, err = _cli(["sweep", str(spec), "--csv", str(tmp_path / "kp.csv"),
+                         "--no-progress"])
+    assert code == 2, err
+    _one_line(err, "controller.kimc", "kp.toml", "[0, 1e+06]")
+
+
+def test_every_declared_range_is_enforced_by_make_controller() -> None:
+    from webtension.control.registry import capabilities, controller_names, make_controller
+    from webtension.errors import ParameterError
+
+    checked = 0
+    for name in controller_names():
+        for option, (low, high) in capabilities(name).ranges.items():
+            for bad in (high * 10 + 1.0, low - 1.0, float("nan")):
+                with pytest.raises(ParameterError) as caught:
+                    make_controller(name, **{option: bad}, sample_period=1e-3)
+                assert caught.value.field == option, (name, option, caught.value)
+                checked += 1
+    assert checked >= 15  # pi, imc, industrial-pi, repetitive, harmonic-imc at least
+
+
+@pytest.mark.parametrize(("option", "value"), [
+    ("--scheduler", "tcp://127.0.0.1:1"), ("--scheduler", "garbage"), ("--seed", "-1"),
+    ("--samples", "0"), ("--out", "/dev/null")])
+def test_reproduce_refuses_bad_options_before_any_experiment(option: str, value: str,
+                                                             monkeypatch: pytest.MonkeyPatch
+                                                             ) -> None:
+    # Checked before the experiments are imported: an unreachable scheduler was found only
+    # after every experiment had run (minutes). The reproduction must not even start.
+    import webtension.experiments.reproduce as repro
+
+    def never(*_args: object, **_kwargs: object) -> None:
+        raise AssertionError("the reproduction started")
+
+    monkeypatch.setattr(repro, "reproduce", never)
+    code, _, err = _cli(["reproduce", "--quick", option, value])
+    assert code == 2, err
+    _one_line(err, option)

@@ -109,6 +109,10 @@ def serve_command(
             ctrl = make_controller(name, **options)
         except TypeError as exc:
             raise ParameterError("--param", param, f"parameters of {name} ({exc})") from None
+        except ParameterError as exc:  # an option out of its declared range: name it as typed
+            if exc.field in options and not exc.source:
+                raise ParameterError(f"--param {exc.field}", exc.value, exc.allowed) from None
+            raise
     security = None
     if host is not None:
         security = SecurityOptions.from_environment(user, certificate=cert, private_key=key,

@@ -147,17 +147,25 @@ def reproduce_command(
         TimeRemainingColumn,
     )
 
-    from webtension.experiments.ensemble import EnsembleSettings
-    from webtension.experiments.reproduce import ENSEMBLE_TITLE, EXPERIMENTS, reproduce
-    from webtension.io.atomic import atomic_directory, check_output_directory
+    from webtension.core.scheduler import check_scheduler_reachable
+    from webtension.io.atomic import check_output_directory
 
+    # The options a user may get wrong are checked before the experiments are imported (a
+    # second of CPU) and long before any run: a typo costs no reproduction.
     if not 0 <= seed < 2**63:
         raise ParameterError("--seed", seed, "an integer in [0, 2**63)")
     if samples is not None and samples < 1:
         raise ParameterError("--samples", samples, "an integer >= 1")
+    if scheduler is not None:  # else found unreachable only after every experiment had run
+        check_scheduler_reachable(scheduler, require_tcp=True)
+    check_output_directory(out)  # an existing file, or a folder that cannot be written
+
+    from webtension.experiments.ensemble import EnsembleSettings
+    from webtension.experiments.reproduce import ENSEMBLE_TITLE, EXPERIMENTS, reproduce
+    from webtension.io.atomic import atomic_directory
+
     settings = EnsembleSettings(n_osu=samples, quick=quick, priors=parse_priors(prior),
                                 scheduler=scheduler)
-    check_output_directory(out)  # an existing file, or a folder that cannot be written
     err = Console(stderr=True)
     with Progress(SpinnerColumn(), TextColumn("{task.description}"), BarColumn(),
                   TextColumn("{task.completed}/{task.total}"), TimeElapsedColumn(),

@@ -254,6 +254,10 @@ def _named_controller(the_line: Any, controller: str | None, param: list[str] | 
         return make_controller(controller, **options)
     except TypeError as exc:
         raise ParameterError("--param", param, f"parameters of {controller} ({exc})") from None
+    except ParameterError as exc:  # an option out of its declared range: name it as typed
+        if exc.field in options and not exc.source:
+            raise ParameterError(f"--param {exc.field}", exc.value, exc.allowed) from None
+        raise
 
 
 def _run_to_files(the_line: Any, ctrl: Any, duration: float, opts: Any, out: Path | None,

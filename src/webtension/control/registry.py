@@ -265,10 +265,51 @@ def make_controller(name: str, **options: Any) -> Controller:
     Raises
     ------
     ParameterError
-        When ``name`` is not registered or an option is out of range.
+        When ``name`` is not registered or an option is outside the range its class declares
+        (``Capabilities.ranges``: ``kp = 1e9`` or ``kp = -1`` for a PI), naming the option.
 
     See Also
     --------
     webtension.sim.simulate : runs any :class:`~webtension.core.contract.Controller`.
     """
-    return controller_class(name)(**options)
+    cls = controller_class(name)
+    check_declared_ranges(_declared(cls), options)
+    return cls(**options)
+
+
+def check_declared_ranges(caps: Capabilities, options: dict[str, Any]) -> None:
+    """Refuse a numeric option outside the range the controller's class declares.
+
+    Every caller that builds a controller from what a user typed (a sweep spec's
+    ``[controller]``, ``simulate --param``, ``opcua serve --param``, the page) goes through
+    :func:`make_controller`, so the ranges hold everywhere; a value of another type is left to
+    the class (which names it).
+
+    Parameters
+    ----------
+    caps : Capabilities
+        The class's declaration.
+    options : dict
+        Keyword options about to be passed to its constructor.
+
+    Raises
+    ------
+    ParameterError
+        Naming the option, its value and the declared range (SI).
+
+    Examples
+    --------
+    >>> check_declared_ranges(capabilities("pi"), {"kp": 0.5, "ki": 2.0})
+    >>> check_declared_ranges(capabilities("pi"), {"kp": 1e9})
+    Traceback (most recent call last):
+    ...
+    webtension.errors.ParameterError: kp = 1000000000.0 is not allowed: must be in [0, 1000] (SI)
+    """
+    import math
+
+    for option, (low, high) in caps.ranges.items():
+        value = options.get(option)
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            continue
+        if not (math.isfinite(value) and low <= value <= high):
+            raise ParameterError(option, value, f"in [{low:g}, {high:g}] (SI)")
