@@ -5,8 +5,9 @@
 fresh working folder) and prints one JSON object per case: ``argv``, ``code``, ``out``,
 ``err``, ``problems``. Starting the interpreter and importing the commands costs about 1 s;
 paid once for hundreds of cases, the fuzz and quantity tests stay fast, and they still run
-in a process of their own (a hang or a crash there cannot take pytest down). A smaller set
-of the same cases goes through the installed console script (tests/test_quantity_input.py).
+in a process of their own (a hang or a crash there cannot take pytest down).
+:func:`run_console` runs cases through the installed console script instead, one process per
+case (what a user types; the fuzz tests send a large share of their cases that way).
 """
 
 from __future__ import annotations
@@ -20,12 +21,15 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).parent))
 
-from fuzzing import run_case  # noqa: E402
+from fuzzing import WALL_LIMIT, Outcome, judge, run_case  # noqa: E402
 
 
-def run_batch(cases: list[list[str]], folder: Path, *, timeout: float = 2400
-              ) -> list[dict[str, object]]:
+def run_batch(cases: list[list[str]], folder: Path, *, timeout: float = 2400,
+              options: tuple[str, ...] = ()) -> list[dict[str, object]]:
     """Run ``cases`` in one child process of this script; the judged outcome of each.
+
+    A case that kills the child (the kernel's OOM killer, a crash of a compiled library) is
+    judged ``kill: ...`` and the cases after it run in a new child.
 
     Parameters
     ----------
@@ -35,6 +39,8 @@ def run_batch(cases: list[list[str]], folder: Path, *, timeout: float = 2400
         Where the case list is written.
     timeout : float
         Seconds for the whole batch.
+    options : tuple of str
+        Every option of the command (an error may name one the case left out).
 
     Returns
     -------
@@ -45,18 +51,83 @@ def run_batch(cases: list[list[str]], folder: Path, *, timeout: float = 2400
 
     from test_exit_codes import env
 
-    spec = folder / "cases.json"
-    spec.write_text(json.dumps(cases), encoding="utf-8")
-    done = subprocess.run([sys.executable, str(Path(__file__)), str(spec)],
-                          capture_output=True, text=True, env=env(), timeout=timeout)
-    results = [json.loads(line) for line in done.stdout.splitlines() if line.startswith("{")]
-    assert len(results) == len(cases), done.stderr[-2000:]
+    results: list[dict[str, object]] = []
+    while len(results) < len(cases):
+        rest = cases[len(results):]
+        spec = folder / "cases.json"
+        spec.write_text(json.dumps({"cases": rest, "options": list(options)}),
+                        encoding="utf-8")
+        done = subprocess.run([sys.executable, str(Path(__file__)), str(spec)],
+                              capture_output=True, text=True, env=env(), timeout=timeout)
+        got = [json.loads(line) for line in done.stdout.splitlines() if line.startswith("{")]
+        results += got
+        if len(got) < len(rest):
+            assert done.returncode != 0, done.stderr[-2000:]  # stopped early: it died
+            results.append({"argv": rest[len(got)], "code": done.returncode, "out": "",
+                            "err": done.stderr[-2000:], "elapsed": None,
+                            "problems": [f"kill: the batch process ended with "
+                                         f"{done.returncode} on this case"]})
+    return results
+
+
+def run_console(cases: list[list[str]], folder: Path, *, timeout: float = WALL_LIMIT,
+                options: tuple[str, ...] = ()) -> list[dict[str, object]]:
+    """Run each case through the installed console script, one process per case; judged.
+
+    The same judge as :func:`run_batch` (``fuzzing.judge``), plus what only a real process
+    shows: death by a signal (``kill``), a wall-clock hang, a traceback Python itself prints.
+
+    Parameters
+    ----------
+    cases : list of list of str
+        Argument lists after ``webtension``.
+    folder : Path
+        Each case runs in a fresh folder below it (what it writes is checked).
+    timeout : float
+        Wall-clock seconds per case.
+    options : tuple of str
+        Every option of the command (an error may name one the case left out).
+
+    Returns
+    -------
+    list of dict
+        One per case, in order: ``argv``, ``code``, ``out``, ``err``, ``problems``,
+        ``elapsed``.
+    """
+    import subprocess
+    import time
+
+    from test_exit_codes import env, script
+
+    results: list[dict[str, object]] = []
+    for k, argv in enumerate(cases):
+        work = Path(tempfile.mkdtemp(prefix=f"console{k:04d}-", dir=folder))
+        start = time.perf_counter()
+        try:
+            done = subprocess.run([*script(), *argv], capture_output=True, text=True,
+                                  env=env(), cwd=work, timeout=timeout, stdin=subprocess.DEVNULL)
+            code: int | None = done.returncode
+            out, err = done.stdout, done.stderr
+        except subprocess.TimeoutExpired as exc:
+            code = None
+            out = exc.stdout.decode() if isinstance(exc.stdout, bytes) else (exc.stdout or "")
+            err = exc.stderr.decode() if isinstance(exc.stderr, bytes) else (exc.stderr or "")
+        outcome = Outcome(list(argv), code, out, err, time.perf_counter() - start)
+        if code is not None and code < 0:
+            outcome.problems = [f"kill: killed by signal {-code}"]
+        else:
+            outcome.problems = judge(outcome, sorted(work.rglob("*")),
+                                     (*options, *(a for a in argv if a.startswith("--"))))
+        results.append({"argv": argv, "code": code, "out": out[-4000:], "err": err[-2000:],
+                        "problems": outcome.problems, "elapsed": round(outcome.elapsed, 3)})
     return results
 
 
 def main(path: str) -> None:
     """Run the cases of the JSON file at ``path``; print one JSON line per case."""
-    cases = json.loads(Path(path).read_text(encoding="utf-8"))
+    spec = json.loads(Path(path).read_text(encoding="utf-8"))
+    cases, options = (spec["cases"], tuple(spec["options"])) if isinstance(spec, dict) else (
+        spec, ())
     start = os.getcwd()
     for argv in cases:
         with tempfile.TemporaryDirectory(prefix="webtension-batch-") as folder:
@@ -64,8 +135,8 @@ def main(path: str) -> None:
             try:
                 with warnings.catch_warnings():
                     warnings.simplefilter("ignore")
-                    outcome = run_case(list(argv), options=tuple(a for a in argv
-                                                                 if a.startswith("--")),
+                    outcome = run_case(list(argv), options=(*options, *(
+                                           a for a in argv if a.startswith("--"))),
                                        written=Path(folder), time_limit=20.0)
             finally:
                 os.chdir(start)

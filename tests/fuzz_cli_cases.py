@@ -84,8 +84,16 @@ DESIGN_ACTIVE_OPTIONS: dict[str, list[str]] = {
     "--moving-mass": ["5", "50", *EXTREME], "--safety-factor": ["1.5", "1", "3", *EXTREME],
     "--bandwidth-factor": ["3", "1", "10", *EXTREME],
 }
+#: Only values ``reproduce`` must refuse (each alone is refused before any experiment runs):
+#: a real reproduction takes minutes, so every drawn set exercises the parser and the checks.
 REPRODUCE_OPTIONS: dict[str, list[str]] = {
-    "--seed": ["-1", "1e23", "x", "-100000000000000000000000"],
+    "--seed": ["-1", "1e23", "x", "-100000000000000000000000", "18446744073709551616",
+               "9223372036854775808", "1.5"],
+    "--samples": ["0", "-1", "x", "1e23", "1.5"],
+    "--prior": ["bogus=uniform(0,1)", "web_modulus=uniform(1,0)", "web_modulus=normal(0,-1)",
+                "web_modulus=uniform(0,nan)", "9**9**9", "=uniform(0,1)"],
+    "--scheduler": ["tcp://127.0.0.1:1", "garbage", "inproc://x"],
+    "--out": ["/dev/null"],
 }
 
 #: Command -> (base arguments, option table, whether the base needs a line argument).
@@ -120,8 +128,6 @@ def argument_sets(draw: st.DrawFn, command: str) -> list[str]:
     """
     base, table = COMMANDS[command]
     names = draw(st.lists(st.sampled_from(sorted(table)), min_size=1, max_size=4, unique=True))
-    if command == "reproduce":  # only bad input: a real reproduction takes a minute
-        names = ["--seed"]
     argv = list(base)
     for name in names:
         if name in ("--band",):
@@ -143,3 +149,39 @@ def _drop(argv: list[str], name: str, n_values: int) -> list[str]:
         return argv
     i = argv.index(name)
     return argv[:i] + argv[i + 1 + n_values:]
+
+
+def draw_distinct(command: str, n: int, start_seed: int) -> list[list[str]]:
+    """``n`` distinct argument sets for ``command`` (the same ones in every run).
+
+    Hypothesis draws repeats (a command with few options has few combinations); the draws go on
+    with further seeds until ``n`` distinct sets are collected or the command has no more.
+
+    Parameters
+    ----------
+    command : str
+        A key of :data:`COMMANDS`.
+    n : int
+        How many.
+    start_seed : int
+        The first seed.
+
+    Returns
+    -------
+    list of list of str
+    """
+    from hypothesis import HealthCheck, given, seed, settings
+
+    found: dict[tuple[str, ...], list[str]] = {}
+    for attempt in range(8):
+        @settings(max_examples=max(n, 20), deadline=None, database=None,
+                  suppress_health_check=list(HealthCheck))
+        @given(argv=argument_sets(command))
+        def collect(argv: list[str]) -> None:
+            if len(found) < n:
+                found.setdefault(tuple(argv), argv)
+
+        seed(start_seed + attempt)(collect)()
+        if len(found) >= n:
+            break
+    return list(found.values())

@@ -8,9 +8,10 @@ a time limit. Its outcome is judged by the contract of the guide and issue 11:
   the case set, never a traceback;
 - never exit 70 (internal error), never a traceback, never past the time limit (a hang).
 
-``python tests/fuzzing.py [scale]`` runs the fuzz suites (argument sets, line files, sweep
-specs) and prints the counts per category (the numbers in ``/work/notes/robust.md`` came
-from it).
+Every fuzz test notes each case it runs (:func:`record`); a pytest run that executed them
+ends with the counts table (tests/conftest.py), and ``python tests/fuzzing.py [pytest args]``
+runs the counted tests and prints it: executed and distinct cases per area, tracebacks, hangs,
+kills, wrong successes and other failures.
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from fuzz_counts import COUNTS_ENV, read_counts, table
 from webtension.cli.main import run
 
 NON_FINITE = re.compile(r"(?<![A-Za-z_])(nan|[+-]?inf(inity)?)(?![A-Za-z_])", re.IGNORECASE)
@@ -138,6 +140,8 @@ def judge(outcome: Outcome, written: list[Path], options: tuple[str, ...] = ()) 
     problems: list[str] = []
     if outcome.code is None:
         return [f"hang: over {TIME_LIMIT:g} s of CPU or {WALL_LIMIT:g} s"]
+    if outcome.code < -1:  # a real process killed by a signal (-1 is an escaped exception)
+        return [f"kill: killed by signal {-outcome.code}"]
     if "Traceback" in outcome.err or outcome.code == -1:
         return [f"traceback: {outcome.err.strip().splitlines()[-1:]}"]
     if outcome.code == 70:
@@ -236,132 +240,25 @@ def finite_json(text: str) -> bool:
     return walk(json.loads(text))
 
 
-def _count_cli(per_command: dict[str, int]) -> Counter[str]:
-    import warnings
-
-    from hypothesis import HealthCheck, given, settings
-
-    from fuzz_cli_cases import COMMANDS, argument_sets
-
-    counts: Counter[str] = Counter()
-    for command, n in per_command.items():
-        options = (*COMMANDS[command][1], *(a for a in COMMANDS[command][0] if a[:2] == "--"))
-        outcomes: list[Outcome] = []
-
-        @settings(max_examples=n, deadline=None, database=None,
-                  suppress_health_check=list(HealthCheck))
-        @given(argv=argument_sets(command))
-        def case(argv: list[str]) -> None:
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore")
-                outcomes.append(run_case(argv, options=options))  # noqa: B023
-
-        case()
-        counts.update(summarize(outcomes))
-        for o in outcomes:
-            if o.problems:
-                print(f"  {command}: {o.argv} -> {o.problems[0][:200]}")
-    return counts
-
-
-def _count_lines(n: int) -> Counter[str]:
-    from hypothesis import HealthCheck, given, settings
-
-    from fuzz_line_cases import mutated_lines
-    from test_fuzz_lines import check_line_text
-
-    counts: Counter[str] = Counter()
-
-    @settings(max_examples=n, deadline=None, database=None,
-              suppress_health_check=list(HealthCheck))
-    @given(case=mutated_lines())
-    def case(case: tuple[str, list[str]]) -> None:
-        counts["cases"] += 1
-        try:
-            counts[check_line_text(*case)] += 1
-        except AssertionError as exc:
-            counts["wrong"] += 1
-            print(f"  line: {exc}"[:300])
-        except Exception as exc:  # noqa: BLE001 - a traceback of the parser or simulator
-            counts["traceback"] += 1
-            print(f"  line: {case[1]} -> {type(exc).__name__}: {exc}"[:300])
-
-    case()
-    return counts
-
-
-def _count_sweeps(n: int) -> Counter[str]:
-    import tempfile
-
-    from hypothesis import HealthCheck, given, settings
-
-    from fuzz_sweep_cases import mutated_specs
-    from test_fuzz_sweeps import check_spec_text
-
-    counts: Counter[str] = Counter()
-    folder = Path(tempfile.mkdtemp(prefix="webtension-fuzz-"))
-
-    @settings(max_examples=n, deadline=None, database=None,
-              suppress_health_check=list(HealthCheck))
-    @given(case=mutated_specs())
-    def case(case: tuple[str, list[str], float]) -> None:
-        counts["cases"] += 1
-        try:
-            counts[check_spec_text(*case, folder=folder)] += 1
-        except AssertionError as exc:
-            counts["wrong"] += 1
-            print(f"  sweep: {exc}"[:300])
-        except Hang:
-            counts["hang"] += 1
-            print(f"  sweep: {case[1]} -> hang")
-        except Exception as exc:  # noqa: BLE001 - a traceback of the spec reader or a model
-            counts["traceback"] += 1
-            print(f"  sweep: {case[1]} -> {type(exc).__name__}: {exc}"[:300])
-
-    case()
-    return counts
-
-
-def _count_line_cli(n: int) -> Counter[str]:
-    """Mutated line files through ``webtension simulate`` (one batch process), counted."""
-    import hashlib
-    import tempfile
-
-    from test_fuzz_line_cli import draw_files, run_files
-
-    folder = Path(tempfile.mkdtemp(prefix="webtension-fuzz-lines-"))
-    paths = draw_files(n, folder)
-    counts: Counter[str] = Counter()
-    counts["distinct"] = len({hashlib.sha1(p.read_bytes()).hexdigest() for p in paths})
-    for result in run_files(paths, folder):
-        problems = [str(p) for p in result["problems"]]  # type: ignore[attr-defined]
-        name = Path(str(result["argv"][1])).name  # type: ignore[index]
-        problems = [p for p in problems if not (p.startswith("bad-error: names no option")
-                                                 and name in p)]
-        counts["cases"] += 1
-        counts[problems[0].split(":", 1)[0] if problems else "ok"] += 1
-        counts[f"exit {result['code']}"] += 1
-        for problem in problems:
-            print(f"  line (CLI): {name} -> {problem[:200]}")
-    return counts
+#: The test files whose cases are counted (``python tests/fuzzing.py`` runs them).
+COUNTED_TESTS = ("test_fuzz_cli.py", "test_fuzz_lines.py", "test_fuzz_line_cli.py",
+                 "test_fuzz_sweeps.py", "test_fuzz_http.py", "test_environment_cli.py",
+                 "test_interrupt_moments.py")
 
 
 if __name__ == "__main__":
+    # Runs the counted fuzz tests (extra arguments go to pytest, e.g. ``-n 2`` or ``-k cli``)
+    # and prints the table; the same table ends every pytest run that executed them.
+    import os
+    import subprocess
     import sys
+    import tempfile
 
-    sys.path.insert(0, str(Path(__file__).parent))
-    scale = float(sys.argv[1]) if len(sys.argv) > 1 else 1.0
-    from test_fuzz_cli import EXAMPLES
-    from test_fuzz_lines import PER_SHARD, SHARDS
-
-    cli = _count_cli({k: max(1, int(v * scale)) for k, v in EXAMPLES.items()})
-    print("argument sets:", dict(sorted(cli.items())))
-    lines = _count_lines(max(1, int(SHARDS * PER_SHARD * scale)))
-    print("line files:", dict(sorted(lines.items())))
-    from test_fuzz_sweeps import PER_SHARD as SPEC_PER_SHARD
-    from test_fuzz_sweeps import SHARDS as SPEC_SHARDS
-
-    specs = _count_sweeps(max(1, int(SPEC_SHARDS * SPEC_PER_SHARD * scale)))
-    print("sweep specs:", dict(sorted(specs.items())))
-    print("line files through the CLI:", dict(sorted(_count_line_cli(
-        max(1, int(500 * scale))).items())))
+    here = Path(__file__).parent
+    folder = Path(tempfile.mkdtemp(prefix="webtension-fuzz-counts-"))
+    env = {**os.environ, COUNTS_ENV: str(folder)}
+    done = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider",
+                           *(str(here / name) for name in COUNTED_TESTS), *sys.argv[1:]],
+                          env=env, cwd=here.parent)
+    print(table(read_counts(folder)))
+    sys.exit(done.returncode)

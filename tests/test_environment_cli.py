@@ -6,11 +6,22 @@ from __future__ import annotations
 
 import os
 import subprocess
+from collections.abc import Iterator
 
 import pytest
 
+from fuzz_counts import case_key, record
 from test_exit_codes import env, script
 from webtension.cli.main import ASCII_FALLBACKS, EXIT_CODES
+
+
+@pytest.fixture(autouse=True)
+def _counted(request: pytest.FixtureRequest) -> Iterator[None]:
+    """Each case noted in the fuzz counts (tests/fuzz_counts.py), with how it ended."""
+    yield
+    report = getattr(request.node, "call_report", None)
+    record("environment", case_key(request.node.nodeid),
+           "ok" if report is not None and report.passed else "other")
 
 
 def test_a_closed_stdout_is_one_line_not_a_traceback() -> None:

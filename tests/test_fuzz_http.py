@@ -33,14 +33,16 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from fuzz_counts import case_key, record
 from webtension.app import compute
 from webtension.app._http import MAX_BODY
 
 #: Seconds one request may take before it counts as a hang (a tuning on a loaded CI core takes
 #: well under a second; the server's own body deadline is 10 s).
 CASE_LIMIT_S = 30.0
-#: Bodies per run (issue 11 item 5 asks for at least 500).
-N_BODIES = 520
+#: Bodies per run: issue 21 asks for at least 500 distinct ones; hypothesis draws some bodies
+#: more than once (520 examples gave 376 distinct), so it draws 760.
+N_BODIES = 760
 
 _SERVE = """
 import sys
@@ -291,10 +293,22 @@ def check_answer(path: str, body: Any, status: int, kind: str, raw: bytes) -> No
 @given(case=request_case())
 def test_every_post_endpoint_survives_fuzzed_bodies(server: Server, case: Case) -> None:
     path, raw, kind, body = case.path, case.raw, case.kind, case.body
+    key = case_key(path, raw, kind)
     start = time.monotonic()
-    status, answer_kind, answer = post(server, path, raw, kind)
+    try:
+        status, answer_kind, answer = post(server, path, raw, kind)
+    except BaseException:
+        record("HTTP bodies", key, "hang")  # no answer within the client's time limit
+        raise
+    if time.monotonic() - start >= CASE_LIMIT_S:
+        record("HTTP bodies", key, "hang")
+    try:
+        check_answer(path, body, status, answer_kind, answer)
+    except AssertionError:
+        record("HTTP bodies", key, "traceback" if status == 500 else "wrong")
+        raise
+    record("HTTP bodies", key, "ok")
     assert time.monotonic() - start < CASE_LIMIT_S
-    check_answer(path, body, status, answer_kind, answer)
     assert server.proc.poll() is None, server.stderr()
     console = server.stderr()
     assert "Traceback" not in console, console[-3000:]

@@ -2,8 +2,9 @@
 
 tests/test_fuzz_lines.py sends its 1 000 mutated files to the library (``parse_line`` and
 ``simulate``); here 500 more, drawn with their own seed, go through the CLI the way a user
-runs them: each file on disk, ``simulate FILE --duration 0.02 --out DIR``, all in one
-subprocess of tests/cli_batch.py (the CLI's own ``run``, a time limit per case). Each must end
+runs them: each file on disk, ``simulate FILE --duration 0.02 --out DIR``; one in five
+through the installed console script (a process per file), the others in one subprocess of
+tests/cli_batch.py (the CLI's own ``run``, a time limit per case). Each must end
 in exit 0/1 with finite output, or exit 2 with one line -- never a traceback, an internal
 error, a hang, or an exit 2 that names nothing. Distinct files are counted.
 """
@@ -16,7 +17,8 @@ from pathlib import Path
 
 from hypothesis import HealthCheck, given, seed, settings
 
-from cli_batch import run_batch
+from cli_batch import run_batch, run_console
+from fuzz_counts import case_key, record
 from fuzz_line_cases import mutated_lines
 
 N_FILES = 500
@@ -41,11 +43,26 @@ def draw_files(n: int, folder: Path, start_seed: int = 21_500) -> list[Path]:
     return paths
 
 
+#: One file in ``CONSOLE_OF`` goes through the installed console script (a process per file,
+#: about 1 s of CPU each for the start-up); the others through one batch process.
+CONSOLE_OF = 5
+
+
 def run_files(paths: list[Path], folder: Path) -> list[dict[str, object]]:
-    """Each file through ``webtension simulate`` in one batch process; the judged outcomes."""
+    """Each file through ``webtension simulate``; the judged outcomes, in order of ``paths``.
+
+    Every :data:`CONSOLE_OF`-th file runs through the console script, the rest in one batch
+    process (tests/cli_batch.py); each result's ``via`` says which.
+    """
     cases = [["simulate", str(p), "--duration", "0.02", "--no-progress", "--format", "csv",
               "--out", "out"] for p in paths]
-    return run_batch(cases, folder)
+    console = [c for k, c in enumerate(cases) if k % CONSOLE_OF == 0]
+    batch = [c for k, c in enumerate(cases) if k % CONSOLE_OF != 0]
+    by_argv = {tuple(r["argv"]): {**r, "via": "console script"}  # type: ignore[arg-type]
+               for r in run_console(console, folder)}
+    by_argv.update({tuple(r["argv"]): {**r, "via": "batch"}  # type: ignore[arg-type]
+                    for r in run_batch(batch, folder)})
+    return [by_argv[tuple(c)] for c in cases]
 
 
 def _names_the_file(result: dict[str, object]) -> bool:
@@ -62,6 +79,12 @@ def test_mutated_line_files_through_the_cli(tmp_path: Path) -> None:
     paths = draw_files(N_FILES, tmp_path)
     distinct = len({hashlib.sha1(p.read_bytes()).hexdigest() for p in paths})
     results = run_files(paths, tmp_path)
+    for path, result in zip(paths, results, strict=True):
+        problems = [] if _names_the_file(result) else result["problems"]
+        assert isinstance(problems, list)
+        record("line files", case_key(path.read_text(encoding="utf-8")),
+               str(problems[0]).split(":", 1)[0] if problems else "ok",
+               f"CLI ({result['via']})")
     codes = Counter(int(r["code"]) if r["code"] is not None else -1 for r in results)
     bad = [(r["argv"][1], r["problems"]) for r in results
            if r["problems"] and not _names_the_file(r)]

@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, seed, settings
 
+from fuzz_counts import case_key, record
 from fuzz_line_cases import BASES, dumps, mutated_lines
 from webtension.errors import ParameterError, WebtensionError
 from webtension.sim import SimOptions, simulate
@@ -50,6 +51,21 @@ def check_line_text(text: str, mutations: list[str]) -> str:
     return "diverged" if result.diverged is not None else "ok"
 
 
+def counted_check(text: str, mutations: list[str]) -> str:
+    """:func:`check_line_text`, noted in the fuzz counts (tests/fuzz_counts.py)."""
+    key = case_key(text)
+    try:
+        outcome = check_line_text(text, mutations)
+    except AssertionError:
+        record("line files", key, "wrong", "library")
+        raise
+    except BaseException:
+        record("line files", key, "traceback", "library")
+        raise
+    record("line files", key, outcome, "library")
+    return outcome
+
+
 @pytest.mark.parametrize("shard", range(SHARDS))
 def test_mutated_lines_parse_or_name_the_key(shard: int) -> None:
     @settings(max_examples=PER_SHARD, deadline=None, database=None,
@@ -57,7 +73,7 @@ def test_mutated_lines_parse_or_name_the_key(shard: int) -> None:
     @given(case=mutated_lines())
     def case(case: tuple[str, list[str]]) -> None:
         text, mutations = case
-        check_line_text(text, mutations)
+        counted_check(text, mutations)
 
     if settings.default.derandomize:
         # Derandomized (CI), the seed comes from the function's source, the same in every

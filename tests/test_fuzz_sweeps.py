@@ -23,6 +23,7 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, seed, settings
 
+from fuzz_counts import case_key, record
 from fuzz_sweep_cases import BASES, dumps, mutated_specs
 from fuzzing import NON_FINITE, Hang
 from webtension.errors import ParameterError, WebtensionError
@@ -129,7 +130,19 @@ def test_mutated_specs_load_or_name_the_key(shard: int, tmp_path: Path) -> None:
               suppress_health_check=list(HealthCheck))
     @given(case=mutated_specs())
     def case(case: tuple[str, list[str], float]) -> None:
-        check_spec_text(*case, folder=tmp_path)
+        key = case_key(case[0], case[2])
+        try:
+            outcome = check_spec_text(*case, folder=tmp_path)
+        except AssertionError:
+            record("sweep specs", key, "wrong")
+            raise
+        except Hang:
+            record("sweep specs", key, "hang")
+            raise
+        except BaseException:
+            record("sweep specs", key, "traceback")
+            raise
+        record("sweep specs", key, outcome)
 
     if settings.default.derandomize:
         # Derandomized (CI), the seed comes from the test function's source, the same in

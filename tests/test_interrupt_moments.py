@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from fuzz_counts import case_key, record
 from test_exit_codes import before_the_cli, env, script
 
 MOMENTS = 20
@@ -92,16 +93,24 @@ def test_a_signal_at_any_moment_is_never_a_success(command: str, tmp_path: Path)
             except subprocess.TimeoutExpired:
                 proc.kill()
                 _, err = proc.communicate()
+                record("interrupts", case_key(command, k, moments[k]), "hang", command)
                 pytest.fail(f"{command} at {moments[k]:.2f} s: still running 120 s after")
             results.append((k, proc.returncode, err, out))
+    for k, code, err, out in results:
+        sig = signal.SIGINT if k % 2 == 0 else signal.SIGTERM
+        fine = code == 128 + sig and "aborted" in err and not out.exists()
+        record("interrupts", case_key(command, k, moments[k]),
+               "ok" if fine or before_the_cli(code, err) else
+               "wrong" if code == 0 or out.exists() else
+               "traceback" if "Traceback" in err else "other", f"{command}, {sig.name}")
     assert len(signalled) == MOMENTS, f"finished before its signal: {MOMENTS - len(signalled)}"
     for k, code, err, out in results:
         sig = signal.SIGINT if k % 2 == 0 else signal.SIGTERM
         where = f"{command}, signal {sig.name} at {moments[k]:.2f} s"
-        assert code != 0, f"{where}: exit 0"
+        assert code != 0, (f"{where}: exit 0", err[-3000:])
         if before_the_cli(code, err):
             continue
         assert code == 128 + sig and "aborted" in err, (where, code, err[-500:])
-        assert "Traceback" not in err, (where, err[-800:])
+        assert "Traceback" not in err, (where, err[-3000:])
         assert not out.exists(), f"{where}: {out} written"
     assert not list(tmp_path.glob(".out*")), "staging folders left behind"
