@@ -24,6 +24,7 @@ from typing import Annotated, Any
 import typer
 
 from webtension.errors import ParameterError
+from webtension.model.presets import FIFE_SPEEDS, OSU_DISTURBANCE_CIRCUMFERENCE
 
 DEFAULT_FREQS = (0.5, 1.0, 2.0, 3.5, 5.5, 7.5, 13.5, 15.5, 20.0)
 
@@ -41,9 +42,15 @@ def analysable_controllers() -> tuple[str, ...]:
     return tuple(n for n in controller_names()
                  if capabilities(n).linear and capabilities(n).tuning is not None)
 
+#: The Fife line's disturbance fundamental at its first speed (1.52 m/s, 300 fpm), Hz (paper).
+FIFE_DISTURBANCE_HZ = 5.5
 #: Out-of-round roller circumference of each built-in line, m (OSU: 0.284 m/s at 0.74 Hz;
 #: Fife: 1.52 m/s at 5.5 Hz).
-CIRCUMFERENCE = {"osu": 0.38, "fife": 1.52 / 5.5}
+CIRCUMFERENCE = {"osu": OSU_DISTURBANCE_CIRCUMFERENCE, "fife": FIFE_SPEEDS[0] / FIFE_DISTURBANCE_HZ}
+#: Sample period of a built-in line's loop when --sample-period is not given, s.
+DEFAULT_SAMPLE_PERIOD = 0.001
+#: Lowest non-zero --freq, Hz (below it a record long enough to resolve it is days long).
+MIN_FREQUENCY_HZ = 1e-4
 
 
 def preset_plant(line: str, *, model: str = "paper", speed: Any = None) -> tuple[Any, Any, str]:
@@ -125,8 +132,9 @@ def loop_command(
     nyq = 0.5 / ts
     freqs = list(freq) if freq else list(DEFAULT_FREQS)
     for f in freqs:
-        if not (math.isfinite(f) and (f == 0 or 1e-4 <= f) and f < nyq):
-            raise ParameterError("--freq", f, f"0 or a frequency in [1e-4, {nyq:g}) Hz")
+        if not (math.isfinite(f) and (f == 0 or MIN_FREQUENCY_HZ <= f) and f < nyq):
+            raise ParameterError("--freq", f, f"0 or a frequency in [{MIN_FREQUENCY_HZ:g}, "
+                                 f"{nyq:g}) Hz")
     margins = MarginSpec(max_sensitivity=max_sensitivity)
     f_imc = _imc_frequency(caps, imc_freq, setup)
     bandwidth_hz = setup.actuator.bandwidth_hz if setup.actuator is not None else None
@@ -202,7 +210,7 @@ def _setup(line: str, *, model: str, speed: str | None, sample_period: float | N
         bw = actuator_bandwidth if actuator_bandwidth is not None else (
             section.actuator.bandwidth_hz if section.actuator is not None else None)
         setup = _Setup(plant, label, section.speed, section.time_scale_s,
-                       sample_period if sample_period is not None else 0.001,
+                       sample_period if sample_period is not None else DEFAULT_SAMPLE_PERIOD,
                        ActuatorLag(bw, order=actuator_order) if bw is not None else None,
                        CIRCUMFERENCE[line.lower()])
     if not setup.sample_period > 0:
@@ -295,76 +303,39 @@ def _controller(name: str, plant: Any, ts: float, actuator: Any, margins: Any, *
                 kp: float | None, ki: float | None, kimc: float | None, f_imc: float,
                 line_speed: float, time_scale_s: float | None = None
                 ) -> tuple[Any, dict[str, float], bool]:
-    from webtension.control.registry import capabilities, controller_class, make_controller
-    from webtension.design.tuning import tune_gain_scale, tune_imc, tune_pi
+    """Check which gains were given for the declared tuning; tune the rest
+    (:func:`webtension.design.declared_tuning.tune_declared`)."""
+    from webtension.control.registry import capabilities, make_controller
+    from webtension.design.declared_tuning import tune_declared
 
-    # The tuning the controller declares, not its name, picks the branch.
     caps = capabilities(name)
     if caps.tuning == "pi":
         if kimc is not None:
             raise ParameterError("--kimc", kimc, "given only with --controller imc")
-        tuned = kp is None or ki is None
-        if tuned:
-            if kp is not None or ki is not None:
-                raise ParameterError("--kp/--ki", (kp, ki), "both given, or both left out "
-                                     "(auto-tuned)")
-            res = tune_pi(plant, sample_period=ts, margins=margins, actuator=actuator,
-                          time_scale_s=time_scale_s)
-            kp, ki = res.kp, res.ki
-        assert kp is not None and ki is not None
-        return (make_controller(name, kp=kp, ki=ki, sample_period=ts), {"kp": kp, "ki": ki},
-                tuned)
-    if caps.tuning == "imc":
+        if (kp is None) != (ki is None):
+            raise ParameterError("--kp/--ki", (kp, ki), "both given, or both left out "
+                                 "(auto-tuned)")
+        if kp is not None and ki is not None:
+            return (make_controller(name, kp=kp, ki=ki, sample_period=ts),
+                    {"kp": kp, "ki": ki}, False)
+    elif caps.tuning == "imc":
         if ki is not None:
             raise ParameterError("--ki", ki, "given only with --controller pi")
-        tuned = kimc is None
-        if tuned:
-            res = tune_imc(plant, sample_period=ts, frequency_hz=f_imc, margins=margins,
-                           kp=kp, actuator=actuator, time_scale_s=time_scale_s)
-            kp, kimc = res.kp, res.kimc
-        kp = 0.0 if kp is None else kp
-        assert kimc is not None
-        return (make_controller(name, kp=kp, kimc=kimc, sample_period=ts,
-                                **caps.disturbance_options(f_imc, line_speed)),
-                {"kp": kp, "kimc": kimc, "imc_freq_hz": f_imc}, tuned)
-    if caps.tuning == "harmonic":
+        if kimc is not None:
+            kp = 0.0 if kp is None else kp
+            return (make_controller(name, kp=kp, kimc=kimc, sample_period=ts,
+                                    **caps.disturbance_options(f_imc, line_speed)),
+                    {"kp": kp, "kimc": kimc, "imc_freq_hz": f_imc}, False)
+    elif caps.tuning == "harmonic":
         if ki is not None or kimc is not None:
             raise ParameterError("--ki/--kimc", (ki, kimc), "left out for harmonic-imc "
                                  "(its adaptation gain is auto-tuned)")
-        # Default proportional part: the Kp of the auto-tuned PI (a P-free resonator bank
-        # cannot hold a line whose tension integrates the dancer velocity).
-        kp0 = tune_pi(plant, sample_period=ts, margins=margins, actuator=actuator,
-                      time_scale_s=time_scale_s).kp if kp is None else kp
-        harmonics = tuple(h for h in (1, 2, 3) if h * f_imc < 0.45 / ts)
-        cls_kwargs: dict[str, Any] = {
-            "kp": kp0, **caps.disturbance_options(f_imc, line_speed), "harmonics": harmonics,
-            "sample_period": ts,
-            "freq_range": (0.5 * f_imc, min(0.45 / ts, (harmonics[-1] + 0.5) * f_imc))}
-        bank: Any = controller_class(name)  # a resonator bank built from the plant
-
-        speed = line_speed
-
-        def build(g: float) -> Any:
-            ctrl = bank.from_plant(_with_actuator(plant, actuator),
-                                   gains=[g] * len(harmonics), **cls_kwargs)
-            return ctrl.transfer_function(line_speed=speed)
-
-        g, _ = tune_gain_scale(build, plant, sample_period=ts, margins=margins,
-                               actuator=actuator, bounds=(1e-7, 1.0),
-                               time_scale_s=time_scale_s)
-        ctrl = bank.from_plant(_with_actuator(plant, actuator), gains=[g] * len(harmonics),
-                               **cls_kwargs)
-        return ctrl, {"kp": kp0, "gain": g, "harmonics": len(harmonics),
-                      "fundamental_hz": f_imc}, True
-    raise ParameterError("--controller", name, ", ".join(analysable_controllers()))
-
-
-def _with_actuator(plant: Any, actuator: Any) -> Any:
-    import control
-
-    if actuator is None:
-        return plant
-    return control.series(actuator.transfer_function(), plant)
+    else:
+        raise ParameterError("--controller", name, ", ".join(analysable_controllers()))
+    tuned = tune_declared(name, plant, sample_period=ts, margins=margins, actuator=actuator,
+                          frequency_hz=f_imc, line_speed=line_speed, kp=kp,
+                          time_scale_s=time_scale_s)
+    return tuned.controller, tuned.gains, True
 
 
 def register(app: typer.Typer) -> None:
