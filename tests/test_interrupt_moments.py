@@ -15,7 +15,6 @@ from __future__ import annotations
 import signal
 import subprocess
 import time
-from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
@@ -44,26 +43,6 @@ LATEST = {"simulate": 4.0, "reproduce": 10.0}
 def _moments(command: str) -> list[float]:
     rng = np.random.default_rng(sorted(COMMANDS).index(command) + 21)
     return [float(m) for m in rng.uniform(0.05, LATEST[command], MOMENTS)]
-
-
-@pytest.fixture(autouse=True)
-def _children_take_ctrl_c() -> Iterator[None]:
-    """Start the trials with SIGINT's default action, whatever this process inherited.
-
-    A suite started in the background of a non-interactive shell (``pytest ... &``) ignores
-    SIGINT, and an ignored signal stays ignored across exec: a Ctrl-C in the first
-    milliseconds of a trial, before ``webtension.cli.main`` installs its handler, would be
-    dropped and the trial would run to its end. A Python-level handler here is reset to the
-    default in every child.
-    """
-    if signal.getsignal(signal.SIGINT) is not signal.SIG_IGN:
-        yield
-        return
-    signal.signal(signal.SIGINT, signal.default_int_handler)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 @pytest.mark.parametrize("command", sorted(COMMANDS))

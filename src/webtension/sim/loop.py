@@ -46,6 +46,8 @@ from webtension.core.types import FloatArray
 from webtension.sim import disturbances as dist
 from webtension.sim import friction as fr
 from webtension.sim import physics as ph
+from webtension.sim import slip as sl
+from webtension.sim import splice as spl
 
 __all__ = ["METHODS", "LoopConfig", "LoopState", "Recording", "evaluate_rhs", "hold_step",
            "new_state", "run_kernel"]
@@ -60,7 +62,7 @@ ST_RUNAWAY = 2
 ST_BAD_COMMAND = 3
 #: Records gathered row by row before they are copied into the column-per-signal buffer: one
 #: record spread over ~100 rows of a long buffer would touch ~100 pages per step.
-REC_BLOCK = 64
+REC_BLOCK = 256
 
 
 class LoopConfig(NamedTuple):
@@ -141,7 +143,9 @@ class LoopState(NamedTuple):
     profile : ndarray
         (time s, line speed m/s) rows of the speed profile, or none.
     first_event : ndarray
-        Time each span went slack / each dancer hit a stop, or NaN.
+        Time each span went slack, each dancer hit a stop (``n_sp + e``), a splice's front
+        entered each span (``n_sp + n_el + i``), the web slipped on each roller
+        (``2 n_sp + n_el + e``), or NaN.
     status : ndarray
         Int64 [code, step, index] of a fatal condition (ST_*).
     signals : ndarray
@@ -158,7 +162,7 @@ class LoopState(NamedTuple):
     c_params: FloatArray  #: controller parameters
     noise: FloatArray  #: standard-normal load-cell noise, one per controller sample
     profile: FloatArray  #: (time s, line speed m/s) rows of the speed profile, or none
-    first_event: FloatArray  #: time each span went slack / each dancer hit a stop, or NaN
+    first_event: FloatArray  #: first slack / end stop / splice front / slip, or NaN
     status: np.ndarray  #: int64 [code, step, index] of a fatal condition (ST_*)
     signals: FloatArray  #: the controller's input signals, held between samples
     dx: FloatArray  #: the right-hand side after a METHOD_RHS call
@@ -204,7 +208,7 @@ def new_state(tables: ph.LineTables, x: FloatArray, u: FloatArray, c_state: Floa
                      c_params=np.ascontiguousarray(c_params, dtype=float),
                      noise=np.ascontiguousarray(noise, dtype=float),
                      profile=np.ascontiguousarray(profile, dtype=float).reshape(-1, 2),
-                     first_event=np.full(n_sp + n_el, np.nan),
+                     first_event=np.full(2 * n_sp + 2 * n_el, np.nan),
                      status=np.zeros(3, dtype=np.int64), signals=np.zeros(N_SIGNALS),
                      dx=np.zeros(nx), aux=np.zeros(n_aux))
 
@@ -241,7 +245,7 @@ def _compiled_loop(func: Any) -> Any:
     from webtension.sim import actuators
 
     drop_stale_cache(func, "loop.run_kernel", (ph.__file__, actuators.__file__, fr.__file__,
-                                         dist.__file__))
+                                         dist.__file__, spl.__file__, sl.__file__))
     f1, i1 = nt.float64[::1], nt.int64[::1]
     f2, i2 = nt.float64[:, ::1], nt.int64[:, ::1]
     tables = nt.NamedTuple([i2, f2, i2, f2, i2, f2, f1], ph.LineTables)
@@ -305,6 +309,11 @@ def run_kernel(tables: ph.LineTables, cfg: LoopConfig, s: LoopState, ctrl_step: 
         n_stick = fr.stick_channels_kernel(ie, pe, ph.IE_STICK_V, ph.PE_VSTICK, ph.PE_WSTICK,
                                            stick_ch)
     stick = n_stick > 0
+    spliced = g[spl.G_SPLICE] > 0.5
+    slipping = g[sl.G_SLIP] > 0.5
+    # a flying splice changes the roll at the first step at or after its time (splice.py)
+    flying = spliced and g[spl.G_SPL_FLYING] > 0.5 and cfg.method != METHOD_RHS
+    t_splice = g[spl.G_SPL_T]
     events = np.empty(n_sp + n_el)  # every entry set by the checks before a record reads it
     full = np.empty(4 + nx + n_aux + n_sp + n_el)
     # records row by row, flushed by columns; every buffer one-dimensional and np.empty:
@@ -324,6 +333,8 @@ def run_kernel(tables: ph.LineTables, cfg: LoopConfig, s: LoopState, ctrl_step: 
     for j in range(n_steps):
         step = step0 + j
         t = cfg.t0 + step * dt
+        if flying and t_splice <= t < t_splice + dt:
+            spl.flying_splice_kernel(x, g)
         # --- controller sample (zero-order hold until the next one)
         if step % cfg.ctrl_every == 0:
             meas = np.nan
@@ -378,25 +389,27 @@ def run_kernel(tables: ph.LineTables, cfg: LoopConfig, s: LoopState, ctrl_step: 
         # --- Runge-Kutta stages, one call site (the kernel is inlined once); time enters
         # through the drives' ripple and drift and the spans' noise (disturbances.py)
         for stage in range(n_stages):
+            # stage 0 reads the state itself (no copy); the kernels do not write it
+            xs = x
             if stage == 0:
                 ts = t
-                for i in range(nx):
-                    xt[i] = x[i]
             elif stage < 3:
                 ts = t + 0.5 * dt
                 for i in range(nx):
                     xt[i] = x[i] + 0.5 * dt * kk[i]
+                xs = xt
             else:
                 ts = t + dt
                 for i in range(nx):
                     xt[i] = x[i] + dt * kk[i]
+                xs = xt
             # the five parts of ph.line_rhs_kernel, each inlined by LLVM (physics.py)
             out = aux if stage == 0 else aux_t
-            ph.web_speed_kernel(xt, ie, pe, isp, g, kk, out, work)
-            ph.span_kernel(ts, xt, ie, pe, isp, psp, g, kk, out, work)
-            ph.load_cell_kernel(xt, ilc, plc, kk, out)
-            ph.roller_kernel(ts, xt, u, ie, pe, isp, ilc, g, kk, out, work)
-            ph.dancer_kernel(xt, u, ie, pe, isp, kk, out, work)
+            ph.web_speed_kernel(xs, ie, pe, isp, g, kk, out, work)
+            ph.span_kernel(ts, xs, ie, pe, isp, psp, g, kk, out, work)
+            ph.load_cell_kernel(xs, ilc, plc, kk, out)
+            ph.roller_kernel(ts, xs, u, ie, pe, isp, ilc, g, kk, out, work)
+            ph.dancer_kernel(xs, u, ie, pe, isp, kk, out, work)
             if stage == 0:
                 for i in range(nx):
                     acc_k[i] = kk[i]
@@ -407,9 +420,17 @@ def run_kernel(tables: ph.LineTables, cfg: LoopConfig, s: LoopState, ctrl_step: 
                 for i in range(nx):
                     acc_k[i] += kk[i]
         # --- checks at (t, x), with the outputs of the first stage
-        acc = 0.0
-        for i in range(nx):
-            acc += x[i] * 0.0  # NaN as soon as one state is NaN or inf
+        # NaN as soon as one state is NaN or inf; four sums, not one chain of nx additions
+        # that wait on each other (floating-point additions are not reordered for us)
+        acc0 = acc1 = acc2 = acc3 = 0.0
+        for i in range(0, nx - 3, 4):
+            acc0 += x[i] * 0.0
+            acc1 += x[i + 1] * 0.0
+            acc2 += x[i + 2] * 0.0
+            acc3 += x[i + 3] * 0.0
+        for i in range(nx - nx % 4, nx):
+            acc0 += x[i] * 0.0
+        acc = (acc0 + acc1) + (acc2 + acc3)
         if acc != 0.0 or math.isnan(acc):
             for i in range(nx):
                 if not math.isfinite(x[i]):
@@ -434,6 +455,11 @@ def run_kernel(tables: ph.LineTables, cfg: LoopConfig, s: LoopState, ctrl_step: 
                     first_event[i] = t
         if fatal:
             break
+        if spliced:
+            spl.arrival_kernel(t, x, aux, n_sp, n_el, g, g[ph.G_INV_EA], first_event,
+                               n_sp + n_el)
+        if slipping:
+            sl.slip_events_kernel(t, ie, acc_k, first_event, 2 * n_sp + n_el)
         for e in range(n_el):
             kx = ie[e, ph.IE_X]
             events[n_sp + e] = 0.0
@@ -473,6 +499,10 @@ def run_kernel(tables: ph.LineTables, cfg: LoopConfig, s: LoopState, ctrl_step: 
         if stick:
             # a velocity under stick-slip friction that reached zero comes to rest exactly
             fr.stick_capture_kernel(x, stick_ch, n_stick, v_before)
+        if slipping:
+            # a tension ratio beyond a roller's capstan limit: the web slides onto it
+            sl.slip_relief_kernel(x, ie, pe, psp, g[ph.G_EA], g[ph.G_INV_EA], ph.IE_SPAN_IN,
+                                  ph.IE_SPAN_OUT, ph.IE_OMEGA, ph.PE_R, ph.PS_L)
     _flush(rec, block, width, n_block, k_rec - n_block)
     if cfg.method == METHOD_RHS and not fatal:
         # one Euler stage at (t0, x): kk and aux are the rhs there;
