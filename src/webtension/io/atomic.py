@@ -404,7 +404,9 @@ def check_output_directory(path: str | os.PathLike[str], field: str = "--out") -
     existing = target.parent
     while not existing.exists() and existing != existing.parent:
         existing = existing.parent
-    with _naming(target):
+    # Held back around the probe: a signal between making and removing it left the probe
+    # folder behind (seen in the interrupt-moments test once the check ran first).
+    with _naming(target), signals_deferred():
         os.rmdir(tempfile.mkdtemp(prefix=f".{target.name}.probe-", dir=existing))
     return target
 
