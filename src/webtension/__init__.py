@@ -9,9 +9,13 @@ and design tools. All quantities are SI unless a name says otherwise.
 from __future__ import annotations
 
 from types import ModuleType
-from typing import TYPE_CHECKING
 
 from webtension.core.lazy import attach
+
+# typing.TYPE_CHECKING without importing typing: the console script runs this file before
+# its signal guard, and typing's 30 ms were most of that window (type checkers read the
+# name TYPE_CHECKING as True whatever it is bound to).
+TYPE_CHECKING = False
 
 # The names are loaded on first use (PEP 562): the ``webtension`` console script imports this
 # package before its command line can take over Ctrl-C, and numpy (through the model) made

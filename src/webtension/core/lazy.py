@@ -15,9 +15,14 @@ linearization guide. :func:`attach` refuses such a table when the package is imp
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping, MutableMapping
 from types import ModuleType
-from typing import Any
+
+# Only for annotations, and not imported at run time: ``import webtension`` runs before the
+# console script's signal guard (see webtension/__init__.py).
+TYPE_CHECKING = False
+if TYPE_CHECKING:  # pragma: no cover
+    from collections.abc import Callable, Mapping, MutableMapping
+    from typing import Any
 
 
 def attach(namespace: MutableMapping[str, Any], table: Mapping[str, str],
