@@ -1,7 +1,10 @@
 """A signal at any moment of a long command is never an exit 0 (issue 21 item 3, interrupts).
 
 For each command, 20 moments drawn once (a fixed seed) between the interpreter's start and
-well into the work; SIGINT or SIGTERM alternately, to the installed console script. Every
+well into the work; SIGINT or SIGTERM alternately, to the installed console script. The
+``reproduce`` case was an expected failure until the late-report defect was fixed (a signal
+whose KeyboardInterrupt Python lost, or that did not wake a wait for the second process, let
+the run write its whole report; see tests/test_lost_interrupts.py). Every
 trial ends in 130/143 with ``aborted`` (or, for a signal before ``webtension.cli.main`` took
 over the signals, Python's own default, see ``test_exit_codes.before_the_cli``), within a
 bounded time, and leaves no output folder and no staging folder behind.
@@ -17,6 +20,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from fuzz_counts import case_key, record
 from test_exit_codes import before_the_cli, env, script
 
 MOMENTS = 20
@@ -31,22 +35,17 @@ COMMANDS = {
 }
 
 
+#: The latest moment per command, s: ``reproduce`` (minutes of work) also gets signals while
+#: its worker process runs and its first experiments compute, not only while it starts.
+LATEST = {"simulate": 4.0, "reproduce": 10.0}
+
+
 def _moments(command: str) -> list[float]:
     rng = np.random.default_rng(sorted(COMMANDS).index(command) + 21)
-    return [float(m) for m in rng.uniform(0.05, 4.0, MOMENTS)]
+    return [float(m) for m in rng.uniform(0.05, LATEST[command], MOMENTS)]
 
 
-#: A known, open defect (issue 21): about once in 20-30 signals a ``reproduce`` run goes on to
-#: write its whole report after the signal and then exits 130 (seen in the review and once in
-#: this test under a load average of ~10; not reproduced alone). Until its cause is found the
-#: case reports as xfail instead of failing CI; the assertions are unchanged and an XPASS is the
-#: normal outcome.
-_KNOWN_LATE_REPORT = pytest.mark.xfail(strict=False, reason="issue 21: reproduce sometimes "
-                                       "finishes its report after a signal, then exits 130")
-
-
-@pytest.mark.parametrize("command", [pytest.param(c, marks=_KNOWN_LATE_REPORT)
-                                     if c == "reproduce" else c for c in sorted(COMMANDS)])
+@pytest.mark.parametrize("command", sorted(COMMANDS))
 def test_a_signal_at_any_moment_is_never_a_success(command: str, tmp_path: Path) -> None:
     moments = _moments(command)
     results = []
@@ -73,16 +72,24 @@ def test_a_signal_at_any_moment_is_never_a_success(command: str, tmp_path: Path)
             except subprocess.TimeoutExpired:
                 proc.kill()
                 _, err = proc.communicate()
+                record("interrupts", case_key(command, k, moments[k]), "hang", command)
                 pytest.fail(f"{command} at {moments[k]:.2f} s: still running 120 s after")
             results.append((k, proc.returncode, err, out))
+    for k, code, err, out in results:
+        sig = signal.SIGINT if k % 2 == 0 else signal.SIGTERM
+        fine = code == 128 + sig and "aborted" in err and not out.exists()
+        record("interrupts", case_key(command, k, moments[k]),
+               "ok" if fine or before_the_cli(code, err) else
+               "wrong" if code == 0 or out.exists() else
+               "traceback" if "Traceback" in err else "other", f"{command}, {sig.name}")
     assert len(signalled) == MOMENTS, f"finished before its signal: {MOMENTS - len(signalled)}"
     for k, code, err, out in results:
         sig = signal.SIGINT if k % 2 == 0 else signal.SIGTERM
         where = f"{command}, signal {sig.name} at {moments[k]:.2f} s"
-        assert code != 0, f"{where}: exit 0"
+        assert code != 0, (f"{where}: exit 0", err[-3000:])
         if before_the_cli(code, err):
             continue
         assert code == 128 + sig and "aborted" in err, (where, code, err[-500:])
-        assert "Traceback" not in err, (where, err[-800:])
+        assert "Traceback" not in err, (where, err[-3000:])
         assert not out.exists(), f"{where}: {out} written"
     assert not list(tmp_path.glob(".out*")), "staging folders left behind"
