@@ -34,6 +34,8 @@ KNOWN: dict[str, tuple[tuple[str, ...], str]] = {
                          "methods are put back by the outermost exit"),
     "opcua/_diagnostics.py": (("_REGISTRY",), "weak map from each running OPC UA server to "
                               "its diagnostics counters (entries die with their server)"),
+    "core/interrupts.py": (("_pending",), "the signal this process received, recorded so "
+                           "that every output commit refuses after it (one per process)"),
     "cli/main.py": (("_BUILT", "_PREVIOUS_UNRAISABLE", "_received", "_redelivering"),
                     "the command process's signal handling and its lazily built command "
                     "table (one per process)"),
