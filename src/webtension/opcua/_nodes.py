@@ -310,9 +310,22 @@ def gain_range(name: str, design: float, line: Line) -> tuple[float, float]:
     return 0.0, kp_full if name == "kp" else kp_full / _KI_HORIZON
 
 
+def _within_declared(served: tuple[float, float],
+                     declared: tuple[float, float] | None) -> tuple[float, float]:
+    """``served`` cut to ``declared``; a design outside ``declared`` keeps an empty range at
+    the nearer declared end (every write is then refused with the declared limits)."""
+    if declared is None:
+        return served
+    low, high = max(served[0], declared[0]), min(served[1], declared[1])
+    if low > high:
+        edge = declared[0] if served[1] < declared[0] else declared[1]
+        return edge, edge
+    return low, high
+
+
 def _gain_nodes(stepper: LineStepper, name: str, options: dict[str, Any]) -> list[NodeSpec]:
     """Writable float parameters of the controller's constructor (not its sample period)."""
-    from webtension.control.registry import controller_class, make_controller
+    from webtension.control.registry import capabilities, controller_class, make_controller
 
     signature = inspect.signature(controller_class(name).__init__)
     current = {k: v for k, v in options.items() if k != "sample_period"}
@@ -327,7 +340,12 @@ def _gain_nodes(stepper: LineStepper, name: str, options: dict[str, Any]) -> lis
             continue
         current[p_name] = float(value)
         gains.append(p_name)
-    ranges = {g: gain_range(g, current[g], stepper.line) for g in gains}
+    # The served range is the design's neighbourhood cut to what the class declares
+    # (Capabilities.ranges): the node's EURange then never offers a value make_controller
+    # would refuse, and an operator reads the true limits before writing.
+    declared = capabilities(name).ranges
+    ranges = {g: _within_declared(gain_range(g, current[g], stepper.line), declared.get(g))
+              for g in gains}
     design = {g: current[g] for g in gains}
 
     def reader(key: str) -> Callable[[], float]:
