@@ -66,7 +66,7 @@ def fft_command(
                    settle=settle, harmonics=harmonics, fundamental=fundamental, fmin=fmin,
                    fmax=fmax, gaps=gaps)
     signal = _signal(log, column, fs, time_column, gaps)
-    before = _before(signal, switch_on)
+    before = _before(signal, switch_on, log, column)
     _check_fundamental(fundamental, signal.fs, before.size, log)
     out, result, after, fs_after = _analyse(signal, before, log, column, fs, time_column, gaps,
                                             compare=compare, switch_on=switch_on, settle=settle,
@@ -115,11 +115,14 @@ def _check_options(*, fs: float | None, time_column: str | None, compare: Path |
         raise ParameterError("--gaps", gaps, "'error' or 'longest'")
 
 
-def _before(signal: Any, switch_on: float | None) -> Any:
+def _before(signal: Any, switch_on: float | None, log: Path, column: str) -> Any:
     """The samples analysed: the whole log, or its part before ``--switch-on``."""
     from webtension.analysis import spectrum as sp
 
     values = signal.values
+    if values.size < sp.MIN_SAMPLES:  # named here: the analysis knows no file or column
+        raise ParameterError("--column", f"{column} ({values.size} samples)",
+                             f"a column of at least {sp.MIN_SAMPLES} samples", str(log))
     before = values
     if switch_on is not None:
         t = signal.t0 + np.arange(values.size) / signal.fs
@@ -168,6 +171,10 @@ def _analyse(signal: Any, before: Any, log: Path, column: str, fs: float | None,
     fs_after = signal.fs
     if compare is not None:
         second = _signal(compare, column, fs, time_column, gaps)
+        if second.values.size < sp.MIN_SAMPLES:
+            raise ParameterError("--column", f"{column} ({second.values.size} samples)",
+                                 f"a column of at least {sp.MIN_SAMPLES} samples",
+                                 str(compare))
         notes.extend(f"{compare.name}: {n}" for n in second.notes)
         after, fs_after = second.values, second.fs
     elif switch_on is not None:

@@ -14,8 +14,11 @@ Excel), and errors name ``file:row``. Date-times become seconds from the first r
 
 from __future__ import annotations
 
+import contextlib
 import datetime as _dt
-from collections.abc import Sequence
+import logging
+import struct
+from collections.abc import Iterator, Sequence
 from typing import Any
 
 import numpy as np
@@ -64,7 +67,8 @@ def _chosen(names: list[str], wanted: Sequence[str | int] | None, path: str) -> 
         if key is None:
             raise ParameterError("--column", item, f"one of the columns {names} or a column "
                                  f"number 1..{len(names)}", path)
-        out.append(key)
+        if key not in out:  # one column asked twice (--column time --time-column 1)
+            out.append(key)
     return out
 
 
@@ -99,13 +103,51 @@ def _log(path: str, kind: str, names: list[str], units: dict[str, str],
                text, kind, tuple(notes))
 
 
+#: What the third-party decoders raise on corrupt bytes (a flipped length field, a truncated
+#: segment): each is the file's fault, reported as an unreadable file with the decoder's words.
+_CORRUPT: tuple[type[BaseException], ...] = (
+    OSError, ValueError, KeyError, IndexError, TypeError, NotImplementedError, EOFError,
+    ZeroDivisionError, OverflowError, MemoryError, struct.error, UnicodeDecodeError)
+
+
+#: Decoder warnings kept as notes (a damaged file can warn once per segment).
+_MAX_DECODER_NOTES = 3
+
+
+@contextlib.contextmanager
+def _decoder_warnings(into: list[str]) -> Iterator[None]:
+    """npTDMS's warnings (it prints them to stderr through its own handler) into ``into``.
+
+    A command's stderr holds its one error line, and a warning about the file belongs with the
+    log's notes, which every command prints with its result.
+    """
+    try:
+        from nptdms.log import log_manager
+
+        handler = log_manager.console_handler
+    except (ImportError, AttributeError):  # another npTDMS layout: leave its output alone
+        yield
+        return
+
+    def keep(record: logging.LogRecord) -> bool:
+        into.append(printable(record.getMessage(), 120))
+        return False
+
+    handler.addFilter(keep)
+    try:
+        yield
+    finally:
+        handler.removeFilter(keep)
+
+
 def _tdms(path: str, wanted: Sequence[str | int] | None) -> Log:
     try:
         from nptdms import TdmsFile
     except ImportError:
         raise _missing("npTDMS", "TDMS files are", path) from None
+    warned: list[str] = []
     try:
-        with TdmsFile.open(path) as tdms:
+        with _decoder_warnings(warned), TdmsFile.open(path) as tdms:
             channels = [(g.name, c) for g in tdms.groups() for c in g.channels()]
             counts: dict[str, int] = {}
             for _, channel in channels:
@@ -132,11 +174,14 @@ def _tdms(path: str, wanted: Sequence[str | int] | None) -> Log:
                     continue
                 values[key], unit = _as_float(data, key, path)
                 units[key] = unit or units[key]
-    except (OSError, ValueError, KeyError) as exc:
+    except ParameterError:
+        raise  # a column refused by name, not a corrupt file
+    except _CORRUPT as exc:
         raise ParameterError("log", path, f"a readable TDMS file ({printable(exc, 80)})") \
             from None
     notes = [] if waveform is None else [f"time from the waveform properties of "
                                          f"{waveform.name!r}"]
+    notes += [f"npTDMS: {w}" for w in dict.fromkeys(warned)][:_MAX_DECODER_NOTES]
     for name in names:
         units.setdefault(name, "")
     return _log(path, "tdms", names, units, values, text, notes)
@@ -144,10 +189,11 @@ def _tdms(path: str, wanted: Sequence[str | int] | None) -> Log:
 
 def _mat(path: str, wanted: Sequence[str | int] | None) -> Log:
     import scipy.io
+    from scipy.io.matlab import MatReadError
 
     try:
         listing = scipy.io.whosmat(path)
-    except (OSError, ValueError, TypeError, NotImplementedError) as exc:
+    except (*_CORRUPT, MatReadError) as exc:
         raise ParameterError("log", path, f"a MATLAB v4-v7 .mat file ({printable(exc, 80)})") \
             from None
     numeric = [(n, s) for n, s, cls in listing
@@ -172,7 +218,7 @@ def _mat(path: str, wanted: Sequence[str | int] | None) -> Log:
     variables = sorted({layout[k][0] for k in chosen})
     try:
         data = scipy.io.loadmat(path, variable_names=variables)
-    except (OSError, ValueError, TypeError, NotImplementedError, MemoryError) as exc:
+    except (*_CORRUPT, MatReadError) as exc:
         raise ParameterError("log", path, f"a readable .mat file ({printable(exc, 80)})") \
             from None
     values = {}
@@ -196,10 +242,14 @@ def _parquet(path: str, wanted: Sequence[str | int] | None) -> Log:
                              "installed (pip install pyarrow)") from None
     try:
         schema = pq.read_schema(path)
-    except (OSError, pa.ArrowException) as exc:
+    except (*_CORRUPT, pa.ArrowException) as exc:
         raise ParameterError("log", path, f"a readable Parquet file ({printable(exc, 80)})") \
             from None
     raw_names = list(schema.names)
+    twice = sorted({n for n in raw_names if raw_names.count(n) > 1})
+    if twice:  # columns are chosen by name: two of one name cannot be told apart
+        raise ParameterError("log", path, f"a Parquet file with distinct column names "
+                             f"({twice} appear more than once)")
     split = [split_unit(n) for n in raw_names]
     names = [n for n, _ in split]
     units = {n: u for n, u in split}
@@ -210,7 +260,7 @@ def _parquet(path: str, wanted: Sequence[str | int] | None) -> Log:
     chosen = [k for k in _chosen(names, wanted, path) if k not in text]
     try:
         table = pq.read_table(path, columns=[raw_names[names.index(k)] for k in chosen])
-    except (OSError, pa.ArrowException) as exc:
+    except (*_CORRUPT, pa.ArrowException) as exc:
         raise ParameterError("log", path, f"a readable Parquet file ({printable(exc, 80)})") \
             from None
     values = {}
