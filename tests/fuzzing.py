@@ -242,7 +242,7 @@ def finite_json(text: str) -> bool:
 
 #: The test files whose cases are counted (``python tests/fuzzing.py`` runs them).
 COUNTED_TESTS = ("test_fuzz_cli.py", "test_fuzz_lines.py", "test_fuzz_line_cli.py",
-                 "test_fuzz_sweeps.py", "test_fuzz_http.py", "test_environment_cli.py",
+                 "test_fuzz_logs_cli.py", "test_fuzz_sweeps.py", "test_fuzz_http.py", "test_environment_cli.py",
                  "test_interrupt_moments.py")
 
 
