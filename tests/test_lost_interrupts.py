@@ -128,3 +128,46 @@ def test_simulate_whose_interrupt_a_library_swallowed_writes_nothing(
     assert "aborted" in capsys.readouterr().err
     assert not out.exists() and _leftovers(tmp_path) == []
     assert interrupts.pending() is None  # answered: the next in-process run starts clean
+
+
+def test_an_interrupt_a_library_turned_into_another_error_exits_as_interrupted(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+        capsys: pytest.CaptureFixture[str]) -> None:
+    """numba's dispatcher, hit by Ctrl-C while it resolves a call, raised ``TypeError:
+    _get_wrapper_address() missing 1 required positional argument`` in place of the
+    KeyboardInterrupt (a CI run: exit 70, "internal error"). The signal is the cause."""
+    import webtension.sim as sim
+    from webtension.cli import main as cli_main
+
+    def interrupted_inside_a_library(*args: object, **kwargs: object) -> object:
+        try:
+            cli_main._on_signal(signal.SIGINT, None)
+        except KeyboardInterrupt:
+            raise TypeError("_get_wrapper_address() missing 1 required positional argument: "
+                            "'sig'") from None
+        raise AssertionError("the handler raises")
+
+    monkeypatch.setattr(sim, "simulate", interrupted_inside_a_library)
+    out = tmp_path / "out"
+    code = cli_main.run(["simulate", "osu", "--duration", "2", "--no-progress", "--format",
+                         "csv", "--out", str(out)])
+    err = capsys.readouterr().err
+    assert code == 130, err
+    assert "aborted" in err and "internal error" not in err
+    assert not out.exists() and _leftovers(tmp_path) == []
+
+
+def test_without_a_signal_a_library_error_is_still_an_internal_error(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+        capsys: pytest.CaptureFixture[str]) -> None:
+    import webtension.sim as sim
+    from webtension.cli import main as cli_main
+
+    def broken(*args: object, **kwargs: object) -> object:
+        raise TypeError("a bug")
+
+    monkeypatch.setattr(sim, "simulate", broken)
+    code = cli_main.run(["simulate", "osu", "--duration", "2", "--no-progress", "--format",
+                         "csv", "--out", str(tmp_path / "out")])
+    assert code == 70
+    assert "internal error TypeError: a bug" in capsys.readouterr().err

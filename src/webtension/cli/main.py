@@ -323,6 +323,30 @@ def _run(argv: list[str] | None) -> int:
         return _interrupted()
     except KeyboardInterrupt:
         return _interrupted()
+    except BaseException as exc:  # noqa: BLE001 - every other way out, in words
+        if _signalled() and not isinstance(exc, SystemExit):
+            # A library that caught our KeyboardInterrupt and raised its own error instead
+            # (numba's dispatcher answers one with a TypeError): the signal is the cause.
+            return _interrupted()
+        return _failed(exc)
+    if _signalled() or code == 130:
+        # A signal that reached us, even one some library swallowed on its way up, is never
+        # an exit 0.
+        return _interrupted()
+    if not isinstance(code, int) or isinstance(code, bool):
+        return 0
+    return code
+
+
+def _signalled() -> bool:
+    """Whether a SIGINT/SIGTERM reached this process during the command."""
+    return bool(_received) or interrupts.pending() is not None
+
+
+def _failed(exc: BaseException) -> int:
+    """The exit code of a command that raised ``exc``, its one line said on stderr."""
+    try:
+        raise exc
     except _CLICK_ERROR as exc:
         exc.show()  # type: ignore[attr-defined]
         code = getattr(exc, "exit_code", 2)
@@ -354,13 +378,6 @@ def _run(argv: list[str] | None) -> int:
         print(f"error: internal error {type(exc).__name__}: {_one_line(exc)} (a bug in "
               "webtension; WEBTENSION_DEBUG=1 shows the traceback)", file=sys.stderr)
         return 70
-    if _received or interrupts.pending() is not None or code == 130:
-        # A signal that reached us, even one some library swallowed on its way up, is never
-        # an exit 0.
-        return _interrupted()
-    if not isinstance(code, int) or isinstance(code, bool):
-        return 0
-    return code
 
 
 def main(argv: list[str] | None = None) -> None:
