@@ -143,7 +143,9 @@ class PaperIMC(KernelController):
     #: :mod:`webtension.control.capabilities`).
     CAPABILITIES = Capabilities(
         disturbance="frequency", linear=True, tuning="imc", plc_block="imc",
-        ranges={"kp": (0.0, 1e3), "kimc": (0.0, 1e6), "frequency": (1e-3, 1e4)})
+        # K_imc takes the sign that puts the internal model's loop in phase at the tone: the
+        # tuner (design.tuning.tune_imc) returns negative values for some lines.
+        ranges={"kp": (0.0, 1e3), "kimc": (-1e6, 1e6), "frequency": (1e-3, 1e4)})
 
     def __init__(self, kp: float, kimc: float, frequency: float | str, sample_period: float, *,
                  safeguards: Safeguards = Safeguards()) -> None:
