@@ -91,8 +91,8 @@ def parse_event_option(text: str, web: WebSpec, elements: tuple[Element, ...],
     >>> line = load_line("fife")
     >>> s = parse_event_option("type = splice; time = 2 s; thickness = 30 um", line.web,
     ...                        line.elements, "open")
-    >>> s.time, round(s.ea / line.web.ea, 6)
-    (2.0, 1.2)
+    >>> s.time, round(s.ea / line.web.ea * line.web.thickness / 30e-6, 6)  # EA scales with h
+    (2.0, 1.0)
     """
     label = f"event {number}"
     return _parse_splice(Table(_pairs(text, label), (), label, "--event", SourceMap("")), web,
