@@ -70,6 +70,20 @@ def run_batch(cases: list[list[str]], folder: Path, *, timeout: float = 2400,
     return results
 
 
+def names_the_file(result: dict[str, object]) -> bool:
+    """Whether a judged exit 2 is one line naming the case's file by its name.
+
+    The judge (``fuzzing.judge``) looks for an option or the full path the case gave; the CLI
+    names a file it read by its name (``line0004.toml:66 [element '#9'] ...``), which is as
+    clear. ``argv[1]`` is the file.
+    """
+    problems = result["problems"]
+    assert isinstance(problems, list)
+    name = Path(str(result["argv"][1])).name  # type: ignore[index]
+    return (result["code"] == 2 and len(problems) == 1
+            and problems[0].startswith("bad-error: names no option") and name in problems[0])
+
+
 def run_console(cases: list[list[str]], folder: Path, *, timeout: float = WALL_LIMIT,
                 options: tuple[str, ...] = ()) -> list[dict[str, object]]:
     """Run each case through the installed console script, one process per case; judged.

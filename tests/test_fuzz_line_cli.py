@@ -17,7 +17,7 @@ from pathlib import Path
 
 from hypothesis import HealthCheck, given, seed, settings
 
-from cli_batch import run_batch, run_console
+from cli_batch import names_the_file, run_batch, run_console
 from fuzz_counts import case_key, record
 from fuzz_line_cases import mutated_lines
 
@@ -65,29 +65,19 @@ def run_files(paths: list[Path], folder: Path) -> list[dict[str, object]]:
     return [by_argv[tuple(c)] for c in cases]
 
 
-def _names_the_file(result: dict[str, object]) -> bool:
-    """An exit-2 line that names the file (``line0004.toml:66 [element '#9'] ...``): the
-    judge of fuzzing.py looks for the full path the case gave, the CLI prints the name."""
-    problems = result["problems"]
-    assert isinstance(problems, list)
-    name = Path(str(result["argv"][1])).name  # type: ignore[index]
-    return (result["code"] == 2 and len(problems) == 1
-            and problems[0].startswith("bad-error: names no option") and name in problems[0])
-
-
 def test_mutated_line_files_through_the_cli(tmp_path: Path) -> None:
     paths = draw_files(N_FILES, tmp_path)
     distinct = len({hashlib.sha1(p.read_bytes()).hexdigest() for p in paths})
     results = run_files(paths, tmp_path)
     for path, result in zip(paths, results, strict=True):
-        problems = [] if _names_the_file(result) else result["problems"]
+        problems = [] if names_the_file(result) else result["problems"]
         assert isinstance(problems, list)
         record("line files", case_key(path.read_text(encoding="utf-8")),
                str(problems[0]).split(":", 1)[0] if problems else "ok",
                f"CLI ({result['via']})")
     codes = Counter(int(r["code"]) if r["code"] is not None else -1 for r in results)
     bad = [(r["argv"][1], r["problems"]) for r in results
-           if r["problems"] and not _names_the_file(r)]
+           if r["problems"] and not names_the_file(r)]
     assert not bad, bad[:5]
     assert distinct >= 0.8 * N_FILES, distinct  # 436 of 500 with this seed
     assert set(codes) <= {0, 1, 2}, codes

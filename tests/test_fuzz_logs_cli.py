@@ -16,7 +16,7 @@ from pathlib import Path
 
 from hypothesis import HealthCheck, given, seed, settings
 
-from cli_batch import run_batch, run_console
+from cli_batch import names_the_file, run_batch, run_console
 from fuzz_counts import case_key, record
 from fuzz_log_cases import mutated_logs
 
@@ -46,15 +46,6 @@ def draw_logs(n: int, folder: Path, start_seed: int = 21_700) -> list[tuple[Path
     return out
 
 
-def _names_the_file(result: dict[str, object]) -> bool:
-    """An exit-2 line naming the log by its file name (the judge looks for the full path)."""
-    problems = result["problems"]
-    assert isinstance(problems, list)
-    name = Path(str(result["argv"][1])).name  # type: ignore[index]
-    return (result["code"] == 2 and len(problems) == 1
-            and problems[0].startswith("bad-error: names no option") and name in problems[0])
-
-
 def test_mutated_logs_through_the_cli(tmp_path: Path) -> None:
     logs = draw_logs(N_LOGS, tmp_path)
     cases = [["fft", str(path), *options] for path, options in logs]
@@ -68,13 +59,13 @@ def test_mutated_logs_through_the_cli(tmp_path: Path) -> None:
     results = [by_argv[tuple(c)] for c in cases]
     distinct = len({case_key(path.read_bytes(), options) for path, options in logs})
     for (path, options), result in zip(logs, results, strict=True):
-        problems = [] if _names_the_file(result) else result["problems"]
+        problems = [] if names_the_file(result) else result["problems"]
         assert isinstance(problems, list)
         record("logs", case_key(path.read_bytes(), options),
                str(problems[0]).split(":", 1)[0] if problems else "ok",
                f"CLI ({result['via']})")
     bad = [(r["argv"], r["problems"], str(r["err"])[-300:]) for r in results
-           if r["problems"] and not _names_the_file(r)]
+           if r["problems"] and not names_the_file(r)]
     assert not bad, bad[:5]
     codes = Counter(int(r["code"]) if r["code"] is not None else -1  # type: ignore[call-overload]
                     for r in results)
