@@ -368,7 +368,10 @@ def test_a_sweep_controller_gain_outside_its_range_names_the_key(tmp_path: Path)
     code, _, err = _cli(["sweep", str(spec), "--csv", str(tmp_path / "kp.csv"),
                          "--no-progress"])
     assert code == 2, err
-    _one_line(err, "controller.kimc", "kp.toml", "[0, 1e+06]")
+    from webtension.control.registry import capabilities
+
+    low, high = capabilities("imc").ranges["kimc"]
+    _one_line(err, "controller.kimc", "kp.toml", f"[{low:g}, {high:g}]")
 
 
 def test_every_declared_range_is_enforced_by_make_controller() -> None:
