@@ -30,6 +30,9 @@ KNOWN: dict[str, tuple[tuple[str, ...], str]] = {
                            "function of the key)"),
     "sim/stability.py": (("_EIGENVALUES",), "bounded cache (256) of eigenvalues by the "
                          "Jacobian's bytes (a pure function of the key)"),
+    "design/_tuning_search.py": (("_VERDICTS",), "bounded cache (32 plants) of closed-loop "
+                                 "verdicts by the discrete plant's bytes and the gains (a "
+                                 "pure function of the key)"),
     "_numba_tweaks.py": (("_FLAGS_STATE",), "nesting depth of fast_flags(), so numba's "
                          "methods are put back by the outermost exit"),
     "opcua/_diagnostics.py": (("_REGISTRY",), "weak map from each running OPC UA server to "

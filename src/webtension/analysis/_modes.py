@@ -63,6 +63,14 @@ def loop_frequency_response(system: LTI, freq_hz: ArrayLike) -> ComplexArray:
     # Named apart from the transfer-function branch's ``out``: mypy types a name by its first
     # assignment in the function, and that one is real.
     values: ComplexArray = np.empty(len(z), dtype=np.complex128)
+    try:
+        # One batched LAPACK call (the same gesv per frequency as the loop below).
+        x_all = np.linalg.solve(mats, rhs)
+    except np.linalg.LinAlgError:
+        pass  # a pole on the evaluation point: frequency by frequency, inf there
+    else:
+        values[:] = (c[None, :, :] @ x_all)[:, 0, 0] + d
+        return values
     for i in range(len(z)):
         try:
             x = np.linalg.solve(mats[i], rhs[i])

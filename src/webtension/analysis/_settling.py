@@ -17,6 +17,7 @@ from numpy.typing import ArrayLike
 
 from webtension.analysis._common import LTI, as_ss
 from webtension.analysis._modes import (
+    DRIFT_RATE,
     closed_loop_matrix,
     hidden_plant_modes,
     slow_drift_modes,
@@ -215,6 +216,37 @@ def settling(acl: FloatArray, moved: ArrayLike, b: FloatArray, c: FloatArray,
                     f"{100 * SETTLE_BAND:g} % allowed)")
 
 
+def _surely_counted(poles: ComplexArray, plant_hidden: ArrayLike, plant_d: control.StateSpace,
+                    open_poles: ArrayLike | None) -> ComplexArray:
+    """The closed-loop poles on or outside the unit circle that are certainly counted.
+
+    ``split_hidden_modes`` sets aside a pole within ``1e-7 max(1, |z|)`` of a hidden mode and
+    ``slow_drift_modes`` one within ``1e-5 max(1, |z|)`` of an open-loop pole growing slower
+    than ``DRIFT_RATE``; a pole farther than twice those from every such mode stays counted.
+    """
+    r = np.abs(poles)
+    out = r >= 1.0 - UNIT_CIRCLE_MARGIN
+    if not np.any(out):
+        return np.zeros(0, dtype=complex)
+    cand, rc = poles[out], r[out]
+    scale = np.maximum(1.0, rc)
+    aside = np.zeros(cand.size, dtype=bool)
+    hidden = np.asarray(plant_hidden, dtype=complex).ravel()
+    if hidden.size:
+        aside |= np.min(np.abs(cand[:, None] - hidden[None, :]), axis=1) <= 2e-7 * scale
+    if open_poles is None:
+        a = np.asarray(plant_d.A, dtype=float)
+        open_poles = np.linalg.eigvals(a) if a.size else np.zeros(0)
+    ol = np.asarray(open_poles, dtype=complex).ravel()
+    ts = float(plant_d.dt)
+    if ol.size:
+        with np.errstate(divide="ignore"):
+            slow = np.log(np.maximum(rc, 1e-300)) / ts < DRIFT_RATE
+        near = np.min(np.abs(cand[:, None] - ol[None, :]), axis=1) <= 2e-5 * scale
+        aside |= slow & near
+    return cand[~aside].astype(complex)
+
+
 def loop_settling(ctf: LTI, plant_d: control.StateSpace, *, time_scale_s: float | None = None,
                   plant_hidden: ArrayLike | None = None) -> tuple[Settling, ComplexArray]:
     """The settling rule on the loop of ``ctf`` around a discrete plant.
@@ -247,7 +279,7 @@ def loop_settling(ctf: LTI, plant_d: control.StateSpace, *, time_scale_s: float 
 def matrix_settling(plant_d: control.StateSpace, ctrl: tuple[FloatArray, ...], *,
                     time_scale_s: float | None = None, plant_hidden: ArrayLike | None = None,
                     plant: tuple[FloatArray, ...] | None = None,
-                    open_poles: ArrayLike | None = None
+                    open_poles: ArrayLike | None = None, verdict_only: bool = False
                     ) -> tuple[Settling, ComplexArray]:
     """:func:`loop_settling` for a controller given as ``(A, B, C, D)`` (a gain search).
 
@@ -265,6 +297,11 @@ def matrix_settling(plant_d: control.StateSpace, ctrl: tuple[FloatArray, ...], *
         ``plant_d``'s matrices as float arrays, when the caller has them already.
     open_poles : array_like of complex, optional
         The eigenvalues of ``plant_d.A``, when the caller has them already.
+    verdict_only : bool
+        The caller needs the verdict alone (a gain search): a loop with a pole outside the
+        unit circle that no hidden mode or drift can account for is refused at once; the
+        verdict's ``radius`` is then that of such poles (the moved poles' radius is at least
+        that), and the poles not counted come back empty.
 
     Returns
     -------
@@ -279,6 +316,14 @@ def matrix_settling(plant_d: control.StateSpace, ctrl: tuple[FloatArray, ...], *
     poles = np.linalg.eigvals(acl) if acl.size else np.zeros(0, dtype=complex)
     if plant_hidden is None:
         plant_hidden = hidden_plant_modes(plant_d)
+    if verdict_only:
+        counted = _surely_counted(poles, plant_hidden, plant_d, open_poles)
+        if counted.size:
+            # Poles outside the unit circle that no hidden mode or drift can account for:
+            # settling() refuses the loop on them whatever else is set aside.
+            empty = np.zeros(0)
+            return settling(acl, counted, empty, empty, float(plant_d.dt), time_scale_s), \
+                np.zeros(0, dtype=complex)
     moved, hidden = split_hidden_modes(poles, plant_hidden)
     moved, drift = slow_drift_modes(moved, plant_d, open_poles=open_poles)
     b, c = disturbance_channel(plant_m, ctrl)

@@ -69,6 +69,7 @@ from webtension.analysis._plant import ActuatorLag, discretize_plant
 from webtension.analysis._settling import (
     SETTLE_BAND,
     SETTLE_SPANS,
+    UNIT_CIRCLE_MARGIN,
     Settling,
     disturbance_channel,
     loop_settling,
@@ -81,6 +82,7 @@ from webtension.sim.linearization import LinePlant, line_plant
 __all__ = [
     "SETTLE_BAND",
     "SETTLE_SPANS",
+    "UNIT_CIRCLE_MARGIN",
     "Settling",
     "disturbance_channel",
     "loop_settling",

@@ -5,6 +5,8 @@ Private to :mod:`webtension.design`; the method is described in :mod:`webtension
 
 from __future__ import annotations
 
+import copy
+import hashlib
 import math
 import warnings
 
@@ -14,6 +16,7 @@ from scipy.optimize import minimize_scalar
 
 from webtension.analysis.closed_loop import (
     LTI,
+    UNIT_CIRCLE_MARGIN,
     ActuatorLag,
     LoopAnalysis,
     analyze_loop,
@@ -51,6 +54,10 @@ class TuningProblem:
         self.pm = tuple(np.asarray(m, dtype=float) for m in (
             self.plant_d.A, self.plant_d.B, self.plant_d.C, self.plant_d.D))
         self.open_poles = hidden_plant_modes(self.plant_d)
+        # Every eigenvalue of the plant, for the drift test (the same plant for every gain).
+        self.plant_eigs = (np.linalg.eigvals(self.pm[0]) if self.pm[0].size
+                           else np.zeros(0, dtype=complex))
+        self.radii, self.settles = _verdicts(self.pm, kind, frequency_hz, ts)
         if kind == "pi":
             probe = pi_transfer_function(1.0, 1.0, ts)
         else:
@@ -80,11 +87,33 @@ class TuningProblem:
         return (np.array([[2.0 * self.c, -1.0], [1.0, 0.0]]), np.array([[1.0], [0.0]]),
                 np.array([[k2 * self.s, 0.0]]), np.array([[kp]]))
 
+    def loosened(self) -> TuningProblem:
+        """The same problem judged by the unit circle alone (no settling rule).
+
+        It shares this problem's grid, plant response and radius cache.
+        """
+        loose = copy.copy(self)
+        loose.time_scale_s = None
+        return loose
+
     def stable(self, kp: float, k2: float) -> bool:
         """:func:`loop_stability`'s verdict, with the plant's hidden modes computed once."""
+        key = (kp, k2)
+        if key in self.radii:
+            inside = self.radii[key] < 1.0 - UNIT_CIRCLE_MARGIN
+            if self.time_scale_s is None or not inside:
+                return inside  # the unit circle decides first
+            if (kp, k2, self.time_scale_s) in self.settles:
+                return self.settles[(kp, k2, self.time_scale_s)]
         verdict, _ = matrix_settling(self.plant_d, self.ctrl_matrices(kp, k2),
                                      time_scale_s=self.time_scale_s,
-                                     plant_hidden=self.open_poles, plant=self.pm)
+                                     plant_hidden=self.open_poles, plant=self.pm,
+                                     open_poles=self.plant_eigs, verdict_only=True)
+        # settling() decides the unit circle on this radius before any time-scale test (a
+        # refusal with verdict_only gives a lower bound of it: outside the circle either way).
+        self.radii[key] = verdict.radius
+        if self.time_scale_s is not None:
+            self.settles[(kp, k2, self.time_scale_s)] = verdict.stable
         return verdict.stable
 
     def loop(self, kp: float, k2: float) -> ComplexArray:
@@ -121,9 +150,12 @@ class TuningProblem:
             passing = np.nonzero(ms <= self.margins.max_sensitivity)[0]
         else:
             passing = np.arange(ks.size)
+        # The grid bounds are met already when max|S| is the only one (the same arithmetic).
+        only_ms = self.margins.phase_margin_deg is None and self.margins.gain_margin_db is None
         i = -1
         for j in passing[::-1]:
-            if self.feasible(kp, float(ks[j])):
+            if (self.stable(kp, float(ks[j])) if only_ms and self.margins.max_sensitivity
+                    is not None else self.feasible(kp, float(ks[j]))):
                 i = int(j)
                 break
         if i < 0:
@@ -141,6 +173,32 @@ class TuningProblem:
             if hi / lo < 1.0 + 1e-4:
                 break
         return sign * lo
+
+
+#: Per discrete plant and controller form (its matrices' bytes, PI or IMC, the IMC frequency,
+#: T_s): the spectral radius of the moved closed-loop poles by ``(kp, k2)``, and the settling
+#: verdict by ``(kp, k2, time scale)``. Both are pure functions of their keys; the radius does
+#: not depend on the margins or the time scale, so a ladder of bounds (the page's tune) and
+#: the search without the settling rule (why_unsettled) reuse what an earlier search found.
+_VERDICTS: dict[bytes, tuple[dict[tuple[float, float], float],
+                             dict[tuple[float, float, float], bool]]] = {}
+
+#: Plants remembered at once (the cache is emptied past it; entries hold floats only).
+_VERDICT_PLANTS = 32
+
+
+def _verdicts(pm: tuple[FloatArray, ...], kind: str, frequency_hz: float, ts: float
+              ) -> tuple[dict[tuple[float, float], float], dict[tuple[float, float, float], bool]]:
+    digest = hashlib.sha256(repr((kind, float(frequency_hz), float(ts),
+                                  [m.shape for m in pm])).encode())
+    for m in pm:
+        digest.update(np.ascontiguousarray(m, dtype=float).tobytes())
+    key = digest.digest()
+    if key not in _VERDICTS:
+        if len(_VERDICTS) >= _VERDICT_PLANTS:
+            _VERDICTS.clear()
+        _VERDICTS[key] = ({}, {})
+    return _VERDICTS[key]
 
 
 def grid_margins(lg: ComplexArray) -> tuple[float, float]:
@@ -170,6 +228,15 @@ def tune(plant: LTI, *, kind: str, sample_period: float, frequency_hz: float,
     ts = check_sample_period(sample_period)
     prob = TuningProblem(plant, ts, actuator, delay_samples, margins, kind, frequency_hz, n_grid,
                          time_scale_s)
+    return search(prob, kp=kp, min_bandwidth_hz=min_bandwidth_hz, n_grid=n_grid,
+                  actuator=actuator, delay_samples=delay_samples)
+
+
+def search(prob: TuningProblem, *, kp: float | None, min_bandwidth_hz: float | None,
+           n_grid: int, actuator: ActuatorLag | None, delay_samples: int) -> TuningResult:
+    """:func:`tune` on a problem already set up (its caches included)."""
+    plant, kind, ts, margins = prob.plant, prob.kind, prob.ts, prob.margins
+    frequency_hz, time_scale_s = prob.frequency_hz, prob.time_scale_s
     g0 = prob.g0
     nyq = 0.5 / ts
     if kind == "pi":
@@ -211,11 +278,9 @@ def tune(plant: LTI, *, kind: str, sample_period: float, frequency_hz: float,
             best = sign_best
     if best is None:
         if time_scale_s is not None:
-            raise UnstableDesignError(why_unsettled(plant, kind, sample_period=ts,
-                                                    frequency_hz=frequency_hz, margins=margins,
-                                                    actuator=actuator, delay_samples=delay_samples,
-                                                    kp=kp, n_grid=n_grid,
-                                                    time_scale_s=time_scale_s))
+            raise UnstableDesignError(why_unsettled(prob, actuator=actuator,
+                                                    delay_samples=delay_samples, kp=kp,
+                                                    n_grid=n_grid))
         raise UnstableDesignError(why_impossible(plant, kind, margins, ts, actuator,
                                                   frequency_hz))
     kp_best, k2_best = best
@@ -298,21 +363,20 @@ def tuning_result(kind: str, kp: float, k2: float, frequency_hz: float, ts: floa
                         sample_period=ts, margins=margins, analysis=analysis, method=method)
 
 
-def why_unsettled(plant: LTI, kind: str, *, sample_period: float, frequency_hz: float,
-                  margins: MarginSpec, actuator: ActuatorLag | None, delay_samples: int,
-                  kp: float | None, n_grid: int, time_scale_s: float) -> str:
+def why_unsettled(prob: TuningProblem, *, actuator: ActuatorLag | None, delay_samples: int,
+                  kp: float | None, n_grid: int) -> str:
     """Why no gains settle: the best design of the unit circle alone, and what it leaves."""
+    kind, margins, time_scale_s = prob.kind, prob.margins, prob.time_scale_s
+    assert time_scale_s is not None
     head = (f"no {kind.upper()} gains meet {margins.describe()} and settle on the line's time "
             f"scale (the settling rule)")
     try:
-        loose = tune(plant, kind=kind, sample_period=sample_period, frequency_hz=frequency_hz,
-                     margins=margins, actuator=actuator, delay_samples=delay_samples, kp=kp,
-                     n_grid=n_grid, min_bandwidth_hz=None, time_scale_s=None)
+        loose = search(prob.loosened(), kp=kp, min_bandwidth_hz=None, n_grid=n_grid,
+                       actuator=actuator, delay_samples=delay_samples)
     except UnstableDesignError as exc:
         return f"{head}; {exc}"
-    plant_d = discretize_plant(plant, sample_period, actuator=actuator,
-                               delay_samples=delay_samples)
-    verdict, _ = loop_settling(loose.transfer_function(), plant_d, time_scale_s=time_scale_s)
+    verdict, _ = loop_settling(loose.transfer_function(), prob.plant_d,
+                               time_scale_s=time_scale_s)
     gains = {k: v for k, v in loose.gains().items() if k in ("kp", "ki", "kimc")}
     return (f"{head}: the best design with its poles merely inside the unit circle "
             f"({', '.join(f'{k} = {v:.3g}' for k, v in gains.items())}) "
