@@ -216,7 +216,7 @@ def settling(acl: FloatArray, moved: ArrayLike, b: FloatArray, c: FloatArray,
                     f"{100 * SETTLE_BAND:g} % allowed)")
 
 
-def _surely_counted(poles: ComplexArray, plant_hidden: ArrayLike, plant_d: control.StateSpace,
+def _surely_counted(closed: ArrayLike, plant_hidden: ArrayLike, plant_d: control.StateSpace,
                     open_poles: ArrayLike | None) -> ComplexArray:
     """The closed-loop poles on or outside the unit circle that are certainly counted.
 
@@ -224,6 +224,7 @@ def _surely_counted(poles: ComplexArray, plant_hidden: ArrayLike, plant_d: contr
     ``slow_drift_modes`` one within ``1e-5 max(1, |z|)`` of an open-loop pole growing slower
     than ``DRIFT_RATE``; a pole farther than twice those from every such mode stays counted.
     """
+    poles = np.asarray(closed, dtype=complex).ravel()
     r = np.abs(poles)
     out = r >= 1.0 - UNIT_CIRCLE_MARGIN
     if not np.any(out):
