@@ -38,9 +38,9 @@ from webtension.app import compute
 from webtension.app._http import MAX_BODY
 
 #: Seconds one request may take before it counts as a hang: a hang detector, not a speed
-#: test. A /api/tune of the paper's line takes 13-17 s on an idle core of this machine
-#: (measured 2026-12-22; a regression to fix, said in docs/architecture.md) and passed 30 s
-#: with two suites on 2 cores; the server's own body deadline is 10 s.
+#: test. A /api/tune of the paper's line took 13-17 s on an idle core of this machine and
+#: passed 30 s with two suites on 2 cores (2026-12-22; 3.7 s since the searches share their
+#: verdicts, docs/architecture.md); the server's own body deadline is 10 s.
 CASE_LIMIT_S = 90.0
 #: Bodies per run: issue 21 asks for at least 500 distinct ones; hypothesis draws some bodies
 #: more than once (520 examples gave 376 distinct), so it draws 760.
