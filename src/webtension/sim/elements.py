@@ -511,6 +511,9 @@ class LineSettings:
         Default plant step, s.
     max_tension : float
         Tension above which the run is declared diverged, N.
+    x_terms : bool
+        Add the paper's X terms (eqs. 2 and 4) to the spans at each dancer
+        (:mod:`webtension.sim.xterms`); False: conservation of mass alone.
     """
 
     name: str
@@ -520,3 +523,4 @@ class LineSettings:
     tension: float
     dt: float = 1.0e-3
     max_tension: float = float("inf")
+    x_terms: bool = False

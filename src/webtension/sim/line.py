@@ -57,6 +57,7 @@ from webtension.sim.elements import (
     Splice,
     WebSpec,
 )
+from webtension.sim.xterms import fill_x_terms
 
 __all__ = ["CompiledLine", "Line", "builtin_line_path", "list_lines"]
 
@@ -329,6 +330,8 @@ def _compile(line: Line) -> CompiledLine:
                                          for k in ends))
     if line.events:
         _splice(b, line.events[0])
+    if line.settings.x_terms:
+        fill_x_terms(b.ie, b.pe, b.isp, b.psp, b.x0, line.settings.speed)
     names = [e.name for e in els]
     aux_names = ([f"{sp}.tension_N" for sp in b.span_names]
                  + [f"{n}.speed_m_s" for n in names]

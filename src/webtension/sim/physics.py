@@ -137,7 +137,14 @@ PS_L = 0
 PS_INVL = 1  #: 1 / L
 PS_NOISE = 2  #: rms of the span's broadband tension noise (N), 0: none
 PS_NOISE_HOLD = 3  #: hold interval of that noise, 1 / (2 bandwidth) (s)
-N_PS = 4
+#: the paper's X terms ([line] x_terms, :mod:`webtension.sim.xterms`): strain rate per m of
+#: travel of the dancer at the span's exit / entry (1/(m s)), 0: none; that dancer's x at
+#: the operating point (m)
+PS_X_DN = 4
+PS_X_UP = 5
+PS_X0_DN = 6
+PS_X0_UP = 7
+N_PS = 8
 
 # ---------------------------------------------------------------- load cells
 ILC_SPAN = 0
@@ -359,6 +366,10 @@ def span_kernel(t: float, x: FloatArray, ie: np.ndarray, pe: np.ndarray, isp: np
             v_out = one_e * work[o_q + dn]
         if isp[i, IS_MOVING] == 1:
             dstrain = one_e * ((rate + v_out) - one_e * q_up) / length
+            if psp[i, PS_X_DN] != 0.0:  # the paper's X terms (xterms.py); 0 by default
+                dstrain += psp[i, PS_X_DN] * (x[ie[dn, IE_X]] - psp[i, PS_X0_DN])
+            if psp[i, PS_X_UP] != 0.0:
+                dstrain += psp[i, PS_X_UP] * (x[ie[up, IE_X]] - psp[i, PS_X0_UP])
         else:
             dstrain = one_e * (v_out - one_e * q_up) * psp[i, PS_INVL]
         dx[i] = ea * dstrain

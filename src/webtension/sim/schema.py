@@ -84,7 +84,7 @@ def parse_line(text: str, *, filename: str = "<line>", path: str = "") -> Any:
         raise ParameterError("line", None, "a [line] table", filename)
     # Deleting "tension" must blame "tension", not suggest that max_tension is its typo.
     settings_t.known = frozenset({"name", "description", "topology", "speed", "tension", "dt",
-                                  "max_tension"})
+                                  "max_tension", "x_terms"})
     settings = LineSettings(
         name=settings_t.string("name"),
         description=settings_t.string("description", ""),
@@ -94,6 +94,7 @@ def parse_line(text: str, *, filename: str = "<line>", path: str = "") -> Any:
         dt=settings_t.quantity("dt", "time", 1.0e-3, minimum=0.0, strict=True),
         max_tension=settings_t.quantity("max_tension", "force", math.inf, minimum=0.0,
                                         strict=True),
+        x_terms=settings_t.boolean("x_terms", False),
     )
     settings_t.finish()
     _check_settings(settings, settings_t)
