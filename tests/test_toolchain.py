@@ -65,3 +65,11 @@ def test_the_lint_tests_are_marked() -> None:
     # belong to the pinned tools.
     for name in ("test_quality.py", "test_api_docs.py"):
         assert "pytestmark = pytest.mark.lint" in (ROOT / "tests" / name).read_text()
+
+
+def test_the_newest_releases_run_is_a_bounded_report() -> None:
+    # Main is judged by the pinned run; the run against the newest runtime releases may print
+    # a warning but neither fails CI (set -e does not stop inside an if) nor outlasts its hour.
+    newest = CI.read_text(encoding="utf-8").split("python3 -m venv .venv-newest", 1)[1]
+    calls = [ln.strip() for ln in newest.splitlines() if "python -m pytest" in ln]
+    assert calls and all(c.startswith("if timeout ") for c in calls), calls
