@@ -11,6 +11,7 @@ from webtension.design.study import Prior, SampleOutcome, run_study
 from webtension.experiments import ensemble_osu
 from webtension.experiments.ensemble import (
     CONCLUSION_TESTS,
+    MODEL_COMPANIONS,
     Ensemble,
     EnsembleSettings,
     conclusion_fields,
@@ -75,7 +76,8 @@ def _fake(params: dict[str, float], noise_seed: int, *, tests: tuple[str, ...],
 def test_conclusion_fields_give_every_key_and_each_reading() -> None:
     x = [Prior("x", "uniform", 0.0, 1.0, (0.0, 1.0), "test")]
     osu_tests = tuple(t for k, ts in CONCLUSION_TESTS.items() for t in ts
-                      if k != "active-wider-band")
+                      if k != "active-wider-band") + tuple(c for c, _ in
+                                                           MODEL_COMPANIONS.values())
     osu = run_study(functools.partial(_fake, tests=osu_tests, flip="span-constraint"), x,
                     osu_tests, n=32, seed=0, n_variant=16)
     fife = run_study(functools.partial(_fake, tests=FIFE_TESTS, flip=FIFE_TESTS[1]), x,
@@ -85,13 +87,48 @@ def test_conclusion_fields_give_every_key_and_each_reading() -> None:
     for entry in fields.values():
         assert KEYS <= set(entry)
     assert fields["passive-low-frequency"]["verdict"] == "holds"
-    assert fields["span-constraint"]["verdict"] == "depends on unknowns"
+    # Stated model: depends on x; with the X terms (the fake holds there): the paper's answer.
+    assert fields["span-constraint"]["verdict"] == "model disagreement"
     assert fields["span-constraint"]["boundary"].startswith("holds iff x > 0.")
     both = fields["active-wider-band"]
     assert [r["verdict"] for r in both["readings"].values()] == ["holds",
                                                                 "depends on unknowns"]
     assert both["verdict"] == "depends on unknowns" and "reading" in both["boundary"]
     assert "X terms" in fields["span-constraint"]["ensemble_evidence"]
+    readings = fields["span-constraint"]["model_readings"]
+    assert readings["mass_balance"]["verdict"] == "depends on unknowns"
+    assert readings["x_terms"]["verdict"] == "holds"  # the fake holds everywhere else
+
+
+def _fixed(params: dict[str, float], noise_seed: int, *, margins: dict[str, float]
+           ) -> SampleOutcome:
+    return SampleOutcome(margins=dict(margins))
+
+
+@pytest.mark.parametrize(("stated", "with_terms", "verdict"), [
+    (-1.0, 1.0, "model disagreement"),  # the paper's answer only with its X terms
+    (-1.0, -1.0, "does not hold"),       # neither model gives it
+    (1.0, 1.0, "holds"),                 # both do: nothing to disagree about
+    (1.0, -1.0, "holds"),                # the stated model gives it: not a disagreement
+])
+def test_model_disagreement_needs_the_companion_to_hold_and_the_test_not(
+        stated: float, with_terms: float, verdict: str) -> None:
+    x = [Prior("x", "uniform", 0.0, 1.0, (0.0, 1.0), "test")]
+    companion = MODEL_COMPANIONS["span-constraint"][0]
+    margins = {"span-constraint": stated, companion: with_terms}
+    osu_tests = tuple(margins)
+    osu = run_study(functools.partial(_fixed, margins=margins), x, osu_tests, n=16, seed=0,
+                    variants=False)
+    fife = run_study(functools.partial(_fake, tests=FIFE_TESTS), x, FIFE_TESTS, n=16, seed=0,
+                     variants=False)
+    ens = Ensemble(osu, fife, EnsembleSettings())
+    from webtension.experiments.ensemble import _model_reading, _summary
+
+    first, _ = _summary(ens, "span-constraint")
+    entry = {"verdict": first.verdict}
+    text = _model_reading(ens, entry, first, MODEL_COMPANIONS["span-constraint"])
+    assert entry["verdict"] == verdict
+    assert ("Model disagreement" in text) is (verdict == "model disagreement")
 
 
 @pytest.mark.parametrize("name", ["web_modulus", "passive_damping", "speed_drift"])

@@ -186,7 +186,9 @@ _MEDIANS: dict[str, tuple[tuple[str, str], ...]] = {
     "passive-low-frequency": (("passive_56_percent", "passive at 0.74 Hz"),
                               ("passive_200_percent", "passive at 2.7 Hz")),
     "span-constraint": (("active_56_ratio1_percent", "PI at L2/L1 = 1"),
-                        ("active_56_ratio3_percent", "PI at L2/L1 = 3")),
+                        ("active_56_ratio3_percent", "PI at L2/L1 = 3"),
+                        ("active_56_ratio1_xterms_percent", "PI at L2/L1 = 1, X terms on"),
+                        ("active_56_ratio3_xterms_percent", "PI at L2/L1 = 3, X terms on")),
     "actuator-bandwidth": (("actuator_3hz_2F_p2p_percent", "p2p with 3 Hz, 2F"),
                            ("actuator_30hz_2F_p2p_percent", "p2p with 30 Hz, 2F"),
                            ("actuator_30hz_0.5F_p2p_percent", "p2p with 30 Hz, 0.5F")),
@@ -267,14 +269,39 @@ def conclusion_fields(ensemble: Ensemble) -> dict[str, dict[str, Any]]:
                  + f". Deciding: {deciding}"
                  + (f". Boundary: {entry['boundary']}" if entry["boundary"] else "")
                  + ". Prior variants: " + variants)
-        if key == "span-constraint":
-            extra += (" No 'model disagreement' can be stated: the simulator has no option for "
-                      "the paper's X terms (eqs. 2, 4) in this version.")
+        if key in MODEL_COMPANIONS:
+            extra += _model_reading(ensemble, entry, first, MODEL_COMPANIONS[key])
         if first.indicative:
             text = "indicative (--quick) — " + text
         entry["ensemble_evidence"] = text + "." + extra
         out[key] = entry
     return out
+
+
+#: Conclusion key -> (companion test, the modelling terms it switches on): the verdict is
+#: "model disagreement" iff the companion holds and the deciding test does not
+#: (docs/reproduction.md, the verdict rule).
+MODEL_COMPANIONS: dict[str, tuple[str, str]] = {
+    "span-constraint": ("span-constraint-x-terms", "the paper's X terms (eqs. 2, 4)"),
+}
+
+
+def _model_reading(ensemble: Ensemble, entry: dict[str, Any], first: TestSummary,
+                   companion: tuple[str, str]) -> str:
+    """Apply the model-disagreement rule to ``entry`` in place; the evidence's sentence."""
+    test, terms = companion
+    if test not in ensemble.osu.tests and test not in ensemble.fife.tests:
+        return f" The test with {terms} switched on was not run: no model disagreement stated."
+    with_terms, _ = _summary(ensemble, test)
+    stated = entry["verdict"]
+    entry["model_readings"] = {"mass_balance": _fields(first), "x_terms": _fields(with_terms)}
+    if with_terms.verdict == "holds" and stated != "holds":
+        entry["verdict"] = "model disagreement"
+        return (f" Model disagreement: with {terms} switched on in the simulator the test "
+                f"holds ({_interval(with_terms)}); with conservation of mass alone it is "
+                f"'{stated}'.")
+    return (f" With {terms} switched on in the simulator: {with_terms.verdict} "
+            f"({_interval(with_terms)}), so no model disagreement.")
 
 
 def _margin_figure(ensemble: Ensemble) -> FigureOutput:

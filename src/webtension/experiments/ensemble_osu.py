@@ -47,7 +47,8 @@ CAPACITY_FACTORS = (0.5, 1.0, 2.0)
 #: Conclusion 5: the controller's load-cell bandwidths compared, Hz.
 CELL_BANDWIDTHS_HZ = (2.0, 50.0)
 #: The tests this module decides.
-OSU_TESTS = ("passive-low-frequency", "span-constraint", "actuator-bandwidth", "load-cell")
+OSU_TESTS = ("passive-low-frequency", "span-constraint", "span-constraint-x-terms",
+             "actuator-bandwidth", "load-cell")
 
 
 def _durations(quick: bool, speed: float) -> tuple[float, float]:
@@ -162,12 +163,17 @@ def _load_cell_test(params: Mapping[str, float], seed: int, quick: bool, ref: _R
     out.margins["load-cell"] = abs(red[CELL_BANDWIDTHS_HZ[1]] - red[CELL_BANDWIDTHS_HZ[0]]) - 5.0
 
 
-def _span_test(params: Mapping[str, float], seed: int, quick: bool, out: SampleOutcome
-               ) -> None:
+def _span_test(params: Mapping[str, float], seed: int, quick: bool, out: SampleOutcome,
+               x_terms: bool = False) -> None:
+    """Conclusion 3 on one sample; with ``x_terms`` the companion test (the paper's X terms on
+    in the simulator, docs/reproduction.md: "model disagreement")."""
+    test, tag = ("span-constraint-x-terms", "_xterms") if x_terms else ("span-constraint", "")
     total = float(params["active_loop_length"])
     red, working = {}, True
     for ratio in RATIOS:
         line = osu_sample(params, speed=SPEED_56, seed=seed)
+        if x_terms:
+            line = line.with_settings(x_terms=True)
         names = simtools.endless_names(line)
         l1 = total / (1.0 + ratio)
         line = simtools.with_span_length(simtools.with_span_length(
@@ -176,12 +182,11 @@ def _span_test(params: Mapping[str, float], seed: int, quick: bool, out: SampleO
         working = working and ref.working
         run, _ = _designed_run(_active(line), seed, quick)
         red[ratio] = _reduction(ref, run)
-        out.metrics[f"active_56_ratio{ratio:g}_percent"] = red[ratio]
-    out.untestable["span-constraint"] = not working
+        out.metrics[f"active_56_ratio{ratio:g}{tag}_percent"] = red[ratio]
+    out.untestable[test] = not working
     # The constraint can only show where the loop attenuates at L2/L1 = 1: a loop that
     # amplifies at both ratios (red(1) = -17 %, red(3) = -17 %) would otherwise "hold".
-    out.margins["span-constraint"] = min(red[RATIOS[0]],
-                                         0.5 * red[RATIOS[0]] - red[RATIOS[1]])
+    out.margins[test] = min(red[RATIOS[0]], 0.5 * red[RATIOS[0]] - red[RATIOS[1]])
 
 
 def _force_demand(run: simtools.Run, actuator: str) -> tuple[float, float]:
@@ -277,6 +282,8 @@ def evaluate(params: Mapping[str, float], noise_seed: int, *, quick: bool = Fals
         _load_cell_test(params, noise_seed, quick, ref, nominal, out)
     if "span-constraint" in tests:
         _span_test(params, noise_seed, quick, out)
+    if "span-constraint-x-terms" in tests:
+        _span_test(params, noise_seed, quick, out, x_terms=True)
     if "actuator-bandwidth" in tests:
         _actuator_test(params, noise_seed, quick, out)
     return out
