@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import concurrent.futures
 import signal
+import sys
 import threading
 from pathlib import Path
 
@@ -171,3 +172,41 @@ def test_without_a_signal_a_library_error_is_still_an_internal_error(
                          "csv", "--out", str(tmp_path / "out")])
     assert code == 70
     assert "internal error TypeError: a bug" in capsys.readouterr().err
+
+
+class _HookArgs:
+    """What Python passes ``sys.unraisablehook`` (the fields the hooks read)."""
+
+    def __init__(self, exc: BaseException) -> None:
+        self.exc_type, self.exc_value, self.exc_traceback = type(exc), exc, None
+        self.err_msg, self.object = "Exception ignored in", None
+
+
+def test_a_finalizer_failing_after_a_signal_is_not_printed(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """CI: SIGINT during a numba compilation, then llvmlite's ``ObjectRef.__del__`` failed on
+    the half-built object and Python printed its traceback above "aborted"."""
+    from webtension.cli import main as cli_main
+
+    seen: list[BaseException] = []
+    monkeypatch.setattr(cli_main, "_PREVIOUS_UNRAISABLE", [lambda a: seen.append(a.exc_value)])
+    broken = AttributeError("'ValueRef' object has no attribute '_as_parameter_'")
+    monkeypatch.setattr(cli_main, "_received", [signal.SIGINT])
+    cli_main._unraisable(_HookArgs(broken))
+    assert seen == []
+    monkeypatch.setattr(cli_main, "_received", [])
+    cli_main._unraisable(_HookArgs(broken))  # without a signal: printed as before
+    assert seen == [broken]
+
+
+@pytest.mark.parametrize(("code", "quiet"), [(130, True), (143, True), (0, False), (70, False)])
+def test_an_aborted_run_exits_with_finalizers_quiet(monkeypatch: pytest.MonkeyPatch,
+                                                    code: int, quiet: bool) -> None:
+    from webtension.cli import main as cli_main
+
+    monkeypatch.setattr(cli_main, "run", lambda argv=None: code)
+    monkeypatch.setattr(sys, "unraisablehook", sys.unraisablehook)  # put back after the test
+    with pytest.raises(SystemExit) as exited:
+        cli_main.main([])
+    assert exited.value.code == code
+    assert (sys.unraisablehook is cli_main._quiet_finalizers) is quiet

@@ -228,12 +228,26 @@ def _unraisable(hook_args: Any) -> None:
     ``importlib._bootstrap``'s lock callback). Instead, say nothing and simulate the same
     signal again from another thread, a moment later; the main thread raises it once it is back
     in ordinary code (if it lands in such a callback again, this repeats).
+
+    Any other error of a finalizer after a signal is its consequence and is not printed: an
+    object the signal left half-built fails in its ``__del__`` (seen in CI: SIGINT during a
+    numba compilation, then llvmlite's ``ObjectRef.__del__``: "AttributeError: 'ValueRef'
+    object has no attribute '_as_parameter_'" with a traceback above "aborted"). Without a
+    signal every unraisable error is printed as before.
     """
     if isinstance(hook_args.exc_value, KeyboardInterrupt) and _received:
         _redelivering[:] = [True]
         _deliver_later(_received[0])
         return
+    if _received or interrupts.pending() is not None:
+        return  # the aborting run's half-built objects; "aborted" is the message
     _PREVIOUS_UNRAISABLE[0](hook_args)
+
+
+def _quiet_finalizers(hook_args: Any) -> None:
+    """``sys.unraisablehook`` for the exit of a run a signal aborted (see :func:`_unraisable`):
+    the half-built objects it left are collected at interpreter shutdown."""
+    del hook_args  # the process exits 130/143 with "aborted"; nothing more to say
 
 
 def _inside_hook(frame: FrameType | None) -> bool:
@@ -395,6 +409,8 @@ def main(argv: list[str] | None = None) -> None:
     _ascii_fallbacks()
     try:
         code = run(argv)
+        if code in (128 + signal.SIGINT, 128 + signal.SIGTERM):
+            sys.unraisablehook = _quiet_finalizers
         sys.stdout.flush()
     except BrokenPipeError:
         code = _pipe_closed()
