@@ -164,29 +164,37 @@ def _load_cell_test(params: Mapping[str, float], seed: int, quick: bool, ref: _R
 
 
 def _span_test(params: Mapping[str, float], seed: int, quick: bool, out: SampleOutcome,
-               x_terms: bool = False) -> None:
-    """Conclusion 3 on one sample; with ``x_terms`` the companion test (the paper's X terms on
-    in the simulator, docs/reproduction.md: "model disagreement")."""
-    test, tag = ("span-constraint-x-terms", "_xterms") if x_terms else ("span-constraint", "")
+               tests: tuple[str, ...]) -> None:
+    """Conclusion 3 on one sample, and its companion with the paper's X terms on in the
+    simulator (docs/reproduction.md: "model disagreement"), whichever ``tests`` asks for.
+
+    Both share each ratio's locked reference: with every dancer held the X terms are zero
+    (tests/test_xterms.py), so the locked run is the same in both models.
+    """
+    models = [(test, tag, x_terms) for test, tag, x_terms in
+              (("span-constraint", "", False), ("span-constraint-x-terms", "_xterms", True))
+              if test in tests]
     total = float(params["active_loop_length"])
-    red, working = {}, True
+    red: dict[str, dict[float, float]] = {test: {} for test, _, _ in models}
+    working = True
     for ratio in RATIOS:
         line = osu_sample(params, speed=SPEED_56, seed=seed)
-        if x_terms:
-            line = line.with_settings(x_terms=True)
         names = simtools.endless_names(line)
         l1 = total / (1.0 + ratio)
         line = simtools.with_span_length(simtools.with_span_length(
             line, names.l1_span, l1), names.l2_span, total - l1)
         ref = _locked(line, seed, quick)
         working = working and ref.working
-        run, _ = _designed_run(_active(line), seed, quick)
-        red[ratio] = _reduction(ref, run)
-        out.metrics[f"active_56_ratio{ratio:g}{tag}_percent"] = red[ratio]
-    out.untestable[test] = not working
-    # The constraint can only show where the loop attenuates at L2/L1 = 1: a loop that
-    # amplifies at both ratios (red(1) = -17 %, red(3) = -17 %) would otherwise "hold".
-    out.margins[test] = min(red[RATIOS[0]], 0.5 * red[RATIOS[0]] - red[RATIOS[1]])
+        for test, tag, x_terms in models:
+            run, _ = _designed_run(_active(line.with_settings(x_terms=x_terms)), seed, quick)
+            red[test][ratio] = _reduction(ref, run)
+            out.metrics[f"active_56_ratio{ratio:g}{tag}_percent"] = red[test][ratio]
+    for test, _, _ in models:
+        out.untestable[test] = not working
+        # The constraint can only show where the loop attenuates at L2/L1 = 1: a loop that
+        # amplifies at both ratios (red(1) = -17 %, red(3) = -17 %) would otherwise "hold".
+        r = red[test]
+        out.margins[test] = min(r[RATIOS[0]], 0.5 * r[RATIOS[0]] - r[RATIOS[1]])
 
 
 def _force_demand(run: simtools.Run, actuator: str) -> tuple[float, float]:
@@ -280,10 +288,8 @@ def evaluate(params: Mapping[str, float], noise_seed: int, *, quick: bool = Fals
         _passive_test(params, noise_seed, quick, p56, out)
     if "load-cell" in tests:
         _load_cell_test(params, noise_seed, quick, ref, nominal, out)
-    if "span-constraint" in tests:
-        _span_test(params, noise_seed, quick, out)
-    if "span-constraint-x-terms" in tests:
-        _span_test(params, noise_seed, quick, out, x_terms=True)
+    if "span-constraint" in tests or "span-constraint-x-terms" in tests:
+        _span_test(params, noise_seed, quick, out, tests)
     if "actuator-bandwidth" in tests:
         _actuator_test(params, noise_seed, quick, out)
     return out
