@@ -150,12 +150,15 @@ class TuningProblem:
             passing = np.nonzero(ms <= self.margins.max_sensitivity)[0]
         else:
             passing = np.arange(ks.size)
-        # The grid bounds are met already when max|S| is the only one (the same arithmetic).
-        only_ms = self.margins.phase_margin_deg is None and self.margins.gain_margin_db is None
+        # When max|S| is the only grid bound, the batch above has checked it already (the same
+        # arithmetic as meets_grid): only stability is left.
+        m = self.margins
+        grid_done = (m.max_sensitivity is not None and m.phase_margin_deg is None
+                     and m.gain_margin_db is None)
+        check = self.stable if grid_done else self.feasible
         i = -1
         for j in passing[::-1]:
-            if (self.stable(kp, float(ks[j])) if only_ms and self.margins.max_sensitivity
-                    is not None else self.feasible(kp, float(ks[j]))):
+            if check(kp, float(ks[j])):
                 i = int(j)
                 break
         if i < 0:
